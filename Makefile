@@ -1,0 +1,41 @@
+# quartercar: `make demo` sets everything up and runs the report's study; `make test` runs the tests.
+SHELL := /bin/bash
+.SHELLFLAGS := -o pipefail -c
+PYTHON ?= python3.11
+VENV   := $(CURDIR)/.venv
+WS     := $(CURDIR)/ros2_ws
+# Every recipe sees the venv first on PATH and, once built, the colcon overlay.
+ENV    := PATH="$(VENV)/bin:$$PATH" ROS_AUTOMATIC_DISCOVERY_RANGE="$${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+SOURCE := . $(WS)/install/setup.sh
+SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' -o -name '*.yaml' | grep -v /test/)
+
+.PHONY: setup build demo test bench clean
+.DEFAULT_GOAL := demo
+
+setup: $(VENV)/.installed
+
+$(VENV)/.installed: requirements.txt
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r requirements.txt
+	touch $@
+
+build: $(WS)/install/.built
+
+# --symlink-install: edits under src/ take effect without a rebuild.
+$(WS)/install/.built: $(VENV)/.installed $(SOURCES)
+	cd $(WS) && $(ENV) COLCON_DEFAULTS_FILE=$(WS)/colcon_defaults.yaml colcon build --symlink-install \
+		--event-handlers console_direct- summary- 2>&1 | grep -v '^$$' | tail -n 3
+	@cd $(WS) && $(ENV) colcon list --base-paths ../src | awk '{print}; $$3 != "(ros.ament_python)" {bad=1} END {if (bad) {print "not all packages are ros.ament_python"; exit 1}}'
+	touch $@
+
+demo: build
+	$(ENV) sh -c '$(SOURCE) && quartercar study'
+
+test: build
+	$(ENV) sh -c '$(SOURCE) && python -m pytest -q tests src'
+
+bench: build
+	$(ENV) sh -c '$(SOURCE) && python -m bench'
+
+clean:
+	rm -rf $(WS)/build $(WS)/install $(WS)/log

@@ -1,0 +1,1 @@
+"""Metrics, loop characteristics and reports for quartercar runs (no ROS imports)."""

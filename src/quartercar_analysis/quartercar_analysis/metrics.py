@@ -1,0 +1,91 @@
+"""Run metrics from a sampled trajectory (no ROS imports).
+
+Definitions (all on the body displacement x1, relative to the road's step
+height h, because PI and PID drive x1 back to 0):
+- steady_state_error_m: the final x1 (the setpoint is 0);
+- rise_time_s: from the first time x1 reaches 10 % of h to the first time it reaches 90 % of h;
+- settling_time_s: the last time |x1 - final| exceeds 2 % of h, measured from the profile's start;
+- overshoot_pct: (peak x1 - h) / h * 100.
+max_dynamic_tire_force_n is the tire spring part kt |x2 - x3|: the damper part
+ct x3' of an ideal step is an impulse ct h / dt that depends on dt.
+Undefined metrics are None (JSON null), never NaN.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from quartercar_plant.model import QuarterCarParameters
+
+STEP_METRICS = ("rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error_m")
+
+
+def _none_if_nan(value):
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def _first_crossing(time_s, signal, level):
+    idx = np.flatnonzero(signal >= level) if level >= 0 else np.flatnonzero(signal <= level)
+    return None if idx.size == 0 else idx[0]
+
+
+def step_metrics(time_s: np.ndarray, x1: np.ndarray, step_height: float, start_time: float) -> dict:
+    """Rise, settling, overshoot and steady-state error of x1 for a road step of height h."""
+    h = step_height
+    final = float(x1[-1])
+    out = dict.fromkeys(STEP_METRICS)
+    out["steady_state_error_m"] = final
+    if h == 0 or x1.size == 0:
+        return out
+    scaled = x1 / h  # sign-free: a negative step is a positive one in scaled units
+    i10, i90 = _first_crossing(time_s, scaled, 0.1), _first_crossing(time_s, scaled, 0.9)
+    if i10 is not None and i90 is not None and i90 >= i10:
+        out["rise_time_s"] = float(time_s[i90] - time_s[i10])
+    outside = np.flatnonzero(np.abs(x1 - final) > 0.02 * abs(h))
+    out["settling_time_s"] = 0.0 if outside.size == 0 else max(0.0, float(time_s[outside[-1]] - start_time))
+    out["overshoot_pct"] = float((scaled.max() - 1.0) * 100.0)
+    return out
+
+
+def steady_amplitude_ratio(time_s, x1, x3, frequency, settle_periods: int = 3) -> float | None:
+    """Peak-to-peak x1 over peak-to-peak x3 across the whole periods after settle_periods."""
+    period = 1.0 / frequency
+    t_end = time_s[-1]
+    t_begin = time_s[0] + settle_periods * period
+    whole = math.floor((t_end - t_begin) / period)
+    if whole < 1:
+        return None
+    mask = (time_s >= t_end - whole * period)
+    road_span = np.ptp(x3[mask])
+    return None if road_span == 0 else float(np.ptp(x1[mask]) / road_span)
+
+
+def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters, road_settings=None) -> dict:
+    """The foundation's metric keys for one run (steps/sim_time/wall_time are added by the caller)."""
+    x1, x2, accel, force, road = (np.asarray(a, dtype=float) for a in (x1, x2, accel, force, road))
+    out = dict.fromkeys(STEP_METRICS)
+    out["steady_amplitude_ratio"] = None
+    if road_settings is not None and road_settings.is_step_like:
+        out.update(step_metrics(time_s, x1, road_settings.amplitude, road_settings.start_time))
+    elif road_settings is not None and road_settings.profile == "sine":
+        out["steady_state_error_m"] = None
+        out["steady_amplitude_ratio"] = steady_amplitude_ratio(time_s, x1, road, road_settings.frequency)
+    empty = x1.size == 0
+    out.update(
+        peak_body_displacement_m=None if empty else float(np.max(np.abs(x1))),
+        rms_body_accel_mps2=None if empty else float(np.sqrt(np.mean(accel ** 2))),
+        max_suspension_travel_m=None if empty else float(np.max(np.abs(x1 - x2))),
+        max_dynamic_tire_force_n=None if empty else float(params.tire_stiffness * np.max(np.abs(x2 - road))),
+        rms_force_n=None if empty else float(np.sqrt(np.mean(force ** 2))),
+        peak_force_n=None if empty else float(np.max(np.abs(force))),
+    )
+    return {k: _none_if_nan(v) if isinstance(v, float) else v for k, v in out.items()}
+
+
+def trajectory_metrics(traj, params, road_settings) -> dict:
+    out = run_metrics(traj.time_s, traj.body_displacement_m, traj.wheel_displacement_m,
+                      traj.body_acceleration_mps2, traj.force_n, traj.road_m, params, road_settings)
+    out.update(steps=int(traj.time_s.size), sim_time_s=float(traj.time_s.size * (traj.time_s[1] - traj.time_s[0])
+                                                              if traj.time_s.size > 1 else 0.0))
+    return out

@@ -1,0 +1,85 @@
+"""Metrics from a recording alone: the MCAP file carries the trajectory (stamped
+topics) and the provenance (node parameters) needed to compute them.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quartercar_analysis.metrics import run_metrics
+from quartercar_analysis.offline import Trajectory
+from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
+from quartercar_recording.reader import read_recording
+from road_profile.profiles import RoadSettings
+
+STATES, IMU, ROAD = "/plant/joint_states", "/plant/imu", "/plant/road"
+EVENTS = "/plant/events"
+
+
+@dataclass
+class RunData:
+    path: str
+    trajectory: Trajectory
+    params: QuarterCarParameters
+    road: RoadSettings | None
+    scenario: dict
+    events: list[dict] = field(default_factory=list)
+    complete: bool = True
+    warnings: list[str] = field(default_factory=list)
+    message_counts: dict = field(default_factory=dict)
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def finished(self) -> dict:
+        return next((e for e in reversed(self.events) if e.get("event") == "finished"), {})
+
+
+def _decoded(record: dict[str, str]) -> dict:
+    return {k: json.loads(v) for k, v in record.items()}
+
+
+def _settings(cls, values: dict, **extra):
+    names = set(cls.names())
+    return cls(**{k: v for k, v in values.items() if k in names}, **extra)
+
+
+def load_run(path: str) -> RunData:
+    rec = read_recording(path)
+    states = rec.topics.get(STATES)
+    if states is None or len(states["stamp_s"]) == 0:
+        raise ValueError(f"{path}: no {STATES} messages: not a quartercar run")
+    n = len(states["stamp_s"])
+    imu = rec.topics.get(IMU, {})
+    road = rec.topics.get(ROAD, {})
+    accel = imu["linear_acceleration"][:n, 2] - STANDARD_GRAVITY if imu else np.full(n, np.nan)
+    x3 = road["position"][:n, 0] if road else np.zeros(n)
+    position, velocity, effort = states["position"], states["velocity"], states["effort"]
+    trajectory = Trajectory(states["stamp_s"], position[:, 0], position[:, 1], velocity[:, 0], velocity[:, 1],
+                            accel, effort[:, 0], np.full(n, np.nan), x3)
+    meta = rec.metadata
+    plant_values = _decoded(meta.get("quartercar.parameters.plant", {}))
+    params = _settings(QuarterCarParameters, plant_values)
+    road_values = _decoded(meta.get("quartercar.parameters.road", {}))
+    road_settings = _settings(RoadSettings, road_values) if road_values else None
+    scenario = _decoded(meta.get("quartercar.scenario", {}))
+    events = [json.loads(s) for s in rec.topics.get(EVENTS, {}).get("data", [])]
+    return RunData(path, trajectory, params, road_settings, scenario, events, rec.complete, list(rec.warnings),
+                   dict(rec.message_counts), meta)
+
+
+def metrics_of(run: RunData) -> dict:
+    t = run.trajectory
+    out = run_metrics(t.time_s, t.body_displacement_m, t.wheel_displacement_m, t.body_acceleration_mps2,
+                      t.force_n, t.road_m, run.params, run.road)
+    finished = run.finished
+    out.update(steps=int(t.time_s.size),
+               sim_time_s=float(finished.get("steps", t.time_s.size)) * float(
+                   run.scenario.get("time_step", 1e-3)),
+               wall_time_s=finished.get("wall_time_s"))
+    return out
+
+
+def recording_metrics(path: str) -> dict:
+    return metrics_of(load_run(path))

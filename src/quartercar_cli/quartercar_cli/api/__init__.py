@@ -1,0 +1,1 @@
+"""Importable logic behind the quartercar and ros2 commands (the verbs stay thin)."""

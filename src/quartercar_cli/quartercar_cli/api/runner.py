@@ -1,0 +1,291 @@
+"""Run a scenario as separate node processes, the way a user would with `ros2 run`.
+
+Order: recorder, road and controller start first; the plant starts with
+autostart off and steps only after the recorder reports a publisher on every
+recorded topic, so that no message of the run is missed. Every child gets
+PR_SET_PDEATHSIG, so killing this process (even with SIGKILL) leaves no node behind.
+"""
+from __future__ import annotations
+
+import ctypes
+import datetime
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+
+from quartercar_cli.api.executables import find_executable
+from quartercar_cli.api.scenario import NodeSpec, Scenario
+from quartercar_common import contract
+
+
+class RunError(RuntimeError):
+    """The run could not complete; the message says why in one line."""
+
+
+_libc = ctypes.CDLL(None, use_errno=True)
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent():
+    _libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    os.setpgrp()  # a terminal Ctrl-C reaches this CLI only; it stops the nodes in order
+
+
+def domain_in_use(domain_id: int) -> bool:
+    """True if a DDS participant already holds this domain's first unicast discovery port.
+
+    RTPS well-known ports: 7400 + 250 domain + 10 + 2 participant (participant 0).
+    """
+    port = 7400 + 250 * domain_id + 10
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind(("", port))
+        except OSError:
+            return True
+    return False
+
+
+def choose_domain(environ=os.environ) -> tuple[int, str]:
+    """$ROS_DOMAIN_ID when set, else a free domain in 1..101 (0 is everyone's default)."""
+    if environ.get("ROS_DOMAIN_ID", "").strip():
+        try:
+            domain = int(environ["ROS_DOMAIN_ID"])
+        except ValueError:
+            raise RunError(f"ROS_DOMAIN_ID must be an integer 0..232, got {environ['ROS_DOMAIN_ID']!r}") from None
+        return domain, "from $ROS_DOMAIN_ID"
+    start = os.getpid() % 101
+    for offset in range(101):
+        domain = 1 + (start + offset) % 101
+        if not domain_in_use(domain):
+            return domain, "free domain"
+    raise RunError("no free ROS domain in 1..101; set ROS_DOMAIN_ID")
+
+
+def git_commit(path: str) -> str:
+    try:
+        out = subprocess.run(["git", "-C", path, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(["git", "-C", path, "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+        return out.stdout.strip() + ("-dirty" if dirty else "") if out.returncode == 0 else "unknown"
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+
+
+@dataclass
+class NodeProcess:
+    spec: NodeSpec
+    process: subprocess.Popen
+    log_path: str
+
+    def last_error(self) -> str:
+        try:
+            with open(self.log_path, encoding="utf-8", errors="replace") as stream:
+                lines = [line.strip() for line in stream if line.strip()]
+        except OSError:
+            return ""
+        errors = [line for line in lines if "error" in line.lower()]
+        return (errors or lines or [""])[-1]
+
+
+@dataclass
+class RunResult:
+    scenario: Scenario
+    output: str
+    domain_id: int
+    plant_summary: dict = field(default_factory=dict)
+    status: str = "finished"        # finished | diverged | road_lost
+    message: str = ""
+    recorder_counts: dict = field(default_factory=dict)
+
+
+class Runner:
+    """Runs scenarios one after another on one ROS domain."""
+
+    def __init__(self, domain_id: int | None = None, log=print, environ=None):
+        self.environ = dict(os.environ if environ is None else environ)
+        if domain_id is None:
+            domain_id, how = choose_domain(self.environ)
+        else:
+            how = "given"
+        self.domain_id = domain_id
+        self.environ["ROS_DOMAIN_ID"] = str(domain_id)
+        # Localhost unless the user chose otherwise: one user's run never drives another's plant.
+        self.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        self.log = log
+        self.log(f"ROS domain {domain_id} ({how}); discovery range {self.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}."
+                 f" Join from another terminal with: export ROS_DOMAIN_ID={domain_id}")
+        os.environ["ROS_DOMAIN_ID"] = self.environ["ROS_DOMAIN_ID"]
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+        self._node = None
+
+    # ROS side of the orchestrator --------------------------------------------
+    def _ros(self):
+        if self._node is None:
+            import rclpy  # noqa: PLC0415
+            from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+            from std_msgs.msg import Empty, String  # noqa: PLC0415
+
+            rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+            self._rclpy = rclpy
+            self._node = rclpy.create_node("quartercar_simulate")
+            self._start_pub = self._node.create_publisher(Empty, "/plant/start", contract.latched_qos())
+            self._metadata_pub = self._node.create_publisher(String, "/recorder/metadata", contract.latched_qos())
+            self._events: list[dict] = []
+            self._status: dict = {}
+            self._node.create_subscription(String, contract.PLANT_EVENTS,
+                                           lambda m: self._events.append(json.loads(m.data)), contract.latched_qos())
+            self._node.create_subscription(String, "/recorder/status",
+                                           lambda m: self._status.update(json.loads(m.data)), contract.latched_qos())
+            self._Empty, self._String = Empty, String
+        return self._node
+
+    def close(self) -> None:
+        if self._node is not None:
+            self._node.destroy_node()
+            self._rclpy.try_shutdown()
+            self._node = None
+
+    def _spin(self, seconds: float) -> None:
+        self._rclpy.spin_once(self._node, timeout_sec=seconds)
+
+    def node_parameters(self, name: str, timeout: float = 5.0) -> dict:
+        """All parameters of a running node, asked through its parameter services."""
+        from rclpy.parameter import parameter_value_to_python  # noqa: PLC0415
+        from rclpy.parameter_client import AsyncParameterClient  # noqa: PLC0415
+
+        client = AsyncParameterClient(self._node, name)
+        if not client.wait_for_services(timeout_sec=timeout):
+            return {}
+        listed = client.list_parameters()
+        self._rclpy.spin_until_future_complete(self._node, listed, timeout_sec=timeout)
+        names = sorted(listed.result().result.names) if listed.result() else []
+        got = client.get_parameters(names)
+        self._rclpy.spin_until_future_complete(self._node, got, timeout_sec=timeout)
+        values = got.result().values if got.result() else []
+        return {n: parameter_value_to_python(v) for n, v in zip(names, values)}
+
+    # processes -------------------------------------------------------------------
+    def _start(self, spec: NodeSpec, log_dir: str) -> NodeProcess:
+        path = find_executable(spec.package, spec.executable)
+        log_path = os.path.join(log_dir, f"{spec.name}.log")
+        stream = open(log_path, "w", encoding="utf-8")  # noqa: SIM115 - owned by the child
+        process = subprocess.Popen([path, *spec.ros_args()], env=self.environ, stdout=stream,
+                                   stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                   preexec_fn=_die_with_parent)
+        stream.close()
+        return NodeProcess(spec, process, log_path)
+
+    @staticmethod
+    def _stop(processes: list[NodeProcess], timeout: float = 10.0) -> None:
+        for p in processes:
+            if p.process.poll() is None:
+                p.process.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + timeout
+        for p in processes:
+            try:
+                p.process.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.process.kill()
+                p.process.wait()
+
+    def _check_alive(self, processes: list[NodeProcess]) -> None:
+        for p in processes:
+            code = p.process.poll()
+            if code is not None and code != 0:
+                raise RunError(f"{p.spec.name} exited with code {code}: {p.last_error()}")
+
+    def _wait(self, predicate, timeout: float, what: str, processes: list[NodeProcess]) -> None:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            self._check_alive(processes)
+            if time.monotonic() > deadline:
+                raise RunError(f"timed out after {timeout:.0f} s waiting for {what}")
+            self._spin(0.05)
+
+    def run(self, scenario: Scenario, output: str, log_dir: str | None = None,
+            extra_metadata: dict | None = None) -> RunResult:
+        self._ros()
+        self._events.clear()
+        self._status.clear()
+        output = os.path.abspath(output)
+        os.makedirs(os.path.dirname(output), exist_ok=True)
+        if os.path.exists(output):
+            os.remove(output)
+        log_dir = log_dir or os.path.splitext(output)[0] + ".logs"
+        os.makedirs(log_dir, exist_ok=True)
+        specs = scenario.nodes()
+        recorder = NodeSpec("quartercar_recording", "recorder_node", "recorder",
+                            {"use_sim_time": scenario.mode == "lockstep", "output": output})
+        processes: list[NodeProcess] = []
+        result = RunResult(scenario, output, self.domain_id)
+        try:
+            for spec in [recorder, *specs]:
+                processes.append(self._start(spec, log_dir))
+            names = [s.name for s in specs]
+            self._wait(lambda: all(n in self._node.get_node_names() for n in names), 30,
+                       "the nodes to start", processes)
+            provenance = self._provenance(scenario, specs, extra_metadata)
+            self._metadata_pub.publish(self._String(data=json.dumps(provenance)))
+            self._wait(lambda: self._recorder_ready(provenance), 30,
+                       "the recorder to see every topic", processes)
+            self._start_pub.publish(self._Empty())
+            steps = round(scenario.duration / scenario.time_step)
+            self._wait(self._plant_done, max(120.0, 20 * scenario.duration), "the plant to finish", processes)
+            final = self._plant_done()
+            result.status = final["event"]
+            result.message = final.get("message", "")
+            summary = next((e for e in reversed(self._events) if e["event"] == "finished"), None)
+            if summary is None:
+                self._wait(lambda: any(e["event"] == "finished" for e in self._events), 10,
+                           "the plant's summary", processes)
+                summary = next(e for e in reversed(self._events) if e["event"] == "finished")
+            result.plant_summary = summary
+            steps = summary["steps"]
+            self._wait(lambda: self._recorded(contract.PLANT_JOINT_STATES) >= steps
+                       and self._recorded(contract.ACTUATOR_FORCE_STAMPED) >= steps
+                       and self._recorded(contract.PLANT_EVENTS) >= 2,
+                       30, "the recorder to receive every message", processes)
+        finally:
+            self._stop(list(reversed(processes)))
+        recorder_proc = processes[0] if processes else None
+        if recorder_proc is not None and recorder_proc.process.returncode not in (0, None):
+            raise RunError(f"recorder exited with code {recorder_proc.process.returncode}: "
+                           f"{recorder_proc.last_error()}")
+        result.recorder_counts = dict(self._status.get("message_counts", {}))
+        return result
+
+    def _recorded(self, topic: str) -> int:
+        return int(self._status.get("message_counts", {}).get(topic, 0))
+
+    def _recorder_ready(self, provenance: dict) -> bool:
+        publishers = self._status.get("publisher_counts", {})
+        loop_topics = [t for t in contract.RECORDED_TOPICS if t not in (contract.PLANT_EVENTS,)]
+        return (all(publishers.get(t, 0) > 0 for t in loop_topics)
+                and self._status.get("metadata_records", 0) >= len(provenance))
+
+    def _plant_done(self):
+        return next((e for e in self._events if e["event"] in ("finished", "diverged", "road_lost")), None)
+
+    def _provenance(self, scenario: Scenario, specs: list[NodeSpec], extra: dict | None) -> dict:
+        """MCAP metadata records: enough to understand and re-run the file alone."""
+        from quartercar_cli import __version__  # noqa: PLC0415
+
+        root = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
+        metadata = {
+            "quartercar.scenario": {k: json.dumps(v) for k, v in scenario.describe().items()},
+            "quartercar.version": {"version": __version__, "git_commit": git_commit(root),
+                                   "python": sys.version.split()[0],
+                                   "start_time": datetime.datetime.now(datetime.timezone.utc).isoformat(),
+                                   "ros_domain_id": str(self.domain_id)},
+        }
+        for spec in specs:
+            values = self.node_parameters(spec.name)
+            metadata[f"quartercar.parameters.{spec.name}"] = {k: json.dumps(v) for k, v in values.items()}
+        for name, record in (extra or {}).items():
+            metadata[name] = {k: str(v) for k, v in record.items()}
+        return metadata

@@ -1,0 +1,137 @@
+"""A scenario: which nodes run with which parameters. Pure data, no processes, no ROS.
+
+`--set name=value` reaches every node that declares `name`; the names each
+node declares come from the same settings classes the nodes use.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass, field
+
+import yaml
+
+from quartercar_controller.pid import PidSettings
+from quartercar_plant.model import QuarterCarParameters
+from quartercar_plant.stepping import LoopSettings
+from road_profile.profiles import PROFILES, RoadSettings
+
+CONTROLLER_PRESETS = ("passive", "p", "pi", "pid")
+NODE_PARAMETERS = {
+    "plant": set(QuarterCarParameters.names()) | set(LoopSettings.names()),
+    "road": set(RoadSettings.names()) | {"mode", "time_step"},
+    "pid_controller": set(PidSettings.names()) | {"time_step"},
+    "passive_controller": {"constant_force"},
+}
+
+
+# Parameters simulate owns; --set must not fight them.
+SIMULATE_OPTIONS = {
+    "mode": "use --mode", "duration": "use --duration", "time_step": "use --time-step",
+    "profile": "use --profile", "autostart": "simulate starts the plant itself",
+    "min_state_subscribers": "simulate sets it", "use_sim_time": "simulate sets it from --mode",
+}
+
+
+class ScenarioError(ValueError):
+    """A bad scenario option; the message names it."""
+
+
+def preset_gains(preset: str) -> dict[str, float]:
+    """The report's gains, read from the controller package's params files (p.yaml, pi.yaml, pid.yaml)."""
+    from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
+
+    path = os.path.join(get_package_share_directory("quartercar_controller"), "config", f"{preset}.yaml")
+    with open(path, encoding="utf-8") as stream:
+        content = yaml.safe_load(stream)
+    return dict(content["/**"]["ros__parameters"])
+
+
+def parse_value(text: str):
+    """ROS-style scalar parsing: 3000 -> int, 3000.0 -> float, true -> bool, else str."""
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+    return value if isinstance(value, (bool, int, float, str)) else text
+
+
+@dataclass
+class NodeSpec:
+    package: str
+    executable: str
+    name: str
+    parameters: dict = field(default_factory=dict)
+    params_files: list[str] = field(default_factory=list)
+
+    def ros_args(self) -> list[str]:
+        args = ["--ros-args", "-r", f"__node:={self.name}"]
+        for path in self.params_files:
+            args += ["--params-file", path]
+        for key, value in self.parameters.items():
+            args += ["-p", f"{key}:={format_value(value)}"]
+        return args
+
+
+def format_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+@dataclass
+class Scenario:
+    profile: str = "step"
+    controller: str = "pid"
+    mode: str = "lockstep"
+    duration: float = 10.0
+    time_step: float = 1e-3
+    sets: dict = field(default_factory=dict)
+    params_files: list[str] = field(default_factory=list)
+    label: str = ""
+
+    def __post_init__(self):
+        if self.profile not in PROFILES:
+            raise ScenarioError(f"--profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
+        if self.controller not in CONTROLLER_PRESETS:
+            raise ScenarioError(f"--controller must be one of {', '.join(CONTROLLER_PRESETS)}, got {self.controller!r}")
+        if self.mode not in ("lockstep", "realtime"):
+            raise ScenarioError(f"--mode must be lockstep or realtime, got {self.mode!r}")
+        if not self.duration > 0:
+            raise ScenarioError(f"--duration must be > 0 s, got {self.duration}")
+        known = set().union(*NODE_PARAMETERS.values())
+        for name in self.sets:
+            if name in SIMULATE_OPTIONS:
+                raise ScenarioError(f"--set {name}: {SIMULATE_OPTIONS[name]}")
+            if name not in known:
+                raise ScenarioError(f"--set {name}: no node declares '{name}'; known: {', '.join(sorted(known))}")
+        self.label = self.label or f"{self.profile}-{self.controller}"
+
+    @property
+    def controller_node(self) -> str:
+        return "passive_controller" if self.controller == "passive" else "pid_controller"
+
+    def _routed(self, node: str) -> dict:
+        return {k: v for k, v in self.sets.items() if k in NODE_PARAMETERS[node]}
+
+    def nodes(self, lockstep_peers: int = 2) -> list[NodeSpec]:
+        """Road, controller and plant, each with its parameters (the recorder is added by the runner)."""
+        sim_time = {"use_sim_time": self.mode == "lockstep"}
+        road = NodeSpec("road_profile", "road_node", "road",
+                        {**sim_time, "profile": self.profile, "mode": self.mode, "time_step": self.time_step,
+                         **self._routed("road")}, list(self.params_files))
+        gains = {} if self.controller == "passive" else preset_gains(self.controller)
+        controller = NodeSpec("quartercar_controller", self.controller_node, self.controller_node,
+                              {**sim_time, **gains, **({"time_step": self.time_step} if gains else {}),
+                               **self._routed(self.controller_node)}, list(self.params_files))
+        plant = NodeSpec("quartercar_plant", "plant_node", "plant",
+                         {"mode": self.mode, "time_step": self.time_step, "duration": self.duration,
+                          "autostart": False, "startup_timeout": 60.0,
+                          "min_state_subscribers": lockstep_peers, **self._routed("plant")},
+                         list(self.params_files))
+        return [road, controller, plant]
+
+    def describe(self) -> dict:
+        return dataclasses.asdict(self)

@@ -1,0 +1,44 @@
+"""quartercar: run, record and compare active-suspension scenarios."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from quartercar_cli.verb import loop, metrics, simulate, study
+
+VERBS = {
+    "simulate": (simulate, "run one scenario as separate ROS 2 node processes"),
+    "study": (study, "the report's study: every road x controller, with a comparison table"),
+    "metrics": (metrics, "metrics of a recording"),
+    "loop": (loop, "loop characteristics of a PID on the plant (the report's tables)"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="quartercar", description=__doc__)
+    sub = parser.add_subparsers(dest="verb", metavar="VERB")
+    for name, (module, help_text) in VERBS.items():
+        verb = sub.add_parser(name, help=help_text, description=help_text)
+        module.add_arguments(verb)
+        verb.set_defaults(func=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("quartercar: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, RuntimeError, LookupError, OSError) as error:
+        print(f"quartercar: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

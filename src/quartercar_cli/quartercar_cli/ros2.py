@@ -1,0 +1,63 @@
+"""`ros2`: the subset of ros2cli this project's users need, where ros2cli is not installed.
+
+No wheel of ros2cli exists for this platform, so `run` is provided here with
+ros2cli's arguments and messages. Where a real ros2cli is importable, it is
+used instead, unchanged.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from quartercar_cli.api.executables import ExecutableError, find_executable
+
+
+def _real_ros2cli():
+    try:
+        from ros2cli.cli import main as real_main  # noqa: PLC0415
+    except ImportError:
+        return None
+    return real_main
+
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        path = find_executable(args.package_name, args.executable_name)
+    except ExecutableError as error:
+        print(error, file=sys.stderr)
+        return 1
+    argv = [path, *args.argv]
+    if args.prefix:
+        argv = [*args.prefix.split(), *argv]
+    os.execvp(argv[0], argv)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ros2", description="ros2 is an extensible command-line tool for ROS 2.")
+    verbs = parser.add_subparsers(title="Commands", dest="command", metavar="")
+    run = verbs.add_parser("run", help="Run a package specific executable",
+                           description="Run a package specific executable")
+    run.add_argument("--prefix", help="Prefix command, which should go before the executable.")
+    run.add_argument("package_name", help="Name of the ROS package")
+    run.add_argument("executable_name", help="Name of the executable")
+    run.add_argument("argv", nargs=argparse.REMAINDER, help="Pass arbitrary arguments to the executable")
+    run.set_defaults(func=_run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    real = _real_ros2cli()
+    if real is not None:
+        return real()
+    argv = sys.argv[1:] if argv is None else argv
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""One module per `quartercar` verb: argument parsing and printing only."""

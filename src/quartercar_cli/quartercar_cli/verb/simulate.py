@@ -1,0 +1,80 @@
+"""quartercar simulate: one scenario as separate node processes; prints its metrics."""
+from __future__ import annotations
+
+import datetime
+import json
+import os
+
+from quartercar_analysis.recording_metrics import recording_metrics
+from quartercar_cli.api.runner import Runner
+from quartercar_cli.api.scenario import CONTROLLER_PRESETS, Scenario, ScenarioError, parse_value
+from quartercar_cli.api.tables import fmt
+from quartercar_common.node_support import StartupError, check_params_file
+from road_profile.profiles import PROFILES
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--profile", default="step", choices=PROFILES, help="road profile (default: step)")
+    parser.add_argument("--controller", default="pid", choices=CONTROLLER_PRESETS,
+                        help="controller preset with the report's gains (default: pid)")
+    parser.add_argument("--params", action="append", default=[], metavar="FILE",
+                        help="ROS params YAML passed to every node (repeatable)")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="set a parameter on whichever node declares it (repeatable)")
+    parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default: 10)")
+    parser.add_argument("--time-step", type=float, default=1e-3, help="plant time step in s (default: 0.001)")
+    parser.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
+    parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap)")
+    parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
+
+
+def parse_sets(items: list[str]) -> dict:
+    sets = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise ScenarioError(f"--set expects NAME=VALUE, got {item!r}")
+        sets[name.strip()] = parse_value(value.strip())
+    return sets
+
+
+def scenario_from(args) -> Scenario:
+    for path in args.params:
+        try:
+            check_params_file(path)
+        except StartupError as error:
+            raise ScenarioError(str(error)) from None
+    return Scenario(profile=args.profile, controller=args.controller, mode=args.mode, duration=args.duration,
+                    time_step=args.time_step, sets=parse_sets(args.set),
+                    params_files=[os.path.abspath(p) for p in args.params])
+
+
+def default_output(scenario: Scenario) -> str:
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return os.path.join("runs", f"{stamp}-{scenario.label}.mcap")
+
+
+def run(args) -> int:
+    scenario = scenario_from(args)
+    output = args.output or default_output(scenario)
+    log = (lambda *_: None) if args.json else print
+    runner = Runner(log=log)
+    try:
+        result = runner.run(scenario, output)
+    finally:
+        runner.close()
+    metrics = recording_metrics(result.output)
+    metrics.update(status=result.status, recording=result.output)
+    if result.message:
+        metrics["message"] = result.message
+    if args.json:
+        print(json.dumps(metrics, indent=2))
+    else:
+        print(f"recording: {result.output}")
+        for key, value in metrics.items():
+            if key not in ("recording",):
+                print(f"  {key:28s} {fmt(value, 6)}")
+    if result.status != "finished":
+        print(f"quartercar: error: {result.message}", file=__import__("sys").stderr)
+        return 3
+    return 0

@@ -1,0 +1,69 @@
+"""The loop's topic contract: names, joint names and QoS, shared by every node.
+
+Users and external nodes rely on these names; change them only with a
+major version. Types are given as ROS type strings for the recorder.
+"""
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Public contract
+CLOCK = "/clock"                         # rosgraph_msgs/Clock, lockstep only
+ROAD_DISPLACEMENT = "/road/displacement"  # std_msgs/Float64 [m], road height under the tire
+ACTUATOR_FORCE = "/actuator/force"        # std_msgs/Float64 [N], + pushes body up, wheel down
+PLANT_JOINT_STATES = "/plant/joint_states"  # sensor_msgs/JointState, x_k stamped t_k
+PLANT_IMU = "/plant/imu"                  # sensor_msgs/Imu, body acceleration incl. gravity
+PLANT_ROAD = "/plant/road"                # sensor_msgs/JointState, road height the plant used at t_k
+PLANT_EVENTS = "/plant/events"            # std_msgs/String, JSON lines: started, finished, warnings
+
+# Step-tied answers in lockstep (also published in realtime, for the record)
+ACTUATOR_FORCE_STAMPED = "/actuator/force_stamped"  # sensor_msgs/JointState, effort [F], stamp = t_k answered
+ROAD_SAMPLE = "/road/sample"              # sensor_msgs/JointState, position [x3], stamp = time of the sample
+
+BODY_JOINT, WHEEL_JOINT = "body", "wheel"
+ROAD_JOINT, ACTUATOR_JOINT = "road", "actuator"
+
+TOPIC_TYPES = {
+    CLOCK: "rosgraph_msgs/msg/Clock",
+    ROAD_DISPLACEMENT: "std_msgs/msg/Float64",
+    ACTUATOR_FORCE: "std_msgs/msg/Float64",
+    PLANT_JOINT_STATES: "sensor_msgs/msg/JointState",
+    PLANT_IMU: "sensor_msgs/msg/Imu",
+    PLANT_ROAD: "sensor_msgs/msg/JointState",
+    PLANT_EVENTS: "std_msgs/msg/String",
+    ACTUATOR_FORCE_STAMPED: "sensor_msgs/msg/JointState",
+    ROAD_SAMPLE: "sensor_msgs/msg/JointState",
+}
+RECORDED_TOPICS = tuple(TOPIC_TYPES)
+
+# RELIABLE so that a subscriber with default QoS (RELIABLE, depth 10) connects;
+# KEEP_LAST 1000 is one second of data at 1 kHz, deep enough that a recorder
+# that stalls briefly loses nothing while a dead one cannot grow memory.
+LOOP_DEPTH = 1000
+
+
+def loop_qos(depth: int = LOOP_DEPTH) -> QoSProfile:
+    return QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+    )
+
+
+def latched_qos() -> QoSProfile:
+    """For events and status: late joiners still get the last messages."""
+    return QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=100,
+    )
+
+
+def stamp_to_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def set_stamp(stamp, time_ns: int) -> None:
+    stamp.sec, stamp.nanosec = divmod(int(time_ns), 1_000_000_000)

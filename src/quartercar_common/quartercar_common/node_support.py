@@ -1,0 +1,155 @@
+"""Start-up, parameters and shutdown shared by the quartercar nodes.
+
+Every node exits with one clear line on stderr for a bad input instead of a
+traceback, validates a --params-file before rclpy sees it (rclpy's parser
+answers with an RCLError from C code), and stops cleanly on SIGINT/SIGTERM.
+"""
+from __future__ import annotations
+
+import dataclasses
+import signal
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+import yaml
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.parameter import Parameter
+
+EXIT_BAD_INPUT = 2
+
+
+class StartupError(Exception):
+    """A problem found before the node runs; its message is printed as is."""
+
+
+def check_params_files(args: list[str]) -> None:
+    """Raise StartupError naming file and line for an unreadable or malformed --params-file."""
+    if "--ros-args" not in args:
+        return
+    ros_args = args[args.index("--ros-args") + 1:]
+    for i, arg in enumerate(ros_args):
+        if arg != "--params-file":
+            continue
+        if i + 1 >= len(ros_args):
+            raise StartupError("--params-file needs a file name")
+        check_params_file(ros_args[i + 1])
+
+
+def check_params_file(path: str) -> None:
+    try:
+        with open(path, encoding="utf-8") as stream:
+            content = yaml.safe_load(stream)
+    except OSError as error:
+        raise StartupError(f"{path}: cannot read params file: {error.strerror}") from None
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"{path}:{mark.line + 1}" if mark else path
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        raise StartupError(f"{where}: malformed YAML: {problem}") from None
+    if not isinstance(content, dict):
+        raise StartupError(f"{path}:1: params file must map node names to 'ros__parameters'")
+    for node_name, section in content.items():
+        if not isinstance(section, dict) or "ros__parameters" not in section:
+            raise StartupError(f"{path}: node '{node_name}' has no 'ros__parameters' mapping")
+        if not isinstance(section["ros__parameters"], dict):
+            raise StartupError(f"{path}: 'ros__parameters' of '{node_name}' must be a mapping")
+
+
+def declare_settings(node, settings_class, overrides: dict | None = None, skip: tuple[str, ...] = ()) -> dict:
+    """Declare one ROS parameter per dataclass field and return their values.
+
+    dynamic_typing lets users write 300 for 300.0; the dataclass then checks
+    types and ranges and its error names the parameter.
+    """
+    values = {}
+    defaults = settings_class()
+    for field in dataclasses.fields(settings_class):
+        if field.name in skip:
+            continue
+        default = (overrides or {}).get(field.name, getattr(defaults, field.name))
+        descriptor = ParameterDescriptor(dynamic_typing=True, description=field.name)
+        value = node.declare_parameter(field.name, default, descriptor).value
+        values[field.name] = value
+    return values
+
+
+def settings_guard(node, names: tuple[str, ...], apply: Callable[[dict], None]):
+    """Register a set-parameters callback: changes to `names` go through apply(changes).
+
+    apply raises ValueError to refuse; the reason reaches `ros2 param set`.
+    """
+    def callback(params: list[Parameter]) -> SetParametersResult:
+        changes = {p.name: p.value for p in params if p.name in names}
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            apply(changes)
+        except ValueError as error:
+            node.get_logger().warning(f"refused parameter change: {error}")
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(callback)
+
+
+class _Shutdown:
+    """Set by SIGINT/SIGTERM. rclpy's own handler does not wake the EventsExecutor,
+    and a loop that does not spin would swallow the signal, so loops poll this."""
+
+    signal_number: int | None = None
+
+    @property
+    def requested(self) -> bool:
+        return self.signal_number is not None
+
+    def request(self, signal_number, _frame=None) -> None:
+        self.signal_number = signal_number
+
+
+shutdown = _Shutdown()
+
+
+def spin_events(node) -> None:
+    """Spin with the EventsExecutor (about 10x the message rate of the default one here)
+    in slices, so that a signal is seen within 0.1 s."""
+    executor = EventsExecutor()
+    executor.add_node(node)
+    while not shutdown.requested:
+        executor.spin_once(timeout_sec=0.1)
+
+
+def run_node(make_node: Callable[[], object], args: list[str] | None = None,
+             spin: Callable[[object], None] | None = None) -> int:
+    """Create and spin a node; one-line errors and exit code 2 for bad input."""
+    args = sys.argv if args is None else args
+    program = args[0].rsplit("/", 1)[-1] if args else "node"
+    try:
+        check_params_files(args)
+    except StartupError as error:
+        print(f"{program}: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    signal.signal(signal.SIGINT, shutdown.request)
+    signal.signal(signal.SIGTERM, shutdown.request)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as error:  # rclpy raises RCLError for bad --ros-args
+        print(f"{program}: error: {str(error).splitlines()[0]}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    node = None
+    try:
+        node = make_node()
+        (spin or spin_events)(node)
+    except (StartupError, ValueError) as error:
+        print(f"{program}: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return getattr(node, "exit_code", 0) if node is not None else 0

@@ -1,0 +1,1 @@
+"""Suspension actuator controllers (PID, passive) as rclpy nodes over a ROS-free core."""

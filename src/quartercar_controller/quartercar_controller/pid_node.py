@@ -1,0 +1,37 @@
+"""pid_controller: a PID on body displacement or suspension deflection.
+
+Gains change live (`ros2 param set /pid_controller kp 3000.0`) and take
+effect at the next state; invalid values are refused with their reason.
+"""
+from __future__ import annotations
+
+from rcl_interfaces.msg import ParameterDescriptor
+
+from quartercar_common.node_support import declare_settings, run_node, settings_guard
+from quartercar_controller.controller_node import ControllerNode
+from quartercar_controller.pid import PidController, PidSettings
+
+
+class PidNode(ControllerNode):
+    def __init__(self):
+        super().__init__("pid_controller")
+        settings = PidSettings(**declare_settings(self, PidSettings))
+        time_step = self.declare_parameter("time_step", 1e-3, ParameterDescriptor(dynamic_typing=True)).value
+        self.pid = PidController(settings, time_step)
+        settings_guard(self, PidSettings.names(), self._change)
+        self.get_logger().info(f"PID {settings}")
+
+    def _change(self, changes: dict) -> None:
+        self.pid.update_settings(self.pid.settings.replace(**changes))  # GainError refuses
+
+    def compute(self, body_displacement, wheel_displacement, state):
+        return self.pid.update(body_displacement, wheel_displacement)
+
+
+def main(args=None):
+    raise SystemExit(run_node(PidNode, args))
+
+
+if __name__ == "__main__":
+    main()
+

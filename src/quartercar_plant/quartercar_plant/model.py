@@ -1,0 +1,203 @@
+"""2-DOF quarter-car model and its exact discretization (no ROS imports).
+
+Coordinates are measured from static equilibrium, so gravity does not appear:
+
+    Mb x1'' = -ks (x1 - x2) - cs (x1' - x2') + F
+    Mu x2'' = +ks (x1 - x2) + cs (x1' - x2') - kt (x2 - x3) - ct (x2' - x3') - F
+
+F acts between the masses (action = reaction). The report's eqs. 8-11 apply F
+with the same sign to both masses; we deliberately do not.
+
+The road velocity x3' enters through ct. To integrate exactly with a road that
+is linear between samples (first-order hold) we change the wheel velocity state
+to p = Mu x2' - ct x3, which absorbs ct x3' so that the only road input is x3.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+import scipy.linalg
+
+STANDARD_GRAVITY = 9.80665  # m/s^2
+
+
+class ParameterError(ValueError):
+    """A model parameter is invalid; the message names it and says why."""
+
+
+def require_positive_finite(name: str, value) -> float:
+    """Return value as float or raise ParameterError naming the parameter."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{name} must be a number, got {type(value).__name__} {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f"{name} must be finite, got {value}")
+    if value <= 0.0:
+        raise ParameterError(f"{name} must be > 0, got {value}")
+    return value
+
+
+@dataclass(frozen=True)
+class QuarterCarParameters:
+    """Physical parameters in SI units. Defaults are the report's Table 1."""
+
+    sprung_mass: float = 300.0            # kg, Mb
+    unsprung_mass: float = 50.0           # kg, Mu
+    suspension_stiffness: float = 18000.0  # N/m, ks
+    suspension_damping: float = 1200.0     # N s/m, cs
+    tire_stiffness: float = 180000.0       # N/m, kt
+    tire_damping: float = 800.0            # N s/m, ct
+
+    def __post_init__(self):
+        for f in fields(self):
+            object.__setattr__(self, f.name, require_positive_finite(f.name, getattr(self, f.name)))
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    def replace(self, **changes) -> "QuarterCarParameters":
+        return QuarterCarParameters(**{**self.as_dict(), **changes})
+
+    @property
+    def static_tire_load_n(self) -> float:
+        return (self.sprung_mass + self.unsprung_mass) * STANDARD_GRAVITY
+
+
+def continuous_state_space(params: QuarterCarParameters) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) for internal state xi = [x1, v1, x2, p] and input u = [F, x3]."""
+    mb, mu = params.sprung_mass, params.unsprung_mass
+    ks, cs = params.suspension_stiffness, params.suspension_damping
+    kt, ct = params.tire_stiffness, params.tire_damping
+    # x2' = (p + ct x3) / Mu
+    dx2 = np.array([0.0, 0.0, 0.0, 1.0 / mu]), np.array([0.0, ct / mu])
+    a = np.zeros((4, 4))
+    b = np.zeros((4, 2))
+    a[0, 1] = 1.0
+    # v1' = (-ks (x1 - x2) - cs (v1 - x2') + F) / Mb
+    a[1] = (np.array([-ks, -cs, ks, 0.0]) + cs * dx2[0]) / mb
+    b[1] = (np.array([1.0, 0.0]) + cs * dx2[1]) / mb
+    a[2], b[2] = dx2
+    # p' = ks (x1 - x2) + cs (v1 - x2') - kt (x2 - x3) - ct x2' - F
+    a[3] = np.array([ks, cs, -ks - kt, 0.0]) - (cs + ct) * dx2[0]
+    b[3] = np.array([-1.0, kt]) - (cs + ct) * dx2[1]
+    return a, b
+
+
+def physical_state_space(params: QuarterCarParameters):
+    """(A, B, C, D) in physical coordinates [x1, v1, x2, v2] with input [F, x3, x3'].
+
+    Used for analysis and as an independent reference in tests; the integrator
+    uses the absorbed form above because x3' is not available from samples.
+    """
+    mb, mu = params.sprung_mass, params.unsprung_mass
+    ks, cs = params.suspension_stiffness, params.suspension_damping
+    kt, ct = params.tire_stiffness, params.tire_damping
+    a = np.array([
+        [0.0, 1.0, 0.0, 0.0],
+        [-ks / mb, -cs / mb, ks / mb, cs / mb],
+        [0.0, 0.0, 0.0, 1.0],
+        [ks / mu, cs / mu, -(ks + kt) / mu, -(cs + ct) / mu],
+    ])
+    b = np.array([
+        [0.0, 0.0, 0.0],
+        [1.0 / mb, 0.0, 0.0],
+        [0.0, 0.0, 0.0],
+        [-1.0 / mu, kt / mu, ct / mu],
+    ])
+    return a, b, np.eye(4), np.zeros((4, 3))
+
+
+@dataclass(frozen=True)
+class DiscreteMatrices:
+    """xi[k+1] = phi xi[k] + gamma_force F[k] + gamma_road0 x3[k] + gamma_road1 x3[k+1]."""
+
+    phi: np.ndarray
+    gamma_force: np.ndarray
+    gamma_road0: np.ndarray
+    gamma_road1: np.ndarray
+
+
+def discretize(params: QuarterCarParameters, time_step: float) -> DiscreteMatrices:
+    """Exact discretization: zero-order hold on F, first-order hold on x3.
+
+    One matrix exponential of the augmented system [[A, B, 0], [0, 0, I], [0, 0, 0]]
+    gives phi, the hold integral G0 and the ramp integral G1; with the input
+    u(t) = u_k + (u_{k+1} - u_k) (t - t_k)/dt the update is
+    phi xi + G0 u_k + G1 (u_{k+1} - u_k)/dt. F uses only G0 (its ramp is zero).
+    """
+    time_step = require_positive_finite("time_step", time_step)
+    a, b = continuous_state_space(params)
+    n, m = b.shape
+    aug = np.zeros((n + 2 * m, n + 2 * m))
+    aug[:n, :n] = a
+    aug[:n, n:n + m] = b
+    aug[n:n + m, n + m:] = np.eye(m)
+    e = scipy.linalg.expm(aug * time_step)
+    phi = e[:n, :n]
+    g0 = e[:n, n:n + m]
+    g1 = e[:n, n + m:] / time_step
+    return DiscreteMatrices(
+        phi=phi,
+        gamma_force=g0[:, 0].copy(),
+        gamma_road0=(g0[:, 1] - g1[:, 1]).copy(),
+        gamma_road1=g1[:, 1].copy(),
+    )
+
+
+class QuarterCar:
+    """The discrete plant: holds the state and advances it one time step at a time."""
+
+    def __init__(self, params: QuarterCarParameters | None = None, time_step: float = 1e-3):
+        self.params = params or QuarterCarParameters()
+        self.time_step = require_positive_finite("time_step", time_step)
+        self.matrices = discretize(self.params, self.time_step)
+        self.reset()
+
+    def reset(self, road_height: float = 0.0) -> None:
+        """Static equilibrium over a road at height road_height (all springs at rest)."""
+        ct = self.params.tire_damping
+        self._xi = np.array([road_height, 0.0, road_height, -ct * road_height])
+        self._road = float(road_height)
+        self._force = 0.0
+
+    def step(self, force: float, road_next: float) -> None:
+        """Advance from t_k to t_k+1 with force held and the road linear to road_next."""
+        m = self.matrices
+        self._xi = (m.phi @ self._xi + m.gamma_force * force
+                    + m.gamma_road0 * self._road + m.gamma_road1 * road_next)
+        self._road = float(road_next)
+        self._force = float(force)
+
+    @property
+    def road_height(self) -> float:
+        return self._road
+
+    @property
+    def applied_force(self) -> float:
+        """The force held over the step that ended at the current time."""
+        return self._force
+
+    @property
+    def state(self) -> np.ndarray:
+        """Physical state [x1, v1, x2, v2] (m, m/s) at the current time."""
+        x1, v1, x2, p = self._xi
+        v2 = (p + self.params.tire_damping * self._road) / self.params.unsprung_mass
+        return np.array([x1, v1, x2, v2])
+
+    def body_acceleration(self, state: np.ndarray | None = None) -> float:
+        """x1'' at the end of the last step (the held force still acting), in m/s^2."""
+        x1, v1, x2, v2 = self.state if state is None else state
+        p = self.params
+        return (-p.suspension_stiffness * (x1 - x2) - p.suspension_damping * (v1 - v2)
+                + self._force) / p.sprung_mass
+
+    def tire_spring_force(self) -> float:
+        """Dynamic tire force, spring part kt (x3 - x2) (compression positive), in N."""
+        x2 = self._xi[2]
+        return self.params.tire_stiffness * (self._road - x2)

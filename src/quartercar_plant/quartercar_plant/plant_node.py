@@ -1,0 +1,290 @@
+"""plant_node: the quarter car integrated at a fixed time step, in lockstep or real time.
+
+The node only moves data: the physics is QuarterCar (model.py), the stepping
+rules are in stepping.py. See the package README for topics and parameters.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import rclpy
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Empty, Float64, String
+
+from quartercar_common import contract
+from quartercar_common.node_support import StartupError, declare_settings, run_node, settings_guard, shutdown
+from quartercar_plant.model import STANDARD_GRAVITY, QuarterCar, QuarterCarParameters
+from quartercar_plant.stepping import AnswerBuffer, ForceGuard, LoopSettings, StepStatistics
+
+
+class PlantNode(Node):
+    def __init__(self):
+        super().__init__("plant")
+        physical = declare_settings(self, QuarterCarParameters)
+        loop = declare_settings(self, LoopSettings)
+        self.params = QuarterCarParameters(**physical)
+        self.loop = LoopSettings(**loop)
+        self.car = QuarterCar(self.params, self.loop.time_step)
+        self.dt_ns = round(self.loop.time_step * 1e9)
+        self.exit_code = 0
+        settings_guard(self, QuarterCarParameters.names(), self._change_physics)
+        settings_guard(self, LoopSettings.names(), self._change_loop)
+
+        qos = contract.loop_qos()
+        self.clock_pub = self.create_publisher(Clock, contract.CLOCK, qos)
+        self.state_pub = self.create_publisher(JointState, contract.PLANT_JOINT_STATES, qos)
+        self.imu_pub = self.create_publisher(Imu, contract.PLANT_IMU, qos)
+        self.road_pub = self.create_publisher(JointState, contract.PLANT_ROAD, qos)
+        self.events_pub = self.create_publisher(String, contract.PLANT_EVENTS, contract.latched_qos())
+
+        self.forces = AnswerBuffer("force")
+        self.roads = AnswerBuffer("road sample")
+        self.guard = ForceGuard(self.loop.actuator_force_limit)
+        self.create_subscription(JointState, contract.ACTUATOR_FORCE_STAMPED, self._on_force_stamped, qos)
+        self.create_subscription(Float64, contract.ACTUATOR_FORCE, self._on_force_plain, qos)
+        self.create_subscription(JointState, contract.ROAD_SAMPLE, self._on_road_sample, qos)
+        self.create_subscription(Float64, contract.ROAD_DISPLACEMENT, self._on_road_plain, qos)
+        self.start_requested = self.loop.autostart
+        self.create_subscription(Empty, "/plant/start", self._on_start, contract.latched_qos())
+
+        self._prepare_messages()
+        self.executor_ = EventsExecutor()
+        self.executor_.add_node(self)
+
+    # parameter changes -------------------------------------------------
+    def _change_physics(self, changes: dict) -> None:
+        params = self.params.replace(**changes)  # raises ParameterError (a ValueError)
+        state_road = self.car.road_height
+        new_car = QuarterCar(params, self.loop.time_step)
+        new_car._xi, new_car._road, new_car._force = self.car._xi, state_road, self.car.applied_force
+        self.params, self.car = params, new_car
+
+    def _change_loop(self, changes: dict) -> None:
+        if "time_step" in changes or "mode" in changes:
+            raise ValueError("time_step and mode are fixed once the plant runs; restart the node to change them")
+        self.loop = self.loop.replace(**changes)
+        self.guard.limit = self.loop.actuator_force_limit
+
+    # subscriptions -----------------------------------------------------
+    def _on_force_stamped(self, msg: JointState) -> None:
+        self.forces.stamped_seen = True
+        if msg.effort:
+            self.forces.put(contract.stamp_to_ns(msg.header.stamp), msg.effort[0])
+
+    def _on_force_plain(self, msg: Float64) -> None:
+        self.forces.put_plain(msg.data)
+
+    def _on_road_sample(self, msg: JointState) -> None:
+        self.roads.stamped_seen = True
+        if msg.position:
+            self.roads.put(contract.stamp_to_ns(msg.header.stamp), msg.position[0])
+
+    def _on_road_plain(self, msg: Float64) -> None:
+        self.roads.put_plain(msg.data)
+
+    def _on_start(self, _msg: Empty) -> None:
+        self.start_requested = True
+
+    # messages ------------------------------------------------------------
+    def _prepare_messages(self) -> None:
+        # Reused every step: allocation is a measurable share of a 1 ms budget.
+        self.clock_msg = Clock()
+        self.state_msg = JointState(name=[contract.BODY_JOINT, contract.WHEEL_JOINT])
+        self.road_msg = JointState(name=[contract.ROAD_JOINT])
+        self.imu_msg = Imu()
+        self.imu_msg.header.frame_id = contract.BODY_JOINT
+        self.imu_msg.orientation_covariance[0] = -1.0  # REP 145: no orientation estimate
+
+    def _publish_step(self, time_ns: int, road_velocity: float) -> None:
+        x1, v1, x2, v2 = self.car.state
+        force = self.car.applied_force
+        if self.loop.mode == "lockstep" and time_ns > 0:  # t_0 went out before step 0
+            contract.set_stamp(self.clock_msg.clock, time_ns)
+            self.clock_pub.publish(self.clock_msg)
+        s = self.state_msg
+        contract.set_stamp(s.header.stamp, time_ns)
+        s.position, s.velocity, s.effort = [x1, x2], [v1, v2], [force, -force]
+        self.state_pub.publish(s)
+        imu = self.imu_msg
+        imu.header.stamp = s.header.stamp
+        imu.linear_acceleration.z = self.car.body_acceleration() + STANDARD_GRAVITY  # REP 145: includes g
+        self.imu_pub.publish(imu)
+        r = self.road_msg
+        r.header.stamp = s.header.stamp
+        r.position, r.velocity = [self.car.road_height], [road_velocity]
+        self.road_pub.publish(r)
+
+    def event(self, name: str, **fields) -> None:
+        self.events_pub.publish(String(data=json.dumps({"event": name, **fields})))
+
+    # the loop --------------------------------------------------------------
+    def spin_for(self, seconds: float) -> None:
+        self.executor_.spin_once(timeout_sec=max(0.0, seconds))
+
+    def wait_for(self, predicate, timeout: float | None, what: str) -> bool:
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not predicate():
+            if shutdown.requested or (deadline is not None and time.monotonic() > deadline):
+                return False
+            self.spin_for(0.05 if deadline is None else min(0.05, deadline - time.monotonic()))
+        return True
+
+    def wait_for_peers(self) -> None:
+        """Start once a controller and a road are matched and, if asked, a start message came."""
+        def ready():
+            have_force = any(s.get_publisher_count() for s in self.subscriptions
+                             if s.topic_name in (contract.ACTUATOR_FORCE, contract.ACTUATOR_FORCE_STAMPED))
+            have_road = any(s.get_publisher_count() for s in self.subscriptions
+                            if s.topic_name in (contract.ROAD_SAMPLE, contract.ROAD_DISPLACEMENT))
+            watched = self.state_pub.get_subscription_count() >= self.loop.min_state_subscribers
+            clocked = self.loop.mode == "realtime" or self.clock_pub.get_subscription_count() > 0
+            return have_force and have_road and watched and clocked and self.start_requested
+        self.get_logger().info("waiting for a controller on /actuator/force and a road on /road/displacement")
+        timeout = self.loop.startup_timeout if self.loop.startup_timeout > 0 else None
+        if not self.wait_for(ready, timeout, "peers"):
+            if shutdown.requested:
+                raise KeyboardInterrupt
+            raise StartupError(f"no controller and road connected within startup_timeout={self.loop.startup_timeout} s")
+        # A stamped publisher means step-tied answers; plain Float64 is matched by order.
+        self.forces.use_stamped = any(s.get_publisher_count() for s in self.subscriptions
+                                      if s.topic_name == contract.ACTUATOR_FORCE_STAMPED)
+        self.roads.use_stamped = any(s.get_publisher_count() for s in self.subscriptions
+                                     if s.topic_name == contract.ROAD_SAMPLE)
+        # Drop the twin we do not use: every callback costs the loop time.
+        unused = {contract.ACTUATOR_FORCE if self.forces.use_stamped else contract.ACTUATOR_FORCE_STAMPED,
+                  contract.ROAD_DISPLACEMENT if self.roads.use_stamped else contract.ROAD_SAMPLE}
+        for subscription in [s for s in self.subscriptions if s.topic_name in unused]:
+            self.destroy_subscription(subscription)
+
+    def run(self) -> None:
+        self.wait_for_peers()
+        steps = self.loop.step_count()
+        self.get_logger().info(
+            f"{self.loop.mode}: {'unlimited' if steps is None else steps} steps of {self.loop.time_step * 1e3:g} ms")
+        stats = StepStatistics(self.loop.mode)
+        self.event("started", mode=self.loop.mode, time_step=self.loop.time_step, steps=steps,
+                   parameters=self.params.as_dict(), forces_stamped=self.forces.use_stamped,
+                   roads_stamped=self.roads.use_stamped)
+        try:
+            if self.loop.mode == "lockstep":
+                self._run_lockstep(steps, stats)
+            else:
+                self._run_realtime(steps, stats)
+        finally:
+            summary = stats.summary()
+            summary.update(rejected_forces=self.guard.rejected, clamped_forces=self.guard.clamped)
+            self.event("finished", **summary)
+            self.get_logger().info("finished: " + json.dumps(summary))
+            self.spin_for(0.05)  # let the latched event leave before shutdown
+
+    def _check_divergence(self, k: int) -> bool:
+        x = self.car.state
+        if all(math.isfinite(v) for v in x) and max(abs(x[0]), abs(x[2])) <= self.loop.divergence_limit:
+            return False
+        message = (f"state diverged at t={k * self.loop.time_step:.3f} s: body {x[0]:.3g} m, wheel {x[2]:.3g} m "
+                   f"beyond divergence_limit={self.loop.divergence_limit} m (unstable gains?)")
+        self.get_logger().error(message)
+        self.event("diverged", step=k, message=message)
+        self.exit_code = 3
+        return True
+
+    def _run_lockstep(self, steps, stats) -> None:
+        timeout = self.loop.answer_timeout
+        # Step 0 needs the road at t_0 as well as t_1 (first-order hold): the
+        # road answers the first /clock with both samples.
+        self._publish_clock_only(0)
+        if not self.wait_for(lambda: self.roads.has(0), timeout, "road"):
+            if shutdown.requested:
+                return
+            raise StartupError(f"the road did not answer /clock within answer_timeout={timeout} s")
+        self.car.reset(self.roads.take(0))
+        previous_road = self.car.road_height
+        k = 0
+        t_start = time.monotonic()
+        while (steps is None or k < steps) and not shutdown.requested:
+            t_k = k * self.dt_ns
+            self._publish_step(t_k, (self.car.road_height - previous_road) / self.loop.time_step if k else 0.0)
+            t_wait = time.perf_counter()
+            ok = self.wait_for(lambda: self.forces.has(t_k) and self.roads.has(t_k + self.dt_ns), timeout, "answers")
+            stats.answer_wait(time.perf_counter() - t_wait)
+            if shutdown.requested:
+                break
+            if not ok:
+                missing = [n for n, b, t in (("controller", self.forces, t_k), ("road", self.roads, t_k + self.dt_ns))
+                           if not b.has(t)]
+                if "road" in missing:
+                    message = f"the road did not answer step {k} within answer_timeout={timeout} s; stopping"
+                    self.get_logger().error(message)
+                    self.event("road_lost", step=k, message=message)
+                    self.exit_code = 4
+                    break
+                stats.timeouts += 1
+                self.event("controller_timeout", step=k, message="no force within answer_timeout; applying 0 N")
+                self.get_logger().warning(f"controller did not answer step {k} within {timeout} s: applying 0 N",
+                                          throttle_duration_sec=1.0)
+                self.forces.put(t_k, 0.0)
+            force = self.guard.check(self.forces.take(t_k), self.get_logger())
+            road_next = self.roads.take(t_k + self.dt_ns)
+            previous_road = self.car.road_height
+            self.car.step(force, road_next)
+            k += 1
+            stats.steps = k
+            if self._check_divergence(k):
+                break
+        stats.wall_time_s = time.monotonic() - t_start
+        stats.late_answers = self.forces.late + self.roads.late
+        stats.duplicates = self.forces.duplicates + self.roads.duplicates
+
+    def _publish_clock_only(self, time_ns: int) -> None:
+        contract.set_stamp(self.clock_msg.clock, time_ns)
+        self.clock_pub.publish(self.clock_msg)
+
+    def _run_realtime(self, steps, stats) -> None:
+        """Deadline loop: step k starts at t0 + k dt on the monotonic clock, so there is no drift."""
+        dt = self.loop.time_step
+        busy_tail = self.loop.busy_wait
+        t0_wall_ns = self.get_clock().now().nanoseconds
+        self.car.reset(self.roads.latest(0.0))
+        previous_road = self.car.road_height
+        t0 = time.monotonic()
+        k = 0
+        while (steps is None or k < steps) and not shutdown.requested:
+            deadline = t0 + k * dt
+            while True:  # receive while waiting; leave a busy-wait tail for precision
+                remaining = deadline - time.monotonic()
+                if remaining <= busy_tail:
+                    break
+                self.spin_for(remaining - busy_tail)
+            while time.monotonic() < deadline:
+                pass
+            stats.step_start(time.monotonic() - deadline)
+            stamp_ns = t0_wall_ns + k * self.dt_ns
+            if k:
+                force = self.guard.check(self.forces.latest(0.0), self.get_logger())
+                road_next = self.roads.latest(self.car.road_height)
+                previous_road = self.car.road_height
+                self.car.step(force, road_next)
+                if self._check_divergence(k):
+                    break
+            self._publish_step(stamp_ns, (self.car.road_height - previous_road) / dt if k else 0.0)
+            self.forces.sent(stamp_ns, time.monotonic())
+            k += 1
+            stats.steps = k
+            latency = self.forces.pop_latency()
+            if latency is not None:
+                stats.latency(latency)
+        stats.wall_time_s = time.monotonic() - t0
+        stats.drift_s = stats.last_lateness()
+
+
+def main(args=None):
+    raise SystemExit(run_node(PlantNode, args, spin=lambda node: node.run()))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,198 @@
+"""Stepping rules of the plant loop, free of ROS so they can be unit-tested.
+
+AnswerBuffer ties each answer to its step by stamp; ForceGuard keeps bad force
+commands out of the state; StepStatistics summarises timing for the record.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from quartercar_plant.model import require_positive_finite
+
+MODES = ("lockstep", "realtime")
+LATE_THRESHOLD_S = 1e-3  # a realtime step starting more than 1 ms after its deadline is late
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    mode: str = "lockstep"
+    time_step: float = 1e-3            # s
+    duration: float = 0.0              # s of sim time; 0 runs until stopped
+    autostart: bool = True             # False: wait for a message on /plant/start
+    startup_timeout: float = 0.0       # s of wall time to wait for peers; 0 waits forever
+    answer_timeout: float = 1.0        # s of wall time per lockstep step before a fallback
+    divergence_limit: float = 2.0      # m, |x1| or |x2| beyond this stops the run
+    actuator_force_limit: float = 20000.0  # N, commands beyond it are clamped
+    min_state_subscribers: int = 1     # matched /plant/joint_states readers needed to start
+    busy_wait: float = 2e-4            # s, realtime: spin-wait this long before each deadline
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be lockstep or realtime, got {self.mode!r}")
+        for name in ("time_step", "answer_timeout", "divergence_limit", "actuator_force_limit"):
+            object.__setattr__(self, name, require_positive_finite(name, getattr(self, name)))
+        for name in ("duration", "startup_timeout", "busy_wait"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or value < 0:
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if not isinstance(self.autostart, bool):
+            raise ValueError(f"autostart must be true or false, got {self.autostart!r}")
+        if isinstance(self.min_state_subscribers, bool) or not isinstance(self.min_state_subscribers, int) \
+                or self.min_state_subscribers < 0:
+            raise ValueError(f"min_state_subscribers must be an integer >= 0, got {self.min_state_subscribers!r}")
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    def replace(self, **changes) -> "LoopSettings":
+        return LoopSettings(**{**asdict(self), **changes})
+
+    def step_count(self) -> int | None:
+        return None if self.duration == 0 else int(round(self.duration / self.time_step))
+
+
+class AnswerBuffer:
+    """Answers to plant steps, keyed by the stamp they answer.
+
+    Stamped answers (a JointState whose stamp names the step) are matched
+    exactly; a duplicate or late one is counted, never used twice. Plain
+    Float64 answers carry no stamp, so in lockstep they are matched by order:
+    the n-th message answers the n-th step.
+    """
+
+    def __init__(self, what: str):
+        self.what = what
+        self.use_stamped = True
+        self.stamped_seen = False
+        self._by_stamp: dict[int, float] = {}
+        self._plain: deque[float] = deque()
+        self._last_taken = -1
+        self._latest: float | None = None
+        self._sent: dict[int, float] = {}
+        self._latency: float | None = None
+        self.duplicates = 0
+        self.late = 0
+
+    def put(self, stamp_ns: int, value: float) -> None:
+        self._latest = value
+        if stamp_ns in self._sent:
+            self._latency = self._clock() - self._sent.pop(stamp_ns)
+        if stamp_ns <= self._last_taken:
+            self.late += 1
+        elif stamp_ns in self._by_stamp:
+            self.duplicates += 1
+        else:
+            self._by_stamp[stamp_ns] = value
+
+    def put_plain(self, value: float) -> None:
+        self._latest = value
+        if not self.use_stamped:
+            self._plain.append(value)
+
+    def has(self, stamp_ns: int) -> bool:
+        return stamp_ns in self._by_stamp if self.use_stamped else bool(self._plain)
+
+    def take(self, stamp_ns: int) -> float:
+        self._last_taken = max(self._last_taken, stamp_ns)
+        if self.use_stamped or stamp_ns in self._by_stamp:
+            return self._by_stamp.pop(stamp_ns)
+        return self._plain.popleft()
+
+    def latest(self, default: float) -> float:
+        return default if self._latest is None else self._latest
+
+    # realtime latency: time from publishing a state to the answer that names it
+    _clock = staticmethod(__import__("time").monotonic)
+
+    def sent(self, stamp_ns: int, when: float) -> None:
+        self._sent[stamp_ns] = when
+        if len(self._sent) > 1000:  # answers that never came
+            self._sent.pop(next(iter(self._sent)))
+
+    def pop_latency(self) -> float | None:
+        latency, self._latency = self._latency, None
+        return latency
+
+
+class ForceGuard:
+    """Rejects NaN/inf commands (the last good one is held) and clamps to the actuator limit."""
+
+    def __init__(self, limit: float):
+        self.limit = limit
+        self.rejected = 0
+        self.clamped = 0
+        self._last_good = 0.0
+
+    def check(self, force: float, logger=None) -> float:
+        if not math.isfinite(force):
+            self.rejected += 1
+            if logger is not None:
+                logger.warning(f"rejected non-finite force command {force} ({self.rejected} so far); "
+                               f"holding {self._last_good} N", throttle_duration_sec=1.0)
+            return self._last_good
+        if abs(force) > self.limit:
+            self.clamped += 1
+            if logger is not None:
+                logger.warning(f"force command {force:.1f} N beyond actuator_force_limit={self.limit} N: "
+                               f"clamped ({self.clamped} so far)", throttle_duration_sec=1.0)
+            force = math.copysign(self.limit, force)
+        self._last_good = force
+        return force
+
+
+def _percentile_us(values, q) -> float | None:
+    return None if not values else float(np.percentile(np.asarray(values), q) * 1e6)
+
+
+class StepStatistics:
+    def __init__(self, mode: str):
+        self.mode = mode
+        self.steps = 0
+        self.wall_time_s = 0.0
+        self.drift_s = None
+        self.timeouts = 0
+        self.duplicates = 0
+        self.late_answers = 0
+        self._lateness: list[float] = []
+        self._latency: list[float] = []
+        self._wait: list[float] = []
+
+    def step_start(self, lateness_s: float) -> None:
+        self._lateness.append(lateness_s)
+
+    def last_lateness(self) -> float | None:
+        """Sim time vs wall time at the last step: the deadline loop should keep it near 0."""
+        return self._lateness[-1] if self._lateness else None
+
+    def latency(self, seconds: float) -> None:
+        self._latency.append(seconds)
+
+    def answer_wait(self, seconds: float) -> None:
+        self._wait.append(seconds)
+
+    def summary(self) -> dict:
+        out = {"mode": self.mode, "steps": self.steps, "wall_time_s": self.wall_time_s,
+               "steps_per_s": self.steps / self.wall_time_s if self.wall_time_s > 0 else None,
+               "controller_timeouts": self.timeouts, "duplicate_answers": self.duplicates,
+               "late_answers": self.late_answers}
+        if self.mode == "realtime":
+            late = sum(1 for x in self._lateness if x > LATE_THRESHOLD_S)
+            out.update(late_steps=late,
+                       late_steps_pct=100.0 * late / len(self._lateness) if self._lateness else None,
+                       jitter_p50_us=_percentile_us(self._lateness, 50),
+                       jitter_p99_us=_percentile_us(self._lateness, 99),
+                       jitter_max_us=max(self._lateness) * 1e6 if self._lateness else None,
+                       latency_p50_us=_percentile_us(self._latency, 50),
+                       latency_p99_us=_percentile_us(self._latency, 99),
+                       drift_s=self.drift_s)
+        else:
+            out.update(answer_wait_p50_us=_percentile_us(self._wait, 50),
+                       answer_wait_p99_us=_percentile_us(self._wait, 99))
+        return out

@@ -1,0 +1,52 @@
+import math
+
+import pytest
+
+from quartercar_plant.stepping import AnswerBuffer, ForceGuard, LoopSettings, StepStatistics
+
+
+def test_stamped_answers_are_matched_by_stamp_and_never_used_twice():
+    buffer = AnswerBuffer("force")
+    buffer.put(2_000_000, 3.0)   # an answer for a later step waits its turn
+    buffer.put(1_000_000, 2.0)
+    assert buffer.has(1_000_000) and buffer.take(1_000_000) == 2.0
+    buffer.put(1_000_000, 9.0)   # late duplicate of a step already taken
+    assert buffer.late == 1 and not buffer.has(1_000_000)
+    buffer.put(2_000_000, 4.0)   # duplicate of a pending step: the first one stands
+    assert buffer.duplicates == 1 and buffer.take(2_000_000) == 3.0
+
+
+def test_plain_answers_are_matched_by_order():
+    buffer = AnswerBuffer("force")
+    buffer.use_stamped = False
+    buffer.put_plain(1.0)
+    buffer.put_plain(2.0)
+    assert buffer.take(0) == 1.0 and buffer.take(1_000_000) == 2.0
+    assert not buffer.has(2_000_000)
+
+
+def test_force_guard_rejects_nan_and_clamps():
+    guard = ForceGuard(limit=100.0)
+    assert guard.check(50.0) == 50.0
+    assert guard.check(math.nan) == 50.0 and guard.check(math.inf) == 50.0
+    assert guard.check(-500.0) == -100.0
+    assert (guard.rejected, guard.clamped) == (2, 1)
+
+
+def test_loop_settings_validation():
+    assert LoopSettings(duration=2.0, time_step=1e-3).step_count() == 2000
+    assert LoopSettings().step_count() is None
+    with pytest.raises(ValueError, match="mode must be lockstep or realtime"):
+        LoopSettings(mode="fast")
+    with pytest.raises(ValueError, match="time_step must be > 0"):
+        LoopSettings(time_step=-1e-3)
+
+
+def test_realtime_summary_counts_late_steps():
+    stats = StepStatistics("realtime")
+    for lateness in [0.0, 1e-5, 2e-3, 5e-5]:
+        stats.step_start(lateness)
+    stats.steps, stats.wall_time_s = 4, 0.004
+    summary = stats.summary()
+    assert summary["late_steps"] == 1 and summary["late_steps_pct"] == 25.0
+    assert summary["jitter_max_us"] == pytest.approx(2000.0)

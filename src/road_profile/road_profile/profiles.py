@@ -1,0 +1,87 @@
+"""Road height profiles x3(t) in metres (no ROS imports).
+
+Every profile is 0 before start_time and is a pure function of time, so the
+road node can answer for any step and a recorded run can be regenerated.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+PROFILES = ("step", "sine", "ramp-step-ramp", "bump")
+
+
+class ProfileError(ValueError):
+    """A road setting is invalid; the message names it and says why."""
+
+
+@dataclass(frozen=True)
+class RoadSettings:
+    """Shape parameters; amplitude and frequency follow the report where it states them."""
+
+    profile: str = "step"
+    amplitude: float | None = None   # m; None = the profile's default below
+    frequency: float = 1.0           # Hz, sine only
+    start_time: float = 0.5          # s, when the profile departs from 0
+    ramp_duration: float = 0.5       # s, ramp-step-ramp: each ramp
+    hold_duration: float = 2.0       # s, ramp-step-ramp: the plateau between ramps
+    bump_length: float = 0.5         # s, bump: its duration at the vehicle's speed
+    bump_shape: str = "one_minus_cos"  # or half_sine
+
+    DEFAULT_AMPLITUDE = {"step": 0.05, "sine": 0.05, "ramp-step-ramp": 0.075, "bump": 0.05}
+
+    def __post_init__(self):
+        if self.profile not in PROFILES:
+            raise ProfileError(f"profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
+        if self.amplitude is None:
+            object.__setattr__(self, "amplitude", self.DEFAULT_AMPLITUDE[self.profile])
+        for name in ("amplitude", "frequency", "start_time", "ramp_duration", "hold_duration", "bump_length"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ProfileError(f"{name} must be a finite number, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        for name in ("frequency", "ramp_duration", "bump_length"):
+            if getattr(self, name) <= 0:
+                raise ProfileError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("start_time", "hold_duration"):
+            if getattr(self, name) < 0:
+                raise ProfileError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.bump_shape not in ("one_minus_cos", "half_sine"):
+            raise ProfileError(f"bump_shape must be one_minus_cos or half_sine, got {self.bump_shape!r}")
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    @property
+    def is_step_like(self) -> bool:
+        """Profiles that rise to a plateau, on which step metrics are defined."""
+        return self.profile in ("step", "ramp-step-ramp")
+
+
+def road_height(settings: RoadSettings, time) -> np.ndarray | float:
+    """x3 at time (scalar or array, seconds)."""
+    t = np.asarray(time, dtype=float) - settings.start_time
+    h = settings.amplitude
+    if settings.profile == "step":
+        y = np.where(t >= 0.0, h, 0.0)
+    elif settings.profile == "sine":
+        y = np.where(t >= 0.0, h * np.sin(2.0 * math.pi * settings.frequency * t), 0.0)
+    elif settings.profile == "ramp-step-ramp":
+        # Trapezoid: ramp up to h, hold, ramp back down (the report gives only its mean height).
+        r, hold = settings.ramp_duration, settings.hold_duration
+        up = np.clip(t / r, 0.0, 1.0)
+        down = np.clip((t - r - hold) / r, 0.0, 1.0)
+        y = h * (up - down)
+    else:  # bump
+        phase = np.clip(t / settings.bump_length, 0.0, 1.0)
+        inside = (t >= 0.0) & (t <= settings.bump_length)
+        shape = 0.5 * (1.0 - np.cos(2.0 * math.pi * phase)) if settings.bump_shape == "one_minus_cos" \
+            else np.sin(math.pi * phase)
+        y = np.where(inside, h * shape, 0.0)
+    return float(y) if np.ndim(y) == 0 else y

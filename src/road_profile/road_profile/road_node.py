@@ -1,0 +1,79 @@
+"""road_node: publishes the road height the plant will drive over.
+
+Lockstep: each /clock t_k is answered with the sample for t_k + dt (and, for
+the first clock, also t_k), because the plant's first-order hold needs both
+ends of a step. Realtime: the same answer is triggered by each plant state,
+with time measured from the first state's stamp.
+"""
+from __future__ import annotations
+
+from rclpy.node import Node
+from rcl_interfaces.msg import ParameterDescriptor
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from quartercar_common import contract
+from quartercar_common.node_support import declare_settings, run_node, settings_guard
+from road_profile.profiles import RoadSettings, road_height
+
+
+class RoadNode(Node):
+    def __init__(self):
+        super().__init__("road")
+        profile = self.declare_parameter("profile", "step", ParameterDescriptor(dynamic_typing=True)).value
+        RoadSettings(profile=profile)  # names an unknown profile before anything else
+        values = declare_settings(self, RoadSettings, {"amplitude": RoadSettings.DEFAULT_AMPLITUDE[profile]},
+                                  skip=("profile",))
+        self.settings = RoadSettings(profile=profile, **values)
+        mode = self.declare_parameter("mode", "lockstep").value
+        time_step = self.declare_parameter("time_step", 1e-3, ParameterDescriptor(dynamic_typing=True)).value
+        if mode not in ("lockstep", "realtime"):
+            raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
+        if isinstance(time_step, bool) or not isinstance(time_step, (int, float)) or not time_step > 0:
+            raise ValueError(f"time_step must be > 0, got {time_step!r}")
+        self.mode = mode
+        self.dt_ns = round(float(time_step) * 1e9)
+        settings_guard(self, RoadSettings.names(), self._change)
+
+        qos = contract.loop_qos()
+        self.sample_pub = self.create_publisher(JointState, contract.ROAD_SAMPLE, qos)
+        self.plain_pub = self.create_publisher(Float64, contract.ROAD_DISPLACEMENT, qos)
+        self.sample = JointState(name=[contract.ROAD_JOINT])
+        self.plain = Float64()
+        self.last_ns = None
+        self.origin_ns = 0
+        if mode == "lockstep":
+            self.create_subscription(Clock, contract.CLOCK, lambda m: self.answer(contract.stamp_to_ns(m.clock)), qos)
+        else:
+            self.create_subscription(JointState, contract.PLANT_JOINT_STATES,
+                                     lambda m: self.answer(contract.stamp_to_ns(m.header.stamp)), qos)
+        self.get_logger().info(f"{mode} road: {self.settings}")
+
+    def _change(self, changes: dict) -> None:
+        self.settings = RoadSettings(**{**self.settings.as_dict(), **changes})
+
+    def answer(self, time_ns: int) -> None:
+        if self.last_ns is None:
+            self.origin_ns = time_ns if self.mode == "realtime" else 0
+            self.publish(time_ns)
+        elif time_ns <= self.last_ns:
+            return  # a repeated clock: already answered
+        self.last_ns = time_ns
+        self.publish(time_ns + self.dt_ns)
+
+    def publish(self, time_ns: int) -> None:
+        height = road_height(self.settings, (time_ns - self.origin_ns) * 1e-9)
+        contract.set_stamp(self.sample.header.stamp, time_ns)
+        self.sample.position = [height]
+        self.sample_pub.publish(self.sample)
+        self.plain.data = height
+        self.plain_pub.publish(self.plain)
+
+
+def main(args=None):
+    raise SystemExit(run_node(RoadNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,22 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "road_profile"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml", *glob("README.md")]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="quartercar maintainers",
+    maintainer_email="maintainers@quartercar.dev",
+    description="Road height profiles (step, sine, ramp-step-ramp, bump) and the road node.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": ["road_node = road_profile.road_node:main"]},
+)
