@@ -32,7 +32,7 @@ demo: build
 	$(ENV) sh -c '$(SOURCE) && quartercar study'
 
 test: build
-	$(ENV) sh -c '$(SOURCE) && python -m pytest -q tests src'
+	$(ENV) sh -c '$(SOURCE) && python -m pytest -q'
 
 bench: build
 	$(ENV) sh -c '$(SOURCE) && python -m bench'

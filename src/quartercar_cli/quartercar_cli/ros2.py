@@ -1,8 +1,9 @@
 """`ros2`: the subset of ros2cli this project's users need, where ros2cli is not installed.
 
-No wheel of ros2cli exists for this platform, so `run` is provided here with
-ros2cli's arguments and messages. Where a real ros2cli is importable, it is
-used instead, unchanged.
+No wheel of ros2cli exists for this platform, so `run`, `node list`,
+`topic list|echo|hz|pub` and `param list|get|set` are provided here with
+ros2cli's arguments and output (the latter three in quartercar_cli.ros2cli).
+Where a real ros2cli is importable, it is used instead, unchanged.
 """
 from __future__ import annotations
 
@@ -11,12 +12,19 @@ import os
 import sys
 
 from quartercar_cli.api.executables import ExecutableError, find_executable
+from quartercar_cli.ros2cli import add_commands
 
 
 def _real_ros2cli():
     try:
         from ros2cli.cli import main as real_main  # noqa: PLC0415
     except ImportError:
+        return None
+    # run as a script, this directory is on sys.path and our own subpackage
+    # quartercar_cli/ros2cli could shadow the real one: only take the real one
+    here = os.path.dirname(os.path.abspath(__file__))
+    found = getattr(sys.modules.get("ros2cli"), "__file__", None) or ""
+    if os.path.abspath(found).startswith(os.path.join(here, "ros2cli")):
         return None
     return real_main
 
@@ -43,6 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("executable_name", help="Name of the executable")
     run.add_argument("argv", nargs=argparse.REMAINDER, help="Pass arbitrary arguments to the executable")
     run.set_defaults(func=_run)
+    add_commands(verbs)
     return parser
 
 

@@ -26,7 +26,7 @@ def _finite(name, value, minimum=None, strictly=False):
     if math.isnan(value):
         raise GainError(f"{name} must not be NaN")
     if minimum is not None and (value < minimum or (strictly and value == minimum)):
-        raise GainError(f"{name} must be {'>' if strictly else '>='} {minimum}, got {value}")
+        raise GainError(f"{name} must be {'>' if strictly else '>='} {minimum:g}, got {value}")
     return value
 
 

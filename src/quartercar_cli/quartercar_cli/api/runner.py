@@ -133,8 +133,6 @@ class Runner:
             rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
             self._rclpy = rclpy
             self._node = rclpy.create_node("quartercar_simulate")
-            self._start_pub = self._node.create_publisher(Empty, "/plant/start", contract.latched_qos())
-            self._metadata_pub = self._node.create_publisher(String, "/recorder/metadata", contract.latched_qos())
             self._events: list[dict] = []
             self._status: dict = {}
             self._node.create_subscription(String, contract.PLANT_EVENTS,
@@ -209,9 +207,12 @@ class Runner:
 
     def run(self, scenario: Scenario, output: str, log_dir: str | None = None,
             extra_metadata: dict | None = None) -> RunResult:
-        self._ros()
+        node = self._ros()
         self._events.clear()
         self._status.clear()
+        # Latched, so per run: a later run's plant must not see this run's start.
+        start_pub = node.create_publisher(self._Empty, "/plant/start", contract.latched_qos())
+        metadata_pub = node.create_publisher(self._String, "/recorder/metadata", contract.latched_qos())
         output = os.path.abspath(output)
         os.makedirs(os.path.dirname(output), exist_ok=True)
         if os.path.exists(output):
@@ -230,10 +231,10 @@ class Runner:
             self._wait(lambda: all(n in self._node.get_node_names() for n in names), 30,
                        "the nodes to start", processes)
             provenance = self._provenance(scenario, specs, extra_metadata)
-            self._metadata_pub.publish(self._String(data=json.dumps(provenance)))
+            metadata_pub.publish(self._String(data=json.dumps(provenance)))
             self._wait(lambda: self._recorder_ready(provenance), 30,
                        "the recorder to see every topic", processes)
-            self._start_pub.publish(self._Empty())
+            start_pub.publish(self._Empty())
             steps = round(scenario.duration / scenario.time_step)
             self._wait(self._plant_done, max(120.0, 20 * scenario.duration), "the plant to finish", processes)
             final = self._plant_done()
@@ -252,6 +253,8 @@ class Runner:
                        30, "the recorder to receive every message", processes)
         finally:
             self._stop(list(reversed(processes)))
+            node.destroy_publisher(start_pub)
+            node.destroy_publisher(metadata_pub)
         recorder_proc = processes[0] if processes else None
         if recorder_proc is not None and recorder_proc.process.returncode not in (0, None):
             raise RunError(f"recorder exited with code {recorder_proc.process.returncode}: "

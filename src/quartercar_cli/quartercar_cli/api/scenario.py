@@ -56,6 +56,16 @@ def parse_value(text: str):
     return value if isinstance(value, (bool, int, float, str)) else text
 
 
+def parse_sets(items: list[str]) -> dict:
+    sets = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise ScenarioError(f"--set expects NAME=VALUE, got {item!r}")
+        sets[name.strip()] = parse_value(value.strip())
+    return sets
+
+
 @dataclass
 class NodeSpec:
     package: str

@@ -7,16 +7,12 @@ from __future__ import annotations
 
 import json
 
-from quartercar_analysis.loop import loop_characteristics
-from quartercar_cli.api.scenario import CONTROLLER_PRESETS, preset_gains
+from quartercar_cli.api.loop import characteristics
+from quartercar_cli.api.scenario import CONTROLLER_PRESETS, parse_sets, preset_gains
 from quartercar_cli.api.tables import fmt
-from quartercar_cli.verb.simulate import parse_sets
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_common.node_support import StartupError, check_params_file
-
-KEYS = ("rise_time_s", "settling_time_s", "overshoot_pct", "gain_margin_db", "phase_margin_deg",
-        "gain_crossover_rad_s", "phase_crossover_rad_s", "bandwidth_hz", "closed_loop_stable")
 
 
 def add_arguments(parser) -> None:
@@ -46,12 +42,6 @@ def settings_from(args) -> tuple[QuarterCarParameters, PidSettings]:
     plant = QuarterCarParameters(**{k: v for k, v in values.items() if k in plant_names})
     pid = PidSettings(**{k: v for k, v in values.items() if k in pid_names})
     return plant, pid
-
-
-def characteristics(plant: QuarterCarParameters, pid: PidSettings) -> dict:
-    out = loop_characteristics(plant.as_dict(), pid.kp, pid.ki, pid.kd, N=pid.derivative_filter)
-    return {"kp": pid.kp, "ki": pid.ki, "kd": pid.kd, "derivative_filter": pid.derivative_filter,
-            **{k: out.get(k) for k in KEYS}, "closed_loop_poles": out.get("closed_loop_poles")}
 
 
 def run(args) -> int:

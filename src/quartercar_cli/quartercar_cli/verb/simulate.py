@@ -7,7 +7,7 @@ import os
 
 from quartercar_analysis.recording_metrics import recording_metrics
 from quartercar_cli.api.runner import Runner
-from quartercar_cli.api.scenario import CONTROLLER_PRESETS, Scenario, ScenarioError, parse_value
+from quartercar_cli.api.scenario import CONTROLLER_PRESETS, Scenario, ScenarioError, parse_sets
 from quartercar_cli.api.tables import fmt
 from quartercar_common.node_support import StartupError, check_params_file
 from road_profile.profiles import PROFILES
@@ -26,16 +26,6 @@ def add_arguments(parser) -> None:
     parser.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
     parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap)")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
-
-
-def parse_sets(items: list[str]) -> dict:
-    sets = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep or not name:
-            raise ScenarioError(f"--set expects NAME=VALUE, got {item!r}")
-        sets[name.strip()] = parse_value(value.strip())
-    return sets
 
 
 def scenario_from(args) -> Scenario:

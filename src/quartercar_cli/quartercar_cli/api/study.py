@@ -1,0 +1,125 @@
+"""The report's study as node runs, and the report written from their recordings.
+
+Runs: roads {ramp-step-ramp, sine, step} x controllers {passive, P, PI, PID}
+(report gains), passive with the report's constant 1500 N on the step, and the
+§4.5 parameter change on the ramp-step-ramp road under both readings of it.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from quartercar_analysis.recording_metrics import RunData, load_run, metrics_of
+from quartercar_analysis.report import plot_parameter_study, plot_road, write_tables
+from quartercar_cli.api.loop import report_comparison
+from quartercar_cli.api.scenario import Scenario
+from quartercar_cli.api.tables import markdown_table, text_table
+
+ROADS = ("ramp-step-ramp", "sine", "step")
+CONTROLLERS = ("passive", "p", "pi", "pid")
+# §4.5: its text says the tire changed (Mu +40 kg, kt -10000 N/m, ct +100 N s/m); its table also
+# prints ks = 1800 N/m. We run both readings and take the text's (ks unchanged) as the physical one.
+SECTION_45 = {
+    "old (Table 1)": {},
+    "new, text reading (ks 18000)": {"unsprung_mass": 90.0, "tire_stiffness": 170000.0, "tire_damping": 900.0},
+    "new, table reading (ks 1800)": {"unsprung_mass": 90.0, "tire_stiffness": 170000.0, "tire_damping": 900.0,
+                                     "suspension_stiffness": 1800.0},
+}
+SECTION_45_REPORT = {"p": (0.135, 2.21, 53.7), "pi": (1.07, 2.83, 1.71), "pid": (1.24, 2.25, 0.998)}
+
+RUN_COLUMNS = ["road", "controller", "status", "rise_time_s", "settling_time_s", "overshoot_pct",
+               "steady_state_error_m", "steady_amplitude_ratio", "peak_body_displacement_m", "rms_body_accel_mps2",
+               "max_suspension_travel_m", "max_dynamic_tire_force_n", "rms_force_n", "peak_force_n", "steps",
+               "sim_time_s", "wall_time_s"]
+RUN_HEADERS = ["road", "controller", "status", "rise s", "settle s", "OS %", "ss err m", "x1/x3", "peak x1 m",
+               "rms acc m/s2", "travel m", "tire F N", "rms F N", "peak F N", "steps", "sim s", "wall s"]
+LOOP_COLUMNS = ["controller", "kp", "ki", "kd", "rise_time_s", "report_rise_time_s", "settling_time_s",
+                "report_settling_time_s", "overshoot_pct", "report_overshoot_pct", "gain_margin_db",
+                "phase_margin_deg", "bandwidth_hz"]
+
+
+@dataclass
+class StudyRun:
+    group: str          # "study" or a §4.5 parameter set
+    road: str
+    controller: str     # passive | passive 1500 N | p | pi | pid
+    scenario: Scenario
+
+
+def study_runs(duration: float) -> list[StudyRun]:
+    runs = [StudyRun("study", r, c, Scenario(profile=r, controller=c, duration=duration))
+            for r in ROADS for c in CONTROLLERS]
+    runs.append(StudyRun("study", "step", "passive 1500 N",
+                         Scenario(profile="step", controller="passive", duration=duration,
+                                  sets={"constant_force": 1500.0}, label="step-passive-1500N")))
+    for index, (group, sets) in enumerate(SECTION_45.items()):
+        if not sets:
+            continue  # the old parameters are the study's ramp-step-ramp runs
+        for c in ("p", "pi", "pid"):
+            runs.append(StudyRun(group, "ramp-step-ramp", c,
+                                 Scenario(profile="ramp-step-ramp", controller=c, duration=duration, sets=sets,
+                                          label=f"section45-{index}-{c}")))
+    return runs
+
+
+def execute(runner, runs: list[StudyRun], runs_dir: str, progress=lambda items: items) -> list[tuple]:
+    done = []
+    for item in progress(runs):
+        result = runner.run(item.scenario, os.path.join(runs_dir, f"{item.scenario.label}.mcap"))
+        done.append((item, result, load_run(result.output)))
+    return done
+
+
+def run_row(item: StudyRun, result, data: RunData) -> dict:
+    return {"group": item.group, "road": item.road, "controller": item.controller, "status": result.status,
+            "message": result.message, **metrics_of(data), "recording": result.output}
+
+
+def write_report(done: list[tuple], report_dir: str) -> str:
+    rows = [run_row(item, result, data) for item, result, data in done]
+    study_rows = [r for r in rows if r["group"] == "study"]
+    loop_rows = report_comparison()
+    write_tables(study_rows, RUN_COLUMNS, report_dir, "summary")
+    write_tables(loop_rows, LOOP_COLUMNS, report_dir, "loop")
+    write_tables([r for r in rows if r["group"] != "study"], ["group", *RUN_COLUMNS], report_dir, "parameter_change")
+    plots = []
+    for road in ROADS:
+        plots += plot_road(road, {item.controller: data for item, _, data in done
+                                  if item.group == "study" and item.road == road}, report_dir)
+    groups = {"old (Table 1)": {i.controller: d for i, _, d in done
+                                if i.group == "study" and i.road == "ramp-step-ramp" and i.controller != "passive"}}
+    notes = {}
+    for group in list(SECTION_45)[1:]:
+        groups[group] = {i.controller: d for i, _, d in done if i.group == group}
+        diverged = [f"{i.controller.upper()}: {r.message.split(' (')[0]}" for i, r, _ in done
+                    if i.group == group and r.status == "diverged"]
+        if diverged:
+            notes[group] = "stopped, diverged:\n" + "\n".join(diverged)
+    plots.append(plot_parameter_study(groups, report_dir, notes))
+    markdown = summary_markdown(rows, loop_rows, plots, report_dir)
+    with open(os.path.join(report_dir, "summary.md"), "w", encoding="utf-8") as stream:
+        stream.write(markdown)
+    return text_table(study_rows, RUN_COLUMNS, RUN_HEADERS)
+
+
+def summary_markdown(rows, loop_rows, plots, report_dir) -> str:
+    study = [r for r in rows if r["group"] == "study"]
+    change = [r for r in rows if r["group"] != "study"]
+    lines = ["# quartercar: the report's study, re-run through the ROS 2 nodes", "",
+             "Every row is a lockstep run of separate road, plant, controller and recorder processes;",
+             "its recording is in the `recording` column of summary.csv. Metric definitions: README.md.", "",
+             "## Road responses (Table 1 plant)", "", markdown_table(study, RUN_COLUMNS, RUN_HEADERS), "",
+             "## Loop characteristics vs the report's tables", "",
+             "The report's rise/settling/overshoot are PID Tuner readouts of T = CG/(1+CG) with G = X1/F,",
+             "not road responses, which is why they repeat across roads.", "",
+             markdown_table(loop_rows, LOOP_COLUMNS), "",
+             "## §4.5 parameter change (ramp-step-ramp road)", "",
+             "Reading taken: the text's (tire change: Mu 90 kg, kt 170000 N/m, ct 900 N s/m, ks kept at",
+             "18000 N/m). The table's ks = 1800 N/m makes the PI and PID loops unstable; those runs stop",
+             "with a divergence message. Neither reading reproduces the report's §4.5 table",
+             f"(report: {SECTION_45_REPORT}).", "",
+             markdown_table(change, ["group", "controller", "status", "rise_time_s", "settling_time_s",
+                                     "overshoot_pct", "peak_body_displacement_m", "steps"]), "",
+             "## Plots", ""]
+    lines += [f"![{os.path.basename(p)}]({os.path.relpath(p, report_dir)})" for p in plots]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,1 @@
+"""rosbag2-compatible MCAP recorder, player and a fast numpy reader."""

@@ -1,0 +1,285 @@
+"""``recorder`` node: record topics as serialized CDR into a rosbag2-style MCAP.
+
+Thin rclpy shell around :class:`~quartercar_recording.writer.Ros2McapWriter`:
+raw subscriptions (no deserialisation), log time = reception time on the
+node clock (sim time under ``use_sim_time``), a JSON status topic for
+orchestrators, and SIGINT/SIGTERM that always finalize the file and exit 0.
+"""
+
+import json
+import os
+import signal
+import sys
+import time
+from typing import Dict, List, Optional
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64, String
+
+from quartercar_common import contract
+
+from .writer import (DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError,
+                     qos_profiles_yaml)
+
+# Contract topics of the project and their types.
+CONTRACT_TOPICS: Dict[str, str] = dict(contract.TOPIC_TYPES)
+_MSG_CLASSES = {
+    'rosgraph_msgs/msg/Clock': Clock, 'sensor_msgs/msg/JointState': JointState,
+    'sensor_msgs/msg/Imu': Imu, 'std_msgs/msg/Float64': Float64,
+    'std_msgs/msg/String': String,
+}
+STATUS_TOPIC = '/recorder/status'
+# Provenance arriving after start (an orchestrator asks the nodes for their parameters first).
+METADATA_TOPIC = '/recorder/metadata'
+STATUS_PERIOD_S = 0.1
+GRAPH_POLL_S = 0.2
+
+# Publishers in this project are RELIABLE / KEEP_LAST 1000.  A reader queue of
+# 1000 equals 1 s of a 1 kHz topic: a hiccup of the recorder (GC, disk) of up to
+# a second is absorbed by the DDS history instead of dropping samples.
+RECORD_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE,
+                        history=HistoryPolicy.KEEP_LAST, depth=1000)
+STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                        history=HistoryPolicy.KEEP_LAST, depth=1)
+
+
+def _message_class(type_name: str):
+    """Python message class for *type_name* (imported on demand)."""
+    if type_name in _MSG_CLASSES:
+        return _MSG_CLASSES[type_name]
+    import importlib
+    pkg, ns, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{ns}'), name)
+
+
+def _policy_name(value) -> str:
+    return getattr(value, 'name', str(value)).lower()
+
+
+def parse_metadata_json(text: str) -> Dict[str, Dict[str, str]]:
+    """``'{"run": {"seed": 1}}'`` -> ``{'run': {'seed': '1'}}`` (values as strings)."""
+    if not text:
+        return {}
+    try:
+        doc = json.loads(text)
+    except ValueError as exc:
+        raise ValueError(f'metadata_json is not valid JSON ({exc})') from None
+    if not isinstance(doc, dict) or not all(isinstance(v, dict) for v in doc.values()):
+        raise ValueError('metadata_json must be a JSON object of name -> {key: value}')
+    return {str(name): {str(k): v if isinstance(v, str) else json.dumps(v)
+                        for k, v in entries.items()}
+            for name, entries in doc.items()}
+
+
+class RecorderNode(Node):
+    def __init__(self):
+        super().__init__('recorder')
+        self.declare_parameter('output', '')
+        self.declare_parameter('topics', list(CONTRACT_TOPICS))
+        self.declare_parameter('chunk_size_bytes', DEFAULT_CHUNK_SIZE_BYTES)
+        self.declare_parameter('max_chunk_duration_s', 1.0)
+        self.declare_parameter('metadata_json', '')
+        output = self.get_parameter('output').value
+        if not output:
+            raise ValueError("parameter 'output' (path of the .mcap file) is required")
+        topics: List[str] = list(self.get_parameter('topics').value or [])
+        chunk = int(self.get_parameter('chunk_size_bytes').value)
+        max_dur = float(self.get_parameter('max_chunk_duration_s').value)
+        metadata = parse_metadata_json(self.get_parameter('metadata_json').value)
+        if not output.endswith('.mcap'):
+            # A directory-like output gets a file inside it (rosbag2 habit).
+            os.makedirs(output, exist_ok=True)
+            output = os.path.join(output, os.path.basename(os.path.normpath(output)) + '_0.mcap')
+        self.output = output
+        self.max_chunk_duration_s = max_dur
+        self.writer = Ros2McapWriter(output, chunk_size_bytes=chunk,
+                                     max_chunk_duration_ns=int(max_dur * 1e9))
+        for name, data in metadata.items():
+            self.writer.add_metadata(name, data)
+        self.writer.add_metadata('quartercar_recorder', {
+            'topics': json.dumps(topics), 'output': output,
+            'started_unix_s': f'{time.time():.6f}', 'node': self.get_fully_qualified_name()})
+        self._pending = [t for t in topics]
+        self._channels: Dict[str, int] = {}
+        self._subs = []
+        self._open_since: Optional[float] = None
+        self.status_pub = self.create_publisher(String, STATUS_TOPIC, STATUS_QOS)
+        self.metadata_records = 0
+        self.create_subscription(String, METADATA_TOPIC, self._on_metadata, contract.latched_qos())
+        self.poll_graph()
+
+    def _on_metadata(self, msg: String) -> None:
+        try:
+            records = parse_metadata_json(msg.data)
+        except ValueError as exc:
+            self.get_logger().error(f'ignored {METADATA_TOPIC}: {exc}')
+            return
+        for name, data in records.items():
+            self.writer.add_metadata(name, data)
+        self.metadata_records += len(records)
+
+    # -- subscriptions ------------------------------------------------------
+    def _offered_qos_yaml(self, topic: str) -> str:
+        """YAML of the publishers' offered QoS (rosbag2 records those)."""
+        try:
+            infos = self.get_publishers_info_by_topic(topic)
+        except Exception:  # noqa: BLE001 - graph query failure is not fatal
+            infos = []
+        if not infos:
+            return qos_profiles_yaml('reliable', 'volatile', 'keep_last', 1000)
+        parts = []
+        for info in infos:
+            q = info.qos_profile
+            try:
+                parts.append(qos_profiles_yaml(_policy_name(q.reliability),
+                                               _policy_name(q.durability),
+                                               _policy_name(q.history), int(q.depth)))
+            except WriterError:
+                parts.append(qos_profiles_yaml())
+        return '\n'.join(parts)
+
+    def poll_graph(self) -> None:
+        if not self._pending:
+            return
+        graph = dict(self.get_topic_names_and_types())
+        still = []
+        for topic in self._pending:
+            type_name = CONTRACT_TOPICS.get(topic)
+            if type_name is None and graph.get(topic):
+                type_name = graph[topic][0]
+            if type_name is None:
+                still.append(topic)
+                continue
+            try:
+                msg_class = _message_class(type_name)
+                channel = self.writer.add_topic(topic, type_name, self._offered_qos_yaml(topic))
+            except Exception as exc:  # noqa: BLE001 - one bad topic must not stop the rest
+                self.get_logger().error(f'cannot record {topic} ({type_name}): {exc}')
+                continue
+            self._channels[topic] = channel
+            callback = self._make_callback(channel)
+            sub = self.create_subscription(msg_class, topic, callback, RECORD_QOS, raw=True)
+            self._subs.append((sub, callback))
+        self._pending = still
+
+    def drain(self, max_per_topic: int = 2000) -> int:
+        """Take every queued sample of every subscription right now.
+
+        Why: the stock executor runs one callback per wait-set round trip
+        (~6k msg/s here); taking directly from the subscription handles
+        until empty reaches ~55k msg/s.  (rclpy's EventsExecutor would be the
+        other option, but it hangs with subscriptions in this environment.)
+        """
+        taken = 0
+        for sub, callback in self._subs:
+            handle = sub.handle
+            for _ in range(max_per_topic):
+                with handle:
+                    got = handle.take_message(sub.msg_type, True)
+                if got is None:
+                    break
+                callback(*got)
+                taken += 1
+        return taken
+
+    def _make_callback(self, channel: int):
+        write = self.writer.write
+        clock = self.get_clock()
+
+        def on_message(data: bytes, info) -> None:
+            now = clock.now().nanoseconds
+            # Source timestamp of the DDS sample = publish time (0 if unknown).
+            publish = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
+            write(channel, now, publish or now, data)
+        return on_message
+
+    # -- housekeeping ------------------------------------------------------------
+    def status(self) -> dict:
+        return {'output': self.output, 'message_counts': self.writer.message_counts,
+                'bytes': self.writer.bytes_written + self.writer.open_chunk_bytes,
+                'pending_topics': list(self._pending),
+                'publisher_counts': {sub.topic_name: sub.get_publisher_count() for sub, _ in self._subs},
+                'metadata_records': self.metadata_records}
+
+    def publish_status(self) -> None:
+        self.status_pub.publish(String(data=json.dumps(self.status())))
+
+    def flush_if_stale(self) -> None:
+        """Wall-time bound too: a chunk is never open much longer than
+        ``max_chunk_duration_s`` even if sim time runs slowly."""
+        if self.writer.open_chunk_bytes:
+            if self._open_since is None:
+                self._open_since = time.monotonic()
+            elif time.monotonic() - self._open_since >= self.max_chunk_duration_s:
+                self.writer.flush_chunk()
+                self._open_since = None
+        else:
+            self._open_since = None
+
+    def finish(self) -> str:
+        self.writer.close()
+        counts = self.writer.message_counts
+        return (f'recorder: wrote {sum(counts.values())} messages to {self.output}: '
+                + ', '.join(f'{t}={n}' for t, n in counts.items()))
+
+
+def main(args=None) -> int:
+    stop = {'flag': False}
+
+    def request_stop(signum, frame):  # noqa: ARG001
+        stop['flag'] = True
+
+    # rclpy's own handlers only act while spinning and can swallow SIGTERM;
+    # ours just set a flag that the spin loop checks every <= 50 ms.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    node = None
+    code = 0
+    try:
+        try:
+            node = RecorderNode()
+        except Exception as exc:  # noqa: BLE001 - bad parameters: one clear line, no traceback
+            print(f'recorder: {exc}', file=sys.stderr)
+            return 2
+        # Wakes us when anything is ready; node.drain() then takes in bulk.
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        next_status = next_poll = 0.0
+        while not stop['flag'] and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+            while node.drain():
+                if stop['flag'] or time.monotonic() >= next_status:
+                    break
+            now = time.monotonic()
+            if now >= next_status:
+                next_status = now + STATUS_PERIOD_S
+                node.flush_if_stale()
+                node.publish_status()
+            if now >= next_poll and node._pending:
+                next_poll = now + GRAPH_POLL_S
+                node.poll_graph()
+        print(node.finish(), flush=True)
+    finally:
+        if node is not None:
+            if not node.writer.closed:
+                try:
+                    print(node.finish(), flush=True)
+                except Exception as exc:  # noqa: BLE001
+                    print(f'recorder: could not finalize {node.output}: {exc}', file=sys.stderr)
+                    code = 1
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,152 @@
+"""Recorder node end to end: subprocess recorder, publishers in this process."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+PKG_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DOMAIN_ID = str(os.getpid() % 100 + 1)   # 1..100, own domain per test process
+os.environ['ROS_DOMAIN_ID'] = DOMAIN_ID
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+import rclpy  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64, String  # noqa: E402
+
+from quartercar_recording.reader import read_recording  # noqa: E402
+
+QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                 history=HistoryPolicy.KEEP_LAST, depth=1000)
+STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                        history=HistoryPolicy.KEEP_LAST, depth=1)
+
+
+@pytest.fixture(scope='module')
+def node():
+    rclpy.init()
+    n = rclpy.create_node('recorder_test_publisher')
+    yield n
+    n.destroy_node()
+    rclpy.try_shutdown()
+
+
+def start_recorder(output, *params):
+    env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONPATH=PKG_DIR + os.pathsep + os.environ.get('PYTHONPATH', ''),
+               PYTHONUNBUFFERED='1')
+    args = [sys.executable, '-m', 'quartercar_recording.recorder_node', '--ros-args',
+            '-p', f'output:={output}',
+            # Quoted: ROS parses parameter values as YAML.
+            '-p', 'metadata_json:=\'{"run": {"scenario": "test", "seed": 7}}\'']
+    for p in params:
+        args += ['-p', p]
+    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+class Status:
+    def __init__(self, node):
+        self.last = None
+        self.sub = node.create_subscription(String, '/recorder/status', self.cb, STATUS_QOS)
+
+    def cb(self, msg):
+        self.last = json.loads(msg.data)
+
+
+def spin_until(node, predicate, timeout):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if predicate():
+            return True
+    return False
+
+
+def publish_run(node, n):
+    js_pub = node.create_publisher(JointState, '/plant/joint_states', QOS)
+    f_pub = node.create_publisher(Float64, '/actuator/force', QOS)
+    assert spin_until(node, lambda: js_pub.get_subscription_count() > 0
+                      and f_pub.get_subscription_count() > 0, 15), 'recorder never subscribed'
+    spin_until(node, lambda: False, 0.3)   # let the reliable matching settle
+    for k in range(n):
+        m = JointState()
+        m.header.stamp.sec, m.header.stamp.nanosec = k // 1000, (k % 1000) * 1_000_000
+        m.name = ['body', 'wheel']
+        m.position = [k * 1e-3, -k * 1e-3]
+        m.velocity = [1.0, 2.0]
+        m.effort = [float(k), -float(k)]
+        js_pub.publish(m)
+        f_pub.publish(Float64(data=k * 0.5))
+        if k % 50 == 49:
+            time.sleep(0.02)   # ~5k msg/s in total, well within the recorder's rate
+    return js_pub, f_pub
+
+
+def test_sigterm_finalizes_file_with_all_messages(node, tmp_path):
+    out = str(tmp_path / 'run' / 'rec.mcap')
+    proc = start_recorder(out)
+    try:
+        status = Status(node)
+        n = 2000
+        publish_run(node, n)
+        ok = spin_until(node, lambda: status.last is not None and status.last['message_counts'].get(
+            '/plant/joint_states') == n and status.last['message_counts'].get(
+            '/actuator/force') == n, 20)
+        assert ok, f'recorder status: {status.last}'
+        assert status.last['output'] == out
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr
+    assert 'recorder: wrote 4000 messages' in stdout
+    rec = read_recording(out)
+    assert rec.complete, rec.warnings
+    assert rec.message_counts['/plant/joint_states'] == n
+    assert rec.message_counts['/actuator/force'] == n
+    js = rec.topics['/plant/joint_states']
+    assert js['name'] == ['body', 'wheel']
+    assert js['effort'][:, 0].tolist() == [float(k) for k in range(n)]
+    assert rec.topics['/actuator/force']['data'][-1] == (n - 1) * 0.5
+    assert (js['publish_time_ns'] <= js['log_time_ns']).all()
+    assert rec.metadata['run'] == {'scenario': 'test', 'seed': '7'}
+    assert 'rosbag2' in rec.metadata
+
+
+def test_sigkill_leaves_readable_file_up_to_last_chunk(node, tmp_path):
+    out = str(tmp_path / 'killed.mcap')
+    proc = start_recorder(out, 'max_chunk_duration_s:=0.3')
+    try:
+        status = Status(node)
+        n = 1500
+        publish_run(node, n)
+        assert spin_until(node, lambda: status.last is not None and status.last[
+            'message_counts'].get('/actuator/force') == n, 20), status.last
+        spin_until(node, lambda: False, 1.0)   # > wall-time chunk bound
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    rec = read_recording(out)
+    assert rec.complete is False
+    # The last chunk was closed by the wall-time bound before the kill.
+    assert rec.message_counts['/actuator/force'] == n
+    assert rec.topics['/actuator/force']['data'].tolist() == [k * 0.5 for k in range(n)]
+
+
+def test_missing_output_parameter_fails_cleanly():
+    env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONPATH=PKG_DIR + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    proc = subprocess.run([sys.executable, '-m', 'quartercar_recording.recorder_node'],
+                          env=env, capture_output=True, text=True, timeout=20)
+    assert proc.returncode == 2
+    assert "parameter 'output'" in proc.stderr
+    assert 'Traceback' not in proc.stderr

@@ -1,0 +1,27 @@
+"""Integration tests run real node processes: give the session its own ROS domain,
+localhost-only discovery, and a workspace that is built and sourced."""
+import os
+import shutil
+
+import pytest
+
+from quartercar_cli.api.runner import choose_domain
+
+
+def pytest_configure(config):
+    if shutil.which("ros2") is None or "AMENT_PREFIX_PATH" not in os.environ:
+        raise pytest.UsageError("source ros2_ws/install/setup.sh first (make test does)")
+    if not os.environ.get("QUARTERCAR_TEST_DOMAIN"):
+        # A free domain per test session, so parallel sessions never cross-talk.
+        environ = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+        os.environ["QUARTERCAR_TEST_DOMAIN"] = str(choose_domain(environ)[0])
+    os.environ["ROS_DOMAIN_ID"] = os.environ["QUARTERCAR_TEST_DOMAIN"]
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+@pytest.fixture(scope="module")
+def runner():
+    from quartercar_cli.api.runner import Runner
+    r = Runner(log=lambda *_: None)
+    yield r
+    r.close()

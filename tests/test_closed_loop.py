@@ -1,0 +1,88 @@
+"""The closed loop as separate processes (road, plant, controller, recorder) in lockstep."""
+import numpy as np
+import pytest
+
+from quartercar_analysis.offline import run_offline
+from quartercar_analysis.recording_metrics import load_run, metrics_of
+from quartercar_cli.api.scenario import Scenario
+from quartercar_controller.passive import PassiveController
+from quartercar_controller.pid import PidController, PidSettings
+from quartercar_plant.model import QuarterCarParameters
+from road_profile.profiles import RoadSettings
+from quartercar_recording.reader import read_recording
+
+NON_TABLE1 = {"sprung_mass": 250.0, "unsprung_mass": 35.0, "suspension_stiffness": 25000.0,
+              "suspension_damping": 1800.0, "tire_stiffness": 150000.0, "tire_damping": 300}
+
+
+def offline_reference(profile, controller, params, duration, gains=None):
+    road = RoadSettings(profile=profile)
+    if controller == "passive":
+        control = PassiveController()
+    else:
+        control = PidController(PidSettings(**(gains or {})))
+    return run_offline(params, road, control, duration)
+
+
+@pytest.mark.parametrize("profile,controller,sets", [
+    ("step", "pid", {}),
+    ("sine", "p", {}),
+    ("ramp-step-ramp", "passive", NON_TABLE1),
+])
+def test_lockstep_run_equals_the_offline_loop(runner, tmp_path, profile, controller, sets):
+    scenario = Scenario(profile=profile, controller=controller, duration=1.5, sets=sets)
+    result = runner.run(scenario, str(tmp_path / "run.mcap"))
+    assert result.status == "finished"
+    run = load_run(result.output)
+    params = QuarterCarParameters(**{k: float(v) for k, v in sets.items()})
+    gains = {"p": {"ki": 0.0, "kd": 0.0}, "pid": {}}.get(controller)
+    ref = offline_reference(profile, controller, params, 1.5, gains)
+    t = run.trajectory
+    assert t.time_s.size == 1500
+    np.testing.assert_allclose(t.time_s, ref.time_s, rtol=0, atol=1e-12)
+    assert np.max(np.abs(t.body_displacement_m - ref.body_displacement_m)) < 1e-9
+    assert np.max(np.abs(t.wheel_displacement_m - ref.wheel_displacement_m)) < 1e-9
+    assert np.max(np.abs(t.force_n - ref.force_n)) < 1e-6
+    assert np.max(np.abs(t.road_m - ref.road_m)) < 1e-12
+    assert run.params == params                    # the recording carries the plant's parameters
+
+
+def test_every_step_is_recorded(runner, tmp_path):
+    result = runner.run(Scenario(profile="step", controller="pi", duration=1.0), str(tmp_path / "run.mcap"))
+    counts = read_recording(result.output).message_counts
+    for topic in ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force",
+                  "/actuator/force_stamped", "/clock"):
+        assert counts[topic] == 1000, topic
+    assert counts["/road/sample"] == 1001  # t_0 and t_1 answer the first clock
+
+
+def test_two_lockstep_runs_record_identical_data(runner, tmp_path):
+    scenario = Scenario(profile="step", controller="pid", duration=1.0)
+    first = read_recording(runner.run(scenario, str(tmp_path / "a.mcap")).output)
+    second = read_recording(runner.run(scenario, str(tmp_path / "b.mcap")).output)
+    for topic in ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force_stamped", "/clock"):
+        a, b = first.topics[topic], second.topics[topic]
+        for column in a:
+            if column in ("log_time_ns", "publish_time_ns"):
+                continue  # reception times, not data
+            np.testing.assert_array_equal(np.asarray(a[column]), np.asarray(b[column]), err_msg=f"{topic} {column}")
+
+
+def test_metrics_of_a_pid_step(runner, tmp_path):
+    result = runner.run(Scenario(profile="step", controller="pid", duration=6.0), str(tmp_path / "run.mcap"))
+    metrics = metrics_of(load_run(result.output))
+    ref = offline_reference("step", "pid", QuarterCarParameters(), 6.0)
+    assert metrics["steps"] == 6000
+    assert metrics["peak_body_displacement_m"] == pytest.approx(np.max(np.abs(ref.body_displacement_m)), abs=1e-9)
+    assert abs(metrics["steady_state_error_m"]) < 2e-3       # integral action brings x1 back
+    assert metrics["wall_time_s"] > 0
+
+
+def test_short_realtime_run_reports_its_lateness(runner, tmp_path):
+    result = runner.run(Scenario(profile="sine", controller="pid", duration=1.0, mode="realtime"),
+                        str(tmp_path / "rt.mcap"))
+    summary = result.plant_summary
+    assert summary["steps"] == 1000
+    for key in ("late_steps", "jitter_p99_us", "latency_p50_us", "latency_p99_us", "drift_s"):
+        assert key in summary
+    assert summary["latency_p50_us"] is not None   # the controller answered states

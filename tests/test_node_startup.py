@@ -1,0 +1,50 @@
+"""Each node runs with `ros2 run`; bad input at start-up is one clear line and a non-zero exit."""
+import subprocess
+
+import pytest
+
+
+def ros2_run(*args, timeout=30):
+    return subprocess.run(["ros2", "run", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize("package,executable,arguments,message", [
+    ("quartercar_plant", "plant_node", ["-p", "sprung_mass:=-300.0"], "sprung_mass must be > 0, got -300.0"),
+    ("quartercar_plant", "plant_node", ["-p", "time_step:=0.0"], "time_step must be > 0"),
+    ("quartercar_plant", "plant_node", ["-p", "tire_stiffness:=stiff"], "tire_stiffness must be a number"),
+    ("quartercar_plant", "plant_node", ["-p", "mode:=fast"], "mode must be lockstep or realtime"),
+    ("road_profile", "road_node", ["-p", "profile:=cobbles"], "profile must be one of"),
+    ("quartercar_controller", "pid_controller", ["-p", "kp:=-1.0"], "kp must be >= 0, got -1.0"),
+    ("quartercar_controller", "pid_controller", ["-p", "measurement:=wheel"], "measurement must be one of"),
+])
+def test_bad_parameters_exit_non_zero_with_one_line(package, executable, arguments, message):
+    result = ros2_run(package, executable, "--ros-args", *arguments)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr + result.stdout
+    assert len([line for line in result.stderr.splitlines() if "error" in line]) == 1
+
+
+def test_malformed_params_file_names_file_and_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    kp: [1, 2\n    ki: 3\n")
+    result = ros2_run("quartercar_controller", "pid_controller", "--ros-args", "--params-file", str(bad))
+    assert result.returncode == 2
+    assert f"{bad}:" in result.stderr and "malformed YAML" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_ros2_run_reports_unknown_package_and_executable():
+    assert "Package 'no_such_pkg' not found" in ros2_run("no_such_pkg", "x").stderr
+    assert "No executable found" in ros2_run("quartercar_plant", "no_such_exe").stderr
+
+
+def test_shipped_params_files_hold_the_report_gains():
+    import yaml
+    from ament_index_python.packages import get_package_share_directory
+    share = get_package_share_directory("quartercar_controller")
+    gains = {name: yaml.safe_load(open(f"{share}/config/{name}.yaml"))["/**"]["ros__parameters"]
+             for name in ("p", "pi", "pid")}
+    assert gains["p"] == {"kp": 2044.0, "ki": 0.0, "kd": 0.0}
+    assert gains["pi"] == {"kp": 2044.0, "ki": 29116.0, "kd": 0.0}
+    assert gains["pid"] == {"kp": 2044.0, "ki": 29116.0, "kd": 500.0}
