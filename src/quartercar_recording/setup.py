@@ -20,6 +20,7 @@ setup(
     entry_points={
         'console_scripts': [
             'recorder_node = quartercar_recording.recorder_node:main',
+            'player_node = quartercar_recording.player_node:main',
         ],
     },
 )

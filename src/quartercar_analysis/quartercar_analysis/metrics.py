@@ -8,6 +8,12 @@ height h, because PI and PID drive x1 back to 0):
 - overshoot_pct: (peak x1 - h) / h * 100.
 max_dynamic_tire_force_n is the tire spring part kt |x2 - x3|: the damper part
 ct x3' of an ideal step is an impulse ct h / dt that depends on dt.
+Ride figures: RMS and peak body acceleration, RMS suspension travel, RMS
+dynamic tire force and that RMS relative to the static tire load (Mb + Mu) g.
+Validity: the linear tire model holds only while the tire stays compressed:
+a dynamic tire force below -static load means wheel lift-off; suspension travel
+beyond SUSPENSION_TRAVEL_LIMIT_M would hit the bump stops. Either flag means the
+run has left the linear model's range.
 Undefined metrics are None (JSON null), never NaN.
 """
 from __future__ import annotations
@@ -19,6 +25,8 @@ import numpy as np
 from quartercar_plant.model import QuarterCarParameters
 
 STEP_METRICS = ("rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error_m")
+# Stated bump-stop limit for the validity flag: +-0.15 m covers Baja-class travel (about 0.25-0.3 m total).
+SUSPENSION_TRAVEL_LIMIT_M = 0.15
 
 
 def _none_if_nan(value):
@@ -72,15 +80,37 @@ def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters
         out["steady_state_error_m"] = None
         out["steady_amplitude_ratio"] = steady_amplitude_ratio(time_s, x1, road, road_settings.frequency)
     empty = x1.size == 0
+    travel = x1 - x2
+    tire_force = params.tire_stiffness * (road - x2)  # spring part, compression positive
+    static = params.static_tire_load_n
+    rms = (lambda a: None if empty else float(np.sqrt(np.mean(a ** 2))))  # noqa: E731
+    peak = (lambda a: None if empty else float(np.max(np.abs(a))))  # noqa: E731
     out.update(
-        peak_body_displacement_m=None if empty else float(np.max(np.abs(x1))),
-        rms_body_accel_mps2=None if empty else float(np.sqrt(np.mean(accel ** 2))),
-        max_suspension_travel_m=None if empty else float(np.max(np.abs(x1 - x2))),
-        max_dynamic_tire_force_n=None if empty else float(params.tire_stiffness * np.max(np.abs(x2 - road))),
-        rms_force_n=None if empty else float(np.sqrt(np.mean(force ** 2))),
-        peak_force_n=None if empty else float(np.max(np.abs(force))),
+        peak_body_displacement_m=peak(x1),
+        rms_body_accel_mps2=rms(accel),
+        peak_body_accel_mps2=peak(accel),
+        max_suspension_travel_m=peak(travel),
+        rms_suspension_travel_m=rms(travel),
+        max_dynamic_tire_force_n=peak(tire_force),
+        rms_dynamic_tire_force_n=rms(tire_force),
+        rms_dynamic_tire_load_pct=None if empty else 100.0 * rms(tire_force) / static,
+        rms_force_n=rms(force),
+        peak_force_n=peak(force),
+        wheel_lift_off=None if empty else bool(np.min(tire_force) < -static),
+        travel_beyond_limit=None if empty else bool(peak(travel) > SUSPENSION_TRAVEL_LIMIT_M),
     )
+    out["linear_model_valid"] = None if empty else not (out["wheel_lift_off"] or out["travel_beyond_limit"])
     return {k: _none_if_nan(v) if isinstance(v, float) else v for k, v in out.items()}
+
+
+LOOP_HEALTH = ("late_steps", "late_steps_pct", "jitter_p99_us", "latency_p50_us", "latency_p99_us", "drift_s",
+               "controller_timeouts", "duplicate_answers", "late_answers", "rejected_forces", "clamped_forces",
+               "steps_per_s")
+
+
+def loop_health(finished_event: dict) -> dict:
+    """Timing figures the plant reported at the end of the run (realtime ones are None in lockstep)."""
+    return {k: finished_event.get(k) for k in LOOP_HEALTH}
 
 
 def trajectory_metrics(traj, params, road_settings) -> dict:

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quartercar_analysis.metrics import run_metrics
+from quartercar_analysis.metrics import STEP_METRICS, loop_health, run_metrics
 from quartercar_analysis.offline import Trajectory
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_recording.reader import read_recording
@@ -78,6 +78,11 @@ def metrics_of(run: RunData) -> dict:
                sim_time_s=float(finished.get("steps", t.time_s.size)) * float(
                    run.scenario.get("time_step", 1e-3)),
                wall_time_s=finished.get("wall_time_s"))
+    out.update(loop_health(finished))
+    diverged = next((e for e in run.events if e.get("event") == "diverged"), None)
+    out["diverged"] = diverged is not None
+    if diverged:  # response figures of an unstable loop mean nothing: say so instead
+        out.update(dict.fromkeys((*STEP_METRICS, "steady_amplitude_ratio")), divergence=diverged.get("message"))
     return out
 
 

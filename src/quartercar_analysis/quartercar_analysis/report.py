@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from quartercar_analysis.recording_metrics import RunData  # noqa: E402
 
 CONTROLLER_STYLE = {
-    "passive": ("passive (0 N)", "tab:gray", "-"),
+    "passive": ("passive (0 N)", "tab:purple", "-"),
     "passive 1500 N": ("passive, 1500 N", "tab:brown", ":"),
     "p": ("P 2044", "tab:orange", "-"),
     "pi": ("PI 2044/29116", "tab:blue", "-"),
@@ -30,7 +30,7 @@ def plot_road(road: str, runs: dict[str, RunData], directory: str) -> list[str]:
     paths = []
     fig, ax = plt.subplots(figsize=(9, 4.8))
     first = next(iter(runs.values())).trajectory
-    ax.plot(first.time_s, first.road_m * 1e3, color="black", lw=1.0, alpha=0.5, label="road x3")
+    ax.plot(first.time_s, first.road_m * 1e3, color="black", lw=1.0, ls="--", alpha=0.6, label="road x3")
     for name, run in runs.items():
         label, color, style = _style(name)
         t = run.trajectory
@@ -58,15 +58,15 @@ def plot_road(road: str, runs: dict[str, RunData], directory: str) -> list[str]:
 
 def plot_parameter_study(groups: dict[str, dict[str, RunData]], directory: str, notes: dict[str, str]) -> str:
     """One panel per parameter set (old / each reading of §4.5), controllers overlaid."""
-    fig, axes = plt.subplots(1, len(groups), figsize=(5.2 * len(groups), 4.6), sharey=True, squeeze=False)
+    # Own y scale per panel: a diverging run would flatten the stable ones.
+    fig, axes = plt.subplots(1, len(groups), figsize=(5.2 * len(groups), 4.6), squeeze=False)
     for ax, (title, runs) in zip(axes[0], groups.items()):
         for name, run in runs.items():
             label, color, style = _style(name)
             t = run.trajectory
             ax.plot(t.time_s, t.body_displacement_m * 1e3, color=color, ls=style, label=label)
         if title in notes:
-            ax.text(0.02, 0.02, notes[title], transform=ax.transAxes, fontsize=8, va="bottom", color="tab:red",
-                    wrap=True)
+            ax.text(0.02, 0.02, notes[title], transform=ax.transAxes, fontsize=8, va="bottom", color="tab:red")
         ax.set(title=title, xlabel="time [s]")
         ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("body displacement x1 [mm]")

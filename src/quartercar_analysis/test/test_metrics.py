@@ -55,3 +55,23 @@ def test_constant_force_passive_ends_offset_by_f_over_ks():
     road = RoadSettings(profile="step", amplitude=0.05, start_time=0.5)
     run = run_offline(params, road, PassiveController(1500.0), duration=20.0)
     assert run.body_displacement_m[-1] == pytest.approx(0.05 + 1500.0 / 18000.0, abs=1e-5)
+
+
+def test_ride_figures_and_validity_flags_on_known_signals():
+    params = QuarterCarParameters()
+    t = np.arange(0.0, 1.0, 1e-3)
+    static = params.static_tire_load_n  # 350 kg * g = 3432.3 N
+    assert static == pytest.approx(3432.3275)
+    road = np.zeros_like(t)
+    wheel = np.full_like(t, 0.01)                   # tire extended 1 cm: kt * 0.01 = 1800 N < static
+    body = wheel + 0.02 * np.sin(2 * np.pi * 2 * t)
+    accel = np.full_like(t, 2.0)
+    m = run_metrics(t, body, wheel, accel, np.zeros_like(t), road, params, None)
+    assert m["rms_body_accel_mps2"] == pytest.approx(2.0)
+    assert m["rms_suspension_travel_m"] == pytest.approx(0.02 / np.sqrt(2), rel=1e-3)
+    assert m["rms_dynamic_tire_load_pct"] == pytest.approx(100 * 1800.0 / static)
+    assert m["wheel_lift_off"] is False and m["travel_beyond_limit"] is False and m["linear_model_valid"] is True
+    lifted = run_metrics(t, body, wheel * 3, accel, np.zeros_like(t), road, params, None)  # 5400 N > static
+    assert lifted["wheel_lift_off"] is True and lifted["linear_model_valid"] is False
+    deep = run_metrics(t, body + 0.2, wheel, accel, np.zeros_like(t), road, params, None)
+    assert deep["travel_beyond_limit"] is True

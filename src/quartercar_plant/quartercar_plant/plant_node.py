@@ -183,11 +183,13 @@ class PlantNode(Node):
             self.spin_for(0.05)  # let the latched event leave before shutdown
 
     def _check_divergence(self, k: int) -> bool:
-        x = self.car.state
-        if all(math.isfinite(v) for v in x) and max(abs(x[0]), abs(x[2])) <= self.loop.divergence_limit:
+        x1, _, x2, _ = self.car.state
+        road = self.car.road_height
+        limit = self.loop.divergence_limit
+        if math.isfinite(x1) and math.isfinite(x2) and max(abs(x1 - road), abs(x2 - road)) <= limit:
             return False
-        message = (f"state diverged at t={k * self.loop.time_step:.3f} s: body {x[0]:.3g} m, wheel {x[2]:.3g} m "
-                   f"beyond divergence_limit={self.loop.divergence_limit} m (unstable gains?)")
+        message = (f"state diverged at t={k * self.loop.time_step:.3f} s: body {x1 - road:.3g} m, "
+                   f"wheel {x2 - road:.3g} m from the road, beyond divergence_limit={limit} m (unstable gains?)")
         self.get_logger().error(message)
         self.event("diverged", step=k, message=message)
         self.exit_code = 3

@@ -238,19 +238,21 @@ class Runner:
             steps = round(scenario.duration / scenario.time_step)
             self._wait(self._plant_done, max(120.0, 20 * scenario.duration), "the plant to finish", processes)
             final = self._plant_done()
+            # The plant's run is over (a diverged plant exits non-zero on purpose).
+            processes_alive = [p for p in processes if p.spec.name != "plant"]
             result.status = final["event"]
             result.message = final.get("message", "")
             summary = next((e for e in reversed(self._events) if e["event"] == "finished"), None)
             if summary is None:
                 self._wait(lambda: any(e["event"] == "finished" for e in self._events), 10,
-                           "the plant's summary", processes)
+                           "the plant's summary", processes_alive)
                 summary = next(e for e in reversed(self._events) if e["event"] == "finished")
             result.plant_summary = summary
             steps = summary["steps"]
             self._wait(lambda: self._recorded(contract.PLANT_JOINT_STATES) >= steps
                        and self._recorded(contract.ACTUATOR_FORCE_STAMPED) >= steps
                        and self._recorded(contract.PLANT_EVENTS) >= 2,
-                       30, "the recorder to receive every message", processes)
+                       30, "the recorder to receive every message", processes_alive)
         finally:
             self._stop(list(reversed(processes)))
             node.destroy_publisher(start_pub)

@@ -56,8 +56,10 @@ def study_runs(duration: float) -> list[StudyRun]:
         if not sets:
             continue  # the old parameters are the study's ramp-step-ramp runs
         for c in ("p", "pi", "pid"):
+            # 20 s at least: the slowest unstable loop (PID, ks 1800) needs ~10 s to reach the divergence limit.
             runs.append(StudyRun(group, "ramp-step-ramp", c,
-                                 Scenario(profile="ramp-step-ramp", controller=c, duration=duration, sets=sets,
+                                 Scenario(profile="ramp-step-ramp", controller=c, duration=max(duration, 20.0),
+                                          sets=sets,
                                           label=f"section45-{index}-{c}")))
     return runs
 
@@ -91,7 +93,7 @@ def write_report(done: list[tuple], report_dir: str) -> str:
     notes = {}
     for group in list(SECTION_45)[1:]:
         groups[group] = {i.controller: d for i, _, d in done if i.group == group}
-        diverged = [f"{i.controller.upper()}: {r.message.split(' (')[0]}" for i, r, _ in done
+        diverged = [f"{i.controller.upper()}: {r.message.split(', beyond')[0]}" for i, r, _ in done
                     if i.group == group and r.status == "diverged"]
         if diverged:
             notes[group] = "stopped, diverged:\n" + "\n".join(diverged)

@@ -1,0 +1,418 @@
+"""Replay logic without rclpy: a recording's raw messages in log-time order, and their timing.
+
+* :func:`open_bag` opens an MCAP file (or a rosbag2 bag directory holding one).
+  A complete file is read through the mcap library's indexed reader. A file
+  without a usable summary, such as a recorder that was killed, is read by a
+  streaming scan that recovers every complete chunk (and loose message record)
+  up to the first truncated or corrupt record.
+* :meth:`Bag.messages` yields ``(topic, type_name, log_time_ns, data)`` in log-time
+  order, where ``data`` is the serialized CDR payload as recorded.
+* :func:`inspect_bag` gives what ``ros2 bag info`` prints: files, size, per-topic
+  types and counts, start and end.
+* :class:`Schedule` is the playback clock: message *i* is due at
+  ``start_wall + (t_i - t_0) / rate``.
+
+Problems that leave nothing readable raise :class:`BagError`, a
+:class:`~quartercar_recording.reader.RecordingError`, with a one-line message.
+"""
+from __future__ import annotations
+
+import heapq
+import io
+import os
+import struct
+from dataclasses import dataclass, field
+from typing import Dict, Iterable, Iterator, List, Optional, Tuple
+
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, Message, Schema
+from mcap.stream_reader import breakup_chunk
+
+from .reader import RecordingError
+
+MAGIC = b'\x89MCAP0\r\n'
+_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x03, 0x04, 0x05, 0x06
+_OP_DATA_END, _OP_FOOTER = 0x0F, 0x02
+_REC_HDR = 9
+_U16 = struct.Struct('<H')
+_U64 = struct.Struct('<Q')
+CLOCK_TOPIC = '/clock'
+
+RawMessage = Tuple[str, str, int, bytes]   # topic, type name, log time [ns], CDR bytes
+
+
+class BagError(RecordingError):
+    """Nothing playable in the file (missing, empty, not MCAP, no readable record)."""
+
+
+# ---------------------------------------------------------------------------
+# timing
+# ---------------------------------------------------------------------------
+def due_time_ns(log_time_ns: int, first_log_time_ns: int, start_wall_ns: int,
+                rate: float) -> int:
+    """Wall time at which a message recorded at *log_time_ns* is due.
+
+    ``start_wall + (t_i - t_0) / rate``; messages before *first_log_time_ns*
+    are due at once (at ``start_wall``).
+    """
+    if not rate > 0:
+        raise ValueError(f'rate must be > 0, got {rate!r}')
+    offset = max(0, int(log_time_ns) - int(first_log_time_ns))
+    return int(start_wall_ns) + int(round(offset / rate))
+
+
+@dataclass
+class Schedule:
+    """The playback clock of one pass through a recording.
+
+    ``due_ns(t)`` is when (on the same wall clock as *start_wall_ns*, e.g.
+    ``time.monotonic_ns()``) the message recorded at log time *t* is due;
+    ``playback_time_ns(now)`` is the inverse: the recorded time being played
+    at wall time *now* (for ``--clock``).
+    """
+    first_log_time_ns: int
+    start_wall_ns: int
+    rate: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not self.rate > 0:
+            raise ValueError(f'rate must be > 0, got {self.rate!r}')
+
+    def due_ns(self, log_time_ns: int) -> int:
+        return due_time_ns(log_time_ns, self.first_log_time_ns, self.start_wall_ns, self.rate)
+
+    def playback_time_ns(self, wall_ns: int) -> int:
+        return self.first_log_time_ns + int(max(0, wall_ns - self.start_wall_ns) * self.rate)
+
+
+# ---------------------------------------------------------------------------
+# arguments
+# ---------------------------------------------------------------------------
+def absolute_topic(name: str) -> str:
+    return name if name.startswith('/') else '/' + name
+
+
+def parse_remaps(rules: Iterable[str]) -> Dict[str, str]:
+    """``['/a:=/b', 'c:=d']`` -> ``{'/a': '/b', '/c': '/d'}``; ValueError names a bad rule."""
+    remaps: Dict[str, str] = {}
+    for rule in rules or ():
+        if not isinstance(rule, str) or rule.count(':=') != 1:
+            raise ValueError(f"bad remap rule {rule!r}: expected 'from:=to'")
+        source, target = (part.strip() for part in rule.split(':='))
+        for part in (source, target):
+            if not part or any(c.isspace() for c in part) or part.endswith('/') \
+                    or '//' in part or part.startswith('~'):
+                raise ValueError(f"bad remap rule {rule!r}: '{part}' is not a topic name")
+        remaps[absolute_topic(source)] = absolute_topic(target)
+    return remaps
+
+
+def resolve_bag_path(path: str) -> str:
+    """The .mcap file of *path*: the file itself, or the only/first .mcap in a bag directory."""
+    path = os.fspath(path)
+    if os.path.isdir(path):
+        files = sorted(f for f in os.listdir(path) if f.endswith('.mcap'))
+        if not files:
+            raise BagError(f'{path}: bag directory holds no .mcap file')
+        return os.path.join(path, files[0])
+    if not os.path.exists(path):
+        raise BagError(f'{path}: no such file or directory')
+    return path
+
+
+# ---------------------------------------------------------------------------
+# the bag
+# ---------------------------------------------------------------------------
+@dataclass
+class _ChunkEntry:
+    offset: int          # file offset of the chunk record (its opcode byte)
+    start_ns: int
+    end_ns: int
+
+
+@dataclass
+class Bag:
+    """An opened recording. Iterate :meth:`messages`; see the module doc."""
+    path: str
+    size: int
+    complete: bool
+    types: Dict[str, str] = field(default_factory=dict)      # topic -> type name
+    message_counts: Dict[str, int] = field(default_factory=dict)
+    start_ns: Optional[int] = None
+    end_ns: Optional[int] = None
+    warnings: List[str] = field(default_factory=list)
+    metadata: Dict[str, Dict[str, str]] = field(default_factory=dict)
+    # internal
+    _channels: Dict[int, Channel] = field(default_factory=dict, repr=False)
+    _schemas: Dict[int, Schema] = field(default_factory=dict, repr=False)
+    _chunks: List[_ChunkEntry] = field(default_factory=list, repr=False)
+    _loose: List[Tuple[int, int, Message]] = field(default_factory=list, repr=False)
+
+    @property
+    def total_messages(self) -> int:
+        return sum(self.message_counts.values())
+
+    @property
+    def ros_distro(self) -> str:
+        return self.metadata.get('rosbag2', {}).get('ROS_DISTRO', '') or 'unknown'
+
+    def type_name(self, channel: Channel) -> str:
+        schema = self._schemas.get(channel.schema_id)
+        return schema.name if schema is not None else ''
+
+    def messages(self, topics: Optional[Iterable[str]] = None) -> Iterator[RawMessage]:
+        """``(topic, type_name, log_time_ns, data)`` in log-time order (file order on ties)."""
+        wanted = None if topics is None else {absolute_topic(t) for t in topics}
+        if self.complete:
+            yield from self._indexed_messages(wanted)
+        else:
+            yield from self._scanned_messages(wanted)
+
+    # -- complete file: the mcap library's seeking reader ----------------
+    def _indexed_messages(self, wanted) -> Iterator[RawMessage]:
+        with open(self.path, 'rb') as stream:
+            reader = SeekingReader(stream)
+            for schema, channel, message in reader.iter_messages(
+                    topics=None if wanted is None else sorted(wanted), log_time_order=True):
+                yield (channel.topic, schema.name if schema is not None else '',
+                       message.log_time, message.data)
+
+    # -- unfinished file: merge the recovered chunks by log time ---------
+    def _scanned_messages(self, wanted) -> Iterator[RawMessage]:
+        # A heap of chunks (keyed by their first log time) and of decoded
+        # messages: a chunk is decompressed only once the merge reaches its
+        # start time, so memory holds just the chunks that overlap in time.
+        heap: list = []
+        for entry in self._chunks:
+            heapq.heappush(heap, (entry.start_ns, entry.offset, -1, entry))
+        for offset, index, message in self._loose:
+            heapq.heappush(heap, (message.log_time, offset, index, message))
+        unknown = 0
+        with open(self.path, 'rb') as stream:
+            while heap:
+                _, offset, index, item = heapq.heappop(heap)
+                if isinstance(item, _ChunkEntry):
+                    for i, record in enumerate(self._chunk_records(stream, item)):
+                        if isinstance(record, Message):
+                            heapq.heappush(heap, (record.log_time, item.offset, i, record))
+                        else:
+                            self._learn(record)
+                    continue
+                channel = self._channels.get(item.channel_id)
+                if channel is None:
+                    unknown += 1
+                    continue
+                if wanted is not None and channel.topic not in wanted:
+                    continue
+                yield channel.topic, self.type_name(channel), item.log_time, item.data
+        if unknown:
+            self.warnings.append(f'skipped {unknown} messages of undeclared channels')
+
+    def _chunk_records(self, stream, entry: _ChunkEntry) -> list:
+        try:
+            stream.seek(entry.offset + _REC_HDR)
+            return breakup_chunk(Chunk.read(ReadDataStream(stream)))
+        except Exception as exc:  # noqa: BLE001 - a bad chunk must not end playback
+            self.warnings.append(f'skipped an unreadable chunk at byte {entry.offset}: '
+                                 f'{type(exc).__name__}: {exc}')
+            return []
+
+    def _learn(self, record) -> None:
+        if isinstance(record, Schema):
+            self._schemas.setdefault(record.id, record)
+        elif isinstance(record, Channel):
+            if record.id not in self._channels:
+                self._channels[record.id] = record
+                self.types.setdefault(record.topic, self.type_name(record))
+                self.message_counts.setdefault(record.topic, 0)
+
+
+def open_bag(path: str, count: bool = True) -> Bag:
+    """Open *path* (an .mcap file or a bag directory) for playback or inspection.
+
+    For an unfinished file, *count* decodes the recovered chunks once to count
+    the messages per topic (and to learn the channels declared inside chunks).
+    """
+    path = resolve_bag_path(path)
+    try:
+        size = os.path.getsize(path)
+        with open(path, 'rb') as stream:
+            head = stream.read(len(MAGIC))
+    except OSError as exc:
+        raise BagError(f'{path}: cannot open ({exc.strerror or exc})') from None
+    if size == 0:
+        raise BagError(f'{path}: empty file, not an MCAP recording')
+    if head != MAGIC:
+        raise BagError(f'{path}: not an MCAP file (bad magic bytes)')
+    bag = Bag(path=path, size=size, complete=False)
+    try:
+        if _read_summary(bag):
+            return bag
+    except Exception:  # noqa: BLE001 - any summary problem: fall back to the scan
+        bag = Bag(path=path, size=size, complete=False)
+    _scan(bag)
+    if count:
+        _count_scanned(bag)
+    if not bag._channels and not bag._chunks and not bag._loose:
+        raise BagError(f'{path}: no readable data (MCAP header present but no complete '
+                       f'chunk, channel or message record)')
+    return bag
+
+
+def _read_summary(bag: Bag) -> bool:
+    """Fill *bag* from the summary section; False if the file has no usable summary."""
+    with open(bag.path, 'rb') as stream:
+        reader = SeekingReader(stream)
+        summary = reader.get_summary()
+        if summary is None or summary.statistics is None:
+            return False
+        if summary.statistics.message_count and not summary.chunk_indexes:
+            return False     # unchunked messages without index: let the scan order them
+        stats = summary.statistics
+        bag._schemas = dict(summary.schemas)
+        bag._channels = dict(summary.channels)
+        for cid, channel in sorted(summary.channels.items()):
+            bag.types.setdefault(channel.topic, bag.type_name(channel))
+            bag.message_counts[channel.topic] = (bag.message_counts.get(channel.topic, 0)
+                                                 + stats.channel_message_counts.get(cid, 0))
+        if stats.message_count:
+            bag.start_ns, bag.end_ns = stats.message_start_time, stats.message_end_time
+        try:
+            for record in reader.iter_metadata():
+                bag.metadata[record.name] = dict(record.metadata)
+        except (McapError, OSError, ValueError, struct.error):
+            bag.warnings.append(f'{bag.path}: metadata records unreadable')
+    bag.complete = True
+    return True
+
+
+def _scan(bag: Bag) -> None:
+    """Walk the records from the start; keep chunk positions and loose records."""
+    size = bag.size
+    with open(bag.path, 'rb') as stream:
+        p = len(MAGIC)
+        finished = False
+        while p + _REC_HDR <= size:
+            stream.seek(p)
+            header = stream.read(_REC_HDR)
+            op, length = header[0], _U64.unpack_from(header, 1)[0]
+            body = p + _REC_HDR
+            if length > size - body:
+                bag.warnings.append(f'{bag.path}: file is incomplete (truncated at byte {p} '
+                                    f'of {size}), e.g. the recorder was killed; playing every '
+                                    f'complete chunk')
+                break
+            try:
+                if op == _OP_CHUNK:
+                    data = stream.read(16)
+                    start, end = struct.unpack('<QQ', data)
+                    bag._chunks.append(_ChunkEntry(p, start, end))
+                elif op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE) or op == 0x0C:
+                    data = stream.read(length)
+                    record_stream = ReadDataStream(io.BytesIO(data))
+                    if op == _OP_SCHEMA:
+                        bag._learn(Schema.read(record_stream))
+                    elif op == _OP_CHANNEL:
+                        bag._learn(Channel.read(record_stream))
+                    elif op == _OP_MESSAGE:
+                        bag._loose.append((p, 0, Message.read(record_stream, length)))
+                    else:   # metadata
+                        from mcap.records import Metadata  # noqa: PLC0415
+                        record = Metadata.read(record_stream)
+                        bag.metadata[record.name] = dict(record.metadata)
+                elif op in (_OP_DATA_END, _OP_FOOTER):
+                    finished = True
+                    break
+            except Exception as exc:  # noqa: BLE001
+                bag.warnings.append(f'skipped a malformed record (opcode {op:#x}) at byte {p}: '
+                                    f'{type(exc).__name__}: {exc}')
+            p = body + length
+        if finished and not bag.warnings:
+            bag.warnings.append(f'{bag.path}: the summary section is missing or unreadable; '
+                                f'read the data section instead')
+        elif not bag.warnings:
+            bag.warnings.append(f'{bag.path}: file is incomplete (no summary/footer), e.g. the '
+                                f'recorder was killed; playing every complete chunk')
+
+
+def _count_scanned(bag: Bag) -> None:
+    counts: Dict[str, int] = dict(bag.message_counts)
+    start = end = None
+    for topic, _type, log_time, _data in bag._scanned_messages(None):
+        counts[topic] = counts.get(topic, 0) + 1
+        start = log_time if start is None else min(start, log_time)
+        end = log_time if end is None else max(end, log_time)
+    for channel in bag._channels.values():
+        counts.setdefault(channel.topic, 0)
+        bag.types.setdefault(channel.topic, bag.type_name(channel))
+    bag.message_counts = counts
+    bag.start_ns, bag.end_ns = start, end
+
+
+@dataclass
+class TopicInfo:
+    name: str
+    type: str
+    count: int
+    serialization_format: str = 'cdr'
+
+
+@dataclass
+class BagInfo:
+    """What ``ros2 bag info`` shows."""
+    files: List[str]
+    bag_size: int
+    storage_id: str
+    ros_distro: str
+    start_ns: int
+    end_ns: int
+    message_count: int
+    topics: List[TopicInfo]
+    complete: bool
+    warnings: List[str]
+
+    @property
+    def duration_ns(self) -> int:
+        return max(0, self.end_ns - self.start_ns)
+
+
+def inspect_bag(path: str) -> BagInfo:
+    bag = open_bag(path)
+    encodings = {ch.topic: ch.message_encoding for ch in bag._channels.values()}
+    topics = [TopicInfo(t, bag.types.get(t, ''), n, encodings.get(t, 'cdr') or 'cdr')
+              for t, n in bag.message_counts.items()]
+    return BagInfo(files=[bag.path], bag_size=bag.size, storage_id='mcap',
+                   ros_distro=bag.ros_distro, start_ns=bag.start_ns or 0,
+                   end_ns=bag.end_ns or 0, message_count=bag.total_messages, topics=topics,
+                   complete=bag.complete, warnings=list(bag.warnings))
+
+
+# ---------------------------------------------------------------------------
+# what to play
+# ---------------------------------------------------------------------------
+def select_topics(bag: Bag, topics: Optional[Iterable[str]] = None,
+                  clock: bool = False) -> Tuple[List[str], List[str]]:
+    """(topics to play, notes) for a bag, a topic filter (empty = all) and the clock option.
+
+    The recorded /clock is skipped unless it is asked for by name and the
+    player does not publish its own clock: replayed next to a running plant,
+    a second /clock source would fight the plant's.
+    """
+    notes: List[str] = []
+    requested = [absolute_topic(t) for t in (topics or []) if t]
+    if requested:
+        missing = [t for t in requested if t not in bag.types]
+        if missing:
+            notes.append('not in the recording: ' + ', '.join(missing))
+        chosen = [t for t in requested if t in bag.types]
+    else:
+        chosen = list(bag.types)
+    explicit_clock = CLOCK_TOPIC in requested
+    if CLOCK_TOPIC in chosen and (clock or not explicit_clock):
+        chosen.remove(CLOCK_TOPIC)
+        notes.append('the recorded /clock is not republished'
+                     + (' (the player publishes its own)' if clock else
+                        ' (name it in topics to replay it)'))
+    return list(dict.fromkeys(chosen)), notes
