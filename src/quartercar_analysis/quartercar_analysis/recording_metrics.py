@@ -62,6 +62,9 @@ def load_run(path: str) -> RunData:
     plant_values = _decoded(meta.get("quartercar.parameters.plant", {}))
     params = _settings(QuarterCarParameters, plant_values)
     road_values = _decoded(meta.get("quartercar.parameters.road", {}))
+    if road_values.get("profile") == "recorded":  # a replayed road keeps its source's shape
+        road_values = _decoded(meta.get("quartercar.road_source", {})) or {}
+        road_values.pop("recording", None)
     road_settings = _settings(RoadSettings, road_values) if road_values else None
     scenario = _decoded(meta.get("quartercar.scenario", {}))
     events = [json.loads(s) for s in rec.topics.get(EVENTS, {}).get("data", [])]

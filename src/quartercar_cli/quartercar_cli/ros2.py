@@ -1,8 +1,9 @@
 """`ros2`: the subset of ros2cli this project's users need, where ros2cli is not installed.
 
 No wheel of ros2cli exists for this platform, so `run`, `node list`,
-`topic list|echo|hz|pub` and `param list|get|set` are provided here with
-ros2cli's arguments and output (the latter three in quartercar_cli.ros2cli).
+`topic list|echo|hz|pub`, `param list|get|set` and `bag record|play|info`
+(MCAP only) are provided here with ros2cli's arguments and output (all but
+`run` in quartercar_cli.ros2cli).
 Where a real ros2cli is importable, it is used instead, unchanged.
 """
 from __future__ import annotations
@@ -12,7 +13,7 @@ import os
 import sys
 
 from quartercar_cli.api.executables import ExecutableError, find_executable
-from quartercar_cli.ros2cli import add_commands
+from quartercar_cli.ros2cli import add_commands, bag
 
 
 def _real_ros2cli():
@@ -51,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("executable_name", help="Name of the executable")
     run.add_argument("argv", nargs=argparse.REMAINDER, help="Pass arbitrary arguments to the executable")
     run.set_defaults(func=_run)
+    bag.add_command(verbs)
     add_commands(verbs)
     return parser
 

@@ -301,7 +301,7 @@ def _scan(bag: Bag) -> None:
             body = p + _REC_HDR
             if length > size - body:
                 bag.warnings.append(f'{bag.path}: file is incomplete (truncated at byte {p} '
-                                    f'of {size}), e.g. the recorder was killed; playing every '
+                                    f'of {size}), e.g. the recorder was killed; read every '
                                     f'complete chunk')
                 break
             try:
@@ -334,7 +334,7 @@ def _scan(bag: Bag) -> None:
                                 f'read the data section instead')
         elif not bag.warnings:
             bag.warnings.append(f'{bag.path}: file is incomplete (no summary/footer), e.g. the '
-                                f'recorder was killed; playing every complete chunk')
+                                f'recorder was killed; read every complete chunk')
 
 
 def _count_scanned(bag: Bag) -> None:

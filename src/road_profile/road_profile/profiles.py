@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 PROFILES = ("step", "sine", "ramp-step-ramp", "bump")
+RECORDED = "recorded"  # the road of an earlier run, replayed sample by sample (see TabulatedRoad)
 
 
 class ProfileError(ValueError):
@@ -33,7 +34,9 @@ class RoadSettings:
     DEFAULT_AMPLITUDE = {"step": 0.05, "sine": 0.05, "ramp-step-ramp": 0.075, "bump": 0.05}
 
     def __post_init__(self):
-        if self.profile not in PROFILES:
+        if self.profile == RECORDED:
+            object.__setattr__(self, "amplitude", 0.0 if self.amplitude is None else self.amplitude)
+        elif self.profile not in PROFILES:
             raise ProfileError(f"profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
         if self.amplitude is None:
             object.__setattr__(self, "amplitude", self.DEFAULT_AMPLITUDE[self.profile])
@@ -85,3 +88,22 @@ def road_height(settings: RoadSettings, time) -> np.ndarray | float:
             else np.sin(math.pi * phase)
         y = np.where(inside, h * shape, 0.0)
     return float(y) if np.ndim(y) == 0 else y
+
+
+class TabulatedRoad:
+    """A road given as samples (time, height), linear in between: the plant's own first-order hold,
+    so replaying a recorded road at the same time step reproduces it exactly. Held outside the table."""
+
+    def __init__(self, time_s, height_m):
+        time_s, height_m = np.asarray(time_s, dtype=float), np.asarray(height_m, dtype=float)
+        if time_s.ndim != 1 or time_s.shape != height_m.shape or time_s.size == 0:
+            raise ProfileError("a tabulated road needs matching, non-empty time and height columns")
+        if not (np.all(np.isfinite(time_s)) and np.all(np.isfinite(height_m))):
+            raise ProfileError("a tabulated road must be finite")
+        if np.any(np.diff(time_s) <= 0):
+            raise ProfileError("a tabulated road's times must increase")
+        self.time_s, self.height_m = time_s, height_m
+
+    def height(self, time):
+        y = np.interp(time, self.time_s, self.height_m)
+        return float(y) if np.ndim(y) == 0 else y

@@ -15,7 +15,25 @@ from std_msgs.msg import Float64
 
 from quartercar_common import contract
 from quartercar_common.node_support import declare_settings, run_node, settings_guard
-from road_profile.profiles import RoadSettings, road_height
+from road_profile.profiles import RECORDED, RoadSettings, TabulatedRoad, road_height
+
+
+def load_recorded_road(path: str) -> TabulatedRoad:
+    """The road an earlier run drove over: its stamped road samples (or, failing those, what the plant used)."""
+    from quartercar_recording.reader import read_recording  # noqa: PLC0415 - only this profile needs it
+
+    if not path:
+        raise ValueError("profile 'recorded' needs the parameter recording:=RUN.mcap")
+    try:
+        rec = read_recording(path)
+    except (OSError, ValueError) as error:
+        raise ValueError(f"cannot read the road of {path}: {error}") from None
+    for topic in (contract.ROAD_SAMPLE, contract.PLANT_ROAD):
+        columns = rec.topics.get(topic)
+        if columns is not None and len(columns["stamp_s"]):
+            stamps = columns["stamp_s"]
+            return TabulatedRoad(stamps - stamps[0], columns["position"][:, 0])  # realtime stamps are wall time
+    raise ValueError(f"{path} has no {contract.ROAD_SAMPLE} or {contract.PLANT_ROAD} messages")
 
 
 class RoadNode(Node):
@@ -23,9 +41,11 @@ class RoadNode(Node):
         super().__init__("road")
         profile = self.declare_parameter("profile", "step", ParameterDescriptor(dynamic_typing=True)).value
         RoadSettings(profile=profile)  # names an unknown profile before anything else
-        values = declare_settings(self, RoadSettings, {"amplitude": RoadSettings.DEFAULT_AMPLITUDE[profile]},
+        values = declare_settings(self, RoadSettings, {"amplitude": RoadSettings.DEFAULT_AMPLITUDE.get(profile, 0.0)},
                                   skip=("profile",))
         self.settings = RoadSettings(profile=profile, **values)
+        recording = self.declare_parameter("recording", "").value
+        self.table = load_recorded_road(recording) if profile == RECORDED else None
         mode = self.declare_parameter("mode", "lockstep").value
         time_step = self.declare_parameter("time_step", 1e-3, ParameterDescriptor(dynamic_typing=True)).value
         if mode not in ("lockstep", "realtime"):
@@ -63,7 +83,8 @@ class RoadNode(Node):
         self.publish(time_ns + self.dt_ns)
 
     def publish(self, time_ns: int) -> None:
-        height = road_height(self.settings, (time_ns - self.origin_ns) * 1e-9)
+        t = (time_ns - self.origin_ns) * 1e-9
+        height = self.table.height(t) if self.table is not None else road_height(self.settings, t)
         contract.set_stamp(self.sample.header.stamp, time_ns)
         self.sample.position = [height]
         self.sample_pub.publish(self.sample)

@@ -291,6 +291,12 @@ class Runner:
         for spec in specs:
             values = self.node_parameters(spec.name)
             metadata[f"quartercar.parameters.{spec.name}"] = {k: json.dumps(v) for k, v in values.items()}
+        if scenario.road_from:
+            # Step metrics need the source road's shape (height, start): carry its parameters over.
+            from quartercar_recording.reader import read_recording  # noqa: PLC0415
+            source = read_recording(scenario.road_from).metadata.get("quartercar.parameters.road", {})
+            metadata["quartercar.road_source"] = {**source, "recording": json.dumps(os.path.abspath(
+                scenario.road_from))}
         for name, record in (extra or {}).items():
             metadata[name] = {k: str(v) for k, v in record.items()}
         return metadata

@@ -14,7 +14,7 @@ import yaml
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.stepping import LoopSettings
-from road_profile.profiles import PROFILES, RoadSettings
+from road_profile.profiles import PROFILES, RECORDED, RoadSettings
 
 CONTROLLER_PRESETS = ("passive", "p", "pi", "pid")
 NODE_PARAMETERS = {
@@ -101,6 +101,7 @@ class Scenario:
     sets: dict = field(default_factory=dict)
     params_files: list[str] = field(default_factory=list)
     label: str = ""
+    road_from: str = ""     # an earlier recording whose road this run replays
 
     def __post_init__(self):
         if self.profile not in PROFILES:
@@ -117,7 +118,9 @@ class Scenario:
                 raise ScenarioError(f"--set {name}: {SIMULATE_OPTIONS[name]}")
             if name not in known:
                 raise ScenarioError(f"--set {name}: no node declares '{name}'; known: {', '.join(sorted(known))}")
-        self.label = self.label or f"{self.profile}-{self.controller}"
+        if self.road_from and not os.path.isfile(self.road_from):
+            raise ScenarioError(f"--road-from {self.road_from}: no such file")
+        self.label = self.label or f"{'replay' if self.road_from else self.profile}-{self.controller}"
 
     @property
     def controller_node(self) -> str:
@@ -129,9 +132,10 @@ class Scenario:
     def nodes(self, lockstep_peers: int = 2) -> list[NodeSpec]:
         """Road, controller and plant, each with its parameters (the recorder is added by the runner)."""
         sim_time = {"use_sim_time": self.mode == "lockstep"}
+        replay = {"profile": RECORDED, "recording": os.path.abspath(self.road_from)} if self.road_from else {}
         road = NodeSpec("road_profile", "road_node", "road",
                         {**sim_time, "profile": self.profile, "mode": self.mode, "time_step": self.time_step,
-                         **self._routed("road")}, list(self.params_files))
+                         **self._routed("road"), **replay}, list(self.params_files))
         gains = {} if self.controller == "passive" else preset_gains(self.controller)
         controller = NodeSpec("quartercar_controller", self.controller_node, self.controller_node,
                               {**sim_time, **gains, **({"time_step": self.time_step} if gains else {}),

@@ -127,6 +127,10 @@ def add_command(commands) -> None:
                             description="Print information about a bag to the screen")
     info.add_argument("bag_path", metavar="BAG", help="Bag to open (an .mcap file or a bag directory)")
     _add_storage_argument(info)
+    info.add_argument("-t", "--topic-name", action="store_true", help="Only display topic names.")
+    info.add_argument("--sort", default="name", choices=("name", "type", "count"),
+                      help="Configuration for sorting of output. By default sorts by topic name - "
+                           "use this argument to override.")
     info.set_defaults(func=verb_main(_info))
 
 
@@ -321,7 +325,13 @@ def _info(args) -> int:
         shown = [os.path.relpath(f, args.bag_path) for f in info.files]
     else:
         shown = [args.bag_path]
-    print(format_info(info, shown))
+    key = {"name": lambda t: t.name, "type": lambda t: t.type, "count": lambda t: t.count}[args.sort]
+    info.topics.sort(key=key)
+    if args.topic_name:
+        for topic in info.topics:
+            print(topic.name)
+    else:
+        print(format_info(info, shown))
     for warning in info.warnings:
         print(f"WARNING: {warning}", file=sys.stderr)
     if not info.complete and not info.warnings:

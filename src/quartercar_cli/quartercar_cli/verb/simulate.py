@@ -24,6 +24,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default: 10)")
     parser.add_argument("--time-step", type=float, default=1e-3, help="plant time step in s (default: 0.001)")
     parser.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
+    parser.add_argument("--road-from", metavar="RUN.mcap", default="",
+                        help="replay the road of an earlier recording (A/B comparisons on the same input)")
     parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap)")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
@@ -36,7 +38,7 @@ def scenario_from(args) -> Scenario:
             raise ScenarioError(str(error)) from None
     return Scenario(profile=args.profile, controller=args.controller, mode=args.mode, duration=args.duration,
                     time_step=args.time_step, sets=parse_sets(args.set),
-                    params_files=[os.path.abspath(p) for p in args.params])
+                    params_files=[os.path.abspath(p) for p in args.params], road_from=args.road_from)
 
 
 def default_output(scenario: Scenario) -> str:

@@ -1,0 +1,95 @@
+"""The quartercar command as a user runs it: simulate, metrics, replay, compare, loop, bad input."""
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+from quartercar_recording.reader import read_recording
+
+FOUNDATION_KEYS = {"rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error_m",
+                   "peak_body_displacement_m", "rms_body_accel_mps2", "max_suspension_travel_m",
+                   "max_dynamic_tire_force_n", "rms_force_n", "peak_force_n", "steps", "sim_time_s", "wall_time_s"}
+
+
+def quartercar(*args, timeout=180):
+    return subprocess.run(["quartercar", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def step_run(tmp_path_factory):
+    path = tmp_path_factory.mktemp("runs") / "step-pid.mcap"
+    result = quartercar("simulate", "--profile", "step", "--controller", "pid", "--duration", "2",
+                        "--output", str(path), "--json")
+    assert result.returncode == 0, result.stderr
+    return path, json.loads(result.stdout)
+
+
+def test_simulate_prints_every_foundation_metric_and_metrics_reads_the_same_from_the_file(step_run):
+    path, live = step_run
+    assert FOUNDATION_KEYS <= set(live)
+    assert live["steps"] == 2000 and live["sim_time_s"] == pytest.approx(2.0)
+    again = quartercar("metrics", str(path), "--json")
+    assert again.returncode == 0, again.stderr
+    from_file = json.loads(again.stdout)
+    for key in FOUNDATION_KEYS:
+        assert from_file[key] == live[key], key
+
+
+def test_road_from_replays_the_same_road_exactly(step_run, tmp_path):
+    source, _ = step_run
+    replay = tmp_path / "replay-pi.mcap"
+    result = quartercar("simulate", "--road-from", str(source), "--controller", "pi", "--duration", "2",
+                        "--output", str(replay), "--json")
+    assert result.returncode == 0, result.stderr
+    a, b = read_recording(str(source)), read_recording(str(replay))
+    np.testing.assert_array_equal(a.topics["/plant/road"]["position"], b.topics["/plant/road"]["position"])
+    assert not np.array_equal(a.topics["/plant/joint_states"]["position"], b.topics["/plant/joint_states"]["position"])
+    assert json.loads(result.stdout)["rise_time_s"] is not None  # step metrics use the source road's shape
+
+
+def test_compare_prints_side_by_side_with_differences(step_run, tmp_path):
+    source, _ = step_run
+    plot = tmp_path / "cmp.png"
+    result = quartercar("compare", str(source), str(source), "--plot", str(plot))
+    assert result.returncode == 0, result.stderr
+    line = next(l for l in result.stdout.splitlines() if l.startswith("peak_body_displacement_m"))
+    assert line.split()[-1] == "0"          # a run compared with itself differs by nothing
+    assert plot.stat().st_size > 10_000
+
+
+def test_loop_reproduces_the_report_pi_row():
+    result = quartercar("loop", "--controller", "pi", "--json")
+    assert result.returncode == 0, result.stderr
+    loop = json.loads(result.stdout)
+    assert loop["rise_time_s"] == pytest.approx(1.07, rel=0.05)
+    assert loop["settling_time_s"] == pytest.approx(2.78, rel=0.05)
+    assert abs(loop["overshoot_pct"] - 0.944) < 1.0
+
+
+def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path):
+    path = tmp_path / "unstable.mcap"
+    result = quartercar("simulate", "--profile", "step", "--controller", "pi", "--duration", "20",
+                        "--set", "suspension_stiffness=1800", "--set", "unsprung_mass=90",
+                        "--set", "tire_stiffness=170000", "--set", "tire_damping=900", "--output", str(path), "--json")
+    assert result.returncode == 3
+    assert "state diverged at t=" in result.stderr and "Traceback" not in result.stderr
+    metrics = json.loads(result.stdout)
+    assert metrics["diverged"] is True and metrics["overshoot_pct"] is None
+    recording = read_recording(str(path))
+    assert recording.complete                       # finalized, and it keeps the divergence
+    assert np.max(np.abs(recording.topics["/plant/joint_states"]["position"][:, 0])) > 0.4
+
+
+@pytest.mark.parametrize("args,message", [
+    (["simulate", "--set", "stiffness=1"], "--set stiffness: no node declares 'stiffness'"),
+    (["simulate", "--set", "kp"], "--set expects NAME=VALUE"),
+    (["simulate", "--duration", "-1"], "--duration must be > 0"),
+    (["simulate", "--road-from", "/no/such.mcap"], "--road-from /no/such.mcap: no such file"),
+    (["metrics", "/no/such.mcap"], "/no/such.mcap"),
+])
+def test_bad_input_is_one_line_and_exit_2(args, message):
+    result = quartercar(*args)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
