@@ -4,12 +4,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from quartercar_cli.verb import compare, loop, metrics, simulate, study
+from quartercar_cli.verb import compare, loop, metrics, play, simulate, study, switch
 
 VERBS = {
     "simulate": (simulate, "run one scenario as separate ROS 2 node processes"),
     "study": (study, "the report's study: every road x controller, with a comparison table"),
     "metrics": (metrics, "metrics of a recording"),
+    "play": (play, "replay a recording with its recorded timing (like ros2 bag play)"),
+    "switch": (switch, "make a controller node the active one, live"),
     "compare": (compare, "metrics side by side and overlaid plots of several recordings"),
     "loop": (loop, "loop characteristics of a PID on the plant (the report's tables)"),
 }

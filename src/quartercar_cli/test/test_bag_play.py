@@ -174,11 +174,13 @@ def test_quartercar_play_publishes_the_recorded_messages_at_rate(recording, ros)
     assert [contract.stamp_to_ns(m.header.stamp) for _, m in states] == \
         [k * 1_000_000 for k in range(STEPS)]
     assert list(states[10][1].name) == ["body", "wheel"]
-    span = states[-1][0] - states[0][0]
-    assert 0.1 < span < 1.5, span            # 1 s at rate 5 is ~0.2 s (loosely: timing is no test)
     summary = [line for line in out.splitlines() if line.startswith("player:")]
     assert len(summary) == 1 and f"published {STEPS} messages" in summary[0]
     assert f"/plant/joint_states={STEPS}" in summary[0]
+    # 0.999 s of log time at rate 5 take ~0.2 s; loosely, as timing is no test here
+    wall = float(re.search(r"in ([0-9.]+) s", summary[0]).group(1))
+    assert 0.19 <= wall < 1.5, summary[0]     # never early: the schedule is a lower bound
+    assert states[-1][0] - states[0][0] < 2.0
 
 
 def test_ros2_bag_play_remap(recording, ros):

@@ -2,9 +2,16 @@
 
 Each answer is published twice: on /actuator/force (std_msgs/Float64, the
 public contract) and on /actuator/force_stamped with the stamp of the state
-it answers, which is how the lockstep plant ties it to its step.
+it answers and this node's name, which is how the lockstep plant ties it to
+its step and picks the active controller among several.
+
+A node knows it drives the actuator when the force the plant reports as
+applied (effort[0]) is one of its own recent answers. Otherwise it is on
+standby and, for a bumpless switch, follows the applied force.
 """
 from __future__ import annotations
+
+from collections import deque
 
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -20,14 +27,23 @@ class ControllerNode(Node):
         self.force_pub = self.create_publisher(Float64, contract.ACTUATOR_FORCE, qos)
         self.stamped_pub = self.create_publisher(JointState, contract.ACTUATOR_FORCE_STAMPED, qos)
         self.force_msg = Float64()
-        self.stamped_msg = JointState(name=[contract.ACTUATOR_JOINT])
+        self.stamped_msg = JointState(name=[self.get_name()])
+        self.recent = deque(maxlen=64)  # own answers; realtime applies one a few steps late
         self.create_subscription(JointState, contract.PLANT_JOINT_STATES, self._on_state, qos)
 
     def compute(self, body_displacement: float, wheel_displacement: float, state: JointState) -> float:
         raise NotImplementedError
 
+    def standby(self, applied_force: float, body_displacement: float, wheel_displacement: float) -> float:
+        """Answer while another controller drives: stateless controllers just compute."""
+        return self.compute(body_displacement, wheel_displacement, None)
+
     def _on_state(self, state: JointState) -> None:
-        force = self.compute(state.position[0], state.position[1], state)
+        x1, x2 = state.position[0], state.position[1]
+        applied = state.effort[0] if state.effort else None
+        driving = applied is None or not self.recent or applied in self.recent
+        force = self.compute(x1, x2, state) if driving else self.standby(applied, x1, x2)
+        self.recent.append(force)
         self.stamped_msg.header.stamp = state.header.stamp
         self.stamped_msg.effort = [force]
         self.stamped_pub.publish(self.stamped_msg)

@@ -120,6 +120,16 @@ class PidController:
         self.derivative = 0.0
         self.integral = applied_force - s.kp * error if s.ki > 0 else 0.0
 
+    def follow(self, applied_force: float, body_displacement: float, wheel_displacement: float = 0.0) -> float:
+        """Output tracking on standby: run the derivative filter on the measurement, but set the
+        integrator so that the output equals the force being applied. Returns that force.
+        A controller without integral action cannot track: its output is returned unchanged."""
+        output = self.update(body_displacement, wheel_displacement)
+        if self.settings.ki > 0:
+            self.integral += applied_force - output
+            return applied_force
+        return output
+
     def update_settings(self, settings: PidSettings) -> None:
         """Change gains live without a bump: keep the integral term as a force."""
         self.settings = settings

@@ -18,6 +18,8 @@ class PidNode(ControllerNode):
         settings = PidSettings(**declare_settings(self, PidSettings))
         time_step = self.declare_parameter("time_step", 1e-3, ParameterDescriptor(dynamic_typing=True)).value
         self.pid = PidController(settings, time_step)
+        # Bumpless transfer: on standby the integrator follows the applied force.
+        self.bumpless = self.declare_parameter("bumpless", True).value
         settings_guard(self, PidSettings.names(), self._change)
         self.get_logger().info(f"PID {settings}")
 
@@ -25,6 +27,12 @@ class PidNode(ControllerNode):
         self.pid.update_settings(self.pid.settings.replace(**changes))  # GainError refuses
 
     def compute(self, body_displacement, wheel_displacement, state):
+        return self.pid.update(body_displacement, wheel_displacement)
+
+    def standby(self, applied_force, body_displacement, wheel_displacement):
+        if self.bumpless:
+            return self.pid.follow(applied_force, body_displacement, wheel_displacement)
+        self.pid.reset()  # naive: an inactive controller holds no state, as a fresh activation would
         return self.pid.update(body_displacement, wheel_displacement)
 
 

@@ -19,7 +19,8 @@ from std_msgs.msg import Empty, Float64, String
 from quartercar_common import contract
 from quartercar_common.node_support import StartupError, declare_settings, run_node, settings_guard, shutdown
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCar, QuarterCarParameters
-from quartercar_plant.stepping import AnswerBuffer, ForceGuard, LoopSettings, StepStatistics
+from quartercar_plant.stepping import (AnswerBuffer, ControllerSelector, ForceGuard, LoopSettings,
+                                       StepStatistics, parse_schedule)
 
 
 class PlantNode(Node):
@@ -45,6 +46,8 @@ class PlantNode(Node):
         self.forces = AnswerBuffer("force")
         self.roads = AnswerBuffer("road sample")
         self.guard = ForceGuard(self.loop.actuator_force_limit)
+        self.selector = ControllerSelector(self.loop.active_controller, [
+            (round(t / self.loop.time_step), name) for t, name in parse_schedule(self.loop.switch_schedule)])
         self.create_subscription(JointState, contract.ACTUATOR_FORCE_STAMPED, self._on_force_stamped, qos)
         self.create_subscription(Float64, contract.ACTUATOR_FORCE, self._on_force_plain, qos)
         self.create_subscription(JointState, contract.ROAD_SAMPLE, self._on_road_sample, qos)
@@ -65,14 +68,20 @@ class PlantNode(Node):
         self.params, self.car = params, new_car
 
     def _change_loop(self, changes: dict) -> None:
-        if "time_step" in changes or "mode" in changes:
-            raise ValueError("time_step and mode are fixed once the plant runs; restart the node to change them")
+        if {"time_step", "mode", "switch_schedule"} & set(changes):
+            raise ValueError("time_step, mode and switch_schedule are fixed once the plant runs")
         self.loop = self.loop.replace(**changes)
         self.guard.limit = self.loop.actuator_force_limit
+        if "active_controller" in changes:
+            if not changes["active_controller"]:
+                raise ValueError("active_controller must name a controller node")
+            self.selector.select(changes["active_controller"])  # takes effect at the next step boundary
 
     # subscriptions -----------------------------------------------------
     def _on_force_stamped(self, msg: JointState) -> None:
         self.forces.stamped_seen = True
+        if not self.selector.accepts(msg.name[0] if msg.name else ""):
+            return  # another controller: warm, tracking, not driving
         if msg.effort:
             self.forces.put(contract.stamp_to_ns(msg.header.stamp), msg.effort[0])
 
@@ -210,27 +219,30 @@ class PlantNode(Node):
         t_start = time.monotonic()
         while (steps is None or k < steps) and not shutdown.requested:
             t_k = k * self.dt_ns
+            self._switch_if_due(k, stats)
             self._publish_step(t_k, (self.car.road_height - previous_road) / self.loop.time_step if k else 0.0)
             t_wait = time.perf_counter()
-            ok = self.wait_for(lambda: self.forces.has(t_k) and self.roads.has(t_k + self.dt_ns), timeout, "answers")
+            sel = self.selector
+            ok = self.wait_for(lambda: (sel.lost or self.forces.has(t_k)) and self.roads.has(t_k + self.dt_ns),
+                               timeout, "answers")
             stats.answer_wait(time.perf_counter() - t_wait)
             if shutdown.requested:
                 break
+            if not ok and not self.roads.has(t_k + self.dt_ns):
+                message = f"the road did not answer step {k} within answer_timeout={timeout} s; stopping"
+                self.get_logger().error(message)
+                self.event("road_lost", step=k, message=message)
+                self.exit_code = 4
+                break
             if not ok:
-                missing = [n for n, b, t in (("controller", self.forces, t_k), ("road", self.roads, t_k + self.dt_ns))
-                           if not b.has(t)]
-                if "road" in missing:
-                    message = f"the road did not answer step {k} within answer_timeout={timeout} s; stopping"
-                    self.get_logger().error(message)
-                    self.event("road_lost", step=k, message=message)
-                    self.exit_code = 4
-                    break
                 stats.timeouts += 1
-                self.event("controller_timeout", step=k, message="no force within answer_timeout; applying 0 N")
-                self.get_logger().warning(f"controller did not answer step {k} within {timeout} s: applying 0 N",
-                                          throttle_duration_sec=1.0)
-                self.forces.put(t_k, 0.0)
-            force = self.guard.check(self.forces.take(t_k), self.get_logger())
+                self._lose_controller(k, f"no answer within answer_timeout={timeout} s")
+            if sel.lost:
+                self.forces.discard_through(t_k)
+                commanded = 0.0  # passive fallback
+            else:
+                commanded = self.forces.take(t_k)
+            force = self.guard.check(commanded, self.get_logger())
             road_next = self.roads.take(t_k + self.dt_ns)
             previous_road = self.car.road_height
             self.car.step(force, road_next)
@@ -241,6 +253,23 @@ class PlantNode(Node):
         stats.wall_time_s = time.monotonic() - t_start
         stats.late_answers = self.forces.late + self.roads.late
         stats.duplicates = self.forces.duplicates + self.roads.duplicates
+
+    def _switch_if_due(self, k: int, stats) -> None:
+        switched = self.selector.boundary(k)
+        if switched:
+            stats.switches += 1
+            self.forces.last_put = time.monotonic()  # the watchdog gives the new controller a fresh start
+            previous, target = switched
+            self.get_logger().info(f"step {k}: active controller {previous} -> {target}")
+            self.event("switched", step=k, time_s=k * self.loop.time_step, previous=previous, active=target)
+
+    def _lose_controller(self, k: int, why: str) -> None:
+        """Fall back to passive (0 N) once; integrating goes on, the event goes in the recording."""
+        self.selector.lost = True
+        message = f"controller {self.selector.active} lost at step {k}: {why}; applying 0 N until one is selected"
+        self.get_logger().error(message)
+        self.event("controller_lost", step=k, time_s=k * self.loop.time_step, controller=self.selector.active,
+                   message=message)
 
     def _publish_clock_only(self, time_ns: int) -> None:
         contract.set_stamp(self.clock_msg.clock, time_ns)
@@ -266,8 +295,14 @@ class PlantNode(Node):
                 pass
             stats.step_start(time.monotonic() - deadline)
             stamp_ns = t0_wall_ns + k * self.dt_ns
+            self._switch_if_due(k, stats)
+            last = self.forces.last_put
+            if k and not self.selector.lost and (time.monotonic() - (last or t0)) > self.loop.watchdog_timeout:
+                stats.timeouts += 1
+                self._lose_controller(k, f"silent for more than watchdog_timeout={self.loop.watchdog_timeout} s")
             if k:
-                force = self.guard.check(self.forces.latest(0.0), self.get_logger())
+                commanded = 0.0 if self.selector.lost else self.forces.latest(0.0)
+                force = self.guard.check(commanded, self.get_logger())
                 road_next = self.roads.latest(self.car.road_height)
                 previous_road = self.car.road_height
                 self.car.step(force, road_next)

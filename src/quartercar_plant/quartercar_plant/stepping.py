@@ -6,6 +6,7 @@ commands out of the state; StepStatistics summarises timing for the record.
 from __future__ import annotations
 
 import math
+import re
 from collections import deque
 from dataclasses import asdict, dataclass, fields
 
@@ -15,6 +16,62 @@ from quartercar_plant.model import require_positive_finite
 
 MODES = ("lockstep", "realtime")
 LATE_THRESHOLD_S = 1e-3  # a realtime step starting more than 1 ms after its deadline is late
+NODE_NAME = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*")
+
+
+def parse_schedule(text: str) -> list[tuple[float, str]]:
+    """'2.5:passive_controller,4:pi_controller' -> [(2.5, 'passive_controller'), (4.0, 'pi_controller')]."""
+    if not isinstance(text, str):
+        raise ValueError(f"switch_schedule must be a string 'TIME:NODE,...', got {text!r}")
+    out = []
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        when, sep, name = item.partition(":")
+        try:
+            seconds = float(when)
+        except ValueError:
+            seconds = math.nan
+        if not sep or not math.isfinite(seconds) or seconds < 0 or not NODE_NAME.fullmatch(name):
+            raise ValueError(f"switch_schedule entry {item!r} must be TIME:NODE with TIME >= 0 s")
+        out.append((seconds, name.lstrip("/")))
+    return sorted(out)
+
+
+class ControllerSelector:
+    """Which controller drives the actuator, switched only at step boundaries.
+
+    Answers of other controllers are ignored (they stay warm and track the
+    applied force). A controller that stops answering is 'lost': the plant
+    applies 0 N (passive) until a controller is selected again.
+    """
+
+    def __init__(self, active: str = "", schedule: list[tuple[int, str]] | None = None):
+        self.active = active.lstrip("/") or None
+        self.pending: str | None = None
+        self.schedule = list(schedule or [])   # (step, name), sorted
+        self.lost = False
+        self.seen: set[str] = set()
+
+    def accepts(self, name: str) -> bool:
+        name = name.lstrip("/")
+        self.seen.add(name)
+        if self.active is None:
+            self.active = name  # a single controller needs no configuration
+        return name == self.active
+
+    def select(self, name: str) -> None:
+        self.pending = name.lstrip("/")
+
+    def boundary(self, step: int) -> tuple[str | None, str] | None:
+        """Apply a due scheduled or requested switch before step `step`; return (from, to) if one happened."""
+        target = None
+        while self.schedule and self.schedule[0][0] <= step:
+            target = self.schedule.pop(0)[1]
+        if self.pending is not None:
+            target, self.pending = self.pending, None
+        if target is None:
+            return None
+        previous, self.active, self.lost = self.active, target, False
+        return previous, target
 
 
 @dataclass(frozen=True)
@@ -29,11 +86,14 @@ class LoopSettings:
     actuator_force_limit: float = 20000.0  # N, commands beyond it are clamped
     min_state_subscribers: int = 1     # matched /plant/joint_states readers needed to start
     busy_wait: float = 2e-4            # s, realtime: spin-wait this long before each deadline
+    active_controller: str = ""        # node whose answers drive the actuator; "" adopts the first to answer
+    switch_schedule: str = ""          # scripted switches "TIME:NODE,TIME:NODE" (s of sim time)
+    watchdog_timeout: float = 0.02     # s (wall), realtime: no answer for this long falls back to 0 N
 
     def __post_init__(self):
         if self.mode not in MODES:
             raise ValueError(f"mode must be lockstep or realtime, got {self.mode!r}")
-        for name in ("time_step", "answer_timeout", "divergence_limit", "actuator_force_limit"):
+        for name in ("time_step", "answer_timeout", "divergence_limit", "actuator_force_limit", "watchdog_timeout"):
             object.__setattr__(self, name, require_positive_finite(name, getattr(self, name)))
         for name in ("duration", "startup_timeout", "busy_wait"):
             value = getattr(self, name)
@@ -46,6 +106,10 @@ class LoopSettings:
         if isinstance(self.min_state_subscribers, bool) or not isinstance(self.min_state_subscribers, int) \
                 or self.min_state_subscribers < 0:
             raise ValueError(f"min_state_subscribers must be an integer >= 0, got {self.min_state_subscribers!r}")
+
+        if not isinstance(self.active_controller, str) or not NODE_NAME.fullmatch(self.active_controller or "x"):
+            raise ValueError(f"active_controller must be a node name, got {self.active_controller!r}")
+        parse_schedule(self.switch_schedule)
 
     @classmethod
     def names(cls) -> tuple[str, ...]:
@@ -79,9 +143,11 @@ class AnswerBuffer:
         self._latency: float | None = None
         self.duplicates = 0
         self.late = 0
+        self.last_put: float | None = None
 
     def put(self, stamp_ns: int, value: float) -> None:
         self._latest = value
+        self.last_put = self._clock()
         if stamp_ns in self._sent:
             self._latency = self._clock() - self._sent.pop(stamp_ns)
         if stamp_ns <= self._last_taken:
@@ -93,6 +159,7 @@ class AnswerBuffer:
 
     def put_plain(self, value: float) -> None:
         self._latest = value
+        self.last_put = self._clock()
         if not self.use_stamped:
             self._plain.append(value)
 
@@ -104,6 +171,13 @@ class AnswerBuffer:
         if self.use_stamped or stamp_ns in self._by_stamp:
             return self._by_stamp.pop(stamp_ns)
         return self._plain.popleft()
+
+    def discard_through(self, stamp_ns: int) -> None:
+        """Forget answers up to stamp_ns (used while falling back without them)."""
+        self._last_taken = max(self._last_taken, stamp_ns)
+        for stamp in [s for s in self._by_stamp if s <= stamp_ns]:
+            del self._by_stamp[stamp]
+        self._plain.clear()
 
     def latest(self, default: float) -> float:
         return default if self._latest is None else self._latest
@@ -158,6 +232,7 @@ class StepStatistics:
         self.wall_time_s = 0.0
         self.drift_s = None
         self.timeouts = 0
+        self.switches = 0
         self.duplicates = 0
         self.late_answers = 0
         self._lateness: list[float] = []
@@ -180,7 +255,8 @@ class StepStatistics:
     def summary(self) -> dict:
         out = {"mode": self.mode, "steps": self.steps, "wall_time_s": self.wall_time_s,
                "steps_per_s": self.steps / self.wall_time_s if self.wall_time_s > 0 else None,
-               "controller_timeouts": self.timeouts, "duplicate_answers": self.duplicates,
+               "controller_timeouts": self.timeouts, "controller_switches": self.switches,
+               "duplicate_answers": self.duplicates,
                "late_answers": self.late_answers}
         if self.mode == "realtime":
             late = sum(1 for x in self._lateness if x > LATE_THRESHOLD_S)

@@ -23,7 +23,7 @@ from rclpy.parameter import Parameter
 from quartercar_common import contract
 from quartercar_common.node_support import run_node, shutdown
 
-from .player import BagError, Schedule, open_bag, parse_remaps, select_topics
+from .player import Schedule, open_bag, parse_remaps, select_topics
 
 NAME = 'player'
 BUSY_WAIT_NS = 200_000          # the last 0.2 ms before a message is due: spin, don't sleep

@@ -139,6 +139,7 @@ class Runner:
                                            lambda m: self._events.append(json.loads(m.data)), contract.latched_qos())
             self._node.create_subscription(String, "/recorder/status",
                                            lambda m: self._status.update(json.loads(m.data)), contract.latched_qos())
+            self._sim_time_s = 0.0
             self._Empty, self._String = Empty, String
         return self._node
 
@@ -235,8 +236,10 @@ class Runner:
             self._wait(lambda: self._recorder_ready(provenance), 30,
                        "the recorder to see every topic", processes)
             start_pub.publish(self._Empty())
-            steps = round(scenario.duration / scenario.time_step)
-            self._wait(self._plant_done, max(120.0, 20 * scenario.duration), "the plant to finish", processes)
+            budget = max(120.0, 20 * scenario.duration)
+            if scenario.kill_controller_at is not None:
+                processes = self._kill_active_at(scenario, processes, budget)
+            self._wait(self._plant_done, budget, "the plant to finish", processes)
             final = self._plant_done()
             # The plant's run is over (a diverged plant exits non-zero on purpose).
             processes_alive = [p for p in processes if p.spec.name != "plant"]
@@ -253,6 +256,13 @@ class Runner:
                        and self._recorded(contract.ACTUATOR_FORCE_STAMPED) >= steps
                        and self._recorded(contract.PLANT_EVENTS) >= 2,
                        30, "the recorder to receive every message", processes_alive)
+            plant = next(p for p in processes if p.spec.name == "plant")
+            try:
+                code = plant.process.wait(10)
+            except subprocess.TimeoutExpired:
+                code = None
+            if code not in (0, 3, 4, None):  # 3 diverged, 4 road lost: reported as the run's status
+                raise RunError(f"plant exited with code {code}: {plant.last_error()}")
         finally:
             self._stop(list(reversed(processes)))
             node.destroy_publisher(start_pub)
@@ -263,6 +273,31 @@ class Runner:
                            f"{recorder_proc.last_error()}")
         result.recorder_counts = dict(self._status.get("message_counts", {}))
         return result
+
+    def _kill_active_at(self, scenario: Scenario, processes: list[NodeProcess], budget: float):
+        """SIGKILL the controller active at the given sim time, for the watchdog; returns the processes still expected alive."""
+        from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+
+        clock = {"t": -1.0}
+        subscription = self._node.create_subscription(
+            Clock, contract.CLOCK, lambda m: clock.update(t=m.clock.sec + m.clock.nanosec * 1e-9),
+            contract.loop_qos())
+        if scenario.mode == "realtime":  # no /clock: count wall time from the start instead
+            start = time.monotonic()
+            clock_now = lambda: time.monotonic() - start  # noqa: E731
+        else:
+            clock_now = lambda: clock["t"]  # noqa: E731
+        try:
+            self._wait(lambda: clock_now() >= scenario.kill_controller_at or self._plant_done(), budget,
+                       f"sim time {scenario.kill_controller_at} s", processes)
+        finally:
+            self._node.destroy_subscription(subscription)
+        victim = scenario.active_at(scenario.kill_controller_at)
+        for p in processes:
+            if p.spec.name == victim:
+                p.process.kill()
+                self.log(f"killed {victim} (SIGKILL) at sim time {max(clock_now(), 0):.3f} s")
+        return [p for p in processes if p.spec.name != victim]
 
     def _recorded(self, topic: str) -> int:
         return int(self._status.get("message_counts", {}).get(topic, 0))

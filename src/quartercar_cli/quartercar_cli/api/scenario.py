@@ -20,7 +20,7 @@ CONTROLLER_PRESETS = ("passive", "p", "pi", "pid")
 NODE_PARAMETERS = {
     "plant": set(QuarterCarParameters.names()) | set(LoopSettings.names()),
     "road": set(RoadSettings.names()) | {"mode", "time_step"},
-    "pid_controller": set(PidSettings.names()) | {"time_step"},
+    "pid_controller": set(PidSettings.names()) | {"time_step", "bumpless"},
     "passive_controller": {"constant_force"},
 }
 
@@ -30,6 +30,7 @@ SIMULATE_OPTIONS = {
     "mode": "use --mode", "duration": "use --duration", "time_step": "use --time-step",
     "profile": "use --profile", "autostart": "simulate starts the plant itself",
     "min_state_subscribers": "simulate sets it", "use_sim_time": "simulate sets it from --mode",
+    "switch_schedule": "use --swap TIME:CONTROLLER", "active_controller": "use --controller",
 }
 
 
@@ -84,6 +85,8 @@ class NodeSpec:
 
 
 def format_value(value) -> str:
+    if value == "":
+        return "''"  # rcl cannot parse an empty override
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
@@ -102,6 +105,8 @@ class Scenario:
     params_files: list[str] = field(default_factory=list)
     label: str = ""
     road_from: str = ""     # an earlier recording whose road this run replays
+    swaps: list = field(default_factory=list)   # [(sim time s, preset)]: scripted controller switches
+    kill_controller_at: float | None = None      # sim time s: SIGKILL the active controller (watchdog demo)
 
     def __post_init__(self):
         if self.profile not in PROFILES:
@@ -118,34 +123,63 @@ class Scenario:
                 raise ScenarioError(f"--set {name}: {SIMULATE_OPTIONS[name]}")
             if name not in known:
                 raise ScenarioError(f"--set {name}: no node declares '{name}'; known: {', '.join(sorted(known))}")
+        for when, preset in self.swaps:
+            if preset not in CONTROLLER_PRESETS or not (0 <= when < self.duration):
+                raise ScenarioError(f"--swap {when}:{preset}: TIME must be in [0, duration) and CONTROLLER one of "
+                                    f"{', '.join(CONTROLLER_PRESETS)}")
+        if self.kill_controller_at is not None and not (0 <= self.kill_controller_at < self.duration):
+            raise ScenarioError(f"--kill-controller-at {self.kill_controller_at}: must be in [0, duration)")
         if self.road_from and not os.path.isfile(self.road_from):
             raise ScenarioError(f"--road-from {self.road_from}: no such file")
         self.label = self.label or f"{'replay' if self.road_from else self.profile}-{self.controller}"
 
+    @staticmethod
+    def node_name(preset: str) -> str:
+        """pid -> pid_controller, pi -> pi_controller, passive -> passive_controller."""
+        return f"{preset}_controller"
+
     @property
     def controller_node(self) -> str:
-        return "passive_controller" if self.controller == "passive" else "pid_controller"
+        return self.node_name(self.controller)
 
-    def _routed(self, node: str) -> dict:
-        return {k: v for k, v in self.sets.items() if k in NODE_PARAMETERS[node]}
+    def active_at(self, time_s: float) -> str:
+        active = self.controller
+        for when, preset in sorted(self.swaps):
+            if when <= time_s:
+                active = preset
+        return self.node_name(active)
+
+    def _routed(self, kind: str) -> dict:
+        return {k: v for k, v in self.sets.items() if k in NODE_PARAMETERS[kind]}
+
+    def controller_spec(self, preset: str, sim_time: dict) -> NodeSpec:
+        if preset == "passive":
+            return NodeSpec("quartercar_controller", "passive_controller", self.node_name(preset),
+                            {**sim_time, **self._routed("passive_controller")}, list(self.params_files))
+        return NodeSpec("quartercar_controller", "pid_controller", self.node_name(preset),
+                        {**sim_time, **preset_gains(preset), "time_step": self.time_step,
+                         **self._routed("pid_controller")}, list(self.params_files))
 
     def nodes(self, lockstep_peers: int = 2) -> list[NodeSpec]:
-        """Road, controller and plant, each with its parameters (the recorder is added by the runner)."""
+        """Road, the controllers (the initial one and every swap target) and the plant, with their parameters.
+
+        The recorder is added by the runner."""
         sim_time = {"use_sim_time": self.mode == "lockstep"}
         replay = {"profile": RECORDED, "recording": os.path.abspath(self.road_from)} if self.road_from else {}
         road = NodeSpec("road_profile", "road_node", "road",
                         {**sim_time, "profile": self.profile, "mode": self.mode, "time_step": self.time_step,
                          **self._routed("road"), **replay}, list(self.params_files))
-        gains = {} if self.controller == "passive" else preset_gains(self.controller)
-        controller = NodeSpec("quartercar_controller", self.controller_node, self.controller_node,
-                              {**sim_time, **gains, **({"time_step": self.time_step} if gains else {}),
-                               **self._routed(self.controller_node)}, list(self.params_files))
+        presets = list(dict.fromkeys([self.controller, *(preset for _, preset in self.swaps)]))
+        controllers = [self.controller_spec(p, sim_time) for p in presets]
+        schedule = ",".join(f"{when!r}:{self.node_name(preset)}" for when, preset in sorted(self.swaps))
         plant = NodeSpec("quartercar_plant", "plant_node", "plant",
                          {"mode": self.mode, "time_step": self.time_step, "duration": self.duration,
                           "autostart": False, "startup_timeout": 60.0,
-                          "min_state_subscribers": lockstep_peers, **self._routed("plant")},
+                          "min_state_subscribers": len(controllers) + lockstep_peers - 1,
+                          "active_controller": self.controller_node, "switch_schedule": schedule,
+                          **self._routed("plant")},
                          list(self.params_files))
-        return [road, controller, plant]
+        return [road, *controllers, plant]
 
     def describe(self) -> dict:
         return dataclasses.asdict(self)

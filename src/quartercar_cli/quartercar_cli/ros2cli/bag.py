@@ -78,7 +78,8 @@ def add_play_arguments(parser, bag_help: str = "Bag to open") -> None:
                              "beginning on reaching the end and plays indefinitely.")
     parser.add_argument("--topics", nargs="+", default=[], metavar="TOPIC",
                         help="topics to replay, separated by space. If none specified, all topics "
-                             "will be replayed (except the recorded /clock, see --clock).")
+                             "will be replayed, except the recorded /clock (name /clock here to "
+                             "replay it).")
     parser.add_argument("-m", "--remap", nargs="+", default=[], metavar="FROM:=TO",
                         help="list of topics to be remapped: in the form "
                              "\"old_topic1:=new_topic1 old_topic2:=new_topic2 etc.\"")

@@ -26,6 +26,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
     parser.add_argument("--road-from", metavar="RUN.mcap", default="",
                         help="replay the road of an earlier recording (A/B comparisons on the same input)")
+    parser.add_argument("--swap", action="append", default=[], metavar="TIME:CONTROLLER",
+                        help="switch the active controller at a sim time, e.g. 2.5:passive (repeatable)")
+    parser.add_argument("--kill-controller-at", type=float, metavar="T",
+                        help="SIGKILL the active controller at sim time T (the plant falls back to 0 N)")
     parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap)")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
@@ -38,7 +42,16 @@ def scenario_from(args) -> Scenario:
             raise ScenarioError(str(error)) from None
     return Scenario(profile=args.profile, controller=args.controller, mode=args.mode, duration=args.duration,
                     time_step=args.time_step, sets=parse_sets(args.set),
-                    params_files=[os.path.abspath(p) for p in args.params], road_from=args.road_from)
+                    params_files=[os.path.abspath(p) for p in args.params], road_from=args.road_from,
+                    swaps=[parse_swap(item) for item in args.swap], kill_controller_at=args.kill_controller_at)
+
+
+def parse_swap(item: str) -> tuple[float, str]:
+    when, sep, preset = item.partition(":")
+    try:
+        return float(when), preset if sep else ""
+    except ValueError:
+        raise ScenarioError(f"--swap expects TIME:CONTROLLER, got {item!r}") from None
 
 
 def default_output(scenario: Scenario) -> str:

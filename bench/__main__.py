@@ -1,0 +1,367 @@
+"""quartercar benchmark suite: `python -m bench` (or `make bench`).
+
+Prints machine info and one table (target | measured | baseline | pass/fail),
+and writes runs/bench/results.json (plus a timestamped copy).
+
+  python -m bench                 full suite (~12-15 min)
+  python -m bench --quick         short versions (~3 min)
+  python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
+  python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
+  python -m bench --only realtime,lockstep,floors,composed,offline,analysis
+  python -m bench --src DIR       run the nodes from DIR/src/* instead of the overlay (A/B of a src change)
+
+Benchmarks are never part of `make test`.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import gc
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+OUT_DIR = os.path.join(ROOT, "runs", "bench")
+SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "analysis")
+
+# Baselines from the performance issue (naive rclpy, measured earlier on this machine).
+BASELINE = {
+    "rt_rate": "950 Hz (rclpy 1 ms timer)",
+    "rt_late": "1.2 % of periods > 1.5 ms",
+    "rt_jitter": "p99 period 1716 us",
+    "lockstep": "3,100 (spin_once ping-pong); 3,900 EventsExecutor",
+    "floor2": "4,100 (busy-poll take_message)",
+    "composed": "26,700 EventsExecutor; 3,300 SingleThreaded (in-process ping-pong)",
+}
+
+
+def use_src(src: str) -> None:
+    """Put DIR/src/<pkg> first on the path of this process and of every node it starts."""
+    base = os.path.join(os.path.abspath(src), "src")
+    paths = sorted(os.path.join(base, d) for d in os.listdir(base) if os.path.isdir(os.path.join(base, d)))
+    os.environ["PYTHONPATH"] = os.pathsep.join(paths + [os.environ.get("PYTHONPATH", "")])
+    sys.path[:0] = paths
+
+
+def machine_info() -> dict:
+    model = ""
+    try:
+        with open("/proc/cpuinfo") as stream:
+            model = next((ln.split(":", 1)[1].strip() for ln in stream if ln.startswith("model name")), "")
+    except OSError:
+        pass
+    try:
+        from importlib.metadata import version  # noqa: PLC0415
+        rclpy_version = version("rclpy")
+    except Exception:  # noqa: BLE001
+        rclpy_version = "unknown"
+    try:
+        from rclpy.utilities import get_rmw_implementation_identifier  # noqa: PLC0415
+        rmw = get_rmw_implementation_identifier()
+    except Exception:  # noqa: BLE001
+        rmw = os.environ.get("RMW_IMPLEMENTATION", "default")
+    import quartercar_plant  # noqa: PLC0415
+    return {"nproc": os.cpu_count(), "cpu_model": model, "kernel": platform.release(),
+            "python": sys.version.split()[0], "rclpy": rclpy_version, "rmw": rmw,
+            "rmw_env": {k: v for k, v in os.environ.items() if k.startswith(("RMW_", "FASTDDS", "FASTRTPS"))},
+            "loadavg_at_start": os.getloadavg(), "nodes_from": os.path.dirname(os.path.dirname(
+                quartercar_plant.__file__)),
+            "date_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+
+
+class Table:
+    def __init__(self):
+        self.rows: list[dict] = []
+
+    def add(self, target: str, measured, baseline: str = "", ok: bool | None = None, unit: str = "",
+            fmt: str = "{:,.1f}") -> None:
+        if measured is None:
+            text = "n/a"
+        elif isinstance(measured, str):
+            text = measured
+        else:
+            text = fmt.format(measured) + (f" {unit}" if unit else "")
+        verdict = "-" if ok is None else ("PASS" if ok else "FAIL")
+        self.rows.append({"target": target, "measured": text, "baseline": baseline, "result": verdict})
+        print(f"  {verdict:4}  {target}: {text}", flush=True)
+
+    def render(self) -> str:
+        cols = ("target", "measured", "baseline", "result")
+        width = {c: max(len(c), *(len(r[c]) for r in self.rows)) for c in cols}
+        line = " | ".join(c.ljust(width[c]) for c in cols)
+        out = [line, "-|-".join("-" * width[c] for c in cols)]
+        out += [" | ".join(r[c].ljust(width[c]) for c in cols) for r in self.rows]
+        return "\n".join(out)
+
+
+def log(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+# --- sections ----------------------------------------------------------------------------
+def bench_realtime(args, table: Table, results: dict, duration: float, fifo: int | None, key: str) -> dict:
+    from bench.runs import project_run  # noqa: PLC0415
+
+    label = "SCHED_FIFO 50" if fifo else "SCHED_OTHER"
+    log(f"[realtime {label}] {duration:g} s run, 4 node processes")
+    r = project_run("realtime", duration, os.path.join(OUT_DIR, f"{key}.mcap"), fifo=fifo)
+    results[key] = r
+    s = r["summary"]
+    rate = s.get("steps_per_s")
+    drift_ms = None if s.get("drift_s") is None else s["drift_s"] * 1e3
+    tag = f"realtime {duration:g}s {label}"
+    table.add(f"{tag}: mean step rate 1000 Hz +-0.1 %", rate, BASELINE["rt_rate"],
+              rate is not None and abs(rate - 1000) <= 1.0, "Hz", "{:,.2f}")
+    table.add(f"{tag}: sim-wall drift at end < 1 ms", drift_ms, "", drift_ms is not None and abs(drift_ms) < 1,
+              "ms", "{:.3f}")
+    table.add(f"{tag}: p99 step-start jitter < 300 us", s.get("jitter_p99_us"), BASELINE["rt_jitter"],
+              s.get("jitter_p99_us") is not None and s["jitter_p99_us"] < 300, "us")
+    table.add(f"{tag}: steps late > 1 ms < 0.1 %", s.get("late_steps_pct"), BASELINE["rt_late"],
+              s.get("late_steps_pct") is not None and s["late_steps_pct"] < 0.1, "%", "{:.3f}")
+    table.add(f"{tag}: controller latency p50 / p99 (report)",
+              f"{s.get('latency_p50_us') or float('nan'):,.0f} / {s.get('latency_p99_us') or float('nan'):,.0f} us")
+    nodes = r["nodes"]
+    table.add(f"{tag}: CPU % per node (report)",
+              ", ".join(f"{n} {v['cpu_pct']:.0f}" for n, v in nodes.items() if v.get("cpu_pct") is not None))
+    table.add(f"{tag}: RSS MB per node, end (report)",
+              ", ".join(f"{n} {v['rss_mb_end']:.0f}" for n, v in nodes.items() if v.get("rss_mb_end")))
+    if fifo and r.get("fifo") and not all(r["fifo"].values()):
+        table.add(f"{tag}: chrt applied", "failed for " + ", ".join(n for n, ok in r["fifo"].items() if not ok))
+    return r
+
+
+def bench_lockstep(args, table: Table, results: dict, duration: float, floor: float | None) -> None:
+    from bench.runs import project_run  # noqa: PLC0415
+
+    log(f"[lockstep] {duration:g} s of sim time, 4 node processes, recorder on")
+    r = project_run("lockstep", duration, os.path.join(OUT_DIR, "lockstep.mcap"))
+    results["lockstep"] = r
+    rate = r["summary"].get("steps_per_s")
+    target = 10000.0 if floor is None or floor >= 10000 else 0.8 * floor
+    how = "10,000" if target == 10000.0 else f"80 % of measured floor = {target:,.0f}"
+    table.add(f"lockstep separate processes + recorder: steps/s >= {how}", rate, BASELINE["lockstep"],
+              rate is not None and rate >= target)
+    counts = r.get("recorder_counts", {})
+    steps = r["summary"].get("steps", 0)
+    table.add("lockstep: recorder counts == steps (joint_states, force_stamped)",
+              f"{counts.get('/plant/joint_states')}/{counts.get('/actuator/force_stamped')} of {steps}", "",
+              counts.get("/plant/joint_states") == steps and counts.get("/actuator/force_stamped") == steps)
+    table.add("lockstep: CPU % per node (report)",
+              ", ".join(f"{n} {v['cpu_pct']:.0f}" for n, v in r["nodes"].items() if v.get("cpu_pct") is not None))
+    results["lockstep_rate"] = rate
+
+
+def bench_floors(args, table: Table, results: dict, steps: int) -> float | None:
+    from bench.floors import run_floor  # noqa: PLC0415
+
+    floors = {}
+    for name, baseline in (("2proc", BASELINE["floor2"]), ("3proc", ""), ("3proc+recorder", "")):
+        log(f"[floor] {name} ping-pong, {steps} steps, busy-poll take_message + sched_yield")
+        r = run_floor(name, steps, dict(os.environ))
+        floors[name] = r
+        table.add(f"floor {name} busy-poll ping-pong steps/s (report)", r.get("steps_per_s"), baseline)
+        if "recorder_lost" in r:
+            table.add(f"floor {name}: raw recorder lost messages", r["recorder_lost"], "", r["recorder_lost"] == 0,
+                      fmt="{:d}")
+    if args.spin_floor:
+        log("[floor] 2proc pure spin (no sched_yield)")
+        r = run_floor("2proc", steps, dict(os.environ), spin=True)
+        floors["2proc-spin"] = r
+        table.add("floor 2proc pure-spin ping-pong steps/s (report)", r.get("steps_per_s"), BASELINE["floor2"])
+    results["floors"] = floors
+    return floors["3proc+recorder"].get("steps_per_s")
+
+
+def bench_composed(args, table: Table, results: dict, duration: float) -> None:
+    out = {}
+    for executor in ("events", "single"):
+        log(f"[composed] plant+road+pid in one process, {executor} executor, {duration:g} s")
+        cmd = [sys.executable, "-m", "bench.composed", "--duration", str(duration), "--executor", executor]
+        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
+        lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
+        out[executor] = json.loads(lines[-1]) if lines else {"error": done.stderr.strip().splitlines()[-1:]}
+    # The recorder node in the same EventsExecutor: rclpy raises SystemError for raw subscriptions.
+    log("[composed] + recorder node in the same EventsExecutor")
+    mcap = os.path.join(OUT_DIR, "composed.mcap")
+    done = subprocess.run([sys.executable, "-m", "bench.composed", "--duration", str(duration), "--recorder", mcap],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
+    out["events+recorder"] = json.loads(lines[-1]) if lines else {
+        "error": (done.stderr.strip().splitlines() or ["no output"])[-1]}
+    results["composed"] = out
+    ev, st = out["events"].get("steps_per_s"), out["single"].get("steps_per_s")
+    table.add("composed (1 process, EventsExecutor) steps/s >= 20,000 [bench prototype]", ev, BASELINE["composed"],
+              ev is not None and ev >= 20000)
+    table.add("composed, SingleThreadedExecutor steps/s (report)", st, "3,300")
+    rec = out["events+recorder"]
+    table.add("composed + recorder node in the EventsExecutor", rec.get("steps_per_s") if "steps_per_s" in rec
+              else f"not available: {rec.get('error')}"[:90])
+    results["composed_rate"] = ev
+
+
+def bench_offline(args, table: Table, results: dict, duration: float) -> None:
+    from quartercar_analysis.offline import run_offline  # noqa: PLC0415
+    from quartercar_cli.api.scenario import preset_gains  # noqa: PLC0415
+    from quartercar_controller.pid import PidController, PidSettings  # noqa: PLC0415
+    from quartercar_plant.model import QuarterCarParameters  # noqa: PLC0415
+    from road_profile.profiles import RoadSettings  # noqa: PLC0415
+
+    log(f"[offline] run_offline {duration:g} s")
+    controller = PidController(PidSettings(**preset_gains("pid")), 1e-3)
+    t = time.perf_counter()
+    run_offline(QuarterCarParameters(), RoadSettings(profile="step"), controller, duration)
+    rate = duration * 1000 / (time.perf_counter() - t)
+    results["offline_rate"] = rate
+    table.add("offline loop (run_offline, no ROS) steps/s (report)", rate)
+    for key, label in (("lockstep_rate", "lockstep"), ("composed_rate", "composed")):
+        if results.get(key):
+            table.add(f"ratio {label} / offline (report)", results[key] / rate, fmt="{:.3f}")
+
+
+def _synthetic(seconds: int) -> str:
+    path = os.path.join(OUT_DIR, f"synthetic_{seconds}s.mcap")
+    if not os.path.exists(path):
+        from quartercar_recording.synthetic import write_synthetic_recording  # noqa: PLC0415
+        log(f"[analysis] generating {path} once ({seconds * 1000:,} steps; ~{seconds * 0.055:.0f} s)")
+        write_synthetic_recording(path + ".tmp", seconds * 1000)
+        os.replace(path + ".tmp", path)
+    return path
+
+
+def bench_analysis(args, table: Table, results: dict) -> None:
+    from quartercar_analysis.recording_metrics import recording_metrics  # noqa: PLC0415
+    from quartercar_recording.reader import read_recording  # noqa: PLC0415
+
+    out = {}
+    short = _synthetic(600)
+    rates = []
+    for _ in range(2 if args.quick else 3):
+        gc.collect()
+        t = time.perf_counter()
+        rec = read_recording(short)
+        elapsed = time.perf_counter() - t
+        rates.append(rec.total_messages / elapsed)
+        n = rec.total_messages
+        del rec
+    out["decode_600s"] = {"messages": n, "rates_msg_per_s": rates}
+    table.add("MCAP decode (read_recording, 600 s synthetic) >= 2 M msg/s, best of runs", max(rates) / 1e6, "",
+              max(rates) >= 2e6, "M msg/s", "{:.2f}")
+    gc.collect()
+    if args.quick:
+        t = time.perf_counter()
+        recording_metrics(short)
+        el = time.perf_counter() - t
+        out["metrics_600s_s"] = el
+        table.add("analysis of 600 s recording (recording_metrics), x6 = 1 h estimate < 10 s", el * 6, "",
+                  el * 6 < 10, "s", "{:.2f}")
+    else:
+        big = _synthetic(3600)
+        gc.collect()
+        t = time.perf_counter()
+        recording_metrics(big)
+        el = time.perf_counter() - t
+        out["metrics_3600s_s"] = el
+        table.add("1 h 1 kHz recording analysed (recording_metrics, 3.6 M steps) < 10 s", el, "", el < 10, "s",
+                  "{:.2f}")
+    results["analysis"] = out
+
+
+def bench_soak(args, table: Table, results: dict, seconds: float, key: str, label: str) -> None:
+    from bench.runs import project_run  # noqa: PLC0415
+
+    log(f"[{key}] realtime {seconds:g} s")
+    r = project_run("realtime", seconds, os.path.join(OUT_DIR, f"{key}.mcap"))
+    results[key] = r
+    steps = r["summary"].get("steps", 0)
+    counts = r.get("recorder_counts", {})
+    loop_topics = ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force_stamped",
+                   "/actuator/force")
+    lost = {t: steps - counts.get(t, 0) for t in loop_topics}
+    table.add(f"{label} ({seconds:g} s): recorder counts == steps on loop topics",
+              "lost " + ", ".join(f"{t.rsplit('/', 1)[1]}={v}" for t, v in lost.items()), "",
+              all(v <= 0 for v in lost.values()))
+    if key == "soak":
+        growth = {n: v.get("rss_growth_pct") for n, v in r["nodes"].items()}
+        table.add(f"{label} ({seconds:g} s): RSS growth < 5 % per node",
+                  ", ".join(f"{n} {g:+.1f}%" for n, g in growth.items() if g is not None), "",
+                  all(g is not None and g < 5 for g in growth.values()))
+    s = r["summary"]
+    table.add(f"{label} ({seconds:g} s): late steps % / p99 jitter us (report)",
+              f"{s.get('late_steps_pct')} / {s.get('jitter_p99_us') or float('nan'):.0f}")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="short versions (~3 min)")
+    parser.add_argument("--soak", type=float, default=0, metavar="S", help="realtime soak of S seconds (1800: 30 min)")
+    parser.add_argument("--recorder-minutes", type=float, default=0, metavar="M",
+                        help="realtime recorder no-drop check of M minutes")
+    parser.add_argument("--only", default="", help="comma list of: " + ",".join(SECTIONS))
+    parser.add_argument("--no-fifo", action="store_true", help="skip the SCHED_FIFO realtime run")
+    parser.add_argument("--spin-floor", action="store_true", help="also the pure-spin (no sched_yield) floor")
+    parser.add_argument("--src", default="", help="run the nodes from DIR/src/* (a copy of the tree)")
+    parser.add_argument("--output", default=os.path.join(OUT_DIR, "results.json"))
+    args = parser.parse_args(argv)
+    if args.src:
+        use_src(args.src)
+    os.makedirs(OUT_DIR, exist_ok=True)
+    sections = [s for s in args.only.split(",") if s] or list(SECTIONS)
+    for s in sections:
+        if s not in SECTIONS:
+            parser.error(f"--only: unknown section {s!r}")
+    if not os.environ.get("ROS_DOMAIN_ID", "").strip():
+        from quartercar_cli.api.runner import choose_domain  # noqa: PLC0415
+        os.environ["ROS_DOMAIN_ID"] = str(choose_domain()[0])
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+    info = machine_info()
+    print("quartercar bench" + (" --quick" if args.quick else ""))
+    for k, v in info.items():
+        print(f"  {k}: {v}")
+    print(flush=True)
+    rt_s, ls_s, fl_n, comp_s, off_s = (15, 5, 3000, 5, 10) if args.quick else (60, 20, 10000, 10, 60)
+    table, results = Table(), {"machine": info, "quick": args.quick, "args": vars(args)}
+    t0 = time.monotonic()
+    floor = None
+    try:
+        if "realtime" in sections:
+            bench_realtime(args, table, results, rt_s, None, "realtime")
+            if not args.no_fifo:
+                bench_realtime(args, table, results, rt_s, 50, "realtime_fifo")
+        if "floors" in sections:
+            floor = bench_floors(args, table, results, fl_n)
+        if "lockstep" in sections:
+            bench_lockstep(args, table, results, ls_s, floor)
+        if "composed" in sections:
+            bench_composed(args, table, results, comp_s)
+        if "offline" in sections:
+            bench_offline(args, table, results, off_s)
+        if "analysis" in sections:
+            bench_analysis(args, table, results)
+        if args.recorder_minutes:
+            bench_soak(args, table, results, args.recorder_minutes * 60, "recorder_check", "recorder no-drop")
+        if args.soak:
+            bench_soak(args, table, results, args.soak, "soak", "soak")
+    finally:
+        results["table"] = table.rows
+        results["bench_wall_s"] = time.monotonic() - t0
+        results["loadavg_at_end"] = os.getloadavg()
+        print()
+        print(table.render())
+        print(f"\n{len(table.rows)} rows in {results['bench_wall_s']:.0f} s; load average at end "
+              f"{results['loadavg_at_end'][0]:.2f}")
+        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+        for path in (args.output, os.path.join(OUT_DIR, f"results-{stamp}.json")):
+            with open(path, "w") as stream:
+                json.dump(results, stream, indent=1, default=str)
+        print(f"results: {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,53 @@
+"""Run the transport-floor ping-pongs (bench/pingpong.py) as separate processes."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+CONFIGS = {
+    # name: (roles besides the plant, plant flags)
+    "2proc": (["controller"], []),
+    "3proc": (["controller", "road"], ["--road"]),
+    "3proc+recorder": (["controller", "road", "recorder"], ["--road", "--recorder", "1"]),
+    "2proc+recorder": (["controller", "recorder"], ["--recorder", "1"]),
+}
+
+
+def run_floor(name: str, steps: int, environ: dict, timeout: float = 300.0, spin: bool = False) -> dict:
+    roles, flags = CONFIGS[name]
+    prefix = f"/bench_pp_{os.getpid()}_{int(time.time() * 1000) % 100000}/"
+    cmd = [sys.executable, "-m", "bench.pingpong"]
+    if spin:
+        cmd = cmd  # flag goes after the role
+    extra = ["--no-yield"] if spin else []
+    cwd = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    peers = [subprocess.Popen(cmd + [r, "--prefix", prefix, *extra], env=environ, cwd=cwd,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for r in roles]
+    try:
+        plant = subprocess.run(cmd + ["plant", "--prefix", prefix, "--steps", str(steps), *flags, *extra], env=environ,
+                               cwd=cwd, capture_output=True, text=True, timeout=timeout)
+        lines = [ln for ln in plant.stdout.splitlines() if ln.startswith("{")]
+        if plant.returncode != 0 or not lines:
+            return {"error": (plant.stderr or plant.stdout).strip().splitlines()[-1:] or ["no output"]}
+        out = json.loads(lines[-1])
+        for p in peers:
+            try:
+                text, _ = p.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                text, _ = p.communicate()
+            for ln in text.splitlines():
+                if ln.startswith("{"):
+                    out.update(json.loads(ln))
+        if "recorder_counts" in out:
+            # state, force, tick, sample; +1 for the stop message(s) the plant sends
+            out["recorder_lost"] = max(0, steps - min(c for c in out["recorder_counts"] if c))
+        return out
+    finally:
+        for p in peers:
+            if p.poll() is None:
+                p.kill()
+                p.wait()

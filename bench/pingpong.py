@@ -1,0 +1,195 @@
+"""Transport floor: a minimal lockstep round trip with no executor.
+
+Every process busy-polls `take_message` on plain rclpy subscriptions (the
+cheapest way rclpy can receive), so the figure is what Python + rclpy + Fast
+DDS can do on this machine, with none of the project's code in the loop.
+
+Roles (one process each; run as `python -m bench.pingpong ROLE ...`):
+
+* ``plant``: publishes a JointState "state" stamped t_k (and, with
+  ``--road``, a Clock "tick"), then waits for the answers that carry t_k.
+* ``controller``: answers each state with a JointState force stamped t_k.
+* ``road``: answers each tick with a JointState sample stamped t_k + dt.
+* ``recorder``: raw-subscribes to every topic and counts (never decodes).
+
+The plant prints one JSON line with steps/s. Topics are namespaced by
+``--prefix`` so that concurrent runs on the same domain cannot mix.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import os
+import time
+
+import rclpy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+                 history=HistoryPolicy.KEEP_LAST, depth=1000)
+
+
+YIELD = True  # --no-yield: spin without giving the core away (pathological with more pollers than cores)
+
+
+def take(sub):
+    with sub.handle:
+        got = sub.handle.take_message(sub.msg_type, sub.raw)
+    if got is None:
+        if YIELD:
+            os.sched_yield()
+        return None
+    return got[0]
+
+
+def ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def set_ns(stamp, t: int) -> None:
+    stamp.sec, stamp.nanosec = divmod(t, 1_000_000_000)
+
+
+def wait_matched(checks, timeout=30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not all(c() for c in checks):
+        if time.monotonic() > deadline:
+            raise SystemExit("pingpong: peers did not match within 30 s")
+        time.sleep(0.01)
+
+
+def run_plant(node, args) -> None:
+    p = args.prefix
+    state_pub = node.create_publisher(JointState, p + "state", QOS)
+    force_sub = node.create_subscription(JointState, p + "force", lambda m: None, QOS)
+    tick_pub = node.create_publisher(Clock, p + "tick", QOS) if args.road else None
+    road_sub = node.create_subscription(JointState, p + "sample", lambda m: None, QOS) if args.road else None
+    checks = [lambda: state_pub.get_subscription_count() >= 1 + args.recorder,
+              lambda: force_sub.get_publisher_count() >= 1]
+    if args.road:
+        checks += [lambda: tick_pub.get_subscription_count() >= 1 + args.recorder,
+                   lambda: road_sub.get_publisher_count() >= 1]
+    wait_matched(checks)
+    time.sleep(0.5)  # let every match settle in both directions
+    state = JointState(name=["body", "wheel"])
+    tick = Clock()
+    dt = 1_000_000
+    steps = args.steps
+    warmup = min(500, steps // 10)
+    t_start = None
+    for k in range(steps + warmup):
+        if k == warmup:
+            t_start = time.perf_counter()
+        t = k * dt
+        if tick_pub is not None:
+            set_ns(tick.clock, t)
+            tick_pub.publish(tick)
+        set_ns(state.header.stamp, t)
+        state.position, state.velocity, state.effort = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+        state_pub.publish(state)
+        have_force = False
+        have_road = road_sub is None
+        while not (have_force and have_road):
+            if not have_force:
+                m = take(force_sub)
+                have_force = m is not None and ns(m.header.stamp) == t
+            if not have_road:
+                m = take(road_sub)
+                have_road = m is not None and ns(m.header.stamp) == t + dt
+    elapsed = time.perf_counter() - t_start
+    print(json.dumps({"steps": steps, "wall_time_s": elapsed, "steps_per_s": steps / elapsed}), flush=True)
+    # tell the peers to stop
+    set_ns(state.header.stamp, 0)
+    state.name = ["stop"]
+    for _ in range(3):
+        state_pub.publish(state)
+        if tick_pub is not None:
+            tick.clock.sec = -1
+            tick_pub.publish(tick)
+        time.sleep(0.05)
+
+
+def run_controller(node, args) -> None:
+    p = args.prefix
+    pub = node.create_publisher(JointState, p + "force", QOS)
+    sub = node.create_subscription(JointState, p + "state", lambda m: None, QOS)
+    out = JointState(name=["actuator"])
+    while True:
+        m = take(sub)
+        if m is None:
+            continue
+        if m.name and m.name[0] == "stop":
+            return
+        out.header.stamp = m.header.stamp
+        out.effort = [-1000.0 * m.position[0]]
+        pub.publish(out)
+
+
+def run_road(node, args) -> None:
+    p = args.prefix
+    pub = node.create_publisher(JointState, p + "sample", QOS)
+    sub = node.create_subscription(Clock, p + "tick", lambda m: None, QOS)
+    out = JointState(name=["road"])
+    while True:
+        m = take(sub)
+        if m is None:
+            continue
+        if m.clock.sec < 0:
+            return
+        set_ns(out.header.stamp, ns(m.clock) + 1_000_000)
+        out.position = [0.0]
+        pub.publish(out)
+
+
+def run_recorder(node, args) -> None:
+    p = args.prefix
+    subs = [node.create_subscription(t, p + n, lambda m: None, QOS, raw=True)
+            for t, n in ((JointState, "state"), (JointState, "force"), (Clock, "tick"), (JointState, "sample"))]
+    counts = [0] * len(subs)
+    idle_since = None
+    started = False
+    while True:
+        took = False
+        for i, s in enumerate(subs):
+            if take(s) is not None:
+                counts[i] += 1
+                took = started = True
+        if took:
+            idle_since = None
+        elif started:
+            idle_since = idle_since or time.monotonic()
+            if time.monotonic() - idle_since > 1.0:
+                print(json.dumps({"recorder_counts": counts}), flush=True)
+                return
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.pingpong")
+    parser.add_argument("role", choices=("plant", "controller", "road", "recorder"))
+    parser.add_argument("--steps", type=int, default=10000)
+    parser.add_argument("--prefix", default="/bench_pp/")
+    parser.add_argument("--road", action="store_true", help="plant: also wait for a road answer")
+    parser.add_argument("--recorder", type=int, default=0, help="plant: a raw recorder will subscribe")
+    parser.add_argument("--no-yield", action="store_true", help="pure spin: no sched_yield() on an empty take")
+    args = parser.parse_args(argv)
+    global YIELD
+    YIELD = not args.no_yield
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node(f"pingpong_{args.role}")
+    try:
+        {"plant": run_plant, "controller": run_controller, "road": run_road, "recorder": run_recorder}[args.role](
+            node, args)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

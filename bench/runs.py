@@ -1,0 +1,136 @@
+"""Project runs (the real node processes, through quartercar_cli's Runner) with per-node CPU and RSS.
+
+MonitoredRunner wraps Runner: it keeps the Popen of every node it starts,
+optionally moves them to SCHED_FIFO, and a sampler thread reads
+/proc/<pid>/stat (utime+stime) and /proc/<pid>/status (VmRSS) every 0.25 s.
+CPU % is taken over the plant's run only (between its "started" and
+"finished" events), so process start-up (imports, discovery) is excluded.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import threading
+import time
+
+from quartercar_cli.api.runner import Runner
+from quartercar_cli.api.scenario import Scenario
+
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+SAMPLE_PERIOD_S = 0.25
+
+
+def proc_cpu_s(pid: int) -> float | None:
+    try:
+        with open(f"/proc/{pid}/stat") as stream:
+            fields = stream.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / CLK_TCK  # utime, stime (fields 14, 15)
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def proc_rss_kb(pid: int) -> int | None:
+    try:
+        with open(f"/proc/{pid}/status") as stream:
+            for line in stream:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def set_fifo(pid: int, priority: int) -> bool:
+    """SCHED_FIFO for every thread of pid (chrt -a); threads created later inherit it."""
+    done = subprocess.run(["chrt", "-a", "-f", "-p", str(priority), str(pid)], capture_output=True, text=True)
+    return done.returncode == 0
+
+
+class MonitoredRunner(Runner):
+    def __init__(self, *args, fifo_priority: int | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.fifo_priority = fifo_priority
+        self.nodes: dict[str, int] = {}
+        self.samples: list[tuple[float, dict[str, tuple[float | None, int | None]]]] = []
+        self.window: list[float | None] = [None, None]
+        self.fifo_ok: dict[str, bool] = {}
+        self._stop_sampling = threading.Event()
+        self._sampler: threading.Thread | None = None
+
+    def _start(self, spec, log_dir):
+        node_process = super()._start(spec, log_dir)
+        self.nodes[spec.name] = node_process.process.pid
+        if self.fifo_priority is not None:
+            self.fifo_ok[spec.name] = set_fifo(node_process.process.pid, self.fifo_priority)
+        return node_process
+
+    def _sample_loop(self) -> None:
+        while not self._stop_sampling.is_set():
+            now = time.monotonic()
+            self.samples.append((now, {n: (proc_cpu_s(p), proc_rss_kb(p)) for n, p in self.nodes.items()}))
+            events = getattr(self, "_events", [])
+            if self.window[0] is None and any(e.get("event") == "started" for e in events):
+                self.window[0] = now
+            if self.window[1] is None and any(e.get("event") in ("finished", "diverged", "road_lost")
+                                              for e in events):
+                self.window[1] = now
+            self._stop_sampling.wait(SAMPLE_PERIOD_S)
+
+    def _recorder_ready(self, provenance):
+        ready = super()._recorder_ready(provenance)
+        if ready and self.fifo_priority is not None:
+            # again, now that every DDS thread exists
+            for name, pid in self.nodes.items():
+                self.fifo_ok[name] = set_fifo(pid, self.fifo_priority) and self.fifo_ok.get(name, True)
+        return ready
+
+    def monitored_run(self, scenario: Scenario, output: str) -> dict:
+        self.nodes.clear()
+        self.samples.clear()
+        self.window = [None, None]
+        self._stop_sampling.clear()
+        self._sampler = threading.Thread(target=self._sample_loop, daemon=True)
+        self._sampler.start()
+        t0 = time.monotonic()
+        try:
+            result = self.run(scenario, output)
+        finally:
+            self._stop_sampling.set()
+            self._sampler.join()
+        return {"summary": result.plant_summary, "status": result.status,
+                "recorder_counts": result.recorder_counts, "nodes": self.node_usage(),
+                "total_wall_s": time.monotonic() - t0, "fifo": dict(self.fifo_ok) or None}
+
+    def node_usage(self) -> dict:
+        start, end = self.window
+        inside = [s for s in self.samples if s[0] >= (start or 0) and (end is None or s[0] <= end)]
+        if len(inside) < 2:
+            inside = self.samples
+        out = {}
+        if len(inside) < 2:
+            return out
+        for name in self.nodes:
+            cpu = [(t, v[name][0]) for t, v in inside if name in v and v[name][0] is not None]
+            (t_a, cpu_a), (t_b, cpu_b) = (cpu[0], cpu[-1]) if len(cpu) >= 2 else ((0, None), (0, None))
+            span = t_b - t_a
+            rss = [s[1][name][1] for s in inside if name in s[1] and s[1][name][1]]
+            # RSS growth: the first sample 10 % into the run (after warm-up) vs the last one
+            warm = rss[len(rss) // 10] if rss else None
+            out[name] = {
+                "cpu_pct": None if cpu_a is None or cpu_b is None or span <= 0 else 100.0 * (cpu_b - cpu_a) / span,
+                "rss_mb_start": rss[0] / 1024 if rss else None,
+                "rss_mb_end": rss[-1] / 1024 if rss else None,
+                "rss_mb_max": max(rss) / 1024 if rss else None,
+                "rss_growth_pct": 100.0 * (rss[-1] - warm) / warm if warm else None,
+            }
+        return out
+
+
+def project_run(mode: str, duration: float, output: str, fifo: int | None = None, log=lambda *_: None,
+                controller: str = "pid", profile: str = "step", environ: dict | None = None) -> dict:
+    runner = MonitoredRunner(log=log, fifo_priority=fifo, environ=environ)
+    try:
+        return runner.monitored_run(Scenario(profile=profile, controller=controller, mode=mode,
+                                             duration=duration, label=f"bench-{mode}"), output)
+    finally:
+        runner.close()

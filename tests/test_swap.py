@@ -1,0 +1,111 @@
+"""Several controllers, one driving: bumpless switches, a killed controller, a controller joining later."""
+import json
+import os
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from quartercar_analysis.recording_metrics import load_run
+from quartercar_cli.api.scenario import Scenario
+
+
+def force_jump_at(run, time_s):
+    k = int(round(time_s / 1e-3))
+    force = run.trajectory.force_n
+    return abs(force[k + 1] - force[k])  # effort at t_k+1 is the first force of the new controller
+
+
+def test_switch_from_pid_to_pi_is_bumpless(runner, tmp_path):
+    # Step road, PID on body displacement holding a steady force (about -ks h), switch to PI at 2.5 s.
+    bumpless = load_run(runner.run(Scenario(profile="step", controller="pid", duration=3.0, swaps=[(2.5, "pi")]),
+                                   str(tmp_path / "bumpless.mcap")).output)
+    naive = load_run(runner.run(Scenario(profile="step", controller="pid", duration=3.0, swaps=[(2.5, "pi")],
+                                         sets={"bumpless": False}), str(tmp_path / "naive.mcap")).output)
+    switched = [e for e in bumpless.events if e["event"] == "switched"]
+    assert switched == [{"event": "switched", "step": 2500, "time_s": 2.5, "previous": "pid_controller",
+                         "active": "pi_controller"}]
+    held = bumpless.trajectory.force_n[2500]
+    assert abs(held) > 500.0                       # the PID really holds a steady force
+    jump, naive_jump = force_jump_at(bumpless, 2.5), force_jump_at(naive, 2.5)
+    assert naive_jump > 500.0                      # a fresh PI integrator starts near 0 N
+    assert jump * 10 <= naive_jump
+    assert np.all(np.isfinite(bumpless.trajectory.force_n))
+
+
+def test_killed_controller_falls_back_to_passive_until_another_is_selected(runner, tmp_path):
+    scenario = Scenario(profile="step", controller="pid", duration=3.0, swaps=[(2.0, "passive")],
+                        sets={"constant_force": 100.0}, kill_controller_at=1.0)
+    run = load_run(runner.run(scenario, str(tmp_path / "kill.mcap")).output)
+    lost = [e for e in run.events if e["event"] == "controller_lost"]
+    assert len(lost) == 1 and lost[0]["controller"] == "pid_controller"
+    k_lost = lost[0]["step"]
+    force = run.trajectory.force_n
+    assert 1000 <= k_lost < 1100                   # killed at 1.0 s; the wall-clock timeout trips once
+    assert np.all(force[k_lost + 1:2001] == 0.0)   # passive fallback, the plant kept integrating
+    assert np.all(force[2001:] == 100.0)           # the selected passive controller took over
+    assert run.trajectory.time_s.size == 3000
+    assert run.finished["controller_timeouts"] == 1
+
+
+@pytest.fixture
+def live_loop():
+    """A lockstep loop started by hand from separate terminals (here: processes)."""
+    env = dict(os.environ)
+    started = []
+
+    def start(*args):
+        started.append(subprocess.Popen(["ros2", "run", *args], env=env, stdout=subprocess.DEVNULL,
+                                        stderr=subprocess.DEVNULL))
+
+    yield start
+    for process in started:
+        process.terminate()
+    for process in started:
+        try:
+            process.wait(10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+
+
+def test_a_controller_started_later_can_be_selected(live_loop, tmp_path):
+    import rclpy
+    from std_msgs.msg import String
+    from ament_index_python.packages import get_package_share_directory
+
+    from quartercar_common import contract
+
+    pi_yaml = os.path.join(get_package_share_directory("quartercar_controller"), "config", "pi.yaml")
+    live_loop("road_profile", "road_node", "--ros-args", "-p", "use_sim_time:=true")
+    live_loop("quartercar_controller", "pid_controller", "--ros-args", "-p", "use_sim_time:=true")
+    live_loop("quartercar_plant", "plant_node", "--ros-args", "-p", "duration:=600.0",
+              "-p", "active_controller:=pid_controller")
+    live_loop("quartercar_controller", "pid_controller", "--ros-args", "-r", "__node:=pid2",
+              "--params-file", pi_yaml, "-p", "use_sim_time:=true")
+    own_context = not rclpy.ok()  # the module's runner may already hold rclpy
+    if own_context:
+        rclpy.init()
+    node = rclpy.create_node("swap_test")
+    events = []
+    node.create_subscription(String, contract.PLANT_EVENTS, lambda m: events.append(json.loads(m.data)),
+                             contract.latched_qos())
+    try:
+        deadline = time.monotonic() + 30
+        while not any(e["event"] == "started" for e in events) and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        while "/pid2" not in [f"/{n}" for n in node.get_node_names()] and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        result = subprocess.run(["quartercar", "switch", "pid2"], capture_output=True, text=True, timeout=30)
+        assert result.returncode == 0, result.stderr
+        assert "active controller -> pid2" in result.stdout
+        while not any(e["event"] == "switched" for e in events) and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        switched = next(e for e in events if e["event"] == "switched")
+        assert switched["previous"] == "pid_controller" and switched["active"] == "pid2"
+        refused = subprocess.run(["quartercar", "switch", "bad name!"], capture_output=True, text=True, timeout=30)
+        assert refused.returncode == 2 and "active_controller must be a node name" in refused.stderr
+    finally:
+        node.destroy_node()
+        if own_context:
+            rclpy.try_shutdown()
