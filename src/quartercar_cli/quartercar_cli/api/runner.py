@@ -242,7 +242,8 @@ class Runner:
             self._wait(self._plant_done, budget, "the plant to finish", processes)
             final = self._plant_done()
             # The plant's run is over (a diverged plant exits non-zero on purpose).
-            processes_alive = [p for p in processes if p.spec.name != "plant"]
+            ended = {"plant", "road"} if final["event"] == "road_lost" else {"plant"}
+            processes_alive = [p for p in processes if p.spec.name not in ended]
             result.status = final["event"]
             result.message = final.get("message", "")
             summary = next((e for e in reversed(self._events) if e["event"] == "finished"), None)

@@ -1,0 +1,137 @@
+"""Dead nodes and bad commands: clear messages, safe fallbacks, no orphans."""
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from quartercar_cli.api.runner import RunError
+from quartercar_cli.api.scenario import Scenario
+
+
+def alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as stat:
+        return stat.read().split()[2] != "Z"
+
+
+def node_pids(name_part):
+    out = subprocess.run(["pgrep", "-f", name_part], capture_output=True, text=True).stdout
+    return {int(p) for p in out.split()} - {os.getpid()}
+
+
+def test_dead_plant_is_reported_and_the_other_nodes_stop(runner, tmp_path, monkeypatch):
+    """SIGKILL the plant mid-run: simulate raises a one-line error and no node is left behind."""
+    original = runner._wait
+    state = {"killed": False}
+
+    def wait_and_kill(predicate, timeout, what, processes):
+        if what == "the plant to finish" and not state["killed"]:
+            plant = next(p for p in processes if p.spec.name == "plant")
+            time.sleep(0.5)
+            plant.process.kill()
+            state["killed"] = True
+            state["others"] = [p.process for p in processes if p.spec.name != "plant"]
+        return original(predicate, timeout, what, processes)
+
+    monkeypatch.setattr(runner, "_wait", wait_and_kill)
+    with pytest.raises(RunError, match=r"plant exited with code -9"):
+        runner.run(Scenario(profile="step", controller="pid", duration=30.0), str(tmp_path / "dead.mcap"))
+    for process in state["others"]:
+        assert process.poll() is not None            # stopped by the runner, not hanging
+    from quartercar_recording.reader import read_recording
+    assert read_recording(str(tmp_path / "dead.mcap")).complete   # the recorder finalized its file
+
+
+def test_dead_road_stops_a_lockstep_run_with_a_clear_message(runner, tmp_path, monkeypatch):
+    original = runner._wait
+
+    def wait_and_kill(predicate, timeout, what, processes):
+        if what == "the plant to finish":
+            road = next(p for p in processes if p.spec.name == "road")
+            time.sleep(0.5)
+            road.process.kill()
+            processes = [p for p in processes if p.spec.name != "road"]
+        return original(predicate, timeout, what, processes)
+
+    monkeypatch.setattr(runner, "_wait", wait_and_kill)
+    result = runner.run(Scenario(profile="step", controller="pid", duration=60.0), str(tmp_path / "noroad.mcap"))
+    assert result.status == "road_lost"
+    assert "the road did not answer step" in result.message and "within answer_timeout=1.0 s" in result.message
+
+
+def test_killing_simulate_leaves_no_node_behind(tmp_path):
+    output = tmp_path / "orphan.mcap"
+    simulate = subprocess.Popen(["quartercar", "simulate", "--duration", "120", "--output", str(output)],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 60
+    children = set()
+    while time.monotonic() < deadline and len(children) < 4:
+        children = {p for p in node_pids(str(output)) | node_pids("plant_node") if p != simulate.pid}
+        time.sleep(0.2)
+    children = {int(p) for p in subprocess.run(["pgrep", "-P", str(simulate.pid)], capture_output=True,
+                                               text=True).stdout.split()}
+    assert len(children) >= 4, "road, controller, recorder and plant should be running"
+    simulate.send_signal(signal.SIGKILL)
+    simulate.wait()
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline and any(alive(p) for p in children):
+        time.sleep(0.2)
+    assert not any(alive(p) for p in children)
+
+
+def test_nan_and_out_of_range_forces_never_reach_the_state(tmp_path):
+    """An external controller that publishes plain Float64 garbage: rejected or clamped, counted."""
+    import numpy as np
+    import rclpy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from quartercar_common import contract
+    from quartercar_recording.reader import read_recording
+
+    output = tmp_path / "garbage.mcap"
+    env = dict(os.environ)
+    procs = [subprocess.Popen(["ros2", "run", "road_profile", "road_node", "--ros-args", "-p", "use_sim_time:=true"],
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
+             subprocess.Popen(["ros2", "run", "quartercar_recording", "recorder_node", "--ros-args",
+                               "-p", f"output:={output}"], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)]
+    own_context = not rclpy.ok()
+    if own_context:
+        rclpy.init()
+    node = rclpy.create_node("garbage_controller")
+    publisher = node.create_publisher(Float64, contract.ACTUATOR_FORCE, contract.loop_qos())
+    answers = iter([math.nan, math.inf, -math.inf, 1e9, -1e9] * 200)
+    node.create_subscription(JointState, contract.PLANT_JOINT_STATES,
+                             lambda m: publisher.publish(Float64(data=next(answers, 0.0))), contract.loop_qos())
+    plant = subprocess.Popen(["ros2", "run", "quartercar_plant", "plant_node", "--ros-args", "-p", "duration:=0.5",
+                              "-p", "min_state_subscribers:=2", "-p", "actuator_force_limit:=500.0"], env=env, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while plant.poll() is None and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.01)
+        assert plant.returncode == 0
+        time.sleep(1.0)
+    finally:
+        for p in procs:
+            p.send_signal(signal.SIGINT)
+        for p in procs:
+            p.wait(15)
+        node.destroy_node()
+        if own_context:
+            rclpy.try_shutdown()
+    rec = read_recording(str(output))
+    effort = rec.topics["/plant/joint_states"]["effort"][:, 0]
+    assert np.all(np.isfinite(rec.topics["/plant/joint_states"]["position"]))
+    assert np.all(np.isfinite(effort)) and np.max(np.abs(effort)) == 500.0
+    import json
+    finished = next(json.loads(s) for s in rec.topics["/plant/events"]["data"] if '"finished"' in s)
+    assert finished["rejected_forces"] == 300 and finished["clamped_forces"] == 200
