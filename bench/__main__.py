@@ -39,6 +39,10 @@ BASELINE = {
 }
 
 
+# Tiered priorities: the plant first, its peers next, the recorder (which only drains queues) not real-time.
+TIERED = {"plant": 60, "road": 55, "pid_controller": 55, "passive_controller": 55}
+
+
 def use_src(src: str) -> None:
     """Put DIR/src/<pkg> first on the path of this process and of every node it starts."""
     base = os.path.join(os.path.abspath(src), "src")
@@ -106,7 +110,7 @@ def log(text: str) -> None:
 def bench_realtime(args, table: Table, results: dict, duration: float, fifo: int | None, key: str) -> dict:
     from bench.runs import project_run  # noqa: PLC0415
 
-    label = "SCHED_FIFO 50" if fifo else "SCHED_OTHER"
+    label = ("SCHED_FIFO tiered" if isinstance(fifo, dict) else "SCHED_FIFO 50") if fifo else "SCHED_OTHER"
     log(f"[realtime {label}] {duration:g} s run, 4 node processes")
     r = project_run("realtime", duration, os.path.join(OUT_DIR, f"{key}.mcap"), fifo=fifo)
     results[key] = r
@@ -303,6 +307,8 @@ def main(argv=None) -> int:
                         help="realtime recorder no-drop check of M minutes")
     parser.add_argument("--only", default="", help="comma list of: " + ",".join(SECTIONS))
     parser.add_argument("--no-fifo", action="store_true", help="skip the SCHED_FIFO realtime run")
+    parser.add_argument("--no-tiered", action="store_true",
+                        help="skip the tiered SCHED_FIFO run (plant 60, road/controller 55, recorder SCHED_OTHER)")
     parser.add_argument("--spin-floor", action="store_true", help="also the pure-spin (no sched_yield) floor")
     parser.add_argument("--src", default="", help="run the nodes from DIR/src/* (a copy of the tree)")
     parser.add_argument("--output", default=os.path.join(OUT_DIR, "results.json"))
@@ -333,6 +339,9 @@ def main(argv=None) -> int:
             bench_realtime(args, table, results, rt_s, None, "realtime")
             if not args.no_fifo:
                 bench_realtime(args, table, results, rt_s, 50, "realtime_fifo")
+                if not args.no_tiered:
+                    # what we tried: the loop above the recorder, so the recorder cannot delay a step
+                    bench_realtime(args, table, results, rt_s, TIERED, "realtime_fifo_tiered")
         if "floors" in sections:
             floor = bench_floors(args, table, results, fl_n)
         if "lockstep" in sections:

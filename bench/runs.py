@@ -57,11 +57,17 @@ class MonitoredRunner(Runner):
         self._stop_sampling = threading.Event()
         self._sampler: threading.Thread | None = None
 
+    def priority(self, name: str) -> int | None:
+        """fifo_priority: one priority for every node, or a dict node name -> priority (None: stay SCHED_OTHER)."""
+        if isinstance(self.fifo_priority, dict):
+            return self.fifo_priority.get(name)
+        return self.fifo_priority
+
     def _start(self, spec, log_dir):
         node_process = super()._start(spec, log_dir)
         self.nodes[spec.name] = node_process.process.pid
-        if self.fifo_priority is not None:
-            self.fifo_ok[spec.name] = set_fifo(node_process.process.pid, self.fifo_priority)
+        if self.priority(spec.name) is not None:
+            self.fifo_ok[spec.name] = set_fifo(node_process.process.pid, self.priority(spec.name))
         return node_process
 
     def _sample_loop(self) -> None:
@@ -81,7 +87,8 @@ class MonitoredRunner(Runner):
         if ready and self.fifo_priority is not None:
             # again, now that every DDS thread exists
             for name, pid in self.nodes.items():
-                self.fifo_ok[name] = set_fifo(pid, self.fifo_priority) and self.fifo_ok.get(name, True)
+                if self.priority(name) is not None:
+                    self.fifo_ok[name] = set_fifo(pid, self.priority(name)) and self.fifo_ok.get(name, True)
         return ready
 
     def monitored_run(self, scenario: Scenario, output: str) -> dict:
@@ -126,7 +133,7 @@ class MonitoredRunner(Runner):
         return out
 
 
-def project_run(mode: str, duration: float, output: str, fifo: int | None = None, log=lambda *_: None,
+def project_run(mode: str, duration: float, output: str, fifo: int | dict | None = None, log=lambda *_: None,
                 controller: str = "pid", profile: str = "step", environ: dict | None = None) -> dict:
     runner = MonitoredRunner(log=log, fifo_priority=fifo, environ=environ)
     try:

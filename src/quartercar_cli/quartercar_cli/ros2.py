@@ -62,12 +62,15 @@ def main(argv: list[str] | None = None) -> int:
     if real is not None:
         return real()
     argv = sys.argv[1:] if argv is None else argv
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
-    return args.func(args)
+    try:
+        parser = build_parser()  # imports rclpy: a Ctrl-C this early is no error either
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return 0
+        return args.func(args)
+    except KeyboardInterrupt:
+        return 2
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import re
+import select
 import shutil
 import signal
 import subprocess
@@ -190,8 +191,14 @@ def test_hz_of_a_100_hz_publisher(controller, processes):
     publisher = processes.start("topic", "pub", "/cli_test/rate", "std_msgs/msg/Float64", "{data: 1.0}",
                                 "-r", "100", "-p", "1000")
     hz = processes.start("topic", "hz", "/cli_test/rate", "--window", "200")
+    # Wait for the first report (a loaded machine may take seconds to start), then 5 s more.
+    first = ""
+    ready, _, _ = select.select([hz.stdout], [], [], 30.0)
+    if ready:
+        first = hz.stdout.readline()
     time.sleep(5.0)
     rc, out, err = Processes.interrupt(hz)
+    out = first + out
     assert "Traceback" not in err, err
     reports = re.findall(r"average rate: (\d+\.\d{3})\n\tmin: \d+\.\d{3}s max: \d+\.\d{3}s "
                          r"std dev: \d+\.\d{5}s window: (\d+)\n", out)
