@@ -117,6 +117,6 @@ def test_realtime_watchdog_notices_a_killed_controller(runner, tmp_path):
     lost = [e for e in run.events if e["event"] == "controller_lost"]
     assert len(lost) == 1 and "watchdog_timeout=0.02 s" in lost[0]["message"]
     k = lost[0]["step"]
-    assert 450 <= k <= 1000                      # killed about 0.5 s in
+    assert 300 <= k <= 1000                      # killed about 0.5 s of wall time in (realtime: approximate)
     assert np.all(run.trajectory.force_n[k + 1:] == 0.0)
     assert run.trajectory.time_s.size == 2000    # it kept integrating

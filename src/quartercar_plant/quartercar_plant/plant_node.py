@@ -297,7 +297,8 @@ class PlantNode(Node):
             stamp_ns = t0_wall_ns + k * self.dt_ns
             self._switch_if_due(k, stats)
             last = self.forces.last_put
-            if k and not self.selector.lost and (time.monotonic() - (last or t0)) > self.loop.watchdog_timeout:
+            # Armed by the first answer: until then the force is 0 N anyway, and the first message may be slow.
+            if last is not None and not self.selector.lost and time.monotonic() - last > self.loop.watchdog_timeout:
                 stats.timeouts += 1
                 self._lose_controller(k, f"silent for more than watchdog_timeout={self.loop.watchdog_timeout} s")
             if k:

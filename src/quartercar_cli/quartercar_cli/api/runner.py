@@ -253,8 +253,9 @@ class Runner:
                 summary = next(e for e in reversed(self._events) if e["event"] == "finished")
             result.plant_summary = summary
             steps = summary["steps"]
+            answers = steps if scenario.kill_controller_at is None else 0  # a killed controller answers less
             self._wait(lambda: self._recorded(contract.PLANT_JOINT_STATES) >= steps
-                       and self._recorded(contract.ACTUATOR_FORCE_STAMPED) >= steps
+                       and self._recorded(contract.ACTUATOR_FORCE_STAMPED) >= answers
                        and self._recorded(contract.PLANT_EVENTS) >= 2,
                        30, "the recorder to receive every message", processes_alive)
             plant = next(p for p in processes if p.spec.name == "plant")
