@@ -3,8 +3,8 @@
 Prints machine info and one table (target | measured | baseline | pass/fail),
 and writes runs/bench/results.json (plus a timestamped copy).
 
-  python -m bench                 full suite (~12-15 min)
-  python -m bench --quick         short versions (~3 min)
+  python -m bench                 full suite (~5 min)
+  python -m bench --quick         short versions (~2 min)
   python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
   python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
   python -m bench --only realtime,lockstep,floors,composed,offline,analysis
@@ -39,8 +39,9 @@ BASELINE = {
 }
 
 
-# Tiered priorities: the plant first, its peers next, the recorder (which only drains queues) not real-time.
-TIERED = {"plant": 60, "road": 55, "pid_controller": 55, "passive_controller": 55}
+# Tiered priorities: the plant first, its peers next, the recorder below them (but above any SCHED_OTHER load:
+# left at SCHED_OTHER it was starved and lost ~13 % of the messages).
+TIERED = {"plant": 60, "road": 55, "pid_controller": 55, "passive_controller": 55, "recorder": 50}
 
 
 def use_src(src: str) -> None:
@@ -69,7 +70,9 @@ def machine_info() -> dict:
     except Exception:  # noqa: BLE001
         rmw = os.environ.get("RMW_IMPLEMENTATION", "default")
     import quartercar_plant  # noqa: PLC0415
-    return {"nproc": os.cpu_count(), "cpu_model": model, "kernel": platform.release(),
+    from quartercar_cli.api.runner import git_commit  # noqa: PLC0415
+    src_root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(quartercar_plant.__file__))))
+    return {"git_commit": git_commit(ROOT), "nodes_git_commit": git_commit(src_root),"nproc": os.cpu_count(), "cpu_model": model, "kernel": platform.release(),
             "python": sys.version.split()[0], "rclpy": rclpy_version, "rmw": rmw,
             "rmw_env": {k: v for k, v in os.environ.items() if k.startswith(("RMW_", "FASTDDS", "FASTRTPS"))},
             "loadavg_at_start": os.getloadavg(), "nodes_from": os.path.dirname(os.path.dirname(
@@ -295,20 +298,21 @@ def bench_soak(args, table: Table, results: dict, seconds: float, key: str, labe
                   all(g is not None and g < 5 for g in growth.values()))
     s = r["summary"]
     table.add(f"{label} ({seconds:g} s): late steps % / p99 jitter us (report)",
-              f"{s.get('late_steps_pct')} / {s.get('jitter_p99_us') or float('nan'):.0f}")
+              f"{s.get('late_steps_pct') if s.get('late_steps_pct') is None else round(s['late_steps_pct'], 3)}"
+              f" / {s.get('jitter_p99_us') or float('nan'):.0f}")
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="short versions (~3 min)")
+    parser.add_argument("--quick", action="store_true", help="short versions (~2 min)")
     parser.add_argument("--soak", type=float, default=0, metavar="S", help="realtime soak of S seconds (1800: 30 min)")
     parser.add_argument("--recorder-minutes", type=float, default=0, metavar="M",
                         help="realtime recorder no-drop check of M minutes")
     parser.add_argument("--only", default="", help="comma list of: " + ",".join(SECTIONS))
     parser.add_argument("--no-fifo", action="store_true", help="skip the SCHED_FIFO realtime run")
     parser.add_argument("--no-tiered", action="store_true",
-                        help="skip the tiered SCHED_FIFO run (plant 60, road/controller 55, recorder SCHED_OTHER)")
+                        help="skip the tiered SCHED_FIFO run (plant 60, road/controller 55, recorder 50)")
     parser.add_argument("--spin-floor", action="store_true", help="also the pure-spin (no sched_yield) floor")
     parser.add_argument("--src", default="", help="run the nodes from DIR/src/* (a copy of the tree)")
     parser.add_argument("--output", default=os.path.join(OUT_DIR, "results.json"))
@@ -335,27 +339,38 @@ def main(argv=None) -> int:
     t0 = time.monotonic()
     floor = None
     try:
+        def section(name, fn, *a):
+            try:
+                return fn(*a)
+            except Exception as error:  # noqa: BLE001 - one failed section must not hide the others
+                log(f"[{name}] failed: {error!r}")
+                results.setdefault("errors", {})[name] = repr(error)
+                table.add(f"{name}: run failed", f"{type(error).__name__}: {error}"[:100], "", False)
+                return None
+
         if "realtime" in sections:
-            bench_realtime(args, table, results, rt_s, None, "realtime")
+            section("realtime", bench_realtime, args, table, results, rt_s, None, "realtime")
             if not args.no_fifo:
-                bench_realtime(args, table, results, rt_s, 50, "realtime_fifo")
+                section("realtime_fifo", bench_realtime, args, table, results, rt_s, 50, "realtime_fifo")
                 if not args.no_tiered:
                     # what we tried: the loop above the recorder, so the recorder cannot delay a step
-                    bench_realtime(args, table, results, rt_s, TIERED, "realtime_fifo_tiered")
+                    section("realtime_fifo_tiered", bench_realtime, args, table, results, rt_s, TIERED,
+                            "realtime_fifo_tiered")
         if "floors" in sections:
-            floor = bench_floors(args, table, results, fl_n)
+            floor = section("floors", bench_floors, args, table, results, fl_n)
         if "lockstep" in sections:
-            bench_lockstep(args, table, results, ls_s, floor)
+            section("lockstep", bench_lockstep, args, table, results, ls_s, floor)
         if "composed" in sections:
-            bench_composed(args, table, results, comp_s)
+            section("composed", bench_composed, args, table, results, comp_s)
         if "offline" in sections:
-            bench_offline(args, table, results, off_s)
+            section("offline", bench_offline, args, table, results, off_s)
         if "analysis" in sections:
-            bench_analysis(args, table, results)
+            section("analysis", bench_analysis, args, table, results)
         if args.recorder_minutes:
-            bench_soak(args, table, results, args.recorder_minutes * 60, "recorder_check", "recorder no-drop")
+            section("recorder_check", bench_soak, args, table, results, args.recorder_minutes * 60,
+                    "recorder_check", "recorder no-drop")
         if args.soak:
-            bench_soak(args, table, results, args.soak, "soak", "soak")
+            section("soak", bench_soak, args, table, results, args.soak, "soak", "soak")
     finally:
         results["table"] = table.rows
         results["bench_wall_s"] = time.monotonic() - t0

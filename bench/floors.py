@@ -20,8 +20,6 @@ def run_floor(name: str, steps: int, environ: dict, timeout: float = 300.0, spin
     roles, flags = CONFIGS[name]
     prefix = f"/bench_pp_{os.getpid()}_{int(time.time() * 1000) % 100000}/"
     cmd = [sys.executable, "-m", "bench.pingpong"]
-    if spin:
-        cmd = cmd  # flag goes after the role
     extra = ["--no-yield"] if spin else []
     cwd = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     peers = [subprocess.Popen(cmd + [r, "--prefix", prefix, *extra], env=environ, cwd=cwd,
@@ -43,8 +41,9 @@ def run_floor(name: str, steps: int, environ: dict, timeout: float = 300.0, spin
                 if ln.startswith("{"):
                     out.update(json.loads(ln))
         if "recorder_counts" in out:
-            # state, force, tick, sample; +1 for the stop message(s) the plant sends
-            out["recorder_lost"] = max(0, steps - min(c for c in out["recorder_counts"] if c))
+            # state, force, tick, sample: each carries steps + warm-up messages (state/tick also the stop ones)
+            expected = steps + min(500, steps // 10)
+            out["recorder_lost"] = max(0, expected - min([c for c in out["recorder_counts"] if c] or [0]))
         return out
     finally:
         for p in peers:

@@ -19,8 +19,22 @@ def pytest_configure(config):
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 
+_used_domains: set[int] = set()
+
+
+@pytest.fixture(scope="module", autouse=True)
+def module_domain():
+    """A fresh free ROS domain per test module: endpoints of processes a test SIGKILLed linger in DDS
+    discovery for a while, and must not reach the next module's nodes."""
+    environ = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    domain = choose_domain(environ, exclude=_used_domains)[0]
+    _used_domains.add(domain)
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    yield domain
+
+
 @pytest.fixture(scope="module")
-def runner():
+def runner(module_domain):
     from quartercar_cli.api.runner import Runner
     r = Runner(log=lambda *_: None)
     yield r

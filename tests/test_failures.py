@@ -33,11 +33,11 @@ def test_dead_plant_is_reported_and_the_other_nodes_stop(runner, tmp_path, monke
 
     def wait_and_kill(predicate, timeout, what, processes):
         if what == "the plant to finish" and not state["killed"]:
-            plant = next(p for p in processes if p.spec.name == "plant")
+            plant = next(p for p in runner.current if p.spec.name == "plant")
             time.sleep(0.5)
             plant.process.kill()
             state["killed"] = True
-            state["others"] = [p.process for p in processes if p.spec.name != "plant"]
+            state["others"] = [p.process for p in runner.current if p.spec.name != "plant"]
         return original(predicate, timeout, what, processes)
 
     monkeypatch.setattr(runner, "_wait", wait_and_kill)
@@ -54,10 +54,9 @@ def test_dead_road_stops_a_lockstep_run_with_a_clear_message(runner, tmp_path, m
 
     def wait_and_kill(predicate, timeout, what, processes):
         if what == "the plant to finish":
-            road = next(p for p in processes if p.spec.name == "road")
+            road = next(p for p in runner.current if p.spec.name == "road")
             time.sleep(0.5)
             road.process.kill()
-            processes = [p for p in processes if p.spec.name != "road"]
         return original(predicate, timeout, what, processes)
 
     monkeypatch.setattr(runner, "_wait", wait_and_kill)
@@ -135,3 +134,68 @@ def test_nan_and_out_of_range_forces_never_reach_the_state(tmp_path):
     import json
     finished = next(json.loads(s) for s in rec.topics["/plant/events"]["data"] if '"finished"' in s)
     assert finished["rejected_forces"] == 300 and finished["clamped_forces"] == 200
+
+
+def test_dead_road_in_realtime_is_held_with_a_warning(runner, tmp_path, monkeypatch):
+    original = runner._wait
+
+    def wait_and_kill(predicate, timeout, what, processes):
+        if what == "the plant to finish":
+            road = next(p for p in runner.current if p.spec.name == "road")
+            time.sleep(0.8)
+            road.process.kill()
+        return original(predicate, timeout, what, processes)
+
+    monkeypatch.setattr(runner, "_wait", wait_and_kill)
+    from quartercar_analysis.recording_metrics import load_run
+    result = runner.run(Scenario(profile="sine", controller="pid", duration=2.0, mode="realtime"),
+                        str(tmp_path / "rt-noroad.mcap"))
+    assert result.status == "finished"
+    run = load_run(result.output)
+    stale = [e for e in run.events if e["event"] == "road_stale"]
+    assert len(stale) == 1 and "holding" in stale[0]["message"]
+    k = stale[0]["step"]
+    road = run.trajectory.road_m
+    assert road[k + 5] == road[-1]                   # held at its last value to the end
+    assert run.trajectory.time_s.size == 2000
+
+
+@pytest.mark.parametrize("package,executable,args", [
+    ("quartercar_plant", "plant_node", []),                         # blocked waiting for peers
+    ("road_profile", "road_node", []),
+    ("quartercar_controller", "pid_controller", []),
+    ("quartercar_controller", "passive_controller", []),
+    ("quartercar_recording", "recorder_node", ["-p", "output:={tmp}/term.mcap"]),
+])
+def test_sigterm_stops_every_node_cleanly(package, executable, args, tmp_path):
+    args = [a.format(tmp=tmp_path) for a in args]
+    process = subprocess.Popen(["ros2", "run", package, executable, "--ros-args", *args],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(3.0)
+    assert process.poll() is None, process.communicate()
+    process.send_signal(signal.SIGTERM)
+    out, err = process.communicate(timeout=10)
+    assert process.returncode == 0, err
+    assert "Traceback" not in err
+
+
+def test_metrics_of_a_truncated_recording_uses_what_is_readable(tmp_path):
+    from quartercar_recording.synthetic import write_synthetic_recording
+    import shutil
+    path = tmp_path / "full.mcap"
+    write_synthetic_recording(str(path), 3000)
+    data = path.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    result = subprocess.run(["quartercar", "metrics", str(cut), "--json"], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert "warning" in result.stderr and "incomplete" in result.stderr.lower()
+    import json
+    assert 0 < json.loads(result.stdout)["steps"] < 3000
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    result = subprocess.run(["quartercar", "metrics", str(empty)], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    del shutil

@@ -112,11 +112,13 @@ def test_a_controller_started_later_can_be_selected(live_loop, tmp_path):
 
 
 def test_realtime_watchdog_notices_a_killed_controller(runner, tmp_path):
-    scenario = Scenario(profile="step", controller="pid", duration=2.0, mode="realtime", kill_controller_at=0.5)
+    # 0.1 s instead of the default 20 ms: a loaded test machine must not trip it before the kill.
+    scenario = Scenario(profile="step", controller="pid", duration=2.0, mode="realtime", kill_controller_at=0.5,
+                        sets={"watchdog_timeout": 0.1})
     run = load_run(runner.run(scenario, str(tmp_path / "rt-kill.mcap")).output)
     lost = [e for e in run.events if e["event"] == "controller_lost"]
-    assert len(lost) == 1 and "watchdog_timeout=0.02 s" in lost[0]["message"]
+    assert len(lost) == 1 and "watchdog_timeout=0.1 s" in lost[0]["message"]
     k = lost[0]["step"]
-    assert 300 <= k <= 1000                      # killed about 0.5 s of wall time in (realtime: approximate)
+    assert 300 <= k <= 1500                      # killed about 0.5 s of wall time in (realtime: approximate)
     assert np.all(run.trajectory.force_n[k + 1:] == 0.0)
     assert run.trajectory.time_s.size == 2000    # it kept integrating

@@ -53,6 +53,7 @@ class PlantNode(Node):
         self.create_subscription(JointState, contract.ROAD_SAMPLE, self._on_road_sample, qos)
         self.create_subscription(Float64, contract.ROAD_DISPLACEMENT, self._on_road_plain, qos)
         self.start_requested = self.loop.autostart
+        self._road_stale = False
         self.create_subscription(Empty, "/plant/start", self._on_start, contract.latched_qos())
 
         self._prepare_messages()
@@ -271,6 +272,18 @@ class PlantNode(Node):
         self.event("controller_lost", step=k, time_s=k * self.loop.time_step, controller=self.selector.active,
                    message=message)
 
+    def _watch_road(self, k: int) -> None:
+        """Realtime: a silent road is held at its last value, with one warning (and one when it is back)."""
+        last = self.roads.last_put
+        stale = last is not None and time.monotonic() - last > self.loop.watchdog_timeout
+        if stale != self._road_stale:
+            self._road_stale = stale
+            what = "road_stale" if stale else "road_back"
+            message = (f"the road is silent (> watchdog_timeout={self.loop.watchdog_timeout} s): holding "
+                       f"{self.car.road_height:.4g} m" if stale else "the road answers again")
+            self.get_logger().warning(message)
+            self.event(what, step=k, message=message)
+
     def _publish_clock_only(self, time_ns: int) -> None:
         contract.set_stamp(self.clock_msg.clock, time_ns)
         self.clock_pub.publish(self.clock_msg)
@@ -279,6 +292,7 @@ class PlantNode(Node):
         """Deadline loop: step k starts at t0 + k dt on the monotonic clock, so there is no drift."""
         dt = self.loop.time_step
         busy_tail = self.loop.busy_wait
+        self.forces.keep_stamped = self.roads.keep_stamped = False
         t0_wall_ns = self.get_clock().now().nanoseconds
         self.car.reset(self.roads.latest(0.0))
         previous_road = self.car.road_height
@@ -305,6 +319,7 @@ class PlantNode(Node):
                 commanded = 0.0 if self.selector.lost else self.forces.latest(0.0)
                 force = self.guard.check(commanded, self.get_logger())
                 road_next = self.roads.latest(self.car.road_height)
+                self._watch_road(k)
                 previous_road = self.car.road_height
                 self.car.step(force, road_next)
                 if self._check_divergence(k):

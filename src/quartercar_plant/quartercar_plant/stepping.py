@@ -133,6 +133,7 @@ class AnswerBuffer:
 
     def __init__(self, what: str):
         self.what = what
+        self.keep_stamped = True   # realtime reads only latest(): keeping every answer would leak
         self.use_stamped = True
         self.stamped_seen = False
         self._by_stamp: dict[int, float] = {}
@@ -150,6 +151,8 @@ class AnswerBuffer:
         self.last_put = self._clock()
         if stamp_ns in self._sent:
             self._latency = self._clock() - self._sent.pop(stamp_ns)
+        if not self.keep_stamped:
+            return
         if stamp_ns <= self._last_taken:
             self.late += 1
         elif stamp_ns in self._by_stamp:
@@ -221,8 +224,34 @@ class ForceGuard:
         return force
 
 
-def _percentile_us(values, q) -> float | None:
-    return None if not values else float(np.percentile(np.asarray(values), q) * 1e6)
+class DurationHistogram:
+    """Durations in 1 us bins up to 100 ms (plus an overflow bin): percentiles in constant memory,
+    so a realtime soak of any length does not grow the plant."""
+
+    BIN_S = 1e-6
+    BINS = 100_000
+
+    def __init__(self):
+        self.counts = np.zeros(self.BINS + 1, dtype=np.int64)
+        self.count = 0
+        self.max_s: float | None = None
+        self.last_s: float | None = None
+
+    def add(self, seconds: float) -> None:
+        index = min(max(int(seconds / self.BIN_S), 0), self.BINS)
+        self.counts[index] += 1
+        self.count += 1
+        self.last_s = seconds
+        self.max_s = seconds if self.max_s is None else max(self.max_s, seconds)
+
+    def above(self, seconds: float) -> int:
+        return int(self.counts[int(seconds / self.BIN_S) + 1:].sum())
+
+    def percentile_us(self, q: float) -> float | None:
+        if not self.count:
+            return None
+        rank = int(np.searchsorted(np.cumsum(self.counts), q / 100.0 * self.count))
+        return float(min(rank, self.BINS) * self.BIN_S * 1e6)
 
 
 class StepStatistics:
@@ -235,40 +264,39 @@ class StepStatistics:
         self.switches = 0
         self.duplicates = 0
         self.late_answers = 0
-        self._lateness: list[float] = []
-        self._latency: list[float] = []
-        self._wait: list[float] = []
+        self._lateness = DurationHistogram()
+        self._latency = DurationHistogram()
+        self._wait = DurationHistogram()
 
     def step_start(self, lateness_s: float) -> None:
-        self._lateness.append(lateness_s)
+        self._lateness.add(lateness_s)
 
     def last_lateness(self) -> float | None:
         """Sim time vs wall time at the last step: the deadline loop should keep it near 0."""
-        return self._lateness[-1] if self._lateness else None
+        return self._lateness.last_s
 
     def latency(self, seconds: float) -> None:
-        self._latency.append(seconds)
+        self._latency.add(seconds)
 
     def answer_wait(self, seconds: float) -> None:
-        self._wait.append(seconds)
+        self._wait.add(seconds)
 
     def summary(self) -> dict:
         out = {"mode": self.mode, "steps": self.steps, "wall_time_s": self.wall_time_s,
                "steps_per_s": self.steps / self.wall_time_s if self.wall_time_s > 0 else None,
                "controller_timeouts": self.timeouts, "controller_switches": self.switches,
-               "duplicate_answers": self.duplicates,
-               "late_answers": self.late_answers}
+               "duplicate_answers": self.duplicates, "late_answers": self.late_answers}
         if self.mode == "realtime":
-            late = sum(1 for x in self._lateness if x > LATE_THRESHOLD_S)
+            late, n = self._lateness.above(LATE_THRESHOLD_S), self._lateness.count
             out.update(late_steps=late,
-                       late_steps_pct=100.0 * late / len(self._lateness) if self._lateness else None,
-                       jitter_p50_us=_percentile_us(self._lateness, 50),
-                       jitter_p99_us=_percentile_us(self._lateness, 99),
-                       jitter_max_us=max(self._lateness) * 1e6 if self._lateness else None,
-                       latency_p50_us=_percentile_us(self._latency, 50),
-                       latency_p99_us=_percentile_us(self._latency, 99),
+                       late_steps_pct=100.0 * late / n if n else None,
+                       jitter_p50_us=self._lateness.percentile_us(50),
+                       jitter_p99_us=self._lateness.percentile_us(99),
+                       jitter_max_us=None if self._lateness.max_s is None else self._lateness.max_s * 1e6,
+                       latency_p50_us=self._latency.percentile_us(50),
+                       latency_p99_us=self._latency.percentile_us(99),
                        drift_s=self.drift_s)
         else:
-            out.update(answer_wait_p50_us=_percentile_us(self._wait, 50),
-                       answer_wait_p99_us=_percentile_us(self._wait, 99))
+            out.update(answer_wait_p50_us=self._wait.percentile_us(50),
+                       answer_wait_p99_us=self._wait.percentile_us(99))
         return out

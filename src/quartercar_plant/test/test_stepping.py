@@ -50,3 +50,15 @@ def test_realtime_summary_counts_late_steps():
     summary = stats.summary()
     assert summary["late_steps"] == 1 and summary["late_steps_pct"] == 25.0
     assert summary["jitter_max_us"] == pytest.approx(2000.0)
+
+
+def test_duration_histogram_percentiles_in_constant_memory():
+    from quartercar_plant.stepping import DurationHistogram
+    histogram = DurationHistogram()
+    for us in range(1, 1001):           # 1..1000 us
+        histogram.add(us * 1e-6)
+    histogram.add(5.0)                  # beyond the range: counted in the overflow bin
+    assert histogram.percentile_us(50) == pytest.approx(500.0, abs=2.0)
+    assert histogram.percentile_us(99) == pytest.approx(991.0, abs=2.0)
+    assert histogram.above(1e-3) == 1 and histogram.max_s == 5.0
+    assert histogram.counts.nbytes == 8 * (DurationHistogram.BINS + 1)

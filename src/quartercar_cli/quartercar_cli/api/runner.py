@@ -50,7 +50,7 @@ def domain_in_use(domain_id: int) -> bool:
     return False
 
 
-def choose_domain(environ=os.environ) -> tuple[int, str]:
+def choose_domain(environ=os.environ, exclude=()) -> tuple[int, str]:
     """$ROS_DOMAIN_ID when set, else a free domain in 1..101 (0 is everyone's default)."""
     if environ.get("ROS_DOMAIN_ID", "").strip():
         try:
@@ -61,7 +61,7 @@ def choose_domain(environ=os.environ) -> tuple[int, str]:
     start = os.getpid() % 101
     for offset in range(101):
         domain = 1 + (start + offset) % 101
-        if not domain_in_use(domain):
+        if domain not in exclude and not domain_in_use(domain):
             return domain, "free domain"
     raise RunError("no free ROS domain in 1..101; set ROS_DOMAIN_ID")
 
@@ -106,7 +106,7 @@ class RunResult:
 class Runner:
     """Runs scenarios one after another on one ROS domain."""
 
-    def __init__(self, domain_id: int | None = None, log=print, environ=None):
+    def __init__(self, domain_id: int | None = None, log=print, environ=None, rt_priority: int | None = None):
         self.environ = dict(os.environ if environ is None else environ)
         if domain_id is None:
             domain_id, how = choose_domain(self.environ)
@@ -117,11 +117,13 @@ class Runner:
         # Localhost unless the user chose otherwise: one user's run never drives another's plant.
         self.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.log = log
+        self.rt_priority = rt_priority
         self.log(f"ROS domain {domain_id} ({how}); discovery range {self.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}."
                  f" Join from another terminal with: export ROS_DOMAIN_ID={domain_id}")
         os.environ["ROS_DOMAIN_ID"] = self.environ["ROS_DOMAIN_ID"]
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
         self._node = None
+        self.current: list[NodeProcess] = []
 
     # ROS side of the orchestrator --------------------------------------------
     def _ros(self):
@@ -177,7 +179,20 @@ class Runner:
                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                    preexec_fn=_die_with_parent)
         stream.close()
+        if self.rt_priority is not None:
+            self._make_realtime(process, spec)
         return NodeProcess(spec, process, log_path)
+
+    def _make_realtime(self, process: subprocess.Popen, spec: NodeSpec) -> None:
+        """SCHED_FIFO for the loop's nodes; the recorder a little lower, still above normal tasks
+        (left at normal priority it starves and drops messages)."""
+        priority = self.rt_priority - (5 if spec.name == "recorder" else 0)
+        try:
+            os.sched_setscheduler(process.pid, os.SCHED_FIFO, os.sched_param(max(1, priority)))
+        except PermissionError:
+            process.kill()
+            raise RunError("SCHED_FIFO is not permitted for this user (needs root, CAP_SYS_NICE or an rtprio "
+                           "limit in /etc/security/limits.conf); run without --rt-priority") from None
 
     @staticmethod
     def _stop(processes: list[NodeProcess], timeout: float = 10.0) -> None:
@@ -224,6 +239,7 @@ class Runner:
         recorder = NodeSpec("quartercar_recording", "recorder_node", "recorder",
                             {"use_sim_time": scenario.mode == "lockstep", "output": output})
         processes: list[NodeProcess] = []
+        self.current = processes  # the run's node processes, for callers that watch or test them
         result = RunResult(scenario, output, self.domain_id)
         try:
             for spec in [recorder, *specs]:
@@ -237,13 +253,15 @@ class Runner:
                        "the recorder to see every topic", processes)
             start_pub.publish(self._Empty())
             budget = max(120.0, 20 * scenario.duration)
+            # Once stepping, the plant handles a dead road or controller itself (stop, hold or fall
+            # back, as an event in the recording): only the plant and the recorder must stay alive.
+            essential = [p for p in processes if p.spec.name in ("plant", "recorder")]
             if scenario.kill_controller_at is not None:
-                processes = self._kill_active_at(scenario, processes, budget)
-            self._wait(self._plant_done, budget, "the plant to finish", processes)
+                self._kill_active_at(scenario, processes, essential, budget)
+            self._wait(self._plant_done, budget, "the plant to finish", essential)
             final = self._plant_done()
             # The plant's run is over (a diverged plant exits non-zero on purpose).
-            ended = {"plant", "road"} if final["event"] == "road_lost" else {"plant"}
-            processes_alive = [p for p in processes if p.spec.name not in ended]
+            processes_alive = [p for p in essential if p.spec.name != "plant"]
             result.status = final["event"]
             result.message = final.get("message", "")
             summary = next((e for e in reversed(self._events) if e["event"] == "finished"), None)
@@ -276,8 +294,9 @@ class Runner:
         result.recorder_counts = dict(self._status.get("message_counts", {}))
         return result
 
-    def _kill_active_at(self, scenario: Scenario, processes: list[NodeProcess], budget: float):
-        """SIGKILL the controller active at the given sim time, for the watchdog; returns the processes still expected alive."""
+    def _kill_active_at(self, scenario: Scenario, processes: list[NodeProcess], essential: list[NodeProcess],
+                        budget: float) -> None:
+        """SIGKILL the controller active at the given sim time (watchdog tests and demos)."""
         from rosgraph_msgs.msg import Clock  # noqa: PLC0415
 
         clock = {"t": -1.0}
@@ -291,7 +310,7 @@ class Runner:
             clock_now = lambda: clock["t"]  # noqa: E731
         try:
             self._wait(lambda: clock_now() >= scenario.kill_controller_at or self._plant_done(), budget,
-                       f"sim time {scenario.kill_controller_at} s", processes)
+                       f"sim time {scenario.kill_controller_at} s", essential)
         finally:
             self._node.destroy_subscription(subscription)
         victim = scenario.active_at(scenario.kill_controller_at)
@@ -299,7 +318,6 @@ class Runner:
             if p.spec.name == victim:
                 p.process.kill()
                 self.log(f"killed {victim} (SIGKILL) at sim time {max(clock_now(), 0):.3f} s")
-        return [p for p in processes if p.spec.name != victim]
 
     def _recorded(self, topic: str) -> int:
         return int(self._status.get("message_counts", {}).get(topic, 0))

@@ -30,6 +30,8 @@ def add_arguments(parser) -> None:
                         help="switch the active controller at a sim time, e.g. 2.5:passive (repeatable)")
     parser.add_argument("--kill-controller-at", type=float, metavar="T",
                         help="SIGKILL the active controller at sim time T (the plant falls back to 0 N)")
+    parser.add_argument("--rt-priority", type=int, metavar="1-99",
+                        help="run the nodes under SCHED_FIFO at this priority (realtime jitter; needs privileges)")
     parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap)")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
@@ -63,7 +65,9 @@ def run(args) -> int:
     scenario = scenario_from(args)
     output = args.output or default_output(scenario)
     log = (lambda *_: None) if args.json else print
-    runner = Runner(log=log)
+    if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:
+        raise ScenarioError(f"--rt-priority must be 1..99, got {args.rt_priority}")
+    runner = Runner(log=log, rt_priority=args.rt_priority)
     try:
         result = runner.run(scenario, output)
     finally:
