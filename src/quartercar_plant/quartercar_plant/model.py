@@ -166,6 +166,14 @@ class QuarterCar:
         self._road = float(road_height)
         self._force = 0.0
 
+    def set_parameters(self, params: QuarterCarParameters) -> None:
+        """New physical parameters from the next step on; the physical state carries over
+        (the internal wheel state p = Mu v2 - ct x3 is recomputed with the new Mu and ct)."""
+        x1, v1, x2, v2 = self.state
+        self.params = params
+        self.matrices = discretize(params, self.time_step)
+        self._xi = np.array([x1, v1, x2, params.unsprung_mass * v2 - params.tire_damping * self._road])
+
     def step(self, force: float, road_next: float) -> None:
         """Advance from t_k to t_k+1 with force held and the road linear to road_next."""
         m = self.matrices

@@ -62,11 +62,8 @@ class PlantNode(Node):
 
     # parameter changes -------------------------------------------------
     def _change_physics(self, changes: dict) -> None:
-        params = self.params.replace(**changes)  # raises ParameterError (a ValueError)
-        state_road = self.car.road_height
-        new_car = QuarterCar(params, self.loop.time_step)
-        new_car._xi, new_car._road, new_car._force = self.car._xi, state_road, self.car.applied_force
-        self.params, self.car = params, new_car
+        self.params = self.params.replace(**changes)  # raises ParameterError (a ValueError)
+        self.car.set_parameters(self.params)
 
     def _change_loop(self, changes: dict) -> None:
         if {"time_step", "mode", "switch_schedule"} & set(changes):

@@ -118,3 +118,19 @@ def test_bad_parameters_are_refused_with_their_name(name, value, reason):
 def test_bad_time_step_is_refused():
     with pytest.raises(ParameterError, match="time_step must be > 0"):
         discretize(TABLE1, 0.0)
+
+
+def test_changing_parameters_keeps_the_physical_state():
+    car = QuarterCar(TABLE1, 1e-3)
+    for _ in range(300):
+        car.step(500.0, 0.02)
+    before = car.state
+    car.set_parameters(OTHER)  # new Mu and ct change the internal wheel state, not x or v
+    np.testing.assert_allclose(car.state, before, rtol=0, atol=1e-15)
+    reference = QuarterCar(OTHER, 1e-3)
+    reference._xi = np.array([before[0], before[1], before[2],
+                              OTHER.unsprung_mass * before[3] - OTHER.tire_damping * 0.02])
+    reference._road = 0.02
+    car.step(500.0, 0.02)
+    reference.step(500.0, 0.02)
+    np.testing.assert_allclose(car.state, reference.state, atol=1e-15)

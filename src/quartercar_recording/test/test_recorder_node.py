@@ -29,7 +29,7 @@ STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
 
 @pytest.fixture(scope='module')
 def node():
-    rclpy.init()
+    rclpy.init(domain_id=int(DOMAIN_ID))  # not os.environ: other test modules change it
     n = rclpy.create_node('recorder_test_publisher')
     yield n
     n.destroy_node()

@@ -218,7 +218,7 @@ class Runner:
         while not predicate():
             self._check_alive(processes)
             if time.monotonic() > deadline:
-                raise RunError(f"timed out after {timeout:.0f} s waiting for {what}")
+                raise RunError(f"timed out after {timeout:.0f} s waiting for {what() if callable(what) else what}")
             self._spin(0.05)
 
     def run(self, scenario: Scenario, output: str, log_dir: str | None = None,
@@ -275,7 +275,8 @@ class Runner:
             self._wait(lambda: self._recorded(contract.PLANT_JOINT_STATES) >= steps
                        and self._recorded(contract.ACTUATOR_FORCE_STAMPED) >= answers
                        and self._recorded(contract.PLANT_EVENTS) >= 2,
-                       30, "the recorder to receive every message", processes_alive)
+                       30, lambda: f"the recorder to receive every message (counts so far: "
+                       f"{self._status.get('message_counts')}, {steps} steps)", processes_alive)
             plant = next(p for p in processes if p.spec.name == "plant")
             try:
                 code = plant.process.wait(10)
