@@ -23,7 +23,7 @@ def test_switch_from_pid_to_pi_is_bumpless(runner, tmp_path):
                                    str(tmp_path / "bumpless.mcap")).output)
     naive = load_run(runner.run(Scenario(profile="step", controller="pid", duration=3.0, swaps=[(2.5, "pi")],
                                          sets={"bumpless": False}), str(tmp_path / "naive.mcap")).output)
-    switched = [e for e in bumpless.events if e["event"] == "switched"]
+    switched = [{k: v for k, v in e.items() if k != "run_id"} for e in bumpless.events if e["event"] == "switched"]
     assert switched == [{"event": "switched", "step": 2500, "time_s": 2.5, "previous": "pid_controller",
                          "active": "pi_controller"}]
     held = bumpless.trajectory.force_n[2500]

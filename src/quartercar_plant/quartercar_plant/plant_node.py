@@ -127,7 +127,7 @@ class PlantNode(Node):
         self.road_pub.publish(r)
 
     def event(self, name: str, **fields) -> None:
-        self.events_pub.publish(String(data=json.dumps({"event": name, **fields})))
+        self.events_pub.publish(String(data=json.dumps({"event": name, "run_id": self.loop.run_id, **fields})))
 
     # the loop --------------------------------------------------------------
     def spin_for(self, seconds: float) -> None:

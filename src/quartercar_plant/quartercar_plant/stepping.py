@@ -89,6 +89,7 @@ class LoopSettings:
     active_controller: str = ""        # node whose answers drive the actuator; "" adopts the first to answer
     switch_schedule: str = ""          # scripted switches "TIME:NODE,TIME:NODE" (s of sim time)
     watchdog_timeout: float = 0.02     # s (wall), realtime: no answer for this long falls back to 0 N
+    run_id: str = ""                   # copied into every event, so an orchestrator can tell runs apart
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -110,6 +111,8 @@ class LoopSettings:
         if not isinstance(self.active_controller, str) or not NODE_NAME.fullmatch(self.active_controller or "x"):
             raise ValueError(f"active_controller must be a node name, got {self.active_controller!r}")
         parse_schedule(self.switch_schedule)
+        if not isinstance(self.run_id, str):
+            raise ValueError(f"run_id must be a string, got {self.run_id!r}")
 
     @classmethod
     def names(cls) -> tuple[str, ...]:

@@ -16,6 +16,7 @@ import socket
 import subprocess
 import sys
 import time
+import uuid
 from dataclasses import dataclass, field
 
 from quartercar_cli.api.executables import find_executable
@@ -137,13 +138,18 @@ class Runner:
             self._node = rclpy.create_node("quartercar_simulate")
             self._events: list[dict] = []
             self._status: dict = {}
-            self._node.create_subscription(String, contract.PLANT_EVENTS,
-                                           lambda m: self._events.append(json.loads(m.data)), contract.latched_qos())
+            self._node.create_subscription(String, contract.PLANT_EVENTS, self._on_event, contract.latched_qos())
+            self._run_id = ""
             self._node.create_subscription(String, "/recorder/status",
                                            lambda m: self._status.update(json.loads(m.data)), contract.latched_qos())
             self._sim_time_s = 0.0
             self._Empty, self._String = Empty, String
         return self._node
+
+    def _on_event(self, msg) -> None:
+        event = json.loads(msg.data)
+        if event.get("run_id") == self._run_id:  # a previous run's plant may still be saying goodbye
+            self._events.append(event)
 
     def close(self) -> None:
         if self._node is not None:
@@ -229,6 +235,7 @@ class Runner:
         # Latched, so per run: a later run's plant must not see this run's start.
         start_pub = node.create_publisher(self._Empty, "/plant/start", contract.latched_qos())
         metadata_pub = node.create_publisher(self._String, "/recorder/metadata", contract.latched_qos())
+        self._run_id = uuid.uuid4().hex
         output = os.path.abspath(output)
         os.makedirs(os.path.dirname(output), exist_ok=True)
         if os.path.exists(output):
@@ -236,6 +243,9 @@ class Runner:
         log_dir = log_dir or os.path.splitext(output)[0] + ".logs"
         os.makedirs(log_dir, exist_ok=True)
         specs = scenario.nodes()
+        for spec in specs:
+            if spec.name == "plant":
+                spec.parameters["run_id"] = self._run_id
         recorder = NodeSpec("quartercar_recording", "recorder_node", "recorder",
                             {"use_sim_time": scenario.mode == "lockstep", "output": output})
         processes: list[NodeProcess] = []

@@ -31,6 +31,7 @@ SIMULATE_OPTIONS = {
     "profile": "use --profile", "autostart": "simulate starts the plant itself",
     "min_state_subscribers": "simulate sets it", "use_sim_time": "simulate sets it from --mode",
     "switch_schedule": "use --swap TIME:CONTROLLER", "active_controller": "use --controller",
+    "run_id": "simulate sets it",
 }
 
 
