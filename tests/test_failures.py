@@ -49,17 +49,22 @@ def test_dead_plant_is_reported_and_the_other_nodes_stop(runner, tmp_path, monke
     assert read_recording(str(tmp_path / "dead.mcap")).complete   # the recorder finalized its file
 
 
-def test_dead_road_stops_a_lockstep_run_with_a_clear_message(runner, tmp_path, monkeypatch):
+def kill_while_stepping(runner, monkeypatch, name: str, after_s: float) -> None:
+    """SIGKILL node `name` once the run is stepping (when the runner starts waiting for the plant)."""
     original = runner._wait
 
     def wait_and_kill(predicate, timeout, what, processes):
         if what == "the plant to finish":
-            road = next(p for p in runner.current if p.spec.name == "road")
-            time.sleep(0.5)
-            road.process.kill()
+            victim = next(p for p in runner.current if p.spec.name == name)
+            time.sleep(after_s)
+            victim.process.kill()
         return original(predicate, timeout, what, processes)
 
     monkeypatch.setattr(runner, "_wait", wait_and_kill)
+
+
+def test_dead_road_stops_a_lockstep_run_with_a_clear_message(runner, tmp_path, monkeypatch):
+    kill_while_stepping(runner, monkeypatch, "road", 0.5)
     result = runner.run(Scenario(profile="step", controller="pid", duration=60.0), str(tmp_path / "noroad.mcap"))
     assert result.status == "road_lost"
     assert "the road did not answer step" in result.message and "within answer_timeout=1.0 s" in result.message
@@ -137,16 +142,7 @@ def test_nan_and_out_of_range_forces_never_reach_the_state(tmp_path):
 
 
 def test_dead_road_in_realtime_is_held_with_a_warning(runner, tmp_path, monkeypatch):
-    original = runner._wait
-
-    def wait_and_kill(predicate, timeout, what, processes):
-        if what == "the plant to finish":
-            road = next(p for p in runner.current if p.spec.name == "road")
-            time.sleep(0.8)
-            road.process.kill()
-        return original(predicate, timeout, what, processes)
-
-    monkeypatch.setattr(runner, "_wait", wait_and_kill)
+    kill_while_stepping(runner, monkeypatch, "road", 0.8)
     from quartercar_analysis.recording_metrics import load_run
     # 0.1 s instead of the default 20 ms: a loaded test machine must not trip it before the kill.
     result = runner.run(Scenario(profile="sine", controller="pid", duration=2.0, mode="realtime",

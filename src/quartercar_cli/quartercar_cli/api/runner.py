@@ -160,21 +160,28 @@ class Runner:
     def _spin(self, seconds: float) -> None:
         self._rclpy.spin_once(self._node, timeout_sec=seconds)
 
-    def node_parameters(self, name: str, timeout: float = 5.0) -> dict:
-        """All parameters of a running node, asked through its parameter services."""
+    def node_parameters(self, name: str, timeout: float = 10.0, attempts: int = 3) -> dict:
+        """All parameters of a running node, asked through its parameter services.
+
+        The recording's provenance depends on them (metrics read the road's shape from it), so a
+        node that does not answer is an error, not an empty record."""
         from rclpy.parameter import parameter_value_to_python  # noqa: PLC0415
         from rclpy.parameter_client import AsyncParameterClient  # noqa: PLC0415
 
         client = AsyncParameterClient(self._node, name)
-        if not client.wait_for_services(timeout_sec=timeout):
-            return {}
-        listed = client.list_parameters()
-        self._rclpy.spin_until_future_complete(self._node, listed, timeout_sec=timeout)
-        names = sorted(listed.result().result.names) if listed.result() else []
-        got = client.get_parameters(names)
-        self._rclpy.spin_until_future_complete(self._node, got, timeout_sec=timeout)
-        values = got.result().values if got.result() else []
-        return {n: parameter_value_to_python(v) for n, v in zip(names, values)}
+        for _ in range(attempts):
+            if not client.wait_for_services(timeout_sec=timeout):
+                continue
+            listed = client.list_parameters()
+            self._rclpy.spin_until_future_complete(self._node, listed, timeout_sec=timeout)
+            if listed.result() is None:
+                continue
+            names = sorted(listed.result().result.names)
+            got = client.get_parameters(names)
+            self._rclpy.spin_until_future_complete(self._node, got, timeout_sec=timeout)
+            if got.result() is not None:
+                return {n: parameter_value_to_python(v) for n, v in zip(names, got.result().values)}
+        raise RunError(f"node {name} did not report its parameters within {attempts} x {timeout:.0f} s")
 
     # processes -------------------------------------------------------------------
     def _start(self, spec: NodeSpec, log_dir: str) -> NodeProcess:
