@@ -18,6 +18,7 @@ import sys
 import time
 
 from quartercar_cli.ros2cli import CliError, add_group, verb_main
+from quartercar_cli.ros2cli.arguments import nonnegative_float, nonnegative_int, positive_float
 
 STORAGE_ID = "mcap"
 RECORDER = ("quartercar_recording", "recorder_node")
@@ -27,41 +28,8 @@ INDENT = 19  # rosbag2 info: the value column
 
 
 # ---------------------------------------------------------------------------
-# parsers
+# arguments
 # ---------------------------------------------------------------------------
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = 0.0
-    if not value > 0.0 or value == float("inf"):
-        import argparse  # noqa: PLC0415
-        raise argparse.ArgumentTypeError("value must be a positive number")
-    return value
-
-
-def _nonnegative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = -1.0
-    if not value >= 0.0 or value == float("inf"):
-        import argparse  # noqa: PLC0415
-        raise argparse.ArgumentTypeError("value must be a non-negative number")
-    return value
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        import argparse  # noqa: PLC0415
-        raise argparse.ArgumentTypeError("value must be a non-negative integer")
-    return value
-
-
 def _add_storage_argument(parser) -> None:
     parser.add_argument("-s", "--storage", default=STORAGE_ID, metavar="STORAGE_ID",
                         help="Storage implementation of bag (only 'mcap' here)")
@@ -71,7 +39,7 @@ def add_play_arguments(parser, bag_help: str = "Bag to open") -> None:
     """The playback options, shared by `ros2 bag play` and `quartercar play`."""
     parser.add_argument("bag_path", metavar="BAG", help=bag_help + " (an .mcap file, or a bag "
                         "directory holding one)")
-    parser.add_argument("-r", "--rate", type=_positive_float, default=1.0,
+    parser.add_argument("-r", "--rate", type=positive_float, default=1.0,
                         help="rate at which to play back messages. Valid range > 0.0.")
     parser.add_argument("-l", "--loop", action="store_true",
                         help="enables loop playback when playing a bagfile: it starts back at the "
@@ -83,13 +51,13 @@ def add_play_arguments(parser, bag_help: str = "Bag to open") -> None:
     parser.add_argument("-m", "--remap", nargs="+", default=[], metavar="FROM:=TO",
                         help="list of topics to be remapped: in the form "
                              "\"old_topic1:=new_topic1 old_topic2:=new_topic2 etc.\"")
-    parser.add_argument("--clock", type=_nonnegative_float, nargs="?", const=0.0, default=None,
+    parser.add_argument("--clock", type=nonnegative_float, nargs="?", const=0.0, default=None,
                         metavar="HZ",
                         help="publish to /clock, to act as a ROS Time Source: at HZ of wall time "
                              "if given, else at every recorded log time. Off by default: in "
                              "lockstep the plant owns /clock. The recorded /clock topic is never "
                              "replayed while this is on.")
-    parser.add_argument("--wait-for-subscribers", type=_nonnegative_int, default=0, metavar="N",
+    parser.add_argument("--wait-for-subscribers", type=nonnegative_int, default=0, metavar="N",
                         help="wait until every played topic has N subscribers before starting "
                              "(default 0: do not wait, like ros2 bag play)")
 

@@ -6,41 +6,12 @@ import math
 import sys
 
 from quartercar_cli.ros2cli import CliError, add_discovery_arguments, add_group, verb_main
+from quartercar_cli.ros2cli.arguments import nonnegative_int, positive_float, positive_int
 
 DEFAULT_TRUNCATE_LENGTH = 128
 DEFAULT_WINDOW_SIZE = 10000
 ACK_WAIT = 5.0  # s: pub --once/--times waits this long for reliable subscribers to acknowledge
 TYPE_WAIT = 5.0  # s: echo without a type waits this long for the topic to be discovered
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError("value must be non-negative integer")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value <= 0:
-        raise argparse.ArgumentTypeError("value must be a positive integer")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = 0.0
-    if not value > 0.0 or math.isinf(value):
-        raise argparse.ArgumentTypeError("value must be a positive number")
-    return value
 
 
 def _add_qos_arguments(parser, subscribe: bool, default_preset: str | None) -> None:
@@ -94,7 +65,7 @@ def add_command(commands) -> None:
                         help="Output all elements for arrays, bytes, and string with a length > "
                              "'--truncate-length', by default they are truncated after "
                              "'--truncate-length' elements with '...'")
-    parser.add_argument("--truncate-length", "-l", type=_nonnegative_int, default=DEFAULT_TRUNCATE_LENGTH,
+    parser.add_argument("--truncate-length", "-l", type=nonnegative_int, default=DEFAULT_TRUNCATE_LENGTH,
                         help="The length to truncate arrays, bytes, and string to "
                              f"(default: {DEFAULT_TRUNCATE_LENGTH})")
     parser.add_argument("--no-arr", action="store_true", help="Don't print array fields of messages")
@@ -103,7 +74,7 @@ def add_command(commands) -> None:
     parser.add_argument("--no-lost-messages", action="store_true",
                         help="Don't report when a message is lost (accepted; loss is not reported here)")
     parser.add_argument("--once", action="store_true", help="Print the first message received and then exit.")
-    parser.add_argument("--timeout", type=_positive_float, default=None, metavar="SEC",
+    parser.add_argument("--timeout", type=positive_float, default=None, metavar="SEC",
                         help="Exit with an error if no message arrives within SEC seconds")
     parser.add_argument("-s", "--use-sim-time", action="store_true", help="Enable ROS simulation time")
     parser.set_defaults(func=verb_main(_echo))
@@ -115,7 +86,7 @@ def add_command(commands) -> None:
                     "receiving rate on subscription, which might be affected by platform resources "
                     "and QoS configuration, and may not exactly match the publisher's rate.")
     parser.add_argument("topic_name", help="Name of the ROS topic to listen to (e.g. '/chatter')")
-    parser.add_argument("--window", "-w", dest="window_size", type=_positive_int, default=DEFAULT_WINDOW_SIZE,
+    parser.add_argument("--window", "-w", dest="window_size", type=positive_int, default=DEFAULT_WINDOW_SIZE,
                         metavar="WINDOW",
                         help=f"window size, in # of messages, for calculating rate (default: {DEFAULT_WINDOW_SIZE})")
     parser.add_argument("--filter", dest="filter_expr", default=None, metavar="EXPR",
@@ -133,18 +104,18 @@ def add_command(commands) -> None:
     parser.add_argument("values", nargs="?", default="{}",
                         help="Values to fill the message with in YAML format (e.g. 'data: Hello World'), "
                              "otherwise the message will be published with default values")
-    parser.add_argument("-r", "--rate", metavar="N", type=_positive_float, default=1.0,
+    parser.add_argument("-r", "--rate", metavar="N", type=positive_float, default=1.0,
                         help="Publishing rate in Hz (default: 1)")
     parser.add_argument("-p", "--print", metavar="N", type=int, default=1,
                         help="Only print every N-th published message (default: 1)")
     group = parser.add_mutually_exclusive_group()
     group.add_argument("-1", "--once", action="store_true", help="Publish one message and exit")
-    group.add_argument("-t", "--times", type=_nonnegative_int, default=0,
+    group.add_argument("-t", "--times", type=nonnegative_int, default=0,
                        help="Publish this number of times and then exit")
-    parser.add_argument("-w", "--wait-matching-subscriptions", type=_nonnegative_int, default=None,
+    parser.add_argument("-w", "--wait-matching-subscriptions", type=nonnegative_int, default=None,
                         help='Wait until finding the specified number of matching subscriptions. '
                              'Defaults to 1 when using "-1"/"--once"/"--times", otherwise defaults to 0.')
-    parser.add_argument("--max-wait-time-secs", type=_positive_float, default=None,
+    parser.add_argument("--max-wait-time-secs", type=positive_float, default=None,
                         help="Maximum time in seconds to wait for matching subscriptions "
                              "(default: waits forever)")
     parser.add_argument("--keep-alive", metavar="N", type=float, default=0.1,
