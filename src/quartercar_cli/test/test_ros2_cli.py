@@ -182,6 +182,14 @@ def test_pub_once_waits_for_a_subscriber_and_fills_the_message(controller, proce
     result = ros2("topic", "pub", "/cli_test/force", "std_msgs/msg/Float64", "{data: 100.0}", "--once")
     assert result.returncode == 0, result.stderr
     assert "publisher: beginning loop\npublishing #1: std_msgs.msg.Float64(data=100.0)\n" in result.stdout
+    # Discovery is asymmetric: pub can see echo's subscription before echo has matched pub, and a
+    # volatile sample sent in that window is lost (ros2cli has the same race). Publish again until it lands.
+    for _ in range(5):
+        try:
+            echo.wait(timeout=3)
+            break
+        except subprocess.TimeoutExpired:
+            ros2("topic", "pub", "/cli_test/force", "std_msgs/msg/Float64", "{data: 100.0}", "--once")
     out, err = echo.communicate(timeout=10)
     assert echo.returncode == 0, err
     assert out == "data: 100.0\n---\n"
