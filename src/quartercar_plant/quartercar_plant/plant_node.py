@@ -28,6 +28,11 @@ from quartercar_plant.stepping import AnswerBuffer, CornerChannel, LoopSettings,
 from quartercar_plant.vehicles import ModelSettings, QuarterCarPlant, VehicleParameters, VehiclePlant
 
 
+MATCH_SETTLE_S = 0.25       # peers seen this long before the start: their side of the match is done too
+FIRST_CLOCK_REPEAT_S = 1.0  # unanswered first clock: sent again (slow first answers are not repeats)
+FIRST_ANSWER_LIMIT_S = 5.0  # at least this long for the road's first answer
+
+
 class PlantNode(Node):
     def __init__(self, **node_options):
         super().__init__("plant", **node_options)
@@ -44,6 +49,7 @@ class PlantNode(Node):
             self.car = VehiclePlant(self.model.model, self.params, self.loop.time_step, self.model.vehicle_speed)
         self.dt_ns = round(self.loop.time_step * 1e9)
         self.exit_code = 0
+        self.first_clock_repeats = 0
         settings_guard(self, self.params_class.names(), self._change_physics)
         settings_guard(self, LoopSettings.names(), self._change_loop)
         settings_guard(self, ModelSettings.names(), self._change_model)
@@ -218,7 +224,14 @@ class PlantNode(Node):
                             for t in self.car.tracks)
             watched = self.state_pub.get_subscription_count() >= self.loop.min_state_subscribers
             clocked = self.loop.mode == "realtime" or self.clock_pub.get_subscription_count() > 0
-            return have_force and have_road and watched and clocked and self.start_requested
+            if not (have_force and have_road and watched and clocked):
+                peers_since[0] = None
+                return False
+            # Matching is per direction: we see the road's writer before its writer sees our reader.
+            # Give the other side MATCH_SETTLE_S to catch up, or the first answers are lost.
+            peers_since[0] = peers_since[0] or time.monotonic()
+            return self.start_requested and time.monotonic() - peers_since[0] >= MATCH_SETTLE_S
+        peers_since = [None]
         self.get_logger().info(
             f"waiting for a controller on {', '.join(contract.actuator_force_topic(c.corner) for c in self.channels)}"
             f" and a road on {', '.join(contract.road_displacement_topic(t) for t in self.car.tracks)}")
@@ -263,6 +276,8 @@ class PlantNode(Node):
             summary = stats.summary()
             summary.update(rejected_forces=sum(c.guard.rejected for c in self.channels),
                            clamped_forces=sum(c.guard.clamped for c in self.channels))
+            if self.loop.mode == "lockstep":
+                summary.update(first_clock_repeats=self.first_clock_repeats)
             self.event("finished", **summary)
             self.get_logger().info("finished: " + json.dumps(summary))
             self.spin_for(0.05)
@@ -285,20 +300,9 @@ class PlantNode(Node):
 
     def _run_lockstep(self, steps, stats) -> None:
         timeout = self.loop.answer_timeout
-        # Step 0 needs the road at t_0 as well as t_1 (first-order hold): the
-        # road answers the first /clock with both samples.
-        # Repeated until answered (the road ignores repeats): the road's /clock reader can match after
-        # this publisher saw another reader, and then the first clock never reaches it.
-        first_answer_s = max(timeout, self.loop.startup_timeout)
-        deadline = time.monotonic() + first_answer_s
-        answered = lambda: all(b.has(0) for b in self.roads)  # noqa: E731
-        self._publish_clock_only(0)
-        while not self.wait_for(answered, min(0.2, max(0.0, deadline - time.monotonic())), "road"):
-            if shutdown.requested:
-                return
-            if time.monotonic() >= deadline:
-                raise StartupError(f"the road did not answer /clock within {first_answer_s:g} s")
-            self._publish_clock_only(0)
+        self._first_answer(timeout)
+        if shutdown.requested:
+            return
         self.car.reset([b.take(0) for b in self.roads])
         previous_road = self.car.road_heights
         k = 0
@@ -350,6 +354,26 @@ class PlantNode(Node):
         buffers = [c.forces for c in channels] + self.roads
         stats.late_answers = sum(b.late for b in buffers)
         stats.duplicates = sum(b.duplicates for b in buffers)
+
+    def _first_answer(self, timeout: float) -> None:
+        """Step 0 needs the road at t_0 as well as t_1 (first-order hold): the road answers the first
+        /clock with both samples. A clock or an answer sent before its reader matched is lost, so
+        the first clock is repeated every FIRST_CLOCK_REPEAT_S until answered; the road answers a
+        repeat of the first clock again and the buffers drop the duplicates."""
+        limit_s = max(timeout, self.loop.startup_timeout, FIRST_ANSWER_LIMIT_S)
+        deadline = time.monotonic() + limit_s
+        answered = lambda: all(b.has(0) for b in self.roads)  # noqa: E731
+        self._publish_clock_only(0)
+        while not self.wait_for(answered, min(FIRST_CLOCK_REPEAT_S, max(0.0, deadline - time.monotonic())),
+                                "road"):
+            if shutdown.requested:
+                return
+            if time.monotonic() >= deadline:
+                raise StartupError(f"the road did not answer the first /clock within {limit_s:g} s")
+            self.first_clock_repeats += 1
+            self.get_logger().warning(f"no road answer to the first /clock after "
+                                      f"{self.first_clock_repeats * FIRST_CLOCK_REPEAT_S:g} s: sending it again")
+            self._publish_clock_only(0)
 
     def _switch_if_due(self, k: int, stats) -> None:
         switched_any = False

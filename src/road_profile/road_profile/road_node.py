@@ -69,6 +69,7 @@ class RoadNode(Node):
         self.sample = JointState(name=[f"{contract.ROAD_JOINT}_{track}" if track else contract.ROAD_JOINT])
         self.plain = Float64()
         self.last_ns = None
+        self.first_ns = None
         self.origin_ns = 0
         if mode == "lockstep":
             intra_process.create_subscription(self, Clock, contract.CLOCK,
@@ -86,9 +87,14 @@ class RoadNode(Node):
     def answer(self, time_ns: int) -> None:
         if self.last_ns is None:
             self.origin_ns = time_ns if self.mode == "realtime" else 0
+            self.first_ns = time_ns
+            self.publish(time_ns)
+        elif time_ns == self.first_ns == self.last_ns:
+            # The plant repeats its first clock when our first answer did not arrive (the answer
+            # went out before our writer matched its reader): send both samples again.
             self.publish(time_ns)
         elif time_ns <= self.last_ns:
-            return  # a repeated clock: already answered
+            return  # an old clock: already answered
         self.last_ns = time_ns
         self.publish(time_ns + self.dt_ns)
 
