@@ -21,6 +21,7 @@ import gc
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import time
@@ -145,17 +146,32 @@ def bench_realtime(args, table: Table, results: dict, duration: float, fifo: int
     return r
 
 
-def bench_lockstep(args, table: Table, results: dict, duration: float, floor: float | None) -> None:
+def bench_lockstep(args, table: Table, results: dict, duration: float, floor_steps: int, pairs: int) -> None:
+    """Lockstep against the contract floor, measured in interleaved pairs (floor, run, floor, run, ...):
+    both figures move with the machine's load by +-20 % from one minute to the next, and the target is
+    their ratio, so each run is compared with a floor measured next to it and the medians decide."""
+    from bench.floors import run_floor  # noqa: PLC0415
     from bench.runs import project_run  # noqa: PLC0415
 
-    log(f"[lockstep] {duration:g} s of sim time, 4 node processes, recorder on")
-    r = project_run("lockstep", duration, os.path.join(OUT_DIR, "lockstep.mcap"))
+    runs, floors = [], []
+    for i in range(pairs):
+        log(f"[lockstep] pair {i + 1}/{pairs}: contract floor ({floor_steps} steps), then {duration:g} s of sim "
+            f"time with 4 node processes, recorder on")
+        floors.append(run_floor("contract", floor_steps, dict(os.environ)).get("steps_per_s"))
+        runs.append(project_run("lockstep", duration, os.path.join(OUT_DIR, "lockstep.mcap")))
+    r = runs[-1]
     results["lockstep"] = r
-    rate = r["summary"].get("steps_per_s")
+    results["lockstep_pairs"] = [{"contract_floor": f, "lockstep": x["summary"].get("steps_per_s")}
+                                 for f, x in zip(floors, runs)]
+    rates = [x["summary"].get("steps_per_s") for x in runs]
+    rate = statistics.median(rates) if None not in rates else None
+    floor = statistics.median(floors) if None not in floors else None
     target = 10000.0 if floor is None or floor >= 10000 else 0.8 * floor
-    how = "10,000" if target == 10000.0 else f"80 % of the measured contract floor = {target:,.0f}"
-    table.add(f"lockstep separate processes + recorder: steps/s >= {how}", rate, BASELINE["lockstep"],
-              rate is not None and rate >= target)
+    how = "10,000" if target == 10000.0 else f"80 % of the contract floor (median {floor:,.0f}) = {target:,.0f}"
+    table.add(f"lockstep separate processes + recorder, median of {pairs}: steps/s >= {how}", rate,
+              BASELINE["lockstep"], rate is not None and rate >= target)
+    table.add("lockstep pairs: contract floor -> lockstep steps/s (report)",
+              ", ".join(f"{f or 0:,.0f} -> {x or 0:,.0f}" for f, x in zip(floors, rates)))
     counts = r.get("recorder_counts", {})
     steps = r["summary"].get("steps", 0)
     table.add("lockstep: recorder counts == steps (joint_states, force_stamped)",
@@ -166,7 +182,7 @@ def bench_lockstep(args, table: Table, results: dict, duration: float, floor: fl
     results["lockstep_rate"] = rate
 
 
-def bench_floors(args, table: Table, results: dict, steps: int) -> float | None:
+def bench_floors(args, table: Table, results: dict, steps: int) -> None:
     from bench.floors import run_floor  # noqa: PLC0415
 
     floors = {}
@@ -183,9 +199,7 @@ def bench_floors(args, table: Table, results: dict, steps: int) -> float | None:
         r = run_floor("2proc", steps, dict(os.environ), spin=True)
         floors["2proc-spin"] = r
         table.add("floor 2proc pure-spin ping-pong steps/s (report)", r.get("steps_per_s"), BASELINE["floor2"])
-    results["floors"] = floors
-    # The lockstep target is relative to the floor of the loop's own traffic (8 topics, TimeSource readers).
-    return floors["contract"].get("steps_per_s")
+    results["floors"] = floors  # the lockstep section measures its own contract floors, next to its runs
 
 
 def bench_composed(args, table: Table, results: dict, duration: float) -> None:
@@ -320,6 +334,8 @@ def main(argv=None) -> int:
     parser.add_argument("--no-fifo", action="store_true", help="skip the SCHED_FIFO realtime run")
     parser.add_argument("--no-tiered", action="store_true",
                         help="skip the tiered SCHED_FIFO run (plant 60, road/controller 55, recorder 50)")
+    parser.add_argument("--lockstep-pairs", type=int, default=3, metavar="N",
+                        help="lockstep: N interleaved (contract floor, run) pairs; the medians decide (default 3)")
     parser.add_argument("--spin-floor", action="store_true", help="also the pure-spin (no sched_yield) floor")
     parser.add_argument("--src", default="", help="run the nodes from DIR/src/* (a copy of the tree)")
     parser.add_argument("--output", default=os.path.join(OUT_DIR, "results.json"))
@@ -343,9 +359,9 @@ def main(argv=None) -> int:
         print(f"  {k}: {v}")
     print(flush=True)
     rt_s, ls_s, fl_n, comp_s, off_s = (15, 5, 3000, 10, 10) if args.quick else (60, 20, 10000, 60, 60)
+    ls_pairs = 1 if args.quick else args.lockstep_pairs
     table, results = Table(), {"machine": info, "quick": args.quick, "args": vars(args)}
     t0 = time.monotonic()
-    floor = None
     try:
         def section(name, fn, *a):
             try:
@@ -365,9 +381,9 @@ def main(argv=None) -> int:
                     section("realtime_fifo_tiered", bench_realtime, args, table, results, rt_s, TIERED,
                             "realtime_fifo_tiered")
         if "floors" in sections:
-            floor = section("floors", bench_floors, args, table, results, fl_n)
+            section("floors", bench_floors, args, table, results, fl_n)
         if "lockstep" in sections:
-            section("lockstep", bench_lockstep, args, table, results, ls_s, floor)
+            section("lockstep", bench_lockstep, args, table, results, ls_s, fl_n, ls_pairs)
         if "composed" in sections:
             section("composed", bench_composed, args, table, results, comp_s)
         if "offline" in sections:

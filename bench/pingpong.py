@@ -15,8 +15,9 @@ Roles (one process each; run as `python -m bench.pingpong ROLE ...`):
 ``--contract`` gives every role the project's lockstep traffic instead: the plant
 publishes tick (/clock), state, imu and the road it used; the road answers with a
 stamped sample and a plain Float64; the controller with a stamped force and a
-plain Float64; road, controller and recorder also read the tick a second time, as
-rclpy's TimeSource does under use_sim_time; the recorder takes all eight topics.
+plain Float64 and reads the tick a second time, as rclpy's TimeSource does under
+use_sim_time (road and recorder take their sim time from the tick reader they have
+anyway); the recorder takes all eight topics.
 
 The plant prints one JSON line with steps/s. Topics are namespaced by
 ``--prefix`` so that concurrent runs on the same domain cannot mix.
@@ -39,6 +40,7 @@ from std_msgs.msg import Float64
 QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
                  history=HistoryPolicy.KEEP_LAST, depth=1000)
 
+TIME_SOURCE_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, depth=1)  # as rclpy's TimeSource
 
 YIELD = True  # --no-yield: spin without giving the core away (pathological with more pollers than cores)
 
@@ -92,8 +94,8 @@ def run_plant(node, args) -> None:
     if args.road or args.contract:
         checks += [lambda: tick_pub.get_subscription_count() >= 1 + args.recorder,
                    lambda: road_sub.get_publisher_count() >= 1]
-    if args.contract:  # /clock: road (answer + TimeSource), controller (TimeSource), recorder (record + TimeSource)
-        checks += [lambda: tick_pub.get_subscription_count() >= 5,
+    if args.contract:  # /clock: road (answer), controller (TimeSource), recorder (record)
+        checks += [lambda: tick_pub.get_subscription_count() >= 3,
                    *[lambda pub=pub: pub.get_subscription_count() >= 1 for pub, _ in extra_pubs]]
     wait_matched(checks)
     time.sleep(0.5)  # let every match settle in both directions
@@ -143,7 +145,8 @@ def run_controller(node, args) -> None:
     pub = node.create_publisher(JointState, p + "force", QOS)
     sub = node.create_subscription(JointState, p + "state", lambda m: None, QOS)
     plain = node.create_publisher(Float64, p + "force_plain", QOS) if args.contract else None
-    sim_time = node.create_subscription(Clock, p + "tick", lambda m: None, QOS) if args.contract else None
+    sim_time = (node.create_subscription(Clock, p + "tick", lambda m: None, TIME_SOURCE_QOS)
+                if args.contract else None)
     out, out_plain = JointState(name=["actuator"]), Float64()
     while True:
         if sim_time is not None:
@@ -166,11 +169,8 @@ def run_road(node, args) -> None:
     pub = node.create_publisher(JointState, p + "sample", QOS)
     sub = node.create_subscription(Clock, p + "tick", lambda m: None, QOS)
     plain = node.create_publisher(Float64, p + "displacement", QOS) if args.contract else None
-    sim_time = node.create_subscription(Clock, p + "tick", lambda m: None, QOS) if args.contract else None
     out, out_plain = JointState(name=["road"]), Float64()
     while True:
-        if sim_time is not None:
-            take_all(sim_time)
         m = take(sub)
         if m is None:
             continue
@@ -189,14 +189,11 @@ def run_recorder(node, args) -> None:
     if args.contract:
         topics += [(Imu, "imu"), (JointState, "plant_road"), (Float64, "force_plain"), (Float64, "displacement")]
     subs = [node.create_subscription(t, p + n, lambda m: None, QOS, raw=True) for t, n in topics]
-    sim_time = node.create_subscription(Clock, p + "tick", lambda m: None, QOS) if args.contract else None
     counts = [0] * len(subs)
     idle_since = None
     started = False
     while True:
         took = False
-        if sim_time is not None:
-            take_all(sim_time)
         for i, s in enumerate(subs):
             if take(s) is not None:
                 counts[i] += 1

@@ -16,9 +16,13 @@ import rclpy
 from rclpy.signals import SignalHandlerOptions
 import yaml
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
+from rclpy.time import Time
+
+from quartercar_common import polling
 
 EXIT_BAD_INPUT = 2
 
@@ -107,6 +111,29 @@ def settings_guard(node, names: tuple[str, ...], apply: Callable[[dict], None]):
     node.add_on_set_parameters_callback(callback)
 
 
+def drive_sim_clock(node) -> Callable[[int], None] | None:
+    """For a node that reads /clock itself (the road answers it, the recorder records it): on sim
+    time, drop rclpy's TimeSource reader of /clock and return a function that sets the node's
+    clock from the node's own reader instead (None on wall time).
+
+    Why: every /clock reader costs the plant's publish of every step (about 20 us each here), and a
+    second reader in the same node only repeats the first. Uses the TimeSource's private parts of
+    rclpy 7.1 (pinned in requirements.txt).
+    """
+    source = node._time_source
+    if not source.ros_time_is_active:
+        return None
+    if source._clock_sub is not None:
+        node.destroy_subscription(source._clock_sub)
+        source._clock_sub = None
+    clock = node.get_clock()
+
+    def set_time(time_ns: int) -> None:
+        if source.ros_time_is_active:  # use_sim_time may have been switched off since
+            clock.set_ros_time_override(Time(nanoseconds=time_ns, clock_type=ClockType.ROS_TIME))
+    return set_time
+
+
 class _Shutdown:
     """Set by SIGINT/SIGTERM. rclpy's own handler does not wake the EventsExecutor,
     and a loop that does not spin would swallow the signal, so loops poll this."""
@@ -125,8 +152,12 @@ shutdown = _Shutdown()
 
 
 def spin_events(node) -> None:
-    """Spin with the EventsExecutor (about 10x the message rate of the default one here)
-    in slices, so that a signal is seen within 0.1 s."""
+    """Spin in slices, so that a signal is seen within 0.1 s: with the EventsExecutor (about
+    10x the message rate of the default one here) on wall time; on sim time (lockstep),
+    busy-polling between messages (polling.py)."""
+    if polling.on_sim_time(node):
+        polling.spin_polling(node, lambda: shutdown.requested)
+        return
     executor = EventsExecutor()
     executor.add_node(node)
     while not shutdown.requested:

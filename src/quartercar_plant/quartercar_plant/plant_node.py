@@ -13,6 +13,7 @@ import time
 
 import rclpy
 from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -21,6 +22,7 @@ from std_msgs.msg import Empty, Float64, String
 
 from quartercar_common import contract, intra_process
 from quartercar_common.node_support import StartupError, declare_settings, run_node, settings_guard, shutdown
+from quartercar_common.polling import POLL_WINDOW_S, SERVICE_SPIN_S, Poller
 from quartercar_plant.actuator import Actuator, ActuatorSettings
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.sensors import Sensors, SensorSettings
@@ -100,7 +102,10 @@ class PlantNode(Node):
         self.create_subscription(Empty, "/plant/start", self._on_start, contract.latched_qos())
 
         self._prepare_messages()
-        self.executor_ = EventsExecutor()
+        # Lockstep across processes busy-polls its answers (polling.py), which needs an executor that
+        # does not queue an event per message; composed runs and real time use the EventsExecutor.
+        self.polls_answers = self.loop.mode == "lockstep" and not intra_process.active()
+        self.executor_ = SingleThreadedExecutor() if self.polls_answers else EventsExecutor()
         self.executor_.add_node(self)
 
     # parameter changes -------------------------------------------------
@@ -304,6 +309,10 @@ class PlantNode(Node):
         if shutdown.requested:
             return
         self.car.reset([b.take(0) for b in self.roads])
+        # Across processes the answers are busy-polled for a moment before the executor waits (polling.py).
+        poller = Poller(self.loop_subscriptions) if self.polls_answers else None
+        if poller is not None:
+            self.service_spin_interval_s = SERVICE_SPIN_S
         previous_road = self.car.road_heights
         k = 0
         t_start = next_service_spin = time.monotonic()
@@ -315,8 +324,10 @@ class PlantNode(Node):
             self._publish_step(t_k, self._road_velocity(previous_road) if k else [0.0] * len(previous_road))
             t_wait = time.perf_counter()
             # In lockstep the step waits for every corner's answer and every track's road sample.
-            ok = self.wait_for(lambda: all(c.selector.lost or c.forces.has(t_k) for c in channels)
-                               and all(b.has(t_next) for b in self.roads), timeout, "answers")
+            answered = lambda: (all(c.selector.lost or c.forces.has(t_k) for c in channels)  # noqa: E731
+                                and all(b.has(t_next) for b in self.roads))
+            ok = ((poller is not None and poller.poll(answered, POLL_WINDOW_S))
+                  or self.wait_for(answered, timeout, "answers"))
             stats.answer_wait(time.perf_counter() - t_wait)
             if shutdown.requested:
                 break

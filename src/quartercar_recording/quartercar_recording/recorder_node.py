@@ -9,6 +9,7 @@ orchestrators, and SIGINT/SIGTERM that always finalize the file and exit 0.
 import json
 import os
 import signal
+import struct
 import sys
 import time
 from typing import Dict, List, Optional
@@ -24,7 +25,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, String
 
 from quartercar_common import contract, intra_process
-from quartercar_common.node_support import localhost_by_default
+from quartercar_common.node_support import drive_sim_clock, localhost_by_default
 
 from .writer import (DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError,
                      qos_profiles_yaml)
@@ -42,6 +43,7 @@ STATUS_TOPIC = '/recorder/status'
 METADATA_TOPIC = '/recorder/metadata'
 STATUS_PERIOD_S = 0.1
 GRAPH_POLL_S = 0.2
+NODE_CLOCK_UPDATE_NS = 10_000_000  # sim time between updates of the node clock from /clock
 
 # Publishers in this project are RELIABLE / KEEP_LAST 1000.  A reader queue of
 # 1000 equals 1 s of a 1 kHz topic: a hiccup of the recorder (GC, disk) of up to
@@ -115,6 +117,7 @@ class RecorderNode(Node):
         self._subs = []
         self._open_since: Optional[float] = None
         clock = self.get_clock()
+        self._sim_time_ns = 0
         # Log time of a message; a composed run (no /clock through DDS) sets it to the loop's sim time.
         self.log_time_ns = lambda: clock.now().nanoseconds
         self.status_pub = self.create_publisher(String, STATUS_TOPIC, STATUS_QOS)
@@ -182,8 +185,13 @@ class RecorderNode(Node):
                 self._subs.append((sub, None))  # None: nothing to drain
                 continue
             callback = self._make_callback(channel)
+            set_sim_time = drive_sim_clock(self) if topic == contract.CLOCK else None
+            if set_sim_time is not None:
+                # On sim time the recorded /clock is also our time source: one reader, not two.
+                callback = self._make_clock_callback(channel, set_sim_time)
             sub = self.create_subscription(msg_class, topic, callback, RECORD_QOS, raw=True)
-            self._subs.append((sub, callback))
+            # /clock first in every drain, so what is drained with it is logged at the newest sim time.
+            self._subs.insert(0 if topic == contract.CLOCK else len(self._subs), (sub, callback))
         self._pending = still
 
     def drain(self, max_per_topic: int = 2000) -> int:
@@ -226,6 +234,24 @@ class RecorderNode(Node):
             now = self.log_time_ns()
             write(channel, now, now, serialize_message(msg))
         return on_object
+
+    def _make_clock_callback(self, channel: int, set_sim_time):
+        write = self.writer.write
+        node_clock_ns = [None]
+
+        def on_clock(data: bytes, info) -> None:
+            # rosgraph_msgs/Clock in CDR: a 4-byte encapsulation header (byte 1: 1 = little endian),
+            # then int32 sec, uint32 nanosec.
+            sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+            now = sec * 1_000_000_000 + nanosec
+            self._sim_time_ns = now
+            publish = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
+            write(channel, now, publish or now, data)
+            if node_clock_ns[0] is None or now - node_clock_ns[0] >= NODE_CLOCK_UPDATE_NS:
+                node_clock_ns[0] = now
+                set_sim_time(now)  # the node's own clock (its log lines) at a coarser pace
+        self.log_time_ns = lambda: self._sim_time_ns
+        return on_clock
 
     def _make_callback(self, channel: int):
         write = self.writer.write
@@ -292,15 +318,19 @@ def main(args=None) -> int:
         executor.add_node(node)
         next_status = next_poll = 0.0
         while not stop['flag'] and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
             # Let messages pile up a little: one drain per 5 ms instead of a wait-set rebuild per
             # message cuts the recorder's CPU from ~70 % to ~25 % of a core (the loop needs it).
             time.sleep(0.005)
-            while node.drain():
+            took = 0
+            while (taken := node.drain()):
+                took += taken
                 if stop['flag'] or time.monotonic() >= next_status:
                     break
+            if not took:  # idle: sleep in the executor until something arrives
+                executor.spin_once(timeout_sec=0.05)
             now = time.monotonic()
             if now >= next_status:
+                executor.spin_once(timeout_sec=0.0)  # the metadata topic, while the loop keeps us busy
                 next_status = now + STATUS_PERIOD_S
                 node.flush_if_stale()
                 node.publish_status()

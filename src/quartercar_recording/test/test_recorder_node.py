@@ -150,3 +150,45 @@ def test_missing_output_parameter_fails_cleanly():
     assert proc.returncode == 2
     assert "parameter 'output'" in proc.stderr
     assert 'Traceback' not in proc.stderr
+
+
+def test_on_sim_time_the_recorded_clock_is_the_only_clock_reader_and_sets_log_times(node, tmp_path):
+    from rosgraph_msgs.msg import Clock
+    out = str(tmp_path / 'sim.mcap')
+    proc = start_recorder(out, 'use_sim_time:=true')
+    try:
+        clock_pub = node.create_publisher(Clock, '/clock', QOS)
+        js_pub = node.create_publisher(JointState, '/plant/joint_states', QOS)
+        assert spin_until(node, lambda: clock_pub.get_subscription_count() > 0
+                          and js_pub.get_subscription_count() > 0, 15), 'recorder never subscribed'
+        spin_until(node, lambda: False, 0.3)
+        # One reader: rclpy's TimeSource reader of /clock is gone (each reader costs every publish).
+        readers = lambda: [i.node_name for i in node.get_subscriptions_info_by_topic('/clock')]  # noqa: E731
+        spin_until(node, lambda: readers() == ['recorder'], 5)
+        assert readers() == ['recorder']
+        n = 500
+        for k in range(1, n + 1):
+            tick = Clock()
+            tick.clock.sec, tick.clock.nanosec = 0, k * 1_000_000
+            clock_pub.publish(tick)
+            state = JointState(name=['body', 'wheel'], position=[0.0, 0.0])
+            state.header.stamp = tick.clock
+            js_pub.publish(state)
+            if k % 50 == 0:
+                time.sleep(0.02)
+        status = Status(node)
+        assert spin_until(node, lambda: status.last is not None
+                          and status.last['message_counts'].get('/plant/joint_states') == n, 20), status.last
+        proc.send_signal(signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr
+    rec = read_recording(out)
+    clock, js = rec.topics['/clock'], rec.topics['/plant/joint_states']
+    expected = [k * 1_000_000 for k in range(1, n + 1)]
+    assert clock['log_time_ns'].tolist() == expected  # /clock is logged at its own time
+    # A state is logged at the newest sim time the recorder had taken: never before its own step.
+    stamps_ns = (js['stamp_s'] * 1e9).round()
+    assert (js['log_time_ns'] >= stamps_ns).all() and (js['log_time_ns'] <= expected[-1]).all()

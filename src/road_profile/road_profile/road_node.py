@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from quartercar_common import contract, intra_process
-from quartercar_common.node_support import declare_settings, run_node, settings_guard
+from quartercar_common.node_support import declare_settings, drive_sim_clock, run_node, settings_guard
 from road_profile.profiles import RECORDED, RoadSettings, TabulatedRoad, road_height, surface
 
 
@@ -71,9 +71,11 @@ class RoadNode(Node):
         self.last_ns = None
         self.first_ns = None
         self.origin_ns = 0
+        self._set_sim_time = None
         if mode == "lockstep":
             intra_process.create_subscription(self, Clock, contract.CLOCK,
                                               lambda m: self.answer(contract.stamp_to_ns(m.clock)), qos)
+            self._set_sim_time = drive_sim_clock(self)  # the answering reader is the node's time source too
         else:
             intra_process.create_subscription(self, JointState, contract.PLANT_JOINT_STATES,
                                               lambda m: self.answer(contract.stamp_to_ns(m.header.stamp)), qos)
@@ -97,6 +99,8 @@ class RoadNode(Node):
             return  # an old clock: already answered
         self.last_ns = time_ns
         self.publish(time_ns + self.dt_ns)
+        if self._set_sim_time is not None:
+            self._set_sim_time(time_ns)
 
     def publish(self, time_ns: int) -> None:
         t = (time_ns - self.origin_ns) * 1e-9

@@ -1,0 +1,85 @@
+"""Busy-polled receive for lockstep runs across processes.
+
+Why: an executor hands every message over twice, from Fast DDS's receive thread to the
+executor's thread, and each hand-over is a sleep and a wake-up; on two cores that is much
+of a lockstep round trip. A node that takes straight from its readers finds the message
+the moment the receive thread stored it. Lockstep is the only case where this pays: its
+next message comes as soon as the peer is done, while in real time it comes at the next
+period anyway. So nodes poll only on sim time (``use_sim_time``, which simulate sets in
+lockstep), only for ``POLL_WINDOW_S`` after their last message (an idle node sleeps in
+its executor), and they yield the core on every empty poll.
+
+A polling node runs on rclpy's SingleThreadedExecutor, not the EventsExecutor: the events
+one queues an event for every message that arrives, and a message taken here would leave it
+a stale event (its queue grew by 3 per step, and a parameter request waited behind them).
+The executor serves services and parameters, spun without waiting every ``SERVICE_SPIN_S``
+while polling, and it wakes the node when a message comes after an idle spell.
+"""
+from __future__ import annotations
+
+import os
+import time
+
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.time_source import TimeSource
+
+POLL_WINDOW_S = 0.002   # a lockstep peer answers well within this; after it, sleep in the executor
+SERVICE_SPIN_S = 0.02   # services and parameter changes are served this often while polling
+
+class Poller:
+    """Takes what is waiting in the given subscriptions' readers and runs their callbacks."""
+
+    def __init__(self, subscriptions):
+        readers = [s for s in subscriptions if not s.raw and s._callback_type == s.CallbackType.MessageOnly]
+        # rclpy's TimeSource (use_sim_time) reads /clock too: serve it last, after the answer went out.
+        readers.sort(key=lambda s: isinstance(getattr(s.callback, "__self__", None), TimeSource))
+        self._readers = [(s.handle, s.msg_type, s.callback) for s in readers]
+
+    def take_ready(self) -> int:
+        """Run the callback of the first reader (in priority order) that has a message: 1, or 0."""
+        for handle, msg_type, callback in self._readers:
+            with handle:
+                got = handle.take_message(msg_type, False)
+            if got is not None:
+                callback(got[0])
+                return 1
+        return 0
+
+    def poll(self, done, seconds: float) -> bool:
+        """Take and dispatch until done() or `seconds` have passed; the core is yielded on each empty poll."""
+        end = time.perf_counter() + seconds
+        while not done():
+            if not self.take_ready():
+                if time.perf_counter() >= end:
+                    return False
+                os.sched_yield()
+        return True
+
+
+def on_sim_time(node) -> bool:
+    return node.has_parameter("use_sim_time") and bool(node.get_parameter("use_sim_time").value)
+
+
+def spin_polling(node, stop) -> None:
+    """Spin `node` until stop(): block in a SingleThreadedExecutor, and after each message poll
+    the node's subscriptions for POLL_WINDOW_S (see the module doc)."""
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop():
+            executor.spin_once(timeout_sec=0.1)
+            poller = Poller(node.subscriptions)  # rebuilt: subscriptions come and go between runs
+            last = next_service_spin = time.perf_counter()
+            while not stop():
+                now = time.perf_counter()
+                if poller.take_ready():
+                    last = now
+                elif now - last > POLL_WINDOW_S:
+                    break
+                else:
+                    os.sched_yield()
+                if now >= next_service_spin:
+                    executor.spin_once(timeout_sec=0.0)
+                    next_service_spin = now + SERVICE_SPIN_S
+    finally:
+        executor.remove_node(node)
