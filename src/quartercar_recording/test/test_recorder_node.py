@@ -36,7 +36,7 @@ def node():
     rclpy.try_shutdown()
 
 
-def start_recorder(output, *params):
+def start_recorder(output, *params, node_name=None):
     env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONPATH=PKG_DIR + os.pathsep + os.environ.get('PYTHONPATH', ''),
                PYTHONUNBUFFERED='1')
@@ -46,6 +46,8 @@ def start_recorder(output, *params):
             '-p', 'metadata_json:=\'{"run": {"scenario": "test", "seed": 7}}\'']
     for p in params:
         args += ['-p', p]
+    if node_name:
+        args += ['-r', f'__node:={node_name}']
     return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
 
@@ -155,7 +157,8 @@ def test_missing_output_parameter_fails_cleanly():
 def test_on_sim_time_the_recorded_clock_is_the_only_clock_reader_and_sets_log_times(node, tmp_path):
     from rosgraph_msgs.msg import Clock
     out = str(tmp_path / 'sim.mcap')
-    proc = start_recorder(out, 'use_sim_time:=true')
+    # Its own name: a recorder SIGKILLed by an earlier test lingers in discovery with its /clock reader.
+    proc = start_recorder(out, 'use_sim_time:=true', node_name='sim_time_recorder')
     try:
         clock_pub = node.create_publisher(Clock, '/clock', QOS)
         js_pub = node.create_publisher(JointState, '/plant/joint_states', QOS)
@@ -163,9 +166,10 @@ def test_on_sim_time_the_recorded_clock_is_the_only_clock_reader_and_sets_log_ti
                           and js_pub.get_subscription_count() > 0, 15), 'recorder never subscribed'
         spin_until(node, lambda: False, 0.3)
         # One reader: rclpy's TimeSource reader of /clock is gone (each reader costs every publish).
-        readers = lambda: [i.node_name for i in node.get_subscriptions_info_by_topic('/clock')]  # noqa: E731
-        spin_until(node, lambda: readers() == ['recorder'], 5)
-        assert readers() == ['recorder']
+        readers = lambda: [i.node_name for i in node.get_subscriptions_info_by_topic('/clock')  # noqa: E731
+                           if i.node_name == 'sim_time_recorder']
+        spin_until(node, lambda: readers() == ['sim_time_recorder'], 5)
+        assert readers() == ['sim_time_recorder']
         n = 500
         for k in range(1, n + 1):
             tick = Clock()
