@@ -61,6 +61,12 @@ class Status:
         self.last = json.loads(msg.data)
 
 
+def terminate(proc):
+    """SIGTERM (the recorder finalizes its file on it); returns its stdout and stderr."""
+    proc.send_signal(signal.SIGTERM)
+    return proc.communicate(timeout=15)
+
+
 def spin_until(node, predicate, timeout):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -102,8 +108,7 @@ def test_sigterm_finalizes_file_with_all_messages(node, tmp_path):
             '/actuator/force') == n, 20)
         assert ok, f'recorder status: {status.last}'
         assert status.last['output'] == out
-        proc.send_signal(signal.SIGTERM)
-        stdout, stderr = proc.communicate(timeout=15)
+        stdout, stderr = terminate(proc)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -183,8 +188,7 @@ def test_on_sim_time_the_recorded_clock_is_the_only_clock_reader_and_sets_log_ti
         status = Status(node)
         assert spin_until(node, lambda: status.last is not None
                           and status.last['message_counts'].get('/plant/joint_states') == n, 20), status.last
-        proc.send_signal(signal.SIGTERM)
-        _, stderr = proc.communicate(timeout=15)
+        _, stderr = terminate(proc)
     finally:
         if proc.poll() is None:
             proc.kill()
