@@ -52,6 +52,8 @@ class ControllerNode(Node):
         if not isinstance(corner, str) or not CORNER_NAME.fullmatch(corner):
             raise ValueError(f"corner must be '' or a corner name such as front or rear_left, got {corner!r}")
         self.corner = corner
+        # Busy-polling pays for one controller, not for one per corner: 7 pollers on 2 cores lose (polling.py).
+        self.polls_in_lockstep = not corner
         self.exit_code = 0
         self._joints = (contract.body_corner_joint(corner), contract.wheel_corner_joint(corner))
         self._indices = None  # of the corner's joints, found by name in the first state

@@ -57,6 +57,7 @@ class RoadNode(Node):
         if isinstance(time_step, bool) or not isinstance(time_step, (int, float)) or not time_step > 0:
             raise ValueError(f"time_step must be > 0, got {time_step!r}")
         track = self.declare_parameter("track", "").value
+        self.polls_in_lockstep = not track  # one road per track (full car): too many pollers (polling.py)
         if track not in ("", "left", "right"):
             raise ValueError(f"track must be '', left or right, got {track!r}")
         self.mode = mode
