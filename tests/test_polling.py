@@ -59,6 +59,8 @@ def test_the_poller_runs_loop_callbacks_before_the_time_source_and_times_out_whe
         started = time.perf_counter()
         assert not poller.poll(lambda: False, 0.05)  # nothing more: gives up after its window
         assert 0.05 <= time.perf_counter() - started < 1.0
+        node.set_parameters([Parameter("use_sim_time", value=False)])  # destroys the TimeSource's reader
+        assert poller.take_ready() == 0 and len(poller._readers) == 2  # dropped, not a crash
     finally:
         node.destroy_node()
         peer.destroy_node()

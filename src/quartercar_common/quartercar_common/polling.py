@@ -24,10 +24,14 @@ import os
 import time
 
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.time_source import TimeSource
+
+InvalidHandle = _rclpy.InvalidHandle
 
 POLL_WINDOW_S = 0.002   # a lockstep peer answers well within this; after it, sleep in the executor
 SERVICE_SPIN_S = 0.02   # services and parameter changes are served this often while polling
+
 
 class Poller:
     """Takes what is waiting in the given subscriptions' readers and runs their callbacks."""
@@ -40,9 +44,14 @@ class Poller:
 
     def take_ready(self) -> int:
         """Run the callback of the first reader (in priority order) that has a message: 1, or 0."""
-        for handle, msg_type, callback in self._readers:
-            with handle:
-                got = handle.take_message(msg_type, False)
+        for reader in self._readers:
+            handle, msg_type, callback = reader
+            try:
+                with handle:
+                    got = handle.take_message(msg_type, False)
+            except InvalidHandle:  # destroyed meanwhile (use_sim_time switched off drops the TimeSource's)
+                self._readers.remove(reader)
+                return 0
             if got is not None:
                 callback(got[0])
                 return 1
