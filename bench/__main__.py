@@ -343,6 +343,8 @@ def main(argv=None) -> int:
     if args.src:
         use_src(args.src)
     os.makedirs(OUT_DIR, exist_ok=True)
+    if args.lockstep_pairs < 1:
+        parser.error("--lockstep-pairs: at least 1")
     sections = [s for s in args.only.split(",") if s] or list(SECTIONS)
     for s in sections:
         if s not in SECTIONS + LONG_RUNS:
