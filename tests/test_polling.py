@@ -34,28 +34,29 @@ def wait_matched(publisher, timeout_s=10.0):
     time.sleep(0.2)
 
 
-def test_the_poller_runs_loop_callbacks_before_the_time_source_and_times_out_when_idle(context):
+def test_the_poller_serves_the_time_source_first_and_times_out_when_idle(context):
     node, peer = make_node("polled", True), rclpy.create_node("peer")
     try:
-        order = []
-        node.create_subscription(Clock, contract.CLOCK, lambda m: order.append(("answer", m.clock.nanosec)),
+        seen = []  # (what, the node's clock when the callback ran)
+        now = lambda: node.get_clock().now().nanoseconds  # noqa: E731
+        node.create_subscription(Clock, contract.CLOCK, lambda m: seen.append(("answer", now())),
                                  contract.loop_qos())
-        node.create_subscription(Float64, "/polling_test/x", lambda m: order.append(("x", m.data)),
+        node.create_subscription(Float64, "/polling_test/x", lambda m: seen.append(("x", now())),
                                  contract.loop_qos())
         clock_pub = peer.create_publisher(Clock, contract.CLOCK, contract.loop_qos())
         x_pub = peer.create_publisher(Float64, "/polling_test/x", contract.loop_qos())
         wait_matched(clock_pub)
         wait_matched(x_pub)
         poller = polling.Poller(node.subscriptions)
-        assert len(poller._readers) == 3  # our two and rclpy's TimeSource reader of /clock
+        assert len(poller._readers) == 3  # rclpy's TimeSource reader of /clock and our two
         tick = Clock()
         tick.clock.nanosec = 5_000_000
         clock_pub.publish(tick)
         x_pub.publish(Float64(data=2.5))
-        assert poller.poll(lambda: len(order) == 2, 5.0)
-        assert node.get_clock().now().nanoseconds == 0  # the TimeSource was served after our callbacks
-        assert poller.poll(lambda: node.get_clock().now().nanoseconds == 5_000_000, 5.0)
-        assert sorted(order) == [("answer", 5_000_000), ("x", 2.5)]
+        time.sleep(0.2)  # both are waiting in their readers before the first poll
+        assert poller.poll(lambda: len(seen) == 2 and now() == 5_000_000, 5.0)
+        # The TimeSource ran first: our callbacks already saw the step's sim time.
+        assert sorted(seen) == [("answer", 5_000_000), ("x", 5_000_000)]
         started = time.perf_counter()
         assert not poller.poll(lambda: False, 0.05)  # nothing more: gives up after its window
         assert 0.05 <= time.perf_counter() - started < 1.0

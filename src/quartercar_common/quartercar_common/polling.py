@@ -25,7 +25,6 @@ import time
 
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.time_source import TimeSource
 
 InvalidHandle = _rclpy.InvalidHandle
 
@@ -37,13 +36,13 @@ class Poller:
     """Takes what is waiting in the given subscriptions' readers and runs their callbacks."""
 
     def __init__(self, subscriptions):
-        readers = [s for s in subscriptions if not s.raw and s._callback_type == s.CallbackType.MessageOnly]
-        # rclpy's TimeSource (use_sim_time) reads /clock too: serve it last, after the answer went out.
-        readers.sort(key=lambda s: isinstance(getattr(s.callback, "__self__", None), TimeSource))
-        self._readers = [(s.handle, s.msg_type, s.callback) for s in readers]
+        # In the node's order: rclpy's TimeSource reader comes first, so a callback that reads the node's
+        # clock sees the step's /clock whenever it has arrived (serving it last measured no faster).
+        self._readers = [(s.handle, s.msg_type, s.callback) for s in subscriptions
+                         if not s.raw and s._callback_type == s.CallbackType.MessageOnly]
 
     def take_ready(self) -> int:
-        """Run the callback of the first reader (in priority order) that has a message: 1, or 0."""
+        """Run the callback of the first reader (in the node's order) that has a message: 1, or 0."""
         for reader in self._readers:
             handle, msg_type, callback = reader
             try:
