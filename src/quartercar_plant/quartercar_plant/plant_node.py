@@ -94,8 +94,6 @@ class PlantNode(Node):
                                                   lambda msg, b=buffer: self._on_road_sample(b, msg), qos),
                 intra_process.create_subscription(self, Float64, contract.road_displacement_topic(track),
                                                   lambda msg, b=buffer: self._on_road_plain(b, msg), qos)]
-        # Composed (in-process) runs answer without the executor: spin it every 20 ms for services.
-        self.service_spin_interval_s = 0.02 if intra_process.active() else None
         self.start_requested = self.loop.autostart
         self._road_stale = [False] * len(self.roads)
         self._track_heights = [0.0] * len(self.roads)
@@ -106,6 +104,9 @@ class PlantNode(Node):
         # does not queue an event per message; composed runs and real time use the EventsExecutor.
         self.polls_answers = self.loop.mode == "lockstep" and not intra_process.active()
         self.executor_ = SingleThreadedExecutor() if self.polls_answers else EventsExecutor()
+        # Composed runs answer by direct call and a polling plant takes its answers itself: either way the
+        # executor is spun every SERVICE_SPIN_S in the lockstep loop, for services and parameters.
+        self.service_spin_interval_s = SERVICE_SPIN_S if intra_process.active() or self.polls_answers else None
         self.executor_.add_node(self)
 
     # parameter changes -------------------------------------------------
@@ -311,8 +312,6 @@ class PlantNode(Node):
         self.car.reset([b.take(0) for b in self.roads])
         # Across processes the answers are busy-polled for a moment before the executor waits (polling.py).
         poller = Poller(self.loop_subscriptions) if self.polls_answers else None
-        if poller is not None:
-            self.service_spin_interval_s = SERVICE_SPIN_S
         previous_road = self.car.road_heights
         k = 0
         t_start = next_service_spin = time.monotonic()

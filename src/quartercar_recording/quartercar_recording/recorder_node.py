@@ -189,6 +189,7 @@ class RecorderNode(Node):
             if set_sim_time is not None:
                 # On sim time the recorded /clock is also our time source: one reader, not two.
                 callback = self._make_clock_callback(channel, set_sim_time)
+                self.log_time_ns = lambda: self._sim_time_ns
             sub = self.create_subscription(msg_class, topic, callback, RECORD_QOS, raw=True)
             # /clock first in every drain, so what is drained with it is logged at the newest sim time.
             self._subs.insert(0 if topic == contract.CLOCK else len(self._subs), (sub, callback))
@@ -250,7 +251,6 @@ class RecorderNode(Node):
             if node_clock_ns[0] is None or now - node_clock_ns[0] >= NODE_CLOCK_UPDATE_NS:
                 node_clock_ns[0] = now
                 set_sim_time(now)  # the node's own clock (its log lines) at a coarser pace
-        self.log_time_ns = lambda: self._sim_time_ns
         return on_clock
 
     def _make_callback(self, channel: int):
