@@ -90,11 +90,17 @@ def test_after_the_plant_dies_the_controller_and_recorder_idle_and_stop_on_reque
 
 
 def kill_while_stepping(runner, monkeypatch, name: str, after_s: float) -> None:
-    """SIGKILL node `name` once the run is stepping (when the runner starts waiting for the plant)."""
+    """SIGKILL node `name` `after_s` after the plant's `started` event (it has found its peers).
+
+    Not from /plant/start: on a loaded machine the plant can take longer than `after_s` to see the
+    road, and a road killed before that leaves the plant waiting out its startup_timeout instead.
+    """
     original = runner._wait
 
     def wait_and_kill(predicate, timeout, what, processes):
         if what == "the plant to finish":
+            original(lambda: any(e["event"] == "started" for e in runner._events) or predicate(), timeout,
+                     "the plant to start", processes)
             victim = next(p for p in runner.current if p.spec.name == name)
             time.sleep(after_s)
             victim.process.kill()
