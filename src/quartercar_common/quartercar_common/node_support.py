@@ -139,6 +139,7 @@ class _Shutdown:
     and a loop that does not spin would swallow the signal, so loops poll this."""
 
     signal_number: int | None = None
+    count = 0  # signals so far: a wait that must outlast the first one can still end on the next
 
     @property
     def requested(self) -> bool:
@@ -146,6 +147,7 @@ class _Shutdown:
 
     def request(self, signal_number, _frame=None) -> None:
         self.signal_number = signal_number
+        self.count += 1
 
 
 shutdown = _Shutdown()

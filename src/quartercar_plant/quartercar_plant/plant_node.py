@@ -33,6 +33,8 @@ from quartercar_plant.vehicles import ModelSettings, QuarterCarPlant, VehiclePar
 MATCH_SETTLE_S = 0.25       # peers seen this long before the start: their side of the match is done too
 FIRST_CLOCK_REPEAT_S = 1.0  # unanswered first clock: sent again (slow first answers are not repeats)
 FIRST_ANSWER_LIMIT_S = 5.0  # at least this long for the road's first answer
+EVENTS_ACK_LIMIT_S = 2.0    # at the end: at most this long for the readers to acknowledge the last event
+EVENTS_ACK_SLICE_S = 0.05   # ... checking this often whether a signal came to end the wait
 
 
 class PlantNode(Node):
@@ -287,9 +289,18 @@ class PlantNode(Node):
             self.event("finished", **summary)
             self.get_logger().info("finished: " + json.dumps(summary))
             self.spin_for(0.05)
-            # The latched event dies with this process: wait until every reader (the orchestrator, the
-            # recorder) has it, or a starved reader under SCHED_FIFO peers never learns the run ended.
-            self.events_pub.wait_for_all_acked(Duration(seconds=2.0))
+            self._wait_until_events_acked()
+
+    def _wait_until_events_acked(self) -> None:
+        """The latched event dies with this process: wait until every reader (the orchestrator, the
+        recorder) has acknowledged it, or a starved reader under SCHED_FIFO peers never learns the run
+        ended. Fast DDS acknowledges only at the writer's next heartbeat (up to ~3 s here), so the wait
+        is in slices and a signal ends it: simulate sends one once it and the recorder have the event."""
+        signals_before = shutdown.count
+        deadline = time.monotonic() + EVENTS_ACK_LIMIT_S
+        while shutdown.count == signals_before and time.monotonic() < deadline:
+            if self.events_pub.wait_for_all_acked(Duration(seconds=EVENTS_ACK_SLICE_S)):
+                return
 
     def _check_divergence(self, k: int) -> bool:
         body, wheel, corner = self.car.divergence()

@@ -18,8 +18,9 @@ import functools
 import math
 
 import numpy as np
-import scipy.optimize
-import scipy.signal
+
+# scipy.signal and scipy.optimize are imported where they are used: together they take ~0.7 s to
+# import, which every road node (a step road too) would otherwise pay at start-up.
 
 SWEEP_PROFILES = ("chirp", "multisine")
 CHIRP_METHODS = ("linear", "logarithmic")
@@ -53,6 +54,8 @@ def check(settings) -> None:
 def chirp_height(t: np.ndarray, amplitude: float, start_frequency: float, end_frequency: float,
                  duration: float, method: str) -> np.ndarray:
     """amplitude sin(theta(t)) for 0 <= t <= duration, else 0 (t measured from the profile's start)."""
+    import scipy.signal  # noqa: PLC0415 - see the imports
+
     inside = (t >= 0.0) & (t <= duration)
     # phi=-90: scipy's cosine becomes a sine, 0 at t = 0
     wave = scipy.signal.chirp(np.clip(t, 0.0, duration), start_frequency, duration, end_frequency,
@@ -111,6 +114,7 @@ def _unit_multisine(period: float, harmonics: tuple[int, ...]) -> tuple[np.ndarr
     values = np.abs(wave(grid))
     step = period / samples
     peak = float(values.max())
+    import scipy.optimize  # noqa: PLC0415 - see the imports
     for i in np.argsort(values)[-8:]:
         found = scipy.optimize.minimize_scalar(lambda x: -abs(float(wave(x)[0])), method="bounded",
                                                bounds=(grid[i] - step, grid[i] + step),

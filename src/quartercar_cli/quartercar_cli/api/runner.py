@@ -315,6 +315,9 @@ class Runner:
                        30, lambda: f"the recorder to receive every message (counts so far: "
                        f"{self._status.get('message_counts')}, {steps} steps)", processes_alive)
             plant = next((p for p in processes if p.spec.name == "plant"), None)
+            if plant is not None and plant.process.poll() is None:
+                # We and the recorder have its last event: end its wait for the acknowledgements (plant_node).
+                plant.process.send_signal(signal.SIGINT)
             try:
                 code = plant.process.wait(10) if plant is not None else None
             except subprocess.TimeoutExpired:
