@@ -37,12 +37,27 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
+from quartercar_common import contract
+
 QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
                  history=HistoryPolicy.KEEP_LAST, depth=1000)
 
 TIME_SOURCE_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, depth=1)  # as rclpy's TimeSource
 
 YIELD = True  # --no-yield: spin without giving the core away (pathological with more pollers than cores)
+
+
+# --project-topics: the roles on the project's own topic names, so that a floor role can stand in for one
+# of the project's nodes (`ros2 run quartercar_plant plant_node` with the floor's controller and road, say)
+# and show what that node costs. Use a ROS domain of its own.
+PROJECT_TOPICS = {"state": contract.PLANT_JOINT_STATES, "force": contract.actuator_force_stamped_topic(""),
+                  "tick": contract.CLOCK, "sample": contract.road_sample_topic(""), "imu": contract.PLANT_IMU,
+                  "plant_road": contract.PLANT_ROAD, "force_plain": contract.actuator_force_topic(""),
+                  "displacement": contract.road_displacement_topic("")}
+
+
+def topic(args, name: str) -> str:
+    return PROJECT_TOPICS[name] if args.project_topics else args.prefix + name
 
 
 def take(sub):
@@ -80,23 +95,22 @@ def wait_matched(checks, timeout=30.0) -> None:
 
 
 def run_plant(node, args) -> None:
-    p = args.prefix
-    state_pub = node.create_publisher(JointState, p + "state", QOS)
-    force_sub = node.create_subscription(JointState, p + "force", lambda m: None, QOS)
-    tick_pub = node.create_publisher(Clock, p + "tick", QOS) if args.road or args.contract else None
-    extra_pubs = [(node.create_publisher(Imu, p + "imu", QOS), Imu()),
-                  (node.create_publisher(JointState, p + "plant_road", QOS), JointState(name=["road"]))] \
+    state_pub = node.create_publisher(JointState, topic(args, "state"), QOS)
+    force_sub = node.create_subscription(JointState, topic(args, "force"), lambda m: None, QOS)
+    tick_pub = node.create_publisher(Clock, topic(args, "tick"), QOS) if args.road or args.contract else None
+    extra_pubs = [(node.create_publisher(Imu, topic(args, "imu"), QOS), Imu()),
+                  (node.create_publisher(JointState, topic(args, "plant_road"), QOS), JointState(name=["road"]))] \
         if args.contract else []
-    road_sub = node.create_subscription(JointState, p + "sample", lambda m: None, QOS) \
+    road_sub = node.create_subscription(JointState, topic(args, "sample"), lambda m: None, QOS) \
         if args.road or args.contract else None
     checks = [lambda: state_pub.get_subscription_count() >= 1 + args.recorder,
               lambda: force_sub.get_publisher_count() >= 1]
     if args.road or args.contract:
         checks += [lambda: tick_pub.get_subscription_count() >= 1 + args.recorder,
                    lambda: road_sub.get_publisher_count() >= 1]
-    if args.contract:  # /clock: road (answer), controller (TimeSource), recorder (record)
-        checks += [lambda: tick_pub.get_subscription_count() >= 3,
-                   *[lambda pub=pub: pub.get_subscription_count() >= 1 for pub, _ in extra_pubs]]
+    if args.contract:  # /clock: road (answer), controller (TimeSource), recorder (record, with --recorder 1)
+        checks += [lambda: tick_pub.get_subscription_count() >= 2 + args.recorder,
+                   *[lambda pub=pub: pub.get_subscription_count() >= args.recorder for pub, _ in extra_pubs]]
     wait_matched(checks)
     time.sleep(0.5)  # let every match settle in both directions
     state = JointState(name=["body", "wheel"])
@@ -141,11 +155,10 @@ def run_plant(node, args) -> None:
 
 
 def run_controller(node, args) -> None:
-    p = args.prefix
-    pub = node.create_publisher(JointState, p + "force", QOS)
-    sub = node.create_subscription(JointState, p + "state", lambda m: None, QOS)
-    plain = node.create_publisher(Float64, p + "force_plain", QOS) if args.contract else None
-    sim_time = (node.create_subscription(Clock, p + "tick", lambda m: None, TIME_SOURCE_QOS)
+    pub = node.create_publisher(JointState, topic(args, "force"), QOS)
+    sub = node.create_subscription(JointState, topic(args, "state"), lambda m: None, QOS)
+    plain = node.create_publisher(Float64, topic(args, "force_plain"), QOS) if args.contract else None
+    sim_time = (node.create_subscription(Clock, topic(args, "tick"), lambda m: None, TIME_SOURCE_QOS)
                 if args.contract else None)
     out, out_plain = JointState(name=["actuator"]), Float64()
     while True:
@@ -165,10 +178,9 @@ def run_controller(node, args) -> None:
 
 
 def run_road(node, args) -> None:
-    p = args.prefix
-    pub = node.create_publisher(JointState, p + "sample", QOS)
-    sub = node.create_subscription(Clock, p + "tick", lambda m: None, QOS)
-    plain = node.create_publisher(Float64, p + "displacement", QOS) if args.contract else None
+    pub = node.create_publisher(JointState, topic(args, "sample"), QOS)
+    sub = node.create_subscription(Clock, topic(args, "tick"), lambda m: None, QOS)
+    plain = node.create_publisher(Float64, topic(args, "displacement"), QOS) if args.contract else None
     out, out_plain = JointState(name=["road"]), Float64()
     while True:
         m = take(sub)
@@ -176,6 +188,12 @@ def run_road(node, args) -> None:
             continue
         if m.clock.sec < 0:
             return
+        if args.project_topics and ns(m.clock) == 0:  # the project's plant needs t_0 as well (first-order hold)
+            set_ns(out.header.stamp, 0)
+            out.position = [0.0]
+            pub.publish(out)
+            if plain is not None:
+                plain.publish(out_plain)
         set_ns(out.header.stamp, ns(m.clock) + 1_000_000)
         out.position = [0.0]
         pub.publish(out)
@@ -184,11 +202,10 @@ def run_road(node, args) -> None:
 
 
 def run_recorder(node, args) -> None:
-    p = args.prefix
     topics = [(JointState, "state"), (JointState, "force"), (Clock, "tick"), (JointState, "sample")]
     if args.contract:
         topics += [(Imu, "imu"), (JointState, "plant_road"), (Float64, "force_plain"), (Float64, "displacement")]
-    subs = [node.create_subscription(t, p + n, lambda m: None, QOS, raw=True) for t, n in topics]
+    subs = [node.create_subscription(t, topic(args, n), lambda m: None, QOS, raw=True) for t, n in topics]
     counts = [0] * len(subs)
     idle_since = None
     started = False
@@ -215,6 +232,8 @@ def main(argv=None) -> int:
     parser.add_argument("--road", action="store_true", help="plant: also wait for a road answer")
     parser.add_argument("--recorder", type=int, default=0, help="plant: a raw recorder will subscribe")
     parser.add_argument("--contract", action="store_true", help="the project's lockstep topics (see above)")
+    parser.add_argument("--project-topics", action="store_true",
+                        help="the project's topic names instead of --prefix ones (see PROJECT_TOPICS)")
     parser.add_argument("--no-yield", action="store_true", help="pure spin: no sched_yield() on an empty take")
     args = parser.parse_args(argv)
     global YIELD

@@ -22,6 +22,7 @@ from quartercar_cli.api.domain_lease import DOMAINS, DomainLease, NoFreeDomain, 
 from quartercar_cli.api.executables import find_executable
 from quartercar_cli.api.scenario import NodeSpec, Scenario
 from quartercar_common import contract
+from quartercar_common.discovery import discovery_defaults
 from quartercar_plant.sensors import publishes_true_state
 from quartercar_plant.stepping import corner_node_name
 
@@ -112,14 +113,17 @@ class Runner:
             how = "given"
         self.domain_id = domain_id
         self.environ["ROS_DOMAIN_ID"] = str(domain_id)
-        # Localhost unless the user chose otherwise: one user's run never drives another's plant.
-        self.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        # Localhost unless the user chose otherwise: one user's run never drives another's plant. And a
+        # short announcement period: the nodes start together and would otherwise wait for the next one.
+        discovery_defaults(self.environ)
         self.log = log
         self.rt_priority = rt_priority
         self.log(f"ROS domain {domain_id} ({how}); discovery range {self.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}."
                  f" Join from another terminal with: export ROS_DOMAIN_ID={domain_id}")
-        os.environ["ROS_DOMAIN_ID"] = self.environ["ROS_DOMAIN_ID"]
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+        # Our own participant the same way (the nodes discover it by its announcements too).
+        for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTRTPS_DEFAULT_PROFILES_FILE"):
+            if key in self.environ:
+                os.environ[key] = self.environ[key]
         self._node = None
         self.current: list[NodeProcess] = []
 
@@ -315,14 +319,17 @@ class Runner:
                        30, lambda: f"the recorder to receive every message (counts so far: "
                        f"{self._status.get('message_counts')}, {steps} steps)", processes_alive)
             plant = next((p for p in processes if p.spec.name == "plant"), None)
+            clean = {0, 3, 4, None}  # 3 diverged, 4 road lost: reported as the run's status
             if plant is not None and plant.process.poll() is None:
                 # We and the recorder have its last event: end its wait for the acknowledgements (plant_node).
+                # A plant already past that wait, in Python's exit, dies of the signal instead: clean too.
                 plant.process.send_signal(signal.SIGINT)
+                clean.add(-signal.SIGINT)
             try:
                 code = plant.process.wait(10) if plant is not None else None
             except subprocess.TimeoutExpired:
                 code = None
-            if code not in (0, 3, 4, None):  # 3 diverged, 4 road lost: reported as the run's status
+            if code not in clean:
                 raise RunError(f"plant exited with code {code}: {plant.last_error()}")
         finally:
             self._stop(list(reversed(processes)))
