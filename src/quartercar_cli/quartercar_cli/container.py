@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
     from quartercar_common.node_support import (EXIT_BAD_INPUT, StartupError, check_params_files,  # noqa: PLC0415
-                                                discovery_defaults, shutdown)
+                                                localhost_by_default, shutdown)
 
     try:
         nodes = load_composition(argv[0])
@@ -123,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     signal.signal(signal.SIGINT, shutdown.request)
     signal.signal(signal.SIGTERM, shutdown.request)
-    discovery_defaults()
+    localhost_by_default()
     rclpy.init(args=[PROGRAM], signal_handler_options=SignalHandlerOptions.NO)
     created, recorder, code = [], None, 0
     try:

@@ -23,9 +23,18 @@ from rclpy.parameter import Parameter
 from rclpy.time import Time
 
 from quartercar_common import polling
-from quartercar_common.discovery import discovery_defaults, localhost_by_default  # noqa: F401 - re-exported
 
 EXIT_BAD_INPUT = 2
+
+
+def localhost_by_default(environ=os.environ) -> None:
+    """Discover only on this host unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise.
+
+    ROS's own default is SUBNET: a node started on a shared LAN on domain 0 would
+    drive, or be driven by, someone else's simulation. Spreading nodes over machines
+    is a deliberate choice: export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (see the README)."""
+    if not environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip():
+        environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 
 class StartupError(Exception):
@@ -169,7 +178,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None,
         return EXIT_BAD_INPUT
     signal.signal(signal.SIGINT, shutdown.request)
     signal.signal(signal.SIGTERM, shutdown.request)
-    discovery_defaults()
+    localhost_by_default()
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as error:  # rclpy raises RCLError for bad --ros-args

@@ -29,7 +29,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 InvalidHandle = _rclpy.InvalidHandle
 
 POLL_WINDOW_S = 0.002   # a lockstep peer answers well within this; after it, sleep in the executor
-SERVICE_SPIN_S = 0.1   # services and parameter changes are served this often while polling
+SERVICE_SPIN_S = 0.1    # services and parameter changes are served this often while polling
 
 
 class Poller:

@@ -208,6 +208,12 @@ class PlantNode(Node):
     def event(self, name: str, **fields) -> None:
         self.events_pub.publish(String(data=json.dumps({"event": name, "run_id": self.loop.run_id, **fields})))
 
+    def destroy_node(self):
+        # The executor goes first: left to the garbage collector, it may destroy its guard condition after
+        # rclpy's context has shut down, and print a traceback as the process exits.
+        self.executor_.shutdown(timeout_sec=0.0)
+        return super().destroy_node()
+
     # the loop --------------------------------------------------------------
     def spin_for(self, seconds: float) -> None:
         self.executor_.spin_once(timeout_sec=max(0.0, seconds))

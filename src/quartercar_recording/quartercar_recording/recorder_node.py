@@ -25,7 +25,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, String
 
 from quartercar_common import contract, intra_process
-from quartercar_common.node_support import discovery_defaults, drive_sim_clock
+from quartercar_common.node_support import drive_sim_clock, localhost_by_default
 
 from .writer import (DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError,
                      qos_profiles_yaml)
@@ -301,7 +301,7 @@ def main(args=None) -> int:
 
     # rclpy's own handlers only act while spinning and can swallow SIGTERM;
     # ours just set a flag that the spin loop checks every <= 50 ms.
-    discovery_defaults()
+    localhost_by_default()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)

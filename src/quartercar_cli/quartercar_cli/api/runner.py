@@ -22,7 +22,6 @@ from quartercar_cli.api.domain_lease import DOMAINS, DomainLease, NoFreeDomain, 
 from quartercar_cli.api.executables import find_executable
 from quartercar_cli.api.scenario import NodeSpec, Scenario
 from quartercar_common import contract
-from quartercar_common.discovery import discovery_defaults
 from quartercar_plant.sensors import publishes_true_state
 from quartercar_plant.stepping import corner_node_name
 
@@ -113,17 +112,14 @@ class Runner:
             how = "given"
         self.domain_id = domain_id
         self.environ["ROS_DOMAIN_ID"] = str(domain_id)
-        # Localhost unless the user chose otherwise: one user's run never drives another's plant. And a
-        # short announcement period: the nodes start together and would otherwise wait for the next one.
-        discovery_defaults(self.environ)
+        # Localhost unless the user chose otherwise: one user's run never drives another's plant.
+        self.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.log = log
         self.rt_priority = rt_priority
         self.log(f"ROS domain {domain_id} ({how}); discovery range {self.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}."
                  f" Join from another terminal with: export ROS_DOMAIN_ID={domain_id}")
-        # Our own participant the same way (the nodes discover it by its announcements too).
-        for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTRTPS_DEFAULT_PROFILES_FILE"):
-            if key in self.environ:
-                os.environ[key] = self.environ[key]
+        os.environ["ROS_DOMAIN_ID"] = self.environ["ROS_DOMAIN_ID"]
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
         self._node = None
         self.current: list[NodeProcess] = []
 
@@ -279,7 +275,8 @@ class Runner:
             provenance = self._provenance(scenario, specs, extra_metadata)
             metadata_pub.publish(self._String(data=json.dumps(provenance)))
             self._wait(lambda: self._recorder_ready(provenance, loop_topics), 30,
-                       "the recorder to see every topic", processes)
+                       lambda: f"the recorder to see every topic ({self._recorder_missing(provenance, loop_topics)})",
+                       processes)
             # The recorder sees every publisher; give the publishers' side of those matches a moment too
             # (discovery is asymmetric), or a topic's first samples can miss the recording.
             settled = time.monotonic() + 0.5
@@ -388,11 +385,19 @@ class Runner:
         return publishes_true_state({k: json.loads(v) for k, v in plant.items()})
 
     def _recorder_ready(self, provenance: dict, topics=contract.RECORDED_TOPICS) -> bool:
+        return not self._recorder_missing(provenance, topics)
+
+    def _recorder_missing(self, provenance: dict, topics=contract.RECORDED_TOPICS) -> str:
+        """What the recorder has not seen yet ("" once ready): a publisher on every loop topic and the
+        run's metadata records."""
+        if not self._status:
+            return "no status from the recorder on /recorder/status"
         publishers = self._status.get("publisher_counts", {})
         optional = () if self._plant_publishes_truth(provenance) else (contract.PLANT_TRUE_JOINT_STATES,)
-        loop_topics = [t for t in topics if t not in (contract.PLANT_EVENTS, *optional)]
-        return (all(publishers.get(t, 0) > 0 for t in loop_topics)
-                and self._status.get("metadata_records", 0) >= len(provenance))
+        missing = [t for t in topics if t not in (contract.PLANT_EVENTS, *optional) and not publishers.get(t)]
+        records = self._status.get("metadata_records", 0)
+        return "; ".join([*(["no publisher seen on " + ", ".join(missing)] if missing else []),
+                          *([f"{records} of {len(provenance)} metadata records"] if records < len(provenance) else [])])
 
     def _plant_gone(self, processes: list[NodeProcess], grace_s: float = 5.0) -> bool:
         """The plant process ended (code 0) and its last event had grace_s to arrive."""
