@@ -211,7 +211,9 @@ class PlantNode(Node):
     def destroy_node(self):
         # The executor goes first: left to the garbage collector, it may destroy its guard condition after
         # rclpy's context has shut down, and print a traceback as the process exits.
-        self.executor_.shutdown(timeout_sec=0.0)
+        executor = getattr(self, "executor_", None)  # None: __init__ failed before it was made
+        if executor is not None:
+            executor.shutdown(timeout_sec=0.0)
         return super().destroy_node()
 
     # the loop --------------------------------------------------------------
