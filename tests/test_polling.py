@@ -111,3 +111,19 @@ def test_drive_sim_clock_replaces_the_time_source_reader(context):
         wall.destroy_node()
     finally:
         node.destroy_node()
+
+
+def test_drive_sim_clock_every_ns_sets_the_clock_at_that_pace(context):
+    node = make_node("coarse", True)
+    try:
+        set_time = drive_sim_clock(node, every_ns=10_000_000)
+        now = lambda: node.get_clock().now().nanoseconds  # noqa: E731
+        set_time(0)
+        set_time(9_000_000)
+        assert now() == 0                   # 9 ms after the last setting: skipped
+        set_time(10_000_000)
+        assert now() == 10_000_000
+        set_time(5_000_000)                 # time went back (a new run): set at once
+        assert now() == 5_000_000
+    finally:
+        node.destroy_node()

@@ -111,10 +111,11 @@ def settings_guard(node, names: tuple[str, ...], apply: Callable[[dict], None]):
     node.add_on_set_parameters_callback(callback)
 
 
-def drive_sim_clock(node) -> Callable[[int], None] | None:
+def drive_sim_clock(node, every_ns: int = 0) -> Callable[[int], None] | None:
     """For a node that reads /clock itself (the road answers it, the recorder records it): on sim
     time, drop rclpy's TimeSource reader of /clock and return a function that sets the node's
-    clock from the node's own reader instead (None on wall time).
+    clock from the node's own reader instead (None on wall time). With every_ns, the clock is set
+    only once that much sim time has passed since the last setting (a Time object per call costs).
 
     Why: every /clock reader costs the plant's publish of every step (about 20 us each here), and a
     second reader in the same node only repeats the first. Uses the TimeSource's private parts of
@@ -127,9 +128,13 @@ def drive_sim_clock(node) -> Callable[[int], None] | None:
         node.destroy_subscription(source._clock_sub)
         source._clock_sub = None
     clock = node.get_clock()
+    last_ns = [None]
 
     def set_time(time_ns: int) -> None:
+        if last_ns[0] is not None and 0 <= time_ns - last_ns[0] < every_ns:
+            return
         if source.ros_time_is_active:  # use_sim_time may have been switched off since
+            last_ns[0] = time_ns
             clock.set_ros_time_override(Time(nanoseconds=time_ns, clock_type=ClockType.ROS_TIME))
     return set_time
 

@@ -56,6 +56,11 @@ STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST, depth=1)
 
 
+def _publish_time_ns(info) -> int:
+    """The DDS sample's source timestamp = its publish time (0 if unknown)."""
+    return info.get('source_timestamp', 0) if isinstance(info, dict) else 0
+
+
 def _message_class(type_name: str):
     """Python message class for *type_name* (imported on demand)."""
     if type_name in _MSG_CLASSES:
@@ -185,7 +190,7 @@ class RecorderNode(Node):
                 self._subs.append((sub, None))  # None: nothing to drain
                 continue
             callback = self._make_callback(channel)
-            set_sim_time = drive_sim_clock(self) if topic == contract.CLOCK else None
+            set_sim_time = drive_sim_clock(self, NODE_CLOCK_UPDATE_NS) if topic == contract.CLOCK else None
             if set_sim_time is not None:
                 # On sim time the recorded /clock is also our time source: one reader, not two.
                 callback = self._make_clock_callback(channel, set_sim_time)
@@ -238,7 +243,6 @@ class RecorderNode(Node):
 
     def _make_clock_callback(self, channel: int, set_sim_time):
         write = self.writer.write
-        node_clock_ns = [None]
 
         def on_clock(data: bytes, info) -> None:
             # rosgraph_msgs/Clock in CDR: a 4-byte encapsulation header (byte 1: 1 = little endian),
@@ -246,11 +250,8 @@ class RecorderNode(Node):
             sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
             now = sec * 1_000_000_000 + nanosec
             self._sim_time_ns = now
-            publish = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
-            write(channel, now, publish or now, data)
-            if node_clock_ns[0] is None or now - node_clock_ns[0] >= NODE_CLOCK_UPDATE_NS:
-                node_clock_ns[0] = now
-                set_sim_time(now)  # the node's own clock (its log lines) at a coarser pace
+            write(channel, now, _publish_time_ns(info) or now, data)
+            set_sim_time(now)  # the node's own clock (its log lines), every NODE_CLOCK_UPDATE_NS
         return on_clock
 
     def _make_callback(self, channel: int):
@@ -258,9 +259,7 @@ class RecorderNode(Node):
 
         def on_message(data: bytes, info) -> None:
             now = self.log_time_ns()
-            # Source timestamp of the DDS sample = publish time (0 if unknown).
-            publish = info.get('source_timestamp', 0) if isinstance(info, dict) else 0
-            write(channel, now, publish or now, data)
+            write(channel, now, _publish_time_ns(info) or now, data)
         return on_message
 
     # -- housekeeping ------------------------------------------------------------
