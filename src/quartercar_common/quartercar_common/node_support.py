@@ -162,7 +162,7 @@ def spin_events(node) -> None:
     """Spin in slices, so that a signal is seen within 0.1 s: with the EventsExecutor (about
     10x the message rate of the default one here) on wall time; on sim time (lockstep),
     busy-polling between messages (polling.py)."""
-    if polling.on_sim_time(node) and getattr(node, "polls_in_lockstep", True):
+    if polling.polls(node):
         polling.spin_polling(node, lambda: shutdown.requested)
         return
     executor = EventsExecutor()

@@ -26,6 +26,8 @@ import time
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from quartercar_common import intra_process
+
 InvalidHandle = _rclpy.InvalidHandle
 
 POLL_WINDOW_S = 0.002   # a lockstep peer answers well within this; after it, sleep in the executor
@@ -38,16 +40,16 @@ class Poller:
     def __init__(self, subscriptions):
         # In the node's order: rclpy's TimeSource reader comes first, so a callback that reads the node's
         # clock sees the step's /clock whenever it has arrived (serving it last measured no faster).
-        self._readers = [(s.handle, s.msg_type, s.callback) for s in subscriptions
-                         if not s.raw and s._callback_type == s.CallbackType.MessageOnly]
+        self._readers = [(s.handle, s.msg_type, s.raw, s.callback) for s in subscriptions
+                         if s._callback_type == s.CallbackType.MessageOnly]
 
     def take_ready(self) -> int:
         """Run the callback of the first reader (in the node's order) that has a message: 1, or 0."""
         for reader in self._readers:
-            handle, msg_type, callback = reader
+            handle, msg_type, raw, callback = reader
             try:
                 with handle:
-                    got = handle.take_message(msg_type, False)
+                    got = handle.take_message(msg_type, raw)
             except InvalidHandle:  # destroyed meanwhile (use_sim_time switched off drops the TimeSource's)
                 self._readers.remove(reader)
                 return 0
@@ -69,6 +71,12 @@ class Poller:
 
 def on_sim_time(node) -> bool:
     return node.has_parameter("use_sim_time") and bool(node.get_parameter("use_sim_time").value)
+
+
+def polls(node) -> bool:
+    """Whether node_support.spin_events will busy-poll this node (decided once, at the start);
+    such a node can subscribe raw (loop_subscriptions.py)."""
+    return not intra_process.active() and on_sim_time(node) and getattr(node, "polls_in_lockstep", True)
 
 
 def spin_polling(node, stop) -> None:

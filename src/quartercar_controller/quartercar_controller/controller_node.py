@@ -30,10 +30,11 @@ from collections import deque
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
 
-from quartercar_common import contract, intra_process
+from quartercar_common import contract, polling
+from quartercar_common.cdr import JointStateFields
+from quartercar_common.loop_publishers import Float64Publisher, JointStatePublisher
+from quartercar_common.loop_subscriptions import create_joint_state_subscription
 from quartercar_common.node_support import EXIT_BAD_INPUT, shutdown
 from quartercar_controller.measurement import Measurement
 from quartercar_controller.schedule import ControlSchedule
@@ -59,28 +60,28 @@ class ControllerNode(Node):
         self._indices = None  # of the corner's joints, found by name in the first state
         self._road_index = None if corner else 0
         qos = contract.loop_qos()
-        self.force_pub = intra_process.create_publisher(self, Float64, contract.actuator_force_topic(corner), qos)
-        self.stamped_pub = intra_process.create_publisher(self, JointState,
-                                                          contract.actuator_force_stamped_topic(corner), qos)
-        self.force_msg = Float64()
-        self.stamped_msg = JointState(name=[self.get_name()])
+        self.force_pub = Float64Publisher(self, contract.actuator_force_topic(corner), qos)
+        # name[0] says who answered: the plant applies only the active controller's forces.
+        self.stamped_pub = JointStatePublisher(self, contract.actuator_force_stamped_topic(corner), qos,
+                                               [self.get_name()], position=0, effort=1)
         self.recent = deque(maxlen=64)  # own answers; realtime applies one a few steps late
         period = self.declare_parameter("control_period", 0.0, ParameterDescriptor(dynamic_typing=True)).value
         self.schedule = ControlSchedule(period)  # ValueError names the parameter
         self.held = 0.0
+        raw = polling.polls(self)  # a polling node decodes the CDR itself (loop_subscriptions.py)
         if not self.needs_road:
-            intra_process.create_subscription(self, JointState, contract.PLANT_JOINT_STATES, self._on_state, qos)
+            create_joint_state_subscription(self, contract.PLANT_JOINT_STATES, self._on_state, qos, raw)
             return
         self._roads: dict[int, float] = {}
-        self._parked: dict[int, JointState] = {}
-        road = intra_process.create_subscription(self, JointState, contract.PLANT_ROAD, self._on_road, qos)
+        self._parked: dict[int, JointStateFields] = {}
+        road = create_joint_state_subscription(self, contract.PLANT_ROAD, self._on_road, qos, raw)
 
         # Subscribe to the states only once the road is matched: the plant starts when its states have
         # readers, and a road sample lost to a late match would leave a state unanswered.
         def subscribe_states():
             if road.get_publisher_count() > 0:
                 self.destroy_timer(timer)
-                intra_process.create_subscription(self, JointState, contract.PLANT_JOINT_STATES, self._on_state, qos)
+                create_joint_state_subscription(self, contract.PLANT_JOINT_STATES, self._on_state, qos, raw)
         # steady clock: with use_sim_time a ROS-time timer would wait for a /clock that waits for us
         timer = self.create_timer(0.02, subscribe_states, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -101,7 +102,7 @@ class ControllerNode(Node):
         self.exit_code = EXIT_BAD_INPUT
         shutdown.request(signal.SIGTERM)  # stop the spin loop as a terminate would
 
-    def _corner_view(self, state: JointState) -> JointState | None:
+    def _corner_view(self, state: JointStateFields) -> JointStateFields | None:
         """The corner's [body, wheel] joints as a quarter car's state (a new message: it may be parked)."""
         if self._indices is None:
             try:
@@ -110,16 +111,11 @@ class ControllerNode(Node):
                 return self._refuse(f"corner {self.corner!r}: the plant's state has no joints "
                                     f"{' and '.join(self._joints)} (is the plant a half or full car?)")
         body, wheel = self._indices
-        view = JointState(name=[contract.BODY_JOINT, contract.WHEEL_JOINT])
-        view.header.stamp = state.header.stamp
-        view.position = [state.position[body], state.position[wheel]]
-        if state.velocity:
-            view.velocity = [state.velocity[body], state.velocity[wheel]]
-        if state.effort:
-            view.effort = [state.effort[body], state.effort[wheel]]
-        return view
+        pick = lambda values: (values[body], values[wheel]) if values else ()  # noqa: E731
+        return JointStateFields(state.stamp_ns, [contract.BODY_JOINT, contract.WHEEL_JOINT], pick(state.position),
+                                pick(state.velocity), pick(state.effort))
 
-    def _on_state(self, state: JointState) -> None:
+    def _on_state(self, state: JointStateFields) -> None:
         if self.exit_code:
             return
         if self.corner:
@@ -131,14 +127,14 @@ class ControllerNode(Node):
         if not self.needs_road:
             self._answer(state, 0.0)
             return
-        stamp = contract.stamp_to_ns(state.header.stamp)
+        stamp = state.stamp_ns
         road = self._roads.pop(stamp, None)
         if road is None:
             self._keep(self._parked, stamp, state)  # its road sample is still on its way
         else:
             self._answer(state, road)
 
-    def _on_road(self, msg: JointState) -> None:
+    def _on_road(self, msg: JointStateFields) -> None:
         if not msg.position or self.exit_code:
             return
         if self._road_index is None:  # a corner's own road: road_<corner> of the half or full car
@@ -147,7 +143,7 @@ class ControllerNode(Node):
                 return self._refuse(f"corner {self.corner!r}: the plant's road has no joint {name}")
             self._road_index = list(msg.name).index(name)
         road_height = msg.position[self._road_index]
-        stamp = contract.stamp_to_ns(msg.header.stamp)
+        stamp = msg.stamp_ns
         for older in sorted(s for s in self._parked if s < stamp):
             # Its road sample was lost (a subscription matched late): answer with the newest road rather
             # than never, which would stall a lockstep plant until its answer_timeout.
@@ -166,18 +162,15 @@ class ControllerNode(Node):
         if len(table) > PAIRING_DEPTH:  # partners that never came (realtime drops): forget the oldest
             del table[min(table)]
 
-    def _answer(self, state: JointState, road: float) -> None:
+    def _answer(self, state: JointStateFields, road: float) -> None:
         x1, x2 = state.position[0], state.position[1]
         v1, v2 = (state.velocity[0], state.velocity[1]) if len(state.velocity) >= 2 else (0.0, 0.0)
         applied = state.effort[0] if state.effort else None
-        if self.schedule.due(contract.stamp_to_ns(state.header.stamp)):
+        if self.schedule.due(state.stamp_ns):
             m = Measurement(x1, x2, v1, v2, road)
             driving = applied is None or not self.recent or applied in self.recent
             self.held = self.compute(m) if driving else self.standby(applied, m)
         force = self.held
         self.recent.append(force)
-        self.stamped_msg.header.stamp = state.header.stamp
-        self.stamped_msg.effort = [force]
-        self.stamped_pub.publish(self.stamped_msg)
-        self.force_msg.data = force
-        self.force_pub.publish(self.force_msg)
+        self.stamped_pub.publish(state.stamp_ns, (), effort=(force,))
+        self.force_pub.publish(force)

@@ -16,11 +16,12 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Empty, Float64, String
 
 from quartercar_common import contract, intra_process
+from quartercar_common.cdr import JointStateFields
+from quartercar_common.loop_publishers import ClockPublisher, ImuPublisher, JointStatePublisher
+from quartercar_common.loop_subscriptions import create_joint_state_subscription
 from quartercar_common.node_support import StartupError, declare_settings, run_node, settings_guard, shutdown
 from quartercar_common.polling import POLL_WINDOW_S, SERVICE_SPIN_S, Poller
 from quartercar_plant.actuator import Actuator, ActuatorSettings
@@ -67,14 +68,15 @@ class PlantNode(Node):
         settings_guard(self, ActuatorSettings.names() + SensorSettings.names(), self._refuse_realism_change)
 
         qos = contract.loop_qos()
-        self.clock_pub = intra_process.create_publisher(self, Clock, contract.CLOCK, qos)
-        self.state_pub = intra_process.create_publisher(self, JointState, contract.PLANT_JOINT_STATES, qos)
-        self.imu_pub = intra_process.create_publisher(self, Imu, contract.PLANT_IMU, qos)
-        self.road_pub = intra_process.create_publisher(self, JointState, contract.PLANT_ROAD, qos)
+        self.clock_pub = ClockPublisher(self, contract.CLOCK, qos)
+        joints, roads = self.car.joint_names(), self.car.road_names()
+        self.state_pub = JointStatePublisher(self, contract.PLANT_JOINT_STATES, qos, joints, *[len(joints)] * 3)
+        self.imu_pub = ImuPublisher(self, contract.PLANT_IMU, qos, frame_id=contract.BODY_JOINT)
+        self.road_pub = JointStatePublisher(self, contract.PLANT_ROAD, qos, roads, len(roads), len(roads))
         self.events_pub = self.create_publisher(String, contract.PLANT_EVENTS, contract.latched_qos())
         # With an actuator or sensor model the published state is a measurement: the truth goes here.
         modelled = actuator_settings.active or self.sensors.settings.active
-        self.truth_pub = (intra_process.create_publisher(self, JointState, contract.PLANT_TRUE_JOINT_STATES, qos)
+        self.truth_pub = (JointStatePublisher(self, contract.PLANT_TRUE_JOINT_STATES, qos, joints, *[len(joints)] * 3)
                           if modelled else None)
 
         # One channel per corner (force answers, guard, actuator, active controller), one buffer per road track.
@@ -83,17 +85,20 @@ class PlantNode(Node):
             channel.actuator = Actuator(actuator_settings, self.loop.time_step, self.loop.actuator_force_limit)
             channel.command = 0.0  # the accepted command over the last step: the readback controllers recognise
         self.roads = [AnswerBuffer("road sample") for _ in self.car.tracks]
+        # Lockstep across processes busy-polls its answers (polling.py), and then decodes them itself.
+        self.polls_answers = self.loop.mode == "lockstep" and not intra_process.active()
+        raw = self.polls_answers
         self.loop_subscriptions = []
         for channel in self.channels:
             self.loop_subscriptions += [
-                intra_process.create_subscription(self, JointState, contract.actuator_force_stamped_topic(channel.corner),
-                                                  lambda msg, c=channel: self._on_force_stamped(c, msg), qos),
+                create_joint_state_subscription(self, contract.actuator_force_stamped_topic(channel.corner),
+                                                lambda answer, c=channel: self._on_force_stamped(c, answer), qos, raw),
                 intra_process.create_subscription(self, Float64, contract.actuator_force_topic(channel.corner),
                                                   lambda msg, c=channel: self._on_force_plain(c, msg), qos)]
         for track, buffer in zip(self.car.tracks, self.roads):
             self.loop_subscriptions += [
-                intra_process.create_subscription(self, JointState, contract.road_sample_topic(track),
-                                                  lambda msg, b=buffer: self._on_road_sample(b, msg), qos),
+                create_joint_state_subscription(self, contract.road_sample_topic(track),
+                                                lambda sample, b=buffer: self._on_road_sample(b, sample), qos, raw),
                 intra_process.create_subscription(self, Float64, contract.road_displacement_topic(track),
                                                   lambda msg, b=buffer: self._on_road_plain(b, msg), qos)]
         self.start_requested = self.loop.autostart
@@ -101,10 +106,8 @@ class PlantNode(Node):
         self._track_heights = [0.0] * len(self.roads)
         self.create_subscription(Empty, "/plant/start", self._on_start, contract.latched_qos())
 
-        self._prepare_messages()
-        # Lockstep across processes busy-polls its answers (polling.py), which needs an executor that
-        # does not queue an event per message; composed runs and real time use the EventsExecutor.
-        self.polls_answers = self.loop.mode == "lockstep" and not intra_process.active()
+        # Polling needs an executor that does not queue an event per message (and one that serves raw
+        # subscriptions); composed runs and real time use the EventsExecutor.
         self.executor_ = SingleThreadedExecutor() if self.polls_answers else EventsExecutor()
         # Composed runs answer by direct call and a polling plant takes its answers itself: either way the
         # executor is spun every SERVICE_SPIN_S in the lockstep loop, for services and parameters.
@@ -137,20 +140,20 @@ class PlantNode(Node):
         raise ValueError(f"{', '.join(sorted(changes))}: the actuator and sensor models are fixed once the plant runs")
 
     # subscriptions -----------------------------------------------------
-    def _on_force_stamped(self, channel: CornerChannel, msg: JointState) -> None:
+    def _on_force_stamped(self, channel: CornerChannel, answer: JointStateFields) -> None:
         channel.forces.stamped_seen = True
-        if not channel.selector.accepts(msg.name[0] if msg.name else ""):
+        if not channel.selector.accepts(answer.name[0] if answer.name else ""):
             return  # another controller: warm, tracking, not driving
-        if msg.effort:
-            channel.forces.put(contract.stamp_to_ns(msg.header.stamp), msg.effort[0])
+        if answer.effort:
+            channel.forces.put(answer.stamp_ns, answer.effort[0])
 
     def _on_force_plain(self, channel: CornerChannel, msg: Float64) -> None:
         channel.forces.put_plain(msg.data)
 
-    def _on_road_sample(self, buffer: AnswerBuffer, msg: JointState) -> None:
+    def _on_road_sample(self, buffer: AnswerBuffer, sample: JointStateFields) -> None:
         buffer.stamped_seen = True
-        if msg.position:
-            buffer.put(contract.stamp_to_ns(msg.header.stamp), msg.position[0])
+        if sample.position:
+            buffer.put(sample.stamp_ns, sample.position[0])
 
     def _on_road_plain(self, buffer: AnswerBuffer, msg: Float64) -> None:
         buffer.put_plain(msg.data)
@@ -159,47 +162,23 @@ class PlantNode(Node):
         self.start_requested = True
 
     # messages ------------------------------------------------------------
-    def _prepare_messages(self) -> None:
-        # Reused every step: allocation is a measurable share of a 1 ms budget.
-        self.clock_msg = Clock()
-        self.state_msg = JointState(name=self.car.joint_names())
-        self.road_msg = JointState(name=self.car.road_names())
-        self.imu_msg = Imu()
-        self.imu_msg.header.frame_id = contract.BODY_JOINT
-        self.imu_msg.orientation_covariance[0] = -1.0  # REP 145: no orientation estimate
-        self.truth_msg = JointState(name=self.car.joint_names())
-
     def _publish_step(self, time_ns: int, road_velocity: list[float]) -> None:
         position, velocity, true_effort = self.car.joint_state()
         heave_acceleration, roll_rate, pitch_rate = self.car.imu()
         # The effort published is the accepted command (= the applied force unless an actuator model lags it).
         effort = self.car.efforts([c.command for c in self.channels])
         if self.loop.mode == "lockstep" and time_ns > 0:  # t_0 went out before step 0
-            contract.set_stamp(self.clock_msg.clock, time_ns)
-            self.clock_pub.publish(self.clock_msg)
-        s = self.state_msg
-        contract.set_stamp(s.header.stamp, time_ns)
+            self.clock_pub.publish(time_ns)
         if self.truth_pub is not None:
-            t = self.truth_msg
-            t.header.stamp = s.header.stamp
-            t.position, t.velocity, t.effort = position, velocity, true_effort
-            self.truth_pub.publish(t)
+            self.truth_pub.publish(time_ns, position, velocity, true_effort)
             if self.sensors.settings.active:  # the quarter car only (refused at start otherwise)
                 (x1, x2), (v1, v2) = position, velocity
                 x1, v1, x2, v2, heave_acceleration = self.sensors.measure(x1, v1, x2, v2, heave_acceleration)
                 position, velocity = [x1, x2], [v1, v2]
-        s.position, s.velocity, s.effort = position, velocity, effort
-        self.state_pub.publish(s)
-        imu = self.imu_msg
-        imu.header.stamp = s.header.stamp
-        imu.linear_acceleration.z = heave_acceleration + STANDARD_GRAVITY  # REP 145: includes g
-        if self.model.model != "quarter":  # REP 103: x forward, y left
-            imu.angular_velocity.x, imu.angular_velocity.y = roll_rate, pitch_rate
-        self.imu_pub.publish(imu)
-        r = self.road_msg
-        r.header.stamp = s.header.stamp
-        r.position, r.velocity = self.car.road_heights, road_velocity
-        self.road_pub.publish(r)
+        self.state_pub.publish(time_ns, position, velocity, effort)
+        # REP 145: the acceleration includes g; REP 103: x forward, y left (a quarter car has no rates).
+        self.imu_pub.publish(time_ns, (roll_rate, pitch_rate, 0.0), (0.0, 0.0, heave_acceleration + STANDARD_GRAVITY))
+        self.road_pub.publish(time_ns, self.car.road_heights, road_velocity)
 
     def _road_velocity(self, previous: list[float]) -> list[float]:
         """Mean road velocity under each corner over the last step."""
@@ -445,8 +424,7 @@ class PlantNode(Node):
             self.event(what, step=k, message=message)
 
     def _publish_clock_only(self, time_ns: int) -> None:
-        contract.set_stamp(self.clock_msg.clock, time_ns)
-        self.clock_pub.publish(self.clock_msg)
+        self.clock_pub.publish(time_ns)
 
     def _run_realtime(self, steps, stats) -> None:
         """Deadline loop: step k starts at t0 + k dt on the monotonic clock, so there is no drift."""

@@ -1,112 +1,19 @@
 """Write synthetic quarter-car recordings quickly (benchmarks and tests).
 
-Messages are CDR-encoded here with ``struct`` (no rclpy needed, and ~10x
-faster than ``rclpy.serialization``); the encoders produce the exact
-XCDR1 little-endian layout rclpy/Fast-DDS produce (padding bytes are zero
-instead of uninitialised memory).  Independent of :mod:`reader` on purpose:
-the reader is tested against files it did not write itself.
+Messages are CDR-encoded with :mod:`quartercar_common.cdr` (``struct``, no rclpy
+needed, and ~10x faster than ``rclpy.serialization``): the XCDR1 little-endian
+layout rclpy/Fast-DDS produce, padding bytes zero instead of uninitialised memory.
+Independent of :mod:`reader` on purpose: the reader is tested against files it did
+not write itself.
 """
 
 import math
-import struct
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional
+
+from quartercar_common.cdr import (CdrBuilder, encode_clock, encode_float64, encode_header,  # noqa: F401 - re-exported
+                                   encode_imu, encode_joint_state, encode_string)
 
 from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, qos_profiles_yaml
-
-_ENCAPSULATION_CDR_LE = b'\x00\x01\x00\x00'
-
-
-class CdrBuilder:
-    """Tiny XCDR1 little-endian encoder (alignment relative to the body)."""
-
-    def __init__(self):
-        self.buf = bytearray()
-
-    def _align(self, n: int) -> None:
-        pad = (-len(self.buf)) % n
-        if pad:
-            self.buf += b'\x00' * pad
-
-    def int32(self, v: int) -> 'CdrBuilder':
-        self._align(4)
-        self.buf += struct.pack('<i', v)
-        return self
-
-    def uint32(self, v: int) -> 'CdrBuilder':
-        self._align(4)
-        self.buf += struct.pack('<I', v)
-        return self
-
-    def float64(self, v: float) -> 'CdrBuilder':
-        self._align(8)
-        self.buf += struct.pack('<d', v)
-        return self
-
-    def string(self, s: str) -> 'CdrBuilder':
-        data = s.encode('utf-8') + b'\x00'
-        self.uint32(len(data))
-        self.buf += data
-        return self
-
-    def float64_seq(self, values: Sequence[float]) -> 'CdrBuilder':
-        self.uint32(len(values))
-        if values:
-            self._align(8)
-            self.buf += struct.pack(f'<{len(values)}d', *values)
-        return self
-
-    def string_seq(self, values: Sequence[str]) -> 'CdrBuilder':
-        self.uint32(len(values))
-        for s in values:
-            self.string(s)
-        return self
-
-    def float64_array(self, values: Sequence[float]) -> 'CdrBuilder':
-        for v in values:
-            self.float64(v)
-        return self
-
-    def bytes(self) -> bytes:
-        return _ENCAPSULATION_CDR_LE + bytes(self.buf)
-
-
-def _stamp(b: CdrBuilder, t_ns: int) -> CdrBuilder:
-    return b.int32(t_ns // 1_000_000_000).uint32(t_ns % 1_000_000_000)
-
-
-def encode_header(b: CdrBuilder, t_ns: int, frame_id: str = '') -> CdrBuilder:
-    return _stamp(b, t_ns).string(frame_id)
-
-
-def encode_joint_state(t_ns: int, names: Sequence[str], position: Sequence[float] = (),
-                       velocity: Sequence[float] = (), effort: Sequence[float] = (),
-                       frame_id: str = '') -> bytes:
-    b = encode_header(CdrBuilder(), t_ns, frame_id)
-    return (b.string_seq(names).float64_seq(position).float64_seq(velocity)
-            .float64_seq(effort).bytes())
-
-
-def encode_imu(t_ns: int, orientation: Sequence[float], angular_velocity: Sequence[float],
-               linear_acceleration: Sequence[float], frame_id: str = '',
-               covariance: Sequence[float] = (0.0,) * 9) -> bytes:
-    b = encode_header(CdrBuilder(), t_ns, frame_id)
-    b.float64_array(orientation).float64_array(covariance)
-    b.float64_array(angular_velocity).float64_array(covariance)
-    b.float64_array(linear_acceleration).float64_array(covariance)
-    return b.bytes()
-
-
-def encode_float64(v: float) -> bytes:
-    return _ENCAPSULATION_CDR_LE + struct.pack('<d', v)
-
-
-def encode_clock(t_ns: int) -> bytes:
-    return _stamp(CdrBuilder(), t_ns).bytes()
-
-
-def encode_string(s: str) -> bytes:
-    return CdrBuilder().string(s).bytes()
-
 
 SYNTHETIC_TOPICS = {
     '/clock': 'rosgraph_msgs/msg/Clock',

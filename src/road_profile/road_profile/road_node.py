@@ -12,11 +12,10 @@ from __future__ import annotations
 
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
 
-from quartercar_common import contract, intra_process
+from quartercar_common import contract, polling
+from quartercar_common.loop_publishers import Float64Publisher, JointStatePublisher
+from quartercar_common.loop_subscriptions import create_clock_subscription, create_joint_state_subscription
 from quartercar_common.node_support import declare_settings, drive_sim_clock, run_node, settings_guard
 from road_profile.profiles import RECORDED, RoadSettings, TabulatedRoad, road_height, surface
 
@@ -65,21 +64,20 @@ class RoadNode(Node):
         settings_guard(self, RoadSettings.names(), self._change)
 
         qos = contract.loop_qos()
-        self.sample_pub = intra_process.create_publisher(self, JointState, contract.road_sample_topic(track), qos)
-        self.plain_pub = intra_process.create_publisher(self, Float64, contract.road_displacement_topic(track), qos)
-        self.sample = JointState(name=[f"{contract.ROAD_JOINT}_{track}" if track else contract.ROAD_JOINT])
-        self.plain = Float64()
+        self.sample_pub = JointStatePublisher(self, contract.road_sample_topic(track), qos,
+                                              [f"{contract.ROAD_JOINT}_{track}" if track else contract.ROAD_JOINT], 1)
+        self.plain_pub = Float64Publisher(self, contract.road_displacement_topic(track), qos)
         self.last_ns = None
         self.first_ns = None
         self.origin_ns = 0
         self._set_sim_time = None
+        raw = polling.polls(self)  # a polling node decodes the CDR itself (loop_subscriptions.py)
         if mode == "lockstep":
-            intra_process.create_subscription(self, Clock, contract.CLOCK,
-                                              lambda m: self.answer(contract.stamp_to_ns(m.clock)), qos)
+            create_clock_subscription(self, contract.CLOCK, self.answer, qos, raw)
             self._set_sim_time = drive_sim_clock(self)  # the answering reader is the node's time source too
         else:
-            intra_process.create_subscription(self, JointState, contract.PLANT_JOINT_STATES,
-                                              lambda m: self.answer(contract.stamp_to_ns(m.header.stamp)), qos)
+            create_joint_state_subscription(self, contract.PLANT_JOINT_STATES, lambda state: self.answer(state.stamp_ns),
+                                            qos, raw)
         self.get_logger().info(f"{mode} road: {self.settings}")
 
     def _change(self, changes: dict) -> None:
@@ -106,11 +104,8 @@ class RoadNode(Node):
     def publish(self, time_ns: int) -> None:
         t = (time_ns - self.origin_ns) * 1e-9
         height = self.table.height(t) if self.table is not None else road_height(self.settings, t)
-        contract.set_stamp(self.sample.header.stamp, time_ns)
-        self.sample.position = [height]
-        self.sample_pub.publish(self.sample)
-        self.plain.data = height
-        self.plain_pub.publish(self.plain)
+        self.sample_pub.publish(time_ns, (height,))
+        self.plain_pub.publish(height)
 
 
 def main(args=None):

@@ -1,0 +1,114 @@
+"""Publishers of the loop's per-step messages: one call with the step's numbers.
+
+Through DDS (one node per process) each message goes out pre-serialized: a precompiled
+``struct.pack`` of its numbers (:mod:`quartercar_common.cdr`), published with rclpy's raw
+``Publisher.publish(bytes)``. Why: a typed publish validates every field in Python setters and
+converts the message to C before serializing it, ~10-30 us a JointState here, on the
+lockstep round trip's critical path. Readers see the same bytes either way.
+
+In a composed run (intra_process active) in-process readers get a reused message object,
+as before: there is nothing to serialize.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64
+
+from quartercar_common import cdr, contract, intra_process
+
+
+class _LoopPublisher:
+    msg_type = None
+
+    def __init__(self, node, topic: str, qos):
+        self.publisher = intra_process.create_publisher(node, self.msg_type, topic, qos)
+        self.packed = not intra_process.active()
+
+    @property
+    def topic_name(self) -> str:
+        return self.publisher.topic_name
+
+    def get_subscription_count(self) -> int:
+        return self.publisher.get_subscription_count()
+
+
+class JointStatePublisher(_LoopPublisher):
+    """sensor_msgs/JointState with fixed names; position, velocity and effort have these lengths
+    (0: left empty) in every message."""
+
+    msg_type = JointState
+
+    def __init__(self, node, topic: str, qos, names: Sequence[str], position: int, velocity: int = 0,
+                 effort: int = 0, frame_id: str = ''):
+        super().__init__(node, topic, qos)
+        self.names = list(names)
+        self._packer = cdr.JointStatePacker(names, position, velocity, effort, frame_id)
+        self._msg = JointState(name=self.names)
+        self._msg.header.frame_id = frame_id
+
+    def publish(self, stamp_ns: int, position: Sequence[float], velocity: Sequence[float] = (),
+                effort: Sequence[float] = ()) -> None:
+        if self.packed:
+            self.publisher.publish(self._packer.pack(stamp_ns, position, velocity, effort))
+            return
+        m = self._msg
+        contract.set_stamp(m.header.stamp, stamp_ns)
+        m.position, m.velocity, m.effort = position, velocity, effort
+        self.publisher.publish(m)
+
+
+class ImuPublisher(_LoopPublisher):
+    """sensor_msgs/Imu with no orientation estimate (REP 145: orientation_covariance[0] = -1)."""
+
+    msg_type = Imu
+
+    def __init__(self, node, topic: str, qos, frame_id: str):
+        super().__init__(node, topic, qos)
+        no_orientation = (-1.0,) + (0.0,) * 8
+        self._packer = cdr.ImuPacker(frame_id, orientation_covariance=no_orientation)
+        self._msg = Imu()
+        self._msg.header.frame_id = frame_id
+        self._msg.orientation_covariance[0] = -1.0
+
+    def publish(self, stamp_ns: int, angular_velocity: Sequence[float], linear_acceleration: Sequence[float]) -> None:
+        if self.packed:
+            self.publisher.publish(self._packer.pack(stamp_ns, angular_velocity, linear_acceleration))
+            return
+        m = self._msg
+        contract.set_stamp(m.header.stamp, stamp_ns)
+        m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = angular_velocity
+        m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = linear_acceleration
+        self.publisher.publish(m)
+
+
+class ClockPublisher(_LoopPublisher):
+    msg_type = Clock
+
+    def __init__(self, node, topic: str, qos):
+        super().__init__(node, topic, qos)
+        self._msg = Clock()
+
+    def publish(self, stamp_ns: int) -> None:
+        if self.packed:
+            self.publisher.publish(cdr.pack_clock(stamp_ns))
+            return
+        contract.set_stamp(self._msg.clock, stamp_ns)
+        self.publisher.publish(self._msg)
+
+
+class Float64Publisher(_LoopPublisher):
+    msg_type = Float64
+
+    def __init__(self, node, topic: str, qos):
+        super().__init__(node, topic, qos)
+        self._msg = Float64()
+
+    def publish(self, value: float) -> None:
+        if self.packed:
+            self.publisher.publish(cdr.pack_float64(value))
+            return
+        self._msg.data = float(value)
+        self.publisher.publish(self._msg)

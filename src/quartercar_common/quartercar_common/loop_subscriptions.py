@@ -1,0 +1,56 @@
+"""Subscriptions to the loop's stamped messages whose callbacks get plain fields, not messages.
+
+A node that busy-polls in lockstep (polling.py) subscribes raw and decodes the CDR with
+``struct`` (cdr.read_joint_state: ~2 us a JointState here, against ~10 us for rclpy to build
+the Python message, on the round trip's critical path). Every other node subscribes typed,
+because rclpy's EventsExecutor cannot serve raw subscriptions, and the same callback gets the
+message's fields. Bytes in another encoding (a big-endian publisher) fall back to rclpy's
+deserializer.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from quartercar_common import cdr, contract, intra_process
+from quartercar_common.cdr import JointStateFields
+
+
+def joint_state_fields(msg: JointState) -> JointStateFields:
+    return JointStateFields(contract.stamp_to_ns(msg.header.stamp), list(msg.name), tuple(msg.position),
+                            tuple(msg.velocity), tuple(msg.effort))
+
+
+def _decode_joint_state(data: bytes) -> JointStateFields:
+    try:
+        return cdr.read_joint_state(data)
+    except ValueError:
+        return joint_state_fields(deserialize_message(data, JointState))
+
+
+def _decode_clock(data: bytes) -> int:
+    try:
+        return cdr.read_clock(data)
+    except ValueError:
+        return contract.stamp_to_ns(deserialize_message(data, Clock).clock)
+
+
+def create_joint_state_subscription(node, topic: str, callback: Callable[[JointStateFields], None], qos,
+                                    raw: bool):
+    """callback(JointStateFields) for every JointState on topic; raw: decode the CDR ourselves."""
+    if raw:
+        return node.create_subscription(JointState, topic, lambda data: callback(_decode_joint_state(data)),
+                                        qos, raw=True)
+    return intra_process.create_subscription(node, JointState, topic,
+                                             lambda msg: callback(joint_state_fields(msg)), qos)
+
+
+def create_clock_subscription(node, topic: str, callback: Callable[[int], None], qos, raw: bool):
+    """callback(time in ns) for every rosgraph_msgs/Clock on topic."""
+    if raw:
+        return node.create_subscription(Clock, topic, lambda data: callback(_decode_clock(data)), qos, raw=True)
+    return intra_process.create_subscription(node, Clock, topic,
+                                             lambda msg: callback(contract.stamp_to_ns(msg.clock)), qos)
