@@ -12,7 +12,7 @@ from quartercar_common import cdr
 from quartercar_common.loop_subscriptions import _decode_joint_state, joint_state_fields
 
 floats = st.floats(allow_nan=False, width=64)
-text = st.text(st.characters(blacklist_characters='\x00'), max_size=12)  # a ROS string ends at its NUL
+text = st.text(st.characters(blacklist_categories=('Cs',), blacklist_characters='\x00'), max_size=12)  # UTF-8; no NUL
 names = st.lists(text, max_size=4)
 stamps = st.integers(0, 2**31 * 1_000_000_000 - 1)
 
@@ -41,8 +41,9 @@ def test_reading_what_rclpy_serialized(joint_names, position, velocity, effort, 
     m.header.frame_id = frame_id
     blob = serialize_message(m)
     fields = cdr.read_joint_state(blob)
-    assert fields == joint_state_fields(deserialize_message(blob, JointState))
-    assert fields == (stamp_ns, joint_names, tuple(position), tuple(velocity), tuple(effort))
+    as_lists = lambda f: [f.stamp_ns, list(f.name), list(f.position), list(f.velocity), list(f.effort)]  # noqa: E731
+    assert as_lists(fields) == as_lists(joint_state_fields(deserialize_message(blob, JointState)))
+    assert as_lists(fields) == [stamp_ns, joint_names, position, velocity, effort]
 
 
 def test_packed_imu_equals_the_message_rclpy_reads():
@@ -88,7 +89,9 @@ def test_other_encodings_are_refused_by_the_fast_path_and_read_by_rclpy():
     blob = big_endian_answer(2_000_000_007, 'lqr_controller', -321.0)
     with pytest.raises(ValueError, match='little-endian'):
         cdr.read_joint_state(blob)
-    assert _decode_joint_state(blob) == (2_000_000_007, ['lqr_controller'], (), (), (-321.0,))
+    fields = _decode_joint_state(blob)
+    assert (fields.stamp_ns, list(fields.name), list(fields.effort)) == (2_000_000_007, ['lqr_controller'], [-321.0])
+    assert not fields.position and not fields.velocity
 
 
 def test_a_short_buffer_is_a_value_error():

@@ -63,7 +63,7 @@ def run_offline(params: QuarterCarParameters, road: RoadSettings, controller, du
     held = 0.0
     out = np.zeros((9, steps))
     for k in range(steps):
-        x1, v1, x2, v2 = car.state
+        x1, v1, x2, v2 = car.physical_state
         accel = car.body_acceleration()
         m1, mv1, m2, mv2, _ = sense.measure(x1, v1, x2, v2, accel) if sense.settings.active else (x1, v1, x2, v2, 0)
         if schedule.due(k * dt_ns):

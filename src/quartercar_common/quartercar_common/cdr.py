@@ -203,10 +203,10 @@ class JointStateFields(NamedTuple):
     """What the loop reads of a sensor_msgs/JointState (frame id dropped), from CDR or a message."""
 
     stamp_ns: int
-    name: list
-    position: tuple
-    velocity: tuple
-    effort: tuple
+    name: Sequence[str]
+    position: Sequence[float]  # tuples from CDR, the message's arrays from a message
+    velocity: Sequence[float]
+    effort: Sequence[float]
 
 
 _U32 = struct.Struct('<I')

@@ -48,6 +48,7 @@ class JointStatePublisher(_LoopPublisher):
         self._packer = cdr.JointStatePacker(names, position, velocity, effort, frame_id)
         self._msg = JointState(name=self.names)
         self._msg.header.frame_id = frame_id
+        self._filled = tuple(n > 0 for n in (position, velocity, effort))  # the rest stay empty
 
     def publish(self, stamp_ns: int, position: Sequence[float], velocity: Sequence[float] = (),
                 effort: Sequence[float] = ()) -> None:
@@ -56,7 +57,13 @@ class JointStatePublisher(_LoopPublisher):
             return
         m = self._msg
         contract.set_stamp(m.header.stamp, stamp_ns)
-        m.position, m.velocity, m.effort = position, velocity, effort
+        has_position, has_velocity, has_effort = self._filled
+        if has_position:
+            m.position = position
+        if has_velocity:
+            m.velocity = velocity
+        if has_effort:
+            m.effort = effort
         self.publisher.publish(m)
 
 
@@ -72,6 +79,7 @@ class ImuPublisher(_LoopPublisher):
         self._msg = Imu()
         self._msg.header.frame_id = frame_id
         self._msg.orientation_covariance[0] = -1.0
+        self._vectors = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # the message's angular velocity, linear acceleration
 
     def publish(self, stamp_ns: int, angular_velocity: Sequence[float], linear_acceleration: Sequence[float]) -> None:
         if self.packed:
@@ -79,8 +87,12 @@ class ImuPublisher(_LoopPublisher):
             return
         m = self._msg
         contract.set_stamp(m.header.stamp, stamp_ns)
-        m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = angular_velocity
-        m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = linear_acceleration
+        # Each setter validates in Python: set a vector only when it changed (a quarter car has no rates).
+        if angular_velocity != self._vectors[0]:
+            m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = angular_velocity
+        if linear_acceleration != self._vectors[1]:
+            m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = linear_acceleration
+        self._vectors = (angular_velocity, linear_acceleration)
         self.publisher.publish(m)
 
 

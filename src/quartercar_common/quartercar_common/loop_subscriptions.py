@@ -20,8 +20,8 @@ from quartercar_common.cdr import JointStateFields
 
 
 def joint_state_fields(msg: JointState) -> JointStateFields:
-    return JointStateFields(contract.stamp_to_ns(msg.header.stamp), list(msg.name), tuple(msg.position),
-                            tuple(msg.velocity), tuple(msg.effort))
+    # No copies: a publisher that reuses its message assigns new arrays to it, it does not change them.
+    return JointStateFields(contract.stamp_to_ns(msg.header.stamp), msg.name, msg.position, msg.velocity, msg.effort)
 
 
 def _decode_joint_state(data: bytes) -> JointStateFields:

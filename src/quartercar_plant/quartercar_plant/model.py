@@ -164,6 +164,7 @@ class QuarterCar:
         self._xi = np.array([road_height, 0.0, road_height, -ct * road_height])
         self._road = float(road_height)
         self._force = 0.0
+        self._update_physical()
 
     def set_parameters(self, params: QuarterCarParameters) -> None:
         """New physical parameters from the next step on; the physical state carries over
@@ -172,6 +173,7 @@ class QuarterCar:
         self.params = params
         self.matrices = discretize(params, self.time_step)
         self._xi = np.array([x1, v1, x2, params.unsprung_mass * v2 - params.tire_damping * self._road])
+        self._update_physical()
 
     def step(self, force: float, road_next: float) -> None:
         """Advance from t_k to t_k+1 with force held and the road linear to road_next."""
@@ -180,6 +182,13 @@ class QuarterCar:
                     + m.gamma_road0 * self._road + m.gamma_road1 * road_next)
         self._road = float(road_next)
         self._force = float(force)
+        self._update_physical()
+
+    def _update_physical(self) -> None:
+        # Once per step, as Python floats: the state is read 3 times a step (messages, IMU, divergence
+        # check), and building a numpy array each time cost more than the step's matrix product.
+        x1, v1, x2, p = self._xi.tolist()
+        self._physical = (x1, v1, x2, (p + self.params.tire_damping * self._road) / self.params.unsprung_mass)
 
     @property
     def road_height(self) -> float:
@@ -193,13 +202,16 @@ class QuarterCar:
     @property
     def state(self) -> np.ndarray:
         """Physical state [x1, v1, x2, v2] (m, m/s) at the current time."""
-        x1, v1, x2, p = self._xi
-        v2 = (p + self.params.tire_damping * self._road) / self.params.unsprung_mass
-        return np.array([x1, v1, x2, v2])
+        return np.array(self._physical)
+
+    @property
+    def physical_state(self) -> tuple[float, float, float, float]:
+        """The same as a tuple of floats (x1, v1, x2, v2)."""
+        return self._physical
 
     def body_acceleration(self, state: np.ndarray | None = None) -> float:
         """x1'' at the end of the last step (the held force still acting), in m/s^2."""
-        x1, v1, x2, v2 = self.state if state is None else state
+        x1, v1, x2, v2 = self._physical if state is None else state
         p = self.params
         return (-p.suspension_stiffness * (x1 - x2) - p.suspension_damping * (v1 - v2)
                 + self._force) / p.sprung_mass

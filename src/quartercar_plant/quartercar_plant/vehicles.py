@@ -460,7 +460,7 @@ class QuarterCarPlant:
         return ["road"]
 
     def joint_state(self):
-        x1, v1, x2, v2 = self.car.state
+        x1, v1, x2, v2 = self.car.physical_state
         force = self.car.applied_force
         return [x1, x2], [v1, v2], [force, -force]
 
@@ -476,7 +476,7 @@ class QuarterCarPlant:
         return self.car.body_acceleration(), 0.0, 0.0
 
     def divergence(self) -> tuple[float, float, str]:
-        x1, _, x2, _ = self.car.state
+        x1, _, x2, _ = self.car.physical_state
         road = self.car.road_height
         return x1 - road, x2 - road, ""
 
