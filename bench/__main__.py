@@ -147,31 +147,37 @@ def bench_realtime(args, table: Table, results: dict, duration: float, fifo: int
 
 
 def bench_lockstep(args, table: Table, results: dict, duration: float, floor_steps: int, pairs: int) -> None:
-    """Lockstep against the contract floor, measured in interleaved pairs (floor, run, floor, run, ...):
+    """Lockstep against the contract floor, measured in interleaved pairs (floors, run, floors, run, ...):
     both figures move with the machine's load by +-20 % from one minute to the next, and the target is
-    their ratio, so each run is compared with a floor measured next to it and the medians decide."""
+    their ratio, so each run is compared with floors measured next to it and the medians decide.
+    Two floors: the traffic as typed rclpy messages, and as packed CDR with raw takes (what our nodes
+    do since session 5); the target is 80 % of the faster one."""
     from bench.floors import run_floor  # noqa: PLC0415
     from bench.runs import project_run  # noqa: PLC0415
 
-    runs, floors = [], []
+    runs, floors = [], {"contract": [], "contract-packed": []}
     for i in range(pairs):
-        log(f"[lockstep] pair {i + 1}/{pairs}: contract floor ({floor_steps} steps), then {duration:g} s of sim "
-            f"time with 4 node processes, recorder on")
-        floors.append(run_floor("contract", floor_steps, dict(os.environ)).get("steps_per_s"))
+        log(f"[lockstep] pair {i + 1}/{pairs}: contract floors, typed and packed ({floor_steps} steps each), then "
+            f"{duration:g} s of sim time with 4 node processes, recorder on")
+        for name, values in floors.items():
+            values.append(run_floor(name, floor_steps, dict(os.environ)).get("steps_per_s"))
         runs.append(project_run("lockstep", duration, os.path.join(OUT_DIR, "lockstep.mcap")))
     r = runs[-1]
     results["lockstep"] = r
-    results["lockstep_pairs"] = [{"contract_floor": f, "lockstep": x["summary"].get("steps_per_s")}
-                                 for f, x in zip(floors, runs)]
+    results["lockstep_pairs"] = [{"contract_floor": f, "contract_packed_floor": g, "lockstep": x["summary"].get("steps_per_s")}
+                                 for f, g, x in zip(floors["contract"], floors["contract-packed"], runs)]
     rates = [x["summary"].get("steps_per_s") for x in runs]
     rate = statistics.median(rates) if None not in rates else None
-    floor = statistics.median(floors) if None not in floors else None
+    medians = {name: statistics.median(v) if None not in v else None for name, v in floors.items()}
+    floor_name = max((n for n in medians if medians[n] is not None), key=medians.get, default=None)
+    floor = medians.get(floor_name)
     target = 10000.0 if floor is None or floor >= 10000 else 0.8 * floor
-    how = "10,000" if target == 10000.0 else f"80 % of the contract floor (median {floor:,.0f}) = {target:,.0f}"
+    how = "10,000" if target == 10000.0 else f"80 % of the {floor_name} floor (median {floor:,.0f}) = {target:,.0f}"
     table.add(f"lockstep separate processes + recorder, median of {pairs}: steps/s >= {how}", rate,
               BASELINE["lockstep"], rate is not None and rate >= target)
-    table.add("lockstep pairs: contract floor -> lockstep steps/s (report)",
-              ", ".join(f"{f or 0:,.0f} -> {x or 0:,.0f}" for f, x in zip(floors, rates)))
+    table.add("lockstep pairs: floors typed / packed -> lockstep steps/s (report)",
+              ", ".join(f"{f or 0:,.0f} / {g or 0:,.0f} -> {x or 0:,.0f}"
+                        for f, g, x in zip(floors["contract"], floors["contract-packed"], rates)))
     counts = r.get("recorder_counts", {})
     steps = r["summary"].get("steps", 0)
     table.add("lockstep: recorder counts == steps (joint_states, force_stamped)",
@@ -186,7 +192,8 @@ def bench_floors(args, table: Table, results: dict, steps: int) -> None:
     from bench.floors import run_floor  # noqa: PLC0415
 
     floors = {}
-    for name, baseline in (("2proc", BASELINE["floor2"]), ("3proc", ""), ("3proc+recorder", ""), ("contract", "")):
+    for name, baseline in (("2proc", BASELINE["floor2"]), ("3proc", ""), ("3proc+recorder", ""), ("contract", ""),
+                           ("contract-packed", "")):
         log(f"[floor] {name} ping-pong, {steps} steps, busy-poll take_message + sched_yield")
         r = run_floor(name, steps, dict(os.environ))
         floors[name] = r

@@ -15,6 +15,8 @@ CONFIGS = {
     "2proc+recorder": (["controller", "recorder"], ["--recorder", "1"]),
     # the project's own lockstep traffic: 8 topics, TimeSource readers of /clock (pingpong --contract)
     "contract": (["controller", "road", "recorder"], ["--recorder", "1"]),
+    # the same traffic as packed CDR bytes and raw takes, as the project's nodes move it (pingpong --packed)
+    "contract-packed": (["controller", "road", "recorder"], ["--recorder", "1"]),
 }
 
 
@@ -24,8 +26,8 @@ def run_floor(name: str, steps: int, environ: dict, timeout: float = 300.0, spin
     cmd = [sys.executable, "-m", "bench.pingpong"]
     extra = ["--no-yield"] if spin else []
     cwd = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    if name == "contract":
-        extra = [*extra, "--contract"]
+    if name.startswith("contract"):
+        extra = [*extra, "--contract", *(["--packed"] if name == "contract-packed" else [])]
     peers = [subprocess.Popen(cmd + [r, "--prefix", prefix, *extra], env=environ, cwd=cwd,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for r in roles]
     try:

@@ -19,6 +19,11 @@ plain Float64 and reads the tick a second time, as rclpy's TimeSource does under
 use_sim_time (road and recorder take their sim time from the tick reader they have
 anyway); the recorder takes all eight topics.
 
+``--packed`` moves the same messages the way the project's nodes do since session 5:
+published as precompiled CDR bytes (quartercar_common.cdr, rclpy's raw publish) and
+taken raw, decoding only what the role needs (the TimeSource reader stays typed,
+as rclpy's is).
+
 The plant prints one JSON line with steps/s. Topics are namespaced by
 ``--prefix`` so that concurrent runs on the same domain cannot mix.
 """
@@ -37,7 +42,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64
 
-from quartercar_common import contract
+from quartercar_common import cdr, contract
 
 QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
                  history=HistoryPolicy.KEEP_LAST, depth=1000)
@@ -82,6 +87,11 @@ def ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
+def stamp_ns(m) -> int:
+    """A JointState's stamp: from the message, or from its CDR (raw takes)."""
+    return cdr.read_clock(m) if isinstance(m, bytes) else ns(m.header.stamp)  # a header starts like a Clock
+
+
 def set_ns(stamp, t: int) -> None:
     stamp.sec, stamp.nanosec = divmod(t, 1_000_000_000)
 
@@ -96,12 +106,12 @@ def wait_matched(checks, timeout=30.0) -> None:
 
 def run_plant(node, args) -> None:
     state_pub = node.create_publisher(JointState, topic(args, "state"), QOS)
-    force_sub = node.create_subscription(JointState, topic(args, "force"), lambda m: None, QOS)
+    force_sub = node.create_subscription(JointState, topic(args, "force"), lambda m: None, QOS, raw=args.packed)
     tick_pub = node.create_publisher(Clock, topic(args, "tick"), QOS) if args.road or args.contract else None
     extra_pubs = [(node.create_publisher(Imu, topic(args, "imu"), QOS), Imu()),
                   (node.create_publisher(JointState, topic(args, "plant_road"), QOS), JointState(name=["road"]))] \
         if args.contract else []
-    road_sub = node.create_subscription(JointState, topic(args, "sample"), lambda m: None, QOS) \
+    road_sub = node.create_subscription(JointState, topic(args, "sample"), lambda m: None, QOS, raw=args.packed) \
         if args.road or args.contract else None
     checks = [lambda: state_pub.get_subscription_count() >= 1 + args.recorder,
               lambda: force_sub.get_publisher_count() >= 1]
@@ -115,6 +125,10 @@ def run_plant(node, args) -> None:
     time.sleep(0.5)  # let every match settle in both directions
     state = JointState(name=["body", "wheel"])
     tick = Clock()
+    if args.packed:  # the same messages as bytes: (packer, arguments after the stamp) per publisher
+        state_packer = cdr.JointStatePacker(state.name, 2, 2, 2)
+        extra_packers = [(cdr.ImuPacker().pack, ((0.0,) * 3, (0.0,) * 3)),
+                         (cdr.JointStatePacker(["road"], 0).pack, ((),))]
     dt = 1_000_000
     steps = args.steps
     warmup = min(500, steps // 10)
@@ -123,24 +137,30 @@ def run_plant(node, args) -> None:
         if k == warmup:
             t_start = time.perf_counter()
         t = k * dt
-        if tick_pub is not None:
-            set_ns(tick.clock, t)
-            tick_pub.publish(tick)
-        set_ns(state.header.stamp, t)
-        state.position, state.velocity, state.effort = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
-        state_pub.publish(state)
-        for pub, msg in extra_pubs:
-            set_ns(msg.header.stamp, t)
-            pub.publish(msg)
+        if args.packed:
+            tick_pub.publish(cdr.pack_clock(t))
+            state_pub.publish(state_packer.pack(t, (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)))
+            for (pub, _), (pack, rest) in zip(extra_pubs, extra_packers):
+                pub.publish(pack(t, *rest))
+        else:
+            if tick_pub is not None:
+                set_ns(tick.clock, t)
+                tick_pub.publish(tick)
+            set_ns(state.header.stamp, t)
+            state.position, state.velocity, state.effort = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+            state_pub.publish(state)
+            for pub, msg in extra_pubs:
+                set_ns(msg.header.stamp, t)
+                pub.publish(msg)
         have_force = False
         have_road = road_sub is None
         while not (have_force and have_road):
             if not have_force:
                 m = take(force_sub)
-                have_force = m is not None and ns(m.header.stamp) == t
+                have_force = m is not None and stamp_ns(m) == t
             if not have_road:
                 m = take(road_sub)
-                have_road = m is not None and ns(m.header.stamp) == t + dt
+                have_road = m is not None and stamp_ns(m) == t + dt
     elapsed = time.perf_counter() - t_start
     print(json.dumps({"steps": steps, "wall_time_s": elapsed, "steps_per_s": steps / elapsed}), flush=True)
     # tell the peers to stop
@@ -156,16 +176,25 @@ def run_plant(node, args) -> None:
 
 def run_controller(node, args) -> None:
     pub = node.create_publisher(JointState, topic(args, "force"), QOS)
-    sub = node.create_subscription(JointState, topic(args, "state"), lambda m: None, QOS)
+    sub = node.create_subscription(JointState, topic(args, "state"), lambda m: None, QOS, raw=args.packed)
     plain = node.create_publisher(Float64, topic(args, "force_plain"), QOS) if args.contract else None
     sim_time = (node.create_subscription(Clock, topic(args, "tick"), lambda m: None, TIME_SOURCE_QOS)
                 if args.contract else None)
     out, out_plain = JointState(name=["actuator"]), Float64()
+    force_packer = cdr.JointStatePacker(out.name, 0, 0, 1)
     while True:
         if sim_time is not None:
             take_all(sim_time)
         m = take(sub)
         if m is None:
+            continue
+        if args.packed:
+            m = cdr.read_joint_state(m)
+            if m.name and m.name[0] == "stop":
+                return
+            force = -1000.0 * m.position[0]
+            pub.publish(force_packer.pack(m.stamp_ns, (), (), (force,)))
+            plain.publish(cdr.pack_float64(force))
             continue
         if m.name and m.name[0] == "stop":
             return
@@ -179,12 +208,21 @@ def run_controller(node, args) -> None:
 
 def run_road(node, args) -> None:
     pub = node.create_publisher(JointState, topic(args, "sample"), QOS)
-    sub = node.create_subscription(Clock, topic(args, "tick"), lambda m: None, QOS)
+    sub = node.create_subscription(Clock, topic(args, "tick"), lambda m: None, QOS, raw=args.packed)
     plain = node.create_publisher(Float64, topic(args, "displacement"), QOS) if args.contract else None
     out, out_plain = JointState(name=["road"]), Float64()
+    sample_packer = cdr.JointStatePacker(out.name, 1)
     while True:
         m = take(sub)
         if m is None:
+            continue
+        if args.packed:
+            t = cdr.read_clock(m)
+            if t < 0:
+                return
+            for stamp in ((0, t + 1_000_000) if args.project_topics and t == 0 else (t + 1_000_000,)):
+                pub.publish(sample_packer.pack(stamp, (0.0,)))
+                plain.publish(cdr.pack_float64(0.0))
             continue
         if m.clock.sec < 0:
             return
@@ -234,8 +272,12 @@ def main(argv=None) -> int:
     parser.add_argument("--contract", action="store_true", help="the project's lockstep topics (see above)")
     parser.add_argument("--project-topics", action="store_true",
                         help="the project's topic names instead of --prefix ones (see PROJECT_TOPICS)")
+    parser.add_argument("--packed", action="store_true",
+                        help="with --contract: publish packed CDR and take raw, as the project's nodes (see above)")
     parser.add_argument("--no-yield", action="store_true", help="pure spin: no sched_yield() on an empty take")
     args = parser.parse_args(argv)
+    if args.packed and not args.contract:
+        parser.error("--packed needs --contract")
     global YIELD
     YIELD = not args.no_yield
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
