@@ -218,7 +218,11 @@ class RecorderNode(Node):
                     got = handle.take_message(sub.msg_type, True)
                 if got is None:
                     break
-                callback(*got)
+                try:
+                    callback(*got)
+                except WriterError as exc:  # one unrecordable message must not end the recording
+                    self.get_logger().error(f'{sub.topic_name}: message not recorded: {exc}',
+                                            throttle_duration_sec=5.0)
                 taken += 1
         return taken
 
@@ -249,6 +253,11 @@ class RecorderNode(Node):
             # then int32 sec, uint32 nanosec.
             sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
             now = sec * 1_000_000_000 + nanosec
+            if now < 0:  # no sim time (int32 sec allows it): recorded at the last time we had, not a crash
+                self.get_logger().warning(f'/clock at a negative time ({sec} s, {nanosec} ns): recorded at '
+                                          f'the previous sim time', throttle_duration_sec=5.0)
+                write(channel, self._sim_time_ns, _publish_time_ns(info) or self._sim_time_ns, data)
+                return
             self._sim_time_ns = now
             write(channel, now, _publish_time_ns(info) or now, data)
             set_sim_time(now)  # the node's own clock (its log lines), every NODE_CLOCK_UPDATE_NS

@@ -248,6 +248,10 @@ class Ros2McapWriter:
             raise WriterError(f'{self.path}: write after close')
         if channel_id not in self._counts:
             raise WriterError(f'unknown channel id {channel_id!r}')
+        # MCAP times are uint64 ns: refuse before the chunk holds a record that cannot be written out.
+        if not (0 <= log_time_ns < 2**64 and 0 <= publish_time_ns < 2**64):
+            raise WriterError(f'message times must be in 0..2^64-1 ns, got log time {log_time_ns}, '
+                              f'publish time {publish_time_ns}')
         self._writer.add_message(channel_id=channel_id, log_time=log_time_ns,
                                  data=cdr_bytes, publish_time=publish_time_ns,
                                  sequence=self._counts[channel_id] & 0xFFFFFFFF)

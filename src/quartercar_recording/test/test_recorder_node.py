@@ -200,3 +200,30 @@ def test_on_sim_time_the_recorded_clock_is_the_only_clock_reader_and_sets_log_ti
     # A state is logged at the newest sim time the recorder had taken: never before its own step.
     stamps_ns = (js['stamp_s'] * 1e9).round()
     assert (js['log_time_ns'] >= stamps_ns).all() and (js['log_time_ns'] <= expected[-1]).all()
+
+
+def test_a_clock_at_a_negative_time_is_recorded_not_a_crash(node, tmp_path):
+    """A /clock with sec < 0 (a test tool's stop signal, say) once killed the recorder and its file."""
+    from rosgraph_msgs.msg import Clock
+    out = str(tmp_path / 'negative.mcap')
+    proc = start_recorder(out, 'use_sim_time:=true', 'topics:=["/clock"]', node_name='negative_clock_recorder')
+    try:
+        clock_pub = node.create_publisher(Clock, '/clock', QOS)
+        assert spin_until(node, lambda: clock_pub.get_subscription_count() > 0, 15), 'recorder never subscribed'
+        spin_until(node, lambda: False, 0.3)
+        for sec, nanosec in ((0, 1_000_000), (-1, 0), (0, 2_000_000)):
+            tick = Clock()
+            tick.clock.sec, tick.clock.nanosec = sec, nanosec
+            clock_pub.publish(tick)
+        status = Status(node)
+        assert spin_until(node, lambda: status.last is not None
+                          and status.last['message_counts'].get('/clock') == 3, 20), status.last
+        stdout, stderr = terminate(proc)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr
+    assert 'negative time' in stderr + stdout
+    clock = read_recording(out).topics['/clock']
+    assert clock['log_time_ns'].tolist() == [1_000_000, 1_000_000, 2_000_000]  # the bad one at the time before
+    assert clock['clock_s'].tolist() == [0.001, -1.0, 0.002]

@@ -109,3 +109,19 @@ def test_qos_yaml_rejects_unknown_policy():
     import pytest
     with pytest.raises(ValueError, match='reliability'):
         qos_profiles_yaml('sometimes')
+
+
+def test_a_negative_time_is_refused_and_the_file_still_closes(tmp_path):
+    import pytest
+    from quartercar_recording.writer import WriterError
+    path = str(tmp_path / 'n.mcap')
+    with Ros2McapWriter(path) as w:
+        ch = w.add_topic('/actuator/force', 'std_msgs/msg/Float64')
+        w.write(ch, 1_000_000, 1_000_000, serialize_message(Float64(data=1.0)))
+        with pytest.raises(WriterError, match='0..2\\^64-1 ns'):
+            w.write(ch, -1_000_000_000, 5, serialize_message(Float64(data=2.0)))
+        w.write(ch, 2_000_000, 2_000_000, serialize_message(Float64(data=3.0)))
+    with open(path, 'rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        values = [m.data for _, _, _, m in reader.iter_decoded_messages()]
+    assert values == [1.0, 3.0]
