@@ -96,31 +96,43 @@ class ImuPublisher(_LoopPublisher):
         self.publisher.publish(m)
 
 
-class ClockPublisher(_LoopPublisher):
+class _OneValuePublisher(_LoopPublisher):
+    """A message of one value (a time, a number): pack(value) through DDS, fill(message, value) in-process."""
+
+    pack = None
+    fill = None
+
+    def __init__(self, node, topic: str, qos):
+        super().__init__(node, topic, qos)
+        self._msg = self.msg_type()
+
+    def publish(self, value) -> None:
+        if self.packed:
+            self.publisher.publish(self.pack(value))
+            return
+        self.fill(self._msg, value)
+        self.publisher.publish(self._msg)
+
+
+def _set_clock(msg: Clock, stamp_ns: int) -> None:
+    contract.set_stamp(msg.clock, stamp_ns)
+
+
+def _set_data(msg: Float64, value: float) -> None:
+    msg.data = float(value)
+
+
+class ClockPublisher(_OneValuePublisher):
+    """rosgraph_msgs/Clock: publish(time in ns)."""
+
     msg_type = Clock
-
-    def __init__(self, node, topic: str, qos):
-        super().__init__(node, topic, qos)
-        self._msg = Clock()
-
-    def publish(self, stamp_ns: int) -> None:
-        if self.packed:
-            self.publisher.publish(cdr.pack_clock(stamp_ns))
-            return
-        contract.set_stamp(self._msg.clock, stamp_ns)
-        self.publisher.publish(self._msg)
+    pack = staticmethod(cdr.pack_clock)
+    fill = staticmethod(_set_clock)
 
 
-class Float64Publisher(_LoopPublisher):
+class Float64Publisher(_OneValuePublisher):
+    """std_msgs/Float64: publish(value)."""
+
     msg_type = Float64
-
-    def __init__(self, node, topic: str, qos):
-        super().__init__(node, topic, qos)
-        self._msg = Float64()
-
-    def publish(self, value: float) -> None:
-        if self.packed:
-            self.publisher.publish(cdr.pack_float64(value))
-            return
-        self._msg.data = float(value)
-        self.publisher.publish(self._msg)
+    pack = staticmethod(cdr.pack_float64)
+    fill = staticmethod(_set_data)

@@ -35,7 +35,8 @@ SERVICE_SPIN_S = 0.1    # services and parameter changes are served this often w
 
 
 class Poller:
-    """Takes what is waiting in the given subscriptions' readers and runs their callbacks."""
+    """Takes what is waiting in the given subscriptions' readers and runs their callbacks (a raw
+    subscription's callback gets the CDR bytes, as from an executor: loop_subscriptions.py)."""
 
     def __init__(self, subscriptions):
         # In the node's order: rclpy's TimeSource reader comes first, so a callback that reads the node's
