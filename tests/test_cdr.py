@@ -66,6 +66,8 @@ def test_clock_both_ways(stamp_ns):
     c.clock.sec, c.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
     assert cdr.pack_clock(stamp_ns) == serialize_message(c)
     assert cdr.read_clock(serialize_message(c)) == stamp_ns
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    assert cdr.read_clock(b'\x00\x00\x00\x00' + struct.pack('>iI', sec, nanosec)) == stamp_ns  # big endian
 
 
 def test_float64_is_rclpys_bytes():

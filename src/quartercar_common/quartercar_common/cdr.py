@@ -250,8 +250,9 @@ def read_joint_state(data: bytes) -> JointStateFields:
 
 
 def read_clock(data: bytes) -> int:
-    """rosgraph_msgs/Clock's time in ns, from little-endian XCDR1; ValueError otherwise."""
-    if data[:2] != ENCAPSULATION_CDR_LE[:2] or len(data) < 12:
-        raise ValueError('not a little-endian CDR Clock')
-    _, sec, nanosec = _CLOCK.unpack_from(data, 0)
+    """rosgraph_msgs/Clock's time in ns (also a header's stamp), from XCDR1 of either byte order;
+    ValueError otherwise."""
+    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
+        raise ValueError('not a CDR Clock')
+    sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
     return sec * 1_000_000_000 + nanosec

@@ -48,7 +48,6 @@ class JointStatePublisher(_LoopPublisher):
         self._packer = cdr.JointStatePacker(names, position, velocity, effort, frame_id)
         self._msg = JointState(name=self.names)
         self._msg.header.frame_id = frame_id
-        self._filled = tuple(n > 0 for n in (position, velocity, effort))  # the rest stay empty
 
     def publish(self, stamp_ns: int, position: Sequence[float], velocity: Sequence[float] = (),
                 effort: Sequence[float] = ()) -> None:
@@ -57,7 +56,7 @@ class JointStatePublisher(_LoopPublisher):
             return
         m = self._msg
         contract.set_stamp(m.header.stamp, stamp_ns)
-        has_position, has_velocity, has_effort = self._filled
+        has_position, has_velocity, has_effort = self._packer.lengths  # arrays of length 0 stay empty
         if has_position:
             m.position = position
         if has_velocity:

@@ -9,7 +9,6 @@ orchestrators, and SIGINT/SIGTERM that always finalize the file and exit 0.
 import json
 import os
 import signal
-import struct
 import sys
 import time
 from typing import Dict, List, Optional
@@ -25,6 +24,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, String
 
 from quartercar_common import contract, intra_process
+from quartercar_common.cdr import read_clock
 from quartercar_common.node_support import drive_sim_clock, localhost_by_default
 
 from .writer import (DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError,
@@ -249,13 +249,10 @@ class RecorderNode(Node):
         write = self.writer.write
 
         def on_clock(data: bytes, info) -> None:
-            # rosgraph_msgs/Clock in CDR: a 4-byte encapsulation header (byte 1: 1 = little endian),
-            # then int32 sec, uint32 nanosec.
-            sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
-            now = sec * 1_000_000_000 + nanosec
+            now = read_clock(data)
             if now < 0:  # no sim time (int32 sec allows it): recorded at the last time we had, not a crash
-                self.get_logger().warning(f'/clock at a negative time ({sec} s, {nanosec} ns): recorded at '
-                                          f'the previous sim time', throttle_duration_sec=5.0)
+                self.get_logger().warning(f'/clock at a negative time ({now} ns): recorded at the previous '
+                                          f'sim time', throttle_duration_sec=5.0)
                 write(channel, self._sim_time_ns, _publish_time_ns(info) or self._sim_time_ns, data)
                 return
             self._sim_time_ns = now

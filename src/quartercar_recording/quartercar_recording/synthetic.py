@@ -10,8 +10,8 @@ not write itself.
 import math
 from typing import Dict, List, Optional
 
-from quartercar_common.cdr import (CdrBuilder, encode_clock, encode_float64, encode_header,  # noqa: F401 - re-exported
-                                   encode_imu, encode_joint_state, encode_string)
+# Also used as synthetic.encode_* by the tests.
+from quartercar_common.cdr import encode_clock, encode_float64, encode_imu, encode_joint_state
 
 from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, qos_profiles_yaml
 
