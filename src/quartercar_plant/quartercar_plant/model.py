@@ -155,13 +155,19 @@ class QuarterCar:
     def __init__(self, params: QuarterCarParameters | None = None, time_step: float = 1e-3):
         self.params = params or QuarterCarParameters()
         self.time_step = require_positive_finite("time_step", time_step)
-        self.matrices = discretize(self.params, self.time_step)
+        self._load(discretize(self.params, self.time_step))
         self.reset()
+
+    def _load(self, matrices: DiscreteMatrices) -> None:
+        self.matrices = matrices
+        # One row per internal state of [phi | gamma_force | gamma_road0 | gamma_road1], as floats (see step).
+        self._rows = tuple(map(tuple, np.column_stack(
+            (matrices.phi, matrices.gamma_force, matrices.gamma_road0, matrices.gamma_road1)).tolist()))
 
     def reset(self, road_height: float = 0.0) -> None:
         """Static equilibrium over a road at height road_height (all springs at rest)."""
         ct = self.params.tire_damping
-        self._xi = np.array([road_height, 0.0, road_height, -ct * road_height])
+        self._xi = (float(road_height), 0.0, float(road_height), -ct * road_height)
         self._road = float(road_height)
         self._force = 0.0
         self._update_physical()
@@ -171,23 +177,27 @@ class QuarterCar:
         (the internal wheel state p = Mu v2 - ct x3 is recomputed with the new Mu and ct)."""
         x1, v1, x2, v2 = self.state
         self.params = params
-        self.matrices = discretize(params, self.time_step)
-        self._xi = np.array([x1, v1, x2, params.unsprung_mass * v2 - params.tire_damping * self._road])
+        self._load(discretize(params, self.time_step))
+        self._xi = (x1, v1, x2, params.unsprung_mass * v2 - params.tire_damping * self._road)
         self._update_physical()
 
     def step(self, force: float, road_next: float) -> None:
         """Advance from t_k to t_k+1 with force held and the road linear to road_next."""
-        m = self.matrices
-        self._xi = (m.phi @ self._xi + m.gamma_force * force
-                    + m.gamma_road0 * self._road + m.gamma_road1 * road_next)
-        self._road = float(road_next)
+        # phi xi + gamma_force F + gamma_road0 x3[k] + gamma_road1 x3[k+1] in Python floats: for four states,
+        # numpy's per-call cost was most of the step (2.9 us against 0.8 us here). It rounds differently from
+        # numpy's matrix product: 5 s of PID over an ISO 8608 road differ by 1e-14 relative, no more.
+        x1, v1, x2, p = self._xi
+        force, road, road_next = float(force), self._road, float(road_next)
+        self._xi = tuple(r[0] * x1 + r[1] * v1 + r[2] * x2 + r[3] * p + r[4] * force + r[5] * road + r[6] * road_next
+                         for r in self._rows)
+        self._road = road_next
         self._force = float(force)
         self._update_physical()
 
     def _update_physical(self) -> None:
         # Once per step, as Python floats: the state is read 3 times a step (messages, IMU, divergence
         # check), and building a numpy array each time cost more than the step's matrix product.
-        x1, v1, x2, p = self._xi.tolist()
+        x1, v1, x2, p = self._xi
         self._physical = (x1, v1, x2, (p + self.params.tire_damping * self._road) / self.params.unsprung_mass)
 
     @property

@@ -167,8 +167,6 @@ class PlantNode(Node):
         heave_acceleration, roll_rate, pitch_rate = self.car.imu()
         # The effort published is the accepted command (= the applied force unless an actuator model lags it).
         effort = self.car.efforts([c.command for c in self.channels])
-        if self.loop.mode == "lockstep" and time_ns > 0:  # t_0 went out before step 0
-            self.clock_pub.publish(time_ns)
         if self.truth_pub is not None:
             self.truth_pub.publish(time_ns, position, velocity, true_effort)
             if self.sensors.settings.active:  # the quarter car only (refused at start otherwise)
@@ -339,6 +337,10 @@ class PlantNode(Node):
                 for channel in channels:
                     if not (channel.selector.lost or channel.forces.has(t_k)):
                         self._lose_controller(channel, k, f"no answer within answer_timeout={timeout} s")
+            if steps is None or k + 1 < steps:
+                # The next step's /clock goes out before this step is integrated: the road answers it from
+                # the time alone, so its round trip overlaps the integration (its answer is most often the last).
+                self.clock_pub.publish(t_next)
             forces = []
             for channel in channels:
                 if channel.selector.lost:

@@ -128,8 +128,7 @@ def test_changing_parameters_keeps_the_physical_state():
     car.set_parameters(OTHER)  # new Mu and ct change the internal wheel state, not x or v
     np.testing.assert_allclose(car.state, before, rtol=0, atol=1e-15)
     reference = QuarterCar(OTHER, 1e-3)
-    reference._xi = np.array([before[0], before[1], before[2],
-                              OTHER.unsprung_mass * before[3] - OTHER.tire_damping * 0.02])
+    reference._xi = (before[0], before[1], before[2], OTHER.unsprung_mass * before[3] - OTHER.tire_damping * 0.02)
     reference._road = 0.02
     car.step(500.0, 0.02)
     reference.step(500.0, 0.02)

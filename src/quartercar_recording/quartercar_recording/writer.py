@@ -42,6 +42,7 @@ LIBRARY = 'quartercar_recording/0.1.0'
 # Per-message record overhead inside a chunk: opcode(1) + length(8) +
 # channel_id(2) + sequence(4) + log_time(8) + publish_time(8).
 _MESSAGE_RECORD_OVERHEAD = 31
+_UINT64_END = 2**64
 
 # rmw's "infinite" duration, as rosbag2 prints it (RMW_DURATION_INFINITE).
 _INFINITE = (9223372036, 854775807)
@@ -244,31 +245,36 @@ class Ros2McapWriter:
     def write(self, channel_id: int, log_time_ns: int, publish_time_ns: int,
               cdr_bytes: bytes) -> None:
         """Append one serialized (CDR) message."""
+        # Once per recorded message (8 a step in lockstep): plain comparisons, no min()/max() calls, and
+        # positional arguments to mcap; this wrapper cost 1.8 us a message on top of mcap's 4.2 us.
         if self._closed:
             raise WriterError(f'{self.path}: write after close')
-        if channel_id not in self._counts:
+        count = self._counts.get(channel_id)
+        if count is None:
             raise WriterError(f'unknown channel id {channel_id!r}')
         # MCAP times are uint64 ns: refuse before the chunk holds a record that cannot be written out.
-        if not (0 <= log_time_ns < 2**64 and 0 <= publish_time_ns < 2**64):
+        if not (0 <= log_time_ns < _UINT64_END and 0 <= publish_time_ns < _UINT64_END):
             raise WriterError(f'message times must be in 0..2^64-1 ns, got log time {log_time_ns}, '
                               f'publish time {publish_time_ns}')
-        self._writer.add_message(channel_id=channel_id, log_time=log_time_ns,
-                                 data=cdr_bytes, publish_time=publish_time_ns,
-                                 sequence=self._counts[channel_id] & 0xFFFFFFFF)
-        self._counts[channel_id] += 1
-        if self._first_ns is None or log_time_ns < self._first_ns:
-            self._first_ns = log_time_ns
-        if self._last_ns is None or log_time_ns > self._last_ns:
-            self._last_ns = log_time_ns
+        self._writer.add_message(channel_id, log_time_ns, cdr_bytes, publish_time_ns, count & 0xFFFFFFFF)
+        self._counts[channel_id] = count + 1
         self._chunk_bytes += _MESSAGE_RECORD_OVERHEAD + len(cdr_bytes)
-        if self._chunk_start_ns is None:
-            self._chunk_start_ns = self._chunk_end_ns = log_time_ns
-        else:
-            self._chunk_start_ns = min(self._chunk_start_ns, log_time_ns)
-            self._chunk_end_ns = max(self._chunk_end_ns, log_time_ns)
+        start = self._chunk_start_ns
+        if start is None:
+            self._chunk_start_ns = self._chunk_end_ns = start = log_time_ns
+            if self._first_ns is None:
+                self._first_ns = self._last_ns = log_time_ns
+        elif log_time_ns < start:
+            self._chunk_start_ns = start = log_time_ns
+        elif log_time_ns > self._chunk_end_ns:
+            self._chunk_end_ns = log_time_ns
+        if log_time_ns < self._first_ns:
+            self._first_ns = log_time_ns
+        elif log_time_ns > self._last_ns:
+            self._last_ns = log_time_ns
         if self._chunk_bytes > self.chunk_size_bytes or (
                 self.max_chunk_duration_ns is not None
-                and self._chunk_end_ns - self._chunk_start_ns >= self.max_chunk_duration_ns):
+                and self._chunk_end_ns - start >= self.max_chunk_duration_ns):
             self.flush_chunk()
 
     def flush_chunk(self) -> None:

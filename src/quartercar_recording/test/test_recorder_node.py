@@ -197,9 +197,12 @@ def test_on_sim_time_the_recorded_clock_is_the_only_clock_reader_and_sets_log_ti
     clock, js = rec.topics['/clock'], rec.topics['/plant/joint_states']
     expected = [k * 1_000_000 for k in range(1, n + 1)]
     assert clock['log_time_ns'].tolist() == expected  # /clock is logged at its own time
-    # A state is logged at the newest sim time the recorder had taken: never before its own step.
-    stamps_ns = (js['stamp_s'] * 1e9).round()
-    assert (js['log_time_ns'] >= stamps_ns).all() and (js['log_time_ns'] <= expected[-1]).all()
+    # A state is logged at the newest sim time the recorder had taken, in order. /clock is drained first, but a
+    # clock and its state that arrive while the recorder drains the other topics are taken state first: that
+    # state is logged a step (or a few) before its own stamp, never far from it.
+    logs_ns, stamps_ns = js['log_time_ns'], (js['stamp_s'] * 1e9).round()
+    assert set(logs_ns.tolist()) <= {0, *expected} and (logs_ns[1:] >= logs_ns[:-1]).all()
+    assert (abs(logs_ns - stamps_ns) <= 50 * 1_000_000).all()
 
 
 def test_a_clock_at_a_negative_time_is_recorded_not_a_crash(node, tmp_path):
@@ -210,14 +213,28 @@ def test_a_clock_at_a_negative_time_is_recorded_not_a_crash(node, tmp_path):
     try:
         clock_pub = node.create_publisher(Clock, '/clock', QOS)
         assert spin_until(node, lambda: clock_pub.get_subscription_count() > 0, 15), 'recorder never subscribed'
-        spin_until(node, lambda: False, 0.3)
-        for sec, nanosec in ((0, 1_000_000), (-1, 0), (0, 2_000_000)):
-            tick = Clock()
-            tick.clock.sec, tick.clock.nanosec = sec, nanosec
-            clock_pub.publish(tick)
         status = Status(node)
-        assert spin_until(node, lambda: status.last is not None
-                          and status.last['message_counts'].get('/clock') == 3, 20), status.last
+
+        def tick(sec, nanosec):
+            message = Clock()
+            message.clock.sec, message.clock.nanosec = sec, nanosec
+            clock_pub.publish(message)
+
+        def recorded():
+            return (status.last or {}).get('message_counts', {}).get('/clock', 0)
+
+        # We may see the recorder's reader before it sees us, and a volatile reader misses what came before:
+        # the first tick is repeated until one is recorded (the file is checked from its end).
+        deadline = time.monotonic() + 20
+        while recorded() == 0 and time.monotonic() < deadline:
+            tick(0, 1_000_000)
+            spin_until(node, lambda: recorded() > 0, 0.5)
+        assert recorded() > 0, status.last
+        spin_until(node, lambda: False, 1.5)  # every repeat in flight lands, and the status catches up
+        before = recorded()
+        tick(-1, 0)
+        tick(0, 2_000_000)
+        assert spin_until(node, lambda: recorded() == before + 2, 20), status.last
         stdout, stderr = terminate(proc)
     finally:
         if proc.poll() is None:
@@ -225,5 +242,6 @@ def test_a_clock_at_a_negative_time_is_recorded_not_a_crash(node, tmp_path):
     assert proc.returncode == 0, stderr
     assert 'negative time' in stderr + stdout
     clock = read_recording(out).topics['/clock']
-    assert clock['log_time_ns'].tolist() == [1_000_000, 1_000_000, 2_000_000]  # the bad one at the time before
-    assert clock['clock_s'].tolist() == [0.001, -1.0, 0.002]
+    repeats = len(clock['clock_s']) - 2
+    assert clock['log_time_ns'].tolist() == [1_000_000] * (repeats + 1) + [2_000_000]  # the bad one: time before
+    assert clock['clock_s'].tolist() == [0.001] * repeats + [-1.0, 0.002]
