@@ -7,6 +7,7 @@ answers with an RCLError from C code), and stops cleanly on SIGINT/SIGTERM.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import os
 import signal
 import sys
@@ -171,6 +172,14 @@ def spin_events(node) -> None:
         executor.spin_once(timeout_sec=0.1)
 
 
+def freeze_startup_objects() -> None:
+    """Exempt what start-up built (rclpy, numpy, scipy, the node: ~80k objects) from the garbage collector.
+    They live for the whole run, and a full collection that scans them pauses the process ~20-50 ms here,
+    tens of late steps in a 1 kHz loop; after the freeze it scans only what came since (~0.2 ms)."""
+    gc.collect()
+    gc.freeze()
+
+
 def run_node(make_node: Callable[[], object], args: list[str] | None = None,
              spin: Callable[[object], None] | None = None) -> int:
     """Create and spin a node; one-line errors and exit code 2 for bad input."""
@@ -192,6 +201,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None,
     node = None
     try:
         node = make_node()
+        freeze_startup_objects()
         (spin or spin_events)(node)
     except (StartupError, ValueError) as error:
         print(f"{program}: error: {error}", file=sys.stderr)

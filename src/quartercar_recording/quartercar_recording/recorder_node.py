@@ -25,7 +25,7 @@ from std_msgs.msg import Float64, String
 
 from quartercar_common import contract, intra_process
 from quartercar_common.cdr import read_clock
-from quartercar_common.node_support import drive_sim_clock, localhost_by_default
+from quartercar_common.node_support import drive_sim_clock, freeze_startup_objects, localhost_by_default
 
 from .writer import (DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError,
                      qos_profiles_yaml)
@@ -318,6 +318,7 @@ def main(args=None) -> int:
         except Exception as exc:  # noqa: BLE001 - bad parameters: one clear line, no traceback
             print(f'recorder: {exc}', file=sys.stderr)
             return 2
+        freeze_startup_objects()
         # Wakes us when anything is ready; node.drain() then takes in bulk.
         executor = SingleThreadedExecutor()
         executor.add_node(node)

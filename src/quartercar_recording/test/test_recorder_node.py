@@ -76,6 +76,22 @@ def spin_until(node, predicate, timeout):
     return False
 
 
+def recorded(status, topic):
+    return (status.last or {}).get('message_counts', {}).get(topic, 0)
+
+
+def publish_until_recorded(node, status, publish, topics):
+    """We may see the recorder's readers before they see us, and a volatile reader misses what came before:
+    publish() is repeated until the recorder has recorded one on every topic; returns the counts by then."""
+    deadline = time.monotonic() + 20
+    while not all(recorded(status, t) for t in topics) and time.monotonic() < deadline:
+        publish()
+        spin_until(node, lambda: all(recorded(status, t) for t in topics), 0.5)
+    assert all(recorded(status, t) for t in topics), status.last
+    spin_until(node, lambda: False, 1.5)  # every repeat in flight lands, and the status catches up
+    return {t: recorded(status, t) for t in topics}
+
+
 def publish_run(node, n):
     js_pub = node.create_publisher(JointState, '/plant/joint_states', QOS)
     f_pub = node.create_publisher(Float64, '/actuator/force', QOS)
@@ -175,19 +191,24 @@ def test_on_sim_time_the_recorded_clock_is_the_only_clock_reader_and_sets_log_ti
                            if i.node_name == 'sim_time_recorder']
         spin_until(node, lambda: readers() == ['sim_time_recorder'], 5)
         assert readers() == ['sim_time_recorder']
-        n = 500
-        for k in range(1, n + 1):
+        status = Status(node)
+
+        def step(k):
             tick = Clock()
             tick.clock.sec, tick.clock.nanosec = 0, k * 1_000_000
             clock_pub.publish(tick)
             state = JointState(name=['body', 'wheel'], position=[0.0, 0.0])
             state.header.stamp = tick.clock
             js_pub.publish(state)
+
+        warmup = publish_until_recorded(node, status, lambda: step(0), ['/clock', '/plant/joint_states'])
+        n = 500
+        for k in range(1, n + 1):
+            step(k)
             if k % 50 == 0:
                 time.sleep(0.02)
-        status = Status(node)
-        assert spin_until(node, lambda: status.last is not None
-                          and status.last['message_counts'].get('/plant/joint_states') == n, 20), status.last
+        assert spin_until(node, lambda: recorded(status, '/plant/joint_states') == warmup['/plant/joint_states'] + n
+                          and recorded(status, '/clock') == warmup['/clock'] + n, 20), status.last
         _, stderr = terminate(proc)
     finally:
         if proc.poll() is None:
@@ -196,7 +217,7 @@ def test_on_sim_time_the_recorded_clock_is_the_only_clock_reader_and_sets_log_ti
     rec = read_recording(out)
     clock, js = rec.topics['/clock'], rec.topics['/plant/joint_states']
     expected = [k * 1_000_000 for k in range(1, n + 1)]
-    assert clock['log_time_ns'].tolist() == expected  # /clock is logged at its own time
+    assert clock['log_time_ns'].tolist() == [0] * warmup['/clock'] + expected  # /clock is logged at its own time
     # A state is logged at the newest sim time the recorder had taken, in order. /clock is drained first, but a
     # clock and its state that arrive while the recorder drains the other topics are taken state first: that
     # state is logged a step (or a few) before its own stamp, never far from it.
@@ -220,21 +241,10 @@ def test_a_clock_at_a_negative_time_is_recorded_not_a_crash(node, tmp_path):
             message.clock.sec, message.clock.nanosec = sec, nanosec
             clock_pub.publish(message)
 
-        def recorded():
-            return (status.last or {}).get('message_counts', {}).get('/clock', 0)
-
-        # We may see the recorder's reader before it sees us, and a volatile reader misses what came before:
-        # the first tick is repeated until one is recorded (the file is checked from its end).
-        deadline = time.monotonic() + 20
-        while recorded() == 0 and time.monotonic() < deadline:
-            tick(0, 1_000_000)
-            spin_until(node, lambda: recorded() > 0, 0.5)
-        assert recorded() > 0, status.last
-        spin_until(node, lambda: False, 1.5)  # every repeat in flight lands, and the status catches up
-        before = recorded()
+        before = publish_until_recorded(node, status, lambda: tick(0, 1_000_000), ['/clock'])['/clock']
         tick(-1, 0)
         tick(0, 2_000_000)
-        assert spin_until(node, lambda: recorded() == before + 2, 20), status.last
+        assert spin_until(node, lambda: recorded(status, '/clock') == before + 2, 20), status.last
         stdout, stderr = terminate(proc)
     finally:
         if proc.poll() is None:
