@@ -10,7 +10,6 @@ publishes on /road/<track>/sample and /road/<track>/displacement instead.
 """
 from __future__ import annotations
 
-import numpy as np
 from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
 
@@ -19,10 +18,7 @@ from quartercar_common.loop_publishers import Float64Publisher, JointStatePublis
 from quartercar_common.loop_subscriptions import create_clock_subscription, create_joint_state_subscription
 from quartercar_common.node_support import declare_settings, drive_sim_clock, run_node, settings_guard
 from road_profile.profiles import RECORDED, RoadSettings, TabulatedRoad, road_height, surface
-
-# Lockstep: the road is evaluated this many steps at a time, one numpy call instead of one per step
-# (a scalar call costs 2-16 us here, the block 0.02-10 us a sample; iso8608's 1000 cosines are the 10).
-BLOCK_STEPS = 100
+from road_profile.sampling import BlockSampler
 
 
 def load_recorded_road(path: str) -> TabulatedRoad:
@@ -66,6 +62,7 @@ class RoadNode(Node):
             raise ValueError(f"track must be '', left or right, got {track!r}")
         self.mode = mode
         self.dt_ns = round(float(time_step) * 1e9)
+        self.sampler = BlockSampler(self._heights, self.dt_ns)
         settings_guard(self, RoadSettings.names(), self._change)
 
         qos = contract.loop_qos()
@@ -75,7 +72,6 @@ class RoadNode(Node):
         self.last_ns = None
         self.first_ns = None
         self.origin_ns = 0
-        self._block, self._block_heights = None, []
         self._set_sim_time = None
         raw = polling.polls(self)  # a polling node decodes the CDR itself (loop_subscriptions.py)
         if mode == "lockstep":
@@ -90,7 +86,7 @@ class RoadNode(Node):
         settings = RoadSettings(**{**self.settings.as_dict(), **changes})
         surface(settings)  # refuses a bad road_file before it is used
         self.settings = settings
-        self._block = None  # the next sample is evaluated with the new settings
+        self.sampler.reset()  # the next sample is evaluated with the new settings
 
     def answer(self, time_ns: int) -> None:
         if self.last_ns is None:
@@ -112,17 +108,11 @@ class RoadNode(Node):
         return self.table.height(time_s) if self.table is not None else road_height(self.settings, time_s)
 
     def height(self, time_ns: int) -> float:
-        """The road at time_ns. In lockstep the times are steps: they are evaluated BLOCK_STEPS at a time, in
-        fixed blocks (so a run's samples do not depend on when a block was asked for)."""
+        """The road at time_ns: lockstep steps from the block sampler (sampling.py), other times one by one."""
         offset = time_ns - self.origin_ns
         if self.mode != "lockstep" or offset < 0 or offset % self.dt_ns:
             return float(self._heights(offset * 1e-9))
-        block, index = divmod(offset // self.dt_ns, BLOCK_STEPS)
-        if block != self._block:
-            steps = np.arange(block * BLOCK_STEPS, (block + 1) * BLOCK_STEPS, dtype=np.int64)
-            self._block_heights = self._heights(steps * self.dt_ns * 1e-9).tolist()
-            self._block = block
-        return self._block_heights[index]
+        return self.sampler.height(offset // self.dt_ns)
 
     def publish(self, time_ns: int) -> None:
         height = self.height(time_ns)
