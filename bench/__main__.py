@@ -147,44 +147,58 @@ def bench_realtime(args, table: Table, results: dict, duration: float, fifo: int
 
 
 def bench_lockstep(args, table: Table, results: dict, duration: float, floor_steps: int, pairs: int) -> None:
-    """Lockstep against the contract floor, measured in interleaved pairs (floors, run, floors, run, ...):
+    """Lockstep against the contract floor, measured in interleaved pairs (floors, runs, floors, runs, ...):
     both figures move with the machine's load by +-20 % from one minute to the next, and the target is
     their ratio, so each run is compared with floors measured next to it and the medians decide.
-    Two floors: the traffic as typed rclpy messages, and as packed CDR with raw takes (what our nodes
-    do since session 5); the target is 80 % of the faster one."""
+    Three floors: the traffic as typed rclpy messages; as packed CDR with raw takes (what our nodes do
+    since session 5); and packed with the roles pinned as `simulate --pin-cpus` pins our nodes. Two runs:
+    unpinned and pinned. The target is the faster run against 80 % of the fastest floor."""
     from bench.floors import run_floor  # noqa: PLC0415
     from bench.runs import project_run  # noqa: PLC0415
 
-    runs, floors = [], {"contract": [], "contract-packed": []}
+    floor_runs = {"contract": {}, "contract-packed": {}, "contract-packed pinned": {"pin": True}}
+    floors = {name: [] for name in floor_runs}
+    runs = {"lockstep": [], "lockstep pinned": []}
     for i in range(pairs):
-        log(f"[lockstep] pair {i + 1}/{pairs}: contract floors, typed and packed ({floor_steps} steps each), then "
-            f"{duration:g} s of sim time with 4 node processes, recorder on")
-        for name, values in floors.items():
-            values.append(run_floor(name, floor_steps, dict(os.environ)).get("steps_per_s"))
-        runs.append(project_run("lockstep", duration, os.path.join(OUT_DIR, "lockstep.mcap")))
-    r = runs[-1]
-    results["lockstep"] = r
-    results["lockstep_pairs"] = [{"contract_floor": f, "contract_packed_floor": g, "lockstep": x["summary"].get("steps_per_s")}
-                                 for f, g, x in zip(floors["contract"], floors["contract-packed"], runs)]
-    rates = [x["summary"].get("steps_per_s") for x in runs]
-    rate = statistics.median(rates) if None not in rates else None
-    medians = {name: statistics.median(v) if None not in v else None for name, v in floors.items()}
-    floor_name = max((n for n in medians if medians[n] is not None), key=medians.get, default=None)
-    floor = medians.get(floor_name)
+        log(f"[lockstep] pair {i + 1}/{pairs}: contract floors typed, packed and packed pinned ({floor_steps} steps "
+            f"each), then {duration:g} s of sim time with 4 node processes, recorder on, unpinned and pinned")
+        for name, options in floor_runs.items():
+            floors[name].append(run_floor(name.split()[0], floor_steps, dict(os.environ), **options).get("steps_per_s"))
+        for name in runs:
+            runs[name].append(project_run("lockstep", duration, os.path.join(OUT_DIR, "lockstep.mcap"),
+                                          pin_cpus=name.endswith("pinned")))
+    results["lockstep"], results["lockstep_pinned"] = runs["lockstep"][-1], runs["lockstep pinned"][-1]
+    rates = {name: [x["summary"].get("steps_per_s") for x in values] for name, values in runs.items()}
+    results["lockstep_pairs"] = [dict(zip([*floors, *rates], values))
+                                 for values in zip(*floors.values(), *rates.values())]
+
+    def median(values):
+        return statistics.median(values) if values and None not in values else None
+
+    floor_medians = {name: median(v) for name, v in floors.items()}
+    run_medians = {name: median(v) for name, v in rates.items()}
+    floor_name = max((n for n in floor_medians if floor_medians[n] is not None), key=floor_medians.get, default=None)
+    run_name = max((n for n in run_medians if run_medians[n] is not None), key=run_medians.get, default=None)
+    floor, rate = floor_medians.get(floor_name), run_medians.get(run_name)
     target = 10000.0 if floor is None or floor >= 10000 else 0.8 * floor
     how = "10,000" if target == 10000.0 else f"80 % of the {floor_name} floor (median {floor:,.0f}) = {target:,.0f}"
-    table.add(f"lockstep separate processes + recorder, median of {pairs}: steps/s >= {how}", rate,
-              BASELINE["lockstep"], rate is not None and rate >= target)
-    table.add("lockstep pairs: floors typed / packed -> lockstep steps/s (report)",
-              ", ".join(f"{f or 0:,.0f} / {g or 0:,.0f} -> {x or 0:,.0f}"
-                        for f, g, x in zip(floors["contract"], floors["contract-packed"], rates)))
-    counts = r.get("recorder_counts", {})
-    steps = r["summary"].get("steps", 0)
-    table.add("lockstep: recorder counts == steps (joint_states, force_stamped)",
-              f"{counts.get('/plant/joint_states')}/{counts.get('/actuator/force_stamped')} of {steps}", "",
-              counts.get("/plant/joint_states") == steps and counts.get("/actuator/force_stamped") == steps)
-    table.add("lockstep: CPU % per node (report)",
-              ", ".join(f"{n} {v['cpu_pct']:.0f}" for n, v in r["nodes"].items() if v.get("cpu_pct") is not None))
+    table.add(f"lockstep separate processes + recorder, the faster of unpinned / pinned, median of {pairs}: "
+              f"steps/s >= {how}", rate, BASELINE["lockstep"], rate is not None and rate >= target)
+    table.add("lockstep medians: unpinned / pinned steps/s (report)",
+              " / ".join(f"{run_medians[n] or 0:,.0f}" for n in runs))
+    table.add("lockstep pairs: floors typed / packed / packed pinned -> unpinned / pinned steps/s (report)",
+              ", ".join(" / ".join(f"{v or 0:,.0f}" for v in pair[:3]) + " -> "
+                        + " / ".join(f"{v or 0:,.0f}" for v in pair[3:])
+                        for pair in zip(*floors.values(), *rates.values())))
+    for name, key in (("lockstep", "lockstep"), ("lockstep pinned", "lockstep_pinned")):
+        r = results[key]
+        counts = r.get("recorder_counts", {})
+        steps = r["summary"].get("steps", 0)
+        table.add(f"{name}: recorder counts == steps (joint_states, force_stamped)",
+                  f"{counts.get('/plant/joint_states')}/{counts.get('/actuator/force_stamped')} of {steps}", "",
+                  counts.get("/plant/joint_states") == steps and counts.get("/actuator/force_stamped") == steps)
+        table.add(f"{name}: CPU % per node (report)",
+                  ", ".join(f"{n} {v['cpu_pct']:.0f}" for n, v in r["nodes"].items() if v.get("cpu_pct") is not None))
     results["lockstep_rate"] = rate
 
 

@@ -1,11 +1,14 @@
 """Run the transport-floor ping-pongs (bench/pingpong.py) as separate processes."""
 from __future__ import annotations
 
+import functools
 import json
 import os
 import subprocess
 import sys
 import time
+
+from quartercar_cli.api.cpu_layout import available_cpus, cpu_layout
 
 CONFIGS = {
     # name: (roles besides the plant, plant flags)
@@ -20,8 +23,11 @@ CONFIGS = {
 }
 
 
-def run_floor(name: str, steps: int, environ: dict, timeout: float = 300.0, spin: bool = False) -> dict:
+def run_floor(name: str, steps: int, environ: dict, timeout: float = 300.0, spin: bool = False,
+              pin: bool = False) -> dict:
+    """pin: each role on the CPUs `quartercar simulate --pin-cpus` would give the node it stands for."""
     roles, flags = CONFIGS[name]
+    cpus = cpu_layout(["plant", *roles], available_cpus()) if pin else {}
     prefix = f"/bench_pp_{os.getpid()}_{int(time.time() * 1000) % 100000}/"
     cmd = [sys.executable, "-m", "bench.pingpong"]
     extra = ["--no-yield"] if spin else []
@@ -29,10 +35,12 @@ def run_floor(name: str, steps: int, environ: dict, timeout: float = 300.0, spin
     if name.startswith("contract"):
         extra = [*extra, "--contract", *(["--packed"] if name == "contract-packed" else [])]
     peers = [subprocess.Popen(cmd + [r, "--prefix", prefix, *extra], env=environ, cwd=cwd,
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) for r in roles]
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              preexec_fn=_affinity(cpus.get(r))) for r in roles]
     try:
         plant = subprocess.run(cmd + ["plant", "--prefix", prefix, "--steps", str(steps), *flags, *extra], env=environ,
-                               cwd=cwd, capture_output=True, text=True, timeout=timeout)
+                               cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                               preexec_fn=_affinity(cpus.get("plant")))
         lines = [ln for ln in plant.stdout.splitlines() if ln.startswith("{")]
         if plant.returncode != 0 or not lines:
             return {"error": (plant.stderr or plant.stdout).strip().splitlines()[-1:] or ["no output"]}
@@ -56,3 +64,7 @@ def run_floor(name: str, steps: int, environ: dict, timeout: float = 300.0, spin
             if p.poll() is None:
                 p.kill()
                 p.wait()
+
+
+def _affinity(cpus):
+    return functools.partial(os.sched_setaffinity, 0, cpus) if cpus else None

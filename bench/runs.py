@@ -138,8 +138,9 @@ class MonitoredRunner(Runner):
 
 
 def project_run(mode: str, duration: float, output: str, fifo: int | dict | None = None, log=lambda *_: None,
-                controller: str = "pid", profile: str = "step", environ: dict | None = None) -> dict:
-    runner = MonitoredRunner(log=log, fifo_priority=fifo, environ=environ)
+                controller: str = "pid", profile: str = "step", environ: dict | None = None,
+                pin_cpus: bool = False) -> dict:
+    runner = MonitoredRunner(log=log, fifo_priority=fifo, environ=environ, pin_cpus=pin_cpus)
     try:
         return runner.monitored_run(Scenario(profile=profile, controller=controller, mode=mode,
                                              duration=duration, label=f"bench-{mode}"), output)

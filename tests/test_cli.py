@@ -5,6 +5,7 @@ import subprocess
 import numpy as np
 import pytest
 
+from quartercar_cli.api.cpu_layout import available_cpus, cpu_layout, describe
 from quartercar_recording.reader import read_recording
 
 FOUNDATION_KEYS = {"rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error_m",
@@ -48,6 +49,21 @@ def test_road_from_replays_the_same_road_exactly(step_run, tmp_path):
     assert json.loads(result.stdout)["rise_time_s"] is not None  # step metrics use the source road's shape
 
 
+def test_a_run_pinned_to_cpus_records_the_same_data(step_run, tmp_path):
+    source, _ = step_run
+    pinned = tmp_path / "pinned.mcap"
+    result = quartercar("simulate", "--profile", "step", "--controller", "pid", "--duration", "2", "--pin-cpus",
+                        "--output", str(pinned))
+    assert result.returncode == 0, result.stderr
+    # the layout itself is unit-tested (test_cpu_layout.py); here: simulate applies and reports it
+    expected = describe(cpu_layout(["recorder", "road", "pid_controller", "plant"], available_cpus()))
+    assert f"CPUs: {expected}\n" in result.stdout
+    a, b = read_recording(str(source)), read_recording(str(pinned))
+    for topic in ("/plant/joint_states", "/actuator/force_stamped"):
+        for field in ("position", "effort"):
+            np.testing.assert_array_equal(a.topics[topic][field], b.topics[topic][field])
+
+
 def test_compare_prints_side_by_side_with_differences(step_run, tmp_path):
     source, _ = step_run
     plot = tmp_path / "cmp.png"
@@ -87,6 +103,7 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path):
     (["simulate", "--duration", "-1"], "--duration must be > 0"),
     (["simulate", "--road-from", "/no/such.mcap"], "--road-from /no/such.mcap: no such file"),
     (["metrics", "/no/such.mcap"], "/no/such.mcap"),
+    (["simulate", "--composed", "--pin-cpus"], "--pin-cpus places separate node processes"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, message):
     result = quartercar(*args)

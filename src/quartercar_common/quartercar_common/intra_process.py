@@ -8,6 +8,10 @@ calls the in-process subscribers' callbacks directly with the message object
 subscriber outside the process is matched (`ros2 topic echo`, an external
 recorder), so the run stays observable.
 
+A raw in-process subscription (a composed recorder) gets the message's CDR bytes instead:
+the loop publishers hand over the bytes their packer makes (cdr.py, ~1-2 us) when such a
+reader or an outside one is there, which is much cheaper than rclpy's serialize_message.
+
 Limits, by design: in-process subscriptions do not receive messages from
 other processes (rclpy cannot ignore local publications, so a DDS twin would
 deliver in-process messages twice); callbacks must not keep a reference to the
@@ -21,6 +25,8 @@ from __future__ import annotations
 
 import time
 from collections import defaultdict
+
+from rclpy.serialization import serialize_message
 
 _bus: IntraProcessBus | None = None
 
@@ -42,29 +48,49 @@ class IntraPublisher:
         self._readers = bus.subscriptions[self.topic_name]  # the same list object: sees later subscribers
         self._external = 0
         self._next_check = 0.0
+        # A raw in-process reader or an outside one is there: the loop publishers pack the CDR for publish().
+        # An attribute, not a property: it is read on every publish of a 20,000 steps/s loop.
+        self.needs_cdr = False
         bus.publishers[self.topic_name].append(self)
+        self.update_needs_cdr()
 
-    def publish(self, msg) -> None:
+    def update_needs_cdr(self) -> None:
+        self.needs_cdr = self._external > 0 or any(reader.raw for reader in self._readers)
+
+    def publish(self, msg, cdr: bytes | None = None) -> None:
+        """msg to the in-process readers, its CDR (serialized here if not given) to raw and outside ones."""
         for reader in self._readers:
-            reader.callback(msg)
+            if reader.raw:
+                if cdr is None:
+                    cdr = serialize_message(msg)
+                reader.callback(cdr)
+            else:
+                reader.callback(msg)
         now = time.monotonic()
         if now >= self._next_check:
             self._external = self.dds.get_subscription_count()
             self._next_check = now + EXTERNAL_CHECK_PERIOD_S
+            self.update_needs_cdr()
         if self._external:
-            self.dds.publish(msg)
+            self.dds.publish(msg if cdr is None else cdr)
 
     def get_subscription_count(self) -> int:
         return len(self._readers) + self.dds.get_subscription_count()
 
 
 class IntraSubscription:
-    def __init__(self, bus: IntraProcessBus, topic: str, msg_type, callback):
+    def __init__(self, bus: IntraProcessBus, topic: str, msg_type, callback, raw: bool = False):
         self.bus = bus
         self.topic_name = topic
         self.msg_type = msg_type
         self.callback = callback
+        self.raw = raw  # the callback gets CDR bytes, as from rclpy's raw subscriptions
         bus.subscriptions[topic].append(self)
+        self._update_publishers()
+
+    def _update_publishers(self) -> None:
+        for publisher in self.bus.publishers[self.topic_name]:
+            publisher.update_needs_cdr()
 
     def get_publisher_count(self) -> int:
         return len(self.bus.publishers[self.topic_name])
@@ -73,6 +99,7 @@ class IntraSubscription:
         readers = self.bus.subscriptions[self.topic_name]
         if self in readers:
             readers.remove(self)
+            self._update_publishers()
 
 
 def enable() -> IntraProcessBus:
@@ -96,10 +123,10 @@ def create_publisher(node, msg_type, topic: str, qos):
     return publisher if _bus is None else IntraPublisher(_bus, publisher)
 
 
-def create_subscription(node, msg_type, topic: str, callback, qos):
+def create_subscription(node, msg_type, topic: str, callback, qos, raw: bool = False):
     if _bus is None:
-        return node.create_subscription(msg_type, topic, callback, qos)
-    return IntraSubscription(_bus, topic, msg_type, callback)
+        return node.create_subscription(msg_type, topic, callback, qos, raw=raw)
+    return IntraSubscription(_bus, topic, msg_type, callback, raw)
 
 
 def destroy_subscription(node, subscription) -> None:

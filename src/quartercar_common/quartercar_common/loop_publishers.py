@@ -7,7 +7,8 @@ converts the message to C before serializing it, ~10-30 us a JointState here, on
 lockstep round trip's critical path. Readers see the same bytes either way.
 
 In a composed run (intra_process active) in-process readers get a reused message object,
-as before: there is nothing to serialize.
+and the packed bytes go along only when a reader wants them (a composed recorder: see
+intra_process.py).
 """
 from __future__ import annotations
 
@@ -63,7 +64,8 @@ class JointStatePublisher(_LoopPublisher):
             m.velocity = velocity
         if has_effort:
             m.effort = effort
-        self.publisher.publish(m)
+        publisher = self.publisher
+        publisher.publish(m, self._packer.pack(stamp_ns, position, velocity, effort) if publisher.needs_cdr else None)
 
 
 class ImuPublisher(_LoopPublisher):
@@ -92,7 +94,9 @@ class ImuPublisher(_LoopPublisher):
         if linear_acceleration != self._vectors[1]:
             m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = linear_acceleration
         self._vectors = (angular_velocity, linear_acceleration)
-        self.publisher.publish(m)
+        publisher = self.publisher
+        publisher.publish(m, self._packer.pack(stamp_ns, angular_velocity, linear_acceleration)
+                          if publisher.needs_cdr else None)
 
 
 class _OneValuePublisher(_LoopPublisher):
@@ -110,7 +114,8 @@ class _OneValuePublisher(_LoopPublisher):
             self.publisher.publish(self.pack(value))
             return
         self.fill(self._msg, value)
-        self.publisher.publish(self._msg)
+        publisher = self.publisher
+        publisher.publish(self._msg, self.pack(value) if publisher.needs_cdr else None)
 
 
 def _set_clock(msg: Clock, stamp_ns: int) -> None:

@@ -180,13 +180,15 @@ class RecorderNode(Node):
                 continue
             self._channels[topic] = channel
             if intra_process.active():
-                # Composed run: loop messages arrive as objects by direct call; the rest through the
-                # executor, deserialized (rclpy's EventsExecutor fails on raw subscriptions).
-                on_object = self._make_object_callback(channel)
+                # Composed run: loop messages arrive as CDR bytes by direct call (the publisher's packer);
+                # the rest through the executor, deserialized (rclpy's EventsExecutor fails on raw
+                # subscriptions) and serialized again here.
                 if topic in contract.LOOP_TOPICS:
-                    sub = intra_process.create_subscription(self, msg_class, topic, on_object, RECORD_QOS)
+                    sub = intra_process.create_subscription(self, msg_class, topic, self._make_cdr_callback(channel),
+                                                            RECORD_QOS, raw=True)
                 else:
-                    sub = self.create_subscription(msg_class, topic, on_object, RECORD_QOS)
+                    sub = self.create_subscription(msg_class, topic, self._make_object_callback(channel),
+                                                   RECORD_QOS)
                 self._subs.append((sub, None))  # None: nothing to drain
                 continue
             callback = self._make_callback(channel)
@@ -244,6 +246,14 @@ class RecorderNode(Node):
             now = self.log_time_ns()
             write(channel, now, now, serialize_message(msg))
         return on_object
+
+    def _make_cdr_callback(self, channel: int):
+        write = self.writer.write
+
+        def on_cdr(data: bytes) -> None:
+            now = self.log_time_ns()
+            write(channel, now, now, data)
+        return on_cdr
 
     def _make_clock_callback(self, channel: int, set_sim_time):
         write = self.writer.write

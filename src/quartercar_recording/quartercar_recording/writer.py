@@ -1,6 +1,7 @@
 """rosbag2-compatible MCAP writer (profile ``ros2``) with a bounded crash loss.
 
-Built on :class:`mcap.writer.Writer`.  What it adds:
+Built on :class:`~quartercar_recording.mcap_chunks.McapChunkWriter` (mcap's records and
+file layout, a cheaper per-message path: see that module).  What it adds:
 
 * one ``ros2msg`` Schema per message type, one ``cdr`` Channel per topic with
   the channel metadata rosbag2 writes (``offered_qos_profiles``,
@@ -28,9 +29,8 @@ import os
 import platform
 from typing import Dict, Iterable, Optional
 
-from mcap.writer import CompressionType, Writer
-
 from . import schemas
+from .mcap_chunks import McapChunkWriter
 
 PROFILE = 'ros2'
 SCHEMA_ENCODING = 'ros2msg'
@@ -39,21 +39,12 @@ DEFAULT_CHUNK_SIZE_BYTES = 512 * 1024
 DEFAULT_MAX_CHUNK_DURATION_NS = 1_000_000_000
 LIBRARY = 'quartercar_recording/0.1.0'
 
-# Per-message record overhead inside a chunk: opcode(1) + length(8) +
-# channel_id(2) + sequence(4) + log_time(8) + publish_time(8).
-_MESSAGE_RECORD_OVERHEAD = 31
 _UINT64_END = 2**64
 
 # rmw's "infinite" duration, as rosbag2 prints it (RMW_DURATION_INFINITE).
 _INFINITE = (9223372036, 854775807)
 
-_COMPRESSION = {
-    'zstd': CompressionType.ZSTD,
-    'lz4': CompressionType.LZ4,
-    'none': CompressionType.NONE,
-    '': CompressionType.NONE,
-    None: CompressionType.NONE,
-}
+_COMPRESSION = {'zstd': 'zstd', 'lz4': 'lz4', 'none': '', '': '', None: ''}  # ours -> the Chunk record's
 
 
 class WriterError(ValueError):
@@ -171,22 +162,14 @@ class Ros2McapWriter:
         self.max_chunk_duration_ns = max_chunk_duration_ns
         self.ros_distro = ros_distro or os.environ.get('ROS_DISTRO') or 'jazzy'
         self._file = _OsFile(path, fsync=fsync)
-        # mcap's own size trigger is disabled (huge chunk_size): we decide chunk
-        # boundaries ourselves so that size *and* time bounds are exact.
-        self._writer = Writer(self._file, chunk_size=1 << 62,
-                              compression=_COMPRESSION[compression])
+        # Chunk boundaries are ours: closed on size or on log-time span, whichever comes first.
+        self._writer = McapChunkWriter(self._file, compression=_COMPRESSION[compression])
         self._writer.start(profile=PROFILE, library=LIBRARY)
         self._schema_ids: Dict[str, int] = {}
         self._definition_cache: Dict[str, str] = {}
         self._topics: Dict[str, int] = {}
         self._channel_info: Dict[int, dict] = {}
         self._counts: Dict[int, int] = {}
-        self._chunk_bytes = 0
-        self._chunk_start_ns: Optional[int] = None
-        self._chunk_end_ns: Optional[int] = None
-        self._chunks_closed = 0
-        self._first_ns: Optional[int] = None
-        self._last_ns: Optional[int] = None
         self._closed = False
 
     # -- setup -------------------------------------------------------------
@@ -227,8 +210,6 @@ class Ros2McapWriter:
             'topic': topic, 'type': type_name, 'qos': offered_qos_profiles_yaml,
             'hash': type_hash}
         self._counts[channel_id] = 0
-        # Channel records live in the open chunk; count them toward its size.
-        self._chunk_bytes += 64 + len(topic) + len(offered_qos_profiles_yaml)
         return channel_id
 
     def add_metadata(self, name: str, data: Dict[str, str]) -> None:
@@ -245,8 +226,7 @@ class Ros2McapWriter:
     def write(self, channel_id: int, log_time_ns: int, publish_time_ns: int,
               cdr_bytes: bytes) -> None:
         """Append one serialized (CDR) message."""
-        # Once per recorded message (8 a step in lockstep): plain comparisons, no min()/max() calls, and
-        # positional arguments to mcap; this wrapper cost 1.8 us a message on top of mcap's 4.2 us.
+        # Once per recorded message (8 a step in lockstep): checks, a count, the chunk writer's one pack.
         if self._closed:
             raise WriterError(f'{self.path}: write after close')
         count = self._counts.get(channel_id)
@@ -256,36 +236,20 @@ class Ros2McapWriter:
         if not (0 <= log_time_ns < _UINT64_END and 0 <= publish_time_ns < _UINT64_END):
             raise WriterError(f'message times must be in 0..2^64-1 ns, got log time {log_time_ns}, '
                               f'publish time {publish_time_ns}')
-        self._writer.add_message(channel_id, log_time_ns, cdr_bytes, publish_time_ns, count & 0xFFFFFFFF)
+        writer = self._writer
+        writer.add_message(channel_id, log_time_ns, cdr_bytes, publish_time_ns, count & 0xFFFFFFFF)
         self._counts[channel_id] = count + 1
-        self._chunk_bytes += _MESSAGE_RECORD_OVERHEAD + len(cdr_bytes)
-        start = self._chunk_start_ns
-        if start is None:
-            self._chunk_start_ns = self._chunk_end_ns = start = log_time_ns
-            if self._first_ns is None:
-                self._first_ns = self._last_ns = log_time_ns
-        elif log_time_ns < start:
-            self._chunk_start_ns = start = log_time_ns
-        elif log_time_ns > self._chunk_end_ns:
-            self._chunk_end_ns = log_time_ns
-        if log_time_ns < self._first_ns:
-            self._first_ns = log_time_ns
-        elif log_time_ns > self._last_ns:
-            self._last_ns = log_time_ns
-        if self._chunk_bytes > self.chunk_size_bytes or (
+        if writer.chunk_size > self.chunk_size_bytes or (
                 self.max_chunk_duration_ns is not None
-                and self._chunk_end_ns - start >= self.max_chunk_duration_ns):
+                and writer.chunk_end_time - writer.chunk_start_time >= self.max_chunk_duration_ns):
             self.flush_chunk()
 
     def flush_chunk(self) -> None:
         """Close the open chunk now (no-op when it holds no message)."""
-        if self._closed or self._chunk_start_ns is None:
+        if self._closed or not self._writer.chunk_messages:
             return
-        # mcap's flush(): finalize chunk + message indexes, write, flush stream.
-        self._writer.flush()
-        self._chunks_closed += 1
-        self._chunk_bytes = 0
-        self._chunk_start_ns = self._chunk_end_ns = None
+        self._writer.flush_chunk()  # the chunk and its message indexes, in one os.write
+        self._file.flush()          # fsync, if asked for
 
     # -- state -------------------------------------------------------------
     @property
@@ -299,13 +263,13 @@ class Ros2McapWriter:
 
     @property
     def open_chunk_bytes(self) -> int:
-        return self._chunk_bytes if self._chunk_start_ns is not None else 0
+        return self._writer.chunk_size if self._writer.chunk_messages else 0
 
     @property
     def open_chunk_log_span_ns(self) -> int:
-        if self._chunk_start_ns is None:
+        if not self._writer.chunk_messages:
             return 0
-        return self._chunk_end_ns - self._chunk_start_ns
+        return self._writer.chunk_end_time - self._writer.chunk_start_time
 
     @property
     def closed(self) -> bool:
@@ -316,8 +280,9 @@ class Ros2McapWriter:
 
     # -- finish ------------------------------------------------------------
     def _bag_metadata_yaml(self) -> str:
-        start = self._first_ns or 0
-        duration = (self._last_ns - self._first_ns) if self._first_ns is not None else 0
+        # Called once every chunk is closed: the writer's statistics cover every message.
+        start = self._writer.message_start_time
+        duration = self._writer.message_end_time - start
         total = sum(self._counts.values())
         file_name = os.path.basename(self.path)
         topic_entries = []

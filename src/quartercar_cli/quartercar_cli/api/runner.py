@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import datetime
+import functools
 import json
 import os
 import signal
@@ -18,6 +19,7 @@ import time
 import uuid
 from dataclasses import dataclass, field
 
+from quartercar_cli.api.cpu_layout import available_cpus, cpu_layout, describe
 from quartercar_cli.api.domain_lease import DOMAINS, DomainLease, NoFreeDomain, domain_in_use  # noqa: F401
 from quartercar_cli.api.executables import find_executable
 from quartercar_cli.api.scenario import NodeSpec, Scenario
@@ -40,6 +42,12 @@ PR_SET_PDEATHSIG = 1
 def _die_with_parent():
     _libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
     os.setpgrp()  # a terminal Ctrl-C reaches this CLI only; it stops the nodes in order
+
+
+def _child_setup(cpus: frozenset[int] | None) -> None:
+    _die_with_parent()
+    if cpus:  # before exec: every thread the node starts (its DDS threads too) inherits it
+        os.sched_setaffinity(0, cpus)
 
 
 def choose_domain(environ=os.environ, exclude=()) -> tuple[int, str, DomainLease | None]:
@@ -102,8 +110,10 @@ class Runner:
     """Runs scenarios one after another on one ROS domain."""
 
     def __init__(self, domain_id: int | None = None, log=print, environ=None, rt_priority: int | None = None,
-                 composed: bool = False):
+                 composed: bool = False, pin_cpus: bool = False):
         self.composed = composed  # all nodes in one process (quartercar_cli.container) instead of one each
+        self.pin_cpus = pin_cpus  # each node process on the CPUs cpu_layout gives it
+        self._cpus: dict[str, frozenset[int]] = {}
         self.environ = dict(os.environ if environ is None else environ)
         self._lease = None
         if domain_id is None:
@@ -190,7 +200,7 @@ class Runner:
         stream = open(log_path, "w", encoding="utf-8")  # noqa: SIM115 - owned by the child
         process = subprocess.Popen(command, env=self.environ, stdout=stream,
                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                   preexec_fn=_die_with_parent)
+                                   preexec_fn=functools.partial(_child_setup, self._cpus.get(spec.name)))
         stream.close()
         if self.rt_priority is not None:
             self._make_realtime(process, spec)
@@ -263,6 +273,15 @@ class Runner:
         result = RunResult(scenario, output, self.domain_id)
         if composed and scenario.kill_controller_at is not None:
             raise RunError("--kill-controller-at needs the nodes in separate processes (not --composed)")
+        if composed and self.pin_cpus:
+            raise RunError("--pin-cpus places separate node processes; a --composed run is one process")
+        self._cpus = {}
+        if self.pin_cpus:
+            try:
+                self._cpus = cpu_layout([s.name for s in [recorder, *specs]], available_cpus())
+            except ValueError as error:
+                raise RunError(f"--pin-cpus: {error}") from None
+            self.log(f"CPUs: {describe(self._cpus)}")
         try:
             if composed:
                 processes.append(self._start_container([recorder, *specs], log_dir))

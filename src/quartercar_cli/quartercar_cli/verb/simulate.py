@@ -40,6 +40,9 @@ def add_arguments(parser) -> None:
                         help="SIGKILL the active controller at sim time T (the plant falls back to 0 N)")
     parser.add_argument("--rt-priority", type=int, metavar="1-99",
                         help="run the nodes under SCHED_FIFO at this priority (realtime jitter; needs privileges)")
+    parser.add_argument("--pin-cpus", action="store_true",
+                        help="pin each node process to CPUs: the plant shares its core with the recorder only, the "
+                             "controllers and roads take the others (lockstep on 2 cores: +5-7 %%, docs/performance.md)")
     parser.add_argument("--composed", action="store_true",
                         help="all nodes in one process and executor, loop topics in-process (fastest lockstep)")
     parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap)")
@@ -90,7 +93,7 @@ def run(args) -> int:
     log = (lambda *_: None) if args.json else print
     if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:
         raise ScenarioError(f"--rt-priority must be 1..99, got {args.rt_priority}")
-    runner = Runner(log=log, rt_priority=args.rt_priority, composed=args.composed)
+    runner = Runner(log=log, rt_priority=args.rt_priority, composed=args.composed, pin_cpus=args.pin_cpus)
     try:
         result = runner.run(scenario, output)
     finally:
