@@ -239,6 +239,25 @@ def test_sigterm_stops_every_node_cleanly(package, executable, args, tmp_path):
     assert "Traceback" not in err
 
 
+def test_metrics_of_a_recording_cut_anywhere_use_the_steps_every_topic_has(tmp_path):
+    """A crash cuts the file after any chunk, and a chunk can end between two messages of one step."""
+    from quartercar_analysis.recording_metrics import recording_metrics
+    from quartercar_recording.reader import read_recording
+    from quartercar_recording.synthetic import write_synthetic_recording
+    path = tmp_path / "full.mcap"
+    write_synthetic_recording(str(path), 3000, chunk_size_bytes=16 * 1024)
+    data = path.read_bytes()
+    steps, uneven = [], 0
+    for tenth in range(1, 10):
+        cut = tmp_path / f"cut{tenth}.mcap"
+        cut.write_bytes(data[: len(data) * tenth // 10])
+        counts = read_recording(str(cut)).message_counts
+        uneven += counts["/plant/joint_states"] != counts["/plant/road"]
+        steps.append(recording_metrics(str(cut))["steps"])
+    assert uneven > 0  # the case this is about: the state of a step is there, its road message is not
+    assert steps == sorted(steps) and 0 < steps[0] and steps[-1] < 3000
+
+
 def test_metrics_of_a_truncated_recording_uses_what_is_readable(tmp_path):
     from quartercar_recording.synthetic import write_synthetic_recording
     import shutil

@@ -52,10 +52,16 @@ def _settings(cls, values: dict, **extra):
     return cls(**{k: v for k, v in values.items() if k in names}, **extra)
 
 
+def _common_steps(states: dict, *others: dict) -> int:
+    """The steps that every topic given (and present) holds: a file cut short by a crash can end with a
+    step's state but not its IMU or road message, because a chunk closes between two messages."""
+    return min([len(states["stamp_s"])] + [len(topic["stamp_s"]) for topic in others if topic])
+
+
 def _vehicle_trajectory(path: str, model: str, params: VehicleParameters, states: dict, imu: dict,
                         road: dict) -> VehicleTrajectory:
     """Columns by joint name; pitch and roll accelerations from the plant's own equations."""
-    n = len(states["stamp_s"])
+    n = _common_steps(states, imu, road)
     names = list(states["name"])
     corners = CORNERS[model]
 
@@ -75,7 +81,7 @@ def _vehicle_trajectory(path: str, model: str, params: VehicleParameters, states
     if imu:  # the heave acceleration as the plant's IMU reported it
         acceleration[:, 0] = imu["linear_acceleration"][:n, 2] - STANDARD_GRAVITY
     roads = road["position"][:n, :len(corners)] if road else np.zeros((n, len(corners)))
-    return VehicleTrajectory(model, states["stamp_s"], columns(position, body), columns(velocity, body),
+    return VehicleTrajectory(model, states["stamp_s"][:n], columns(position, body), columns(velocity, body),
                              acceleration, y, dy, acceleration @ layout.geometry.T, z, dz, force, roads)
 
 
@@ -88,9 +94,9 @@ def load_run(path: str) -> RunData:
     model = plant_values.get("model", "quarter")
     if model != "quarter":
         return _load_vehicle_run(path, rec, model, plant_values)
-    n = len(states["stamp_s"])
     imu = rec.topics.get(IMU, {})
     road = rec.topics.get(ROAD, {})
+    n = _common_steps(states, imu, road)
     meta = rec.metadata
     params = _settings(QuarterCarParameters, plant_values)
     accel = imu["linear_acceleration"][:n, 2] - STANDARD_GRAVITY if imu else np.full(n, np.nan)
