@@ -165,8 +165,11 @@ def bench_lockstep(args, table: Table, results: dict, duration: float, floor_ste
         for name, options in floor_runs.items():
             floors[name].append(run_floor(name.split()[0], floor_steps, dict(os.environ), **options).get("steps_per_s"))
         for name in runs:
-            runs[name].append(project_run("lockstep", duration, os.path.join(OUT_DIR, "lockstep.mcap"),
-                                          pin_cpus=name.endswith("pinned")))
+            run = project_run("lockstep", duration, os.path.join(OUT_DIR, "lockstep.mcap"),
+                              pin_cpus=name.endswith("pinned"))
+            if run.get("error"):  # the medians then fail; say why
+                log(f"[lockstep] pair {i + 1}, {name} run failed: {run['error']}")
+            runs[name].append(run)
     results["lockstep"], results["lockstep_pinned"] = runs["lockstep"][-1], runs["lockstep pinned"][-1]
     rates = {name: [x["summary"].get("steps_per_s") for x in values] for name, values in runs.items()}
     results["lockstep_pairs"] = [dict(zip([*floors, *rates], values))

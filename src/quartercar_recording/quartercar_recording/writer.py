@@ -103,9 +103,9 @@ def _yaml_str(value: str) -> str:
 class _OsFile:
     """Minimal unbuffered binary file: every ``write`` is an ``os.write``.
 
-    mcap's Writer only writes to its stream when a chunk (or a metadata record,
-    or the summary) is complete, so passing this object means a closed chunk
-    is in the kernel page cache immediately and survives a SIGKILL.
+    The chunk writer only writes to its stream when a chunk (or a metadata
+    record, or the summary) is complete, so passing this object means a closed
+    chunk is in the kernel page cache immediately and survives a SIGKILL.
     """
 
     def __init__(self, path: str, fsync: bool = False):
