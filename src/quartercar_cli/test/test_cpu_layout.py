@@ -1,7 +1,12 @@
 """cpu_layout: where `simulate --pin-cpus` puts each node process."""
+import functools
+import subprocess
+import sys
+
 import pytest
 
-from quartercar_cli.api.cpu_layout import cpu_layout, describe
+from quartercar_cli.api.cpu_layout import available_cpus, cpu_layout, describe
+from quartercar_cli.api.runner import _child_setup
 
 QUARTER = ["recorder", "road", "pid_controller", "plant"]
 
@@ -37,13 +42,6 @@ def test_one_cpu_is_refused():
 
 
 def test_a_node_process_starts_on_its_cpus_and_its_threads_inherit_them():
-    import functools
-    import subprocess
-    import sys
-
-    from quartercar_cli.api.cpu_layout import available_cpus
-    from quartercar_cli.api.runner import _child_setup
-
     cpu = available_cpus()[-1]
     probe = ("import os, threading; t = threading.Thread(target=lambda: print(sorted(os.sched_getaffinity(0))));"
              "t.start(); t.join()")
