@@ -175,8 +175,9 @@ def bench_lockstep(args, table: Table, results: dict, duration: float, floor_ste
     results["lockstep_pairs"] = [dict(zip([*floors, *rates], values))
                                  for values in zip(*floors.values(), *rates.values())]
 
-    def median(values):
-        return statistics.median(values) if values and None not in values else None
+    def median(values):  # of the runs that finished (a failed one is logged above and shown as 0)
+        done = [v for v in values if v is not None]
+        return statistics.median(done) if done else None
 
     floor_medians = {name: median(v) for name, v in floors.items()}
     run_medians = {name: median(v) for name, v in rates.items()}

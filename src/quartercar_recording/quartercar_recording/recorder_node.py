@@ -240,12 +240,8 @@ class RecorderNode(Node):
                 time.sleep(0.005)
 
     def _make_object_callback(self, channel: int):
-        write = self.writer.write
-
-        def on_object(msg) -> None:
-            now = self.log_time_ns()
-            write(channel, now, now, serialize_message(msg))
-        return on_object
+        on_cdr = self._make_cdr_callback(channel)
+        return lambda msg: on_cdr(serialize_message(msg))
 
     def _make_cdr_callback(self, channel: int):
         write = self.writer.write
