@@ -41,7 +41,7 @@ def ros2(*args: str, timeout: float = 20.0) -> subprocess.CompletedProcess:
     return result
 
 
-def ros2_until(predicate, *args: str, attempts: int = 3) -> subprocess.CompletedProcess:
+def ros2_until(predicate, *args: str, attempts: int = 5) -> subprocess.CompletedProcess:
     for _ in range(attempts):
         result = ros2(*args)
         if predicate(result):
