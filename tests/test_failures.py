@@ -113,7 +113,7 @@ def test_dead_road_stops_a_lockstep_run_with_a_clear_message(runner, tmp_path, m
     kill_while_stepping(runner, monkeypatch, "road", 0.5)
     result = runner.run(Scenario(profile="step", controller="pid", duration=60.0), str(tmp_path / "noroad.mcap"))
     assert result.status == "road_lost"
-    assert "the road did not answer step" in result.message and "within answer_timeout=1.0 s" in result.message
+    assert "the road did not answer step" in result.message and "within answer_timeout=2.0 s" in result.message
 
 
 def test_killing_simulate_leaves_no_node_behind(tmp_path):
@@ -163,9 +163,11 @@ def test_nan_and_out_of_range_forces_never_reach_the_state(tmp_path):
     answers = iter([math.nan, math.inf, -math.inf, 1e9, -1e9] * 200)
     node.create_subscription(JointState, contract.PLANT_JOINT_STATES,
                              lambda m: publisher.publish(Float64(data=next(answers, 0.0))), contract.loop_qos())
+    # answer_timeout 10 s: this test is about the values; a slow step (Fast DDS froze for 1-2 s after an
+    # earlier test's SIGKILL, docs/performance.md) must not make the plant drop the controller.
     plant = subprocess.Popen(["ros2", "run", "quartercar_plant", "plant_node", "--ros-args", "-p", "duration:=0.5",
-                              "-p", "min_state_subscribers:=2", "-p", "actuator_force_limit:=500.0"], env=env, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)
+                              "-p", "min_state_subscribers:=2", "-p", "actuator_force_limit:=500.0",
+                              "-p", "answer_timeout:=10.0"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 60
         while plant.poll() is None and time.monotonic() < deadline:

@@ -97,9 +97,10 @@ ALL_TOPIC_TYPES = {**TOPIC_TYPES,
 LOOP_TOPICS = tuple(t for t in ALL_TOPIC_TYPES if t != PLANT_EVENTS)
 
 # RELIABLE so that a subscriber with default QoS (RELIABLE, depth 10) connects;
-# KEEP_LAST 1000 is one second of data at 1 kHz, deep enough that a recorder
-# that stalls briefly loses nothing while a dead one cannot grow memory.
-LOOP_DEPTH = 1000
+# KEEP_LAST 5000 is five seconds of data at 1 kHz: after a peer is SIGKILLed, Fast DDS's
+# sends can freeze for 1 s (measured, docs/performance.md), and a recorder one second
+# behind lost 3 messages with depth 1000. A dead reader still cannot grow memory.
+LOOP_DEPTH = 5000
 
 
 def loop_qos(depth: int = LOOP_DEPTH) -> QoSProfile:

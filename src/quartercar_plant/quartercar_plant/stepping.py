@@ -82,7 +82,7 @@ class LoopSettings(Settings):
     duration: float = 0.0              # s of sim time; 0 runs until stopped
     autostart: bool = True             # False: wait for a message on /plant/start
     startup_timeout: float = 0.0       # s of wall time to wait for peers; 0 waits forever
-    answer_timeout: float = 1.0        # s of wall time per lockstep step before a fallback
+    answer_timeout: float = 2.0        # s of wall time per lockstep step before a fallback (> Fast DDS's 1 s freezes)
     divergence_limit: float = 0.5      # m, |x1 - x3| or |x2 - x3| beyond this stops the run
     actuator_force_limit: float = 20000.0  # N, commands beyond it are clamped
     min_state_subscribers: int = 1     # matched /plant/joint_states readers needed to start

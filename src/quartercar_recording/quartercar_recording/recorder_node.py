@@ -50,7 +50,7 @@ NODE_CLOCK_UPDATE_NS = 10_000_000  # sim time between updates of the node clock 
 # a second is absorbed by the DDS history instead of dropping samples.
 RECORD_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE,
-                        history=HistoryPolicy.KEEP_LAST, depth=1000)
+                        history=HistoryPolicy.KEEP_LAST, depth=contract.LOOP_DEPTH)  # as deep as the writers
 STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
                         history=HistoryPolicy.KEEP_LAST, depth=1)
@@ -148,7 +148,7 @@ class RecorderNode(Node):
         except Exception:  # noqa: BLE001 - graph query failure is not fatal
             infos = []
         if not infos:
-            return qos_profiles_yaml('reliable', 'volatile', 'keep_last', 1000)
+            return qos_profiles_yaml('reliable', 'volatile', 'keep_last', contract.LOOP_DEPTH)
         parts = []
         for info in infos:
             q = info.qos_profile

@@ -12,6 +12,7 @@ from typing import Dict, List, Optional
 
 # Also used as synthetic.encode_* by the tests.
 from quartercar_common.cdr import encode_clock, encode_float64, encode_imu, encode_joint_state
+from quartercar_common.contract import LOOP_DEPTH
 
 from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, qos_profiles_yaml
 
@@ -55,7 +56,7 @@ def write_synthetic_recording(path: str, steps: int, dt_s: float = 0.001,
     an unfinished file as after a crash).
     """
     wanted = list(SYNTHETIC_TOPICS) if topics is None else list(topics)
-    qos = qos_profiles_yaml('reliable', 'volatile', 'keep_last', 1000)
+    qos = qos_profiles_yaml('reliable', 'volatile', 'keep_last', LOOP_DEPTH)
     w = Ros2McapWriter(path, chunk_size_bytes=chunk_size_bytes, compression=compression)
     for name, data in (metadata or {}).items():
         w.add_metadata(name, data)
