@@ -36,7 +36,7 @@ import os
 import time
 
 import rclpy
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -44,8 +44,7 @@ from std_msgs.msg import Float64
 
 from quartercar_common import cdr, contract
 
-QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-                 history=HistoryPolicy.KEEP_LAST, depth=1000)
+QOS = contract.loop_qos()  # the project's loop QoS, so the floor's histories are as deep as ours
 
 TIME_SOURCE_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, depth=1)  # as rclpy's TimeSource
 

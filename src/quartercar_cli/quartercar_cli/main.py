@@ -2,36 +2,48 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
-from quartercar_cli.verb import compare, frequency, loop, metrics, play, simulate, study, sweep, switch, tune
-
+# name: help. Each verb is the module quartercar_cli.verb.<name>, with add_arguments(parser) and run(args).
 VERBS = {
-    "simulate": (simulate, "run one scenario as separate ROS 2 node processes"),
-    "study": (study, "the report's study: every road x controller, with a comparison table"),
-    "sweep": (sweep, "a study file's grid of parameters x roads x controllers, in parallel (Dask)"),
-    "metrics": (metrics, "metrics of a recording"),
-    "play": (play, "replay a recording with its recorded timing (like ros2 bag play)"),
-    "switch": (switch, "make a controller node the active one, live"),
-    "compare": (compare, "metrics side by side and overlaid plots of several recordings"),
-    "loop": (loop, "loop characteristics of a PID on the plant (the report's tables)"),
-    "frequency": (frequency, "road transmissibility per controller, measured through the nodes vs the model"),
-    "tune": (tune, "choose PID gains for a crossover and phase margin, or a minimum cost (like pidtune)"),
+    "simulate": "run one scenario as separate ROS 2 node processes",
+    "study": "the report's study: every road x controller, with a comparison table",
+    "sweep": "a study file's grid of parameters x roads x controllers, in parallel (Dask)",
+    "metrics": "metrics of a recording",
+    "play": "replay a recording with its recorded timing (like ros2 bag play)",
+    "switch": "make a controller node the active one, live",
+    "compare": "metrics side by side and overlaid plots of several recordings",
+    "loop": "loop characteristics of a PID on the plant (the report's tables)",
+    "frequency": "road transmissibility per controller, measured through the nodes vs the model",
+    "tune": "choose PID gains for a crossover and phase margin, or a minimum cost (like pidtune)",
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
+def requested_verb(argv: list[str]) -> str | None:
+    """The verb on the command line (its first word), if it is one of ours."""
+    first = next((a for a in argv if not a.startswith("-")), None)
+    return first if first in VERBS else None
+
+
+def build_parser(verb_to_load: str | None = None) -> argparse.ArgumentParser:
+    """Every verb is listed, but only verb_to_load's module is imported for its options.
+    Why: all of them together import scipy.signal, scipy.stats and matplotlib, ~3 s of CPU here
+    before `quartercar switch` could act or `quartercar simulate` could start a node."""
     parser = argparse.ArgumentParser(prog="quartercar", description=__doc__)
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
-    for name, (module, help_text) in VERBS.items():
+    for name, help_text in VERBS.items():
         verb = sub.add_parser(name, help=help_text, description=help_text)
-        module.add_arguments(verb)
-        verb.set_defaults(func=module.run)
+        if name == verb_to_load:
+            module = importlib.import_module(f"quartercar_cli.verb.{name}")
+            module.add_arguments(verb)
+            verb.set_defaults(func=module.run)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(requested_verb(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

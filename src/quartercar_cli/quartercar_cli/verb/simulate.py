@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import datetime
+import importlib
 import json
 import os
+import threading
 
-from quartercar_analysis.recording_metrics import recording_metrics
 from quartercar_cli.api.runner import Runner
 from quartercar_cli.api.scenario import CONTROLLER_PRESETS, Scenario, ScenarioError, parse_sets
 from quartercar_cli.api.scenario_file import load_scenario
@@ -94,10 +95,15 @@ def run(args) -> int:
     if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:
         raise ScenarioError(f"--rt-priority must be 1..99, got {args.rt_priority}")
     runner = Runner(log=log, rt_priority=args.rt_priority, composed=args.composed, pin_cpus=args.pin_cpus)
+    # The metrics' imports (scipy.signal, ~2 s of CPU here) load while the nodes start and discover each
+    # other, instead of before the first node is started.
+    threading.Thread(target=importlib.import_module, args=("quartercar_analysis.recording_metrics",),
+                     daemon=True).start()
     try:
         result = runner.run(scenario, output)
     finally:
         runner.close()
+    from quartercar_analysis.recording_metrics import recording_metrics  # noqa: PLC0415 - see above
     metrics = recording_metrics(result.output)
     metrics.update(status=result.status, recording=result.output)
     if result.message:

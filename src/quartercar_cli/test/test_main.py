@@ -1,0 +1,45 @@
+"""The quartercar command line loads only the verb it runs."""
+import subprocess
+import sys
+
+import pytest
+
+from quartercar_cli.main import VERBS, build_parser, requested_verb
+
+HEAVY = ("matplotlib", "scipy.signal", "scipy.stats", "quartercar_analysis.recording_metrics")
+
+
+def modules_loaded_by(code: str) -> set[str]:
+    """The HEAVY modules a fresh interpreter has after running code."""
+    probe = f"import sys\n{code}\nprint(' '.join(m for m in {HEAVY!r} if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60, check=True)
+    return set(out.stdout.split())
+
+
+def test_switch_and_help_do_not_import_scipy_signal_or_matplotlib():
+    assert modules_loaded_by("from quartercar_cli.main import build_parser; build_parser('switch')") == set()
+    assert modules_loaded_by("from quartercar_cli.main import build_parser; build_parser(None)") == set()
+
+
+def test_compare_still_gets_its_imports():
+    assert "matplotlib" in modules_loaded_by("from quartercar_cli.main import build_parser; build_parser('compare')")
+
+
+@pytest.mark.parametrize("verb", list(VERBS))
+def test_every_verb_builds_its_options_and_lists_the_others(verb, capsys):
+    parser = build_parser(verb)
+    with pytest.raises(SystemExit) as exit_info:
+        parser.parse_args([verb, "--help"])
+    assert exit_info.value.code == 0
+    assert f"usage: quartercar {verb}" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--help"])
+    listing = capsys.readouterr().out
+    assert all(name in listing for name in VERBS)
+
+
+def test_the_verb_is_the_first_word():
+    assert requested_verb(["simulate", "--profile", "sine"]) == "simulate"
+    assert requested_verb(["-h"]) is None
+    assert requested_verb(["bogus", "simulate"]) is None
+    assert requested_verb([]) is None
