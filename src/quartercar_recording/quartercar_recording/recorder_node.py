@@ -45,12 +45,11 @@ STATUS_PERIOD_S = 0.1
 GRAPH_POLL_S = 0.2
 NODE_CLOCK_UPDATE_NS = 10_000_000  # sim time between updates of the node clock from /clock
 
-# Publishers in this project are RELIABLE / KEEP_LAST 1000.  A reader queue of
-# 1000 equals 1 s of a 1 kHz topic: a hiccup of the recorder (GC, disk) of up to
-# a second is absorbed by the DDS history instead of dropping samples.
+# As deep as the loop's writers (contract.LOOP_DEPTH, 5 s of a 1 kHz topic): a stall of the recorder
+# or of Fast DDS (GC, disk, a peer's SIGKILL) is absorbed by the DDS history instead of dropping samples.
 RECORD_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE,
-                        history=HistoryPolicy.KEEP_LAST, depth=contract.LOOP_DEPTH)  # as deep as the writers
+                        history=HistoryPolicy.KEEP_LAST, depth=contract.LOOP_DEPTH)
 STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
                         history=HistoryPolicy.KEEP_LAST, depth=1)
