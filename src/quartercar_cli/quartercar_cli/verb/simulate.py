@@ -88,6 +88,14 @@ def default_output(scenario: Scenario) -> str:
     return os.path.join("runs", f"{stamp}-{scenario.label}.mcap")
 
 
+def _preload(module: str) -> None:
+    """Import module ahead of its use; a failure is reported where it is used, not from this thread."""
+    try:
+        importlib.import_module(module)
+    except Exception:  # noqa: BLE001, S110 - the import at the point of use raises it again
+        pass
+
+
 def run(args) -> int:
     scenario = scenario_from(args)
     output = args.output or default_output(scenario)
@@ -97,8 +105,7 @@ def run(args) -> int:
     runner = Runner(log=log, rt_priority=args.rt_priority, composed=args.composed, pin_cpus=args.pin_cpus)
     # The metrics' imports (scipy.signal, ~2 s of CPU here) load while the nodes start and discover each
     # other, instead of before the first node is started.
-    threading.Thread(target=importlib.import_module, args=("quartercar_analysis.recording_metrics",),
-                     daemon=True).start()
+    threading.Thread(target=_preload, args=("quartercar_analysis.recording_metrics",), daemon=True).start()
     try:
         result = runner.run(scenario, output)
     finally:
