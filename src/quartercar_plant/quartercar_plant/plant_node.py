@@ -34,7 +34,7 @@ from quartercar_plant.vehicles import ModelSettings, QuarterCarPlant, VehiclePar
 MATCH_SETTLE_S = 0.25       # peers seen this long before the start: their side of the match is done too
 FIRST_CLOCK_REPEAT_S = 1.0  # unanswered first clock: sent again (slow first answers are not repeats)
 FIRST_ANSWER_LIMIT_S = 5.0  # at least this long for the road's first answer
-EVENTS_ACK_LIMIT_S = 2.0    # at the end: at most this long for the readers to acknowledge the last event
+EVENTS_ACK_LIMIT_S = 5.0    # at the end: at most this long for the readers to acknowledge the last samples
 EVENTS_ACK_SLICE_S = 0.05   # ... checking this often whether a signal came to end the wait
 
 
@@ -274,18 +274,30 @@ class PlantNode(Node):
             self.event("finished", **summary)
             self.get_logger().info("finished: " + json.dumps(summary))
             self.spin_for(0.05)
-            self._wait_until_events_acked()
+            self._wait_until_acked(self._end_of_run_writers())
 
-    def _wait_until_events_acked(self) -> None:
-        """The latched event dies with this process: wait until every reader (the orchestrator, the
-        recorder) has acknowledged it, or a starved reader under SCHED_FIFO peers never learns the run
-        ended. Fast DDS acknowledges only at the writer's next heartbeat (up to ~3 s here), so the wait
-        is in slices and a signal ends it: simulate sends one once it and the recorder have the event."""
+    def _end_of_run_writers(self) -> list:
+        """The writers whose last samples must reach every reader before this process ends: the events,
+        and across processes the loop's topics (composed, their readers are in this process)."""
+        writers = [self.events_pub]
+        if not intra_process.active():
+            writers += [p.publisher for p in (self.clock_pub, self.state_pub, self.imu_pub, self.road_pub,
+                                               self.truth_pub) if p is not None]
+        return writers
+
+    def _wait_until_acked(self, writers) -> None:
+        """Wait until every reader (the orchestrator, the recorder) has acknowledged the writers' samples:
+        the latched event dies with this process, or a starved reader under SCHED_FIFO peers never learns
+        the run ended, and a sample the transport dropped at the end is resent only at the writer's next
+        heartbeat (up to ~3 s here), never once the process is gone. The wait is in slices and a signal
+        ends it: simulate sends one once it and the recorder have everything. A SIGKILLed reader never
+        acknowledges, so a run that lost one waits out EVENTS_ACK_LIMIT_S unless signalled."""
         signals_before = shutdown.count
         deadline = time.monotonic() + EVENTS_ACK_LIMIT_S
-        while shutdown.count == signals_before and time.monotonic() < deadline:
-            if self.events_pub.wait_for_all_acked(Duration(seconds=EVENTS_ACK_SLICE_S)):
-                return
+        pending = list(writers)
+        while pending and shutdown.count == signals_before and time.monotonic() < deadline:
+            if pending[0].wait_for_all_acked(Duration(seconds=EVENTS_ACK_SLICE_S)):
+                pending.pop(0)
 
     def _check_divergence(self, k: int) -> bool:
         body, wheel, corner = self.car.divergence()

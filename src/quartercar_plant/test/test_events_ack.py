@@ -1,9 +1,12 @@
-"""The plant's last wait: until its last event is acknowledged, or until a signal that came during it.
+"""The plant's last wait: until its last event and loop samples are acknowledged, or until a signal
+that came during it.
 
 Fast DDS acknowledges at the writer's next heartbeat, seconds later; simulate signals the plant
 once it and the recorder have the event. A signal from before the wait (Ctrl-C, which also ended
 the run) must not cut it short, or the readers could miss the run's last event.
 """
+import time
+
 import pytest
 
 pytest.importorskip("rclpy")
@@ -26,10 +29,11 @@ class EventsWriter:
 
 
 class Plant:
-    def __init__(self, writer):
-        self.events_pub = writer
+    def __init__(self, *writers):
+        self.writers = writers
 
-    wait = plant_node.PlantNode._wait_until_events_acked
+    def wait(self):
+        plant_node.PlantNode._wait_until_acked(self, self.writers)
 
 
 @pytest.fixture(autouse=True)
@@ -64,3 +68,20 @@ def test_the_wait_is_bounded(monkeypatch):
     writer = EventsWriter([])
     Plant(writer).wait()
     assert writer.calls == 0
+
+
+def test_waits_for_each_writer_in_turn():
+    events, state = EventsWriter([True]), EventsWriter([False, False, True])
+    Plant(events, state).wait()
+    assert (events.calls, state.calls) == (1, 3)
+
+
+def test_a_writer_that_is_never_acknowledged_waits_out_the_limit_only(monkeypatch):
+    # A SIGKILLed reader never acknowledges: the wait ends at EVENTS_ACK_LIMIT_S, in slices.
+    monkeypatch.setattr(plant_node, "EVENTS_ACK_LIMIT_S", 0.2)
+    monkeypatch.setattr(plant_node, "EVENTS_ACK_SLICE_S", 0.05)
+    events, state = EventsWriter([True]), EventsWriter([])
+    started = time.monotonic()
+    Plant(events, state).wait()
+    assert events.calls == 1 and state.calls > 1
+    assert 0.2 <= time.monotonic() - started < 2.0
