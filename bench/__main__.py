@@ -7,7 +7,7 @@ and writes runs/bench/results.json (plus a timestamped copy).
   python -m bench --quick         short versions (~2 min)
   python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
   python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
-  python -m bench --only realtime,lockstep,floors,composed,offline,analysis
+  python -m bench --only realtime,lockstep,floors,composed,offline,analysis,startup
   python -m bench --only soak --soak 1800   just the soak
   python -m bench --src DIR       run the nodes from DIR/src/* instead of the overlay (A/B of a src change)
 
@@ -28,7 +28,7 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_DIR = os.path.join(ROOT, "runs", "bench")
-SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "analysis")
+SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "analysis", "startup")
 LONG_RUNS = ("soak", "recorder_check")  # run only with their own flag (--soak S, --recorder-minutes M)
 
 # Baselines from the performance issue (naive rclpy, measured earlier on this machine).
@@ -39,6 +39,7 @@ BASELINE = {
     "lockstep": "3,100 (spin_once ping-pong); 3,900 EventsExecutor",
     "floor2": "4,100 (busy-poll take_message)",
     "composed": "26,700 EventsExecutor; 3,300 SingleThreaded (in-process ping-pong)",
+    "startup": "session 9: nodes visible 3.5-4.7 s after start",
 }
 
 
@@ -270,6 +271,34 @@ def bench_offline(args, table: Table, results: dict, duration: float) -> None:
             table.add(f"ratio {label} / offline (report)", results[key] / rate, fmt="{:.3f}")
 
 
+def bench_startup(args, table: Table, results: dict, runs: int) -> None:
+    """A short run's fixed cost: 1 s lockstep runs one after another on one Runner, as a test module does."""
+    from quartercar_cli.api.runner import Runner  # noqa: PLC0415
+    from quartercar_cli.api.scenario import Scenario  # noqa: PLC0415
+
+    log(f"[startup] {runs} runs of 1 s (step, pid, lockstep)")
+    runner = Runner(log=lambda *_: None)
+    phases: list[dict] = []
+    try:
+        for i in range(runs):
+            t = time.monotonic()
+            result = runner.run(Scenario(profile="step", controller="pid", duration=1.0),
+                                os.path.join(OUT_DIR, f"startup_{i}.mcap"))
+            phases.append({**getattr(result, "phase_s", {}), "total": time.monotonic() - t})
+    finally:
+        runner.close()
+    results["startup"] = phases
+
+    def median(key: str) -> float | None:
+        values = [p[key] for p in phases if key in p]
+        return statistics.median(values) if values else None
+
+    table.add("startup: every node visible after (median) s (report)", median("nodes_visible"),
+              BASELINE["startup"], fmt="{:.2f}")
+    table.add("startup: recorder sees every topic after (median) s (report)", median("recorder_ready"), fmt="{:.2f}")
+    table.add("startup: a 1 s lockstep run in all (median) s (report)", median("total"), fmt="{:.2f}")
+
+
 def _synthetic(seconds: int) -> str:
     path = os.path.join(OUT_DIR, f"synthetic_{seconds}s.mcap")
     if not os.path.exists(path):
@@ -378,7 +407,11 @@ def main(argv=None) -> int:
         from quartercar_cli.api.runner import choose_domain  # noqa: PLC0415
         domain, _, _lease = choose_domain()  # leased until the bench exits
         os.environ["ROS_DOMAIN_ID"] = str(domain)
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    try:
+        from quartercar_common.discovery import discovery_defaults  # noqa: PLC0415
+        discovery_defaults()  # the floors' processes discover as our nodes do
+    except ImportError:  # --src of a tree from before session 10: Fast DDS's own discovery timing
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
     info = machine_info()
     print("quartercar bench" + (" --quick" if args.quick else ""))
@@ -417,6 +450,8 @@ def main(argv=None) -> int:
             section("offline", bench_offline, args, table, results, off_s)
         if "analysis" in sections:
             section("analysis", bench_analysis, args, table, results)
+        if "startup" in sections:
+            section("startup", bench_startup, args, table, results, 3 if args.quick else 7)
         if args.recorder_minutes:
             section("recorder_check", bench_soak, args, table, results, args.recorder_minutes * 60,
                     "recorder_check", "recorder no-drop")

@@ -6,6 +6,7 @@ import shutil
 import pytest
 
 from quartercar_cli.api.runner import choose_domain
+from quartercar_common.discovery import discovery_defaults
 
 _session_lease = None  # held for the whole session: no other session on this host takes its domain
 
@@ -21,6 +22,7 @@ def pytest_configure(config):
         os.environ["QUARTERCAR_TEST_DOMAIN"] = str(domain)
     os.environ["ROS_DOMAIN_ID"] = os.environ["QUARTERCAR_TEST_DOMAIN"]
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    discovery_defaults()  # as every quartercar entry point: this process's participants and the nodes it starts
 
 
 _used_domains: set[int] = set()

@@ -111,8 +111,9 @@ def main(argv: list[str] | None = None) -> int:
     import rclpy  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
+    from quartercar_common.discovery import discovery_defaults  # noqa: PLC0415
     from quartercar_common.node_support import (EXIT_BAD_INPUT, StartupError, check_params_files,  # noqa: PLC0415
-                                                localhost_by_default, shutdown)
+                                                shutdown)
 
     try:
         nodes = load_composition(argv[0])
@@ -123,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     signal.signal(signal.SIGINT, shutdown.request)
     signal.signal(signal.SIGTERM, shutdown.request)
-    localhost_by_default()
+    discovery_defaults()
     rclpy.init(args=[PROGRAM], signal_handler_options=SignalHandlerOptions.NO)
     created, recorder, code = [], None, 0
     try:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import gc
-import os
 import signal
 import sys
 from typing import Callable
@@ -24,18 +23,9 @@ from rclpy.parameter import Parameter
 from rclpy.time import Time
 
 from quartercar_common import polling
+from quartercar_common.discovery import discovery_defaults
 
 EXIT_BAD_INPUT = 2
-
-
-def localhost_by_default(environ=os.environ) -> None:
-    """Discover only on this host unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise.
-
-    ROS's own default is SUBNET: a node started on a shared LAN on domain 0 would
-    drive, or be driven by, someone else's simulation. Spreading nodes over machines
-    is a deliberate choice: export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (see the README)."""
-    if not environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip():
-        environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 
 class StartupError(Exception):
@@ -192,7 +182,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None,
         return EXIT_BAD_INPUT
     signal.signal(signal.SIGINT, shutdown.request)
     signal.signal(signal.SIGTERM, shutdown.request)
-    localhost_by_default()
+    discovery_defaults()
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as error:  # rclpy raises RCLError for bad --ros-args

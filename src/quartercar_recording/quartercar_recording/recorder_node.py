@@ -25,7 +25,8 @@ from std_msgs.msg import Float64, String
 
 from quartercar_common import contract, intra_process
 from quartercar_common.cdr import read_clock
-from quartercar_common.node_support import drive_sim_clock, freeze_startup_objects, localhost_by_default
+from quartercar_common.discovery import discovery_defaults
+from quartercar_common.node_support import drive_sim_clock, freeze_startup_objects
 
 from .writer import (DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError,
                      qos_profiles_yaml)
@@ -311,7 +312,7 @@ def main(args=None) -> int:
 
     # rclpy's own handlers only act while spinning and can swallow SIGTERM;
     # ours just set a flag that the spin loop checks every <= 50 ms.
-    localhost_by_default()
+    discovery_defaults()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)

@@ -24,6 +24,7 @@ from quartercar_cli.api.domain_lease import DOMAINS, DomainLease, NoFreeDomain, 
 from quartercar_cli.api.executables import find_executable
 from quartercar_cli.api.scenario import NodeSpec, Scenario
 from quartercar_common import contract
+from quartercar_common.discovery import discovery_defaults
 from quartercar_plant.sensors import publishes_true_state
 from quartercar_plant.stepping import corner_node_name
 
@@ -104,6 +105,9 @@ class RunResult:
     status: str = "finished"        # finished | diverged | road_lost
     message: str = ""
     recorder_counts: dict = field(default_factory=dict)
+    # Wall seconds from run() until: every node visible, the recorder sees every topic, the plant's end of run,
+    # and the nodes stopped (the run's fixed cost is the first two and the last minus the third).
+    phase_s: dict = field(default_factory=dict)
 
 
 class Runner:
@@ -123,13 +127,14 @@ class Runner:
         self.domain_id = domain_id
         self.environ["ROS_DOMAIN_ID"] = str(domain_id)
         # Localhost unless the user chose otherwise: one user's run never drives another's plant.
-        self.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        discovery_defaults(self.environ)
         self.log = log
         self.rt_priority = rt_priority
         self.log(f"ROS domain {domain_id} ({how}); discovery range {self.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}."
                  f" Join from another terminal with: export ROS_DOMAIN_ID={domain_id}")
         os.environ["ROS_DOMAIN_ID"] = self.environ["ROS_DOMAIN_ID"]
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+        discovery_defaults()  # our own participant too, before _ros() starts it
         self._node = None
         self.current: list[NodeProcess] = []
 
@@ -247,6 +252,7 @@ class Runner:
     def run(self, scenario: Scenario, output: str, log_dir: str | None = None,
             extra_metadata: dict | None = None, composed: bool | None = None) -> RunResult:
         composed = self.composed if composed is None else composed
+        started = time.monotonic()
         node = self._ros()
         self._events.clear()
         self._status.clear()
@@ -291,11 +297,13 @@ class Runner:
             names = [s.name for s in specs]
             self._wait(lambda: all(n in self._node.get_node_names() for n in names), 30,
                        "the nodes to start", processes)
+            result.phase_s["nodes_visible"] = time.monotonic() - started
             provenance = self._provenance(scenario, specs, extra_metadata)
             metadata_pub.publish(self._String(data=json.dumps(provenance)))
             self._wait(lambda: self._recorder_ready(provenance, loop_topics), 30,
                        lambda: f"the recorder to see every topic ({self._recorder_missing(provenance, loop_topics)})",
                        processes)
+            result.phase_s["recorder_ready"] = time.monotonic() - started
             # The recorder sees every publisher; give the publishers' side of those matches a moment too
             # (discovery is asymmetric), or a topic's first samples can miss the recording.
             settled = time.monotonic() + 0.5
@@ -314,6 +322,7 @@ class Runner:
                 raise RunError("the plant exited without its end of run reaching simulate (see its log: "
                                f"{next(p.log_path for p in processes if p.spec.name in ('plant', CONTAINER))})")
             final = self._plant_done()
+            result.phase_s["plant_done"] = time.monotonic() - started
             # The plant's run is over (a diverged plant exits non-zero on purpose).
             processes_alive = [p for p in essential if p.spec.name != "plant"]  # a container serves on
             result.status = final["event"]
@@ -356,6 +365,7 @@ class Runner:
             raise RunError(f"{recorder_proc.spec.name} exited with code {recorder_proc.process.returncode}: "
                            f"{recorder_proc.last_error()}")
         result.recorder_counts = dict(self._status.get("message_counts", {}))
+        result.phase_s["stopped"] = time.monotonic() - started
         return result
 
     def _start_container(self, specs: list[NodeSpec], log_dir: str) -> NodeProcess:

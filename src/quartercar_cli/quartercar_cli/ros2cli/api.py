@@ -25,6 +25,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSPresetProfiles, QoSPr
                        ReliabilityPolicy)
 
 from quartercar_cli.ros2cli import CliError
+from quartercar_common.discovery import discovery_defaults
 
 HIDDEN_PREFIX = "_"
 # Measured here (Fast DDS, LOCALHOST): another process is usually discovered
@@ -47,8 +48,7 @@ class CliNode:
 
     def __init__(self, node_name: str | None = None, use_sim_time: bool = False):
         self.context = rclpy.Context()
-        if not os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip():  # as the nodes: localhost only
-            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        discovery_defaults()  # as the nodes: localhost only, announced every 0.5 s
         rclpy.init(args=[], context=self.context)
         name = node_name or f"{HIDDEN_PREFIX}ros2cli_{os.getpid()}"
         try:

@@ -8,7 +8,7 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
-from quartercar_common.node_support import localhost_by_default
+from quartercar_common.discovery import discovery_defaults
 
 
 def add_arguments(parser) -> None:
@@ -18,7 +18,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    localhost_by_default()
+    discovery_defaults()
     rclpy.init()
     node = rclpy.create_node("quartercar_switch")
     try:

@@ -1,0 +1,39 @@
+"""Discovery defaults for every quartercar process, applied to the environment before rclpy.init.
+
+No rclpy import: the orchestrator (`quartercar simulate`, the tests) applies them to itself and to the
+environment of the nodes it starts before any ROS participant exists."""
+from __future__ import annotations
+
+import os
+
+DISCOVERY_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fastdds_discovery.xml")
+
+
+def localhost_by_default(environ=os.environ) -> None:
+    """Discover only on this host unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise.
+
+    ROS's own default is SUBNET: a node started on a shared LAN on domain 0 would
+    drive, or be driven by, someone else's simulation. Spreading nodes over machines
+    is a deliberate choice: export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (see the README)."""
+    if not environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip():
+        environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+def fast_announcements_by_default(environ=os.environ) -> None:
+    """Announce the participant every 0.5 s instead of Fast DDS's 3 s (fastdds_discovery.xml),
+    unless the user has a Fast DDS profile file of their own or runs another RMW.
+
+    Started together, a process often learns of an older one only at that one's next periodic
+    announcement: simulate's four nodes were visible 1.9-5.0 s after it started them, 1.9-2.5 s with this
+    (docs/performance.md, session 10). Fast DDS 2.x (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE."""
+    if environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp").strip() not in ("", "rmw_fastrtps_cpp"):
+        return
+    if environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or environ.get("FASTDDS_DEFAULT_PROFILES_FILE"):
+        return
+    environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = DISCOVERY_PROFILE
+
+
+def discovery_defaults(environ=os.environ) -> None:
+    """Both defaults above; every quartercar entry point calls this before rclpy.init."""
+    localhost_by_default(environ)
+    fast_announcements_by_default(environ)

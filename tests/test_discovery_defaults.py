@@ -1,0 +1,53 @@
+"""The discovery defaults every quartercar entry point applies before rclpy.init
+(quartercar_common.discovery): localhost only, and our Fast DDS profile unless the user has one."""
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+from quartercar_common.discovery import DISCOVERY_PROFILE, discovery_defaults
+
+CREATE_A_NODE = "import rclpy; rclpy.init(); rclpy.create_node('profile_check').destroy_node(); rclpy.shutdown()"
+
+
+def test_defaults_on_a_bare_environment():
+    environ = {}
+    discovery_defaults(environ)
+    assert environ == {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "FASTRTPS_DEFAULT_PROFILES_FILE": DISCOVERY_PROFILE}
+
+
+@pytest.mark.parametrize("user", [
+    {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"},
+    {"FASTRTPS_DEFAULT_PROFILES_FILE": "/home/me/fastdds.xml"},
+    {"FASTDDS_DEFAULT_PROFILES_FILE": "/home/me/fastdds.xml"},
+])
+def test_the_users_own_choice_is_kept(user):
+    environ = dict(user)
+    discovery_defaults(environ)
+    for key, value in user.items():
+        assert environ[key] == value
+    assert ("FASTRTPS_DEFAULT_PROFILES_FILE" in environ) == ("FASTDDS_DEFAULT_PROFILES_FILE" not in user)
+
+
+def test_another_rmw_gets_no_fast_dds_profile():
+    environ = {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}
+    discovery_defaults(environ)
+    assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in environ
+
+
+def _node_output(profile: str) -> str:
+    env = {**os.environ, "FASTRTPS_DEFAULT_PROFILES_FILE": profile}
+    done = subprocess.run([sys.executable, "-c", CREATE_A_NODE], env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    return re.sub(r"\x1b\[[0-9;]*m", "", done.stdout + done.stderr)  # Fast DDS colours its log
+
+
+def test_fast_dds_loads_the_shipped_profile_without_an_error(tmp_path):
+    assert os.path.isfile(DISCOVERY_PROFILE)
+    assert "XMLPARSER" not in _node_output(DISCOVERY_PROFILE)
+    # The check can fail: Fast DDS reports a profile it cannot parse on stderr and carries on with its defaults.
+    broken = tmp_path / "broken.xml"
+    broken.write_text(open(DISCOVERY_PROFILE, encoding="utf-8").read().replace("<sec>0</sec>", "<sec>zero</sec>"))
+    assert "[XMLPARSER Error]" in _node_output(str(broken))
