@@ -31,6 +31,14 @@ def test_the_users_own_choice_is_kept(user):
     assert ("FASTRTPS_DEFAULT_PROFILES_FILE" in environ) == ("FASTDDS_DEFAULT_PROFILES_FILE" not in user)
 
 
+def test_a_profile_in_the_working_directory_is_kept(tmp_path, monkeypatch):
+    (tmp_path / "DEFAULT_FASTRTPS_PROFILES.xml").write_text("<dds/>")
+    monkeypatch.chdir(tmp_path)
+    environ = {}
+    discovery_defaults(environ)
+    assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in environ
+
+
 def test_another_rmw_gets_no_fast_dds_profile():
     environ = {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}
     discovery_defaults(environ)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 
 DISCOVERY_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fastdds_discovery.xml")
+CWD_PROFILE = "DEFAULT_FASTRTPS_PROFILES.xml"  # Fast DDS 2.x also loads this file from the working directory
 
 
 def localhost_by_default(environ=os.environ) -> None:
@@ -21,14 +22,17 @@ def localhost_by_default(environ=os.environ) -> None:
 
 def fast_announcements_by_default(environ=os.environ) -> None:
     """Announce the participant every 0.5 s instead of Fast DDS's 3 s (fastdds_discovery.xml),
-    unless the user has a Fast DDS profile file of their own or runs another RMW.
+    unless the user has a Fast DDS profile of their own or runs another RMW.
 
     Started together, a process often learns of an older one only at that one's next periodic
-    announcement: simulate's four nodes were visible 1.9-5.0 s after it started them, 1.9-2.5 s with this
-    (docs/performance.md, session 10). Fast DDS 2.x (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE."""
+    announcement: simulate saw its four nodes 1.87-4.99 s after a run began, 8 times in 10 after more
+    than 3.4 s; with this, 1.88-3.63 s in 21 runs (docs/performance.md, session 10).
+    Fast DDS 2.x (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE."""
     if environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp").strip() not in ("", "rmw_fastrtps_cpp"):
         return
     if environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or environ.get("FASTDDS_DEFAULT_PROFILES_FILE"):
+        return
+    if os.path.isfile(CWD_PROFILE):
         return
     environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = DISCOVERY_PROFILE
 
