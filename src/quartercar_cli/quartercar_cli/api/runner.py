@@ -132,9 +132,10 @@ class Runner:
         self.rt_priority = rt_priority
         self.log(f"ROS domain {domain_id} ({how}); discovery range {self.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}."
                  f" Join from another terminal with: export ROS_DOMAIN_ID={domain_id}")
-        os.environ["ROS_DOMAIN_ID"] = self.environ["ROS_DOMAIN_ID"]
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = self.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
-        discovery_defaults()  # our own participant too, before _ros() starts it
+        # Our own participant, started later by _ros(), discovers as the nodes do.
+        for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTRTPS_DEFAULT_PROFILES_FILE"):
+            if key in self.environ:
+                os.environ[key] = self.environ[key]
         self._node = None
         self.current: list[NodeProcess] = []
 
