@@ -67,8 +67,8 @@ def node_class(package: str, executable: str):
 def compose(nodes: list[dict]) -> tuple:
     """Create every node on the in-process bus; returns (plant, recorder or None, all nodes)."""
     from quartercar_common import contract, intra_process  # noqa: PLC0415
+    from quartercar_common.loop_subscriptions import create_clock_subscription  # noqa: PLC0415
     from quartercar_recording.recorder_node import STATUS_PERIOD_S  # noqa: PLC0415
-    from rosgraph_msgs.msg import Clock  # noqa: PLC0415
 
     intra_process.enable()
     created, plant, recorder = [], None, None
@@ -86,8 +86,8 @@ def compose(nodes: list[dict]) -> tuple:
         raise CompositionError("a composition needs the plant")
     if recorder is not None:
         sim_time = {"ns": 0}
-        intra_process.create_subscription(recorder, Clock, contract.CLOCK,
-                                          lambda m: sim_time.update(ns=contract.stamp_to_ns(m.clock)), None)
+        create_clock_subscription(recorder, contract.CLOCK, lambda time_ns: sim_time.update(ns=time_ns), None,
+                                  raw=False)
         if plant.loop.mode == "lockstep":
             recorder.log_time_ns = lambda: sim_time["ns"]  # as a separate recorder on use_sim_time logs
 

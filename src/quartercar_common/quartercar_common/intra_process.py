@@ -11,6 +11,10 @@ recorder), so the run stays observable.
 A raw in-process subscription (a composed recorder) gets the message's CDR bytes instead:
 the loop publishers hand over the bytes their packer makes (cdr.py, ~1-2 us) when such a
 reader or an outside one is there, which is much cheaper than rclpy's serialize_message.
+A values subscription (the loop's own readers: loop_subscriptions.py) gets the numbers the
+publisher was given, e.g. a cdr.JointStateFields, and no message at all: filling a rosidl
+message runs a Python setter per field, ~6 us a JointState hop here. A loop publisher builds
+each form only while some reader wants it.
 
 Limits, by design: in-process subscriptions do not receive messages from
 other processes (rclpy cannot ignore local publications, so a DDS twin would
@@ -48,22 +52,33 @@ class IntraPublisher:
         self._readers = bus.subscriptions[self.topic_name]  # the same list object: sees later subscribers
         self._external = 0
         self._next_check = 0.0
-        # A raw in-process reader or an outside one is there: the loop publishers pack the CDR for publish().
-        # An attribute, not a property: it is read on every publish of a 20,000 steps/s loop.
-        self.needs_cdr = False
+        # Which forms of a message someone wants: the loop publishers build only those for publish().
+        # Attributes, not properties: they are read on every publish of a 20,000 steps/s loop.
+        self.needs_cdr = False      # a raw in-process reader, or one outside the process
+        self.needs_message = False  # a typed in-process reader
+        self.needs_values = False   # a values reader
         bus.publishers[self.topic_name].append(self)
         self.update_needs_cdr()
 
     def update_needs_cdr(self) -> None:
-        self.needs_cdr = self._external > 0 or any(reader.raw for reader in self._readers)
+        readers = self._readers
+        self.needs_cdr = self._external > 0 or any(reader.raw for reader in readers)
+        self.needs_values = any(reader.values for reader in readers)
+        self.needs_message = any(not (reader.raw or reader.values) for reader in readers)
 
-    def publish(self, msg, cdr: bytes | None = None) -> None:
-        """msg to the in-process readers, its CDR (serialized here if not given) to raw and outside ones."""
+    def publish(self, msg, cdr: bytes | None = None, values=None) -> None:
+        """msg to typed in-process readers, values to values readers, the CDR (serialized from msg if not
+        given) to raw and outside ones. A loop publisher passes None for a form nobody wants."""
         for reader in self._readers:
             if reader.raw:
                 if cdr is None:
                     cdr = serialize_message(msg)
                 reader.callback(cdr)
+            elif reader.values:
+                if values is None:
+                    raise TypeError(f"{self.topic_name}: a values subscription needs a loop publisher "
+                                    f"(quartercar_common.loop_publishers)")
+                reader.callback(values)
             else:
                 reader.callback(msg)
         now = time.monotonic()
@@ -72,19 +87,27 @@ class IntraPublisher:
             self._next_check = now + EXTERNAL_CHECK_PERIOD_S
             self.update_needs_cdr()
         if self._external:
-            self.dds.publish(msg if cdr is None else cdr)
+            data = msg if cdr is None else cdr
+            # None: the outside reader matched at this very check, after the publisher chose what to build.
+            # It gets the next sample; DDS gives a newly matched volatile reader nothing earlier either.
+            if data is not None:
+                self.dds.publish(data)
 
     def get_subscription_count(self) -> int:
         return len(self._readers) + self.dds.get_subscription_count()
 
 
 class IntraSubscription:
-    def __init__(self, bus: IntraProcessBus, topic: str, msg_type, callback, raw: bool = False):
+    def __init__(self, bus: IntraProcessBus, topic: str, msg_type, callback, raw: bool = False,
+                 values: bool = False):
+        if raw and values:
+            raise ValueError("a subscription is raw or values, not both")
         self.bus = bus
         self.topic_name = topic
         self.msg_type = msg_type
         self.callback = callback
         self.raw = raw  # the callback gets CDR bytes, as from rclpy's raw subscriptions
+        self.values = values  # the callback gets the loop publisher's values (see the module doc)
         bus.subscriptions[topic].append(self)
         self._update_publishers()
 
@@ -123,10 +146,13 @@ def create_publisher(node, msg_type, topic: str, qos):
     return publisher if _bus is None else IntraPublisher(_bus, publisher)
 
 
-def create_subscription(node, msg_type, topic: str, callback, qos, raw: bool = False):
+def create_subscription(node, msg_type, topic: str, callback, qos, raw: bool = False, values: bool = False):
+    """values=True only on the bus (composed); without one, a values reader is the caller's to build."""
     if _bus is None:
+        if values:
+            raise ValueError("values subscriptions exist only in a composed run (intra_process.enable())")
         return node.create_subscription(msg_type, topic, callback, qos, raw=raw)
-    return IntraSubscription(_bus, topic, msg_type, callback, raw)
+    return IntraSubscription(_bus, topic, msg_type, callback, raw, values)
 
 
 def destroy_subscription(node, subscription) -> None:

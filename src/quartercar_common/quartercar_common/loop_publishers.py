@@ -6,9 +6,10 @@ Through DDS (one node per process) each message goes out pre-serialized: a preco
 converts the message to C before serializing it, ~10-30 us a JointState here, on the
 lockstep round trip's critical path. Readers see the same bytes either way.
 
-In a composed run (intra_process active) in-process readers get a reused message object,
-and the packed bytes go along only when a reader wants them (a composed recorder: see
-intra_process.py).
+In a composed run (intra_process active) the loop's own readers get the numbers as given
+(values: a cdr.JointStateFields, a time, a float), other in-process readers a reused message
+object, and raw or outside readers the packed bytes; each form is built only while a reader
+wants it (intra_process.py).
 """
 from __future__ import annotations
 
@@ -46,6 +47,7 @@ class JointStatePublisher(_LoopPublisher):
                  effort: int = 0, frame_id: str = ''):
         super().__init__(node, topic, qos)
         self.names = list(names)
+        self._names = tuple(names)  # the values readers' name: shared by every sample, so immutable
         self._packer = cdr.JointStatePacker(names, position, velocity, effort, frame_id)
         self._msg = JointState(name=self.names)
         self._msg.header.frame_id = frame_id
@@ -55,17 +57,23 @@ class JointStatePublisher(_LoopPublisher):
         if self.packed:
             self.publisher.publish(self._packer.pack(stamp_ns, position, velocity, effort))
             return
-        m = self._msg
-        contract.set_stamp(m.header.stamp, stamp_ns)
-        has_position, has_velocity, has_effort = self._packer.lengths  # arrays of length 0 stay empty
-        if has_position:
-            m.position = position
-        if has_velocity:
-            m.velocity = velocity
-        if has_effort:
-            m.effort = effort
         publisher = self.publisher
-        publisher.publish(m, self._packer.pack(stamp_ns, position, velocity, effort) if publisher.needs_cdr else None)
+        has_position, has_velocity, has_effort = self._packer.lengths  # arrays of length 0 stay empty
+        m = values = None
+        if publisher.needs_message:
+            m = self._msg
+            contract.set_stamp(m.header.stamp, stamp_ns)
+            if has_position:
+                m.position = position
+            if has_velocity:
+                m.velocity = velocity
+            if has_effort:
+                m.effort = effort
+        if publisher.needs_values:
+            values = cdr.JointStateFields(stamp_ns, self._names, position if has_position else (),
+                                          velocity if has_velocity else (), effort if has_effort else ())
+        publisher.publish(m, self._packer.pack(stamp_ns, position, velocity, effort) if publisher.needs_cdr else None,
+                          values)
 
 
 class ImuPublisher(_LoopPublisher):
@@ -86,24 +94,30 @@ class ImuPublisher(_LoopPublisher):
         if self.packed:
             self.publisher.publish(self._packer.pack(stamp_ns, angular_velocity, linear_acceleration))
             return
-        m = self._msg
-        contract.set_stamp(m.header.stamp, stamp_ns)
-        # Each setter validates in Python: set a vector only when it changed (a quarter car has no rates).
-        if angular_velocity != self._vectors[0]:
-            m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = angular_velocity
-        if linear_acceleration != self._vectors[1]:
-            m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = linear_acceleration
-        self._vectors = (angular_velocity, linear_acceleration)
         publisher = self.publisher
+        m = None
+        if publisher.needs_message:
+            m = self._msg
+            contract.set_stamp(m.header.stamp, stamp_ns)
+            # Each setter validates in Python: set a vector only when it changed (a quarter car has no rates).
+            if angular_velocity != self._vectors[0]:
+                m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = angular_velocity
+            if linear_acceleration != self._vectors[1]:
+                m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = linear_acceleration
+            self._vectors = (angular_velocity, linear_acceleration)
         publisher.publish(m, self._packer.pack(stamp_ns, angular_velocity, linear_acceleration)
-                          if publisher.needs_cdr else None)
+                          if publisher.needs_cdr else None,
+                          (stamp_ns, tuple(angular_velocity), tuple(linear_acceleration))
+                          if publisher.needs_values else None)
 
 
 class _OneValuePublisher(_LoopPublisher):
-    """A message of one value (a time, a number): pack(value) through DDS, fill(message, value) in-process."""
+    """A message of one value (a time, a number): pack(value) through DDS, fill(message, value) for typed
+    in-process readers, convert(value) for values readers."""
 
     pack = None
     fill = None
+    convert = None
 
     def __init__(self, node, topic: str, qos):
         super().__init__(node, topic, qos)
@@ -113,9 +127,13 @@ class _OneValuePublisher(_LoopPublisher):
         if self.packed:
             self.publisher.publish(self.pack(value))
             return
-        self.fill(self._msg, value)
         publisher = self.publisher
-        publisher.publish(self._msg, self.pack(value) if publisher.needs_cdr else None)
+        msg = None
+        if publisher.needs_message:
+            msg = self._msg
+            self.fill(msg, value)
+        publisher.publish(msg, self.pack(value) if publisher.needs_cdr else None,
+                          self.convert(value) if publisher.needs_values else None)
 
 
 def _set_clock(msg: Clock, stamp_ns: int) -> None:
@@ -132,6 +150,7 @@ class ClockPublisher(_OneValuePublisher):
     msg_type = Clock
     pack = staticmethod(cdr.pack_clock)
     fill = staticmethod(_set_clock)
+    convert = int
 
 
 class Float64Publisher(_OneValuePublisher):
@@ -140,3 +159,4 @@ class Float64Publisher(_OneValuePublisher):
     msg_type = Float64
     pack = staticmethod(cdr.pack_float64)
     fill = staticmethod(_set_data)
+    convert = float

@@ -4,8 +4,9 @@ A node that busy-polls in lockstep (polling.py) subscribes raw and decodes the C
 ``struct`` (cdr.read_joint_state: ~2 us a JointState here, against ~10 us for rclpy to build
 the Python message, on the round trip's critical path). Every other node subscribes typed,
 because rclpy's EventsExecutor cannot serve raw subscriptions, and the same callback gets the
-message's fields. Bytes in another encoding (a big-endian publisher) fall back to rclpy's
-deserializer.
+message's fields. In a composed run the loop publisher hands the fields over as it was given
+them, with no message in between (intra_process.py). Bytes in another encoding (a big-endian
+publisher) fall back to rclpy's deserializer.
 """
 from __future__ import annotations
 
@@ -44,13 +45,15 @@ def create_joint_state_subscription(node, topic: str, callback: Callable[[JointS
     if raw:
         return node.create_subscription(JointState, topic, lambda data: callback(_decode_joint_state(data)),
                                         qos, raw=True)
-    return intra_process.create_subscription(node, JointState, topic,
-                                             lambda msg: callback(joint_state_fields(msg)), qos)
+    if intra_process.active():
+        return intra_process.create_subscription(node, JointState, topic, callback, qos, values=True)
+    return node.create_subscription(JointState, topic, lambda msg: callback(joint_state_fields(msg)), qos)
 
 
 def create_clock_subscription(node, topic: str, callback: Callable[[int], None], qos, raw: bool):
     """callback(time in ns) for every rosgraph_msgs/Clock on topic."""
     if raw:
         return node.create_subscription(Clock, topic, lambda data: callback(_decode_clock(data)), qos, raw=True)
-    return intra_process.create_subscription(node, Clock, topic,
-                                             lambda msg: callback(contract.stamp_to_ns(msg.clock)), qos)
+    if intra_process.active():
+        return intra_process.create_subscription(node, Clock, topic, callback, qos, values=True)
+    return node.create_subscription(Clock, topic, lambda msg: callback(contract.stamp_to_ns(msg.clock)), qos)

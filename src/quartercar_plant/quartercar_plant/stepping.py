@@ -5,6 +5,7 @@ commands out of the state; StepStatistics summarises timing for the record.
 """
 from __future__ import annotations
 
+import array
 import math
 import re
 from collections import deque
@@ -232,7 +233,8 @@ class DurationHistogram:
     BINS = 100_000
 
     def __init__(self):
-        self.counts = np.zeros(self.BINS + 1, dtype=np.int64)
+        # array.array, not numpy: one element's increment, on every step, 210 ns here against numpy's 375.
+        self.counts = array.array("q", bytes(8 * (self.BINS + 1)))
         self.count = 0
         self.max_s: float | None = None
         self.last_s: float | None = None
@@ -245,7 +247,7 @@ class DurationHistogram:
         self.max_s = seconds if self.max_s is None else max(self.max_s, seconds)
 
     def above(self, seconds: float) -> int:
-        return int(self.counts[int(seconds / self.BIN_S) + 1:].sum())
+        return sum(self.counts[int(seconds / self.BIN_S) + 1:])
 
     def percentile_us(self, q: float) -> float | None:
         if not self.count:

@@ -61,4 +61,4 @@ def test_duration_histogram_percentiles_in_constant_memory():
     assert histogram.percentile_us(50) == pytest.approx(500.0, abs=2.0)
     assert histogram.percentile_us(99) == pytest.approx(991.0, abs=2.0)
     assert histogram.above(1e-3) == 1 and histogram.max_s == 5.0
-    assert histogram.counts.nbytes == 8 * (DurationHistogram.BINS + 1)
+    assert histogram.counts.itemsize * len(histogram.counts) == 8 * (DurationHistogram.BINS + 1)
