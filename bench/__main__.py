@@ -7,7 +7,7 @@ and writes runs/bench/results.json (plus a timestamped copy).
   python -m bench --quick         short versions (~2 min)
   python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
   python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
-  python -m bench --only realtime,lockstep,floors,composed,offline,analysis,startup
+  python -m bench --only machine,realtime,lockstep,floors,composed,offline,analysis,startup,stalls
   python -m bench --only soak --soak 1800   just the soak
   python -m bench --src DIR       run the nodes from DIR/src/* instead of the overlay (A/B of a src change)
 
@@ -28,7 +28,7 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_DIR = os.path.join(ROOT, "runs", "bench")
-SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "analysis", "startup")
+SECTIONS = ("machine", "realtime", "lockstep", "floors", "composed", "offline", "analysis", "startup", "stalls")
 LONG_RUNS = ("soak", "recorder_check")  # run only with their own flag (--soak S, --recorder-minutes M)
 
 # Baselines from the performance issue (naive rclpy, measured earlier on this machine).
@@ -40,6 +40,9 @@ BASELINE = {
     "floor2": "4,100 (busy-poll take_message)",
     "composed": "26,700 EventsExecutor; 3,300 SingleThreaded (in-process ping-pong)",
     "startup": "session 9: nodes visible 3.5-4.7 s after start",
+    "machine_idle": "p99 4 us, 0.21 % late (busy-wait tail)",
+    "machine_fifo": "0.1 % late (chrt -f 50, idle)",
+    "machine_fifo_hogs": "0 % late (chrt -f 50, two hogs)",
 }
 
 
@@ -114,6 +117,23 @@ def log(text: str) -> None:
 
 
 # --- sections ----------------------------------------------------------------------------
+def bench_machine(args, table: Table, results: dict, seconds: float) -> None:
+    """The realtime floor: the issue's bare 1 kHz deadline loop (bench.deadline_floor) three ways."""
+    runs = {}
+    for key, extra, label in (("idle", [], "SCHED_OTHER"), ("fifo", ["--fifo", "60"], "SCHED_FIFO 60"),
+                              ("fifo_hogs", ["--fifo", "60", "--hogs", "2"], "SCHED_FIFO 60 + 2 CPU hogs")):
+        log(f"[machine] bare 1 kHz deadline loop, {label}, {seconds:g} s")
+        cmd = [sys.executable, "-m", "bench.deadline_floor", "--seconds", str(seconds), *extra]
+        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=seconds + 60)
+        lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
+        run = runs[key] = json.loads(lines[-1]) if lines else {
+            "error": (done.stderr.strip().splitlines() or ["no output"])[-1]}
+        measured = run.get("error") or (f"{run['late_steps_pct']:.3f} % late > 1 ms, p99 {run['jitter_p99_us']:,.0f} us, "
+                                        f"max {run['jitter_max_us'] / 1e3:,.1f} ms")
+        table.add(f"machine: bare 1 kHz deadline loop, {label} (report)", measured, BASELINE[f"machine_{key}"])
+    results["machine_floor"] = runs
+
+
 def bench_realtime(args, table: Table, results: dict, duration: float, fifo: int | None, key: str) -> dict:
     from bench.runs import project_run  # noqa: PLC0415
 
@@ -299,6 +319,31 @@ def bench_startup(args, table: Table, results: dict, runs: int) -> None:
     table.add("startup: a 1 s lockstep run in all (median) s (report)", median("total"), fmt="{:.2f}")
 
 
+def bench_stalls(args, table: Table, results: dict, seconds: float, rounds: int) -> None:
+    """publish() stalls of a 1 kHz writer of the loop's depth: Fast DDS's defaults against our profile, interleaved."""
+    runs = {"fastdds": [], "quartercar": []}
+    for i in range(rounds):
+        for name, extra in (("fastdds", ["--fastdds-defaults"]), ("quartercar", [])):
+            log(f"[stalls] round {i + 1}/{rounds}: {name} profile, {seconds:g} s at 1 kHz, 2 readers")
+            cmd = [sys.executable, "-m", "bench.publish_stalls", "--seconds", str(seconds), *extra]
+            done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=seconds + 120)
+            lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
+            run = json.loads(lines[-1]) if lines else {
+                "error": (done.stderr.strip().splitlines() or ["no output"])[-1]}
+            if run.get("error"):
+                log(f"[stalls] {name} run failed: {run['error']}")
+            runs[name].append(run)
+    results["stalls"] = runs
+
+    def median(name, key):
+        values = [r[key] for r in runs[name] if key in r]
+        return statistics.median(values) if values else None
+    for name, label in (("fastdds", "Fast DDS defaults (heartbeat 3 s)"), ("quartercar", "our profile (heartbeat 0.1 s)")):
+        table.add(f"stalls: 1 kHz writer, depth {runs[name][0].get('depth', '?')}, {label}: publish() > 1 ms per s, "
+                  f"median of {rounds} (report)", median(name, "over_1ms_per_s"), "", fmt="{:.2f}")
+        table.add(f"stalls: {label}: publish() p99 us, median (report)", median(name, "p99_us"), "")
+
+
 def _synthetic(seconds: int) -> str:
     path = os.path.join(OUT_DIR, f"synthetic_{seconds}s.mcap")
     if not os.path.exists(path):
@@ -432,6 +477,8 @@ def main(argv=None) -> int:
                 table.add(f"{name}: run failed", f"{type(error).__name__}: {error}"[:100], "", False)
                 return None
 
+        if "machine" in sections:
+            section("machine", bench_machine, args, table, results, 10)
         if "realtime" in sections:
             section("realtime", bench_realtime, args, table, results, rt_s, None, "realtime")
             if not args.no_fifo:
@@ -452,6 +499,8 @@ def main(argv=None) -> int:
             section("analysis", bench_analysis, args, table, results)
         if "startup" in sections:
             section("startup", bench_startup, args, table, results, 3 if args.quick else 7)
+        if "stalls" in sections:
+            section("stalls", bench_stalls, args, table, results, 10 if args.quick else 20, 1 if args.quick else 3)
         if args.recorder_minutes:
             section("recorder_check", bench_soak, args, table, results, args.recorder_minutes * 60,
                     "recorder_check", "recorder no-drop")

@@ -7,15 +7,17 @@ import sys
 
 import pytest
 
-from quartercar_common.discovery import DISCOVERY_PROFILE, discovery_defaults
+from quartercar_common.discovery import FASTDDS_PROFILE, discovery_defaults
 
-CREATE_A_NODE = "import rclpy; rclpy.init(); rclpy.create_node('profile_check').destroy_node(); rclpy.shutdown()"
+# A node with a publisher: the participant's and the writer's default profiles are both used.
+CREATE_A_NODE = ("import rclpy; from std_msgs.msg import Float64; rclpy.init(); node = rclpy.create_node('profile_check'); "
+                 "node.create_publisher(Float64, '/profile_check', 10); node.destroy_node(); rclpy.shutdown()")
 
 
 def test_defaults_on_a_bare_environment():
     environ = {}
     discovery_defaults(environ)
-    assert environ == {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "FASTRTPS_DEFAULT_PROFILES_FILE": DISCOVERY_PROFILE}
+    assert environ == {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "FASTRTPS_DEFAULT_PROFILES_FILE": FASTDDS_PROFILE}
 
 
 @pytest.mark.parametrize("user", [
@@ -53,9 +55,12 @@ def _node_output(profile: str) -> str:
 
 
 def test_fast_dds_loads_the_shipped_profile_without_an_error(tmp_path):
-    assert os.path.isfile(DISCOVERY_PROFILE)
-    assert "XMLPARSER" not in _node_output(DISCOVERY_PROFILE)
+    assert os.path.isfile(FASTDDS_PROFILE)
+    assert "XMLPARSER" not in _node_output(FASTDDS_PROFILE)
     # The check can fail: Fast DDS reports a profile it cannot parse on stderr and carries on with its defaults.
-    broken = tmp_path / "broken.xml"
-    broken.write_text(open(DISCOVERY_PROFILE, encoding="utf-8").read().replace("<sec>0</sec>", "<sec>zero</sec>"))
-    assert "[XMLPARSER Error]" in _node_output(str(broken))
+    shipped = open(FASTDDS_PROFILE, encoding="utf-8").read()
+    for part in ("leaseAnnouncement", "heartbeatPeriod"):  # the participant's change, the writer's change
+        broken = tmp_path / f"broken_{part}.xml"
+        start = shipped.index(f"<{part}>")
+        broken.write_text(shipped[:start] + shipped[start:].replace("<sec>0</sec>", "<sec>zero</sec>", 1))
+        assert "[XMLPARSER Error]" in _node_output(str(broken)), part

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import os
 
-DISCOVERY_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fastdds_discovery.xml")
+FASTDDS_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fastdds_profile.xml")
 CWD_PROFILE = "DEFAULT_FASTRTPS_PROFILES.xml"  # Fast DDS 2.x also loads this file from the working directory
 
 
@@ -20,24 +20,27 @@ def localhost_by_default(environ=os.environ) -> None:
         environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 
-def fast_announcements_by_default(environ=os.environ) -> None:
-    """Announce the participant every 0.5 s instead of Fast DDS's 3 s (fastdds_discovery.xml),
-    unless the user has a Fast DDS profile of their own or runs another RMW.
+def fastdds_profile_by_default(environ=os.environ) -> None:
+    """Use quartercar's Fast DDS profile (fastdds_profile.xml), unless the user has a Fast DDS profile
+    of their own or runs another RMW. Fast DDS 2.x (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE.
 
-    Started together, a process often learns of an older one only at that one's next periodic
-    announcement: simulate saw its four nodes 1.87-4.99 s after a run began, 8 times in 10 after more
-    than 3.4 s; with this, 1.88-3.63 s in 21 runs (docs/performance.md, session 10).
-    Fast DDS 2.x (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE."""
+    - The participant announces itself every 0.5 s instead of 3 s. Started together, a process often
+      learnt of an older one only at that one's next periodic announcement: simulate saw its four nodes
+      1.87-4.99 s after a run began, 8 times in 10 after more than 3.4 s; with this, 1.88-3.63 s in 21
+      runs (docs/performance.md, session 10).
+    - A reliable writer's heartbeat comes every 0.1 s instead of 3 s. A 1 kHz writer of the loop's depth
+      stalled 1-2 ms in publish() every ~0.75 s, as its readers acknowledged a heartbeat's worth of
+      samples: 17-92 such publishes in 20 s, 0-16 with this (bench.publish_stalls, session 11)."""
     if environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp").strip() not in ("", "rmw_fastrtps_cpp"):
         return
     if environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or environ.get("FASTDDS_DEFAULT_PROFILES_FILE"):
         return
     if os.path.isfile(CWD_PROFILE):
         return
-    environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = DISCOVERY_PROFILE
+    environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = FASTDDS_PROFILE
 
 
 def discovery_defaults(environ=os.environ) -> None:
     """Both defaults above; every quartercar entry point calls this before rclpy.init."""
     localhost_by_default(environ)
-    fast_announcements_by_default(environ)
+    fastdds_profile_by_default(environ)

@@ -1,0 +1,35 @@
+<?xml version="1.0" encoding="UTF-8" ?>
+<!-- quartercar's default Fast DDS profile (discovery.fastdds_profile_by_default). Two changes only
+     (docs/performance.md, sessions 10 and 11):
+     - the participant announces itself every 0.5 s instead of every 3 s: processes started together
+       often learn of each other only at a periodic announcement;
+     - a reliable writer sends its heartbeat every 0.1 s instead of every 3 s. At each heartbeat the
+       readers acknowledge, and the writer then works through every sample since the last
+       acknowledgement while the publishing thread waits: with the loop's deep histories that was a
+       1-2 ms stall of a 1 kHz publisher every ~0.75 s.
+     Transports, ROS_AUTOMATIC_DISCOVERY_RANGE, the 20 s lease and every QoS ROS sets stay rmw_fastrtps's.
+     Your own FASTRTPS_DEFAULT_PROFILES_FILE (or FASTDDS_DEFAULT_PROFILES_FILE) replaces this file. -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="quartercar_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>500000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+    <data_writer profile_name="quartercar_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </data_writer>
+  </profiles>
+</dds>
