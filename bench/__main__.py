@@ -339,8 +339,9 @@ def bench_stalls(args, table: Table, results: dict, seconds: float, rounds: int)
         values = [r[key] for r in runs[name] if key in r]
         return statistics.median(values) if values else None
     for name, label in (("fastdds", "Fast DDS defaults (heartbeat 3 s)"), ("quartercar", "our profile (heartbeat 0.1 s)")):
-        table.add(f"stalls: 1 kHz writer, depth {runs[name][0].get('depth', '?')}, {label}: publish() > 1 ms per s, "
-                  f"median of {rounds} (report)", median(name, "over_1ms_per_s"), "", fmt="{:.2f}")
+        done = [r for r in runs[name] if "depth" in r]
+        table.add(f"stalls: 1 kHz writer, depth {done[0]['depth'] if done else '?'}, {label}: publish() > 1 ms per s, "
+                  f"median of {len(done)} of {rounds} (report)", median(name, "over_1ms_per_s"), "", fmt="{:.2f}")
         table.add(f"stalls: {label}: publish() p99 us, median (report)", median(name, "p99_us"), "")
 
 

@@ -75,8 +75,9 @@ def run_writer(depth: int, seconds: float, readers: int) -> dict:
         t0 = time.monotonic()
         for k in range(steps):
             wake = t0 + k * PERIOD_S
-            if wake - time.monotonic() > 3e-4:
-                time.sleep(wake - time.monotonic() - 2e-4)
+            remaining = wake - time.monotonic()  # read once: a second read may already be past the wake time
+            if remaining > 3e-4:
+                time.sleep(remaining - 2e-4)
             while time.monotonic() < wake:
                 pass
             data = packer.pack(k * 1_000_000, (0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
