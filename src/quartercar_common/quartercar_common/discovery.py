@@ -29,8 +29,9 @@ def fastdds_profile_by_default(environ=os.environ) -> None:
       1.87-4.99 s after a run began, 8 times in 10 after more than 3.4 s; with this, 1.88-3.63 s in 21
       runs (docs/performance.md, session 10).
     - A reliable writer's heartbeat comes every 0.1 s instead of 3 s. A 1 kHz writer of the loop's depth
-      stalled 1-2 ms in publish() every ~0.75 s, as its readers acknowledged a heartbeat's worth of
-      samples: 17-92 such publishes in 20 s, 0-16 with this (bench.publish_stalls, session 11)."""
+      stalled 1-2 ms in publish() about every 0.75 s, at the readers' acknowledgements of a heartbeat:
+      publishes over 1 ms in 20 s, 5 and 6 interleaved runs, 29-58 (median 33) with Fast DDS's defaults,
+      2-33 (median 6) with this (bench.publish_stalls, docs/performance.md, session 11)."""
     if environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp").strip() not in ("", "rmw_fastrtps_cpp"):
         return
     if environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or environ.get("FASTDDS_DEFAULT_PROFILES_FILE"):

@@ -3,10 +3,10 @@
      (docs/performance.md, sessions 10 and 11):
      - the participant announces itself every 0.5 s instead of every 3 s: processes started together
        often learn of each other only at a periodic announcement;
-     - a reliable writer sends its heartbeat every 0.1 s instead of every 3 s. At each heartbeat the
-       readers acknowledge, and the writer then works through every sample since the last
-       acknowledgement while the publishing thread waits: with the loop's deep histories that was a
-       1-2 ms stall of a 1 kHz publisher every ~0.75 s.
+     - a reliable writer sends its heartbeat every 0.1 s instead of every 3 s. With the loop's deep
+       histories a 1 kHz publisher stalled 1-2 ms about every 0.75 s, when its readers acknowledged a
+       heartbeat: our reading is that the writer then works through every sample since the previous
+       acknowledgement while the publishing thread waits, so acknowledgements come more often.
      Transports, ROS_AUTOMATIC_DISCOVERY_RANGE, the 20 s lease and every QoS ROS sets stay rmw_fastrtps's.
      Your own FASTRTPS_DEFAULT_PROFILES_FILE (or FASTDDS_DEFAULT_PROFILES_FILE) replaces this file. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
