@@ -116,18 +116,25 @@ def log(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
+def run_json(cmd: list[str], timeout: float) -> dict:
+    """Run a bench probe (python -m bench.X ...): its last JSON line, or {"error": its last stderr line}."""
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
+    return json.loads(lines[-1]) if lines else {"error": (done.stderr.strip().splitlines() or ["no output"])[-1]}
+
+
 # --- sections ----------------------------------------------------------------------------
 def bench_machine(args, table: Table, results: dict, seconds: float) -> None:
     """The realtime floor: the issue's bare 1 kHz deadline loop (bench.deadline_floor) three ways."""
     runs = {}
-    for key, extra, label in (("idle", [], "SCHED_OTHER"), ("fifo", ["--fifo", "60"], "SCHED_FIFO 60"),
-                              ("fifo_hogs", ["--fifo", "60", "--hogs", "2"], "SCHED_FIFO 60 + 2 CPU hogs")):
+    modes = [("idle", [], "SCHED_OTHER")]
+    if not args.no_fifo:
+        modes += [("fifo", ["--fifo", "60"], "SCHED_FIFO 60"),
+                  ("fifo_hogs", ["--fifo", "60", "--hogs", "2"], "SCHED_FIFO 60 + 2 CPU hogs")]
+    for key, extra, label in modes:
         log(f"[machine] bare 1 kHz deadline loop, {label}, {seconds:g} s")
-        cmd = [sys.executable, "-m", "bench.deadline_floor", "--seconds", str(seconds), *extra]
-        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=seconds + 60)
-        lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
-        run = runs[key] = json.loads(lines[-1]) if lines else {
-            "error": (done.stderr.strip().splitlines() or ["no output"])[-1]}
+        run = runs[key] = run_json([sys.executable, "-m", "bench.deadline_floor", "--seconds", str(seconds), *extra],
+                                   seconds + 60)
         measured = run.get("error") or (f"{run['late_steps_pct']:.3f} % late > 1 ms, p99 {run['jitter_p99_us']:,.0f} us, "
                                         f"max {run['jitter_max_us'] / 1e3:,.1f} ms")
         table.add(f"machine: bare 1 kHz deadline loop, {label} (report)", measured, BASELINE[f"machine_{key}"])
@@ -253,11 +260,7 @@ def bench_composed(args, table: Table, results: dict, duration: float) -> None:
     out = {}
     for key, extra in (("composed", []), ("composed+recorder", ["--recorder", os.path.join(OUT_DIR, "composed.mcap")])):
         log(f"[composed] plant+road+pid{'+recorder' if extra else ''} in one process, {duration:g} s")
-        cmd = [sys.executable, "-m", "bench.composed", "--duration", str(duration), *extra]
-        done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
-        lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
-        out[key] = json.loads(lines[-1]) if lines else {
-            "error": (done.stderr.strip().splitlines() or ["no output"])[-1]}
+        out[key] = run_json([sys.executable, "-m", "bench.composed", "--duration", str(duration), *extra], 600)
     results["composed"] = out
     rate = out["composed"].get("steps_per_s")
     table.add("composed (1 process, EventsExecutor, in-process topics) steps/s >= 20,000", rate,
@@ -325,11 +328,8 @@ def bench_stalls(args, table: Table, results: dict, seconds: float, rounds: int)
     for i in range(rounds):
         for name, extra in (("fastdds", ["--fastdds-defaults"]), ("quartercar", [])):
             log(f"[stalls] round {i + 1}/{rounds}: {name} profile, {seconds:g} s at 1 kHz, 2 readers")
-            cmd = [sys.executable, "-m", "bench.publish_stalls", "--seconds", str(seconds), *extra]
-            done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=seconds + 120)
-            lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
-            run = json.loads(lines[-1]) if lines else {
-                "error": (done.stderr.strip().splitlines() or ["no output"])[-1]}
+            run = run_json([sys.executable, "-m", "bench.publish_stalls", "--seconds", str(seconds), *extra],
+                           seconds + 120)
             if run.get("error"):
                 log(f"[stalls] {name} run failed: {run['error']}")
             runs[name].append(run)
