@@ -58,9 +58,9 @@ class IntraPublisher:
         self.needs_message = False  # a typed in-process reader
         self.needs_values = False   # a values reader
         bus.publishers[self.topic_name].append(self)
-        self.update_needs_cdr()
+        self.update_needs()
 
-    def update_needs_cdr(self) -> None:
+    def update_needs(self) -> None:
         readers = self._readers
         self.needs_cdr = self._external > 0 or any(reader.raw for reader in readers)
         self.needs_values = any(reader.values for reader in readers)
@@ -85,7 +85,7 @@ class IntraPublisher:
         if now >= self._next_check:
             self._external = self.dds.get_subscription_count()
             self._next_check = now + EXTERNAL_CHECK_PERIOD_S
-            self.update_needs_cdr()
+            self.update_needs()
         if self._external:
             data = msg if cdr is None else cdr
             # None: the outside reader matched at this very check, after the publisher chose what to build.
@@ -113,7 +113,7 @@ class IntraSubscription:
 
     def _update_publishers(self) -> None:
         for publisher in self.bus.publishers[self.topic_name]:
-            publisher.update_needs_cdr()
+            publisher.update_needs()
 
     def get_publisher_count(self) -> int:
         return len(self.bus.publishers[self.topic_name])
