@@ -3,7 +3,7 @@
 Prints machine info and one table (target | measured | baseline | pass/fail),
 and writes runs/bench/results.json (plus a timestamped copy).
 
-  python -m bench                 full suite (~5 min)
+  python -m bench                 full suite (~10 min)
   python -m bench --quick         short versions (~2 min)
   python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
   python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
@@ -68,9 +68,13 @@ def machine_info() -> dict:
         pass
     try:
         from importlib.metadata import version  # noqa: PLC0415
-        rclpy_version = version("rclpy")
+        # The wheel's version (what requirements.txt pins); the rclpy egg-info inside it says 7.1.5.
+        rclpy_version = version("ros-jazzy-rclpy")
     except Exception:  # noqa: BLE001
-        rclpy_version = "unknown"
+        try:
+            rclpy_version = version("rclpy")
+        except Exception:  # noqa: BLE001
+            rclpy_version = "unknown"
     try:
         from rclpy.utilities import get_rmw_implementation_identifier  # noqa: PLC0415
         rmw = get_rmw_implementation_identifier()
