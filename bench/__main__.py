@@ -68,7 +68,7 @@ def machine_info() -> dict:
         pass
     try:
         from importlib.metadata import version  # noqa: PLC0415
-        # The wheel's version (what requirements.txt pins); the rclpy egg-info inside it says 7.1.5.
+        # The wheel's version (what requirements.txt pins); the rclpy egg-info that comes with it says 7.1.5.
         rclpy_version = version("ros-jazzy-rclpy")
     except Exception:  # noqa: BLE001
         try:
