@@ -66,15 +66,15 @@ def machine_info() -> dict:
             model = next((ln.split(":", 1)[1].strip() for ln in stream if ln.startswith("model name")), "")
     except OSError:
         pass
-    try:
-        from importlib.metadata import version  # noqa: PLC0415
-        # The wheel's version (what requirements.txt pins); the rclpy egg-info that comes with it says 7.1.5.
-        rclpy_version = version("ros-jazzy-rclpy")
-    except Exception:  # noqa: BLE001
+    from importlib.metadata import PackageNotFoundError, version  # noqa: PLC0415
+    rclpy_version = "unknown"
+    # The wheel's version first (what requirements.txt pins); the rclpy egg-info that comes with it says 7.1.5.
+    for distribution in ("ros-jazzy-rclpy", "rclpy"):
         try:
-            rclpy_version = version("rclpy")
-        except Exception:  # noqa: BLE001
-            rclpy_version = "unknown"
+            rclpy_version = version(distribution)
+            break
+        except PackageNotFoundError:
+            continue
     try:
         from rclpy.utilities import get_rmw_implementation_identifier  # noqa: PLC0415
         rmw = get_rmw_implementation_identifier()
