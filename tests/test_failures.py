@@ -89,24 +89,29 @@ def test_after_the_plant_dies_the_controller_and_recorder_idle_and_stop_on_reque
     assert read_recording(str(tmp_path / "dead_plant.mcap")).complete
 
 
-def kill_while_stepping(runner, monkeypatch, name: str, after_s: float) -> None:
-    """SIGKILL node `name` `after_s` after the plant's `started` event (it has found its peers).
+def while_stepping(runner, monkeypatch, after_s: float, action) -> None:
+    """Call action(runner.current) `after_s` after the plant's `started` event (it has found its peers).
 
     Not from /plant/start: on a loaded machine the plant can take longer than `after_s` to see the
     road, and a road killed before that leaves the plant waiting out its startup_timeout instead.
     """
     original = runner._wait
 
-    def wait_and_kill(predicate, timeout, what, processes):
+    def wait_and_act(predicate, timeout, what, processes):
         if what == "the plant to finish":
             original(lambda: any(e["event"] == "started" for e in runner._events) or predicate(), timeout,
                      "the plant to start", processes)
-            victim = next(p for p in runner.current if p.spec.name == name)
             time.sleep(after_s)
-            victim.process.kill()
+            action(runner.current)
         return original(predicate, timeout, what, processes)
 
-    monkeypatch.setattr(runner, "_wait", wait_and_kill)
+    monkeypatch.setattr(runner, "_wait", wait_and_act)
+
+
+def kill_while_stepping(runner, monkeypatch, name: str, after_s: float) -> None:
+    """SIGKILL node `name` `after_s` after the plant's `started` event."""
+    while_stepping(runner, monkeypatch, after_s,
+                   lambda nodes: next(p for p in nodes if p.spec.name == name).process.kill())
 
 
 def test_dead_road_stops_a_lockstep_run_with_a_clear_message(runner, tmp_path, monkeypatch):
@@ -205,6 +210,35 @@ def test_dead_road_in_realtime_is_held_with_a_warning(runner, tmp_path, monkeypa
     road = run.trajectory.road_m
     assert road[k + 5] == road[-1]                   # held at its last value to the end
     assert run.trajectory.time_s.size == 2000
+
+
+def test_a_pause_of_every_node_loses_neither_the_controller_nor_a_message(runner, tmp_path, monkeypatch):
+    """SIGSTOP every node for 0.5 s (a stand-in for a VM pause), then SIGCONT.
+
+    The plant did not run either, so the controller's silence must not count against it. Kept under
+    Fast DDS's 1 s shared-memory port check: longer pauses can leave the recorder deaf (docs/performance.md)."""
+    def pause(nodes):
+        plant = next(n for n in nodes if n.spec.name == "plant")
+        for node in nodes:          # the plant last: it takes what is in flight, and nothing waits for it after
+            if node is not plant:
+                node.process.send_signal(signal.SIGSTOP)
+        time.sleep(0.005)
+        plant.process.send_signal(signal.SIGSTOP)
+        time.sleep(0.5)
+        for node in nodes:
+            node.process.send_signal(signal.SIGCONT)
+
+    while_stepping(runner, monkeypatch, 0.8, pause)
+    from quartercar_analysis.recording_metrics import load_run
+    # 0.1 s instead of the default 20 ms: a loaded test machine must not trip it outside the pause.
+    result = runner.run(Scenario(profile="sine", controller="pid", duration=4.0, mode="realtime",
+                                 sets={"watchdog_timeout": 0.1}), str(tmp_path / "rt-pause.mcap"))
+    assert result.status == "finished"
+    run = load_run(result.output)
+    assert [e["event"] for e in run.events if e["event"] == "controller_lost"] == []
+    assert run.trajectory.time_s.size == 4000       # every step recorded, the pause's too
+    finished = next(e for e in run.events if e["event"] == "finished")
+    assert finished["late_steps"] >= 300            # the plant really stood still for the pause
 
 
 def _catches_sigterm(pid: int) -> bool:

@@ -452,6 +452,7 @@ class PlantNode(Node):
         self.car.reset(self._track_heights)
         previous_road = self.car.road_heights
         t0 = time.monotonic()
+        previous_start = t0
         k = 0
         while (steps is None or k < steps) and not shutdown.requested:
             deadline = t0 + k * dt
@@ -466,7 +467,13 @@ class PlantNode(Node):
                 received = True
             while time.monotonic() < deadline:
                 pass
-            stats.step_start(time.monotonic() - deadline)
+            start = time.monotonic()
+            stats.step_start(start - deadline)
+            if start - previous_start > self.loop.watchdog_timeout:
+                # The plant itself did not run (a VM pause, SIGSTOP): it cannot tell who was silent meanwhile.
+                for buffer in [c.forces for c in self.channels] + self.roads:
+                    buffer.restart_watchdog(start)
+            previous_start = start
             stamp_ns = t0_wall_ns + k * self.dt_ns
             self._switch_if_due(k, stats)
             for channel in self.channels:

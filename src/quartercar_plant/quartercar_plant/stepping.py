@@ -167,6 +167,11 @@ class AnswerBuffer:
         if not self.use_stamped:
             self._plain.append(value)
 
+    def restart_watchdog(self, now: float) -> None:
+        """Count this peer's silence from `now` (after the plant's own stall); never arms an unarmed one."""
+        if self.last_put is not None:
+            self.last_put = now
+
     def has(self, stamp_ns: int) -> bool:
         return stamp_ns in self._by_stamp if self.use_stamped else bool(self._plain)
 

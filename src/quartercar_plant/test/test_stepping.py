@@ -25,6 +25,17 @@ def test_plain_answers_are_matched_by_order():
     assert not buffer.has(2_000_000)
 
 
+def test_restarting_the_watchdog_moves_only_an_armed_one(monkeypatch):
+    now = [10.0]
+    monkeypatch.setattr(AnswerBuffer, "_clock", staticmethod(lambda: now[0]))
+    silent, heard = AnswerBuffer("force"), AnswerBuffer("force")
+    heard.put_plain(1.0)                 # last heard at t = 10 s
+    for buffer in (silent, heard):
+        buffer.restart_watchdog(16.5)    # the plant itself stood still until t = 16.5 s
+    assert silent.last_put is None       # a peer never heard from stays unarmed
+    assert heard.last_put == 16.5 and heard.latest(0.0) == 1.0
+
+
 def test_force_guard_rejects_nan_and_clamps():
     guard = ForceGuard(limit=100.0)
     assert guard.check(50.0) == 50.0
