@@ -1,5 +1,7 @@
 """Settings for every test of the repository (tests/ and src/*/test)."""
+import shutil
 import signal
+import subprocess
 
 
 def pytest_configure(config):
@@ -7,3 +9,10 @@ def pytest_configure(config):
     # every node and `ros2` command a test starts: the tests that press Ctrl-C need it delivered.
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    # Fast DDS keeps each shared-memory port, with its settings, in /dev/shm, and a new participant reuses a
+    # port that a dead one left. Ports left by runs with another profile broke later tests (docs/performance.md,
+    # session 13). Fast DDS's own cleaner removes the ports that no live process holds.
+    fastdds = shutil.which("fastdds")
+    if fastdds:
+        subprocess.run([fastdds, "shm", "clean"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                       timeout=60, check=False)
