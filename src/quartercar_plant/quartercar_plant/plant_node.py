@@ -444,7 +444,8 @@ class PlantNode(Node):
         """Deadline loop: step k starts at t0 + k dt on the monotonic clock, so there is no drift."""
         dt = self.loop.time_step
         busy_tail = self.loop.busy_wait
-        for buffer in [c.forces for c in self.channels] + self.roads:
+        buffers = [c.forces for c in self.channels] + self.roads
+        for buffer in buffers:
             buffer.keep_stamped = False
         t0_wall_ns = self.get_clock().now().nanoseconds
         self._track_heights = [b.latest(0.0) for b in self.roads]
@@ -471,7 +472,7 @@ class PlantNode(Node):
             stats.step_start(start - deadline)
             if start - previous_start > self.loop.watchdog_timeout:
                 # The plant itself did not run (a VM pause, SIGSTOP): it cannot tell who was silent meanwhile.
-                for buffer in [c.forces for c in self.channels] + self.roads:
+                for buffer in buffers:
                     buffer.restart_watchdog(start)
             previous_start = start
             stamp_ns = t0_wall_ns + k * self.dt_ns
