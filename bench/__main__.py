@@ -81,7 +81,7 @@ def machine_info() -> dict:
     except Exception:  # noqa: BLE001
         rmw = os.environ.get("RMW_IMPLEMENTATION", "default")
     import quartercar_plant  # noqa: PLC0415
-    from quartercar_cli.api.runner import git_commit  # noqa: PLC0415
+    from quartercar_scenario.runner import git_commit  # noqa: PLC0415
     src_root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(quartercar_plant.__file__))))
     return {"git_commit": git_commit(ROOT), "nodes_git_commit": git_commit(src_root),"nproc": os.cpu_count(), "cpu_model": model, "kernel": platform.release(),
             "python": sys.version.split()[0], "rclpy": rclpy_version, "rmw": rmw,
@@ -260,7 +260,7 @@ def bench_floors(args, table: Table, results: dict, steps: int) -> None:
 
 
 def bench_composed(args, table: Table, results: dict, duration: float) -> None:
-    """src's composed mode (quartercar_cli.container): one process, one EventsExecutor, in-process loop topics."""
+    """src's composed mode (quartercar_scenario.container): one process, one EventsExecutor, in-process loop topics."""
     out = {}
     for key, extra in (("composed", []), ("composed+recorder", ["--recorder", os.path.join(OUT_DIR, "composed.mcap")])):
         log(f"[composed] plant+road+pid{'+recorder' if extra else ''} in one process, {duration:g} s")
@@ -281,7 +281,7 @@ def bench_composed(args, table: Table, results: dict, duration: float) -> None:
 
 def bench_offline(args, table: Table, results: dict, duration: float) -> None:
     from quartercar_analysis.offline import run_offline  # noqa: PLC0415
-    from quartercar_cli.api.scenario import preset_gains  # noqa: PLC0415
+    from quartercar_scenario.scenario import preset_gains  # noqa: PLC0415
     from quartercar_controller.pid import PidController, PidSettings  # noqa: PLC0415
     from quartercar_plant.model import QuarterCarParameters  # noqa: PLC0415
     from road_profile.profiles import RoadSettings  # noqa: PLC0415
@@ -300,8 +300,8 @@ def bench_offline(args, table: Table, results: dict, duration: float) -> None:
 
 def bench_startup(args, table: Table, results: dict, runs: int) -> None:
     """A short run's fixed cost: 1 s lockstep runs one after another on one Runner, as a test module does."""
-    from quartercar_cli.api.runner import Runner  # noqa: PLC0415
-    from quartercar_cli.api.scenario import Scenario  # noqa: PLC0415
+    from quartercar_scenario.runner import Runner  # noqa: PLC0415
+    from quartercar_scenario.scenario import Scenario  # noqa: PLC0415
 
     log(f"[startup] {runs} runs of 1 s (step, pid, lockstep)")
     runner = Runner(log=lambda *_: None)
@@ -454,7 +454,7 @@ def main(argv=None) -> int:
         if s not in SECTIONS + LONG_RUNS:
             parser.error(f"--only: unknown section {s!r}")
     if not os.environ.get("ROS_DOMAIN_ID", "").strip():
-        from quartercar_cli.api.runner import choose_domain  # noqa: PLC0415
+        from quartercar_scenario.runner import choose_domain  # noqa: PLC0415
         domain, _, _lease = choose_domain()  # leased until the bench exits
         os.environ["ROS_DOMAIN_ID"] = str(domain)
     try:

@@ -1,4 +1,4 @@
-"""Composed lockstep runs: src's own composition (quartercar_cli.container) in this process.
+"""Composed lockstep runs: src's own composition (quartercar_scenario.container) in this process.
 
 Plant, road and PID (and optionally the recorder) share one process, one
 EventsExecutor and the in-process bus for the loop topics, exactly as
@@ -16,7 +16,7 @@ import time
 
 
 def composition(duration: float, time_step: float, recorder: str | None) -> list[dict]:
-    from quartercar_cli.api.scenario import NodeSpec, Scenario  # noqa: PLC0415
+    from quartercar_scenario.scenario import NodeSpec, Scenario  # noqa: PLC0415
 
     specs = Scenario(profile="step", controller="pid", duration=duration, time_step=time_step).nodes(
         lockstep_peers=2 if recorder else 1)
@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     import rclpy  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
-    from quartercar_cli.container import compose  # noqa: PLC0415
+    from quartercar_scenario.container import compose  # noqa: PLC0415
 
     rclpy.init(args=["bench_composed"], signal_handler_options=SignalHandlerOptions.NO)
     nodes = []

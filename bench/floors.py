@@ -8,7 +8,7 @@ import subprocess
 import sys
 import time
 
-from quartercar_cli.api.cpu_layout import available_cpus, cpu_layout
+from quartercar_scenario.cpu_layout import available_cpus, cpu_layout
 
 CONFIGS = {
     # name: (roles besides the plant, plant flags)

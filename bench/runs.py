@@ -13,8 +13,8 @@ import subprocess
 import threading
 import time
 
-from quartercar_cli.api.runner import RunError, Runner
-from quartercar_cli.api.scenario import Scenario
+from quartercar_scenario.runner import RunError, Runner
+from quartercar_scenario.scenario import Scenario
 
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 SAMPLE_PERIOD_S = 0.25

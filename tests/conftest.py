@@ -5,7 +5,7 @@ import shutil
 
 import pytest
 
-from quartercar_cli.api.runner import choose_domain
+from quartercar_scenario.runner import choose_domain
 from quartercar_common.discovery import discovery_defaults
 
 _session_lease = None  # held for the whole session: no other session on this host takes its domain
@@ -42,7 +42,7 @@ def module_domain():
 
 @pytest.fixture(scope="module")
 def runner(module_domain):
-    from quartercar_cli.api.runner import Runner
+    from quartercar_scenario.runner import Runner
     r = Runner(log=lambda *_: None)
     yield r
     r.close()

@@ -5,7 +5,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from quartercar_cli.api.cpu_layout import available_cpus, cpu_layout, describe
+from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
 from quartercar_recording.reader import read_recording
 
 FOUNDATION_KEYS = {"rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error_m",

@@ -4,7 +4,7 @@ import pytest
 
 from quartercar_analysis.offline import run_offline
 from quartercar_analysis.recording_metrics import load_run, metrics_of
-from quartercar_cli.api.scenario import Scenario
+from quartercar_scenario.scenario import Scenario
 from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters

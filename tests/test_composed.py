@@ -1,4 +1,4 @@
-"""Composed runs: every node in one process (quartercar_cli.container), loop topics in-process."""
+"""Composed runs: every node in one process (quartercar_scenario.container), loop topics in-process."""
 import json
 import subprocess
 import sys
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from quartercar_analysis.recording_metrics import load_run
-from quartercar_cli.api.runner import RunError
-from quartercar_cli.api.scenario import Scenario
+from quartercar_scenario.runner import RunError
+from quartercar_scenario.scenario import Scenario
 from quartercar_recording.reader import read_recording
 
 LOOP_TOPICS = ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force", "/actuator/force_stamped",
@@ -62,7 +62,7 @@ def test_killing_a_controller_needs_separate_processes(runner, tmp_path):
 def test_a_bad_composition_file_is_one_line_and_exit_2(tmp_path, content, message):
     path = tmp_path / "composition.json"
     path.write_text(content)
-    done = subprocess.run([sys.executable, "-m", "quartercar_cli.container", str(path)], capture_output=True,
+    done = subprocess.run([sys.executable, "-m", "quartercar_scenario.container", str(path)], capture_output=True,
                           text=True, timeout=60)
     assert done.returncode == 2
     assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1

@@ -5,7 +5,7 @@ import pytest
 
 from quartercar_analysis.offline import run_offline
 from quartercar_analysis.recording_metrics import load_run
-from quartercar_cli.api.scenario import Scenario
+from quartercar_scenario.scenario import Scenario
 from quartercar_controller.lqr import LqrController
 from quartercar_controller.pid import PidController
 from quartercar_controller.skyhook import (GroundhookController, GroundhookSettings, HybridController,

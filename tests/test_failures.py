@@ -8,8 +8,8 @@ import time
 
 import pytest
 
-from quartercar_cli.api.runner import RunError
-from quartercar_cli.api.scenario import Scenario
+from quartercar_scenario.runner import RunError
+from quartercar_scenario.scenario import Scenario
 
 
 def alive(pid):

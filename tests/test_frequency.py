@@ -7,7 +7,7 @@ import os
 import pytest
 
 from quartercar_analysis.frequency_response import RESPONSES
-from quartercar_cli.api.frequency import (FrequencyError, FrequencyOptions, measure, scenario_for, settle_for,
+from quartercar_scenario.frequency import (FrequencyError, FrequencyOptions, measure, scenario_for, settle_for,
                                           write_outputs)
 
 

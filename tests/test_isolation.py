@@ -12,7 +12,7 @@ import uuid
 
 import pytest
 
-from quartercar_cli.api.executables import find_executable
+from quartercar_scenario.executables import find_executable
 
 SUBNET = "10.213.{}.0/24"
 

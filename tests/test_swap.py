@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quartercar_analysis.recording_metrics import load_run
-from quartercar_cli.api.scenario import Scenario
+from quartercar_scenario.scenario import Scenario
 
 
 def force_jump_at(run, time_s):

@@ -15,6 +15,7 @@
   <exec_depend>road_profile</exec_depend>
   <exec_depend>quartercar_recording</exec_depend>
   <exec_depend>quartercar_analysis</exec_depend>
+  <exec_depend>quartercar_scenario</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

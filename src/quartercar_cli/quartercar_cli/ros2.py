@@ -12,7 +12,7 @@ import argparse
 import os
 import sys
 
-from quartercar_cli.api.executables import ExecutableError, find_executable
+from quartercar_scenario.executables import ExecutableError, find_executable
 from quartercar_cli.ros2cli import add_commands, bag
 
 

@@ -109,7 +109,7 @@ def _check_storage(args) -> None:
 
 
 def _executable(package: str, executable: str) -> str:
-    from quartercar_cli.api.executables import ExecutableError, find_executable  # noqa: PLC0415
+    from quartercar_scenario.executables import ExecutableError, find_executable  # noqa: PLC0415
     try:
         return find_executable(package, executable)
     except ExecutableError as error:

@@ -5,7 +5,7 @@ import json
 
 from quartercar_analysis.compare import metric_differences, plot_overlay
 from quartercar_analysis.recording_metrics import load_run
-from quartercar_cli.api.tables import fmt
+from quartercar_scenario.tables import fmt
 
 
 def add_arguments(parser) -> None:

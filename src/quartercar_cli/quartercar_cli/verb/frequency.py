@@ -4,10 +4,10 @@ from __future__ import annotations
 import json
 import sys
 
-from quartercar_cli.api.frequency import EXCITATIONS, FrequencyOptions, measure, summary_rows, write_outputs
-from quartercar_cli.api.runner import Runner
-from quartercar_cli.api.scenario import CONTROLLER_PRESETS, parse_sets
-from quartercar_cli.api.tables import text_table
+from quartercar_scenario.frequency import EXCITATIONS, FrequencyOptions, measure, summary_rows, write_outputs
+from quartercar_scenario.runner import Runner
+from quartercar_scenario.scenario import CONTROLLER_PRESETS, parse_sets
+from quartercar_scenario.tables import text_table
 from road_profile.chirp import CHIRP_METHODS
 
 SUMMARY_COLUMNS = ["controller", "status", "tones", "body_peak", "body_peak_hz", "body_max_error_pct",

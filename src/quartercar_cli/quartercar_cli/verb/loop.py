@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import json
 
-from quartercar_cli.api.loop import characteristics
-from quartercar_cli.api.scenario import PID_PRESETS, parse_sets, preset_gains
-from quartercar_cli.api.tables import fmt
+from quartercar_scenario.loop import characteristics
+from quartercar_scenario.scenario import PID_PRESETS, parse_sets, preset_gains
+from quartercar_scenario.tables import fmt
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_common.node_support import StartupError, check_params_file

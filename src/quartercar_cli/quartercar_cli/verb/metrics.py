@@ -6,7 +6,7 @@ import os
 import sys
 
 from quartercar_analysis.recording_metrics import load_run, metrics_of
-from quartercar_cli.api.tables import fmt
+from quartercar_scenario.tables import fmt
 
 
 def add_arguments(parser) -> None:

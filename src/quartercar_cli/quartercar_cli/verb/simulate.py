@@ -7,10 +7,10 @@ import json
 import os
 import threading
 
-from quartercar_cli.api.runner import Runner
-from quartercar_cli.api.scenario import CONTROLLER_PRESETS, Scenario, ScenarioError, parse_sets
-from quartercar_cli.api.scenario_file import load_scenario
-from quartercar_cli.api.tables import fmt
+from quartercar_scenario.runner import Runner
+from quartercar_scenario.scenario import CONTROLLER_PRESETS, Scenario, ScenarioError, parse_sets
+from quartercar_scenario.scenario_file import load_scenario
+from quartercar_scenario.tables import fmt
 from quartercar_common.node_support import StartupError, check_params_file
 from road_profile.profiles import PROFILES
 

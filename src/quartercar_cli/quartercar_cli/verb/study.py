@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from tqdm import tqdm
 
-from quartercar_cli.api.runner import Runner
-from quartercar_cli.api.study import execute, study_runs, write_report
+from quartercar_scenario.runner import Runner
+from quartercar_scenario.study import execute, study_runs, write_report
 
 
 def add_arguments(parser) -> None:

@@ -7,8 +7,8 @@ import time
 
 from tqdm import tqdm
 
-from quartercar_cli.api.study_file import load_study
-from quartercar_cli.api.sweep import RESULT_STATUSES, dask_client, describe_runs, execute, find_study, write_report
+from quartercar_scenario.study_file import load_study
+from quartercar_scenario.sweep import RESULT_STATUSES, dask_client, describe_runs, execute, find_study, write_report
 
 
 def add_arguments(parser) -> None:

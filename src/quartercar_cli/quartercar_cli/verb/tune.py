@@ -9,7 +9,7 @@ import argparse
 import json
 import os
 
-from quartercar_cli.api.tune import FORMS, OBJECTIVES, TuneError, TuneTarget, params_yaml, tune
+from quartercar_scenario.tune import FORMS, OBJECTIVES, TuneError, TuneTarget, params_yaml, tune
 from quartercar_cli.verb.loop import print_characteristics, settings_from
 
 

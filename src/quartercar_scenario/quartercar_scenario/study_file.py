@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from quartercar_analysis.metrics import LOOP_HEALTH, run_metrics
-from quartercar_cli.api.scenario import (CONTROLLER_PRESETS, NODE_PARAMETERS, SIMULATE_OPTIONS, Scenario,
+from quartercar_scenario.scenario import (CONTROLLER_PRESETS, NODE_PARAMETERS, SIMULATE_OPTIONS, Scenario,
                                          ScenarioError)
 from quartercar_controller.lqr import LqrSettings
 from quartercar_controller.pid import PidSettings

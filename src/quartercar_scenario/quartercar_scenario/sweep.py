@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 from quartercar_analysis.report import write_tables
 from quartercar_analysis.sweep_plot import plot_sweep
-from quartercar_cli.api.study_file import PROFILE_AXIS, Study, StudyRun
-from quartercar_cli.api.sweep_task import run_budget_s, run_task, simulate_arguments
-from quartercar_cli.api.tables import markdown_table, text_table
+from quartercar_scenario.study_file import PROFILE_AXIS, Study, StudyRun
+from quartercar_scenario.sweep_task import run_budget_s, run_task, simulate_arguments
+from quartercar_scenario.tables import markdown_table, text_table
 
-STUDIES_SHARE = "studies"  # share/quartercar_cli/studies/*.yaml: the shipped examples
+STUDIES_SHARE = "studies"  # share/quartercar_scenario/studies/*.yaml: the shipped examples
 # Besides the study's own metrics, the table always has these (the json has every metric).
 # A diverged run is a result (an unstable loop, §4.5); a lost road, a timeout or an error is not.
 RESULT_STATUSES = ("finished", "diverged")
@@ -30,7 +30,7 @@ TABLE_METRICS = ("rise_time_s", "settling_time_s", "overshoot_pct", "peak_body_d
 def shipped_studies() -> dict[str, str]:
     from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
 
-    directory = os.path.join(get_package_share_directory("quartercar_cli"), STUDIES_SHARE)
+    directory = os.path.join(get_package_share_directory("quartercar_scenario"), STUDIES_SHARE)
     if not os.path.isdir(directory):
         return {}
     return {os.path.splitext(f)[0]: os.path.join(directory, f) for f in sorted(os.listdir(directory))

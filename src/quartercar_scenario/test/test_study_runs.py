@@ -1,6 +1,6 @@
 """The study's run list and realism table, without running anything (the study itself is `make demo`)."""
-from quartercar_cli.api.scenario import CONTROLLER_PRESETS, NODE_PARAMETERS
-from quartercar_cli.api.study import CONTROLLERS, REALISM, ROADS, realism_rows, study_runs
+from quartercar_scenario.scenario import CONTROLLER_PRESETS, NODE_PARAMETERS
+from quartercar_scenario.study import CONTROLLERS, REALISM, ROADS, realism_rows, study_runs
 
 
 def test_every_road_meets_every_controller_and_each_realism_option():
@@ -39,7 +39,7 @@ def offline_done(duration):
     from types import SimpleNamespace
 
     from quartercar_analysis.recording_metrics import RunData
-    from quartercar_cli.api.offline import run_scenario_offline
+    from quartercar_scenario.offline import run_scenario_offline
     from quartercar_plant.model import QuarterCarParameters
     from road_profile.profiles import RoadSettings
 
@@ -55,7 +55,7 @@ def offline_done(duration):
 
 
 def test_report_is_written_from_the_runs(tmp_path, monkeypatch):
-    from quartercar_cli.api import study
+    from quartercar_scenario import study
 
     monkeypatch.setattr(study, "report_comparison", lambda: [])  # the loop table has its own tests
     text = study.write_report(offline_done(1.0), str(tmp_path))
@@ -77,8 +77,8 @@ def test_report_is_written_from_the_runs(tmp_path, monkeypatch):
 def test_offline_scenarios_build_the_nodes_controllers():
     import pytest
 
-    from quartercar_cli.api.offline import controller_for, run_scenario_offline
-    from quartercar_cli.api.scenario import Scenario, ScenarioError
+    from quartercar_scenario.offline import controller_for, run_scenario_offline
+    from quartercar_scenario.scenario import Scenario, ScenarioError
 
     pi = controller_for("pi", {})
     assert (pi.settings.kp, pi.settings.ki, pi.settings.kd) == (2044.0, 29116.0, 0.0)   # config/pi.yaml

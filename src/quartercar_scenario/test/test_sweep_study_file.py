@@ -9,10 +9,10 @@ from dataclasses import replace
 import pytest
 
 from quartercar_analysis.sweep_plot import aggregate, plot_sweep
-from quartercar_cli.api.domain_lease import DomainLease
-from quartercar_cli.api.study import SECTION_45
-from quartercar_cli.api.study_file import StudyError, load_study
-from quartercar_cli.api.sweep_task import simulate_arguments
+from quartercar_scenario.domain_lease import DomainLease
+from quartercar_scenario.study import SECTION_45
+from quartercar_scenario.study_file import StudyError, load_study
+from quartercar_scenario.sweep_task import simulate_arguments
 from quartercar_cli.verb import simulate
 
 STUDIES = os.path.join(os.path.dirname(__file__), "..", "studies")

@@ -7,7 +7,7 @@ actuator and sensor parameters and control_period; not --road-from, swaps or kil
 from __future__ import annotations
 
 from quartercar_analysis.offline import Trajectory, run_offline
-from quartercar_cli.api.scenario import HOOK_PRESETS, PID_PRESETS, Scenario, ScenarioError, preset_gains
+from quartercar_scenario.scenario import HOOK_PRESETS, PID_PRESETS, Scenario, ScenarioError, preset_gains
 from quartercar_controller.lqr import LqrController, LqrSettings
 from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController, PidSettings

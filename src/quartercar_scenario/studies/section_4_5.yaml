@@ -2,7 +2,7 @@
 # report's gains, before and after the tire change. The report is ambiguous: its text changes the tire
 # only (Mu +40 kg, kt -10000 N/m, ct +100 N s/m), its table also prints ks = 1800 N/m. Both readings run;
 # with ks = 1800 the PI and PID loops are closed-loop unstable and their runs stop as "diverged".
-# The same parameter sets as `quartercar study` (quartercar_cli/api/study.py, SECTION_45).
+# The same parameter sets as `quartercar study` (quartercar_scenario/study.py, SECTION_45).
 name: section_4_5
 description: >
   Report §4.5: ramp-step-ramp road, old (Table 1) vs new parameters under the text's reading

@@ -20,7 +20,7 @@ from quartercar_analysis.frequency_response import (RESPONSE_LABELS, RESPONSES, 
                                                     settle_time)
 from quartercar_analysis.loop import pid_controller_tf
 from quartercar_analysis.recording_metrics import RunData, load_run
-from quartercar_cli.api.scenario import CONTROLLER_PRESETS, NODE_PARAMETERS, Scenario, ScenarioError, preset_gains
+from quartercar_scenario.scenario import CONTROLLER_PRESETS, NODE_PARAMETERS, Scenario, ScenarioError, preset_gains
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from road_profile import chirp

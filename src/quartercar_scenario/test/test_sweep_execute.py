@@ -2,8 +2,8 @@
 result, retries. (The real task, with node processes, is tests/test_sweep.py.)"""
 import pytest
 
-from quartercar_cli.api import sweep
-from quartercar_cli.api.study_file import load_study
+from quartercar_scenario import sweep
+from quartercar_scenario.study_file import load_study
 
 distributed = pytest.importorskip("distributed")
 

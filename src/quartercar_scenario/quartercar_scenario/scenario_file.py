@@ -19,7 +19,7 @@ import os
 
 import yaml
 
-from quartercar_cli.api.scenario import Scenario, ScenarioError
+from quartercar_scenario.scenario import Scenario, ScenarioError
 from quartercar_common.node_support import StartupError, check_params_file
 
 # key -> (the simulate flag its Scenario error names, the Python types it takes)

@@ -1,8 +1,8 @@
 """Scenario files: what a good one gives, and the FILE:LINE of everything wrong in a bad one."""
 import pytest
 
-from quartercar_cli.api.scenario import ScenarioError
-from quartercar_cli.api.scenario_file import load_scenario
+from quartercar_scenario.scenario import ScenarioError
+from quartercar_scenario.scenario_file import load_scenario
 
 
 def write(tmp_path, text, name="scenario.yaml"):

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 from quartercar_analysis.recording_metrics import RunData, load_run, metrics_of
 from quartercar_analysis.report import plot_parameter_study, plot_road, write_tables
-from quartercar_cli.api.loop import report_comparison
-from quartercar_cli.api.scenario import Scenario
-from quartercar_cli.api.tables import markdown_table, text_table
+from quartercar_scenario.loop import report_comparison
+from quartercar_scenario.scenario import Scenario
+from quartercar_scenario.tables import markdown_table, text_table
 
 ROADS = ("ramp-step-ramp", "sine", "step")
 CONTROLLERS = ("passive", "p", "pi", "pid", "skyhook", "groundhook", "hybrid", "lqr")

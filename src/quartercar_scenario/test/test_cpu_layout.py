@@ -5,8 +5,8 @@ import sys
 
 import pytest
 
-from quartercar_cli.api.cpu_layout import available_cpus, cpu_layout, describe
-from quartercar_cli.api.runner import _child_setup
+from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
+from quartercar_scenario.runner import _child_setup
 
 QUARTER = ["recorder", "road", "pid_controller", "plant"]
 

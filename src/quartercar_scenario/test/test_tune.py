@@ -9,8 +9,8 @@ import pytest
 import rclpy
 import yaml
 
-from quartercar_cli.api.scenario import Scenario
-from quartercar_cli.api.tune import TuneError, TuneTarget, params_yaml, tune
+from quartercar_scenario.scenario import Scenario
+from quartercar_scenario.tune import TuneError, TuneTarget, params_yaml, tune
 from quartercar_cli.main import main
 from quartercar_common.node_support import check_params_file
 from quartercar_controller.pid import PidSettings

@@ -6,7 +6,7 @@ plant's EventsExecutor; the loop topics go through
 quartercar_common.intra_process (direct calls, no DDS), which is what makes a
 composed run ~10x faster than separate processes.
 
-    python -m quartercar_cli.container COMPOSITION.json
+    python -m quartercar_scenario.container COMPOSITION.json
 
 COMPOSITION.json lists the nodes: [{"package", "executable", "name", "ros_args"}, ...],
 with `ros_args` as a node would get them from `ros2 run` (`--ros-args -r __node:=... -p ...`).
@@ -106,7 +106,7 @@ def compose(nodes: list[dict]) -> tuple:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1:
-        print(f"usage: python -m quartercar_cli.{PROGRAM} COMPOSITION.json", file=sys.stderr)
+        print(f"usage: python -m quartercar_scenario.{PROGRAM} COMPOSITION.json", file=sys.stderr)
         return 2
     import rclpy  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415

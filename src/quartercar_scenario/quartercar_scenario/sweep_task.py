@@ -17,8 +17,8 @@ import subprocess
 import sys
 import time
 
-from quartercar_cli.api.domain_lease import DomainLease
-from quartercar_cli.api.scenario import Scenario, format_value
+from quartercar_scenario.domain_lease import DomainLease
+from quartercar_scenario.scenario import Scenario, format_value
 
 _libc = ctypes.CDLL(None, use_errno=True)
 PR_SET_PDEATHSIG = 1

@@ -19,10 +19,10 @@ import time
 import uuid
 from dataclasses import dataclass, field
 
-from quartercar_cli.api.cpu_layout import available_cpus, cpu_layout, describe
-from quartercar_cli.api.domain_lease import DOMAINS, DomainLease, NoFreeDomain, domain_in_use  # noqa: F401
-from quartercar_cli.api.executables import find_executable
-from quartercar_cli.api.scenario import NodeSpec, Scenario
+from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
+from quartercar_scenario.domain_lease import DOMAINS, DomainLease, NoFreeDomain, domain_in_use  # noqa: F401
+from quartercar_scenario.executables import find_executable
+from quartercar_scenario.scenario import NodeSpec, Scenario
 from quartercar_common import contract
 from quartercar_common.discovery import discovery_defaults
 from quartercar_plant.sensors import publishes_true_state
@@ -115,7 +115,7 @@ class Runner:
 
     def __init__(self, domain_id: int | None = None, log=print, environ=None, rt_priority: int | None = None,
                  composed: bool = False, pin_cpus: bool = False):
-        self.composed = composed  # all nodes in one process (quartercar_cli.container) instead of one each
+        self.composed = composed  # all nodes in one process (quartercar_scenario.container) instead of one each
         self.pin_cpus = pin_cpus  # each node process on the CPUs cpu_layout gives it
         self._cpus: dict[str, frozenset[int]] = {}
         self.environ = dict(os.environ if environ is None else environ)
@@ -370,13 +370,13 @@ class Runner:
         return result
 
     def _start_container(self, specs: list[NodeSpec], log_dir: str) -> NodeProcess:
-        """One process for every node: quartercar_cli.container with the nodes' usual arguments."""
+        """One process for every node: quartercar_scenario.container with the nodes' usual arguments."""
         path = os.path.join(log_dir, "composition.json")
         with open(path, "w", encoding="utf-8") as stream:
             json.dump([{"package": s.package, "executable": s.executable, "name": s.name, "ros_args": s.ros_args()}
                        for s in specs], stream, indent=1)
-        spec = NodeSpec("quartercar_cli", "container", CONTAINER)
-        return self._start(spec, log_dir, [sys.executable, "-m", "quartercar_cli.container", path])
+        spec = NodeSpec("quartercar_scenario", "container", CONTAINER)
+        return self._start(spec, log_dir, [sys.executable, "-m", "quartercar_scenario.container", path])
 
     def _kill_active_at(self, scenario: Scenario, processes: list[NodeProcess], essential: list[NodeProcess],
                         budget: float) -> None:
@@ -442,7 +442,7 @@ class Runner:
 
     def _provenance(self, scenario: Scenario, specs: list[NodeSpec], extra: dict | None) -> dict:
         """MCAP metadata records: enough to understand and re-run the file alone."""
-        from quartercar_cli import __version__  # noqa: PLC0415
+        from quartercar_scenario import __version__  # noqa: PLC0415
 
         root = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
         metadata = {

@@ -32,7 +32,7 @@ import yaml
 
 from quartercar_analysis.frequency_response import LinearController, analytic_transmissibility
 from quartercar_analysis.loop import force_to_body_tf, open_loop_tf, pid_controller_tf
-from quartercar_cli.api.loop import characteristics
+from quartercar_scenario.loop import characteristics
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters
 

@@ -1,1 +1,0 @@
-"""Importable logic behind the quartercar and ros2 commands (the verbs stay thin)."""
