@@ -66,7 +66,7 @@ def machine_info() -> dict:
             model = next((ln.split(":", 1)[1].strip() for ln in stream if ln.startswith("model name")), "")
     except OSError:
         pass
-    from importlib.metadata import PackageNotFoundError, version  # noqa: PLC0415
+    from importlib.metadata import PackageNotFoundError, version
     rclpy_version = "unknown"
     # The wheel's version first (what requirements.txt pins); the rclpy egg-info that comes with it says 7.1.5.
     for distribution in ("ros-jazzy-rclpy", "rclpy"):
@@ -76,19 +76,19 @@ def machine_info() -> dict:
         except PackageNotFoundError:
             continue
     try:
-        from rclpy.utilities import get_rmw_implementation_identifier  # noqa: PLC0415
+        from rclpy.utilities import get_rmw_implementation_identifier
         rmw = get_rmw_implementation_identifier()
-    except Exception:  # noqa: BLE001
+    except Exception:
         rmw = os.environ.get("RMW_IMPLEMENTATION", "default")
-    import quartercar_plant  # noqa: PLC0415
-    from quartercar_scenario.runner import git_commit  # noqa: PLC0415
+    import quartercar_plant
+    from quartercar_scenario.runner import git_commit
     src_root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(quartercar_plant.__file__))))
     return {"git_commit": git_commit(ROOT), "nodes_git_commit": git_commit(src_root),"nproc": os.cpu_count(), "cpu_model": model, "kernel": platform.release(),
             "python": sys.version.split()[0], "rclpy": rclpy_version, "rmw": rmw,
             "rmw_env": {k: v for k, v in os.environ.items() if k.startswith(("RMW_", "FASTDDS", "FASTRTPS"))},
             "loadavg_at_start": os.getloadavg(), "nodes_from": os.path.dirname(os.path.dirname(
                 quartercar_plant.__file__)),
-            "date_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+            "date_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")}
 
 
 class Table:
@@ -146,7 +146,7 @@ def bench_machine(args, table: Table, results: dict, seconds: float) -> None:
 
 
 def bench_realtime(args, table: Table, results: dict, duration: float, fifo: int | None, key: str) -> dict:
-    from bench.runs import project_run  # noqa: PLC0415
+    from bench.runs import project_run
 
     label = ("SCHED_FIFO tiered" if isinstance(fifo, dict) else "SCHED_FIFO 50") if fifo else "SCHED_OTHER"
     log(f"[realtime {label}] {duration:g} s run, 4 node processes")
@@ -185,8 +185,8 @@ def bench_lockstep(args, table: Table, results: dict, duration: float, floor_ste
     Three floors: the traffic as typed rclpy messages; as packed CDR with raw takes (what our nodes do
     since session 5); and packed with the roles pinned as `simulate --pin-cpus` pins our nodes. Two runs:
     unpinned and pinned. The target is the faster run against 80 % of the fastest floor."""
-    from bench.floors import run_floor  # noqa: PLC0415
-    from bench.runs import project_run  # noqa: PLC0415
+    from bench.floors import run_floor
+    from bench.runs import project_run
 
     floor_runs = {"contract": {}, "contract-packed": {}, "contract-packed pinned": {"pin": True}}
     floors = {name: [] for name in floor_runs}
@@ -239,7 +239,7 @@ def bench_lockstep(args, table: Table, results: dict, duration: float, floor_ste
 
 
 def bench_floors(args, table: Table, results: dict, steps: int) -> None:
-    from bench.floors import run_floor  # noqa: PLC0415
+    from bench.floors import run_floor
 
     floors = {}
     for name, baseline in (("2proc", BASELINE["floor2"]), ("3proc", ""), ("3proc+recorder", ""), ("contract", ""),
@@ -280,11 +280,11 @@ def bench_composed(args, table: Table, results: dict, duration: float) -> None:
 
 
 def bench_offline(args, table: Table, results: dict, duration: float) -> None:
-    from quartercar_analysis.offline import run_offline  # noqa: PLC0415
-    from quartercar_scenario.scenario import preset_gains  # noqa: PLC0415
-    from quartercar_controller.pid import PidController, PidSettings  # noqa: PLC0415
-    from quartercar_plant.model import QuarterCarParameters  # noqa: PLC0415
-    from road_profile.profiles import RoadSettings  # noqa: PLC0415
+    from quartercar_analysis.offline import run_offline
+    from quartercar_controller.pid import PidController, PidSettings
+    from quartercar_plant.model import QuarterCarParameters
+    from quartercar_scenario.scenario import preset_gains
+    from road_profile.profiles import RoadSettings
 
     log(f"[offline] run_offline {duration:g} s")
     controller = PidController(PidSettings(**preset_gains("pid")), 1e-3)
@@ -300,8 +300,8 @@ def bench_offline(args, table: Table, results: dict, duration: float) -> None:
 
 def bench_startup(args, table: Table, results: dict, runs: int) -> None:
     """A short run's fixed cost: 1 s lockstep runs one after another on one Runner, as a test module does."""
-    from quartercar_scenario.runner import Runner  # noqa: PLC0415
-    from quartercar_scenario.scenario import Scenario  # noqa: PLC0415
+    from quartercar_scenario.runner import Runner
+    from quartercar_scenario.scenario import Scenario
 
     log(f"[startup] {runs} runs of 1 s (step, pid, lockstep)")
     runner = Runner(log=lambda *_: None)
@@ -352,7 +352,7 @@ def bench_stalls(args, table: Table, results: dict, seconds: float, rounds: int)
 def _synthetic(seconds: int) -> str:
     path = os.path.join(OUT_DIR, f"synthetic_{seconds}s.mcap")
     if not os.path.exists(path):
-        from quartercar_recording.synthetic import write_synthetic_recording  # noqa: PLC0415
+        from quartercar_recording.synthetic import write_synthetic_recording
         log(f"[analysis] generating {path} once ({seconds * 1000:,} steps; ~{seconds * 0.055:.0f} s)")
         write_synthetic_recording(path + ".tmp", seconds * 1000)
         os.replace(path + ".tmp", path)
@@ -360,8 +360,8 @@ def _synthetic(seconds: int) -> str:
 
 
 def bench_analysis(args, table: Table, results: dict) -> None:
-    from quartercar_analysis.recording_metrics import recording_metrics  # noqa: PLC0415
-    from quartercar_recording.reader import read_recording  # noqa: PLC0415
+    from quartercar_analysis.recording_metrics import recording_metrics
+    from quartercar_recording.reader import read_recording
 
     out = {}
     short = _synthetic(600)
@@ -398,7 +398,7 @@ def bench_analysis(args, table: Table, results: dict) -> None:
 
 
 def bench_soak(args, table: Table, results: dict, seconds: float, key: str, label: str) -> None:
-    from bench.runs import project_run  # noqa: PLC0415
+    from bench.runs import project_run
 
     fifo = TIERED if args.long_run_fifo else None
     log(f"[{key}] realtime {seconds:g} s{' (SCHED_FIFO tiered)' if fifo else ''}")
@@ -454,11 +454,11 @@ def main(argv=None) -> int:
         if s not in SECTIONS + LONG_RUNS:
             parser.error(f"--only: unknown section {s!r}")
     if not os.environ.get("ROS_DOMAIN_ID", "").strip():
-        from quartercar_scenario.runner import choose_domain  # noqa: PLC0415
+        from quartercar_scenario.runner import choose_domain
         domain, _, _lease = choose_domain()  # leased until the bench exits
         os.environ["ROS_DOMAIN_ID"] = str(domain)
     try:
-        from quartercar_common.discovery import discovery_defaults  # noqa: PLC0415
+        from quartercar_common.discovery import discovery_defaults
         discovery_defaults()  # the floors' processes discover as our nodes do
     except ImportError:  # --src of a tree from before session 10: Fast DDS's own discovery timing
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -476,7 +476,7 @@ def main(argv=None) -> int:
         def section(name, fn, *a):
             try:
                 return fn(*a)
-            except Exception as error:  # noqa: BLE001 - one failed section must not hide the others
+            except Exception as error:
                 log(f"[{name}] failed: {error!r}")
                 results.setdefault("errors", {})[name] = repr(error)
                 table.add(f"{name}: run failed", f"{type(error).__name__}: {error}"[:100], "", False)

@@ -16,7 +16,7 @@ import time
 
 
 def composition(duration: float, time_step: float, recorder: str | None) -> list[dict]:
-    from quartercar_scenario.scenario import NodeSpec, Scenario  # noqa: PLC0415
+    from quartercar_scenario.scenario import NodeSpec, Scenario
 
     specs = Scenario(profile="step", controller="pid", duration=duration, time_step=time_step).nodes(
         lockstep_peers=2 if recorder else 1)
@@ -37,10 +37,10 @@ def main(argv=None) -> int:
     parser.add_argument("--profile-out", default="", help="cProfile the run into this file")
     args = parser.parse_args(argv)
 
-    import rclpy  # noqa: PLC0415
-    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
-    from quartercar_scenario.container import compose  # noqa: PLC0415
+    from quartercar_scenario.container import compose
 
     rclpy.init(args=["bench_composed"], signal_handler_options=SignalHandlerOptions.NO)
     nodes = []
@@ -56,7 +56,7 @@ def main(argv=None) -> int:
         plant.event = capture
         t0 = time.monotonic()
         if args.profile_out:
-            import cProfile  # noqa: PLC0415
+            import cProfile
             cProfile.runctx("plant.run()", globals(), {"plant": plant}, args.profile_out)
         else:
             plant.run()

@@ -27,14 +27,14 @@ TOPIC = "/bench_stalls/state"
 
 
 def _qos(depth: int):
-    from quartercar_common import contract  # noqa: PLC0415
+    from quartercar_common import contract
     return contract.loop_qos(depth)
 
 
 def run_reader(depth: int, seconds: float) -> None:
-    import rclpy  # noqa: PLC0415
-    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
-    from sensor_msgs.msg import JointState  # noqa: PLC0415
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from sensor_msgs.msg import JointState
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # the writer's SIGTERM ends us
     node = rclpy.create_node(f"stalls_reader_{os.getpid()}")
@@ -52,10 +52,10 @@ def run_reader(depth: int, seconds: float) -> None:
 
 
 def run_writer(depth: int, seconds: float, readers: int) -> dict:
-    import rclpy  # noqa: PLC0415
-    from sensor_msgs.msg import JointState  # noqa: PLC0415
+    import rclpy
+    from sensor_msgs.msg import JointState
 
-    from quartercar_common import cdr  # noqa: PLC0415
+    from quartercar_common import cdr
 
     children = [subprocess.Popen([sys.executable, "-m", "bench.publish_stalls", "--reader", "--depth", str(depth),
                                   "--seconds", str(seconds + 30)]) for _ in range(readers)]
@@ -101,7 +101,7 @@ def run_writer(depth: int, seconds: float, readers: int) -> dict:
 
 
 def main(argv=None) -> int:
-    from quartercar_common import contract  # noqa: PLC0415
+    from quartercar_common import contract
 
     parser = argparse.ArgumentParser(prog="python -m bench.publish_stalls")
     parser.add_argument("--seconds", type=float, default=20.0)
@@ -113,7 +113,7 @@ def main(argv=None) -> int:
     if args.reader:
         run_reader(args.depth, args.seconds)
         return 0
-    from quartercar_common.discovery import discovery_defaults  # noqa: PLC0415
+    from quartercar_common.discovery import discovery_defaults
     if args.fastdds_defaults:
         os.environ.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

@@ -5,8 +5,8 @@ import shutil
 
 import pytest
 
-from quartercar_scenario.runner import choose_domain
 from quartercar_common.discovery import discovery_defaults
+from quartercar_scenario.runner import choose_domain
 
 _session_lease = None  # held for the whole session: no other session on this host takes its domain
 
@@ -16,7 +16,7 @@ def pytest_configure(config):
         raise pytest.UsageError("source ros2_ws/install/setup.sh first (make test does)")
     if not os.environ.get("QUARTERCAR_TEST_DOMAIN"):
         # A free domain per test session, so parallel sessions never cross-talk.
-        global _session_lease  # noqa: PLW0603
+        global _session_lease
         environ = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
         domain, _, _session_lease = choose_domain(environ)
         os.environ["QUARTERCAR_TEST_DOMAIN"] = str(domain)

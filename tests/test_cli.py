@@ -5,8 +5,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
 from quartercar_recording.reader import read_recording
+from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
 
 FOUNDATION_KEYS = {"rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error_m",
                    "peak_body_displacement_m", "rms_body_accel_mps2", "max_suspension_travel_m",

@@ -4,12 +4,12 @@ import pytest
 
 from quartercar_analysis.offline import run_offline
 from quartercar_analysis.recording_metrics import load_run, metrics_of
-from quartercar_scenario.scenario import Scenario
 from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
-from road_profile.profiles import RoadSettings
 from quartercar_recording.reader import read_recording
+from quartercar_scenario.scenario import Scenario
+from road_profile.profiles import RoadSettings
 
 NON_TABLE1 = {"sprung_mass": 250.0, "unsprung_mass": 35.0, "suspension_stiffness": 25000.0,
               "suspension_damping": 1800.0, "tire_stiffness": 150000.0, "tire_damping": 300}

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from quartercar_analysis.recording_metrics import load_run
+from quartercar_recording.reader import read_recording
 from quartercar_scenario.runner import RunError
 from quartercar_scenario.scenario import Scenario
-from quartercar_recording.reader import read_recording
 
 LOOP_TOPICS = ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force", "/actuator/force_stamped",
                "/clock")

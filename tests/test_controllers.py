@@ -5,15 +5,14 @@ import pytest
 
 from quartercar_analysis.offline import run_offline
 from quartercar_analysis.recording_metrics import load_run
-from quartercar_scenario.scenario import Scenario
 from quartercar_controller.lqr import LqrController
 from quartercar_controller.pid import PidController
-from quartercar_controller.skyhook import (GroundhookController, GroundhookSettings, HybridController,
-                                           SkyhookController)
+from quartercar_controller.skyhook import GroundhookController, GroundhookSettings, HybridController, SkyhookController
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
+from quartercar_scenario.scenario import Scenario
 from road_profile.profiles import RoadSettings
 
 REALISM = {"actuator_time_constant": 1.0 / 60.0, "actuator_rate_limit": 1.0e5, "sensor_delay_steps": 2,

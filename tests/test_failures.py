@@ -3,7 +3,6 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
@@ -295,8 +294,9 @@ def test_metrics_of_a_recording_cut_anywhere_use_the_steps_every_topic_has(tmp_p
 
 
 def test_metrics_of_a_truncated_recording_uses_what_is_readable(tmp_path):
-    from quartercar_recording.synthetic import write_synthetic_recording
     import shutil
+
+    from quartercar_recording.synthetic import write_synthetic_recording
     path = tmp_path / "full.mcap"
     write_synthetic_recording(str(path), 3000)
     data = path.read_bytes()

@@ -7,8 +7,14 @@ import os
 import pytest
 
 from quartercar_analysis.frequency_response import RESPONSES
-from quartercar_scenario.frequency import (FrequencyError, FrequencyOptions, measure, scenario_for, settle_for,
-                                          write_outputs)
+from quartercar_scenario.frequency import (
+    FrequencyError,
+    FrequencyOptions,
+    measure,
+    scenario_for,
+    settle_for,
+    write_outputs,
+)
 
 
 def test_passive_transmissibility_through_the_nodes_matches_the_model(runner, tmp_path):

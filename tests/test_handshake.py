@@ -111,7 +111,7 @@ def test_the_plant_repeats_a_first_clock_that_got_no_answer(node):
                               "-p", "duration:=0.01", "-p", "startup_timeout:=30.0"],
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        finished = lambda: any(e["event"] == "finished" for e in events)  # noqa: E731
+        finished = lambda: any(e["event"] == "finished" for e in events)
         assert spin_until(node, lambda: plant.poll() is not None and finished(), 60), plant.stderr.read()
         assert plant.returncode == 0
         summary = next(e for e in events if e["event"] == "finished")

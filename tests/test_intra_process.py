@@ -11,8 +11,11 @@ from std_msgs.msg import Float64
 from quartercar_common import contract, intra_process
 from quartercar_common.cdr import JointStateFields
 from quartercar_common.loop_publishers import ClockPublisher, Float64Publisher, ImuPublisher, JointStatePublisher
-from quartercar_common.loop_subscriptions import (create_clock_subscription, create_joint_state_subscription,
-                                                  joint_state_fields)
+from quartercar_common.loop_subscriptions import (
+    create_clock_subscription,
+    create_joint_state_subscription,
+    joint_state_fields,
+)
 
 
 @pytest.fixture

@@ -38,7 +38,7 @@ def test_the_poller_serves_the_time_source_first_and_times_out_when_idle(context
     node, peer = make_node("polled", True), rclpy.create_node("peer")
     try:
         seen = []  # (what, the node's clock when the callback ran)
-        now = lambda: node.get_clock().now().nanoseconds  # noqa: E731
+        now = lambda: node.get_clock().now().nanoseconds
         node.create_subscription(Clock, contract.CLOCK, lambda m: seen.append(("answer", now())),
                                  contract.loop_qos())
         node.create_subscription(Float64, "/polling_test/x", lambda m: seen.append(("x", now())),
@@ -117,7 +117,7 @@ def test_drive_sim_clock_every_ns_sets_the_clock_at_that_pace(context):
     node = make_node("coarse", True)
     try:
         set_time = drive_sim_clock(node, every_ns=10_000_000)
-        now = lambda: node.get_clock().now().nanoseconds  # noqa: E731
+        now = lambda: node.get_clock().now().nanoseconds
         set_time(0)
         set_time(9_000_000)
         assert now() == 0                   # 9 ms after the last setting: skipped

@@ -71,8 +71,8 @@ def live_loop():
 
 def test_a_controller_started_later_can_be_selected(live_loop, tmp_path):
     import rclpy
-    from std_msgs.msg import String
     from ament_index_python.packages import get_package_share_directory
+    from std_msgs.msg import String
 
     from quartercar_common import contract
 

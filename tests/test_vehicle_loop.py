@@ -3,10 +3,10 @@ import numpy as np
 
 from quartercar_analysis.recording_metrics import load_run, metrics_of
 from quartercar_analysis.vehicle_offline import run_vehicle_offline
-from quartercar_scenario.scenario import Scenario
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.vehicles import CORNERS, VehicleParameters
 from quartercar_recording.reader import read_recording
+from quartercar_scenario.scenario import Scenario
 from road_profile.profiles import RoadSettings
 
 

@@ -1,26 +1,26 @@
 from setuptools import setup
 
-package_name = 'quartercar_recording'
+package_name = "quartercar_recording"
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version="0.1.0",
     packages=[package_name],
     data_files=[
-        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=['setuptools'],
+    install_requires=["setuptools"],
     zip_safe=True,
-    maintainer='quartercar maintainers',
-    maintainer_email='maintainers@quartercar.dev',
-    description='rosbag2-compatible MCAP recorder and a fast numpy reader.',
-    license='Apache-2.0',
-    tests_require=['pytest'],
+    maintainer="quartercar maintainers",
+    maintainer_email="maintainers@quartercar.dev",
+    description="rosbag2-compatible MCAP recorder and a fast numpy reader.",
+    license="Apache-2.0",
+    tests_require=["pytest"],
     entry_points={
-        'console_scripts': [
-            'recorder_node = quartercar_recording.recorder_node:main',
-            'player_node = quartercar_recording.player_node:main',
+        "console_scripts": [
+            "recorder_node = quartercar_recording.recorder_node:main",
+            "player_node = quartercar_recording.player_node:main",
         ],
     },
 )

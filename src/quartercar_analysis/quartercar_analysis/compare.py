@@ -6,9 +6,9 @@ import os
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from quartercar_analysis.recording_metrics import RunData, metrics_of  # noqa: E402
+from quartercar_analysis.recording_metrics import RunData, metrics_of
 
 
 def metric_differences(runs: list[RunData]) -> tuple[list[str], dict[str, list]]:

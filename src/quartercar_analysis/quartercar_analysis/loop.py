@@ -50,10 +50,11 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any, Mapping, Optional
+from collections.abc import Mapping
+from typing import Any
 
-import numpy as np
 import control as ct
+import numpy as np
 from scipy.optimize import brentq
 
 __all__ = [
@@ -138,7 +139,7 @@ def force_to_body_tf(plant: Mapping[str, Any]) -> ct.TransferFunction:
 # --------------------------------------------------------------------------
 # controller
 # --------------------------------------------------------------------------
-def _resolve_filter(N: Optional[float], derivative_filter_hz: Optional[float]) -> Optional[float]:
+def _resolve_filter(N: float | None, derivative_filter_hz: float | None) -> float | None:
     if N is not None and derivative_filter_hz is not None:
         raise ValueError("give either N (rad/s) or derivative_filter_hz, not both")
     if derivative_filter_hz is not None:
@@ -166,10 +167,10 @@ def pid_controller_tf(
     ki: float = 0.0,
     kd: float = 0.0,
     *,
-    N: Optional[float] = None,
-    derivative_filter_hz: Optional[float] = None,
+    N: float | None = None,
+    derivative_filter_hz: float | None = None,
     form: str = "parallel",
-    sample_time: Optional[float] = None,
+    sample_time: float | None = None,
     integrator_method: str = "forward_euler",
     filter_method: str = "forward_euler",
 ) -> ct.TransferFunction:
@@ -265,7 +266,7 @@ def _closed_loop_ss(plant, kp, ki=0.0, kd=0.0, *, sample_time=None, **controller
     return ct.feedback(ct.ss(c) * gd, 1)
 
 
-def _float_or_none(x) -> Optional[float]:
+def _float_or_none(x) -> float | None:
     try:
         v = float(np.real_if_close(x))
     except (TypeError, ValueError):
@@ -285,7 +286,7 @@ def _freq_response_mag(sys: ct.TransferFunction, w: np.ndarray) -> np.ndarray:
     return np.abs(np.polyval(num, x) / np.polyval(den, x))
 
 
-def _bandwidth_rad_s(sys: ct.TransferFunction) -> Optional[float]:
+def _bandwidth_rad_s(sys: ct.TransferFunction) -> float | None:
     """First frequency where |T| drops 3 dB below |T(0)| (None if never)."""
     dc = _float_or_none(ct.dcgain(sys))
     if dc is None or dc == 0.0:
@@ -301,12 +302,12 @@ def _bandwidth_rad_s(sys: ct.TransferFunction) -> Optional[float]:
     i = int(below[0])
     if i == 0:
         return float(w[0])
-    f = lambda x: float(_freq_response_mag(sys, np.array([x]))[0] - target)  # noqa: E731
+    f = lambda x: float(_freq_response_mag(sys, np.array([x]))[0] - target)
     return float(brentq(f, w[i - 1], w[i], xtol=1e-12, rtol=1e-12))
 
 
-def _step_time_vector(poles: np.ndarray, sample_time: Optional[float],
-                      t_final: Optional[float]) -> np.ndarray:
+def _step_time_vector(poles: np.ndarray, sample_time: float | None,
+                      t_final: float | None) -> np.ndarray:
     if t_final is None:
         slow = np.abs(np.real(poles))
         if sample_time is not None:
@@ -328,13 +329,13 @@ def loop_characteristics(
     ki: float = 0.0,
     kd: float = 0.0,
     *,
-    N: Optional[float] = None,
-    derivative_filter_hz: Optional[float] = None,
+    N: float | None = None,
+    derivative_filter_hz: float | None = None,
     form: str = "parallel",
-    sample_time: Optional[float] = None,
+    sample_time: float | None = None,
     integrator_method: str = "forward_euler",
     filter_method: str = "forward_euler",
-    t_final: Optional[float] = None,
+    t_final: float | None = None,
     settling_threshold: float = 0.02,
     rise_limits: tuple = (0.1, 0.9),
 ) -> dict:

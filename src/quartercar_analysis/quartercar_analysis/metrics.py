@@ -85,8 +85,8 @@ def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters
     travel = x1 - x2
     tire_force = params.tire_stiffness * (road - x2)  # spring part, compression positive
     static = params.static_tire_load_n
-    rms = (lambda a: None if empty else float(np.sqrt(np.mean(a ** 2))))  # noqa: E731
-    peak = (lambda a: None if empty else float(np.max(np.abs(a))))  # noqa: E731
+    rms = (lambda a: None if empty else float(np.sqrt(np.mean(a ** 2))))
+    peak = (lambda a: None if empty else float(np.max(np.abs(a))))
     out.update(
         peak_body_displacement_m=peak(x1),
         rms_body_accel_mps2=rms(accel),

@@ -8,9 +8,9 @@ import os
 import matplotlib
 
 matplotlib.use("Agg")  # files only; no display on CI
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from quartercar_analysis.recording_metrics import RunData  # noqa: E402
+from quartercar_analysis.recording_metrics import RunData
 
 CONTROLLER_STYLE = {
     "passive": ("passive (0 N)", "tab:purple", "-"),

@@ -13,9 +13,9 @@ import os
 import matplotlib
 
 matplotlib.use("Agg")  # files only; no display on CI
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from quartercar_analysis.report import CONTROLLER_STYLE  # noqa: E402
+from quartercar_analysis.report import CONTROLLER_STYLE
 
 
 def _number(value) -> float | None:

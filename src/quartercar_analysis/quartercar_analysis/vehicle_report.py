@@ -4,10 +4,10 @@ from __future__ import annotations
 import matplotlib
 
 matplotlib.use("Agg")  # files only; no display on CI
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from quartercar_analysis.report import _save  # noqa: E402 - one way to write a figure
-from quartercar_analysis.vehicle_offline import VehicleTrajectory  # noqa: E402
+from quartercar_analysis.report import _save
+from quartercar_analysis.vehicle_offline import VehicleTrajectory
 
 # coordinate -> (title, scale to plotted unit, displacement, rate, acceleration units)
 COORDINATES = {

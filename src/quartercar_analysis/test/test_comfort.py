@@ -5,8 +5,15 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from quartercar_analysis.comfort import (comfort_metrics, comfort_reactions, rms, vibration_dose_value,
-                                         wk_analog_gain, wk_sos, wk_weighted)
+from quartercar_analysis.comfort import (
+    comfort_metrics,
+    comfort_reactions,
+    rms,
+    vibration_dose_value,
+    wk_analog_gain,
+    wk_sos,
+    wk_weighted,
+)
 from quartercar_analysis.metrics import run_metrics
 from quartercar_plant.model import QuarterCarParameters
 

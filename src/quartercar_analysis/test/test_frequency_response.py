@@ -4,8 +4,14 @@ import math
 import numpy as np
 import pytest
 
-from quartercar_analysis.frequency_response import (RESPONSES, LinearController, analytic_transmissibility,
-                                                    h1_estimate, multisine_estimate, settle_time)
+from quartercar_analysis.frequency_response import (
+    RESPONSES,
+    LinearController,
+    analytic_transmissibility,
+    h1_estimate,
+    multisine_estimate,
+    settle_time,
+)
 from quartercar_analysis.loop import force_to_body_tf, pid_controller_tf
 from quartercar_analysis.offline import run_offline
 from quartercar_controller.passive import PassiveController

@@ -13,12 +13,11 @@ References used:
 import json
 import math
 
+import control as ct
 import numpy as np
 import pytest
 from scipy import signal
 from scipy.optimize import brentq
-
-import control as ct
 
 from quartercar_analysis.loop import (
     TABLE1_PLANT,

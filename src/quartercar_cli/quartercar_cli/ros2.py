@@ -12,13 +12,13 @@ import argparse
 import os
 import sys
 
-from quartercar_scenario.executables import ExecutableError, find_executable
 from quartercar_cli.ros2cli import add_commands, bag
+from quartercar_scenario.executables import ExecutableError, find_executable
 
 
 def _real_ros2cli():
     try:
-        from ros2cli.cli import main as real_main  # noqa: PLC0415
+        from ros2cli.cli import main as real_main
     except ImportError:
         return None
     # run as a script, this directory is on sys.path and our own subpackage

@@ -39,7 +39,7 @@ _RUN_PLAY = ("import argparse, sys\n"
 
 
 def quartercar_play() -> list[str]:
-    from quartercar_cli.main import VERBS  # noqa: PLC0415
+    from quartercar_cli.main import VERBS
     return ["quartercar", "play"] if "play" in VERBS else [sys.executable, "-c", _RUN_PLAY]
 
 
@@ -57,7 +57,7 @@ def run(*argv: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
-    from quartercar_recording import synthetic  # noqa: PLC0415
+    from quartercar_recording import synthetic
     path = str(tmp_path_factory.mktemp("bag") / "run.mcap")
     synthetic.write_synthetic_recording(path, STEPS)
     return path
@@ -67,8 +67,8 @@ class Ros:
     """An rclpy node in its own context on this module's domain."""
 
     def __init__(self):
-        import rclpy  # noqa: PLC0415
-        from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
         self.context = rclpy.Context()
         rclpy.init(args=[], context=self.context, domain_id=DOMAIN_ID)
         self.node = rclpy.create_node(f"_test_bag_{os.getpid()}", context=self.context)
@@ -76,7 +76,7 @@ class Ros:
         self.executor.add_node(self.node)
 
     def subscribe(self, msg_type, topic: str, qos=None) -> list:
-        from quartercar_common import contract  # noqa: PLC0415
+        from quartercar_common import contract
         received: list = []
         self.node.create_subscription(msg_type, topic, lambda m: received.append((time.monotonic(), m)),
                                       qos or contract.loop_qos())
@@ -89,7 +89,7 @@ class Ros:
         return done()
 
     def close(self) -> None:
-        import rclpy  # noqa: PLC0415
+        import rclpy
         self.executor.shutdown(timeout_sec=0.5)
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
@@ -128,7 +128,7 @@ def finish(process: subprocess.Popen, ros: Ros, timeout: float = 20.0) -> tuple[
 
 # ---------------------------------------------------------------------------
 def test_info_prints_rosbag2_layout_with_counts_and_types(recording):
-    from quartercar_recording.reader import read_recording  # noqa: PLC0415
+    from quartercar_recording.reader import read_recording
     result = run("ros2", "bag", "info", recording)
     assert result.returncode == 0, result.stderr
     out = result.stdout
@@ -146,7 +146,7 @@ def test_info_prints_rosbag2_layout_with_counts_and_types(recording):
 
 
 def test_info_of_unfinished_and_bad_files(tmp_path):
-    from quartercar_recording import synthetic  # noqa: PLC0415
+    from quartercar_recording import synthetic
     killed = str(tmp_path / "killed.mcap")
     synthetic.write_synthetic_recording(killed, 3000, chunk_size_bytes=32 * 1024, close=False)
     result = run("ros2", "bag", "info", killed)
@@ -162,8 +162,9 @@ def test_info_of_unfinished_and_bad_files(tmp_path):
 
 
 def test_quartercar_play_publishes_the_recorded_messages_at_rate(recording, ros):
-    from quartercar_common import contract  # noqa: PLC0415
-    from sensor_msgs.msg import Imu, JointState  # noqa: PLC0415
+    from sensor_msgs.msg import Imu, JointState
+
+    from quartercar_common import contract
     states = ros.subscribe(JointState, "/plant/joint_states")
     imu = ros.subscribe(Imu, "/plant/imu")
     process = start(*quartercar_play(), recording, "--rate", "5", "--topics", "/plant/joint_states",
@@ -184,7 +185,7 @@ def test_quartercar_play_publishes_the_recorded_messages_at_rate(recording, ros)
 
 
 def test_ros2_bag_play_remap(recording, ros):
-    from sensor_msgs.msg import Imu  # noqa: PLC0415
+    from sensor_msgs.msg import Imu
     remapped = ros.subscribe(Imu, "/replayed/imu")
     original = ros.subscribe(Imu, "/plant/imu")
     process = start("ros2", "bag", "play", recording, "--rate", "10", "--topics", "/plant/imu",
@@ -209,9 +210,10 @@ def test_bad_play_input_is_one_line_and_exit_2(recording, tmp_path):
 
 
 def test_ros2_bag_record_then_sigint_gives_a_complete_bag(tmp_path, ros):
-    from quartercar_common import contract  # noqa: PLC0415
-    from quartercar_recording.reader import read_recording  # noqa: PLC0415
-    from std_msgs.msg import Float64, String  # noqa: PLC0415
+    from std_msgs.msg import Float64, String
+
+    from quartercar_common import contract
+    from quartercar_recording.reader import read_recording
     output = str(tmp_path / "bag")
     status = ros.subscribe(String, "/recorder/status", qos=contract.latched_qos())
     publisher = ros.node.create_publisher(Float64, "/actuator/force", contract.loop_qos())

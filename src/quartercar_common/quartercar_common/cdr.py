@@ -18,9 +18,10 @@ deserializes ours to the same message).
 from __future__ import annotations
 
 import struct
-from typing import NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
-ENCAPSULATION_CDR_LE = b'\x00\x01\x00\x00'
+ENCAPSULATION_CDR_LE = b"\x00\x01\x00\x00"
 
 
 class CdrBuilder:
@@ -35,43 +36,43 @@ class CdrBuilder:
     def _align(self, n: int) -> None:
         pad = (-len(self.buf)) % n
         if pad:
-            self.buf += b'\x00' * pad
+            self.buf += b"\x00" * pad
 
-    def int32(self, v: int) -> 'CdrBuilder':
+    def int32(self, v: int) -> CdrBuilder:
         self._align(4)
-        self.buf += struct.pack('<i', v)
+        self.buf += struct.pack("<i", v)
         return self
 
-    def uint32(self, v: int) -> 'CdrBuilder':
+    def uint32(self, v: int) -> CdrBuilder:
         self._align(4)
-        self.buf += struct.pack('<I', v)
+        self.buf += struct.pack("<I", v)
         return self
 
-    def float64(self, v: float) -> 'CdrBuilder':
+    def float64(self, v: float) -> CdrBuilder:
         self._align(8)
-        self.buf += struct.pack('<d', v)
+        self.buf += struct.pack("<d", v)
         return self
 
-    def string(self, s: str) -> 'CdrBuilder':
-        data = s.encode('utf-8') + b'\x00'
+    def string(self, s: str) -> CdrBuilder:
+        data = s.encode("utf-8") + b"\x00"
         self.uint32(len(data))
         self.buf += data
         return self
 
-    def float64_seq(self, values: Sequence[float]) -> 'CdrBuilder':
+    def float64_seq(self, values: Sequence[float]) -> CdrBuilder:
         self.uint32(len(values))
         if values:  # an empty sequence is its count alone, with no alignment (as Fast CDR writes it)
             self._align(8)
-            self.buf += struct.pack(f'<{len(values)}d', *values)
+            self.buf += struct.pack(f"<{len(values)}d", *values)
         return self
 
-    def string_seq(self, values: Sequence[str]) -> 'CdrBuilder':
+    def string_seq(self, values: Sequence[str]) -> CdrBuilder:
         self.uint32(len(values))
         for s in values:
             self.string(s)
         return self
 
-    def float64_array(self, values: Sequence[float]) -> 'CdrBuilder':
+    def float64_array(self, values: Sequence[float]) -> CdrBuilder:
         for v in values:
             self.float64(v)
         return self
@@ -84,20 +85,20 @@ def _stamp(b: CdrBuilder, t_ns: int) -> CdrBuilder:
     return b.int32(t_ns // 1_000_000_000).uint32(t_ns % 1_000_000_000)
 
 
-def encode_header(b: CdrBuilder, t_ns: int, frame_id: str = '') -> CdrBuilder:
+def encode_header(b: CdrBuilder, t_ns: int, frame_id: str = "") -> CdrBuilder:
     return _stamp(b, t_ns).string(frame_id)
 
 
 def encode_joint_state(t_ns: int, names: Sequence[str], position: Sequence[float] = (),
                        velocity: Sequence[float] = (), effort: Sequence[float] = (),
-                       frame_id: str = '') -> bytes:
+                       frame_id: str = "") -> bytes:
     b = encode_header(CdrBuilder(), t_ns, frame_id)
     return (b.string_seq(names).float64_seq(position).float64_seq(velocity)
             .float64_seq(effort).bytes())
 
 
 def encode_imu(t_ns: int, orientation: Sequence[float], angular_velocity: Sequence[float],
-               linear_acceleration: Sequence[float], frame_id: str = '',
+               linear_acceleration: Sequence[float], frame_id: str = "",
                covariance: Sequence[float] = (0.0,) * 9,
                orientation_covariance: Sequence[float] | None = None) -> bytes:
     b = encode_header(CdrBuilder(), t_ns, frame_id)
@@ -109,7 +110,7 @@ def encode_imu(t_ns: int, orientation: Sequence[float], angular_velocity: Sequen
 
 
 def encode_float64(v: float) -> bytes:
-    return ENCAPSULATION_CDR_LE + struct.pack('<d', v)
+    return ENCAPSULATION_CDR_LE + struct.pack("<d", v)
 
 
 def encode_clock(t_ns: int) -> bytes:
@@ -133,9 +134,9 @@ class JointStatePacker:
     """sensor_msgs/JointState with fixed names, frame id and array lengths (0 = the array is empty)."""
 
     def __init__(self, names: Sequence[str], position: int, velocity: int = 0, effort: int = 0,
-                 frame_id: str = ''):
+                 frame_id: str = ""):
         self.lengths = (position, velocity, effort)
-        fmt, offset = '<4siI', 8
+        fmt, offset = "<4siI", 8
         self._constants = []
         for i, n in enumerate(self.lengths):
             if i == 0:  # frame id, names and the position count: constant up to the first number
@@ -145,7 +146,7 @@ class JointStatePacker:
             if n:
                 blob += bytes((-(offset + len(blob))) % 8)  # the doubles are 8-aligned
             self._constants.append(blob)
-            fmt += f'{len(blob)}s{n}d'
+            fmt += f"{len(blob)}s{n}d"
             offset += len(blob) + 8 * n
         self._struct = struct.Struct(fmt)
         self.size = 4 + offset
@@ -162,7 +163,7 @@ class ImuPacker:
     """sensor_msgs/Imu with a fixed frame id, orientation and covariances; the rates and
     accelerations vary."""
 
-    def __init__(self, frame_id: str = '', orientation: Sequence[float] = (0.0, 0.0, 0.0, 1.0),
+    def __init__(self, frame_id: str = "", orientation: Sequence[float] = (0.0, 0.0, 0.0, 1.0),
                  orientation_covariance: Sequence[float] = (0.0,) * 9,
                  angular_velocity_covariance: Sequence[float] = (0.0,) * 9,
                  linear_acceleration_covariance: Sequence[float] = (0.0,) * 9):
@@ -171,7 +172,7 @@ class ImuPacker:
         self._fixed = (tuple(orientation), tuple(orientation_covariance))
         self._angular_covariance = tuple(angular_velocity_covariance)
         self._linear_covariance = tuple(linear_acceleration_covariance)
-        self._struct = struct.Struct(f'<4siI{len(head)}s37d')
+        self._struct = struct.Struct(f"<4siI{len(head)}s37d")
         self.size = self._struct.size
 
     def pack(self, stamp_ns: int, angular_velocity: Sequence[float], linear_acceleration: Sequence[float]) -> bytes:
@@ -182,8 +183,8 @@ class ImuPacker:
                                  *linear_acceleration, *self._linear_covariance)
 
 
-_CLOCK = struct.Struct('<4siI')
-_FLOAT64 = struct.Struct('<4sd')
+_CLOCK = struct.Struct("<4siI")
+_FLOAT64 = struct.Struct("<4sd")
 
 
 def pack_clock(stamp_ns: int) -> bytes:
@@ -209,7 +210,7 @@ class JointStateFields(NamedTuple):
     effort: Sequence[float]
 
 
-_U32 = struct.Struct('<I')
+_U32 = struct.Struct("<I")
 
 
 def _aligned(offset: int, n: int) -> int:
@@ -220,7 +221,7 @@ def _aligned(offset: int, n: int) -> int:
 def read_joint_state(data: bytes) -> JointStateFields:
     """Decode a little-endian XCDR1 JointState; ValueError for any other encoding or a short buffer."""
     if data[:2] != ENCAPSULATION_CDR_LE[:2]:
-        raise ValueError(f'not little-endian CDR (encapsulation {bytes(data[:2]).hex()})')
+        raise ValueError(f"not little-endian CDR (encapsulation {bytes(data[:2]).hex()})")
     try:
         sec, nanosec = _CLOCK.unpack_from(data, 0)[1:]
         length, = _U32.unpack_from(data, 12)
@@ -231,7 +232,7 @@ def read_joint_state(data: bytes) -> JointStateFields:
         for _ in range(count):
             offset = _aligned(offset, 4)
             length, = _U32.unpack_from(data, offset)
-            names.append(bytes(data[offset + 4:offset + 3 + length]).decode('utf-8'))
+            names.append(bytes(data[offset + 4:offset + 3 + length]).decode("utf-8"))
             offset += 4 + length
         arrays = []
         for _ in range(3):
@@ -240,12 +241,12 @@ def read_joint_state(data: bytes) -> JointStateFields:
             offset += 4
             if count:
                 offset = _aligned(offset, 8)
-                arrays.append(struct.unpack_from(f'<{count}d', data, offset))
+                arrays.append(struct.unpack_from(f"<{count}d", data, offset))
                 offset += 8 * count
             else:
                 arrays.append(())
     except (struct.error, UnicodeDecodeError) as error:
-        raise ValueError(f'malformed JointState CDR: {error}') from None
+        raise ValueError(f"malformed JointState CDR: {error}") from None
     return JointStateFields(sec * 1_000_000_000 + nanosec, names, *arrays)
 
 
@@ -253,6 +254,6 @@ def read_clock(data: bytes) -> int:
     """rosgraph_msgs/Clock's time in ns (also a header's stamp), from XCDR1 of either byte order;
     ValueError otherwise."""
     if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
-        raise ValueError('not a CDR Clock')
-    sec, nanosec = struct.unpack_from('<iI' if data[1] == 1 else '>iI', data, 4)
+        raise ValueError("not a CDR Clock")
+    sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
     return sec * 1_000_000_000 + nanosec

@@ -127,13 +127,13 @@ class IntraSubscription:
 
 def enable() -> IntraProcessBus:
     """Make every loop publisher/subscription created from now on in this process in-process."""
-    global _bus  # noqa: PLW0603 - one bus per process, like one rclpy context
+    global _bus
     _bus = IntraProcessBus()
     return _bus
 
 
 def disable() -> None:
-    global _bus  # noqa: PLW0603
+    global _bus
     _bus = None
 
 

@@ -13,7 +13,7 @@ wants it (intra_process.py).
 """
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
@@ -44,7 +44,7 @@ class JointStatePublisher(_LoopPublisher):
     msg_type = JointState
 
     def __init__(self, node, topic: str, qos, names: Sequence[str], position: int, velocity: int = 0,
-                 effort: int = 0, frame_id: str = ''):
+                 effort: int = 0, frame_id: str = ""):
         super().__init__(node, topic, qos)
         self.names = list(names)
         self._names = tuple(names)  # the values readers' name: shared by every sample, so immutable

@@ -10,7 +10,7 @@ publisher) fall back to rclpy's deserializer.
 """
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock

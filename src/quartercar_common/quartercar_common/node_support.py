@@ -10,16 +10,16 @@ import dataclasses
 import gc
 import signal
 import sys
-from typing import Callable
+from collections.abc import Callable
 
 import rclpy
-from rclpy.signals import SignalHandlerOptions
 import yaml
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from rclpy.time import Time
 
 from quartercar_common import polling

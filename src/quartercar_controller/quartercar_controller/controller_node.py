@@ -111,7 +111,7 @@ class ControllerNode(Node):
                 return self._refuse(f"corner {self.corner!r}: the plant's state has no joints "
                                     f"{' and '.join(self._joints)} (is the plant a half or full car?)")
         body, wheel = self._indices
-        pick = lambda values: (values[body], values[wheel]) if values else ()  # noqa: E731
+        pick = lambda values: (values[body], values[wheel]) if values else ()
         return JointStateFields(state.stamp_ns, [contract.BODY_JOINT, contract.WHEEL_JOINT], pick(state.position),
                                 pick(state.velocity), pick(state.effort))
 

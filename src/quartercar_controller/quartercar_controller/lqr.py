@@ -52,7 +52,7 @@ class LqrSettings(Settings):
         if self.force_weight == 0 and self.body_acceleration_weight == 0:
             raise GainError("force_weight or body_acceleration_weight must be > 0 (the force needs a cost)")
 
-    def replace(self, **changes) -> "LqrSettings":
+    def replace(self, **changes) -> LqrSettings:
         return LqrSettings(**{**self.as_dict(), **changes})
 
 

@@ -61,7 +61,7 @@ class PidSettings(Settings):
         if self.anti_windup not in ANTI_WINDUP_MODES:
             raise GainError(f"anti_windup must be one of {', '.join(ANTI_WINDUP_MODES)}, got {self.anti_windup!r}")
 
-    def replace(self, **changes) -> "PidSettings":
+    def replace(self, **changes) -> PidSettings:
         return PidSettings(**{**self.as_dict(), **changes})
 
 

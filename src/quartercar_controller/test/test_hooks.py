@@ -6,8 +6,14 @@ import scipy.signal
 from quartercar_analysis.offline import run_offline
 from quartercar_controller.measurement import Measurement
 from quartercar_controller.pid import GainError
-from quartercar_controller.skyhook import (GroundhookController, GroundhookSettings, HybridController,
-                                           HybridSettings, SkyhookController, SkyhookSettings)
+from quartercar_controller.skyhook import (
+    GroundhookController,
+    GroundhookSettings,
+    HybridController,
+    HybridSettings,
+    SkyhookController,
+    SkyhookSettings,
+)
 from quartercar_plant.model import QuarterCarParameters, physical_state_space
 from road_profile.profiles import RoadSettings, road_height
 

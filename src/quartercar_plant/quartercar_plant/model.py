@@ -56,7 +56,7 @@ class QuarterCarParameters(Settings):
         for f in fields(self):
             object.__setattr__(self, f.name, require_positive_finite(f.name, getattr(self, f.name)))
 
-    def replace(self, **changes) -> "QuarterCarParameters":
+    def replace(self, **changes) -> QuarterCarParameters:
         return QuarterCarParameters(**{**self.as_dict(), **changes})
 
     @property

@@ -11,7 +11,6 @@ import json
 import math
 import time
 
-import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
@@ -29,7 +28,6 @@ from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.sensors import Sensors, SensorSettings
 from quartercar_plant.stepping import AnswerBuffer, CornerChannel, LoopSettings, StepStatistics
 from quartercar_plant.vehicles import ModelSettings, QuarterCarPlant, VehicleParameters, VehiclePlant
-
 
 MATCH_SETTLE_S = 0.25       # peers seen this long before the start: their side of the match is done too
 FIRST_CLOCK_REPEAT_S = 1.0  # unanswered first clock: sent again (slow first answers are not repeats)
@@ -331,7 +329,7 @@ class PlantNode(Node):
             self._publish_step(t_k, self._road_velocity(previous_road) if k else [0.0] * len(previous_road))
             t_wait = time.perf_counter()
             # In lockstep the step waits for every corner's answer and every track's road sample.
-            answered = lambda: (all(c.selector.lost or c.forces.has(t_k) for c in channels)  # noqa: E731
+            answered = lambda: (all(c.selector.lost or c.forces.has(t_k) for c in channels)
                                 and all(b.has(t_next) for b in self.roads))
             ok = ((poller is not None and poller.poll(answered, POLL_WINDOW_S))
                   or self.wait_for(answered, timeout, "answers"))
@@ -384,7 +382,7 @@ class PlantNode(Node):
         repeat of the first clock again and the buffers drop the duplicates."""
         limit_s = max(timeout, self.loop.startup_timeout, FIRST_ANSWER_LIMIT_S)
         deadline = time.monotonic() + limit_s
-        answered = lambda: all(b.has(0) for b in self.roads)  # noqa: E731
+        answered = lambda: all(b.has(0) for b in self.roads)
         self._publish_clock_only(0)
         while not self.wait_for(answered, min(FIRST_CLOCK_REPEAT_S, max(0.0, deadline - time.monotonic())),
                                 "road"):

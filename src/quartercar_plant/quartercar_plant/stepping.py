@@ -116,7 +116,7 @@ class LoopSettings(Settings):
         if not isinstance(self.run_id, str):
             raise ValueError(f"run_id must be a string, got {self.run_id!r}")
 
-    def replace(self, **changes) -> "LoopSettings":
+    def replace(self, **changes) -> LoopSettings:
         return LoopSettings(**{**asdict(self), **changes})
 
     def step_count(self) -> int | None:

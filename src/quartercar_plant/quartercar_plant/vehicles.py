@@ -31,8 +31,13 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from quartercar_common.settings import Settings
-from quartercar_plant.model import (ParameterError, QuarterCar, QuarterCarParameters, hold_discretization,
-                                    require_positive_finite)
+from quartercar_plant.model import (
+    ParameterError,
+    QuarterCar,
+    QuarterCarParameters,
+    hold_discretization,
+    require_positive_finite,
+)
 
 MODELS = ("quarter", "half", "full")
 # Corner names are part of the topic contract (/actuator/<corner>/force); "" is the quarter car's one corner.
@@ -72,7 +77,7 @@ class VehicleParameters(Settings):
         for f in fields(self):
             object.__setattr__(self, f.name, require_positive_finite(f.name, getattr(self, f.name)))
 
-    def replace(self, **changes) -> "VehicleParameters":
+    def replace(self, **changes) -> VehicleParameters:
         return VehicleParameters(**{**self.as_dict(), **changes})
 
     @property

@@ -11,8 +11,8 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from quartercar_common.node_support import shutdown  # noqa: E402
-from quartercar_plant import plant_node  # noqa: E402
+from quartercar_common.node_support import shutdown
+from quartercar_plant import plant_node
 
 
 class EventsWriter:

@@ -4,7 +4,13 @@ import pytest
 import scipy.signal
 
 from quartercar_plant.model import (
-    ParameterError, QuarterCar, QuarterCarParameters, continuous_state_space, discretize, physical_state_space)
+    ParameterError,
+    QuarterCar,
+    QuarterCarParameters,
+    continuous_state_space,
+    discretize,
+    physical_state_space,
+)
 
 TABLE1 = QuarterCarParameters()
 OTHER = QuarterCarParameters(sprung_mass=250.0, unsprung_mass=35.0, suspension_stiffness=25000.0,

@@ -6,9 +6,18 @@ import scipy.signal
 
 from quartercar_plant.model import ParameterError, QuarterCar, QuarterCarParameters
 from quartercar_plant.model import continuous_state_space as quarter_state_space
-from quartercar_plant.vehicles import (CORNERS, CornerVehicle, ModelSettings, VehicleParameters, VehiclePlant,
-                                       WheelbaseDelay, continuous_state_space, corner_layout, quarter_layout,
-                                       static_tire_loads)
+from quartercar_plant.vehicles import (
+    CORNERS,
+    CornerVehicle,
+    ModelSettings,
+    VehicleParameters,
+    VehiclePlant,
+    WheelbaseDelay,
+    continuous_state_space,
+    corner_layout,
+    quarter_layout,
+    static_tire_loads,
+)
 
 BAJA = VehicleParameters()
 G = 9.80665

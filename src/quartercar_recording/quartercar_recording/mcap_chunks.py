@@ -22,12 +22,22 @@ from __future__ import annotations
 
 import struct
 import zlib
-from typing import Dict, List
 
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
-from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Metadata, MetadataIndex, Schema,
-                          Statistics, SummaryOffset)
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
 from mcap.writer import MCAP0_MAGIC
 
 try:  # mcap's own optional compressors
@@ -39,9 +49,9 @@ try:
 except ImportError:  # pragma: no cover
     lz4 = None
 
-COMPRESSIONS = ('zstd', 'lz4', '')
+COMPRESSIONS = ("zstd", "lz4", "")
 # opcode, record length, channel id, sequence, log time, publish time; then the data
-_MESSAGE = struct.Struct('<BQHIQQ')
+_MESSAGE = struct.Struct("<BQHIQQ")
 _MESSAGE_BODY = _MESSAGE.size - 9  # after opcode and length
 _MESSAGE_OPCODE = int(Opcode.MESSAGE)
 _MESSAGE_INDEX_OPCODE = int(Opcode.MESSAGE_INDEX)
@@ -50,25 +60,25 @@ _MESSAGE_INDEX_OPCODE = int(Opcode.MESSAGE_INDEX)
 class McapChunkWriter:
     """Writes an MCAP file to ``stream`` (anything with ``write`` and ``tell``)."""
 
-    def __init__(self, stream, compression: str = 'zstd'):
+    def __init__(self, stream, compression: str = "zstd"):
         if compression not in COMPRESSIONS:
             raise ValueError(f"compression must be one of {COMPRESSIONS}, got {compression!r}")
-        if (compression == 'zstd' and zstandard is None) or (compression == 'lz4' and lz4 is None):
-            raise ValueError(f'compression {compression!r} needs its Python package installed')
+        if (compression == "zstd" and zstandard is None) or (compression == "lz4" and lz4 is None):
+            raise ValueError(f"compression {compression!r} needs its Python package installed")
         self._stream = stream
         self._compression = compression
-        self._schemas: List[Schema] = []
-        self._channels: List[Channel] = []
-        self._metadata_indexes: List[MetadataIndex] = []
-        self._chunk_indexes: List[ChunkIndex] = []
-        self.channel_message_counts: Dict[int, int] = {}  # closed chunks only; in order of first message
+        self._schemas: list[Schema] = []
+        self._channels: list[Channel] = []
+        self._metadata_indexes: list[MetadataIndex] = []
+        self._chunk_indexes: list[ChunkIndex] = []
+        self.channel_message_counts: dict[int, int] = {}  # closed chunks only; in order of first message
         self.message_count = 0
         self.message_start_time = 0
         self.message_end_time = 0
         self._metadata_count = 0
         # the open chunk: its records, each channel's log time, offset, log time, offset..., its time span
         self._chunk = bytearray()
-        self._index: Dict[int, List[int]] = {}
+        self._index: dict[int, list[int]] = {}
         self.chunk_start_time = self.chunk_end_time = 0
 
     # -- records outside the chunks ----------------------------------------------
@@ -77,7 +87,7 @@ class McapChunkWriter:
         Header(profile=profile, library=library).write(builder)
         self._stream.write(MCAP0_MAGIC + builder.end())
 
-    def add_metadata(self, name: str, data: Dict[str, str]) -> None:
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
         builder = RecordBuilder()
         Metadata(name=name, metadata=data).write(builder)
         record = builder.end()
@@ -93,7 +103,7 @@ class McapChunkWriter:
         return schema.id
 
     def register_channel(self, topic: str, message_encoding: str, schema_id: int,
-                         metadata: Dict[str, str]) -> int:
+                         metadata: dict[str, str]) -> int:
         channel = Channel(id=len(self._channels) + 1, topic=topic, message_encoding=message_encoding,
                           schema_id=schema_id, metadata=metadata)
         self._channels.append(channel)
@@ -136,9 +146,9 @@ class McapChunkWriter:
         if not self._index:
             return
         data = bytes(self._chunk)
-        if self._compression == 'zstd':
+        if self._compression == "zstd":
             compressed = zstandard.compress(data)
-        elif self._compression == 'lz4':
+        elif self._compression == "lz4":
             compressed = lz4.frame.compress(data)
         else:
             compressed = data
@@ -154,7 +164,7 @@ class McapChunkWriter:
         position = chunk_start + chunk_length
         for channel_id, flat in self._index.items():
             # MessageIndex: channel id, byte length of the pairs, then the (log time, offset) pairs
-            record = struct.pack(f'<BQHI{len(flat)}Q', _MESSAGE_INDEX_OPCODE, 6 + 8 * len(flat), channel_id,
+            record = struct.pack(f"<BQHI{len(flat)}Q", _MESSAGE_INDEX_OPCODE, 6 + 8 * len(flat), channel_id,
                                  8 * len(flat), *flat)
             offsets[channel_id] = position
             position += len(record)
@@ -162,7 +172,7 @@ class McapChunkWriter:
             count = len(flat) // 2
             self.channel_message_counts[channel_id] = self.channel_message_counts.get(channel_id, 0) + count
             self.message_count += count
-        index_bytes = b''.join(indexes)
+        index_bytes = b"".join(indexes)
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=self.chunk_start_time, message_end_time=self.chunk_end_time,
             chunk_start_offset=chunk_start, chunk_length=chunk_length, message_index_offsets=offsets,
@@ -206,7 +216,7 @@ class McapChunkWriter:
             offset.write(summary)
         data = summary.end()
         # The summary CRC covers the footer's fields before the CRC itself (MCAP spec, Footer).
-        footer_prefix = struct.pack('<BQQQ', Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start)
+        footer_prefix = struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start)
         footer = Footer(summary_start=summary_start, summary_offset_start=summary_offset_start,
                         summary_crc=zlib.crc32(footer_prefix, zlib.crc32(data)))
         builder = RecordBuilder()

@@ -21,8 +21,8 @@ import heapq
 import io
 import os
 import struct
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
-from typing import Dict, Iterable, Iterator, List, Optional, Tuple
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
@@ -32,15 +32,15 @@ from mcap.stream_reader import breakup_chunk
 
 from .reader import RecordingError
 
-MAGIC = b'\x89MCAP0\r\n'
+MAGIC = b"\x89MCAP0\r\n"
 _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x03, 0x04, 0x05, 0x06
 _OP_DATA_END, _OP_FOOTER = 0x0F, 0x02
 _REC_HDR = 9
-_U16 = struct.Struct('<H')
-_U64 = struct.Struct('<Q')
-CLOCK_TOPIC = '/clock'
+_U16 = struct.Struct("<H")
+_U64 = struct.Struct("<Q")
+CLOCK_TOPIC = "/clock"
 
-RawMessage = Tuple[str, str, int, bytes]   # topic, type name, log time [ns], CDR bytes
+RawMessage = tuple[str, str, int, bytes]   # topic, type name, log time [ns], CDR bytes
 
 
 class BagError(RecordingError):
@@ -58,7 +58,7 @@ def due_time_ns(log_time_ns: int, first_log_time_ns: int, start_wall_ns: int,
     are due at once (at ``start_wall``).
     """
     if not rate > 0:
-        raise ValueError(f'rate must be > 0, got {rate!r}')
+        raise ValueError(f"rate must be > 0, got {rate!r}")
     offset = max(0, int(log_time_ns) - int(first_log_time_ns))
     return int(start_wall_ns) + int(round(offset / rate))
 
@@ -78,7 +78,7 @@ class Schedule:
 
     def __post_init__(self) -> None:
         if not self.rate > 0:
-            raise ValueError(f'rate must be > 0, got {self.rate!r}')
+            raise ValueError(f"rate must be > 0, got {self.rate!r}")
 
     def due_ns(self, log_time_ns: int) -> int:
         return due_time_ns(log_time_ns, self.first_log_time_ns, self.start_wall_ns, self.rate)
@@ -91,19 +91,19 @@ class Schedule:
 # arguments
 # ---------------------------------------------------------------------------
 def absolute_topic(name: str) -> str:
-    return name if name.startswith('/') else '/' + name
+    return name if name.startswith("/") else "/" + name
 
 
-def parse_remaps(rules: Iterable[str]) -> Dict[str, str]:
+def parse_remaps(rules: Iterable[str]) -> dict[str, str]:
     """``['/a:=/b', 'c:=d']`` -> ``{'/a': '/b', '/c': '/d'}``; ValueError names a bad rule."""
-    remaps: Dict[str, str] = {}
+    remaps: dict[str, str] = {}
     for rule in rules or ():
-        if not isinstance(rule, str) or rule.count(':=') != 1:
+        if not isinstance(rule, str) or rule.count(":=") != 1:
             raise ValueError(f"bad remap rule {rule!r}: expected 'from:=to'")
-        source, target = (part.strip() for part in rule.split(':='))
+        source, target = (part.strip() for part in rule.split(":="))
         for part in (source, target):
-            if not part or any(c.isspace() for c in part) or part.endswith('/') \
-                    or '//' in part or part.startswith('~'):
+            if not part or any(c.isspace() for c in part) or part.endswith("/") \
+                    or "//" in part or part.startswith("~"):
                 raise ValueError(f"bad remap rule {rule!r}: '{part}' is not a topic name")
         remaps[absolute_topic(source)] = absolute_topic(target)
     return remaps
@@ -113,12 +113,12 @@ def resolve_bag_path(path: str) -> str:
     """The .mcap file of *path*: the file itself, or the only/first .mcap in a bag directory."""
     path = os.fspath(path)
     if os.path.isdir(path):
-        files = sorted(f for f in os.listdir(path) if f.endswith('.mcap'))
+        files = sorted(f for f in os.listdir(path) if f.endswith(".mcap"))
         if not files:
-            raise BagError(f'{path}: bag directory holds no .mcap file')
+            raise BagError(f"{path}: bag directory holds no .mcap file")
         return os.path.join(path, files[0])
     if not os.path.exists(path):
-        raise BagError(f'{path}: no such file or directory')
+        raise BagError(f"{path}: no such file or directory")
     return path
 
 
@@ -138,17 +138,17 @@ class Bag:
     path: str
     size: int
     complete: bool
-    types: Dict[str, str] = field(default_factory=dict)      # topic -> type name
-    message_counts: Dict[str, int] = field(default_factory=dict)
-    start_ns: Optional[int] = None
-    end_ns: Optional[int] = None
-    warnings: List[str] = field(default_factory=list)
-    metadata: Dict[str, Dict[str, str]] = field(default_factory=dict)
+    types: dict[str, str] = field(default_factory=dict)      # topic -> type name
+    message_counts: dict[str, int] = field(default_factory=dict)
+    start_ns: int | None = None
+    end_ns: int | None = None
+    warnings: list[str] = field(default_factory=list)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     # internal
-    _channels: Dict[int, Channel] = field(default_factory=dict, repr=False)
-    _schemas: Dict[int, Schema] = field(default_factory=dict, repr=False)
-    _chunks: List[_ChunkEntry] = field(default_factory=list, repr=False)
-    _loose: List[Tuple[int, int, Message]] = field(default_factory=list, repr=False)
+    _channels: dict[int, Channel] = field(default_factory=dict, repr=False)
+    _schemas: dict[int, Schema] = field(default_factory=dict, repr=False)
+    _chunks: list[_ChunkEntry] = field(default_factory=list, repr=False)
+    _loose: list[tuple[int, int, Message]] = field(default_factory=list, repr=False)
 
     @property
     def total_messages(self) -> int:
@@ -156,13 +156,13 @@ class Bag:
 
     @property
     def ros_distro(self) -> str:
-        return self.metadata.get('rosbag2', {}).get('ROS_DISTRO', '') or 'unknown'
+        return self.metadata.get("rosbag2", {}).get("ROS_DISTRO", "") or "unknown"
 
     def type_name(self, channel: Channel) -> str:
         schema = self._schemas.get(channel.schema_id)
-        return schema.name if schema is not None else ''
+        return schema.name if schema is not None else ""
 
-    def messages(self, topics: Optional[Iterable[str]] = None) -> Iterator[RawMessage]:
+    def messages(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
         """``(topic, type_name, log_time_ns, data)`` in log-time order (file order on ties)."""
         wanted = None if topics is None else {absolute_topic(t) for t in topics}
         if self.complete:
@@ -172,11 +172,11 @@ class Bag:
 
     # -- complete file: the mcap library's seeking reader ----------------
     def _indexed_messages(self, wanted) -> Iterator[RawMessage]:
-        with open(self.path, 'rb') as stream:
+        with open(self.path, "rb") as stream:
             reader = SeekingReader(stream)
             for schema, channel, message in reader.iter_messages(
                     topics=None if wanted is None else sorted(wanted), log_time_order=True):
-                yield (channel.topic, schema.name if schema is not None else '',
+                yield (channel.topic, schema.name if schema is not None else "",
                        message.log_time, message.data)
 
     # -- unfinished file: merge the recovered chunks by log time ---------
@@ -190,7 +190,7 @@ class Bag:
         for offset, index, message in self._loose:
             heapq.heappush(heap, (message.log_time, offset, index, message))
         unknown = 0
-        with open(self.path, 'rb') as stream:
+        with open(self.path, "rb") as stream:
             while heap:
                 _, offset, index, item = heapq.heappop(heap)
                 if isinstance(item, _ChunkEntry):
@@ -208,15 +208,15 @@ class Bag:
                     continue
                 yield channel.topic, self.type_name(channel), item.log_time, item.data
         if unknown:
-            self.warnings.append(f'skipped {unknown} messages of undeclared channels')
+            self.warnings.append(f"skipped {unknown} messages of undeclared channels")
 
     def _chunk_records(self, stream, entry: _ChunkEntry) -> list:
         try:
             stream.seek(entry.offset + _REC_HDR)
             return breakup_chunk(Chunk.read(ReadDataStream(stream)))
-        except Exception as exc:  # noqa: BLE001 - a bad chunk must not end playback
-            self.warnings.append(f'skipped an unreadable chunk at byte {entry.offset}: '
-                                 f'{type(exc).__name__}: {exc}')
+        except Exception as exc:
+            self.warnings.append(f"skipped an unreadable chunk at byte {entry.offset}: "
+                                 f"{type(exc).__name__}: {exc}")
             return []
 
     def _learn(self, record) -> None:
@@ -238,32 +238,32 @@ def open_bag(path: str, count: bool = True) -> Bag:
     path = resolve_bag_path(path)
     try:
         size = os.path.getsize(path)
-        with open(path, 'rb') as stream:
+        with open(path, "rb") as stream:
             head = stream.read(len(MAGIC))
     except OSError as exc:
-        raise BagError(f'{path}: cannot open ({exc.strerror or exc})') from None
+        raise BagError(f"{path}: cannot open ({exc.strerror or exc})") from None
     if size == 0:
-        raise BagError(f'{path}: empty file, not an MCAP recording')
+        raise BagError(f"{path}: empty file, not an MCAP recording")
     if head != MAGIC:
-        raise BagError(f'{path}: not an MCAP file (bad magic bytes)')
+        raise BagError(f"{path}: not an MCAP file (bad magic bytes)")
     bag = Bag(path=path, size=size, complete=False)
     try:
         if _read_summary(bag):
             return bag
-    except Exception:  # noqa: BLE001 - any summary problem: fall back to the scan
+    except Exception:
         bag = Bag(path=path, size=size, complete=False)
     _scan(bag)
     if count:
         _count_scanned(bag)
     if not bag._channels and not bag._chunks and not bag._loose:
-        raise BagError(f'{path}: no readable data (MCAP header present but no complete '
-                       f'chunk, channel or message record)')
+        raise BagError(f"{path}: no readable data (MCAP header present but no complete "
+                       f"chunk, channel or message record)")
     return bag
 
 
 def _read_summary(bag: Bag) -> bool:
     """Fill *bag* from the summary section; False if the file has no usable summary."""
-    with open(bag.path, 'rb') as stream:
+    with open(bag.path, "rb") as stream:
         reader = SeekingReader(stream)
         summary = reader.get_summary()
         if summary is None or summary.statistics is None:
@@ -283,7 +283,7 @@ def _read_summary(bag: Bag) -> bool:
             for record in reader.iter_metadata():
                 bag.metadata[record.name] = dict(record.metadata)
         except (McapError, OSError, ValueError, struct.error):
-            bag.warnings.append(f'{bag.path}: metadata records unreadable')
+            bag.warnings.append(f"{bag.path}: metadata records unreadable")
     bag.complete = True
     return True
 
@@ -291,7 +291,7 @@ def _read_summary(bag: Bag) -> bool:
 def _scan(bag: Bag) -> None:
     """Walk the records from the start; keep chunk positions and loose records."""
     size = bag.size
-    with open(bag.path, 'rb') as stream:
+    with open(bag.path, "rb") as stream:
         p = len(MAGIC)
         finished = False
         while p + _REC_HDR <= size:
@@ -300,14 +300,14 @@ def _scan(bag: Bag) -> None:
             op, length = header[0], _U64.unpack_from(header, 1)[0]
             body = p + _REC_HDR
             if length > size - body:
-                bag.warnings.append(f'{bag.path}: file is incomplete (truncated at byte {p} '
-                                    f'of {size}), e.g. the recorder was killed; read every '
-                                    f'complete chunk')
+                bag.warnings.append(f"{bag.path}: file is incomplete (truncated at byte {p} "
+                                    f"of {size}), e.g. the recorder was killed; read every "
+                                    f"complete chunk")
                 break
             try:
                 if op == _OP_CHUNK:
                     data = stream.read(16)
-                    start, end = struct.unpack('<QQ', data)
+                    start, end = struct.unpack("<QQ", data)
                     bag._chunks.append(_ChunkEntry(p, start, end))
                 elif op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE) or op == 0x0C:
                     data = stream.read(length)
@@ -325,20 +325,20 @@ def _scan(bag: Bag) -> None:
                 elif op in (_OP_DATA_END, _OP_FOOTER):
                     finished = True
                     break
-            except Exception as exc:  # noqa: BLE001
-                bag.warnings.append(f'skipped a malformed record (opcode {op:#x}) at byte {p}: '
-                                    f'{type(exc).__name__}: {exc}')
+            except Exception as exc:
+                bag.warnings.append(f"skipped a malformed record (opcode {op:#x}) at byte {p}: "
+                                    f"{type(exc).__name__}: {exc}")
             p = body + length
         if finished and not bag.warnings:
-            bag.warnings.append(f'{bag.path}: the summary section is missing or unreadable; '
-                                f'read the data section instead')
+            bag.warnings.append(f"{bag.path}: the summary section is missing or unreadable; "
+                                f"read the data section instead")
         elif not bag.warnings:
-            bag.warnings.append(f'{bag.path}: file is incomplete (no summary/footer), e.g. the '
-                                f'recorder was killed; read every complete chunk')
+            bag.warnings.append(f"{bag.path}: file is incomplete (no summary/footer), e.g. the "
+                                f"recorder was killed; read every complete chunk")
 
 
 def _count_scanned(bag: Bag) -> None:
-    counts: Dict[str, int] = dict(bag.message_counts)
+    counts: dict[str, int] = dict(bag.message_counts)
     start = end = None
     for topic, _type, log_time, _data in bag._scanned_messages(None):
         counts[topic] = counts.get(topic, 0) + 1
@@ -356,22 +356,22 @@ class TopicInfo:
     name: str
     type: str
     count: int
-    serialization_format: str = 'cdr'
+    serialization_format: str = "cdr"
 
 
 @dataclass
 class BagInfo:
     """What ``ros2 bag info`` shows."""
-    files: List[str]
+    files: list[str]
     bag_size: int
     storage_id: str
     ros_distro: str
     start_ns: int
     end_ns: int
     message_count: int
-    topics: List[TopicInfo]
+    topics: list[TopicInfo]
     complete: bool
-    warnings: List[str]
+    warnings: list[str]
 
     @property
     def duration_ns(self) -> int:
@@ -381,9 +381,9 @@ class BagInfo:
 def inspect_bag(path: str) -> BagInfo:
     bag = open_bag(path)
     encodings = {ch.topic: ch.message_encoding for ch in bag._channels.values()}
-    topics = [TopicInfo(t, bag.types.get(t, ''), n, encodings.get(t, 'cdr') or 'cdr')
+    topics = [TopicInfo(t, bag.types.get(t, ""), n, encodings.get(t, "cdr") or "cdr")
               for t, n in bag.message_counts.items()]
-    return BagInfo(files=[bag.path], bag_size=bag.size, storage_id='mcap',
+    return BagInfo(files=[bag.path], bag_size=bag.size, storage_id="mcap",
                    ros_distro=bag.ros_distro, start_ns=bag.start_ns or 0,
                    end_ns=bag.end_ns or 0, message_count=bag.total_messages, topics=topics,
                    complete=bag.complete, warnings=list(bag.warnings))
@@ -392,27 +392,27 @@ def inspect_bag(path: str) -> BagInfo:
 # ---------------------------------------------------------------------------
 # what to play
 # ---------------------------------------------------------------------------
-def select_topics(bag: Bag, topics: Optional[Iterable[str]] = None,
-                  clock: bool = False) -> Tuple[List[str], List[str]]:
+def select_topics(bag: Bag, topics: Iterable[str] | None = None,
+                  clock: bool = False) -> tuple[list[str], list[str]]:
     """(topics to play, notes) for a bag, a topic filter (empty = all) and the clock option.
 
     The recorded /clock is skipped unless it is asked for by name and the
     player does not publish its own clock: replayed next to a running plant,
     a second /clock source would fight the plant's.
     """
-    notes: List[str] = []
+    notes: list[str] = []
     requested = [absolute_topic(t) for t in (topics or []) if t]
     if requested:
         missing = [t for t in requested if t not in bag.types]
         if missing:
-            notes.append('not in the recording: ' + ', '.join(missing))
+            notes.append("not in the recording: " + ", ".join(missing))
         chosen = [t for t in requested if t in bag.types]
     else:
         chosen = list(bag.types)
     explicit_clock = CLOCK_TOPIC in requested
     if CLOCK_TOPIC in chosen and (clock or not explicit_clock):
         chosen.remove(CLOCK_TOPIC)
-        notes.append('the recorded /clock is not republished'
-                     + (' (the player publishes its own)' if clock else
-                        ' (name it in topics to replay it)'))
+        notes.append("the recorded /clock is not republished"
+                     + (" (the player publishes its own)" if clock else
+                        " (name it in topics to replay it)"))
     return list(dict.fromkeys(chosen)), notes

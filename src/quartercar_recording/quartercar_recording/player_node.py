@@ -13,7 +13,6 @@ from __future__ import annotations
 import importlib
 import sys
 import time
-from typing import Dict, List, Optional
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
@@ -25,7 +24,7 @@ from quartercar_common.node_support import run_node, shutdown
 
 from .player import Schedule, open_bag, parse_remaps, select_topics
 
-NAME = 'player'
+NAME = "player"
 BUSY_WAIT_NS = 200_000          # the last 0.2 ms before a message is due: spin, don't sleep
 MAX_SLEEP_S = 0.05              # sleep in slices: a signal is seen within 50 ms
 ACK_TIMEOUT_S = 2.0             # at the end: wait this long for reliable subscribers to ack
@@ -33,15 +32,15 @@ ACK_TIMEOUT_S = 2.0             # at the end: wait this long for reliable subscr
 
 def message_class(type_name: str):
     """'pkg/msg/Name' -> the generated class; ValueError if it is not installed."""
-    parts = type_name.split('/')
+    parts = type_name.split("/")
     if len(parts) == 2:
-        parts = [parts[0], 'msg', parts[1]]
+        parts = [parts[0], "msg", parts[1]]
     if len(parts) != 3 or not all(parts):
-        raise ValueError(f'unsupported type name {type_name!r}')
+        raise ValueError(f"unsupported type name {type_name!r}")
     try:
-        return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
+        return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2])
     except (ImportError, AttributeError):
-        raise ValueError(f'message type {type_name} is not installed') from None
+        raise ValueError(f"message type {type_name} is not installed") from None
 
 
 def _qos(topic: str):
@@ -54,14 +53,14 @@ class PlayerNode(Node):
     def __init__(self):
         super().__init__(NAME)
         dynamic = ParameterDescriptor(dynamic_typing=True)
-        recording = self.declare_parameter('recording', '').value
-        rate = self.declare_parameter('rate', 1.0, dynamic).value
-        self.loop = bool(self.declare_parameter('loop', False).value)
-        topics = self.declare_parameter('topics', Parameter.Type.STRING_ARRAY).value or []
-        remap = self.declare_parameter('remap', Parameter.Type.STRING_ARRAY).value or []
-        self.clock = bool(self.declare_parameter('clock', False).value)
-        clock_hz = self.declare_parameter('clock_frequency', 0.0, dynamic).value
-        wait = self.declare_parameter('wait_for_subscribers', 0, dynamic).value
+        recording = self.declare_parameter("recording", "").value
+        rate = self.declare_parameter("rate", 1.0, dynamic).value
+        self.loop = bool(self.declare_parameter("loop", False).value)
+        topics = self.declare_parameter("topics", Parameter.Type.STRING_ARRAY).value or []
+        remap = self.declare_parameter("remap", Parameter.Type.STRING_ARRAY).value or []
+        self.clock = bool(self.declare_parameter("clock", False).value)
+        clock_hz = self.declare_parameter("clock_frequency", 0.0, dynamic).value
+        wait = self.declare_parameter("wait_for_subscribers", 0, dynamic).value
         if not recording:
             raise ValueError("parameter 'recording' (path of the .mcap file) is required")
         if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0:
@@ -76,37 +75,37 @@ class PlayerNode(Node):
         remaps = parse_remaps(remap)
         self.bag = open_bag(recording)      # BagError (a ValueError): one line, exit 2
         for warning in self.bag.warnings:
-            print(f'{NAME}: warning: {warning}', file=sys.stderr, flush=True)
+            print(f"{NAME}: warning: {warning}", file=sys.stderr, flush=True)
         self.topics, notes = select_topics(self.bag, topics, clock=self.clock)
         for note in notes:
             self.get_logger().info(note)
-        self.publishers_by_topic: Dict[str, object] = {}
+        self.publishers_by_topic: dict[str, object] = {}
         for topic in list(self.topics):
             type_name = self.bag.types[topic]
             try:
                 cls = message_class(type_name)
             except ValueError as exc:
-                print(f'{NAME}: warning: {topic} is not played: {exc}', file=sys.stderr, flush=True)
+                print(f"{NAME}: warning: {topic} is not played: {exc}", file=sys.stderr, flush=True)
                 self.topics.remove(topic)
                 continue
             target = remaps.get(topic, topic)
             try:
                 self.publishers_by_topic[topic] = self.create_publisher(cls, target, _qos(target))
-            except Exception as exc:  # noqa: BLE001 - invalid remap target
+            except Exception as exc:
                 raise ValueError(f"cannot publish {topic} as '{target}': "
-                                 f'{str(exc).splitlines()[0]}') from None
+                                 f"{str(exc).splitlines()[0]}") from None
         unknown = sorted(set(remaps) - set(self.bag.types))
         if unknown:
-            self.get_logger().warning('remap of topics not in the recording: ' + ', '.join(unknown))
+            self.get_logger().warning("remap of topics not in the recording: " + ", ".join(unknown))
         self.clock_pub = None
         if self.clock:
             from rosgraph_msgs.msg import Clock  # noqa: PLC0415
             self.clock_pub = self.create_publisher(Clock, contract.CLOCK, contract.loop_qos())
             self._clock_msg = Clock()
-        self.counts: Dict[str, int] = {t: 0 for t in self.topics}
+        self.counts: dict[str, int] = {t: 0 for t in self.topics}
         self.passes = 0
         self.wall_s = 0.0
-        self.stopped_by: Optional[str] = None
+        self.stopped_by: str | None = None
         self.exit_code = 0
 
     # -- playback -------------------------------------------------------------
@@ -121,23 +120,23 @@ class PlayerNode(Node):
             if shutdown.requested:
                 return False
             now = time.monotonic_ns()
-            if periodic and now >= state['next_clock']:
+            if periodic and now >= state["next_clock"]:
                 self.publish_clock(schedule.playback_time_ns(now))
-                state['next_clock'] = now + self.clock_period_ns
+                state["next_clock"] = now + self.clock_period_ns
             left = due_ns - now
             if left <= 0:
                 return True
             if left > BUSY_WAIT_NS:
                 pause = left - BUSY_WAIT_NS
                 if periodic:
-                    pause = min(pause, max(0, state['next_clock'] - now))
+                    pause = min(pause, max(0, state["next_clock"] - now))
                 time.sleep(min(pause / 1e9, MAX_SLEEP_S))
 
     def wait_for_matches(self) -> bool:
         if not self.wait_for_subscribers:
             return True
-        self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) '
-                               f'on each of {len(self.publishers_by_topic)} topics')
+        self.get_logger().info(f"waiting for {self.wait_for_subscribers} subscriber(s) "
+                               f"on each of {len(self.publishers_by_topic)} topics")
         while not shutdown.requested:
             if all(p.get_subscription_count() >= self.wait_for_subscribers
                    for p in self.publishers_by_topic.values()):
@@ -149,7 +148,7 @@ class PlayerNode(Node):
         """One pass through the recording; False if stopped by a signal."""
         start = time.monotonic_ns()
         schedule = None
-        state = {'next_clock': start, 'last_clock': None}
+        state = {"next_clock": start, "last_clock": None}
         per_message_clock = self.clock_pub is not None and not self.clock_period_ns
         publishers = self.publishers_by_topic
         counts = self.counts
@@ -159,16 +158,16 @@ class PlayerNode(Node):
                 schedule = Schedule(min(first, log_time), start, self.rate)
             if not self.wait_until(schedule.due_ns(log_time), schedule, state):
                 return False
-            if per_message_clock and log_time != state['last_clock']:
+            if per_message_clock and log_time != state["last_clock"]:
                 self.publish_clock(log_time)
-                state['last_clock'] = log_time
+                state["last_clock"] = log_time
             publishers[topic].publish(data)
             counts[topic] += 1
         return True
 
     def play(self) -> None:
         if not self.topics:
-            print(f'{NAME}: warning: nothing to play', file=sys.stderr, flush=True)
+            print(f"{NAME}: warning: nothing to play", file=sys.stderr, flush=True)
         started = time.monotonic()
         try:
             if self.wait_for_matches():
@@ -181,7 +180,7 @@ class PlayerNode(Node):
         finally:
             self.wall_s = time.monotonic() - started
             if shutdown.requested:
-                self.stopped_by = {2: 'SIGINT', 15: 'SIGTERM'}.get(shutdown.signal_number,
+                self.stopped_by = {2: "SIGINT", 15: "SIGTERM"}.get(shutdown.signal_number,
                                                                     str(shutdown.signal_number))
             for publisher in self.publishers_by_topic.values():
                 publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
@@ -189,16 +188,16 @@ class PlayerNode(Node):
 
     def summary(self) -> str:
         total = sum(self.counts.values())
-        how = f'stopped by {self.stopped_by}' if self.stopped_by else 'done'
-        passes = f', {self.passes} pass{"es" if self.passes != 1 else ""}' if self.loop else ''
-        per_topic = ', '.join(f'{t}={n}' for t, n in self.counts.items()) or 'no topics'
-        return (f'{NAME}: {how}: published {total} messages in {self.wall_s:.3f} s '
-                f'(rate {self.rate:g}{passes}): {per_topic}')
+        how = f"stopped by {self.stopped_by}" if self.stopped_by else "done"
+        passes = f', {self.passes} pass{"es" if self.passes != 1 else ""}' if self.loop else ""
+        per_topic = ", ".join(f"{t}={n}" for t, n in self.counts.items()) or "no topics"
+        return (f"{NAME}: {how}: published {total} messages in {self.wall_s:.3f} s "
+                f"(rate {self.rate:g}{passes}): {per_topic}")
 
 
-def main(args: Optional[List[str]] = None) -> int:
+def main(args: list[str] | None = None) -> int:
     return run_node(PlayerNode, args, spin=lambda node: node.play())
 
 
-if __name__ == '__main__':
+if __name__ == "__main__":
     sys.exit(main())

@@ -11,7 +11,6 @@ import os
 import signal
 import sys
 import time
-from typing import Dict, List, Optional
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -28,20 +27,19 @@ from quartercar_common.cdr import read_clock
 from quartercar_common.discovery import discovery_defaults
 from quartercar_common.node_support import drive_sim_clock, freeze_startup_objects
 
-from .writer import (DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError,
-                     qos_profiles_yaml)
+from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError, qos_profiles_yaml
 
 # Contract topics of the project and their types.
 # Types of every loop topic (quarter, half and full car); the default topic list is the quarter car's.
-CONTRACT_TOPICS: Dict[str, str] = dict(contract.ALL_TOPIC_TYPES)
+CONTRACT_TOPICS: dict[str, str] = dict(contract.ALL_TOPIC_TYPES)
 _MSG_CLASSES = {
-    'rosgraph_msgs/msg/Clock': Clock, 'sensor_msgs/msg/JointState': JointState,
-    'sensor_msgs/msg/Imu': Imu, 'std_msgs/msg/Float64': Float64,
-    'std_msgs/msg/String': String,
+    "rosgraph_msgs/msg/Clock": Clock, "sensor_msgs/msg/JointState": JointState,
+    "sensor_msgs/msg/Imu": Imu, "std_msgs/msg/Float64": Float64,
+    "std_msgs/msg/String": String,
 }
-STATUS_TOPIC = '/recorder/status'
+STATUS_TOPIC = "/recorder/status"
 # Provenance arriving after start (an orchestrator asks the nodes for their parameters first).
-METADATA_TOPIC = '/recorder/metadata'
+METADATA_TOPIC = "/recorder/metadata"
 STATUS_PERIOD_S = 0.1
 GRAPH_POLL_S = 0.2
 NODE_CLOCK_UPDATE_NS = 10_000_000  # sim time between updates of the node clock from /clock
@@ -58,7 +56,7 @@ STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
 
 def _publish_time_ns(info) -> int:
     """The DDS sample's source timestamp = its publish time (0 if unknown)."""
-    return info.get('source_timestamp', 0) if isinstance(info, dict) else 0
+    return info.get("source_timestamp", 0) if isinstance(info, dict) else 0
 
 
 def _message_class(type_name: str):
@@ -66,24 +64,24 @@ def _message_class(type_name: str):
     if type_name in _MSG_CLASSES:
         return _MSG_CLASSES[type_name]
     import importlib
-    pkg, ns, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{pkg}.{ns}'), name)
+    pkg, ns, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
 
 
 def _policy_name(value) -> str:
-    return getattr(value, 'name', str(value)).lower()
+    return getattr(value, "name", str(value)).lower()
 
 
-def parse_metadata_json(text: str) -> Dict[str, Dict[str, str]]:
+def parse_metadata_json(text: str) -> dict[str, dict[str, str]]:
     """``'{"run": {"seed": 1}}'`` -> ``{'run': {'seed': '1'}}`` (values as strings)."""
     if not text:
         return {}
     try:
         doc = json.loads(text)
     except ValueError as exc:
-        raise ValueError(f'metadata_json is not valid JSON ({exc})') from None
+        raise ValueError(f"metadata_json is not valid JSON ({exc})") from None
     if not isinstance(doc, dict) or not all(isinstance(v, dict) for v in doc.values()):
-        raise ValueError('metadata_json must be a JSON object of name -> {key: value}')
+        raise ValueError("metadata_json must be a JSON object of name -> {key: value}")
     return {str(name): {str(k): v if isinstance(v, str) else json.dumps(v)
                         for k, v in entries.items()}
             for name, entries in doc.items()}
@@ -91,36 +89,36 @@ def parse_metadata_json(text: str) -> Dict[str, Dict[str, str]]:
 
 class RecorderNode(Node):
     def __init__(self, **node_options):
-        super().__init__('recorder', **node_options)
-        self.declare_parameter('output', '')
-        self.declare_parameter('topics', list(contract.TOPIC_TYPES))
-        self.declare_parameter('chunk_size_bytes', DEFAULT_CHUNK_SIZE_BYTES)
-        self.declare_parameter('max_chunk_duration_s', 1.0)
-        self.declare_parameter('metadata_json', '')
-        output = self.get_parameter('output').value
+        super().__init__("recorder", **node_options)
+        self.declare_parameter("output", "")
+        self.declare_parameter("topics", list(contract.TOPIC_TYPES))
+        self.declare_parameter("chunk_size_bytes", DEFAULT_CHUNK_SIZE_BYTES)
+        self.declare_parameter("max_chunk_duration_s", 1.0)
+        self.declare_parameter("metadata_json", "")
+        output = self.get_parameter("output").value
         if not output:
             raise ValueError("parameter 'output' (path of the .mcap file) is required")
-        topics: List[str] = list(self.get_parameter('topics').value or [])
-        chunk = int(self.get_parameter('chunk_size_bytes').value)
-        max_dur = float(self.get_parameter('max_chunk_duration_s').value)
-        metadata = parse_metadata_json(self.get_parameter('metadata_json').value)
-        if not output.endswith('.mcap'):
+        topics: list[str] = list(self.get_parameter("topics").value or [])
+        chunk = int(self.get_parameter("chunk_size_bytes").value)
+        max_dur = float(self.get_parameter("max_chunk_duration_s").value)
+        metadata = parse_metadata_json(self.get_parameter("metadata_json").value)
+        if not output.endswith(".mcap"):
             # A directory-like output gets a file inside it (rosbag2 habit).
             os.makedirs(output, exist_ok=True)
-            output = os.path.join(output, os.path.basename(os.path.normpath(output)) + '_0.mcap')
+            output = os.path.join(output, os.path.basename(os.path.normpath(output)) + "_0.mcap")
         self.output = output
         self.max_chunk_duration_s = max_dur
         self.writer = Ros2McapWriter(output, chunk_size_bytes=chunk,
                                      max_chunk_duration_ns=int(max_dur * 1e9))
         for name, data in metadata.items():
             self.writer.add_metadata(name, data)
-        self.writer.add_metadata('quartercar_recorder', {
-            'topics': json.dumps(topics), 'output': output,
-            'started_unix_s': f'{time.time():.6f}', 'node': self.get_fully_qualified_name()})
+        self.writer.add_metadata("quartercar_recorder", {
+            "topics": json.dumps(topics), "output": output,
+            "started_unix_s": f"{time.time():.6f}", "node": self.get_fully_qualified_name()})
         self._pending = [t for t in topics]
-        self._channels: Dict[str, int] = {}
+        self._channels: dict[str, int] = {}
         self._subs = []
-        self._open_since: Optional[float] = None
+        self._open_since: float | None = None
         clock = self.get_clock()
         self._sim_time_ns = 0
         # Log time of a message; a composed run (no /clock through DDS) sets it to the loop's sim time.
@@ -134,7 +132,7 @@ class RecorderNode(Node):
         try:
             records = parse_metadata_json(msg.data)
         except ValueError as exc:
-            self.get_logger().error(f'ignored {METADATA_TOPIC}: {exc}')
+            self.get_logger().error(f"ignored {METADATA_TOPIC}: {exc}")
             return
         for name, data in records.items():
             self.writer.add_metadata(name, data)
@@ -145,10 +143,10 @@ class RecorderNode(Node):
         """YAML of the publishers' offered QoS (rosbag2 records those)."""
         try:
             infos = self.get_publishers_info_by_topic(topic)
-        except Exception:  # noqa: BLE001 - graph query failure is not fatal
+        except Exception:
             infos = []
         if not infos:
-            return qos_profiles_yaml('reliable', 'volatile', 'keep_last', contract.LOOP_DEPTH)
+            return qos_profiles_yaml("reliable", "volatile", "keep_last", contract.LOOP_DEPTH)
         parts = []
         for info in infos:
             q = info.qos_profile
@@ -158,7 +156,7 @@ class RecorderNode(Node):
                                                _policy_name(q.history), int(q.depth)))
             except WriterError:
                 parts.append(qos_profiles_yaml())
-        return '\n'.join(parts)
+        return "\n".join(parts)
 
     def poll_graph(self) -> None:
         if not self._pending:
@@ -175,8 +173,8 @@ class RecorderNode(Node):
             try:
                 msg_class = _message_class(type_name)
                 channel = self.writer.add_topic(topic, type_name, self._offered_qos_yaml(topic))
-            except Exception as exc:  # noqa: BLE001 - one bad topic must not stop the rest
-                self.get_logger().error(f'cannot record {topic} ({type_name}): {exc}')
+            except Exception as exc:
+                self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}")
                 continue
             self._channels[topic] = channel
             if intra_process.active():
@@ -223,7 +221,7 @@ class RecorderNode(Node):
                 try:
                     callback(*got)
                 except WriterError as exc:  # one unrecordable message must not end the recording
-                    self.get_logger().error(f'{sub.topic_name}: message not recorded: {exc}',
+                    self.get_logger().error(f"{sub.topic_name}: message not recorded: {exc}",
                                             throttle_duration_sec=5.0)
                 taken += 1
         return taken
@@ -257,8 +255,8 @@ class RecorderNode(Node):
         def on_clock(data: bytes, info) -> None:
             now = read_clock(data)
             if now < 0:  # no sim time (int32 sec allows it): recorded at the last time we had, not a crash
-                self.get_logger().warning(f'/clock at a negative time ({now} ns): recorded at the previous '
-                                          f'sim time', throttle_duration_sec=5.0)
+                self.get_logger().warning(f"/clock at a negative time ({now} ns): recorded at the previous "
+                                          f"sim time", throttle_duration_sec=5.0)
                 write(channel, self._sim_time_ns, _publish_time_ns(info) or self._sim_time_ns, data)
                 return
             self._sim_time_ns = now
@@ -276,11 +274,11 @@ class RecorderNode(Node):
 
     # -- housekeeping ------------------------------------------------------------
     def status(self) -> dict:
-        return {'output': self.output, 'message_counts': self.writer.message_counts,
-                'bytes': self.writer.bytes_written + self.writer.open_chunk_bytes,
-                'pending_topics': list(self._pending),
-                'publisher_counts': {sub.topic_name: sub.get_publisher_count() for sub, _ in self._subs},
-                'metadata_records': self.metadata_records}
+        return {"output": self.output, "message_counts": self.writer.message_counts,
+                "bytes": self.writer.bytes_written + self.writer.open_chunk_bytes,
+                "pending_topics": list(self._pending),
+                "publisher_counts": {sub.topic_name: sub.get_publisher_count() for sub, _ in self._subs},
+                "metadata_records": self.metadata_records}
 
     def publish_status(self) -> None:
         self.status_pub.publish(String(data=json.dumps(self.status())))
@@ -300,15 +298,15 @@ class RecorderNode(Node):
     def finish(self) -> str:
         self.writer.close()
         counts = self.writer.message_counts
-        return (f'recorder: wrote {sum(counts.values())} messages to {self.output}: '
-                + ', '.join(f'{t}={n}' for t, n in counts.items()))
+        return (f"recorder: wrote {sum(counts.values())} messages to {self.output}: "
+                + ", ".join(f"{t}={n}" for t, n in counts.items()))
 
 
 def main(args=None) -> int:
-    stop = {'flag': False}
+    stop = {"flag": False}
 
-    def request_stop(signum, frame):  # noqa: ARG001
-        stop['flag'] = True
+    def request_stop(signum, frame):
+        stop["flag"] = True
 
     # rclpy's own handlers only act while spinning and can swallow SIGTERM;
     # ours just set a flag that the spin loop checks every <= 50 ms.
@@ -321,22 +319,22 @@ def main(args=None) -> int:
     try:
         try:
             node = RecorderNode()
-        except Exception as exc:  # noqa: BLE001 - bad parameters: one clear line, no traceback
-            print(f'recorder: {exc}', file=sys.stderr)
+        except Exception as exc:
+            print(f"recorder: {exc}", file=sys.stderr)
             return 2
         freeze_startup_objects()
         # Wakes us when anything is ready; node.drain() then takes in bulk.
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         next_status = next_poll = 0.0
-        while not stop['flag'] and rclpy.ok():
+        while not stop["flag"] and rclpy.ok():
             # Let messages pile up a little: one drain per 5 ms instead of a wait-set rebuild per
             # message cuts the recorder's CPU from ~70 % to ~25 % of a core (the loop needs it).
             time.sleep(0.005)
             took = 0
             while (taken := node.drain()):
                 took += taken
-                if stop['flag'] or time.monotonic() >= next_status:
+                if stop["flag"] or time.monotonic() >= next_status:
                     break
             if not took:  # idle: sleep in the executor until something arrives
                 executor.spin_once(timeout_sec=0.05)
@@ -357,13 +355,13 @@ def main(args=None) -> int:
             if not node.writer.closed:
                 try:
                     print(node.finish(), flush=True)
-                except Exception as exc:  # noqa: BLE001
-                    print(f'recorder: could not finalize {node.output}: {exc}', file=sys.stderr)
+                except Exception as exc:
+                    print(f"recorder: could not finalize {node.output}: {exc}", file=sys.stderr)
                     code = 1
             node.destroy_node()
         rclpy.try_shutdown()
     return code
 
 
-if __name__ == '__main__':
+if __name__ == "__main__":
     sys.exit(main())

@@ -20,20 +20,19 @@ No rclpy import here: the module is used by offline tools too.
 import os
 import re
 import sys
-from typing import Dict, List, Optional, Set, Tuple
 
-SEPARATOR = '=' * 80
+SEPARATOR = "=" * 80
 
 PRIMITIVE_TYPES = frozenset({
-    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
-    'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring',
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16",
+    "uint16", "int32", "uint32", "int64", "uint64", "string", "wstring",
 })
 
 # Same pattern rosbag2 uses to find field types in a .msg text (comment lines
 # start with '#', which is not in the character class, so they never match).
-_FIELD_TYPE_RE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
+_FIELD_TYPE_RE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
 _TYPE_NAME_RE = re.compile(
-    r'^([a-zA-Z][a-zA-Z0-9_]*)/(?:(msg|srv)/)?([a-zA-Z][a-zA-Z0-9_]*)$')
+    r"^([a-zA-Z][a-zA-Z0-9_]*)/(?:(msg|srv)/)?([a-zA-Z][a-zA-Z0-9_]*)$")
 
 # Guard against pathological recursive definitions (rosbag2 uses 50 too).
 _MAX_DEPTH = 50
@@ -43,33 +42,33 @@ class SchemaError(ValueError):
     """A message definition could not be found or understood."""
 
 
-def split_type_name(type_name: str) -> Tuple[str, str, str]:
+def split_type_name(type_name: str) -> tuple[str, str, str]:
     """``'sensor_msgs/msg/Imu'`` or ``'sensor_msgs/Imu'`` -> ``('sensor_msgs', 'msg', 'Imu')``."""
-    match = _TYPE_NAME_RE.match(type_name or '')
+    match = _TYPE_NAME_RE.match(type_name or "")
     if not match:
         raise SchemaError(
             f"message type name {type_name!r} is not of the form 'pkg/msg/Type'")
-    return match.group(1), match.group(2) or 'msg', match.group(3)
+    return match.group(1), match.group(2) or "msg", match.group(3)
 
 
 def normalize_type_name(type_name: str) -> str:
     """Canonical ``pkg/msg/Type`` spelling of a type name."""
     pkg, ns, name = split_type_name(type_name)
-    return f'{pkg}/{ns}/{name}'
+    return f"{pkg}/{ns}/{name}"
 
 
-def _share_directories(package: str) -> List[str]:
+def _share_directories(package: str) -> list[str]:
     """Candidate share directories of *package*, ament index first."""
     candidates = []
     try:
         # ament_index is the authoritative source in a sourced ROS workspace.
         from ament_index_python.packages import get_package_share_directory
         candidates.append(get_package_share_directory(package))
-    except Exception:  # noqa: BLE001 - not found / AMENT_PREFIX_PATH unset
+    except Exception:
         pass
     # Fallback: a venv that has the message packages installed under its prefix.
     for prefix in (sys.prefix, sys.base_prefix):
-        candidates.append(os.path.join(prefix, 'share', package))
+        candidates.append(os.path.join(prefix, "share", package))
     return candidates
 
 
@@ -78,7 +77,7 @@ def find_definition_file(type_name: str) -> str:
     pkg, ns, name = split_type_name(type_name)
     tried = []
     for share in _share_directories(pkg):
-        path = os.path.join(share, ns, name + '.msg')
+        path = os.path.join(share, ns, name + ".msg")
         tried.append(path)
         if os.path.isfile(path):
             return path
@@ -87,28 +86,28 @@ def find_definition_file(type_name: str) -> str:
 
 def read_definition(type_name: str) -> str:
     """The verbatim ``.msg`` text of one type."""
-    with open(find_definition_file(type_name), encoding='utf-8') as f:
+    with open(find_definition_file(type_name), encoding="utf-8") as f:
         return f.read()
 
 
-def dependencies(msg_text: str, package: str) -> List[str]:
+def dependencies(msg_text: str, package: str) -> list[str]:
     """Non-primitive field types referenced by *msg_text*, sorted, as written.
 
     A type without a package (``Foo``) belongs to *package* (``package/Foo``).
     """
-    deps: Set[str] = set()
+    deps: set[str] = set()
     for match in _FIELD_TYPE_RE.finditer(msg_text):
         field_type = match.group(1)
         if field_type in PRIMITIVE_TYPES:
             continue
-        deps.add(field_type if '/' in field_type else f'{package}/{field_type}')
+        deps.add(field_type if "/" in field_type else f"{package}/{field_type}")
     return sorted(deps)
 
 
-def message_definition(type_name: str, _cache: Optional[Dict[str, str]] = None) -> str:
+def message_definition(type_name: str, _cache: dict[str, str] | None = None) -> str:
     """Complete ``ros2msg`` definition of *type_name*, as rosbag2 writes it."""
-    cache: Dict[str, str] = {} if _cache is None else _cache
-    seen: Set[str] = set()
+    cache: dict[str, str] = {} if _cache is None else _cache
+    seen: set[str] = set()
 
     def text_of(name: str) -> str:
         if name not in cache:
@@ -117,35 +116,35 @@ def message_definition(type_name: str, _cache: Optional[Dict[str, str]] = None) 
 
     def append(name: str, depth: int) -> str:
         if depth <= 0:
-            raise SchemaError(f'recursion too deep resolving the definition of {type_name}')
+            raise SchemaError(f"recursion too deep resolving the definition of {type_name}")
         text = text_of(name)
         package = split_type_name(name)[0]
         for dep in dependencies(text, package):
             if dep in seen:
                 continue
             seen.add(dep)
-            text += '\n' + SEPARATOR + '\n' + 'MSG: ' + dep + '\n' + append(dep, depth - 1)
+            text += "\n" + SEPARATOR + "\n" + "MSG: " + dep + "\n" + append(dep, depth - 1)
         return text
 
     return append(type_name, _MAX_DEPTH)
 
 
-def split_definition(full_text: str) -> Dict[str, str]:
+def split_definition(full_text: str) -> dict[str, str]:
     """Inverse of :func:`message_definition`: ``{name as written: msg text}``.
 
     The first (top-level) block is returned under the key ``''``.
     """
-    blocks: Dict[str, str] = {}
-    parts = re.split(r'^={3,}$\n?', full_text, flags=re.MULTILINE)
+    blocks: dict[str, str] = {}
+    parts = re.split(r"^={3,}$\n?", full_text, flags=re.MULTILINE)
     for i, part in enumerate(parts):
         if i == 0:
-            blocks[''] = part
+            blocks[""] = part
             continue
-        match = re.match(r'MSG:\s+(\S+)\n?', part)
+        match = re.match(r"MSG:\s+(\S+)\n?", part)
         if match:
             blocks[match.group(1)] = part[match.end():]
         else:
-            blocks[f'?{i}'] = part
+            blocks[f"?{i}"] = part
     return blocks
 
 
@@ -157,13 +156,13 @@ def type_hash(type_name: str) -> str:
     """
     import json
     try:
-        path = find_definition_file(type_name)[:-len('.msg')] + '.json'
-        with open(path, encoding='utf-8') as f:
+        path = find_definition_file(type_name)[:-len(".msg")] + ".json"
+        with open(path, encoding="utf-8") as f:
             doc = json.load(f)
         wanted = normalize_type_name(type_name)
-        for entry in doc.get('type_hashes', []):
-            if entry.get('type_name') == wanted:
-                return str(entry.get('hash_string', ''))
+        for entry in doc.get("type_hashes", []):
+            if entry.get("type_name") == wanted:
+                return str(entry.get("hash_string", ""))
     except (OSError, ValueError, SchemaError, AttributeError):
         pass
-    return ''
+    return ""

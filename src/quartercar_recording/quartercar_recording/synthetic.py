@@ -8,7 +8,6 @@ not write itself.
 """
 
 import math
-from typing import Dict, List, Optional
 
 # Also used as synthetic.encode_* by the tests.
 from quartercar_common.cdr import encode_clock, encode_float64, encode_imu, encode_joint_state
@@ -17,36 +16,36 @@ from quartercar_common.contract import LOOP_DEPTH
 from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, qos_profiles_yaml
 
 SYNTHETIC_TOPICS = {
-    '/clock': 'rosgraph_msgs/msg/Clock',
-    '/plant/joint_states': 'sensor_msgs/msg/JointState',
-    '/plant/imu': 'sensor_msgs/msg/Imu',
-    '/plant/road': 'sensor_msgs/msg/JointState',
-    '/actuator/force': 'std_msgs/msg/Float64',
-    '/road/displacement': 'std_msgs/msg/Float64',
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/plant/joint_states": "sensor_msgs/msg/JointState",
+    "/plant/imu": "sensor_msgs/msg/Imu",
+    "/plant/road": "sensor_msgs/msg/JointState",
+    "/actuator/force": "std_msgs/msg/Float64",
+    "/road/displacement": "std_msgs/msg/Float64",
 }
 
 
-def synthetic_state(k: int, dt_s: float) -> Dict[str, float]:
+def synthetic_state(k: int, dt_s: float) -> dict[str, float]:
     """Deterministic smooth signals of step *k* (what the tests compare against)."""
     t = k * dt_s
     return {
-        't': t,
-        'x1': 0.05 * math.sin(2 * math.pi * 1.3 * t),
-        'x2': 0.02 * math.sin(2 * math.pi * 9.0 * t),
-        'v1': 0.05 * 2 * math.pi * 1.3 * math.cos(2 * math.pi * 1.3 * t),
-        'v2': 0.02 * 2 * math.pi * 9.0 * math.cos(2 * math.pi * 9.0 * t),
-        'F': 100.0 * math.sin(2 * math.pi * 0.7 * t),
-        'x3': 0.01 * math.sin(2 * math.pi * 3.0 * t),
-        'v3': 0.01 * 2 * math.pi * 3.0 * math.cos(2 * math.pi * 3.0 * t),
-        'a1': -9.81 * 0.01 * math.sin(t),
+        "t": t,
+        "x1": 0.05 * math.sin(2 * math.pi * 1.3 * t),
+        "x2": 0.02 * math.sin(2 * math.pi * 9.0 * t),
+        "v1": 0.05 * 2 * math.pi * 1.3 * math.cos(2 * math.pi * 1.3 * t),
+        "v2": 0.02 * 2 * math.pi * 9.0 * math.cos(2 * math.pi * 9.0 * t),
+        "F": 100.0 * math.sin(2 * math.pi * 0.7 * t),
+        "x3": 0.01 * math.sin(2 * math.pi * 3.0 * t),
+        "v3": 0.01 * 2 * math.pi * 3.0 * math.cos(2 * math.pi * 3.0 * t),
+        "a1": -9.81 * 0.01 * math.sin(t),
     }
 
 
 def write_synthetic_recording(path: str, steps: int, dt_s: float = 0.001,
-                              t0_ns: int = 0, compression: str = 'zstd',
+                              t0_ns: int = 0, compression: str = "zstd",
                               chunk_size_bytes: int = DEFAULT_CHUNK_SIZE_BYTES,
-                              topics: Optional[List[str]] = None,
-                              metadata: Optional[Dict[str, Dict[str, str]]] = None,
+                              topics: list[str] | None = None,
+                              metadata: dict[str, dict[str, str]] | None = None,
                               close: bool = True) -> Ros2McapWriter:
     """Write *steps* 1 kHz-like steps of the contract topics to *path*.
 
@@ -56,19 +55,19 @@ def write_synthetic_recording(path: str, steps: int, dt_s: float = 0.001,
     an unfinished file as after a crash).
     """
     wanted = list(SYNTHETIC_TOPICS) if topics is None else list(topics)
-    qos = qos_profiles_yaml('reliable', 'volatile', 'keep_last', LOOP_DEPTH)
+    qos = qos_profiles_yaml("reliable", "volatile", "keep_last", LOOP_DEPTH)
     w = Ros2McapWriter(path, chunk_size_bytes=chunk_size_bytes, compression=compression)
     for name, data in (metadata or {}).items():
         w.add_metadata(name, data)
     ch = {t: w.add_topic(t, SYNTHETIC_TOPICS[t], qos) for t in wanted}
     dt_ns = int(round(dt_s * 1e9))
     write = w.write
-    c_clock = ch.get('/clock')
-    c_js = ch.get('/plant/joint_states')
-    c_imu = ch.get('/plant/imu')
-    c_road = ch.get('/plant/road')
-    c_force = ch.get('/actuator/force')
-    c_disp = ch.get('/road/displacement')
+    c_clock = ch.get("/clock")
+    c_js = ch.get("/plant/joint_states")
+    c_imu = ch.get("/plant/imu")
+    c_road = ch.get("/plant/road")
+    c_force = ch.get("/actuator/force")
+    c_disp = ch.get("/road/displacement")
     q = (0.0, 0.0, 0.0, 1.0)
     for k in range(steps):
         t_ns = t0_ns + k * dt_ns
@@ -77,18 +76,18 @@ def write_synthetic_recording(path: str, steps: int, dt_s: float = 0.001,
             write(c_clock, t_ns, t_ns, encode_clock(t_ns))
         if c_js is not None:
             write(c_js, t_ns, t_ns, encode_joint_state(
-                t_ns, ('body', 'wheel'), (s['x1'], s['x2']), (s['v1'], s['v2']),
-                (s['F'], -s['F'])))
+                t_ns, ("body", "wheel"), (s["x1"], s["x2"]), (s["v1"], s["v2"]),
+                (s["F"], -s["F"])))
         if c_imu is not None:
             write(c_imu, t_ns, t_ns, encode_imu(
-                t_ns, q, (0.0, 0.0, 0.0), (0.0, 0.0, s['a1']), frame_id='body'))
+                t_ns, q, (0.0, 0.0, 0.0), (0.0, 0.0, s["a1"]), frame_id="body"))
         if c_road is not None:
             write(c_road, t_ns, t_ns, encode_joint_state(
-                t_ns, ('road',), (s['x3'],), (s['v3'],)))
+                t_ns, ("road",), (s["x3"],), (s["v3"],)))
         if c_force is not None:
-            write(c_force, t_ns, t_ns, encode_float64(s['F']))
+            write(c_force, t_ns, t_ns, encode_float64(s["F"]))
         if c_disp is not None:
-            write(c_disp, t_ns, t_ns, encode_float64(s['x3']))
+            write(c_disp, t_ns, t_ns, encode_float64(s["x3"]))
     if close:
         w.close()
     return w

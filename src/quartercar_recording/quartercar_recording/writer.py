@@ -27,32 +27,32 @@ No rclpy import here.
 
 import os
 import platform
-from typing import Dict, Iterable, Optional
+from collections.abc import Iterable
 
 from . import schemas
 from .mcap_chunks import McapChunkWriter
 
-PROFILE = 'ros2'
-SCHEMA_ENCODING = 'ros2msg'
-MESSAGE_ENCODING = 'cdr'
+PROFILE = "ros2"
+SCHEMA_ENCODING = "ros2msg"
+MESSAGE_ENCODING = "cdr"
 DEFAULT_CHUNK_SIZE_BYTES = 512 * 1024
 DEFAULT_MAX_CHUNK_DURATION_NS = 1_000_000_000
-LIBRARY = 'quartercar_recording/0.1.0'
+LIBRARY = "quartercar_recording/0.1.0"
 
 _UINT64_END = 2**64
 
 # rmw's "infinite" duration, as rosbag2 prints it (RMW_DURATION_INFINITE).
 _INFINITE = (9223372036, 854775807)
 
-_COMPRESSION = {'zstd': 'zstd', 'lz4': 'lz4', 'none': '', '': '', None: ''}  # ours -> the Chunk record's
+_COMPRESSION = {"zstd": "zstd", "lz4": "lz4", "none": "", "": "", None: ""}  # ours -> the Chunk record's
 
 
 class WriterError(ValueError):
     """Invalid use of :class:`Ros2McapWriter` (bad argument, closed file...)."""
 
 
-def qos_profiles_yaml(reliability: str = 'reliable', durability: str = 'volatile',
-                      history: str = 'keep_last', depth: int = 1000) -> str:
+def qos_profiles_yaml(reliability: str = "reliable", durability: str = "volatile",
+                      history: str = "keep_last", depth: int = 1000) -> str:
     """The ``offered_qos_profiles`` YAML rosbag2 (metadata version 9, Jazzy) writes.
 
     A YAML list with one profile; policy names are rmw's strings
@@ -61,42 +61,42 @@ def qos_profiles_yaml(reliability: str = 'reliable', durability: str = 'volatile
     infinite value, as ``rosbag2_storage::serialize_rclcpp_qos_vector`` emits.
     """
     allowed = {
-        'reliability': ('reliable', 'best_effort', 'system_default', 'unknown'),
-        'durability': ('volatile', 'transient_local', 'system_default', 'unknown'),
-        'history': ('keep_last', 'keep_all', 'system_default', 'unknown'),
+        "reliability": ("reliable", "best_effort", "system_default", "unknown"),
+        "durability": ("volatile", "transient_local", "system_default", "unknown"),
+        "history": ("keep_last", "keep_all", "system_default", "unknown"),
     }
-    values = {'reliability': reliability, 'durability': durability, 'history': history}
+    values = {"reliability": reliability, "durability": durability, "history": history}
     for key, value in values.items():
         if value not in allowed[key]:
-            raise WriterError(f'{key} must be one of {allowed[key]}, got {value!r}')
+            raise WriterError(f"{key} must be one of {allowed[key]}, got {value!r}")
     if not isinstance(depth, int) or depth < 0:
-        raise WriterError(f'depth must be a non-negative int, got {depth!r}')
+        raise WriterError(f"depth must be a non-negative int, got {depth!r}")
     sec, nsec = _INFINITE
 
     def duration(name: str) -> str:
-        return f'  {name}:\n    sec: {sec}\n    nsec: {nsec}\n'
+        return f"  {name}:\n    sec: {sec}\n    nsec: {nsec}\n"
 
     return (
-        f'- history: {history}\n'
-        f'  depth: {depth}\n'
-        f'  reliability: {reliability}\n'
-        f'  durability: {durability}\n'
-        + duration('deadline')
-        + duration('lifespan')
-        + '  liveliness: automatic\n'
-        + duration('liveliness_lease_duration')
-        + '  avoid_ros_namespace_conventions: false'
+        f"- history: {history}\n"
+        f"  depth: {depth}\n"
+        f"  reliability: {reliability}\n"
+        f"  durability: {durability}\n"
+        + duration("deadline")
+        + duration("lifespan")
+        + "  liveliness: automatic\n"
+        + duration("liveliness_lease_duration")
+        + "  avoid_ros_namespace_conventions: false"
     )
 
 
 def _indent(text: str, spaces: int) -> str:
-    pad = ' ' * spaces
-    return '\n'.join(pad + line if line else line for line in text.splitlines())
+    pad = " " * spaces
+    return "\n".join(pad + line if line else line for line in text.splitlines())
 
 
 def _yaml_str(value: str) -> str:
     # Double-quoted YAML scalar: safe for any topic/type/path text.
-    escaped = value.replace('\\', '\\\\').replace('"', '\\"').replace('\n', '\\n')
+    escaped = value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
     return f'"{escaped}"'
 
 
@@ -146,34 +146,34 @@ class Ros2McapWriter:
     """
 
     def __init__(self, path: str, chunk_size_bytes: int = DEFAULT_CHUNK_SIZE_BYTES,
-                 compression: Optional[str] = 'zstd',
-                 max_chunk_duration_ns: Optional[int] = DEFAULT_MAX_CHUNK_DURATION_NS,
-                 fsync: bool = False, ros_distro: Optional[str] = None):
+                 compression: str | None = "zstd",
+                 max_chunk_duration_ns: int | None = DEFAULT_MAX_CHUNK_DURATION_NS,
+                 fsync: bool = False, ros_distro: str | None = None):
         if compression not in _COMPRESSION:
             raise WriterError(f"compression must be 'zstd', 'lz4' or 'none', got {compression!r}")
         if not isinstance(chunk_size_bytes, int) or chunk_size_bytes <= 0:
-            raise WriterError(f'chunk_size_bytes must be a positive int, got {chunk_size_bytes!r}')
+            raise WriterError(f"chunk_size_bytes must be a positive int, got {chunk_size_bytes!r}")
         if max_chunk_duration_ns is not None and max_chunk_duration_ns <= 0:
-            raise WriterError('max_chunk_duration_ns must be positive or None')
+            raise WriterError("max_chunk_duration_ns must be positive or None")
         directory = os.path.dirname(os.path.abspath(path))
         os.makedirs(directory, exist_ok=True)
         self.path = path
         self.chunk_size_bytes = chunk_size_bytes
         self.max_chunk_duration_ns = max_chunk_duration_ns
-        self.ros_distro = ros_distro or os.environ.get('ROS_DISTRO') or 'jazzy'
+        self.ros_distro = ros_distro or os.environ.get("ROS_DISTRO") or "jazzy"
         self._file = _OsFile(path, fsync=fsync)
         # Chunk boundaries are ours: closed on size or on log-time span, whichever comes first.
         self._writer = McapChunkWriter(self._file, compression=_COMPRESSION[compression])
         self._writer.start(profile=PROFILE, library=LIBRARY)
-        self._schema_ids: Dict[str, int] = {}
-        self._definition_cache: Dict[str, str] = {}
-        self._topics: Dict[str, int] = {}
-        self._channel_info: Dict[int, dict] = {}
-        self._counts: Dict[int, int] = {}
+        self._schema_ids: dict[str, int] = {}
+        self._definition_cache: dict[str, str] = {}
+        self._topics: dict[str, int] = {}
+        self._channel_info: dict[int, dict] = {}
+        self._counts: dict[int, int] = {}
         self._closed = False
 
     # -- setup -------------------------------------------------------------
-    def add_schema(self, type_name: str, definition: Optional[str] = None) -> int:
+    def add_schema(self, type_name: str, definition: str | None = None) -> int:
         """Schema id for *type_name* (``pkg/msg/Type``); registered once."""
         self._check_open()
         type_name = schemas.normalize_type_name(type_name)
@@ -181,45 +181,45 @@ class Ros2McapWriter:
             if definition is None:
                 definition = schemas.message_definition(type_name, self._definition_cache)
             self._schema_ids[type_name] = self._writer.register_schema(
-                name=type_name, encoding=SCHEMA_ENCODING, data=definition.encode('utf-8'))
+                name=type_name, encoding=SCHEMA_ENCODING, data=definition.encode("utf-8"))
         return self._schema_ids[type_name]
 
-    def add_topic(self, topic: str, type_name: str, offered_qos_profiles_yaml: str = '',
-                  definition: Optional[str] = None) -> int:
+    def add_topic(self, topic: str, type_name: str, offered_qos_profiles_yaml: str = "",
+                  definition: str | None = None) -> int:
         """Register *topic* with messages of *type_name*; returns the channel id."""
         self._check_open()
         if not isinstance(topic, str) or not topic:
-            raise WriterError(f'topic must be a non-empty string, got {topic!r}')
+            raise WriterError(f"topic must be a non-empty string, got {topic!r}")
         type_name = schemas.normalize_type_name(type_name)
         if topic in self._topics:
             channel_id = self._topics[topic]
-            if self._channel_info[channel_id]['type'] != type_name:
+            if self._channel_info[channel_id]["type"] != type_name:
                 raise WriterError(
-                    f'topic {topic} already registered with type '
+                    f"topic {topic} already registered with type "
                     f"{self._channel_info[channel_id]['type']}, not {type_name}")
             return channel_id
         schema_id = self.add_schema(type_name, definition)
         type_hash = schemas.type_hash(type_name)
-        metadata = {'offered_qos_profiles': offered_qos_profiles_yaml,
-                    'topic_type_hash': type_hash}
+        metadata = {"offered_qos_profiles": offered_qos_profiles_yaml,
+                    "topic_type_hash": type_hash}
         channel_id = self._writer.register_channel(
             topic=topic, message_encoding=MESSAGE_ENCODING, schema_id=schema_id,
             metadata=metadata)
         self._topics[topic] = channel_id
         self._channel_info[channel_id] = {
-            'topic': topic, 'type': type_name, 'qos': offered_qos_profiles_yaml,
-            'hash': type_hash}
+            "topic": topic, "type": type_name, "qos": offered_qos_profiles_yaml,
+            "hash": type_hash}
         self._counts[channel_id] = 0
         return channel_id
 
-    def add_metadata(self, name: str, data: Dict[str, str]) -> None:
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """Write an MCAP Metadata record (written straight to the data section)."""
         self._check_open()
         if not isinstance(name, str):
-            raise WriterError(f'metadata name must be a string, got {name!r}')
+            raise WriterError(f"metadata name must be a string, got {name!r}")
         if not isinstance(data, dict) or not all(
                 isinstance(k, str) and isinstance(v, str) for k, v in data.items()):
-            raise WriterError(f'metadata {name!r} must be a dict of str -> str')
+            raise WriterError(f"metadata {name!r} must be a dict of str -> str")
         self._writer.add_metadata(name, dict(data))
 
     # -- data --------------------------------------------------------------
@@ -228,14 +228,14 @@ class Ros2McapWriter:
         """Append one serialized (CDR) message."""
         # Once per recorded message (8 a step in lockstep): checks, a count, the chunk writer's one pack.
         if self._closed:
-            raise WriterError(f'{self.path}: write after close')
+            raise WriterError(f"{self.path}: write after close")
         count = self._counts.get(channel_id)
         if count is None:
-            raise WriterError(f'unknown channel id {channel_id!r}')
+            raise WriterError(f"unknown channel id {channel_id!r}")
         # MCAP times are uint64 ns: refuse before the chunk holds a record that cannot be written out.
         if not (0 <= log_time_ns < _UINT64_END and 0 <= publish_time_ns < _UINT64_END):
-            raise WriterError(f'message times must be in 0..2^64-1 ns, got log time {log_time_ns}, '
-                              f'publish time {publish_time_ns}')
+            raise WriterError(f"message times must be in 0..2^64-1 ns, got log time {log_time_ns}, "
+                              f"publish time {publish_time_ns}")
         writer = self._writer
         writer.add_message(channel_id, log_time_ns, cdr_bytes, publish_time_ns, count & 0xFFFFFFFF)
         self._counts[channel_id] = count + 1
@@ -253,8 +253,8 @@ class Ros2McapWriter:
 
     # -- state -------------------------------------------------------------
     @property
-    def message_counts(self) -> Dict[str, int]:
-        return {info['topic']: self._counts[cid] for cid, info in self._channel_info.items()}
+    def message_counts(self) -> dict[str, int]:
+        return {info["topic"]: self._counts[cid] for cid, info in self._channel_info.items()}
 
     @property
     def bytes_written(self) -> int:
@@ -287,17 +287,17 @@ class Ros2McapWriter:
         file_name = os.path.basename(self.path)
         topic_entries = []
         for cid, info in self._channel_info.items():
-            qos = info['qos'].strip()
-            qos_yaml = ('\n' + _indent(qos, 8)) if qos else ' []'
+            qos = info["qos"].strip()
+            qos_yaml = ("\n" + _indent(qos, 8)) if qos else " []"
             topic_entries.append(
-                '  - topic_metadata:\n'
+                "  - topic_metadata:\n"
                 f"      name: {_yaml_str(info['topic'])}\n"
                 f"      type: {_yaml_str(info['type'])}\n"
-                f'      serialization_format: {MESSAGE_ENCODING}\n'
-                f'      offered_qos_profiles:{qos_yaml}\n'
+                f"      serialization_format: {MESSAGE_ENCODING}\n"
+                f"      offered_qos_profiles:{qos_yaml}\n"
                 f"      type_description_hash: {_yaml_str(info['hash'])}\n"
-                f'    message_count: {self._counts[cid]}')
-        topics = ('\n' + '\n'.join(topic_entries)) if topic_entries else ' []'
+                f"    message_count: {self._counts[cid]}")
+        topics = ("\n" + "\n".join(topic_entries)) if topic_entries else " []"
         return (
             'version: 9\n'
             'storage_identifier: mcap\n'
@@ -323,16 +323,16 @@ class Ros2McapWriter:
         try:
             self.flush_chunk()
             # Exactly the record rosbag2's MCAP plugin writes in update_metadata().
-            self._writer.add_metadata('rosbag2', {
-                'serialized_metadata': self._bag_metadata_yaml(),
-                'ROS_DISTRO': self.ros_distro,
+            self._writer.add_metadata("rosbag2", {
+                "serialized_metadata": self._bag_metadata_yaml(),
+                "ROS_DISTRO": self.ros_distro,
             })
             self._writer.finish()   # DataEnd, summary (+statistics), footer, magic
         finally:
             self._closed = True
             self._file.close()
 
-    def __enter__(self) -> 'Ros2McapWriter':
+    def __enter__(self) -> "Ros2McapWriter":
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -340,9 +340,9 @@ class Ros2McapWriter:
 
     def _check_open(self) -> None:
         if self._closed:
-            raise WriterError(f'{self.path}: writer is closed')
+            raise WriterError(f"{self.path}: writer is closed")
 
 
-def host_metadata() -> Dict[str, str]:
+def host_metadata() -> dict[str, str]:
     """Small provenance record (host, python) a recorder may add."""
-    return {'hostname': platform.node(), 'python': platform.python_version()}
+    return {"hostname": platform.node(), "python": platform.python_version()}

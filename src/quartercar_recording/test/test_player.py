@@ -6,24 +6,32 @@ import sys
 import pytest
 
 from quartercar_recording import synthetic
-from quartercar_recording.player import (BagError, Schedule, due_time_ns, inspect_bag, open_bag,
-                                         parse_remaps, resolve_bag_path, select_topics)
+from quartercar_recording.player import (
+    BagError,
+    Schedule,
+    due_time_ns,
+    inspect_bag,
+    open_bag,
+    parse_remaps,
+    resolve_bag_path,
+    select_topics,
+)
 from quartercar_recording.reader import RecordingError, read_recording
 from quartercar_recording.writer import Ros2McapWriter
 
 STEPS = 1500
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope="module")
 def complete_file(tmp_path_factory):
-    path = str(tmp_path_factory.mktemp('player') / 'run.mcap')
+    path = str(tmp_path_factory.mktemp("player") / "run.mcap")
     synthetic.write_synthetic_recording(path, STEPS, chunk_size_bytes=32 * 1024)
     return path
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope="module")
 def unfinished_file(tmp_path_factory):
-    path = str(tmp_path_factory.mktemp('player') / 'killed.mcap')
+    path = str(tmp_path_factory.mktemp("player") / "killed.mcap")
     synthetic.write_synthetic_recording(path, STEPS, chunk_size_bytes=32 * 1024, close=False)
     return path
 
@@ -31,8 +39,8 @@ def unfinished_file(tmp_path_factory):
 def _overlapping(path, close=True):
     """Two chunks whose log times overlap, written out of order: 100..199 then 50..149 ms."""
     w = Ros2McapWriter(path, chunk_size_bytes=1 << 20, max_chunk_duration_ns=None)
-    a = w.add_topic('/a', 'std_msgs/msg/Float64')
-    b = w.add_topic('/b', 'std_msgs/msg/Float64')
+    a = w.add_topic("/a", "std_msgs/msg/Float64")
+    b = w.add_topic("/b", "std_msgs/msg/Float64")
     for k in range(100, 200):
         w.write(a, k * 1_000_000, k * 1_000_000, synthetic.encode_float64(float(k)))
     w.flush_chunk()
@@ -47,7 +55,7 @@ def _overlapping(path, close=True):
 def test_player_module_does_not_import_rclpy():
     code = ('import sys, quartercar_recording.player; '
             'sys.exit(1 if "rclpy" in sys.modules else 0)')
-    assert subprocess.run([sys.executable, '-c', code]).returncode == 0
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
 
 def test_messages_in_log_time_order_with_counts_and_types(complete_file):
@@ -61,9 +69,9 @@ def test_messages_in_log_time_order_with_counts_and_types(complete_file):
     times = [m[2] for m in messages]
     assert times == sorted(times)
     topic, type_name, log_time, data = messages[7]
-    assert (topic, type_name, log_time) == ('/plant/joint_states', 'sensor_msgs/msg/JointState',
+    assert (topic, type_name, log_time) == ("/plant/joint_states", "sensor_msgs/msg/JointState",
                                             1_000_000)
-    assert isinstance(data, bytes) and data[:4] == b'\x00\x01\x00\x00'
+    assert isinstance(data, bytes) and data[:4] == b"\x00\x01\x00\x00"
     # equal to what the fast reader sees
     rec = read_recording(complete_file)
     assert rec.message_counts == bag.message_counts and rec.types == bag.types
@@ -71,48 +79,48 @@ def test_messages_in_log_time_order_with_counts_and_types(complete_file):
 
 def test_overlapping_chunks_are_merged_by_log_time(tmp_path):
     for close in (True, False):
-        bag = open_bag(_overlapping(str(tmp_path / f'overlap_{close}.mcap'), close=close))
+        bag = open_bag(_overlapping(str(tmp_path / f"overlap_{close}.mcap"), close=close))
         assert bag.complete is close
         messages = list(bag.messages())
         times = [m[2] for m in messages]
         assert len(messages) == 200 and times == sorted(times)
-        assert messages[0][0] == '/b' and messages[-1][0] == '/a'
+        assert messages[0][0] == "/b" and messages[-1][0] == "/a"
         # payloads are the recorded bytes, unchanged
         assert messages[-1][3] == synthetic.encode_float64(199.0)
 
 
 def test_topic_filter(complete_file):
     bag = open_bag(complete_file)
-    got = list(bag.messages(['/plant/imu', 'road/displacement']))
-    assert {m[0] for m in got} == {'/plant/imu', '/road/displacement'}
+    got = list(bag.messages(["/plant/imu", "road/displacement"]))
+    assert {m[0] for m in got} == {"/plant/imu", "/road/displacement"}
     assert len(got) == 2 * STEPS
-    assert list(bag.messages(['/not/recorded'])) == []
+    assert list(bag.messages(["/not/recorded"])) == []
 
 
 def test_unfinished_file_plays_every_complete_chunk(unfinished_file):
     bag = open_bag(unfinished_file)
     rec = read_recording(unfinished_file)
     assert not bag.complete and not rec.complete
-    assert any('incomplete' in w for w in bag.warnings)
+    assert any("incomplete" in w for w in bag.warnings)
     assert bag.message_counts == rec.message_counts
     assert 0 < bag.total_messages < STEPS * len(synthetic.SYNTHETIC_TOPICS)
-    messages = list(bag.messages(['/plant/joint_states']))
-    assert len(messages) == rec.message_counts['/plant/joint_states']
+    messages = list(bag.messages(["/plant/joint_states"]))
+    assert len(messages) == rec.message_counts["/plant/joint_states"]
     times = [m[2] for m in messages]
     assert times == sorted(times)
-    assert times == rec.topics['/plant/joint_states']['log_time_ns'].tolist()
+    assert times == rec.topics["/plant/joint_states"]["log_time_ns"].tolist()
 
 
 def test_truncated_files_never_raise_anything_but_bag_error(complete_file, tmp_path):
-    data = open(complete_file, 'rb').read()
-    path = str(tmp_path / 'cut.mcap')
+    data = open(complete_file, "rb").read()
+    path = str(tmp_path / "cut.mcap")
     for size in (9, 100, len(data) // 3, len(data) // 2, len(data) - 30, len(data) - 1):
-        with open(path, 'wb') as f:
+        with open(path, "wb") as f:
             f.write(data[:size])
         try:
             bag = open_bag(path)
         except BagError as exc:
-            assert '\n' not in str(exc)
+            assert "\n" not in str(exc)
             continue
         total = sum(1 for _ in bag.messages())
         assert total == bag.total_messages
@@ -120,31 +128,31 @@ def test_truncated_files_never_raise_anything_but_bag_error(complete_file, tmp_p
 
 
 def test_corrupt_empty_and_missing_files_give_one_line_errors(tmp_path):
-    junk = tmp_path / 'junk.mcap'
+    junk = tmp_path / "junk.mcap"
     junk.write_bytes(os.urandom(4096))
-    empty = tmp_path / 'empty.mcap'
-    empty.write_bytes(b'')
-    header_only = tmp_path / 'header.mcap'
-    header_only.write_bytes(b'\x89MCAP0\r\n')
-    for path, words in ((junk, 'not an MCAP'), (empty, 'empty'),
-                        (header_only, 'no readable data'), (tmp_path / 'missing.mcap', 'no such')):
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    header_only = tmp_path / "header.mcap"
+    header_only.write_bytes(b"\x89MCAP0\r\n")
+    for path, words in ((junk, "not an MCAP"), (empty, "empty"),
+                        (header_only, "no readable data"), (tmp_path / "missing.mcap", "no such")):
         with pytest.raises(BagError) as info:
             open_bag(str(path))
-        assert words in str(info.value) and '\n' not in str(info.value)
+        assert words in str(info.value) and "\n" not in str(info.value)
         assert isinstance(info.value, RecordingError)
 
 
 def test_bag_directory(tmp_path, complete_file):
-    directory = tmp_path / 'bag'
+    directory = tmp_path / "bag"
     directory.mkdir()
     with pytest.raises(BagError):
         resolve_bag_path(str(directory))
-    target = directory / 'bag_0.mcap'
-    target.write_bytes(open(complete_file, 'rb').read())
+    target = directory / "bag_0.mcap"
+    target.write_bytes(open(complete_file, "rb").read())
     assert resolve_bag_path(str(directory)) == str(target)
     info = inspect_bag(str(directory))
-    assert info.storage_id == 'mcap' and info.message_count == STEPS * 6
-    assert {t.name: t.count for t in info.topics}['/clock'] == STEPS
+    assert info.storage_id == "mcap" and info.message_count == STEPS * 6
+    assert {t.name: t.count for t in info.topics}["/clock"] == STEPS
     assert info.duration_ns == (STEPS - 1) * 1_000_000
 
 
@@ -156,7 +164,7 @@ def test_timing():
     s = Schedule(first_log_time_ns=2_000_000_000, start_wall_ns=100, rate=4.0)
     assert [s.due_ns(2_000_000_000 + k * 1_000_000) for k in (0, 1, 4)] == [100, 250_100, 1_000_100]
     assert s.playback_time_ns(100 + 250_000) == 2_001_000_000
-    for rate in (0, -1.0, float('nan')):
+    for rate in (0, -1.0, float("nan")):
         with pytest.raises(ValueError):
             Schedule(0, 0, rate)
         with pytest.raises(ValueError):
@@ -164,9 +172,9 @@ def test_timing():
 
 
 def test_remap_rules():
-    assert parse_remaps(['/a:=/b', 'c:=d/e']) == {'/a': '/b', '/c': '/d/e'}
+    assert parse_remaps(["/a:=/b", "c:=d/e"]) == {"/a": "/b", "/c": "/d/e"}
     assert parse_remaps([]) == {}
-    for bad in ('/a', '/a:=', ':=/b', '/a:=/b:=/c', '/a:=/b c', '/a:=/b/'):
+    for bad in ("/a", "/a:=", ":=/b", "/a:=/b:=/c", "/a:=/b c", "/a:=/b/"):
         with pytest.raises(ValueError):
             parse_remaps([bad])
 
@@ -174,8 +182,8 @@ def test_remap_rules():
 def test_recorded_clock_is_skipped_unless_asked_for(complete_file):
     bag = open_bag(complete_file)
     played, notes = select_topics(bag)
-    assert '/clock' not in played and len(played) == 5 and notes
-    assert select_topics(bag, ['/clock', '/plant/imu'])[0] == ['/clock', '/plant/imu']
-    assert select_topics(bag, ['/clock', '/plant/imu'], clock=True)[0] == ['/plant/imu']
-    played, notes = select_topics(bag, ['/plant/imu', '/nope'])
-    assert played == ['/plant/imu'] and any('/nope' in n for n in notes)
+    assert "/clock" not in played and len(played) == 5 and notes
+    assert select_topics(bag, ["/clock", "/plant/imu"])[0] == ["/clock", "/plant/imu"]
+    assert select_topics(bag, ["/clock", "/plant/imu"], clock=True)[0] == ["/plant/imu"]
+    played, notes = select_topics(bag, ["/plant/imu", "/nope"])
+    assert played == ["/plant/imu"] and any("/nope" in n for n in notes)

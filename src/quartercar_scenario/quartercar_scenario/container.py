@@ -66,9 +66,9 @@ def node_class(package: str, executable: str):
 
 def compose(nodes: list[dict]) -> tuple:
     """Create every node on the in-process bus; returns (plant, recorder or None, all nodes)."""
-    from quartercar_common import contract, intra_process  # noqa: PLC0415
-    from quartercar_common.loop_subscriptions import create_clock_subscription  # noqa: PLC0415
-    from quartercar_recording.recorder_node import STATUS_PERIOD_S  # noqa: PLC0415
+    from quartercar_common import contract, intra_process
+    from quartercar_common.loop_subscriptions import create_clock_subscription
+    from quartercar_recording.recorder_node import STATUS_PERIOD_S
 
     intra_process.enable()
     created, plant, recorder = [], None, None
@@ -108,12 +108,11 @@ def main(argv: list[str] | None = None) -> int:
     if len(argv) != 1:
         print(f"usage: python -m quartercar_scenario.{PROGRAM} COMPOSITION.json", file=sys.stderr)
         return 2
-    import rclpy  # noqa: PLC0415
-    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
-    from quartercar_common.discovery import discovery_defaults  # noqa: PLC0415
-    from quartercar_common.node_support import (EXIT_BAD_INPUT, StartupError, check_params_files,  # noqa: PLC0415
-                                                shutdown)
+    from quartercar_common.discovery import discovery_defaults
+    from quartercar_common.node_support import EXIT_BAD_INPUT, StartupError, check_params_files, shutdown
 
     try:
         nodes = load_composition(argv[0])
@@ -141,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         if recorder is not None and not recorder.writer.closed:
             try:
                 print(recorder.finish(), flush=True)
-            except Exception as error:  # noqa: BLE001 - say it in one line, keep the exit code
+            except Exception as error:
                 print(f"{PROGRAM}: could not finalize {recorder.output}: {error}", file=sys.stderr)
                 code = code or 1
         for node in created:

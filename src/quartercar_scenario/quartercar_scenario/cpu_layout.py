@@ -13,7 +13,7 @@ over the CPUs between the plant's and the recorder's.
 from __future__ import annotations
 
 import os
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 
 def available_cpus() -> list[int]:

@@ -15,7 +15,7 @@ def package_prefix(package: str) -> str:
         return get_package_prefix(package)
     except (PackageNotFoundError, ValueError):
         raise ExecutableError(f"Package '{package}' not found") from None
-    except EnvironmentError:
+    except OSError:
         raise ExecutableError(f"Package '{package}' not found: AMENT_PREFIX_PATH is not set "
                               "(source ros2_ws/install/setup.bash)") from None
 

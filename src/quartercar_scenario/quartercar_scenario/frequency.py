@@ -15,14 +15,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quartercar_analysis.frequency_response import (RESPONSE_LABELS, RESPONSES, LinearController,
-                                                    analytic_transmissibility, h1_estimate, multisine_estimate,
-                                                    settle_time)
+from quartercar_analysis.frequency_response import (
+    RESPONSE_LABELS,
+    RESPONSES,
+    LinearController,
+    analytic_transmissibility,
+    h1_estimate,
+    multisine_estimate,
+    settle_time,
+)
 from quartercar_analysis.loop import pid_controller_tf
 from quartercar_analysis.recording_metrics import RunData, load_run
-from quartercar_scenario.scenario import CONTROLLER_PRESETS, NODE_PARAMETERS, Scenario, ScenarioError, preset_gains
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters
+from quartercar_scenario.scenario import CONTROLLER_PRESETS, NODE_PARAMETERS, Scenario, ScenarioError, preset_gains
 from road_profile import chirp
 from road_profile.profiles import RoadSettings
 
@@ -259,12 +265,12 @@ def summary_rows(results: list[ControllerResponse]) -> list[dict]:
 
 
 def plot(results: list[ControllerResponse], options: FrequencyOptions, path: str) -> str:
-    import matplotlib  # noqa: PLC0415
+    import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
 
-    from quartercar_analysis.report import CONTROLLER_STYLE  # noqa: PLC0415 - the study's colours
+    from quartercar_analysis.report import CONTROLLER_STYLE
 
     fig, axes = plt.subplots(3, 1, figsize=(8.5, 10), sharex=True)
     dense = np.geomspace(options.min_frequency, options.max_frequency, 400)
@@ -293,7 +299,7 @@ def plot(results: list[ControllerResponse], options: FrequencyOptions, path: str
 
 
 def write_outputs(results: list[ControllerResponse], options: FrequencyOptions, directory: str) -> dict[str, str]:
-    from quartercar_analysis.report import write_tables  # noqa: PLC0415
+    from quartercar_analysis.report import write_tables
 
     os.makedirs(directory, exist_ok=True)
     table = rows(results)

@@ -7,16 +7,22 @@ actuator and sensor parameters and control_period; not --road-from, swaps or kil
 from __future__ import annotations
 
 from quartercar_analysis.offline import Trajectory, run_offline
-from quartercar_scenario.scenario import HOOK_PRESETS, PID_PRESETS, Scenario, ScenarioError, preset_gains
 from quartercar_controller.lqr import LqrController, LqrSettings
 from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController, PidSettings
-from quartercar_controller.skyhook import (GroundhookController, GroundhookSettings, HybridController,
-                                           HybridSettings, SkyhookController, SkyhookSettings)
+from quartercar_controller.skyhook import (
+    GroundhookController,
+    GroundhookSettings,
+    HybridController,
+    HybridSettings,
+    SkyhookController,
+    SkyhookSettings,
+)
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
+from quartercar_scenario.scenario import HOOK_PRESETS, PID_PRESETS, Scenario, ScenarioError, preset_gains
 from road_profile.profiles import RoadSettings
 
 HOOKS = {"skyhook": (SkyhookSettings, SkyhookController), "groundhook": (GroundhookSettings, GroundhookController),

@@ -19,15 +19,14 @@ import time
 import uuid
 from dataclasses import dataclass, field
 
-from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
-from quartercar_scenario.domain_lease import DOMAINS, DomainLease, NoFreeDomain, domain_in_use  # noqa: F401
-from quartercar_scenario.executables import find_executable
-from quartercar_scenario.scenario import NodeSpec, Scenario
 from quartercar_common import contract
 from quartercar_common.discovery import discovery_defaults
 from quartercar_plant.sensors import publishes_true_state
 from quartercar_plant.stepping import corner_node_name
-
+from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
+from quartercar_scenario.domain_lease import DOMAINS, DomainLease, NoFreeDomain, domain_in_use  # noqa: F401
+from quartercar_scenario.executables import find_executable
+from quartercar_scenario.scenario import NodeSpec, Scenario
 
 CONTAINER = "container"  # the process name of a composed run
 
@@ -142,9 +141,9 @@ class Runner:
     # ROS side of the orchestrator --------------------------------------------
     def _ros(self):
         if self._node is None:
-            import rclpy  # noqa: PLC0415
-            from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
-            from std_msgs.msg import Empty, String  # noqa: PLC0415
+            import rclpy
+            from rclpy.signals import SignalHandlerOptions
+            from std_msgs.msg import Empty, String
 
             rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
             self._rclpy = rclpy
@@ -181,8 +180,8 @@ class Runner:
 
         The recording's provenance depends on them (metrics read the road's shape from it), so a
         node that does not answer is an error, not an empty record."""
-        from rclpy.parameter import parameter_value_to_python  # noqa: PLC0415
-        from rclpy.parameter_client import AsyncParameterClient  # noqa: PLC0415
+        from rclpy.parameter import parameter_value_to_python
+        from rclpy.parameter_client import AsyncParameterClient
 
         client = AsyncParameterClient(self._node, name)
         for _ in range(attempts):
@@ -203,7 +202,7 @@ class Runner:
     def _start(self, spec: NodeSpec, log_dir: str, command: list[str] | None = None) -> NodeProcess:
         command = command or [find_executable(spec.package, spec.executable), *spec.ros_args()]
         log_path = os.path.join(log_dir, f"{spec.name}.log")
-        stream = open(log_path, "w", encoding="utf-8")  # noqa: SIM115 - owned by the child
+        stream = open(log_path, "w", encoding="utf-8")
         process = subprocess.Popen(command, env=self.environ, stdout=stream,
                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                    preexec_fn=functools.partial(_child_setup, self._cpus.get(spec.name)))
@@ -381,7 +380,7 @@ class Runner:
     def _kill_active_at(self, scenario: Scenario, processes: list[NodeProcess], essential: list[NodeProcess],
                         budget: float) -> None:
         """SIGKILL the controller active at the given sim time (watchdog tests and demos)."""
-        from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+        from rosgraph_msgs.msg import Clock
 
         clock = {"t": -1.0}
         subscription = self._node.create_subscription(
@@ -391,9 +390,9 @@ class Runner:
             self._wait(lambda: any(e["event"] == "started" for e in self._events) or self._plant_done(), budget,
                        "the plant to start", essential)
             start = time.monotonic()
-            clock_now = lambda: time.monotonic() - start  # noqa: E731
+            clock_now = lambda: time.monotonic() - start
         else:
-            clock_now = lambda: clock["t"]  # noqa: E731
+            clock_now = lambda: clock["t"]
         try:
             self._wait(lambda: clock_now() >= scenario.kill_controller_at or self._plant_done(), budget,
                        f"sim time {scenario.kill_controller_at} s", essential)
@@ -442,14 +441,14 @@ class Runner:
 
     def _provenance(self, scenario: Scenario, specs: list[NodeSpec], extra: dict | None) -> dict:
         """MCAP metadata records: enough to understand and re-run the file alone."""
-        from quartercar_scenario import __version__  # noqa: PLC0415
+        from quartercar_scenario import __version__
 
         root = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
         metadata = {
             "quartercar.scenario": {k: json.dumps(v) for k, v in scenario.describe().items()},
             "quartercar.version": {"version": __version__, "git_commit": git_commit(root),
                                    "python": sys.version.split()[0],
-                                   "start_time": datetime.datetime.now(datetime.timezone.utc).isoformat(),
+                                   "start_time": datetime.datetime.now(datetime.UTC).isoformat(),
                                    "ros_domain_id": str(self.domain_id)},
         }
         for spec in specs:
@@ -457,7 +456,7 @@ class Runner:
             metadata[f"quartercar.parameters.{spec.name}"] = {k: json.dumps(v) for k, v in values.items()}
         if scenario.road_from:
             # Step metrics need the source road's shape (height, start): carry its parameters over.
-            from quartercar_recording.reader import read_recording  # noqa: PLC0415
+            from quartercar_recording.reader import read_recording
             source = read_recording(scenario.road_from).metadata.get("quartercar.parameters.road", {})
             metadata["quartercar.road_source"] = {**source, "recording": json.dumps(os.path.abspath(
                 scenario.road_from))}

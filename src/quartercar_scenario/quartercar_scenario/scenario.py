@@ -55,7 +55,7 @@ class ScenarioError(ValueError):
 
 def preset_params_file(preset: str) -> str:
     """The controller package's params file of a preset (p.yaml, pi.yaml, pid.yaml)."""
-    from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
+    from ament_index_python.packages import get_package_share_directory
 
     return os.path.join(get_package_share_directory("quartercar_controller"), "config", f"{preset}.yaml")
 

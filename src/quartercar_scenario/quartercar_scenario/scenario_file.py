@@ -19,8 +19,8 @@ import os
 
 import yaml
 
-from quartercar_scenario.scenario import Scenario, ScenarioError
 from quartercar_common.node_support import StartupError, check_params_file
+from quartercar_scenario.scenario import Scenario, ScenarioError
 
 # key -> (the simulate flag its Scenario error names, the Python types it takes)
 KEYS = {

@@ -31,8 +31,6 @@ import numpy as np
 import yaml
 
 from quartercar_analysis.metrics import LOOP_HEALTH, run_metrics
-from quartercar_scenario.scenario import (CONTROLLER_PRESETS, NODE_PARAMETERS, SIMULATE_OPTIONS, Scenario,
-                                         ScenarioError)
 from quartercar_controller.lqr import LqrSettings
 from quartercar_controller.pid import PidSettings
 from quartercar_controller.skyhook import GroundhookSettings, HybridSettings, SkyhookSettings
@@ -40,6 +38,7 @@ from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
+from quartercar_scenario.scenario import CONTROLLER_PRESETS, NODE_PARAMETERS, SIMULATE_OPTIONS, Scenario, ScenarioError
 from road_profile.profiles import PROFILES, RoadSettings, surface
 
 TOP_KEYS = ("name", "description", "profile", "controllers", "duration", "time_step", "mode", "set", "grid",

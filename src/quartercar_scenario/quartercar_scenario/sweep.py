@@ -28,7 +28,7 @@ TABLE_METRICS = ("rise_time_s", "settling_time_s", "overshoot_pct", "peak_body_d
 
 
 def shipped_studies() -> dict[str, str]:
-    from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
+    from ament_index_python.packages import get_package_share_directory
 
     directory = os.path.join(get_package_share_directory("quartercar_scenario"), STUDIES_SHARE)
     if not os.path.isdir(directory):
@@ -59,7 +59,7 @@ def run_tasks(study: Study, runs_dir: str) -> list[tuple[StudyRun, dict]]:
 @contextlib.contextmanager
 def dask_client(workers: int = 1, scheduler: str | None = None):
     """A Client of an existing scheduler, or of a LocalCluster with `workers` single-threaded processes."""
-    from distributed import Client, LocalCluster  # noqa: PLC0415 - seconds to import; only when running
+    from distributed import Client, LocalCluster
 
     if scheduler:
         with Client(scheduler, timeout="15s") as client:
@@ -109,7 +109,7 @@ def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, ret
 
     retries: how often a run that gave no result (lost road, timeout, error: a starved machine's
     failures, not the physics') is submitted again; 0 keeps the first outcome."""
-    from distributed import as_completed  # noqa: PLC0415
+    from distributed import as_completed
 
     workers = len(client.scheduler_info().get("workers", {}))
     start = time.monotonic()
@@ -127,7 +127,7 @@ def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, ret
         run, task, attempt = futures.pop(future)
         try:
             outcome = future.result()
-        except Exception as error:  # noqa: BLE001 - a lost worker (KilledWorker) is one failed run, not the batch
+        except Exception as error:
             outcome = {"status": "error", "message": f"task failed: {type(error).__name__}: {error}"}
         if outcome["status"] not in RESULT_STATUSES and attempt < retries:
             pending.add(submit(run, task, attempt + 1))

@@ -18,7 +18,7 @@ def text_table(rows: list[dict], columns: list[str], headers: list[str] | None =
     headers = headers or columns
     cells = [[fmt(row.get(c)) for c in columns] for row in rows]
     widths = [max(len(h), *(len(r[i]) for r in cells)) if cells else len(h) for i, h in enumerate(headers)]
-    line = lambda items: "  ".join(item.rjust(w) if i else item.ljust(w)  # noqa: E731
+    line = lambda items: "  ".join(item.rjust(w) if i else item.ljust(w)
                                    for i, (item, w) in enumerate(zip(items, widths)))
     return "\n".join([line(headers), line(["-" * w for w in widths]), *(line(r) for r in cells)])
 

@@ -32,9 +32,9 @@ import yaml
 
 from quartercar_analysis.frequency_response import LinearController, analytic_transmissibility
 from quartercar_analysis.loop import force_to_body_tf, open_loop_tf, pid_controller_tf
-from quartercar_scenario.loop import characteristics
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters
+from quartercar_scenario.loop import characteristics
 
 OBJECTIVES = ("margin", "itae", "ride")
 FORMS = ("p", "pi", "pid")
@@ -186,7 +186,7 @@ def _margin_gains(plant: QuarterCarParameters, target: TuneTarget, derivative_fi
     if kd_low > kd_high:
         raise TuneError(f"phase margin {pm:g} deg at {wc:g} rad/s needs more phase lead than a PID with "
                         f"derivative_filter {n:g} rad/s gives with gains >= 0: lower --phase-margin or --crossover")
-    response_at = lambda kd: (needed.real - kd * d.real, wc * (kd * d.imag - needed.imag), kd)  # noqa: E731
+    response_at = lambda kd: (needed.real - kd * d.real, wc * (kd * d.imag - needed.imag), kd)
 
     def penalty(kd: float) -> float:
         gains = response_at(kd)

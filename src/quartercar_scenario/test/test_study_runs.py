@@ -39,8 +39,8 @@ def offline_done(duration):
     from types import SimpleNamespace
 
     from quartercar_analysis.recording_metrics import RunData
-    from quartercar_scenario.offline import run_scenario_offline
     from quartercar_plant.model import QuarterCarParameters
+    from quartercar_scenario.offline import run_scenario_offline
     from road_profile.profiles import RoadSettings
 
     done = []

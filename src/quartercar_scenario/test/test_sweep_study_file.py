@@ -9,11 +9,11 @@ from dataclasses import replace
 import pytest
 
 from quartercar_analysis.sweep_plot import aggregate, plot_sweep
+from quartercar_cli.verb import simulate
 from quartercar_scenario.domain_lease import DomainLease
 from quartercar_scenario.study import SECTION_45
 from quartercar_scenario.study_file import StudyError, load_study
 from quartercar_scenario.sweep_task import simulate_arguments
-from quartercar_cli.verb import simulate
 
 STUDIES = os.path.join(os.path.dirname(__file__), "..", "studies")
 
@@ -138,7 +138,7 @@ def test_the_cli_prints_the_study_file_error_in_one_line(tmp_path):
 def test_leases_never_share_a_domain_and_skip_one_a_participant_holds(tmp_path):
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as participant:
         participant.bind(("", 7400 + 250 * 228 + 10))   # what a DDS participant on domain 228 binds first
-        lease = lambda: DomainLease(range(228, 232), str(tmp_path))  # noqa: E731
+        lease = lambda: DomainLease(range(228, 232), str(tmp_path))
         first, second = lease(), lease()
         assert (first.acquire(), second.acquire()) == (229, 230)
         first.release()

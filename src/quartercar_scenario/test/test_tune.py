@@ -9,12 +9,12 @@ import pytest
 import rclpy
 import yaml
 
-from quartercar_scenario.scenario import Scenario
-from quartercar_scenario.tune import TuneError, TuneTarget, params_yaml, tune
 from quartercar_cli.main import main
 from quartercar_common.node_support import check_params_file
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters, physical_state_space
+from quartercar_scenario.scenario import Scenario
+from quartercar_scenario.tune import TuneError, TuneTarget, params_yaml, tune
 
 PLANT = QuarterCarParameters()
 

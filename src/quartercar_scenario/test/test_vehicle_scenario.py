@@ -1,9 +1,9 @@
 """Scenarios of a half or full car: which nodes the runner starts, and the refused combinations."""
 import pytest
 
-from quartercar_scenario.scenario import Scenario, ScenarioError
 from quartercar_common import contract
 from quartercar_plant.vehicles import CORNERS, TRACKS
+from quartercar_scenario.scenario import Scenario, ScenarioError
 
 
 def by_name(specs):

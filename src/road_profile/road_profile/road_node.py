@@ -10,8 +10,8 @@ publishes on /road/<track>/sample and /road/<track>/displacement instead.
 """
 from __future__ import annotations
 
-from rclpy.node import Node
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
 
 from quartercar_common import contract, polling
 from quartercar_common.loop_publishers import Float64Publisher, JointStatePublisher

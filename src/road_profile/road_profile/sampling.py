@@ -6,7 +6,7 @@ does not depend on when its block was first asked for.
 """
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -3,8 +3,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from road_profile.iso8608 import (BAND, Iso8608Road, band_variance, class_gd_n0, class_limits, classify,
-                                  displacement_psd)
+from road_profile.iso8608 import BAND, Iso8608Road, band_variance, class_gd_n0, class_limits, classify, displacement_psd
 from road_profile.profiles import ProfileError, RoadSettings, road_height
 
 # ISO 8608 Table (degree of roughness, Gd(n0) in 1e-6 m^3 at n0 = 0.1 cycles/m): lower limit, geometric mean,

@@ -21,7 +21,7 @@ class CliError(Exception):
 
 def add_commands(commands) -> None:
     """Add the node, topic and param command groups to the `ros2` subparsers."""
-    from quartercar_cli.ros2cli import node, param, topic  # noqa: PLC0415
+    from quartercar_cli.ros2cli import node, param, topic
 
     for module in (node, param, topic):
         module.add_command(commands)

@@ -11,7 +11,8 @@ import os
 import sys
 import time
 from collections import OrderedDict
-from typing import Any, Callable, Iterable
+from collections.abc import Callable, Iterable
+from typing import Any
 
 import numpy
 import rclpy
@@ -21,8 +22,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter as RclpyParameter
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSPresetProfiles, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSPresetProfiles, QoSProfile, ReliabilityPolicy
 
 from quartercar_cli.ros2cli import CliError
 from quartercar_common.discovery import discovery_defaults
@@ -62,7 +62,7 @@ class CliNode:
         self.executor.add_node(self.node)
         self.started = time.monotonic()
 
-    def __enter__(self) -> "CliNode":
+    def __enter__(self) -> CliNode:
         return self
 
     def __exit__(self, *_exc) -> None:
@@ -156,8 +156,8 @@ def absolute_name(name: str) -> str:
 
 
 def expand_topic(node: CliNode, topic: str) -> str:
-    from rclpy.expand_topic_name import expand_topic_name  # noqa: PLC0415
-    from rclpy.validate_full_topic_name import validate_full_topic_name  # noqa: PLC0415
+    from rclpy.expand_topic_name import expand_topic_name
+    from rclpy.validate_full_topic_name import validate_full_topic_name
     try:
         expanded = expand_topic_name(topic, node.node.get_name(), node.node.get_namespace())
         validate_full_topic_name(expanded)
@@ -402,7 +402,7 @@ def _convert(value, slot_type, where: str, now: Callable[[], Any]):
 def fill_message(msg, values: dict, where: str = "", now: Callable[[], Any] | None = None) -> None:
     """Set msg's fields from a YAML mapping, recursively, with ros2cli's 'now'/'auto' stamps."""
     if now is None:
-        from builtin_interfaces.msg import Time  # noqa: PLC0415
+        from builtin_interfaces.msg import Time
 
         def now():
             sec, nanosec = divmod(time.time_ns(), 1_000_000_000)

@@ -50,7 +50,7 @@ def add_play_arguments(parser, bag_help: str = "Bag to open") -> None:
                              "replay it).")
     parser.add_argument("-m", "--remap", nargs="+", default=[], metavar="FROM:=TO",
                         help="list of topics to be remapped: in the form "
-                             "\"old_topic1:=new_topic1 old_topic2:=new_topic2 etc.\"")
+                             '"old_topic1:=new_topic1 old_topic2:=new_topic2 etc."')
     parser.add_argument("--clock", type=nonnegative_float, nargs="?", const=0.0, default=None,
                         metavar="HZ",
                         help="publish to /clock, to act as a ROS Time Source: at HZ of wall time "
@@ -109,7 +109,7 @@ def _check_storage(args) -> None:
 
 
 def _executable(package: str, executable: str) -> str:
-    from quartercar_scenario.executables import ExecutableError, find_executable  # noqa: PLC0415
+    from quartercar_scenario.executables import ExecutableError, find_executable
     try:
         return find_executable(package, executable)
     except ExecutableError as error:
@@ -160,14 +160,14 @@ def _play(args) -> int:
 # record
 # ---------------------------------------------------------------------------
 def _graph_topics(include_hidden: bool) -> list[str]:
-    from quartercar_cli.ros2cli import api  # noqa: PLC0415
+    from quartercar_cli.ros2cli import api
     with api.CliNode() as cli:
         cli.discover()
         return [name for name, _types in cli.topic_names_and_types(include_hidden=include_hidden)]
 
 
 def record_topics(args) -> list[str]:
-    from quartercar_common import contract  # noqa: PLC0415
+    from quartercar_common import contract
     topics = [t if t.startswith("/") else "/" + t for t in args.topics]
     if args.all:
         topics = list(contract.TOPIC_TYPES) + topics + _graph_topics(args.include_hidden_topics)
@@ -191,7 +191,7 @@ def _output_path(args) -> tuple[str, str | None]:
 
 def write_metadata_yaml(directory: str) -> str | None:
     """rosbag2's metadata.yaml for a bag directory, from the file's rosbag2 metadata record."""
-    from quartercar_recording.player import BagError, open_bag  # noqa: PLC0415
+    from quartercar_recording.player import BagError, open_bag
     try:
         bag = open_bag(directory, count=False)
     except BagError:
@@ -284,8 +284,8 @@ def format_info(info, shown_files: list[str]) -> str:
 
 def _info(args) -> int:
     _check_storage(args)
-    from quartercar_recording.player import inspect_bag  # noqa: PLC0415
-    from quartercar_recording.reader import RecordingError  # noqa: PLC0415
+    from quartercar_recording.player import inspect_bag
+    from quartercar_recording.reader import RecordingError
     try:
         info = inspect_bag(args.bag_path)
     except RecordingError as error:

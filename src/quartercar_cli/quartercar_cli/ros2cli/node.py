@@ -18,7 +18,7 @@ def add_command(commands) -> None:
 
 
 def _list(args) -> int:
-    from quartercar_cli.ros2cli import api  # noqa: PLC0415
+    from quartercar_cli.ros2cli import api
 
     with api.CliNode(use_sim_time=args.use_sim_time) as cli:
         cli.discover(args.spin_time)

@@ -49,7 +49,7 @@ def _add_timeout(parser) -> None:
 
 
 def _list(args) -> int:
-    from quartercar_cli.ros2cli import api  # noqa: PLC0415
+    from quartercar_cli.ros2cli import api
 
     with api.CliNode(use_sim_time=args.use_sim_time) as cli:
         if args.node_name:
@@ -80,9 +80,9 @@ def _list(args) -> int:
 
 
 def _get(args) -> int:
-    from rcl_interfaces.msg import ParameterType  # noqa: PLC0415
+    from rcl_interfaces.msg import ParameterType
 
-    from quartercar_cli.ros2cli import api  # noqa: PLC0415
+    from quartercar_cli.ros2cli import api
 
     with api.CliNode(use_sim_time=args.use_sim_time) as cli:
         node_name = api.require_node(cli, args.node_name, args.timeout)
@@ -102,7 +102,7 @@ def _get(args) -> int:
 
 
 def _set(args) -> int:
-    from quartercar_cli.ros2cli import api  # noqa: PLC0415
+    from quartercar_cli.ros2cli import api
 
     if len(args.params_and_values) % 2:
         raise CliError("Parameters must be provided as name/value pairs: name value [name value ...]. "

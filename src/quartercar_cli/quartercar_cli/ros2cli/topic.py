@@ -15,7 +15,7 @@ TYPE_WAIT = 5.0  # s: echo without a type waits this long for the topic to be di
 
 
 def _add_qos_arguments(parser, subscribe: bool, default_preset: str | None) -> None:
-    from quartercar_cli.ros2cli import api  # noqa: PLC0415
+    from quartercar_cli.ros2cli import api
 
     what = "subscribe with" if subscribe else "publish with"
     parser.add_argument("--qos-profile", choices=api.QOS_PROFILES, default=default_preset,
@@ -130,7 +130,7 @@ def add_command(commands) -> None:
 # list
 # --------------------------------------------------------------------------
 def _list(args) -> int:
-    from quartercar_cli.ros2cli import api  # noqa: PLC0415
+    from quartercar_cli.ros2cli import api
 
     with api.CliNode(use_sim_time=args.use_sim_time) as cli:
         cli.discover(args.spin_time)
@@ -156,7 +156,7 @@ def _list(args) -> int:
 
 def _resolve_type(cli, topic: str, given: str | None, wait: float | None):
     """The message class for topic: the given type, else the one type it is published with."""
-    from quartercar_cli.ros2cli import api  # noqa: PLC0415
+    from quartercar_cli.ros2cli import api
 
     if given:
         return api.get_message_class(given)
@@ -174,7 +174,7 @@ def _resolve_type(cli, topic: str, given: str | None, wait: float | None):
 # echo
 # --------------------------------------------------------------------------
 def _echo(args) -> int:
-    from quartercar_cli.ros2cli import api  # noqa: PLC0415
+    from quartercar_cli.ros2cli import api
 
     truncate = None if args.full_length else args.truncate_length
     with api.CliNode(use_sim_time=args.use_sim_time) as cli:
@@ -250,9 +250,9 @@ class RateMeter:
 
 
 def _hz(args) -> int:
-    from rclpy.clock import Clock, ClockType  # noqa: PLC0415
+    from rclpy.clock import Clock, ClockType
 
-    from quartercar_cli.ros2cli import api  # noqa: PLC0415
+    from quartercar_cli.ros2cli import api
 
     if args.filter_expr:
         try:
@@ -262,8 +262,8 @@ def _hz(args) -> int:
 
         def accept(m) -> bool:
             try:
-                return bool(eval(compiled, {}, {"m": m}))  # noqa: S307 - ros2cli's --filter semantics
-            except Exception as error:  # noqa: BLE001
+                return bool(eval(compiled, {}, {"m": m}))
+            except Exception as error:
                 raise CliError(f"--filter expression failed: {error}") from None
     else:
         accept = None
@@ -300,10 +300,10 @@ def _hz(args) -> int:
 # pub
 # --------------------------------------------------------------------------
 def _pub(args) -> int:
-    from rclpy.duration import Duration  # noqa: PLC0415
-    from rclpy.qos import ReliabilityPolicy  # noqa: PLC0415
+    from rclpy.duration import Duration
+    from rclpy.qos import ReliabilityPolicy
 
-    from quartercar_cli.ros2cli import api  # noqa: PLC0415
+    from quartercar_cli.ros2cli import api
 
     times = 1 if args.once else args.times
     wait_for = args.wait_matching_subscriptions

@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import json
 
+from quartercar_common.node_support import StartupError, check_params_file
+from quartercar_controller.pid import PidSettings
+from quartercar_plant.model import QuarterCarParameters
 from quartercar_scenario.loop import characteristics
 from quartercar_scenario.scenario import PID_PRESETS, parse_sets, preset_gains
 from quartercar_scenario.tables import fmt
-from quartercar_controller.pid import PidSettings
-from quartercar_plant.model import QuarterCarParameters
-from quartercar_common.node_support import StartupError, check_params_file
 
 
 def add_arguments(parser) -> None:
@@ -30,7 +30,7 @@ def settings_from(args) -> tuple[QuarterCarParameters, PidSettings]:
             check_params_file(args.params)
         except StartupError as error:
             raise ValueError(str(error)) from None
-        import yaml  # noqa: PLC0415
+        import yaml
         with open(args.params, encoding="utf-8") as stream:
             for section in yaml.safe_load(stream).values():
                 values.update(section["ros__parameters"])

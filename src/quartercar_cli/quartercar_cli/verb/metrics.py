@@ -21,7 +21,7 @@ def run(args) -> int:
     if args.plot:
         if data.vehicle is None:
             raise ValueError(f"{args.recording}: --plot is for half and full car runs (this is a quarter car)")
-        from quartercar_analysis.vehicle_report import plot_body_motion, plot_corners  # noqa: PLC0415 - matplotlib
+        from quartercar_analysis.vehicle_report import plot_body_motion, plot_corners
         stem = os.path.splitext(os.path.basename(args.recording))[0]
         for path in (plot_body_motion(data.vehicle, args.plot, stem), plot_corners(data.vehicle, args.plot, stem)):
             print(f"plot: {path}", file=sys.stderr)

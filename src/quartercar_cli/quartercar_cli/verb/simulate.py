@@ -7,11 +7,11 @@ import json
 import os
 import threading
 
+from quartercar_common.node_support import StartupError, check_params_file
 from quartercar_scenario.runner import Runner
 from quartercar_scenario.scenario import CONTROLLER_PRESETS, Scenario, ScenarioError, parse_sets
 from quartercar_scenario.scenario_file import load_scenario
 from quartercar_scenario.tables import fmt
-from quartercar_common.node_support import StartupError, check_params_file
 from road_profile.profiles import PROFILES
 
 
@@ -92,7 +92,7 @@ def _preload(module: str) -> None:
     """Import module ahead of its use; a failure is reported where it is used, not from this thread."""
     try:
         importlib.import_module(module)
-    except Exception:  # noqa: BLE001, S110 - the import at the point of use raises it again
+    except Exception:
         pass
 
 
@@ -110,7 +110,7 @@ def run(args) -> int:
         result = runner.run(scenario, output)
     finally:
         runner.close()
-    from quartercar_analysis.recording_metrics import recording_metrics  # noqa: PLC0415 - see above
+    from quartercar_analysis.recording_metrics import recording_metrics
     metrics = recording_metrics(result.output)
     metrics.update(status=result.status, recording=result.output)
     if result.message:

@@ -9,8 +9,8 @@ import argparse
 import json
 import os
 
-from quartercar_scenario.tune import FORMS, OBJECTIVES, TuneError, TuneTarget, params_yaml, tune
 from quartercar_cli.verb.loop import print_characteristics, settings_from
+from quartercar_scenario.tune import FORMS, OBJECTIVES, TuneError, TuneTarget, params_yaml, tune
 
 
 def add_arguments(parser) -> None:
