@@ -13,7 +13,6 @@ import sys
 from collections.abc import Callable
 
 import rclpy
-import yaml
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import ClockType
 from rclpy.executors import ExternalShutdownException
@@ -22,7 +21,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.time import Time
 
-from quartercar_common import polling
+from quartercar_common import params_file, polling
 from quartercar_common.discovery import discovery_defaults
 
 EXIT_BAD_INPUT = 2
@@ -33,36 +32,19 @@ class StartupError(Exception):
 
 
 def check_params_files(args: list[str]) -> None:
-    """Raise StartupError naming file and line for an unreadable or malformed --params-file."""
-    if "--ros-args" not in args:
-        return
-    ros_args = args[args.index("--ros-args") + 1:]
-    for i, arg in enumerate(ros_args):
-        if arg != "--params-file":
-            continue
-        if i + 1 >= len(ros_args):
-            raise StartupError("--params-file needs a file name")
-        check_params_file(ros_args[i + 1])
+    """params_file.check_params_files, its error raised as a StartupError (run_node's one-line exit)."""
+    try:
+        params_file.check_params_files(args)
+    except params_file.ParamsFileError as error:
+        raise StartupError(str(error)) from None
 
 
 def check_params_file(path: str) -> None:
+    """params_file.check_params_file, its error raised as a StartupError."""
     try:
-        with open(path, encoding="utf-8") as stream:
-            content = yaml.safe_load(stream)
-    except OSError as error:
-        raise StartupError(f"{path}: cannot read params file: {error.strerror}") from None
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f"{path}:{mark.line + 1}" if mark else path
-        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
-        raise StartupError(f"{where}: malformed YAML: {problem}") from None
-    if not isinstance(content, dict):
-        raise StartupError(f"{path}:1: params file must map node names to 'ros__parameters'")
-    for node_name, section in content.items():
-        if not isinstance(section, dict) or "ros__parameters" not in section:
-            raise StartupError(f"{path}: node '{node_name}' has no 'ros__parameters' mapping")
-        if not isinstance(section["ros__parameters"], dict):
-            raise StartupError(f"{path}: 'ros__parameters' of '{node_name}' must be a mapping")
+        params_file.check_params_file(path)
+    except params_file.ParamsFileError as error:
+        raise StartupError(str(error)) from None
 
 
 def declare_settings(node, settings_class, overrides: dict | None = None, skip: tuple[str, ...] = ()) -> dict:

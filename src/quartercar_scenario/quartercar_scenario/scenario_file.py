@@ -17,9 +17,8 @@ from __future__ import annotations
 
 import os
 
-import yaml
-
-from quartercar_common.node_support import StartupError, check_params_file
+from quartercar_common.params_file import ParamsFileError, check_params_file
+from quartercar_common.yaml_file import read_yaml
 from quartercar_scenario.scenario import Scenario, ScenarioError
 
 # key -> (the simulate flag its Scenario error names, the Python types it takes)
@@ -31,64 +30,44 @@ KEYS = {
 }
 
 
-def mapping_lines(path: str) -> tuple[dict, dict[str, int], int]:
-    """Load a YAML mapping; return it, the line of each top-level key, and the first line.
-
-    Raises ScenarioError "FILE:LINE: ..." for unreadable files, YAML syntax errors and non-mappings."""
-    try:
-        with open(path, encoding="utf-8") as stream:
-            text = stream.read()
-    except OSError as error:
-        raise ScenarioError(f"{path}: cannot read: {error.strerror}") from None
-    try:
-        node = yaml.compose(text)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f"{path}:{mark.line + 1}" if mark is not None else path
-        raise ScenarioError(f"{where}: invalid YAML: {getattr(error, 'problem', None) or error}") from None
-    if not isinstance(node, yaml.MappingNode) or not isinstance(data, dict):
-        line = node.start_mark.line + 1 if node is not None else 1
-        raise ScenarioError(f"{path}:{line}: expected a mapping of options (profile: ..., duration: ...)")
-    lines = {}
-    for key, value in node.value:
-        lines[key.value] = key.start_mark.line + 1
-        if isinstance(value, yaml.MappingNode):  # set: {kp: ...} -> "set.kp"
-            lines.update({f"{key.value}.{k.value}": k.start_mark.line + 1 for k, _ in value.value})
-    return data, lines, node.start_mark.line + 1
-
-
 def load_scenario(path: str) -> Scenario:
-    data, lines, first = mapping_lines(path)
+    """The Scenario a scenario file describes, relative paths taken from the file's directory.
+
+    Raises
+    ------
+    ScenarioError
+        `FILE:LINE: what is wrong`, the line of the key or value it names.
+    """
+    document = read_yaml(path, error=ScenarioError)
+    data = document.data
+    if not isinstance(data, dict):
+        document.fail((), "expected a mapping of options (profile: ..., duration: ...)")
     base = os.path.dirname(os.path.abspath(path))
-
-    def fail(key: str, message: str):
-        raise ScenarioError(f"{path}:{lines.get(key, lines.get(key.split('.')[0], first))}: {message}")
-
     for key, value in data.items():
         if key not in KEYS:
-            fail(key, f"unknown option {key!r}; known: {', '.join(KEYS)}")
+            document.fail((key,), f"unknown option {key!r}; known: {', '.join(KEYS)}", at_key=True)
         types = KEYS[key][1]
         if isinstance(value, bool) or not isinstance(value, types):
-            fail(key, f"{key} must be {' or '.join(t.__name__ for t in types)}, got {value!r}")
+            document.fail((key,), f"{key} must be {' or '.join(t.__name__ for t in types)}, got {value!r}")
     swaps = []
-    for item in data.get("swaps", []):
+    for index, item in enumerate(data.get("swaps", [])):
         if not (isinstance(item, list) and len(item) == 2 and isinstance(item[0], (int, float))
                 and not isinstance(item[0], bool) and isinstance(item[1], str)):
-            fail("swaps", f"each swap is [TIME_S, CONTROLLER], got {item!r}")
+            document.fail(("swaps", index), f"each swap is [TIME_S, CONTROLLER], got {item!r}")
         swaps.append((float(item[0]), item[1]))
-    params = [os.path.join(base, p) if isinstance(p, str) else p for p in data.get("params", [])]
-    for entry in params:
+    params = []
+    for index, entry in enumerate(data.get("params", [])):
         if not isinstance(entry, str):
-            fail("params", f"params lists file names, got {entry!r}")
+            document.fail(("params", index), f"params lists file names, got {entry!r}")
+        params.append(os.path.join(base, entry))
         try:
-            check_params_file(entry)
-        except StartupError as error:
-            fail("params", str(error))
+            check_params_file(params[-1])
+        except ParamsFileError as error:
+            document.fail(("params", index), str(error))
     sets = data.get("set", {})
     for name, value in sets.items():
         if not isinstance(value, (bool, int, float, str)):
-            fail(f"set.{name}", f"set.{name} must be a number, string or boolean, got {value!r}")
+            document.fail(("set", name), f"set.{name} must be a number, string or boolean, got {value!r}")
     fields = {k: data[k] for k in ("profile", "controller", "mode", "label") if k in data}
     fields.update({k: float(data[k]) for k in ("duration", "time_step") if k in data})
     if "road_from" in data:
@@ -99,8 +78,9 @@ def load_scenario(path: str) -> Scenario:
         message = str(error)
         key = next((k for k, (flag, _) in KEYS.items() if message.startswith(flag)), None)
         if key is None:
-            raise ScenarioError(f"{path}:{first}: {message}") from None
+            document.fail((), message)
         detail = message[len(KEYS[key][0]):]
+        where = (key,)
         if key == "set":  # "--set kp: ..." -> the line of set.kp
-            key = f"set.{detail.split(':')[0].strip()}"
-        fail(key, KEYS[key.split(".")[0]][0].lstrip("-").replace("-", "_") + detail)
+            where = ("set", detail.split(":")[0].strip())
+        document.fail(where, key + detail, at_key=True)

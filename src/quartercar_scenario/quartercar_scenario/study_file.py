@@ -2,7 +2,7 @@
 
 Every parameter a study names goes to the nodes exactly like `quartercar simulate --set name=value`
 (Scenario.sets), so whatever a node declares can be swept, road seeds included. Errors name the
-file and the line: PyYAML's marks for syntax errors, the composed node's marks for the rest.
+file and the line of the key or value they refuse (quartercar_common.yaml_file).
 
     name: stiffness                     # default: the file's stem
     description: free text
@@ -28,9 +28,9 @@ import re
 from dataclasses import dataclass, field
 
 import numpy as np
-import yaml
 
 from quartercar_analysis.metrics import LOOP_HEALTH, run_metrics
+from quartercar_common.yaml_file import YamlFile, YamlFileError, read_yaml
 from quartercar_controller.lqr import LqrSettings
 from quartercar_controller.pid import PidSettings
 from quartercar_controller.skyhook import GroundhookSettings, HybridSettings, SkyhookSettings
@@ -58,7 +58,7 @@ OWNED = {"profile": "use the top-level 'profile' key (a name or a list)", "durat
 NAME = re.compile(r"[A-Za-z0-9_.-]+")
 
 
-class StudyError(ValueError):
+class StudyError(YamlFileError):
     """A malformed study file; the message is `FILE:LINE: what is wrong`."""
 
 
@@ -127,96 +127,82 @@ class Study:
 
 # Reading -----------------------------------------------------------------------------------------
 class _Reader:
-    """Walks the composed YAML tree, so every error can name its line."""
+    """Checks the document's values by their paths (tuples of keys and list indices), so every error can
+    name its line."""
 
-    def __init__(self, path: str):
-        self.path = path
-        self._constructor = yaml.SafeLoader("")
+    def __init__(self, document: YamlFile):
+        self.document = document
 
-    def fail(self, node, message: str):
-        line = node.start_mark.line + 1 if node is not None else 1
-        raise StudyError(f"{self.path}:{line}: {message}")
+    def fail(self, path: tuple, message: str, at_key: bool = False):
+        self.document.fail(path, message, at_key)
 
-    def value(self, node):
-        try:
-            return self._constructor.construct_object(node, deep=True)
-        except yaml.YAMLError as error:  # e.g. an unknown !tag: only construction sees it
-            self.fail(node, f"YAML error: {getattr(error, 'problem', None) or error}")
-
-    def mapping(self, node, what: str, keys=None) -> dict:
-        """{key: (key node, value node)}; unknown and duplicate keys are errors."""
-        if not isinstance(node, yaml.MappingNode):
-            self.fail(node, f"{what} must be a mapping, got {_kind(node)}")
-        out = {}
-        for key_node, value_node in node.value:
-            key = self.value(key_node) if isinstance(key_node, yaml.ScalarNode) else None
+    def mapping(self, path: tuple, what: str, keys=None) -> dict:
+        """The mapping at path; keys must be names, and from `keys` if given (duplicates are refused on reading)."""
+        value = self.document.get(path)
+        if not isinstance(value, dict):
+            self.fail(path, f"{what} must be a mapping, got {_kind(value)}")
+        for key in value:
             if not isinstance(key, str):
-                self.fail(key_node, f"{what}: keys must be names, got {_kind(key_node)}")
-            if key in out:
-                self.fail(key_node, f"{what}: duplicate key '{key}'")
+                self.fail((*path, key), f"{what}: keys must be names, got {_kind(key)}", at_key=True)
             if keys is not None and key not in keys:
-                self.fail(key_node, f"{what}: unknown key '{key}'; known: {', '.join(keys)}")
-            out[key] = (key_node, value_node)
-        return out
-
-    def scalar(self, node, what: str, types, check=None, expected: str = ""):
-        value = self.value(node) if isinstance(node, yaml.ScalarNode) else None
-        if not isinstance(node, yaml.ScalarNode) or isinstance(value, bool) and bool not in types \
-                or not isinstance(value, types) or value is None:
-            self.fail(node, f"{what} must be {expected or _names(types)}, got {_kind(node)}")
-        if check is not None and not check(value):
-            self.fail(node, f"{what} must be {expected}, got {value!r}")
+                self.fail((*path, key), f"{what}: unknown key '{key}'; known: {', '.join(keys)}", at_key=True)
         return value
 
-    def number(self, node, what: str, positive: bool = True) -> float:
-        return float(self.scalar(node, what, (int, float),
+    def scalar(self, path: tuple, what: str, types, check=None, expected: str = ""):
+        value = self.document.get(path)
+        if isinstance(value, bool) and bool not in types or not isinstance(value, types):
+            self.fail(path, f"{what} must be {expected or _names(types)}, got {_kind(value)}")
+        if check is not None and not check(value):
+            self.fail(path, f"{what} must be {expected}, got {value!r}")
+        return value
+
+    def number(self, path: tuple, what: str, positive: bool = True) -> float:
+        return float(self.scalar(path, what, (int, float),
                                  lambda v: math.isfinite(v) and (v > 0 or not positive),
                                  "a number > 0" if positive else "a finite number"))
 
-    def names(self, node, what: str, allowed) -> list[tuple[str, object]]:
-        """A name or a list of names from `allowed`, no repeats: [(name, node)]."""
-        items = node.value if isinstance(node, yaml.SequenceNode) else [node]
+    def names(self, path: tuple, what: str, allowed) -> list[str]:
+        """A name or a list of names from `allowed`, no repeats."""
+        value = self.document.get(path)
+        items = [(*path, i) for i in range(len(value))] if isinstance(value, list) else [path]
         if not items:
-            self.fail(node, f"{what} must not be empty")
-        out, seen = [], set()
+            self.fail(path, f"{what} must not be empty")
+        out = []
         expected = f"one of {', '.join(allowed)}"
         for item in items:
             name = self.scalar(item, what, (str,), lambda v: v in allowed, expected)
-            if name in seen:
+            if name in out:
                 self.fail(item, f"{what}: '{name}' is listed twice")
-            seen.add(name)
-            out.append((name, item))
+            out.append(name)
         return out
 
-    def parameter(self, key_node, name: str, value_node, what: str):
-        """A node parameter: declared by some node, not one the study owns, of a valid value."""
+    def parameter(self, key_path: tuple, value_path: tuple, what: str):
+        """A node parameter (the key ending key_path): declared by some node, not one the study owns, of a
+        valid value."""
+        name = key_path[-1]
         known = set().union(*NODE_PARAMETERS.values())
         if name in OWNED:
-            self.fail(key_node, f"{what}: '{name}': {OWNED[name]}")
+            self.fail(key_path, f"{what}: '{name}': {OWNED[name]}", at_key=True)
         if name in SIMULATE_OPTIONS:
-            self.fail(key_node, f"{what}: '{name}' is set by the sweep for every run")
+            self.fail(key_path, f"{what}: '{name}' is set by the sweep for every run", at_key=True)
         if name not in known:
-            self.fail(key_node, f"{what}: unknown parameter '{name}' (no node declares it); "
-                                f"known: {', '.join(sorted(known))}")
-        return self.scalar(value_node, f"{what}.{name}", (bool, int, float, str),
+            self.fail(key_path, f"{what}: unknown parameter '{name}' (no node declares it); "
+                                f"known: {', '.join(sorted(known))}", at_key=True)
+        return self.scalar(value_path, f"{what}.{name}", (bool, int, float, str),
                            expected="a number, true/false or a string")
 
-    def parameters(self, node, what: str) -> tuple[dict, dict]:
-        """({name: value}, {name: (value node, what)})."""
-        fields_ = self.mapping(node, what)
-        values = {name: self.parameter(k, name, v, what) for name, (k, v) in fields_.items()}
-        return values, {name: (v, what) for name, (_, v) in fields_.items()}
+    def parameters(self, path: tuple, what: str) -> tuple[dict, dict]:
+        """({name: value}, {name: (value path, what)})."""
+        names = self.mapping(path, what)
+        values = {name: self.parameter((*path, name), (*path, name), what) for name in names}
+        return values, {name: ((*path, name), what) for name in names}
 
 
-def _kind(node) -> str:
-    if isinstance(node, yaml.MappingNode):
+def _kind(value) -> str:
+    if isinstance(value, dict):
         return "a mapping"
-    if isinstance(node, yaml.SequenceNode):
+    if isinstance(value, list):
         return "a list"
-    try:
-        value = yaml.SafeLoader("").construct_object(node) if node is not None else None
-    except yaml.YAMLError:
-        return f"a {node.tag} value"
     return "nothing" if value is None else f"{type(value).__name__} {value!r}"
 
 
@@ -226,76 +212,74 @@ def _names(types) -> str:
 
 
 def load_study(path: str) -> Study:
-    try:
-        with open(path, encoding="utf-8") as stream:
-            text = stream.read()
-    except OSError as error:
-        raise StudyError(f"{path}: {error.strerror}") from None
-    try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.MarkedYAMLError as error:
-        mark = error.problem_mark or error.context_mark
-        raise StudyError(f"{path}:{mark.line + 1 if mark else 1}: YAML syntax error: {error.problem}") from None
-    except yaml.YAMLError as error:
-        raise StudyError(f"{path}: YAML error: {error}") from None
-    reader = _Reader(path)
-    if root is None:
-        raise StudyError(f"{path}:1: empty study file; expected a mapping with keys {', '.join(TOP_KEYS)}")
-    top = reader.mapping(root, "study", TOP_KEYS)
+    """The Study a study file describes, every value checked as the nodes would check it.
+
+    Raises
+    ------
+    StudyError
+        `FILE:LINE: what is wrong`, the line of the key or value it names.
+    """
+    document = read_yaml(path, error=StudyError)
+    reader = _Reader(document)
+    if document.data is None:
+        document.fail((), f"empty study file; expected a mapping with keys {', '.join(TOP_KEYS)}")
+    top = reader.mapping((), "study", TOP_KEYS)
     stem = os.path.splitext(os.path.basename(path))[0]
     study = Study(path=path, name=stem)
     if "name" in top:
-        study.name = reader.scalar(top["name"][1], "name", (str,), NAME.fullmatch, "letters, digits, _ . -")
+        study.name = reader.scalar(("name",), "name", (str,), NAME.fullmatch, "letters, digits, _ . -")
     if "description" in top:
-        study.description = reader.scalar(top["description"][1], "description", (str,)).strip()
+        study.description = reader.scalar(("description",), "description", (str,)).strip()
     if "profile" in top:
-        study.profiles = [n for n, _ in reader.names(top["profile"][1], "profile", PROFILES)]
+        study.profiles = reader.names(("profile",), "profile", PROFILES)
     if "controllers" in top:
-        study.controllers = [n for n, _ in reader.names(top["controllers"][1], "controllers", CONTROLLER_PRESETS)]
+        study.controllers = reader.names(("controllers",), "controllers", CONTROLLER_PRESETS)
     if "duration" in top:
-        study.duration = reader.number(top["duration"][1], "duration")
+        study.duration = reader.number(("duration",), "duration")
     if "time_step" in top:
-        study.time_step = reader.number(top["time_step"][1], "time_step")
+        study.time_step = reader.number(("time_step",), "time_step")
     if "mode" in top:
-        study.mode = reader.scalar(top["mode"][1], "mode", (str,), lambda v: v in ("lockstep", "realtime"),
+        study.mode = reader.scalar(("mode",), "mode", (str,), lambda v: v in ("lockstep", "realtime"),
                                    "lockstep or realtime")
-    set_nodes: dict = {}
+    set_paths: dict = {}
     if "set" in top:
-        study.sets, set_nodes = reader.parameters(top["set"][1], "set")
-    grid_keys, grid_nodes = {}, {}
+        study.sets, set_paths = reader.parameters(("set",), "set")
+    grid_paths = {}
     if "grid" in top:
-        for name, (key_node, list_node) in reader.mapping(top["grid"][1], "grid").items():
-            if not isinstance(list_node, yaml.SequenceNode) or not list_node.value:
-                reader.fail(list_node, f"grid.{name} must be a non-empty list of values, got {_kind(list_node)}")
-            values = [reader.parameter(key_node, name, item, "grid") for item in list_node.value]
-            if len(set(map(repr, values))) != len(values):
-                reader.fail(list_node, f"grid.{name}: a value is listed twice")
+        for name, values in reader.mapping(("grid",), "grid").items():
+            if not isinstance(values, list) or not values:
+                reader.fail(("grid", name), f"grid.{name} must be a non-empty list of values, got {_kind(values)}")
+            checked = [reader.parameter(("grid", name), ("grid", name, i), "grid") for i in range(len(values))]
+            if len(set(map(repr, checked))) != len(checked):
+                reader.fail(("grid", name), f"grid.{name}: a value is listed twice")
             if name in study.sets:
-                reader.fail(key_node, f"grid.{name}: also under 'set'; a parameter is either fixed or swept")
-            study.grid[name], grid_keys[name], grid_nodes[name] = values, key_node, list_node.value
-    case_nodes = [{}]
+                reader.fail(("grid", name), f"grid.{name}: also under 'set'; a parameter is either fixed or swept",
+                            at_key=True)
+            study.grid[name] = checked
+            grid_paths[name] = [("grid", name, i) for i in range(len(checked))]
+    case_paths = [{}]
     if "cases" in top:
-        case_nodes = _read_cases(reader, top["cases"][1], study, grid_keys)
+        case_paths = _read_cases(reader, study)
     if "plot" in top:
-        _read_plot(reader, top["plot"][1], study)
+        _read_plot(reader, study)
     else:
         study.plot_x = next(iter(study.grid), CASE_AXIS if study.cases else PROFILE_AXIS)
-    _check_values(reader, study, set_nodes, case_nodes, grid_nodes)
+    _check_values(reader, study, set_paths, case_paths, grid_paths)
     try:
         study.runs()  # whatever Scenario still refuses, refused now rather than mid-batch
     except ScenarioError as error:
-        raise StudyError(f"{path}:1: {error}") from None
+        document.fail((), str(error))
     return study
 
 
-def _check_values(reader: _Reader, study: Study, set_nodes: dict, case_nodes: list[dict], grid_nodes: dict) -> None:
+def _check_values(reader: _Reader, study: Study, set_paths: dict, case_paths: list[dict], grid_paths: dict) -> None:
     """Every combination's values through the settings classes the nodes use, together (some limits
     depend on other values, a road on its profile); an error points at the value it names."""
     cases = study.cases or [("", {})]
-    for (_, case_sets), case_where in zip(cases, case_nodes):
+    for (_, case_sets), case_where in zip(cases, case_paths):
         for combo in itertools.product(*(range(len(v)) for v in study.grid.values())):
             values = {**study.sets, **case_sets, **{n: study.grid[n][i] for n, i in zip(study.grid, combo)}}
-            where = {**set_nodes, **case_where, **{n: (grid_nodes[n][i], "grid") for n, i in zip(study.grid, combo)}}
+            where = {**set_paths, **case_where, **{n: (grid_paths[n][i], "grid") for n, i in zip(study.grid, combo)}}
             for settings in SETTINGS:
                 mine = {k: v for k, v in values.items() if k in settings.names()}
                 if not mine:
@@ -309,38 +293,39 @@ def _check_values(reader: _Reader, study: Study, set_nodes: dict, case_nodes: li
                     except (ValueError, TypeError) as error:
                         named = [k for k in mine if k in str(error)]
                         culprit = max(named, key=len) if named else next(iter(mine))
-                        node, what = where[culprit]
-                        reader.fail(node, f"{what}.{culprit}: {error}")
+                        path, what = where[culprit]
+                        reader.fail(path, f"{what}.{culprit}: {error}")
 
 
-def _read_cases(reader: _Reader, node, study: Study, grid_keys: dict) -> list[dict]:
-    if not isinstance(node, yaml.SequenceNode) or not node.value:
-        reader.fail(node, f"cases must be a non-empty list of {{name, set}} mappings, got {_kind(node)}")
-    nodes = []
-    for index, item in enumerate(node.value):
-        what = f"cases[{index}]"
+def _read_cases(reader: _Reader, study: Study) -> list[dict]:
+    cases = reader.document.get(("cases",))
+    if not isinstance(cases, list) or not cases:
+        reader.fail(("cases",), f"cases must be a non-empty list of {{name, set}} mappings, got {_kind(cases)}")
+    paths = []
+    for index in range(len(cases)):
+        item, what = ("cases", index), f"cases[{index}]"
         fields_ = reader.mapping(item, what, CASE_KEYS)
         if "name" not in fields_:
             reader.fail(item, f"{what}: needs a 'name'")
-        name = reader.scalar(fields_["name"][1], f"{what}.name", (str,))
+        name = reader.scalar((*item, "name"), f"{what}.name", (str,))
         if name in (c for c, _ in study.cases):
-            reader.fail(fields_["name"][1], f"{what}.name: '{name}' is used twice")
-        sets, where = reader.parameters(fields_["set"][1], f"{what}.set") if "set" in fields_ else ({}, {})
-        clash = next((k for k in sets if k in grid_keys), None)
-        if clash:
-            reader.fail(fields_["set"][1], f"{what}.set.{clash}: also a grid axis; a parameter is either "
-                                           "swept by the grid or set per case")
+            reader.fail((*item, "name"), f"{what}.name: '{name}' is used twice")
+        sets, where = reader.parameters((*item, "set"), f"{what}.set") if "set" in fields_ else ({}, {})
+        grid_clash = next((k for k in sets if k in study.grid), None)
+        if grid_clash:
+            reader.fail((*item, "set"), f"{what}.set.{grid_clash}: also a grid axis; a parameter is either "
+                                        "swept by the grid or set per case")
         study.cases.append((name, sets))
-        nodes.append(where)
-    return nodes
+        paths.append(where)
+    return paths
 
 
-def _read_plot(reader: _Reader, node, study: Study) -> None:
-    fields_ = reader.mapping(node, "plot", PLOT_KEYS)
+def _read_plot(reader: _Reader, study: Study) -> None:
+    fields_ = reader.mapping(("plot",), "plot", PLOT_KEYS)
     axes = [*study.grid, *([CASE_AXIS] if study.cases else []), PROFILE_AXIS]
     study.plot_x = axes[0]
     if "x" in fields_:
-        study.plot_x = reader.scalar(fields_["x"][1], "plot.x", (str,), lambda v: v in axes,
+        study.plot_x = reader.scalar(("plot", "x"), "plot.x", (str,), lambda v: v in axes,
                                      f"one of {', '.join(axes)}")
     if "metrics" in fields_:
-        study.metrics = [n for n, _ in reader.names(fields_["metrics"][1], "plot.metrics", known_metrics())]
+        study.metrics = reader.names(("plot", "metrics"), "plot.metrics", known_metrics())

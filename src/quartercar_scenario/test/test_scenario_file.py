@@ -22,14 +22,14 @@ def test_a_scenario_file_gives_the_scenario_with_paths_relative_to_it(tmp_path):
 
 
 @pytest.mark.parametrize("text,line,message", [
-    ("profile: step\nduration: [10\n", 3, "invalid YAML"),
+    ("profile: step\nduration: [10\n", 3, "malformed YAML: expected ',' or ']'"),
     ("- step\n", 1, "expected a mapping"),
     ("profile: step\nprofle: sine\n", 2, "unknown option 'profle'"),
     ("profile: step\nduration: ten\n", 2, "duration must be int or float"),
     ("profile: bumpy\n", 1, "profile must be one of"),
     ("duration: 1\nset:\n  kp: 1.0\n  no_such_parameter: 3\n", 4, "set no_such_parameter: no node declares"),
     ("set:\n  kp: [1, 2]\n", 2, "set.kp must be a number"),
-    ("swaps:\n  - 2.0\n", 1, "each swap is [TIME_S, CONTROLLER]"),
+    ("swaps:\n  - 2.0\n", 2, "each swap is [TIME_S, CONTROLLER]"),
     ("duration: 2\nswaps: [[5.0, passive]]\n", 2, "TIME must be in [0, duration)"),
     ("params: [missing.yaml]\n", 1, "missing.yaml"),
 ])

@@ -83,7 +83,7 @@ def test_simulate_reads_back_exactly_the_scenario_a_task_is_given():
 
 # Malformed files: one line, naming the file and the line --------------------------------------------------
 @pytest.mark.parametrize("text,line,fragment", [
-    ("grid:\n  suspension_stiffness: [1, 2\nplot: {}\n", 3, "YAML syntax error: expected ',' or ']'"),
+    ("grid:\n  suspension_stiffness: [1, 2\nplot: {}\n", 3, "malformed YAML: expected ',' or ']'"),
     ("name: a\nsweep:\n  suspension_stiffness: [1.0]\n", 2, "unknown key 'sweep'"),
     ("grid:\n  suspension_stifness: [1.0]\n", 2, "unknown parameter 'suspension_stifness'"),
     ("duration: ten\n", 1, "duration must be a number > 0, got str 'ten'"),
@@ -109,7 +109,7 @@ def test_simulate_reads_back_exactly_the_scenario_a_task_is_given():
     ("duration: 1\nduration: 2\n", 2, "duplicate key 'duration'"),
     ("plot:\n  metrics: [peak_body_displacement_m, comfort]\n", 2, "plot.metrics must be one of"),
     ("grid: {kp: [1.0]}\nplot: {x: ki}\n", 2, "plot.x must be one of kp, profile, got 'ki'"),
-    ("name: a\nduration: !seconds 5\n", 2, "YAML error: could not determine a constructor for the tag '!seconds'"),
+    ("name: a\nduration: !seconds 5\n", 2, "malformed YAML: could not determine a constructor for the tag '!seconds'"),
     ("- step\n- sine\n", 1, "study must be a mapping, got a list"),
     ("", 1, "empty study file"),
 ])

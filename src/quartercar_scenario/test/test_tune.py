@@ -10,7 +10,7 @@ import rclpy
 import yaml
 
 from quartercar_cli.main import main
-from quartercar_common.node_support import check_params_file
+from quartercar_common.params_file import check_params_file
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters, physical_state_space
 from quartercar_scenario.scenario import Scenario
