@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import warnings
 from dataclasses import dataclass, field
 
@@ -82,7 +83,8 @@ class TuneTarget:
 
     def describe(self) -> str:
         if self.objective == "margin":
-            return f"{self.form.upper()} crossing over at {self.crossover:g} rad/s, phase margin {self.phase_margin:g} deg"
+            return (f"{self.form.upper()} crossing over at {self.crossover:g} rad/s, "
+                    f"phase margin {self.phase_margin:g} deg")
         bound = f", phase margin >= {self.phase_margin:g} deg"
         what = (f"minimum ITAE of the reference step over {self.horizon:g} s" if self.objective == "itae"
                 else f"minimum ride cost (weights {', '.join(f'{w:g}' for w in self.weights)})")
@@ -361,3 +363,10 @@ def params_yaml(result: TuneResult) -> str:
                                         "derivative_filter": s.derivative_filter}}}
     return "\n".join(header) + "\n" + yaml.safe_dump(body, default_flow_style=False, sort_keys=False)
 
+
+
+def write_params_file(result: TuneResult, path: str) -> None:
+    """Write params_yaml(result) to path, creating its directory."""
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with open(path, "w", encoding="utf-8") as stream:
+        stream.write(params_yaml(result))

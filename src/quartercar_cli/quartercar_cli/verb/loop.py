@@ -7,12 +7,8 @@ from __future__ import annotations
 
 import json
 
-from quartercar_common.node_support import StartupError, check_params_file
-from quartercar_controller.pid import PidSettings
-from quartercar_plant.model import QuarterCarParameters
-from quartercar_scenario.loop import characteristics
-from quartercar_scenario.scenario import PID_PRESETS, parse_sets, preset_gains
-from quartercar_scenario.tables import fmt
+from quartercar_scenario.loop import characteristics, characteristics_lines, loop_settings
+from quartercar_scenario.scenario import PID_PRESETS, parse_sets
 
 
 def add_arguments(parser) -> None:
@@ -23,41 +19,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", action="store_true")
 
 
-def settings_from(args) -> tuple[QuarterCarParameters, PidSettings]:
-    values = {**preset_gains(args.controller)}
-    if args.params:
-        try:
-            check_params_file(args.params)
-        except StartupError as error:
-            raise ValueError(str(error)) from None
-        import yaml
-        with open(args.params, encoding="utf-8") as stream:
-            for section in yaml.safe_load(stream).values():
-                values.update(section["ros__parameters"])
-    values.update(parse_sets(args.set))
-    plant_names, pid_names = set(QuarterCarParameters.names()), set(PidSettings.names())
-    unknown = set(values) - plant_names - pid_names - {"time_step", "use_sim_time"}
-    if unknown:
-        raise ValueError(f"unknown parameter(s) {', '.join(sorted(unknown))}")
-    plant = QuarterCarParameters(**{k: v for k, v in values.items() if k in plant_names})
-    pid = PidSettings(**{k: v for k, v in values.items() if k in pid_names})
-    return plant, pid
-
-
-def print_characteristics(result: dict) -> None:
-    """The loop figures as `quartercar loop` prints them (also used by `quartercar tune`)."""
-    for key, value in result.items():
-        if key != "closed_loop_poles":
-            print(f"  {key:24s} {fmt(value, 4)}")
-    poles = ", ".join(f"{re:.3g}{im:+.3g}j" for re, im in result["closed_loop_poles"] or [])
-    print(f"  {'closed_loop_poles':24s} {poles}")
-
-
 def run(args) -> int:
-    plant, pid = settings_from(args)
+    plant, pid = loop_settings(args.controller, args.params, parse_sets(args.set))
     result = characteristics(plant, pid)
-    if args.json:
-        print(json.dumps(result, indent=2))
-    else:
-        print_characteristics(result)
+    print(json.dumps(result, indent=2) if args.json else "\n".join(characteristics_lines(result)))
     return 0

@@ -4,11 +4,7 @@ The same as `ros2 param set /plant active_controller NODE`.
 """
 from __future__ import annotations
 
-import rclpy
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
-
-from quartercar_common.discovery import discovery_defaults
+from quartercar_scenario.switch import switch_controller
 
 
 def add_arguments(parser) -> None:
@@ -18,22 +14,6 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    discovery_defaults()
-    rclpy.init()
-    node = rclpy.create_node("quartercar_switch")
-    try:
-        client = AsyncParameterClient(node, args.plant)
-        if not client.wait_for_services(timeout_sec=args.timeout):
-            raise RuntimeError(f"no plant node '/{args.plant}' in ROS domain (check ROS_DOMAIN_ID)")
-        future = client.set_parameters([Parameter("active_controller", value=args.node.lstrip("/"))])
-        rclpy.spin_until_future_complete(node, future, timeout_sec=args.timeout)
-        if not future.done():
-            raise RuntimeError(f"/{args.plant} did not answer within {args.timeout} s")
-        result = future.result().results[0]
-        if not result.successful:
-            raise ValueError(f"switch refused: {result.reason}")
-        print(f"/{args.plant}: active controller -> {args.node.lstrip('/')} (at the next step)")
-        return 0
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    active = switch_controller(args.node, plant=args.plant, timeout_s=args.timeout)
+    print(f"/{args.plant}: active controller -> {active} (at the next step)")
+    return 0

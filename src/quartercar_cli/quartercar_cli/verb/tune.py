@@ -5,12 +5,12 @@ pid_controller params file.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 
-from quartercar_cli.verb.loop import print_characteristics, settings_from
-from quartercar_scenario.tune import FORMS, OBJECTIVES, TuneError, TuneTarget, params_yaml, tune
+from quartercar_scenario.loop import characteristics_lines, loop_settings
+from quartercar_scenario.scenario import parse_sets
+from quartercar_scenario.tune import FORMS, OBJECTIVES, TuneError, TuneTarget, tune, write_params_file
 
 
 def add_arguments(parser) -> None:
@@ -44,12 +44,10 @@ def parse_weights(text: str) -> tuple[float, float, float]:
 def run(args) -> int:
     target = TuneTarget(objective=args.objective, form=args.form, crossover=args.crossover,
                         phase_margin=args.phase_margin, horizon=args.horizon, weights=parse_weights(args.weights))
-    plant, base = settings_from(argparse.Namespace(controller="pid", params=args.params, set=args.set))
+    plant, base = loop_settings("pid", args.params, parse_sets(args.set))
     result = tune(plant, target, base)
     output = args.output or os.path.join("runs", f"tune-{args.objective}-{args.form}.yaml")
-    os.makedirs(os.path.dirname(os.path.abspath(output)), exist_ok=True)
-    with open(output, "w", encoding="utf-8") as stream:
-        stream.write(params_yaml(result))
+    write_params_file(result, output)
     s = result.settings
     if args.json:
         print(json.dumps({"target": target.describe(), "kp": s.kp, "ki": s.ki, "kd": s.kd,
@@ -62,7 +60,7 @@ def run(args) -> int:
                                              else "  (ride: 1 = passive)" if target.objective == "ride" else ""))
     for note in result.notes:
         print(f"note: {note}")
-    print_characteristics(result.characteristics)
+    print("\n".join(characteristics_lines(result.characteristics)))
     print(f"params: {output}")
     print(f"  quartercar simulate --controller pid --params {output}")
     print(f"  ros2 run quartercar_controller pid_controller --ros-args --params-file {output}")
