@@ -129,5 +129,5 @@ def test_a_scenario_file_runs_like_its_flags_and_a_bad_one_names_file_and_line(t
     assert both.returncode == 2 and "drop --duration" in both.stderr
     path.write_text("profile: sine\ncontroller: p\n  duration: 1.0\n")
     bad = quartercar("simulate", "--scenario", str(path))
-    assert bad.returncode == 2 and f"{path}:3: invalid YAML" in bad.stderr
+    assert bad.returncode == 2 and f"{path}:3: malformed YAML" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr
