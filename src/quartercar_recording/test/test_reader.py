@@ -5,11 +5,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
+from reference_reader import read_recording_slow
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 
 from quartercar_recording import synthetic
-from quartercar_recording.reader import RecordingError, read_recording, read_recording_slow
+from quartercar_recording.reader import RecordingError, read_recording
 from quartercar_recording.writer import Ros2McapWriter
 
 
@@ -86,7 +87,7 @@ def test_variable_size_messages_fall_back_correctly(tmp_path):
             m.velocity = [1.0, 2.0] if k % 11 else [1.0]
             m.effort = [3.0, 4.0] if k % 11 else [3.0, 4.0, 5.0]
             w.write(js, k, k, serialize_message(m))
-            w.write(ev, k, k, serialize_message(String(data="event %d" % (k // 100))))
+            w.write(ev, k, k, serialize_message(String(data=f"event {k // 100}")))
             w.write(f, k, k, serialize_message(Float64(data=k / 3)))
     fast = read_recording(path)
     slow = read_recording_slow(path)
