@@ -27,17 +27,23 @@ from dataclasses import dataclass, field
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Chunk, Message, Schema
+from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk
 
+from .mcap_records import (
+    MAGIC,
+    OP_CHANNEL,
+    OP_CHUNK,
+    OP_DATA_END,
+    OP_FOOTER,
+    OP_MESSAGE,
+    OP_METADATA,
+    OP_SCHEMA,
+    RECORD_HEADER,
+    U64,
+)
 from .reader import RecordingError
 
-MAGIC = b"\x89MCAP0\r\n"
-_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x03, 0x04, 0x05, 0x06
-_OP_DATA_END, _OP_FOOTER = 0x0F, 0x02
-_REC_HDR = 9
-_U16 = struct.Struct("<H")
-_U64 = struct.Struct("<Q")
 CLOCK_TOPIC = "/clock"
 
 RawMessage = tuple[str, str, int, bytes]   # topic, type name, log time [ns], CDR bytes
@@ -212,7 +218,7 @@ class Bag:
 
     def _chunk_records(self, stream, entry: _ChunkEntry) -> list:
         try:
-            stream.seek(entry.offset + _REC_HDR)
+            stream.seek(entry.offset + RECORD_HEADER)
             return breakup_chunk(Chunk.read(ReadDataStream(stream)))
         except Exception as exc:
             self.warnings.append(f"skipped an unreadable chunk at byte {entry.offset}: "
@@ -294,35 +300,34 @@ def _scan(bag: Bag) -> None:
     with open(bag.path, "rb") as stream:
         p = len(MAGIC)
         finished = False
-        while p + _REC_HDR <= size:
+        while p + RECORD_HEADER <= size:
             stream.seek(p)
-            header = stream.read(_REC_HDR)
-            op, length = header[0], _U64.unpack_from(header, 1)[0]
-            body = p + _REC_HDR
+            header = stream.read(RECORD_HEADER)
+            op, length = header[0], U64.unpack_from(header, 1)[0]
+            body = p + RECORD_HEADER
             if length > size - body:
                 bag.warnings.append(f"{bag.path}: file is incomplete (truncated at byte {p} "
                                     f"of {size}), e.g. the recorder was killed; read every "
                                     f"complete chunk")
                 break
             try:
-                if op == _OP_CHUNK:
+                if op == OP_CHUNK:
                     data = stream.read(16)
                     start, end = struct.unpack("<QQ", data)
                     bag._chunks.append(_ChunkEntry(p, start, end))
-                elif op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE) or op == 0x0C:
+                elif op in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_METADATA):
                     data = stream.read(length)
                     record_stream = ReadDataStream(io.BytesIO(data))
-                    if op == _OP_SCHEMA:
+                    if op == OP_SCHEMA:
                         bag._learn(Schema.read(record_stream))
-                    elif op == _OP_CHANNEL:
+                    elif op == OP_CHANNEL:
                         bag._learn(Channel.read(record_stream))
-                    elif op == _OP_MESSAGE:
+                    elif op == OP_MESSAGE:
                         bag._loose.append((p, 0, Message.read(record_stream, length)))
                     else:   # metadata
-                        from mcap.records import Metadata  # noqa: PLC0415
                         record = Metadata.read(record_stream)
                         bag.metadata[record.name] = dict(record.metadata)
-                elif op in (_OP_DATA_END, _OP_FOOTER):
+                elif op in (OP_DATA_END, OP_FOOTER):
                     finished = True
                     break
             except Exception as exc:

@@ -18,6 +18,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 
 from quartercar_common import contract
 from quartercar_common.node_support import run_node, shutdown
@@ -99,7 +100,6 @@ class PlayerNode(Node):
             self.get_logger().warning("remap of topics not in the recording: " + ", ".join(unknown))
         self.clock_pub = None
         if self.clock:
-            from rosgraph_msgs.msg import Clock  # noqa: PLC0415
             self.clock_pub = self.create_publisher(Clock, contract.CLOCK, contract.loop_qos())
             self._clock_msg = Clock()
         self.counts: dict[str, int] = {t: 0 for t in self.topics}

@@ -6,6 +6,7 @@ node clock (sim time under ``use_sim_time``), a JSON status topic for
 orchestrators, and SIGINT/SIGTERM that always finalize the file and exit 0.
 """
 
+import importlib
 import json
 import os
 import signal
@@ -63,7 +64,6 @@ def _message_class(type_name: str):
     """Python message class for *type_name* (imported on demand)."""
     if type_name in _MSG_CLASSES:
         return _MSG_CLASSES[type_name]
-    import importlib
     pkg, ns, name = type_name.split("/")
     return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
 

@@ -17,9 +17,15 @@ We reproduce rosbag2 byte for byte so that files are indistinguishable.
 No rclpy import here: the module is used by offline tools too.
 """
 
+import json
 import os
 import re
 import sys
+
+try:  # the authoritative source of share directories in a sourced ROS workspace
+    from ament_index_python.packages import get_package_share_directory
+except ImportError:  # pragma: no cover - a venv without ROS: the share directories under its prefix only
+    get_package_share_directory = None
 
 SEPARATOR = "=" * 80
 
@@ -60,12 +66,11 @@ def normalize_type_name(type_name: str) -> str:
 def _share_directories(package: str) -> list[str]:
     """Candidate share directories of *package*, ament index first."""
     candidates = []
-    try:
-        # ament_index is the authoritative source in a sourced ROS workspace.
-        from ament_index_python.packages import get_package_share_directory
-        candidates.append(get_package_share_directory(package))
-    except Exception:
-        pass
+    if get_package_share_directory is not None:
+        try:
+            candidates.append(get_package_share_directory(package))
+        except Exception:   # PackageNotFoundError, or no ament index at all
+            pass
     # Fallback: a venv that has the message packages installed under its prefix.
     for prefix in (sys.prefix, sys.base_prefix):
         candidates.append(os.path.join(prefix, "share", package))
@@ -154,7 +159,6 @@ def type_hash(type_name: str) -> str:
     Jazzy installs ``<share>/<pkg>/msg/<Type>.json`` with the hashes; rosbag2
     stores the hash as channel metadata ``topic_type_hash``.
     """
-    import json
     try:
         path = find_definition_file(type_name)[:-len(".msg")] + ".json"
         with open(path, encoding="utf-8") as f:

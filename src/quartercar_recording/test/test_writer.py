@@ -43,7 +43,7 @@ def test_written_file_decodes_identically_with_mcap_ros2_and_rclpy(tmp_path):
     seen = {"/plant/joint_states": 0, "/actuator/force": 0, "/plant/imu": 0}
     with open(path, "rb") as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-        for schema, channel, message, decoded in reader.iter_decoded_messages():
+        for _, channel, message, decoded in reader.iter_decoded_messages():
             k = seen[channel.topic]
             seen[channel.topic] += 1
             if channel.topic == "/plant/joint_states":
