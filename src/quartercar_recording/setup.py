@@ -1,14 +1,16 @@
-from setuptools import setup
+from glob import glob
+
+from setuptools import find_packages, setup
 
 package_name = "quartercar_recording"
 
 setup(
     name=package_name,
     version="0.1.0",
-    packages=[package_name],
+    packages=find_packages(exclude=["test"]),
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
-        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name, ["package.xml", *glob("README.md")]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -16,7 +18,6 @@ setup(
     maintainer_email="maintainers@quartercar.dev",
     description="rosbag2-compatible MCAP recorder and a fast numpy reader.",
     license="Apache-2.0",
-    tests_require=["pytest"],
     entry_points={
         "console_scripts": [
             "recorder_node = quartercar_recording.recorder_node:main",
