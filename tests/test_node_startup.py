@@ -12,9 +12,9 @@ def ros2_run(*args, timeout=30):
     ("quartercar_plant", "plant_node", ["-p", "sprung_mass:=-300.0"], "sprung_mass must be > 0, got -300.0"),
     ("quartercar_plant", "plant_node", ["-p", "time_step:=0.0"], "time_step must be > 0"),
     ("quartercar_plant", "plant_node", ["-p", "tire_stiffness:=stiff"], "tire_stiffness must be a number"),
-    ("quartercar_plant", "plant_node", ["-p", "mode:=fast"], "mode must be lockstep or realtime"),
+    ("quartercar_plant", "plant_node", ["-p", "mode:=fast"], "mode must be one of lockstep, realtime, got 'fast'"),
     ("road_profile", "road_node", ["-p", "profile:=cobbles"], "profile must be one of"),
-    ("quartercar_controller", "pid_controller", ["-p", "kp:=-1.0"], "kp must be >= 0, got -1.0"),
+    ("quartercar_controller", "pid_controller", ["-p", "kp:=-1.0"], "kp must be a finite number >= 0 N/m, got -1.0"),
     ("quartercar_controller", "pid_controller", ["-p", "measurement:=wheel"], "measurement must be one of"),
     ("quartercar_controller", "hybrid_controller", ["-p", "blend:=2"], "blend must be in [0, 1], got 2.0"),
     ("quartercar_controller", "lqr_controller", ["-p", "force_weight:=0.0", "-p", "body_acceleration_weight:=0.0"],
@@ -45,11 +45,9 @@ def test_ros2_run_reports_unknown_package_and_executable():
     assert "No executable found" in ros2_run("quartercar_plant", "no_such_exe").stderr
 
 
-def test_shipped_params_files_hold_the_report_gains():
-    import yaml
-    from ament_index_python.packages import get_package_share_directory
-    share = get_package_share_directory("quartercar_controller")
-    gains = {name: yaml.safe_load(open(f"{share}/config/{name}.yaml"))["/**"]["ros__parameters"]
+def test_the_report_presets_are_declared_once_as_registered_controllers():
+    from quartercar_controller.interface import controller_class
+    gains = {name: {g: getattr(controller_class(name).Parameters(), g) for g in ("kp", "ki", "kd")}
              for name in ("p", "pi", "pid")}
     assert gains["p"] == {"kp": 2044.0, "ki": 0.0, "kd": 0.0}
     assert gains["pi"] == {"kp": 2044.0, "ki": 29116.0, "kd": 0.0}

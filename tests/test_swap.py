@@ -71,18 +71,16 @@ def live_loop():
 
 def test_a_controller_started_later_can_be_selected(live_loop, tmp_path):
     import rclpy
-    from ament_index_python.packages import get_package_share_directory
     from std_msgs.msg import String
 
     from quartercar_common import contract
 
-    pi_yaml = os.path.join(get_package_share_directory("quartercar_controller"), "config", "pi.yaml")
     live_loop("road_profile", "road_node", "--ros-args", "-p", "use_sim_time:=true")
     live_loop("quartercar_controller", "pid_controller", "--ros-args", "-p", "use_sim_time:=true")
     live_loop("quartercar_plant", "plant_node", "--ros-args", "-p", "duration:=600.0",
               "-p", "active_controller:=pid_controller")
-    live_loop("quartercar_controller", "pid_controller", "--ros-args", "-r", "__node:=pid2",
-              "--params-file", pi_yaml, "-p", "use_sim_time:=true")
+    live_loop("quartercar_controller", "pi_controller", "--ros-args", "-r", "__node:=pid2",
+              "-p", "use_sim_time:=true")
     own_context = not rclpy.ok()  # the module's runner may already hold rclpy
     if own_context:
         rclpy.init()

@@ -11,20 +11,27 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml", *glob("README.md")]),
-        ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="quartercar maintainers",
     maintainer_email="maintainers@quartercar.dev",
-    description="Suspension actuator controllers (PID, passive, skyhook/groundhook/hybrid, LQR) as rclpy nodes over a ROS-free core.",
+    description="Suspension controllers (PID, passive, skyhook, groundhook, hybrid, LQR), their registry and node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": [
-        "pid_controller = quartercar_controller.pid_node:main",
-        "passive_controller = quartercar_controller.passive_node:main",
-        "skyhook_controller = quartercar_controller.skyhook_node:main",
-        "groundhook_controller = quartercar_controller.groundhook_node:main",
-        "hybrid_controller = quartercar_controller.hybrid_node:main",
-        "lqr_controller = quartercar_controller.lqr_node:main",
-    ]},
+    entry_points={
+        # One node hosts any registered controller; the executables preselect a built-in one.
+        "console_scripts": [f"{name}_controller = quartercar_controller.controller_node:{name}_controller"
+                            for name in ("passive", "p", "pi", "pid", "skyhook", "groundhook", "hybrid", "lqr")]
+        + ["controller_node = quartercar_controller.controller_node:main"],
+        "quartercar.controllers": [
+            "passive = quartercar_controller.passive:PassiveController",
+            "p = quartercar_controller.pid:PController",
+            "pi = quartercar_controller.pid:PiController",
+            "pid = quartercar_controller.pid:PidController",
+            "skyhook = quartercar_controller.skyhook:SkyhookController",
+            "groundhook = quartercar_controller.skyhook:GroundhookController",
+            "hybrid = quartercar_controller.skyhook:HybridController",
+            "lqr = quartercar_controller.lqr:Lqr",
+        ],
+    },
 )

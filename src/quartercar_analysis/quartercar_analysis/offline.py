@@ -6,12 +6,13 @@ an offline run of the same scenario agree to rounding.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from quartercar_controller.measurement import Measurement
+from quartercar_controller.interface import State
 from quartercar_controller.schedule import ControlSchedule
 from quartercar_plant.actuator import Actuator, ActuatorSettings
 from quartercar_plant.model import QuarterCar, QuarterCarParameters
@@ -35,20 +36,18 @@ class Trajectory:
     road_m: np.ndarray                  # x3(t_k)
 
 
-def command_of(controller, m: Measurement) -> float:
-    """The controller's force for a measurement: controllers with command(Measurement) (hooks, LQR) read
-    what they need from it; the older update(x1, x2) ones (PID, passive) get the displacements."""
-    command = getattr(controller, "command", None)
-    if command is not None:
-        return command(m)
-    return controller.update(m.body_displacement, m.wheel_displacement)
+def command_of(controller, state: State) -> float:
+    """The controller's force for a state (the controller interface); x3 only for one that needs_road,
+    as the controller node gives it."""
+    if not getattr(controller, "needs_road", False):
+        state = dataclasses.replace(state, x3=0.0)
+    return controller.command(state)
 
 
 def run_offline(params: QuarterCarParameters, road: RoadSettings, controller, duration: float,
                 time_step: float = 1e-3, control_period: float = 0.0, actuator: ActuatorSettings | None = None,
                 sensors: SensorSettings | None = None, actuator_force_limit: float = math.inf) -> Trajectory:
-    """controller: an object with command(Measurement) -> force or update(body_displacement,
-    wheel_displacement) -> force. The options mirror the nodes' (all off by default):
+    """controller: an object with command(State) -> force (the controller interface). The options mirror the nodes' (all off by default):
     control_period > 0 updates the controller on that grid and holds its force in between (the
     controller node's rule), actuator and sensors are the plant's models, actuator_force_limit its
     force guard. The trajectory holds the true state; the controller sees the sensors' output."""
@@ -67,7 +66,7 @@ def run_offline(params: QuarterCarParameters, road: RoadSettings, controller, du
         accel = car.body_acceleration()
         m1, mv1, m2, mv2, _ = sense.measure(x1, v1, x2, v2, accel) if sense.settings.active else (x1, v1, x2, v2, 0)
         if schedule.due(k * dt_ns):
-            held = command_of(controller, Measurement(m1, m2, mv1, mv2, car.road_height))
+            held = command_of(controller, State(k * dt_ns * 1e-9, m1, m2, mv1, mv2, car.road_height))
         out[:, k] = (k * dt_ns * 1e-9, x1, x2, v1, v2, accel, car.applied_force, held, car.road_height)
         car.step(drive.step(guard.check(held)), road_height(road, (k + 1) * dt_ns * 1e-9))
     return Trajectory(*out)

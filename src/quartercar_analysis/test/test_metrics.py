@@ -4,7 +4,7 @@ import pytest
 
 from quartercar_analysis.metrics import run_metrics, steady_amplitude_ratio, step_metrics
 from quartercar_analysis.offline import run_offline
-from quartercar_controller.passive import PassiveController
+from quartercar_controller.passive import PassiveController, PassiveSettings
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from road_profile.profiles import RoadSettings
@@ -53,7 +53,7 @@ def test_constant_force_passive_ends_offset_by_f_over_ks():
     # The report's "passive with 1500 N": the body settles 1500/ks above the road.
     params = QuarterCarParameters()
     road = RoadSettings(profile="step", amplitude=0.05, start_time=0.5)
-    run = run_offline(params, road, PassiveController(1500.0), duration=20.0)
+    run = run_offline(params, road, PassiveController(PassiveSettings(1500.0)), duration=20.0)
     assert run.body_displacement_m[-1] == pytest.approx(0.05 + 1500.0 / 18000.0, abs=1e-5)
 
 

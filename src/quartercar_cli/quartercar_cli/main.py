@@ -17,6 +17,7 @@ VERBS = {
     "loop": "loop characteristics of a PID on the plant (the report's tables)",
     "frequency": "road transmissibility per controller, measured through the nodes vs the model",
     "tune": "choose PID gains for a crossover and phase margin, or a minimum cost (like pidtune)",
+    "controllers": "the registered controllers (entry points quartercar.controllers) and their parameters",
 }
 
 

@@ -244,11 +244,13 @@ def test_param_set_tunes_the_running_controller_and_reports_refusals(controller)
 
         refused = ros2("param", "set", "/pid_controller", "kp", "-1.0")
         assert refused.returncode == 1
-        assert refused.stderr.strip() == "Setting parameter failed: kp must be >= 0, got -1.0"
+        # The descriptor's range refuses it in rclpy's words; NaN is outside every range.
+        assert refused.stderr.strip() == ("Setting parameter failed: Parameter kp out of range Min: 0.0, Max: inf, "
+                                          "value: -1.0")
         nan = ros2("param", "set", "/pid_controller", "kp", ".nan")
-        assert nan.stderr.strip() == "Setting parameter failed: kp must not be NaN"
+        assert nan.stderr.strip().startswith("Setting parameter failed: Parameter kp out of range")
         text = ros2("param", "set", "/pid_controller", "kp", "stiff")  # not a YAML number: a string
-        assert text.stderr.strip().startswith("Setting parameter failed: kp must be a number")
+        assert text.stderr.strip().startswith("Setting parameter failed: kp must be a finite number >= 0 N/m, got 'stiff'")
         assert ros2("param", "get", "/pid_controller", "kp").stdout == "Double value is: 3000.0\n"
     finally:
         ros2("param", "set", "/pid_controller", "kp", "2044.0")

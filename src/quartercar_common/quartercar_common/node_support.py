@@ -6,15 +6,15 @@ answers with an RCLError from C code), and stops cleanly on SIGINT/SIGTERM.
 """
 from __future__ import annotations
 
-import dataclasses
 import gc
+import math
 import signal
 import sys
 from collections.abc import Callable
 
 import rclpy
 import yaml
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
@@ -24,6 +24,7 @@ from rclpy.time import Time
 
 from quartercar_common import polling
 from quartercar_common.discovery import discovery_defaults
+from quartercar_common.settings import SettingError, SettingSpec
 
 EXIT_BAD_INPUT = 2
 
@@ -65,21 +66,42 @@ def check_params_file(path: str) -> None:
             raise StartupError(f"{path}: 'ros__parameters' of '{node_name}' must be a mapping")
 
 
-def declare_settings(node, settings_class, overrides: dict | None = None, skip: tuple[str, ...] = ()) -> dict:
-    """Declare one ROS parameter per dataclass field and return their values.
+def parameter_descriptor(spec: SettingSpec) -> ParameterDescriptor:
+    """What `ros2 param describe` shows: the description with its unit, the range, read_only.
 
-    dynamic_typing lets users write 300 for 300.0; the dataclass then checks
-    types and ranges and its error names the parameter.
-    """
+    dynamic_typing lets users write 300 for 300.0; the settings class then checks type and range, and its
+    error names the parameter (rclpy checks a range only on a double)."""
+    unit = f" [{spec.unit}]" if spec.unit else ""
+    descriptor = ParameterDescriptor(name=spec.name, dynamic_typing=True, read_only=spec.read_only,
+                                     description=f"{spec.description}{unit}".strip(),
+                                     additional_constraints=spec.rule())
+    if spec.type is float and (spec.minimum is not None or spec.maximum is not None):
+        low = -math.inf if spec.minimum is None else spec.minimum
+        high = math.inf if spec.maximum is None else spec.maximum
+        descriptor.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+    elif spec.type is int and spec.minimum is not None and spec.maximum is not None:
+        descriptor.integer_range = [IntegerRange(from_value=int(spec.minimum), to_value=int(spec.maximum), step=1)]
+    return descriptor
+
+
+def declare_settings(node, settings_class, overrides: dict | None = None, skip: tuple[str, ...] = (),
+                     only: tuple[str, ...] | None = None) -> dict:
+    """Declare one ROS parameter per field of a Settings dataclass and return their values.
+
+    Each descriptor comes from the field's metadata (unit, description, range, read_only)."""
     values = {}
-    defaults = settings_class()
-    for field in dataclasses.fields(settings_class):
-        if field.name in skip:
+    for spec in settings_class.specs():
+        if spec.name in skip or (only is not None and spec.name not in only):
             continue
-        default = (overrides or {}).get(field.name, getattr(defaults, field.name))
-        descriptor = ParameterDescriptor(dynamic_typing=True, description=field.name)
-        value = node.declare_parameter(field.name, default, descriptor).value
-        values[field.name] = value
+        default = (overrides or {}).get(spec.name, spec.default)
+        if default is None:  # an unset optional value (the road's amplitude): the node passes its own
+            continue
+        # A -p or --params-file value is checked here first, so that a bad one is refused in our words
+        # rather than by rclpy's range check (rclpy 7.1 keeps the overrides in _parameter_overrides).
+        given = node._parameter_overrides.get(spec.name)
+        if given is not None:
+            spec.check(given.value, getattr(settings_class, "error", SettingError))
+        values[spec.name] = node.declare_parameter(spec.name, default, parameter_descriptor(spec)).value
     return values
 
 

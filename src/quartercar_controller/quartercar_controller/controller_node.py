@@ -18,16 +18,21 @@ the /plant/road sample of the same stamp before it answers.
 With the parameter `corner` (front, rear, front_left ...) the node controls one corner of a half
 or full car: it reads that corner's body and wheel joints (body_<corner>, wheel_<corner>) from
 /plant/joint_states (and road_<corner> from /plant/road) and answers on
-/actuator/<corner>/force(_stamped). compute() then sees the corner as if it were a quarter car.
+/actuator/<corner>/force(_stamped). The controller then sees the corner as if it were a quarter car.
+
+The node hosts any registered controller (interface.py): `-p controller:=NAME` picks it, its Parameters
+become the node's parameters (changed live, validated by the controller's own dataclass), and
+`pid_controller`, `lqr_controller`, ... are this node with their controller preselected.
 """
 from __future__ import annotations
 
+import dataclasses
 import re
 import signal
 import sys
 from collections import deque
+from functools import partial
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
@@ -35,22 +40,44 @@ from quartercar_common import contract, polling
 from quartercar_common.cdr import JointStateFields
 from quartercar_common.loop_publishers import Float64Publisher, JointStatePublisher
 from quartercar_common.loop_subscriptions import create_joint_state_subscription
-from quartercar_common.node_support import EXIT_BAD_INPUT, shutdown
-from quartercar_controller.measurement import Measurement
-from quartercar_controller.schedule import ControlSchedule
+from quartercar_common.node_support import EXIT_BAD_INPUT, declare_settings, run_node, settings_guard, shutdown
+from quartercar_common.settings import SettingSpec
+from quartercar_controller.interface import Hosted, State, controller_class, make_parameters, parameter_specs
+from quartercar_controller.schedule import CONTROL_PERIOD, ControlSchedule
 
 PAIRING_DEPTH = 1000  # states or road samples kept while their partner is on its way
 CORNER_NAME = re.compile(r"|[a-z]+(_[a-z]+)?")
+DEFAULT_CONTROLLER = "pid"
+CONTROLLER = SettingSpec("controller", str, DEFAULT_CONTROLLER, "", "registered controller this node runs "
+                         "(quartercar controllers lists them)", read_only=True)
+CORNER = SettingSpec("corner", str, "", "", "corner of a half or full car to control; '' for the quarter car",
+                     read_only=True)
+TIME_STEP = SettingSpec("time_step", float, 1e-3, "s", "the plant's time step: the control period unless "
+                        "control_period is set", minimum=0.0, exclusive_minimum=True, read_only=True)
+
+
+HOST_PARAMETERS = (CONTROLLER, CORNER, CONTROL_PERIOD, TIME_STEP)  # declared for every controller
+
+
+def requested_controller(cli_args: list[str] | None) -> str | None:
+    """The value of `-p controller:=NAME` among ROS arguments, if given (it names the node by default)."""
+    for arg in cli_args or ():
+        if arg.startswith("controller:="):
+            return arg.partition(":=")[2]
+    return None
 
 
 class ControllerNode(Node):
-    needs_road = False
+    """One controller of the registry between /plant/joint_states and /actuator/force."""
 
-    def __init__(self, node_name: str, **node_options):
-        super().__init__(node_name, **node_options)
-        corner = self.declare_parameter("corner", "", ParameterDescriptor(
-            description="corner of a half or full car to control; '' for the quarter car")).value
-        if not isinstance(corner, str) or not CORNER_NAME.fullmatch(corner):
+    def __init__(self, controller: str | None = None, **node_options):
+        name = requested_controller(node_options.get("cli_args")) or controller or DEFAULT_CONTROLLER
+        super().__init__(f"{name}_controller", **node_options)
+        hosting = declare_settings(self, SpecList(HOST_PARAMETERS), {"controller": name})
+        name, corner = hosting["controller"], hosting["corner"]
+        cls = controller_class(name)  # LookupError: not registered
+        self.needs_road = bool(getattr(cls, "needs_road", False))
+        if not CORNER_NAME.fullmatch(corner):
             raise ValueError(f"corner must be '' or a corner name such as front or rear_left, got {corner!r}")
         self.corner = corner
         # Busy-polling pays for one controller, not for one per corner: 7 pollers on 2 cores lose (polling.py).
@@ -65,8 +92,15 @@ class ControllerNode(Node):
         self.stamped_pub = JointStatePublisher(self, contract.actuator_force_stamped_topic(corner), qos,
                                                [self.get_name()], position=0, effort=1)
         self.recent = deque(maxlen=64)  # own answers; realtime applies one a few steps late
-        period = self.declare_parameter("control_period", 0.0, ParameterDescriptor(dynamic_typing=True)).value
-        self.schedule = ControlSchedule(period)  # ValueError names the parameter
+        self.schedule = ControlSchedule(hosting["control_period"])
+        time_step = hosting["time_step"]
+        specs = parameter_specs(cls)
+        values = declare_settings(self, SpecList(specs))
+        # A slower controller works at its own period (a PID integrates over it, an LQR is designed at it).
+        self.controller = Hosted(cls, make_parameters(cls, values), self.control_period or time_step)
+        self.parameters = values
+        settings_guard(self, tuple(spec.name for spec in specs), self._change)
+        self.get_logger().info(f"{name}: {self.controller.controller.__class__.__name__} {values}")
         self.held = 0.0
         raw = polling.polls(self)  # a polling node decodes the CDR itself (loop_subscriptions.py)
         if not self.needs_road:
@@ -89,12 +123,10 @@ class ControllerNode(Node):
     def control_period(self) -> float:
         return self.schedule.control_period
 
-    def compute(self, m: Measurement) -> float:
-        raise NotImplementedError
-
-    def standby(self, applied_force: float, m: Measurement) -> float:
-        """Answer while another controller drives: stateless controllers just compute."""
-        return self.compute(m)
+    def _change(self, changes: dict) -> None:
+        values = {**self.parameters, **changes}
+        self.controller.set_parameters(make_parameters(self.controller.cls, values))  # ValueError refuses
+        self.parameters = values
 
     def _refuse(self, message: str) -> None:
         """A wiring error seen in a message: one line, exit code 2, no traceback from the executor."""
@@ -167,10 +199,42 @@ class ControllerNode(Node):
         v1, v2 = (state.velocity[0], state.velocity[1]) if len(state.velocity) >= 2 else (0.0, 0.0)
         applied = state.effort[0] if state.effort else None
         if self.schedule.due(state.stamp_ns):
-            m = Measurement(x1, x2, v1, v2, road)
+            now = State(state.stamp_ns * 1e-9, x1, x2, v1, v2, road)
             driving = applied is None or not self.recent or applied in self.recent
-            self.held = self.compute(m) if driving else self.standby(applied, m)
+            self.held = self.controller.command(now) if driving else self.controller.standby(now, applied)
         force = self.held
         self.recent.append(force)
         self.stamped_pub.publish(state.stamp_ns, (), effort=(force,))
         self.force_pub.publish(force)
+
+
+@dataclasses.dataclass(frozen=True)
+class SpecList:
+    """declare_settings' view of a controller's parameter specs (a plain dataclass's too)."""
+
+    items: tuple[SettingSpec, ...]
+
+    def specs(self) -> tuple[SettingSpec, ...]:
+        return self.items
+
+
+def main(args=None, controller: str | None = None):
+    """Run the node; `-p controller:=NAME` among the arguments wins over the executable's preselection."""
+    args = sys.argv if args is None else args
+    chosen = requested_controller(args) or controller
+    raise SystemExit(run_node(lambda: ControllerNode(chosen), args))
+
+
+# The executables of the built-in controllers: this node with the controller preselected.
+passive_controller = partial(main, controller="passive")
+p_controller = partial(main, controller="p")
+pi_controller = partial(main, controller="pi")
+pid_controller = partial(main, controller="pid")
+skyhook_controller = partial(main, controller="skyhook")
+groundhook_controller = partial(main, controller="groundhook")
+hybrid_controller = partial(main, controller="hybrid")
+lqr_controller = partial(main, controller="lqr")
+
+
+if __name__ == "__main__":
+    main()

@@ -14,46 +14,47 @@ F_k = -K z_k with K = (R + G'PG)^-1 (G'P Phi + N').
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
-from quartercar_common.settings import Settings
-from quartercar_controller.measurement import Measurement
-from quartercar_controller.pid import GainError, finite_setting
+from quartercar_common.settings import POSITIVE, Settings, setting
+from quartercar_controller.interface import State
+from quartercar_controller.pid import CONTROL_TIME_STEP, GainError
 from quartercar_plant.model import QuarterCarParameters, discretize, physical_state_space
 
 # x = [x1, v1, x2, v2] (with x3 = 0) -> z = [x1 - x2, v1, x2, v2]; x3 enters z3 = x2 - x3 at run time.
 TO_DESIGN_STATE = np.array([[1.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
 
 
+WEIGHT = {"minimum": 0.0}
+
+
 @dataclass(frozen=True)
 class LqrSettings(Settings):
     """Cost weights, each the inverse square of a tolerated size (Bryson's rule)."""
 
-    body_acceleration_weight: float = 1.0   # 1/(m/s^2)^2: 1 m/s^2 of body acceleration
-    suspension_travel_weight: float = 400.0  # 1/m^2: 50 mm of travel
-    tire_deflection_weight: float = 1.0e4   # 1/m^2: 10 mm of dynamic tire deflection
-    body_velocity_weight: float = 0.0       # 1/(m/s)^2
-    wheel_velocity_weight: float = 0.0      # 1/(m/s)^2
-    force_weight: float = 1.0e-6            # 1/N^2: 1000 N of actuator force
-    output_limit: float = 10000.0           # N, symmetric actuator limit
+    error = GainError
+    body_acceleration_weight: float = setting(1.0, "1/(m/s^2)^2", "1 m/s^2 of body acceleration", **WEIGHT)
+    suspension_travel_weight: float = setting(400.0, "1/m^2", "50 mm of suspension travel", **WEIGHT)
+    tire_deflection_weight: float = setting(1.0e4, "1/m^2", "10 mm of dynamic tire deflection", **WEIGHT)
+    body_velocity_weight: float = setting(0.0, "1/(m/s)^2", "body velocity", **WEIGHT)
+    wheel_velocity_weight: float = setting(0.0, "1/(m/s)^2", "wheel velocity", **WEIGHT)
+    force_weight: float = setting(1.0e-6, "1/N^2", "1000 N of actuator force", **WEIGHT)
+    output_limit: float = setting(10000.0, "N", "symmetric actuator limit", **POSITIVE)
 
     def __post_init__(self):
-        for name in self.names():
-            value = finite_setting(name, getattr(self, name), 0.0)
-            if not math.isfinite(value):
-                raise GainError(f"{name} must be finite, got {value}")
-            object.__setattr__(self, name, value)
-        if self.output_limit == 0:
-            raise GainError("output_limit must be > 0, got 0.0")
+        super().__post_init__()
         if self.force_weight == 0 and self.body_acceleration_weight == 0:
             raise GainError("force_weight or body_acceleration_weight must be > 0 (the force needs a cost)")
 
-    def replace(self, **changes) -> LqrSettings:
-        return LqrSettings(**{**self.as_dict(), **changes})
+
+@dataclass(frozen=True)
+class LqrParameters(LqrSettings, QuarterCarParameters):
+    """The node's parameters: the weights and the plant model the gain is designed on."""
+
+    error = GainError
 
 
 @dataclass(frozen=True)
@@ -121,10 +122,7 @@ class LqrController:
     def __init__(self, params: QuarterCarParameters | None = None, time_step: float = 1e-3,
                  settings: LqrSettings | None = None):
         self.params = params or QuarterCarParameters()
-        if isinstance(time_step, bool) or not isinstance(time_step, (int, float)) \
-                or not math.isfinite(time_step) or time_step <= 0:
-            raise GainError(f"time_step must be > 0, got {time_step!r}")
-        self.time_step = float(time_step)
+        self.time_step = CONTROL_TIME_STEP.check(time_step, GainError)
         self.settings = settings or LqrSettings()
         self.design = design(self.params, self.time_step, self.settings)
 
@@ -140,5 +138,34 @@ class LqrController:
         limit = self.settings.output_limit
         return min(max(float(force), -limit), limit)
 
-    def command(self, m: Measurement) -> float:
-        return self.update(m.suspension_travel, m.body_velocity, m.tire_deflection, m.wheel_velocity)
+    def command(self, state: State) -> float:
+        return self.update(state.suspension_travel, state.v1, state.tire_deflection, state.v2)
+
+
+class Lqr:
+    """F = -K z with K designed at start-up, and again on a change of weights or model, at the control period."""
+
+    Parameters = LqrParameters
+    needs_road = True  # the tire deflection x2 - x3 needs the road height under the tire
+
+    def __init__(self, parameters: LqrParameters | None = None, time_step: float = 1e-3):
+        self.parameters = parameters or LqrParameters()
+        self.design(time_step)
+
+    def design(self, time_step: float) -> None:
+        values = self.parameters.as_dict()
+        self.core = LqrController(QuarterCarParameters.pick(values), time_step, LqrSettings.pick(values))
+
+    def set_control_period(self, seconds: float) -> None:
+        self.design(seconds)
+
+    def set_parameters(self, parameters: LqrParameters) -> None:
+        previous, self.parameters = self.parameters, parameters
+        try:
+            self.design(self.core.time_step)
+        except ValueError:
+            self.parameters = previous
+            raise
+
+    def command(self, state: State) -> float:
+        return self.core.command(state)

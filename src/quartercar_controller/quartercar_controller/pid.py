@@ -8,61 +8,37 @@ positive force pushing the body up, this is negative feedback.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from quartercar_common.settings import Settings
+from quartercar_common.settings import POSITIVE, SettingError, Settings, SettingSpec, setting, with_defaults
+from quartercar_controller.interface import State
 
 MEASUREMENTS = ("body_displacement", "suspension_deflection")
+CONTROL_TIME_STEP = SettingSpec("time_step", float, 1e-3, "s", "the period the controller runs at", **POSITIVE)
 ANTI_WINDUP_MODES = ("clamping", "back_calculation", "none")
 
 
-class GainError(ValueError):
+class GainError(SettingError):
     """A controller setting is invalid; the message names it and says why."""
-
-
-def finite_setting(name, value, minimum=None, strictly=False):
-    """value as float, or GainError naming the setting (NaN refused; inf allowed unless a minimum binds)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise GainError(f"{name} must be a number, got {type(value).__name__} {value!r}")
-    value = float(value)
-    if math.isnan(value):
-        raise GainError(f"{name} must not be NaN")
-    if minimum is not None and (value < minimum or (strictly and value == minimum)):
-        raise GainError(f"{name} must be {'>' if strictly else '>='} {minimum:g}, got {value}")
-    return value
 
 
 @dataclass(frozen=True)
 class PidSettings(Settings):
     """Gains and options. Defaults are the report's PID: kp 2044, ki 29116, kd 500."""
 
-    kp: float = 2044.0                # N/m
-    ki: float = 29116.0               # N/(m s)
-    kd: float = 500.0                 # N s/m
-    derivative_filter: float = 100.0  # rad/s, N of N s/(s+N); Simulink's default
-    output_limit: float = 10000.0     # N, symmetric actuator limit
-    anti_windup: str = "clamping"
-    back_calculation_gain: float = 1.0  # 1/s, only for back_calculation
-    measurement: str = "body_displacement"
-    setpoint: float = 0.0             # m
-
-    def __post_init__(self):
-        for name in ("kp", "ki", "kd", "back_calculation_gain"):
-            object.__setattr__(self, name, finite_setting(name, getattr(self, name), 0.0))
-        object.__setattr__(self, "derivative_filter",
-                           finite_setting("derivative_filter", self.derivative_filter, 0.0, strictly=True))
-        object.__setattr__(self, "output_limit", finite_setting("output_limit", self.output_limit, 0.0, strictly=True))
-        object.__setattr__(self, "setpoint", finite_setting("setpoint", self.setpoint))
-        if not math.isfinite(self.setpoint):
-            raise GainError(f"setpoint must be finite, got {self.setpoint}")
-        if self.measurement not in MEASUREMENTS:
-            raise GainError(f"measurement must be one of {', '.join(MEASUREMENTS)}, got {self.measurement!r}")
-        if self.anti_windup not in ANTI_WINDUP_MODES:
-            raise GainError(f"anti_windup must be one of {', '.join(ANTI_WINDUP_MODES)}, got {self.anti_windup!r}")
-
-    def replace(self, **changes) -> PidSettings:
-        return PidSettings(**{**self.as_dict(), **changes})
+    error = GainError
+    kp: float = setting(2044.0, "N/m", "proportional gain", minimum=0.0)
+    ki: float = setting(29116.0, "N/(m s)", "integral gain", minimum=0.0)
+    kd: float = setting(500.0, "N s/m", "derivative gain", minimum=0.0)
+    derivative_filter: float = setting(100.0, "rad/s", "N of the derivative filter N s/(s+N); Simulink's default",
+                                       **POSITIVE)
+    output_limit: float = setting(10000.0, "N", "symmetric actuator limit", **POSITIVE)
+    anti_windup: str = setting("clamping", "", "integrator handling at the output limit", choices=ANTI_WINDUP_MODES)
+    back_calculation_gain: float = setting(1.0, "1/s", "only for anti_windup back_calculation", minimum=0.0)
+    measurement: str = setting("body_displacement", "", "the regulated value: x1, or x1 - x2 as in the report",
+                               choices=MEASUREMENTS)
+    setpoint: float = setting(0.0, "m", "the measurement's target")
+    bumpless: bool = setting(True, "", "on standby the integrator follows the applied force (bumpless switch)")
 
 
 def measured_value(measurement: str, body_displacement: float, wheel_displacement: float) -> float:
@@ -72,13 +48,16 @@ def measured_value(measurement: str, body_displacement: float, wheel_displacemen
 
 
 class PidController:
-    """Stateful discrete PID. Call update() once per control period."""
+    """The report's PID (kp 2044, ki 29116, kd 500) on body displacement or suspension deflection.
+
+    Stateful discrete PID. Call update() once per control period (or command(state), the controller
+    interface's name for it)."""
+
+    Parameters = PidSettings
 
     def __init__(self, settings: PidSettings | None = None, time_step: float = 1e-3):
-        self.settings = settings or PidSettings()
-        if not (isinstance(time_step, (int, float)) and math.isfinite(time_step) and time_step > 0):
-            raise GainError(f"time_step must be > 0, got {time_step!r}")
-        self.time_step = float(time_step)
+        self.settings = settings or self.Parameters()
+        self.time_step = CONTROL_TIME_STEP.check(time_step, GainError)
         self.reset()
 
     def reset(self) -> None:
@@ -108,14 +87,6 @@ class PidController:
             self.integral = candidate_integral
         return output
 
-    def track(self, applied_force: float, body_displacement: float, wheel_displacement: float = 0.0) -> None:
-        """Bumpless transfer: pre-load the integrator so the next output continues applied_force."""
-        s = self.settings
-        error = s.setpoint - measured_value(s.measurement, body_displacement, wheel_displacement)
-        self._previous_error = error
-        self.derivative = 0.0
-        self.integral = applied_force - s.kp * error if s.ki > 0 else 0.0
-
     def follow(self, applied_force: float, body_displacement: float, wheel_displacement: float = 0.0) -> float:
         """Output tracking on standby: run the derivative filter on the measurement, but set the
         integrator so that the output equals the force being applied. Returns that force.
@@ -129,3 +100,36 @@ class PidController:
     def update_settings(self, settings: PidSettings) -> None:
         """Change gains live without a bump: keep the integral term as a force."""
         self.settings = settings
+
+    # the controller interface (interface.py)
+    set_parameters = update_settings
+
+    def set_control_period(self, seconds: float) -> None:
+        """A slower controller integrates and differentiates over its own period."""
+        self.time_step = CONTROL_TIME_STEP.check(seconds, GainError)
+
+    def command(self, state: State) -> float:
+        return self.update(state.x1, state.x2)
+
+    def standby(self, state: State, applied_force: float) -> float:
+        if self.settings.bumpless:
+            return self.follow(applied_force, state.x1, state.x2)
+        self.reset()  # naive: an inactive controller holds no state, as a fresh activation would
+        return self.update(state.x1, state.x2)
+
+
+# The report's controllers (its tables): one PID with its gains as defaults.
+PSettings = with_defaults(PidSettings, "PSettings", "The report's P: kp 2044 N/m.", ki=0.0, kd=0.0)
+PiSettings = with_defaults(PidSettings, "PiSettings", "The report's PI: kp 2044 N/m, ki 29116 N/(m s).", kd=0.0)
+
+
+class PController(PidController):
+    """The report's P controller (kp 2044 N/m): a PID with ki = kd = 0."""
+
+    Parameters = PSettings
+
+
+class PiController(PidController):
+    """The report's PI controller (kp 2044 N/m, ki 29116 N/(m s)): a PID with kd = 0."""
+
+    Parameters = PiSettings

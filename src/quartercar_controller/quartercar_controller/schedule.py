@@ -1,7 +1,10 @@
 """When a controller slower than the plant updates; in between its force is held (no ROS imports)."""
 from __future__ import annotations
 
-import math
+from quartercar_common.settings import SettingSpec
+
+CONTROL_PERIOD = SettingSpec("control_period", float, 0.0, "s", "update the force on this grid and hold it in "
+                             "between; 0 = at every state", minimum=0.0, read_only=True)
 
 
 class ControlSchedule:
@@ -11,10 +14,7 @@ class ControlSchedule:
     rate without drift. T = 0 updates at every state."""
 
     def __init__(self, control_period: float = 0.0):
-        if isinstance(control_period, bool) or not isinstance(control_period, (int, float)) \
-                or not math.isfinite(control_period) or control_period < 0:
-            raise ValueError(f"control_period must be a finite number >= 0 s, got {control_period!r}")
-        self.control_period = float(control_period)
+        self.control_period = CONTROL_PERIOD.check(control_period)
         self.period_ns = round(self.control_period * 1e9)
         self._next_ns: int | None = None
 

@@ -12,75 +12,43 @@ on-off clipping); semi_active_max_damping > 0 also bounds |F| <= c_max |x1' - x2
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from quartercar_common.settings import Settings
-from quartercar_controller.measurement import Measurement
-from quartercar_controller.pid import GainError, finite_setting
+from quartercar_common.settings import POSITIVE, Settings, setting
+from quartercar_controller.interface import State
+from quartercar_controller.pid import GainError
 
-
-def _nonnegative(name, value):
-    value = finite_setting(name, value, 0.0)
-    if not math.isfinite(value):
-        raise GainError(f"{name} must be finite, got {value}")
-    return value
+NONNEGATIVE = {"minimum": 0.0}
 
 
 @dataclass(frozen=True)
 class DamperOptions(Settings):
     """Options every hook controller shares."""
 
-    semi_active: bool = False            # true: clip to what a controllable damper can do
-    semi_active_max_damping: float = 0.0  # N s/m, semi-active only: |F| <= this |x1' - x2'|; 0 = no bound
-    output_limit: float = 10000.0        # N, symmetric actuator limit
-
-    def __post_init__(self):
-        if not isinstance(self.semi_active, bool):
-            raise GainError(f"semi_active must be true or false, got {self.semi_active!r}")
-        object.__setattr__(self, "semi_active_max_damping",
-                           _nonnegative("semi_active_max_damping", self.semi_active_max_damping))
-        limit = _nonnegative("output_limit", self.output_limit)
-        if limit == 0:
-            raise GainError("output_limit must be > 0, got 0.0")
-        object.__setattr__(self, "output_limit", limit)
-
-    def replace(self, **changes):
-        return type(self)(**{**self.as_dict(), **changes})
+    error = GainError
+    semi_active: bool = setting(False, "", "clip to what a controllable damper can do")
+    semi_active_max_damping: float = setting(0.0, "N s/m", "semi-active only: |F| <= this |x1' - x2'|; 0 = no bound",
+                                             **NONNEGATIVE)
+    output_limit: float = setting(10000.0, "N", "symmetric actuator limit", **POSITIVE)
 
 
 @dataclass(frozen=True)
 class SkyhookSettings(DamperOptions):
-    sky_damping: float = 4000.0  # N s/m, about 0.86 of the body mode's critical damping 2 sqrt(ks Mb)
-
-    def __post_init__(self):
-        super().__post_init__()
-        object.__setattr__(self, "sky_damping", _nonnegative("sky_damping", self.sky_damping))
+    sky_damping: float = setting(4000.0, "N s/m", "about 0.86 of the body mode's critical damping 2 sqrt(ks Mb)",
+                                 **NONNEGATIVE)
 
 
 @dataclass(frozen=True)
 class GroundhookSettings(DamperOptions):
-    ground_damping: float = 2000.0  # N s/m, about 0.3 of the wheel mode's critical damping 2 sqrt((ks+kt) Mu)
-
-    def __post_init__(self):
-        super().__post_init__()
-        object.__setattr__(self, "ground_damping", _nonnegative("ground_damping", self.ground_damping))
+    ground_damping: float = setting(2000.0, "N s/m", "about 0.3 of the wheel mode's critical damping "
+                                    "2 sqrt((ks+kt) Mu)", **NONNEGATIVE)
 
 
 @dataclass(frozen=True)
 class HybridSettings(DamperOptions):
-    sky_damping: float = 4000.0     # N s/m
-    ground_damping: float = 2000.0  # N s/m
-    blend: float = 0.5              # alpha: 1 is pure skyhook, 0 pure groundhook
-
-    def __post_init__(self):
-        super().__post_init__()
-        for name in ("sky_damping", "ground_damping"):
-            object.__setattr__(self, name, _nonnegative(name, getattr(self, name)))
-        blend = _nonnegative("blend", self.blend)
-        if blend > 1.0:
-            raise GainError(f"blend must be in [0, 1], got {blend}")
-        object.__setattr__(self, "blend", blend)
+    sky_damping: float = setting(4000.0, "N s/m", "skyhook damping c_sky", **NONNEGATIVE)
+    ground_damping: float = setting(2000.0, "N s/m", "groundhook damping c_ground", **NONNEGATIVE)
+    blend: float = setting(0.5, "", "alpha: 1 is pure skyhook, 0 pure groundhook", minimum=0.0, maximum=1.0)
 
 
 def realizable(force: float, relative_velocity: float, options: DamperOptions) -> float:
@@ -97,6 +65,8 @@ def realizable(force: float, relative_velocity: float, options: DamperOptions) -
 class HybridController:
     """alpha skyhook + (1 - alpha) groundhook; stateless, so a switch into it needs no tracking."""
 
+    Parameters = HybridSettings
+
     def __init__(self, settings: HybridSettings | None = None):
         self.settings = settings or HybridSettings()
 
@@ -109,12 +79,14 @@ class HybridController:
         return realizable(self.desired_force(body_velocity, wheel_velocity), body_velocity - wheel_velocity,
                           self.settings)
 
-    def command(self, m: Measurement) -> float:
-        return self.update(m.body_velocity, m.wheel_velocity)
+    def command(self, state: State) -> float:
+        return self.update(state.v1, state.v2)
 
 
 class SkyhookController(HybridController):
     """F = -c_sky x1' (semi-active: only while it opposes x1' - x2')."""
+
+    Parameters = SkyhookSettings
 
     def __init__(self, settings: SkyhookSettings | None = None):
         super().__init__(settings or SkyhookSettings())
@@ -125,6 +97,8 @@ class SkyhookController(HybridController):
 
 class GroundhookController(HybridController):
     """F = +c_ground x2' (semi-active: only while it opposes x1' - x2')."""
+
+    Parameters = GroundhookSettings
 
     def __init__(self, settings: GroundhookSettings | None = None):
         super().__init__(settings or GroundhookSettings())

@@ -4,7 +4,7 @@ import pytest
 import scipy.signal
 
 from quartercar_analysis.offline import run_offline
-from quartercar_controller.measurement import Measurement
+from quartercar_controller.interface import State
 from quartercar_controller.pid import GainError
 from quartercar_controller.skyhook import (
     GroundhookController,
@@ -78,8 +78,8 @@ def test_a_semi_active_run_never_feeds_energy_in():
     assert np.min(power) < -10.0   # it does work
 
 
-def test_command_reads_the_velocities_of_a_measurement():
-    m = Measurement(body_displacement=0.01, wheel_displacement=0.0, body_velocity=0.1, wheel_velocity=-0.2)
+def test_command_reads_the_velocities_of_a_state():
+    m = State(t=0.0, x1=0.01, x2=0.0, v1=0.1, v2=-0.2)
     assert HybridController(HybridSettings(sky_damping=1000.0, ground_damping=500.0, blend=0.5)).command(m) \
         == pytest.approx(0.5 * -100.0 + 0.5 * -100.0)
 
@@ -89,12 +89,12 @@ def test_output_limit_clamps():
 
 
 @pytest.mark.parametrize("cls,changes,message", [
-    (SkyhookSettings, {"sky_damping": -1.0}, "sky_damping must be >= 0"),
-    (GroundhookSettings, {"ground_damping": float("nan")}, "ground_damping must not be NaN"),
+    (SkyhookSettings, {"sky_damping": -1.0}, "sky_damping must be a finite number >= 0 N s/m, got -1.0"),
+    (GroundhookSettings, {"ground_damping": float("nan")}, "ground_damping must be a finite number >= 0 N s/m, got nan"),
     (HybridSettings, {"blend": 1.5}, "blend must be in [0, 1]"),
     (SkyhookSettings, {"semi_active": "yes"}, "semi_active must be true or false"),
     (SkyhookSettings, {"output_limit": 0.0}, "output_limit must be > 0"),
-    (HybridSettings, {"semi_active_max_damping": float("inf")}, "semi_active_max_damping must be finite"),
+    (HybridSettings, {"semi_active_max_damping": float("inf")}, "semi_active_max_damping must be a finite number >= 0"),
 ])
 def test_bad_settings_are_refused_with_their_name(cls, changes, message):
     with pytest.raises(GainError, match=message.replace("[", r"\[").replace("]", r"\]")):

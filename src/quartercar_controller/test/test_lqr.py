@@ -87,8 +87,8 @@ def test_update_is_minus_k_z_and_clamped():
 
 @pytest.mark.parametrize("changes,message", [
     ({"force_weight": 0.0, "body_acceleration_weight": 0.0}, "force needs a cost"),
-    ({"tire_deflection_weight": -1.0}, "tire_deflection_weight must be >= 0"),
-    ({"suspension_travel_weight": float("inf")}, "suspension_travel_weight must be finite"),
+    ({"tire_deflection_weight": -1.0}, "tire_deflection_weight must be a finite number >= 0"),
+    ({"suspension_travel_weight": float("inf")}, "suspension_travel_weight must be a finite number >= 0"),
 ])
 def test_bad_weights_are_refused(changes, message):
     with pytest.raises(GainError, match=message):

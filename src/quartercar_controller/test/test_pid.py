@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from quartercar_controller.passive import PassiveController
+from quartercar_controller.interface import State
+from quartercar_controller.passive import PassiveController, PassiveSettings
 from quartercar_controller.pid import GainError, PidController, PidSettings
 
 
@@ -78,24 +79,24 @@ def test_back_calculation_bleeds_the_integrator():
     assert pid.integral == pytest.approx(10.0 + 1000.0 * (1 / 50.0 - 1e-3), rel=1e-9)
 
 
-def test_track_preloads_the_integrator_for_a_bumpless_start():
+def test_follow_on_standby_makes_the_next_output_continue_the_applied_force():
     pid = PidController(PidSettings(kp=2044.0, ki=29116.0, kd=500.0))
-    pid.track(applied_force=750.0, body_displacement=0.01)
+    assert pid.follow(applied_force=750.0, body_displacement=0.01) == 750.0
     first = pid.update(0.01)
     assert first == pytest.approx(750.0 + 29116.0 * -0.01 * 1e-3, abs=1e-6)
 
 
 def test_passive_constant_force():
-    assert PassiveController().update() == 0.0
-    assert PassiveController(1500.0).update(0.1, 0.0) == 1500.0
-    with pytest.raises(ValueError, match="constant_force"):
-        PassiveController(float("nan"))
+    assert PassiveController().command(State(0.0, 0.1, 0.0)) == 0.0
+    assert PassiveController(PassiveSettings(1500.0)).command(State(0.0, 0.1, 0.0)) == 1500.0
+    with pytest.raises(ValueError, match="constant_force must be a finite number, got nan"):
+        PassiveSettings(float("nan"))
 
 
 @pytest.mark.parametrize("changes,message", [
-    ({"kp": -1.0}, "kp must be >= 0"),
-    ({"ki": float("nan")}, "ki must not be NaN"),
-    ({"kd": "fast"}, "kd must be a number"),
+    ({"kp": -1.0}, "kp must be a finite number >= 0 N/m, got -1.0"),
+    ({"ki": float("nan")}, r"ki must be a finite number >= 0 N/\(m s\), got nan"),
+    ({"kd": "fast"}, "kd must be a finite number >= 0 N s/m, got 'fast'"),
     ({"output_limit": 0.0}, "output_limit must be > 0"),
     ({"measurement": "wheel"}, "measurement must be one of"),
     ({"anti_windup": "magic"}, "anti_windup must be one of"),

@@ -15,23 +15,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from quartercar_common.settings import Settings
+from quartercar_common.settings import Settings, SettingSpec, setting
 
-
-def _nonnegative_finite(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-    return float(value)
+TIME_STEP = SettingSpec("time_step", float, 1e-3, "s", minimum=0.0, exclusive_minimum=True)
 
 
 @dataclass(frozen=True)
 class ActuatorSettings(Settings):
-    actuator_time_constant: float = 0.0  # s, first-order lag; 0 = none (1/60 s in the MathWorks example)
-    actuator_rate_limit: float = 0.0     # N/s, |dF/dt| bound; 0 = none
-
-    def __post_init__(self):
-        for name in self.names():
-            object.__setattr__(self, name, _nonnegative_finite(name, getattr(self, name)))
+    actuator_time_constant: float = setting(0.0, "s", "first-order lag; 0 = none (1/60 s in the MathWorks example)",
+                                            minimum=0.0, read_only=True)
+    actuator_rate_limit: float = setting(0.0, "N/s", "|dF/dt| bound; 0 = none", minimum=0.0, read_only=True)
 
     @property
     def active(self) -> bool:
@@ -44,9 +37,7 @@ class Actuator:
     def __init__(self, settings: ActuatorSettings | None = None, time_step: float = 1e-3,
                  force_limit: float = math.inf):
         self.settings = settings or ActuatorSettings()
-        self.time_step = _nonnegative_finite("time_step", time_step)
-        if self.time_step == 0:
-            raise ValueError("time_step must be > 0, got 0.0")
+        self.time_step = TIME_STEP.check(time_step)
         self.force_limit = float(force_limit)
         tau = self.settings.actuator_time_constant
         self.decay = math.exp(-self.time_step / tau) if tau > 0 else 0.0

@@ -14,50 +14,38 @@ to p = Mu x2' - ct x3, which absorbs ct x3' so that the only road input is x3.
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
-from quartercar_common.settings import Settings
+from quartercar_common.settings import POSITIVE, SettingError, Settings, SettingSpec, setting
 
 STANDARD_GRAVITY = 9.80665  # m/s^2
 
 
-class ParameterError(ValueError):
+class ParameterError(SettingError):
     """A model parameter is invalid; the message names it and says why."""
+
+
 
 
 def require_positive_finite(name: str, value) -> float:
     """Return value as float or raise ParameterError naming the parameter."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{name} must be a number, got {type(value).__name__} {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ParameterError(f"{name} must be finite, got {value}")
-    if value <= 0.0:
-        raise ParameterError(f"{name} must be > 0, got {value}")
-    return value
+    return SettingSpec(name, float, 1.0, **POSITIVE).check(value, ParameterError)
 
 
 @dataclass(frozen=True)
 class QuarterCarParameters(Settings):
     """Physical parameters in SI units. Defaults are the report's Table 1."""
 
-    sprung_mass: float = 300.0            # kg, Mb
-    unsprung_mass: float = 50.0           # kg, Mu
-    suspension_stiffness: float = 18000.0  # N/m, ks
-    suspension_damping: float = 1200.0     # N s/m, cs
-    tire_stiffness: float = 180000.0       # N/m, kt
-    tire_damping: float = 800.0            # N s/m, ct
-
-    def __post_init__(self):
-        for f in fields(self):
-            object.__setattr__(self, f.name, require_positive_finite(f.name, getattr(self, f.name)))
-
-    def replace(self, **changes) -> QuarterCarParameters:
-        return QuarterCarParameters(**{**self.as_dict(), **changes})
+    error = ParameterError
+    sprung_mass: float = setting(300.0, "kg", "Mb, the body's share on this corner", **POSITIVE)
+    unsprung_mass: float = setting(50.0, "kg", "Mu, wheel, hub and brake", **POSITIVE)
+    suspension_stiffness: float = setting(18000.0, "N/m", "ks, spring between body and wheel", **POSITIVE)
+    suspension_damping: float = setting(1200.0, "N s/m", "cs, damper between body and wheel", **POSITIVE)
+    tire_stiffness: float = setting(180000.0, "N/m", "kt, tire between wheel and road", **POSITIVE)
+    tire_damping: float = setting(800.0, "N s/m", "ct, tire damping", **POSITIVE)
 
     @property
     def static_tire_load_n(self) -> float:

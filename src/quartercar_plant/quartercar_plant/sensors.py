@@ -9,35 +9,24 @@ sensor and stays exact.
 """
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
-from quartercar_common.settings import Settings
+from quartercar_common.settings import Settings, setting
 from quartercar_plant.actuator import ActuatorSettings
 
 
 @dataclass(frozen=True)
 class SensorSettings(Settings):
-    sensor_delay_steps: int = 0               # whole plant steps between sampling and publishing
-    sensor_position_noise_std: float = 0.0    # m, on x1 and x2
-    sensor_velocity_noise_std: float = 0.0    # m/s, on x1' and x2'
-    sensor_acceleration_noise_std: float = 0.0  # m/s^2, on the IMU's body acceleration
-    sensor_seed: int = 0                      # seeds the noise generator
-
-    def __post_init__(self):
-        for name in ("sensor_delay_steps", "sensor_seed"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
-        for name in ("sensor_position_noise_std", "sensor_velocity_noise_std", "sensor_acceleration_noise_std"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or value < 0:
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-            object.__setattr__(self, name, float(value))
+    sensor_delay_steps: int = setting(0, "", "whole plant steps between sampling and publishing", minimum=0,
+                                      read_only=True)
+    sensor_position_noise_std: float = setting(0.0, "m", "noise on x1 and x2", minimum=0.0, read_only=True)
+    sensor_velocity_noise_std: float = setting(0.0, "m/s", "noise on x1' and x2'", minimum=0.0, read_only=True)
+    sensor_acceleration_noise_std: float = setting(0.0, "m/s^2", "noise on the IMU's body acceleration",
+                                                   minimum=0.0, read_only=True)
+    sensor_seed: int = setting(0, "", "seeds the noise generator", minimum=0, read_only=True)
 
     @property
     def active(self) -> bool:

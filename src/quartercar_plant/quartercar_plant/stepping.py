@@ -9,12 +9,11 @@ import array
 import math
 import re
 from collections import deque
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from quartercar_common.settings import Settings
-from quartercar_plant.model import require_positive_finite
+from quartercar_common.settings import POSITIVE, Settings, setting
 
 MODES = ("lockstep", "realtime")
 LATE_THRESHOLD_S = 1e-3  # a realtime step starting more than 1 ms after its deadline is late
@@ -78,46 +77,32 @@ class ControllerSelector:
 
 @dataclass(frozen=True)
 class LoopSettings(Settings):
-    mode: str = "lockstep"
-    time_step: float = 1e-3            # s
-    duration: float = 0.0              # s of sim time; 0 runs until stopped
-    autostart: bool = True             # False: wait for a message on /plant/start
-    startup_timeout: float = 0.0       # s of wall time to wait for peers; 0 waits forever
-    answer_timeout: float = 2.0        # s of wall time per lockstep step before a fallback (> Fast DDS's 1 s freezes)
-    divergence_limit: float = 0.5      # m, |x1 - x3| or |x2 - x3| beyond this stops the run
-    actuator_force_limit: float = 20000.0  # N, commands beyond it are clamped
-    min_state_subscribers: int = 1     # matched /plant/joint_states readers needed to start
-    busy_wait: float = 2e-4            # s, realtime: spin-wait this long before each deadline
-    active_controller: str = ""        # node whose answers drive the actuator; "" adopts the first to answer
-    switch_schedule: str = ""          # scripted switches "TIME:NODE,TIME:NODE" (s of sim time)
-    watchdog_timeout: float = 0.02     # s (wall), realtime: no answer for this long falls back to 0 N
-    run_id: str = ""                   # copied into every event, so an orchestrator can tell runs apart
+    mode: str = setting("lockstep", "", "lockstep waits for every answer; realtime keeps the wall-clock deadline",
+                        choices=MODES, read_only=True)
+    time_step: float = setting(1e-3, "s", "integration time step", **POSITIVE, read_only=True)
+    duration: float = setting(0.0, "s", "sim time to run; 0 runs until stopped", minimum=0.0, read_only=True)
+    autostart: bool = setting(True, "", "false: wait for a message on /plant/start", read_only=True)
+    startup_timeout: float = setting(0.0, "s", "wall time to wait for peers; 0 waits forever", minimum=0.0,
+                                     read_only=True)
+    answer_timeout: float = setting(2.0, "s", "wall time per lockstep step before a fallback (> Fast DDS's 1 s "
+                                    "freezes)", **POSITIVE, read_only=True)
+    divergence_limit: float = setting(0.5, "m", "|x1 - x3| or |x2 - x3| beyond this stops the run", **POSITIVE)
+    actuator_force_limit: float = setting(20000.0, "N", "commands beyond it are clamped", **POSITIVE)
+    min_state_subscribers: int = setting(1, "", "matched /plant/joint_states readers needed to start", minimum=0,
+                                         read_only=True)
+    busy_wait: float = setting(2e-4, "s", "realtime: spin-wait this long before each deadline", minimum=0.0,
+                               read_only=True)
+    active_controller: str = setting("", "", "node whose answers drive the actuator; '' adopts the first to answer")
+    switch_schedule: str = setting("", "", "scripted switches TIME:NODE,TIME:NODE (s of sim time)", read_only=True)
+    watchdog_timeout: float = setting(0.02, "s", "wall time, realtime: no answer for this long falls back to 0 N",
+                                      **POSITIVE)
+    run_id: str = setting("", "", "copied into every event, so an orchestrator can tell runs apart", read_only=True)
 
     def __post_init__(self):
-        if self.mode not in MODES:
-            raise ValueError(f"mode must be lockstep or realtime, got {self.mode!r}")
-        for name in ("time_step", "answer_timeout", "divergence_limit", "actuator_force_limit", "watchdog_timeout"):
-            object.__setattr__(self, name, require_positive_finite(name, getattr(self, name)))
-        for name in ("duration", "startup_timeout", "busy_wait"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or value < 0:
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-            object.__setattr__(self, name, float(value))
-        if not isinstance(self.autostart, bool):
-            raise ValueError(f"autostart must be true or false, got {self.autostart!r}")
-        if isinstance(self.min_state_subscribers, bool) or not isinstance(self.min_state_subscribers, int) \
-                or self.min_state_subscribers < 0:
-            raise ValueError(f"min_state_subscribers must be an integer >= 0, got {self.min_state_subscribers!r}")
-
-        if not isinstance(self.active_controller, str) or not NODE_NAME.fullmatch(self.active_controller or "x"):
+        super().__post_init__()
+        if not NODE_NAME.fullmatch(self.active_controller or "x"):
             raise ValueError(f"active_controller must be a node name, got {self.active_controller!r}")
         parse_schedule(self.switch_schedule)
-        if not isinstance(self.run_id, str):
-            raise ValueError(f"run_id must be a string, got {self.run_id!r}")
-
-    def replace(self, **changes) -> LoopSettings:
-        return LoopSettings(**{**asdict(self), **changes})
 
     def step_count(self) -> int | None:
         return None if self.duration == 0 else int(round(self.duration / self.time_step))

@@ -26,11 +26,11 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from quartercar_common.settings import Settings
+from quartercar_common.settings import POSITIVE, Settings, setting
 from quartercar_plant.model import (
     ParameterError,
     QuarterCar,
@@ -55,30 +55,27 @@ class VehicleParameters(Settings):
     mass, weight bias, wheelbase, tracks and wheel rates from the Baja SAE Design Spec Sheet's sample car;
     unsprung masses, inertias, dampers and tires are estimates)."""
 
-    body_mass: float = 207.0                 # kg, sprung mass of the whole vehicle (267 kg with driver - 4 x 15 kg)
-    pitch_inertia: float = 110.0             # kg m^2 about the lateral axis through the centre of gravity
-    roll_inertia: float = 25.0               # kg m^2 about the longitudinal axis
-    front_axle_distance: float = 0.816       # m, a: centre of gravity to front axle
-    rear_axle_distance: float = 0.962        # m, b: centre of gravity to rear axle (a + b = 1.778 m wheelbase)
-    front_track_width: float = 1.397         # m
-    rear_track_width: float = 1.270          # m
-    front_unsprung_mass: float = 15.0        # kg per wheel
-    rear_unsprung_mass: float = 15.0         # kg per wheel
-    front_suspension_stiffness: float = 4800.0   # N/m per wheel (wheel rate)
-    rear_suspension_stiffness: float = 7600.0    # N/m per wheel
-    front_suspension_damping: float = 300.0      # N s/m per wheel
-    rear_suspension_damping: float = 350.0       # N s/m per wheel
-    front_tire_stiffness: float = 50000.0        # N/m per tire
-    rear_tire_stiffness: float = 50000.0         # N/m per tire
-    front_tire_damping: float = 100.0            # N s/m per tire
-    rear_tire_damping: float = 100.0             # N s/m per tire
-
-    def __post_init__(self):
-        for f in fields(self):
-            object.__setattr__(self, f.name, require_positive_finite(f.name, getattr(self, f.name)))
-
-    def replace(self, **changes) -> VehicleParameters:
-        return VehicleParameters(**{**self.as_dict(), **changes})
+    error = ParameterError
+    body_mass: float = setting(207.0, "kg", "sprung mass of the whole vehicle (267 kg with driver - 4 x 15 kg)",
+                               **POSITIVE)
+    pitch_inertia: float = setting(110.0, "kg m^2", "body about the lateral axis through the centre of gravity",
+                                   **POSITIVE)
+    roll_inertia: float = setting(25.0, "kg m^2", "body about the longitudinal axis", **POSITIVE)
+    front_axle_distance: float = setting(0.816, "m", "a: centre of gravity to front axle", **POSITIVE)
+    rear_axle_distance: float = setting(0.962, "m", "b: centre of gravity to rear axle (a + b = 1.778 m wheelbase)",
+                                        **POSITIVE)
+    front_track_width: float = setting(1.397, "m", "front track width", **POSITIVE)
+    rear_track_width: float = setting(1.270, "m", "rear track width", **POSITIVE)
+    front_unsprung_mass: float = setting(15.0, "kg", "per wheel", **POSITIVE)
+    rear_unsprung_mass: float = setting(15.0, "kg", "per wheel", **POSITIVE)
+    front_suspension_stiffness: float = setting(4800.0, "N/m", "per wheel (wheel rate)", **POSITIVE)
+    rear_suspension_stiffness: float = setting(7600.0, "N/m", "per wheel", **POSITIVE)
+    front_suspension_damping: float = setting(300.0, "N s/m", "per wheel", **POSITIVE)
+    rear_suspension_damping: float = setting(350.0, "N s/m", "per wheel", **POSITIVE)
+    front_tire_stiffness: float = setting(50000.0, "N/m", "per tire", **POSITIVE)
+    rear_tire_stiffness: float = setting(50000.0, "N/m", "per tire", **POSITIVE)
+    front_tire_damping: float = setting(100.0, "N s/m", "per tire", **POSITIVE)
+    rear_tire_damping: float = setting(100.0, "N s/m", "per tire", **POSITIVE)
 
     @property
     def wheelbase(self) -> float:
@@ -104,16 +101,10 @@ class VehicleParameters(Settings):
 class ModelSettings(Settings):
     """Which vehicle the plant integrates, and how fast it drives over the road."""
 
-    model: str = "quarter"
-    vehicle_speed: float = 10.0   # m/s: the rear wheels see the road wheelbase/speed later; 0 = post rig
-
-    def __post_init__(self):
-        if self.model not in MODELS:
-            raise ParameterError(f"model must be one of {', '.join(MODELS)}, got {self.model!r}")
-        value = self.vehicle_speed
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-            raise ParameterError(f"vehicle_speed must be a finite number >= 0 m/s, got {value!r}")
-        object.__setattr__(self, "vehicle_speed", float(value))
+    error = ParameterError
+    model: str = setting("quarter", "", "quarter, half or full car", choices=MODELS, read_only=True)
+    vehicle_speed: float = setting(10.0, "m/s", "forward speed: the rear wheels see the road wheelbase/speed "
+                                   "later; 0 = post rig", minimum=0.0, read_only=True)
 
     def wheelbase_delay(self, params: VehicleParameters) -> float:
         """s between the front and the rear wheel passing the same point of a track."""

@@ -47,7 +47,7 @@ def test_force_guard_rejects_nan_and_clamps():
 def test_loop_settings_validation():
     assert LoopSettings(duration=2.0, time_step=1e-3).step_count() == 2000
     assert LoopSettings().step_count() is None
-    with pytest.raises(ValueError, match="mode must be lockstep or realtime"):
+    with pytest.raises(ValueError, match="mode must be one of lockstep, realtime, got 'fast'"):
         LoopSettings(mode="fast")
     with pytest.raises(ValueError, match="time_step must be > 0"):
         LoopSettings(time_step=-1e-3)

@@ -16,23 +16,20 @@ recording could not be finalized, 2 for bad input.
 """
 from __future__ import annotations
 
+import functools
 import importlib
 import json
 import signal
 import sys
 
 # (package, executable) -> the Node class (or factory) its executable runs; each takes rclpy Node options.
+# The controller package's executables are its one node (controller_node_class below).
 NODE_CLASSES = {
     ("quartercar_plant", "plant_node"): "quartercar_plant.plant_node:PlantNode",
     ("road_profile", "road_node"): "road_profile.road_node:RoadNode",
-    ("quartercar_controller", "pid_controller"): "quartercar_controller.pid_node:PidNode",
-    ("quartercar_controller", "passive_controller"): "quartercar_controller.passive_node:PassiveNode",
-    ("quartercar_controller", "skyhook_controller"): "quartercar_controller.skyhook_node:make_node",
-    ("quartercar_controller", "groundhook_controller"): "quartercar_controller.groundhook_node:make_node",
-    ("quartercar_controller", "hybrid_controller"): "quartercar_controller.hybrid_node:make_node",
-    ("quartercar_controller", "lqr_controller"): "quartercar_controller.lqr_node:LqrNode",
     ("quartercar_recording", "recorder_node"): "quartercar_recording.recorder_node:RecorderNode",
 }
+CONTROLLER_PACKAGE, CONTROLLER_NODE = "quartercar_controller", "controller_node"
 PROGRAM = "container"
 
 
@@ -53,13 +50,20 @@ def load_composition(path: str) -> list[dict]:
     for index, node in enumerate(nodes):
         if not isinstance(node, dict) or not {"package", "executable", "name", "ros_args"} <= set(node):
             raise CompositionError(f"{path}: node {index} needs package, executable, name and ros_args")
-        if (node["package"], node["executable"]) not in NODE_CLASSES:
+        if (node["package"], node["executable"]) not in NODE_CLASSES and node["package"] != CONTROLLER_PACKAGE:
             raise CompositionError(f"{path}: node {index}: {node['package']}/{node['executable']} cannot be composed; "
-                                   f"known: {', '.join('/'.join(k) for k in NODE_CLASSES)}")
+                                   f"known: {', '.join('/'.join(k) for k in NODE_CLASSES)} and "
+                                   f"{CONTROLLER_PACKAGE}'s executables")
     return nodes
 
 
 def node_class(package: str, executable: str):
+    if package == CONTROLLER_PACKAGE:
+        from quartercar_controller.controller_node import ControllerNode
+
+        # pid_controller, lqr_controller, ...: the node with that controller; controller_node: -p controller:=
+        preset = None if executable == CONTROLLER_NODE else executable.removesuffix("_controller")
+        return functools.partial(ControllerNode, preset)
     module, _, name = NODE_CLASSES[(package, executable)].partition(":")
     return getattr(importlib.import_module(module), name)
 

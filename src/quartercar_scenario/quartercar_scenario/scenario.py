@@ -6,14 +6,14 @@ node declares come from the same settings classes the nodes use.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 from dataclasses import dataclass, field
 
 import yaml
 
-from quartercar_controller.lqr import LqrSettings
-from quartercar_controller.pid import PidSettings
-from quartercar_controller.skyhook import GroundhookSettings, HybridSettings, SkyhookSettings
+from quartercar_controller import interface
+from quartercar_controller.pid import PidController
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
@@ -21,21 +21,41 @@ from quartercar_plant.stepping import LoopSettings, corner_node_name
 from quartercar_plant.vehicles import CORNERS, TRACKS, ModelSettings, VehicleParameters
 from road_profile.profiles import PROFILES, RECORDED, RoadSettings, surface
 
-PID_PRESETS = ("p", "pi", "pid")     # one pid_controller executable, the report's gains from config/
-HOOK_PRESETS = ("skyhook", "groundhook", "hybrid")
-CONTROLLER_PRESETS = ("passive", *PID_PRESETS, *HOOK_PRESETS, "lqr")
-NODE_PARAMETERS = {
-    "plant": set(QuarterCarParameters.names()) | set(LoopSettings.names()) | set(ActuatorSettings.names())
-    | set(SensorSettings.names()) | set(ModelSettings.names()) | set(VehicleParameters.names()),
-    "road": set(RoadSettings.names()) | {"mode", "time_step"},
-    # every controller node declares control_period (controller_node.py)
-    "pid_controller": set(PidSettings.names()) | {"time_step", "bumpless", "control_period"},
-    "passive_controller": {"constant_force", "control_period"},
-    "skyhook_controller": set(SkyhookSettings.names()) | {"control_period"},
-    "groundhook_controller": set(GroundhookSettings.names()) | {"control_period"},
-    "hybrid_controller": set(HybridSettings.names()) | {"control_period"},
-    "lqr_controller": set(LqrSettings.names()) | set(QuarterCarParameters.names()) | {"time_step", "control_period"},
-}
+# Declared by the controller node for every controller, besides the controller's own Parameters.
+CONTROLLER_NODE_PARAMETERS = {"control_period", "time_step"}
+
+
+@functools.cache
+def controller_names() -> tuple[str, ...]:
+    """Every registered controller (entry points quartercar.controllers), ours and other distributions'."""
+    return tuple(interface.registered())
+
+
+@functools.cache
+def pid_presets() -> tuple[str, ...]:
+    """The registered controllers that are the PID with other defaults (p, pi, pid): loop and tune take them."""
+    return tuple(n for n in controller_names() if issubclass(interface.controller_class(n), PidController))
+
+
+@functools.cache
+def node_parameters() -> dict[str, frozenset[str]]:
+    """The parameters each node declares, by node name (a controller's: <name>_controller)."""
+    out = {
+        "plant": frozenset(set(QuarterCarParameters.names()) | set(LoopSettings.names())
+                           | set(ActuatorSettings.names()) | set(SensorSettings.names())
+                           | set(ModelSettings.names()) | set(VehicleParameters.names())),
+        "road": frozenset(set(RoadSettings.names()) | {"mode", "time_step"}),
+    }
+    for name in controller_names():
+        specs = interface.parameter_specs(interface.controller_class(name))
+        out[Scenario.node_name(name)] = frozenset({s.name for s in specs} | CONTROLLER_NODE_PARAMETERS)
+    return out
+
+
+def preset_gains(preset: str) -> dict[str, float]:
+    """kp, ki and kd of a PID preset: the report's gains, its Parameters' defaults."""
+    defaults = interface.controller_class(preset).Parameters()
+    return {"kp": defaults.kp, "ki": defaults.ki, "kd": defaults.kd}
 
 
 # Parameters simulate owns; --set must not fight them.
@@ -51,20 +71,6 @@ SIMULATE_OPTIONS = {
 
 class ScenarioError(ValueError):
     """A bad scenario option; the message names it."""
-
-
-def preset_params_file(preset: str) -> str:
-    """The controller package's params file of a preset (p.yaml, pi.yaml, pid.yaml)."""
-    from ament_index_python.packages import get_package_share_directory
-
-    return os.path.join(get_package_share_directory("quartercar_controller"), "config", f"{preset}.yaml")
-
-
-def preset_gains(preset: str) -> dict[str, float]:
-    """The report's gains, read from the controller package's params files (p.yaml, pi.yaml, pid.yaml)."""
-    with open(preset_params_file(preset), encoding="utf-8") as stream:
-        content = yaml.safe_load(stream)
-    return dict(content["/**"]["ros__parameters"])
 
 
 def parse_value(text: str):
@@ -131,22 +137,22 @@ class Scenario:
     def __post_init__(self):
         if self.profile not in PROFILES:
             raise ScenarioError(f"--profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
-        if self.controller not in CONTROLLER_PRESETS:
-            raise ScenarioError(f"--controller must be one of {', '.join(CONTROLLER_PRESETS)}, got {self.controller!r}")
+        if self.controller not in controller_names():
+            raise ScenarioError(f"--controller must be one of {', '.join(controller_names())}, got {self.controller!r}")
         if self.mode not in ("lockstep", "realtime"):
             raise ScenarioError(f"--mode must be lockstep or realtime, got {self.mode!r}")
         if not self.duration > 0:
             raise ScenarioError(f"--duration must be > 0 s, got {self.duration}")
-        known = set().union(*NODE_PARAMETERS.values())
+        known = set().union(*node_parameters().values())
         for name in self.sets:
             if name in SIMULATE_OPTIONS:
                 raise ScenarioError(f"--set {name}: {SIMULATE_OPTIONS[name]}")
             if name not in known:
                 raise ScenarioError(f"--set {name}: no node declares '{name}'; known: {', '.join(sorted(known))}")
         for when, preset in self.swaps:
-            if preset not in CONTROLLER_PRESETS or not (0 <= when < self.duration):
+            if preset not in controller_names() or not (0 <= when < self.duration):
                 raise ScenarioError(f"--swap {when}:{preset}: TIME must be in [0, duration) and CONTROLLER one of "
-                                    f"{', '.join(CONTROLLER_PRESETS)}")
+                                    f"{', '.join(controller_names())}")
         if self.kill_controller_at is not None and not (0 <= self.kill_controller_at < self.duration):
             raise ScenarioError(f"--kill-controller-at {self.kill_controller_at}: must be in [0, duration)")
         if self.road_from and not os.path.isfile(self.road_from):
@@ -227,20 +233,15 @@ class Scenario:
         return self.node_name(active)
 
     def _routed(self, kind: str) -> dict:
-        return {k: v for k, v in self.sets.items() if k in NODE_PARAMETERS[kind]}
+        return {k: v for k, v in self.sets.items() if k in node_parameters()[kind]}
 
     def controller_spec(self, preset: str, sim_time: dict, corner: str = "") -> NodeSpec:
+        """The controller node running `preset`; a --params file overrides its defaults, --set overrides both."""
         where = {"corner": corner} if corner else {}   # a half or full car: one node per corner
-        if preset in PID_PRESETS:
-            # The preset's gains go in as the first params file, not as -p: rclpy lets the last of them win,
-            # so a --params file (e.g. from quartercar tune) overrides the preset and --set overrides both.
-            return NodeSpec("quartercar_controller", "pid_controller", corner_node_name(self.node_name(preset), corner),
-                            {**sim_time, **where, "time_step": self.time_step, **self._routed("pid_controller")},
-                            [preset_params_file(preset), *self.params_files])
-        executable = self.node_name(preset)  # passive_controller, skyhook_controller, ..., lqr_controller
-        designed = {"time_step": self.time_step} if preset == "lqr" else {}  # the LQR designs at the plant's step
-        return NodeSpec("quartercar_controller", executable, corner_node_name(executable, corner),
-                        {**sim_time, **where, **designed, **self._routed(executable)}, list(self.params_files))
+        name = self.node_name(preset)
+        return NodeSpec("quartercar_controller", "controller_node", corner_node_name(name, corner),
+                        {**sim_time, "controller": preset, **where, "time_step": self.time_step,
+                         **self._routed(name)}, list(self.params_files))
 
     def nodes(self, lockstep_peers: int = 2) -> list[NodeSpec]:
         """Road, the controllers (the initial one and every swap target) and the plant, with their parameters.
@@ -276,3 +277,11 @@ class Scenario:
 
     def describe(self) -> dict:
         return dataclasses.asdict(self)
+
+
+def __getattr__(name: str):
+    # TRANSITIONAL: removed once every caller uses the functions above.
+    lazy = {"CONTROLLER_PRESETS": controller_names, "PID_PRESETS": pid_presets, "NODE_PARAMETERS": node_parameters}
+    if name in lazy:
+        return lazy[name]()
+    raise AttributeError(name)

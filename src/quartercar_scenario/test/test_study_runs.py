@@ -77,14 +77,16 @@ def test_report_is_written_from_the_runs(tmp_path, monkeypatch):
 def test_offline_scenarios_build_the_nodes_controllers():
     import pytest
 
+    from quartercar_controller.interface import State
     from quartercar_scenario.offline import controller_for, run_scenario_offline
     from quartercar_scenario.scenario import Scenario, ScenarioError
 
-    pi = controller_for("pi", {})
-    assert (pi.settings.kp, pi.settings.ki, pi.settings.kd) == (2044.0, 29116.0, 0.0)   # config/pi.yaml
-    lqr = controller_for("lqr", {"control_period": 0.005, "sprung_mass": 250.0, "force_weight": 1e-5})
-    assert lqr.time_step == 0.005 and lqr.params.sprung_mass == 250.0 and lqr.settings.force_weight == 1e-5
-    assert controller_for("hybrid", {"blend": 0.2}).settings.blend == 0.2
-    assert controller_for("passive", {"constant_force": 1500.0}).update() == 1500.0
+    pi = controller_for("pi", {}).controller
+    assert (pi.settings.kp, pi.settings.ki, pi.settings.kd) == (2044.0, 29116.0, 0.0)   # the report's PI
+    lqr = controller_for("lqr", {"control_period": 0.005, "sprung_mass": 250.0, "force_weight": 1e-5}).controller
+    assert lqr.core.time_step == 0.005 and lqr.core.params.sprung_mass == 250.0
+    assert lqr.core.settings.force_weight == 1e-5
+    assert controller_for("hybrid", {"blend": 0.2}).controller.settings.blend == 0.2
+    assert controller_for("passive", {"constant_force": 1500.0}).command(State(0.0, 0.1, 0.0)) == 1500.0
     with pytest.raises(ScenarioError, match="no --road-from, --swap"):
         run_scenario_offline(Scenario(controller="pid", duration=1.0, swaps=[(0.5, "pi")]))

@@ -91,8 +91,8 @@ def test_simulate_reads_back_exactly_the_scenario_a_task_is_given():
     ("grid:\n  suspension_stiffness:\n    - 18000\n    - soft\n", 4, "suspension_stiffness must be a number"),
     ("set:\n  tire_stiffness: -5\n", 2, "tire_stiffness must be > 0, got -5.0"),
     ("profile: [step, bump]\ncases:\n  - name: a\n    set: {bump_shape: square}\n", 4,
-     "cases[0].set.bump_shape: bump_shape must be one_minus_cos or half_sine, got 'square'"),
-    ("controllers: [p, mpc]\n", 1, "controllers must be one of passive, p, pi, pid, skyhook, groundhook, hybrid, lqr, "
+     "cases[0].set.bump_shape: bump_shape must be one of one_minus_cos, half_sine, got 'square'"),
+    ("controllers: [p, mpc]\n", 1, "controllers must be one of groundhook, hybrid, lqr, p, passive, pi, pid, skyhook, "
                                     "got 'mpc'"),
     ("profile: iso8608\ngrid:\n  seed: [1, 2]\n  road_class: [A, Z]\n", 4, "grid.road_class: road_class must be"),
     ("profile: file\nset: {road_file: /no/such/road.csv}\n", 2, "set.road_file: /no/such/road.csv: cannot read"),

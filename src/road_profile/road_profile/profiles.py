@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quartercar_common.settings import Settings
+from quartercar_common.settings import POSITIVE, Settings, setting
 from road_profile import chirp
 from road_profile.iso8608 import CLASSES, ISO8608, class_index, iso8608_road
 from road_profile.road_file import AXES, FILE, road_file
@@ -29,76 +29,46 @@ class ProfileError(ValueError):
 class RoadSettings(Settings):
     """Shape parameters; amplitude and frequency follow the report where it states them."""
 
-    profile: str = "step"
-    amplitude: float | None = None   # m; None = the profile's default below
-    frequency: float = 1.0           # Hz, sine only
-    start_time: float = 0.5          # s, when the profile departs from 0
-    ramp_duration: float = 0.5       # s, ramp-step-ramp: each ramp
-    hold_duration: float = 2.0       # s, ramp-step-ramp: the plateau between ramps
-    bump_length: float = 0.5         # s, bump: its duration at the vehicle's speed
-    bump_shape: str = "one_minus_cos"  # or half_sine
+    error = ProfileError
+    profile: str = setting("step", "", "road shape", choices=(*PROFILES, RECORDED), read_only=True)
+    amplitude: float | None = setting(None, "m", "height of the profile; unset: the profile's default")
+    frequency: float = setting(1.0, "Hz", "sine only", **POSITIVE)
+    start_time: float = setting(0.5, "s", "when the profile departs from 0", minimum=0.0)
+    ramp_duration: float = setting(0.5, "s", "ramp-step-ramp: each ramp", **POSITIVE)
+    hold_duration: float = setting(2.0, "s", "ramp-step-ramp: the plateau between ramps", minimum=0.0)
+    bump_length: float = setting(0.5, "s", "bump: its duration at the vehicle's speed", **POSITIVE)
+    bump_shape: str = setting("one_minus_cos", "", "bump: its shape", choices=("one_minus_cos", "half_sine"))
     # Roads along a distance (iso8608, file): distance = vehicle_speed (t - start_time); see iso8608.py, road_file.py
-    vehicle_speed: float = 10.0      # m/s: iso8608, file with road_file_axis distance
-    road_class: str = "C"            # iso8608: ISO 8608 class A..H
-    seed: int = 0                    # iso8608: the random phases' seed
-    road_file: str = ""              # file: CSV of (time or distance, height) rows
-    road_file_axis: str = "time"     # file: first column is time (s) or distance (m)
+    vehicle_speed: float = setting(10.0, "m/s", "iso8608, file with road_file_axis distance", **POSITIVE)
+    road_class: str = setting("C", "", "iso8608: ISO 8608 class A..H")
+    seed: int = setting(0, "", "iso8608: the random phases' seed", minimum=0)
+    road_file: str = setting("", "", "file: CSV of (time or distance, height) rows")
+    road_file_axis: str = setting("time", "", "file: first column is time (s) or distance (m)", choices=AXES)
     # chirp and multisine (chirp.py): roads for frequency-response measurements
-    chirp_start_frequency: float = 0.5   # Hz
-    chirp_end_frequency: float = 20.0    # Hz
-    chirp_duration: float = 20.0         # s, the sweep's length; 0 after it
-    chirp_method: str = "linear"         # or logarithmic
-    multisine_period: float = 4.0        # s, every tone is a whole multiple of 1/period
-    multisine_min_frequency: float = 0.25  # Hz
-    multisine_max_frequency: float = 25.0  # Hz
-    multisine_tones: int = 30            # log-spaced between min and max (fewer once rounded to harmonics)
-    multisine_frequencies: str = ""      # Hz, comma-separated; overrides min/max/tones when set
+    chirp_start_frequency: float = setting(0.5, "Hz", "chirp: first frequency")
+    chirp_end_frequency: float = setting(20.0, "Hz", "chirp: last frequency")
+    chirp_duration: float = setting(20.0, "s", "chirp: the sweep's length; 0 after it")
+    chirp_method: str = setting("linear", "", "chirp: linear or logarithmic")
+    multisine_period: float = setting(4.0, "s", "multisine: every tone is a whole multiple of 1/period")
+    multisine_min_frequency: float = setting(0.25, "Hz", "multisine: lowest tone")
+    multisine_max_frequency: float = setting(25.0, "Hz", "multisine: highest tone")
+    multisine_tones: int = setting(30, "", "multisine: log-spaced tones between min and max (fewer once rounded "
+                                   "to harmonics)")
+    multisine_frequencies: str = setting("", "Hz", "multisine: comma-separated; overrides min/max/tones when set")
 
     DEFAULT_AMPLITUDE = {"step": 0.05, "sine": 0.05, "ramp-step-ramp": 0.075, "bump": 0.05,
                          **chirp.DEFAULT_AMPLITUDE}
 
     def __post_init__(self):
-        if self.profile == RECORDED:
-            object.__setattr__(self, "amplitude", 0.0 if self.amplitude is None else self.amplitude)
-        elif self.profile not in PROFILES:
-            raise ProfileError(f"profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
         if self.amplitude is None:
-            object.__setattr__(self, "amplitude", self.DEFAULT_AMPLITUDE.get(self.profile, 0.0))
-        for name in ("amplitude", "frequency", "start_time", "ramp_duration", "hold_duration", "bump_length"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise ProfileError(f"{name} must be a finite number, got {value!r}")
-            object.__setattr__(self, name, float(value))
-        for name in ("frequency", "ramp_duration", "bump_length"):
-            if getattr(self, name) <= 0:
-                raise ProfileError(f"{name} must be > 0, got {getattr(self, name)}")
-        for name in ("start_time", "hold_duration"):
-            if getattr(self, name) < 0:
-                raise ProfileError(f"{name} must be >= 0, got {getattr(self, name)}")
-        if self.bump_shape not in ("one_minus_cos", "half_sine"):
-            raise ProfileError(f"bump_shape must be one_minus_cos or half_sine, got {self.bump_shape!r}")
+            default = 0.0 if self.profile == RECORDED else self.DEFAULT_AMPLITUDE.get(self.profile, 0.0)
+            object.__setattr__(self, "amplitude", default)
+        super().__post_init__()
         try:
             chirp.check(self)
-        except ValueError as error:
-            raise ProfileError(str(error)) from None
-        self._check_surface_settings()
-
-    def _check_surface_settings(self) -> None:
-        """The iso8608 and file settings (checked for every profile: they are parameters of every road)."""
-        speed = self.vehicle_speed
-        if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not math.isfinite(speed) or speed <= 0:
-            raise ProfileError(f"vehicle_speed must be a number > 0 (m/s), got {speed!r}")
-        object.__setattr__(self, "vehicle_speed", float(speed))
-        try:
             object.__setattr__(self, "road_class", CLASSES[class_index(self.road_class)])
         except ValueError as error:
             raise ProfileError(str(error)) from None
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ProfileError(f"seed must be an integer >= 0, got {self.seed!r}")
-        if not isinstance(self.road_file, str):
-            raise ProfileError(f"road_file must be a path, got {self.road_file!r}")
-        if self.road_file_axis not in AXES:
-            raise ProfileError(f"road_file_axis must be one of {', '.join(AXES)}, got {self.road_file_axis!r}")
 
     @property
     def is_step_like(self) -> bool:

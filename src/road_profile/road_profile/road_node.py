@@ -17,6 +17,7 @@ from quartercar_common import contract, polling
 from quartercar_common.loop_publishers import Float64Publisher, JointStatePublisher
 from quartercar_common.loop_subscriptions import create_clock_subscription, create_joint_state_subscription
 from quartercar_common.node_support import declare_settings, drive_sim_clock, run_node, settings_guard
+from quartercar_plant.stepping import LoopSettings
 from road_profile.profiles import RECORDED, RoadSettings, TabulatedRoad, road_height, surface
 from road_profile.sampling import BlockSampler
 
@@ -50,12 +51,8 @@ class RoadNode(Node):
         surface(self.settings)  # iso8608, file: build the road or read the file now, so a bad one fails at start-up
         recording = self.declare_parameter("recording", "").value
         self.table = load_recorded_road(recording) if profile == RECORDED else None
-        mode = self.declare_parameter("mode", "lockstep").value
-        time_step = self.declare_parameter("time_step", 1e-3, ParameterDescriptor(dynamic_typing=True)).value
-        if mode not in ("lockstep", "realtime"):
-            raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
-        if isinstance(time_step, bool) or not isinstance(time_step, (int, float)) or not time_step > 0:
-            raise ValueError(f"time_step must be > 0, got {time_step!r}")
+        timing = LoopSettings.pick(declare_settings(self, LoopSettings, only=("mode", "time_step")))
+        mode, time_step = timing.mode, timing.time_step
         track = self.declare_parameter("track", "").value
         self.polls_in_lockstep = not track  # one road per track (full car): too many pollers (polling.py)
         if track not in ("", "left", "right"):

@@ -96,7 +96,7 @@ def test_the_road_in_time_is_the_road_in_space_at_the_vehicle_speed():
     ({"road_class": "AB"}, "road_class must be one of"),
     ({"seed": -1}, "seed must be an integer >= 0, got -1"),
     ({"seed": 1.5}, "seed must be an integer >= 0"),
-    ({"vehicle_speed": 0.0}, "vehicle_speed must be a number > 0"),
+    ({"vehicle_speed": 0.0}, "vehicle_speed must be > 0"),
 ])
 def test_bad_iso8608_settings_are_refused(kwargs, message):
     with pytest.raises(ProfileError, match=message):

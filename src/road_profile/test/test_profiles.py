@@ -44,7 +44,7 @@ def test_bump_shapes(shape, quarter):
     ({"profile": "cobbles"}, "profile must be one of"),
     ({"frequency": 0.0}, "frequency must be > 0"),
     ({"amplitude": float("nan")}, "amplitude must be a finite number"),
-    ({"start_time": -1.0}, "start_time must be >= 0"),
+    ({"start_time": -1.0}, "start_time must be a finite number >= 0 s"),
 ])
 def test_bad_settings_are_refused(kwargs, message):
     with pytest.raises(ProfileError, match=message):
