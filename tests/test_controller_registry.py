@@ -8,7 +8,7 @@ import textwrap
 
 import pytest
 
-TOY = textwrap.dedent('''\
+TOY = textwrap.dedent("""\
     from dataclasses import dataclass, field
 
 
@@ -25,7 +25,7 @@ TOY = textwrap.dedent('''\
 
         def command(self, state) -> float:
             return -self.parameters.gain * state.x1
-    ''')
+    """)
 # Timing figures and the file name differ between runs of the same loop; every other metric must not.
 NOT_COMPARED = {"wall_time_s", "steps_per_s", "recording"}
 

@@ -28,7 +28,7 @@ from quartercar_analysis.loop import pid_controller_tf
 from quartercar_analysis.recording_metrics import RunData, load_run
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters
-from quartercar_scenario.scenario import CONTROLLER_PRESETS, NODE_PARAMETERS, Scenario, ScenarioError, preset_gains
+from quartercar_scenario.scenario import Scenario, ScenarioError, controller_names, node_parameters, preset_gains
 from road_profile import chirp
 from road_profile.profiles import RoadSettings
 
@@ -46,7 +46,7 @@ class FrequencyError(ValueError):
 
 @dataclass
 class FrequencyOptions:
-    controllers: tuple[str, ...] = CONTROLLER_PRESETS
+    controllers: tuple[str, ...] = ()  # (): every registered controller
     excitation: str = "multisine"
     amplitude: float = 0.01           # m, the road's peak
     period: float = 4.0               # s, multisine: frequency resolution 1/period
@@ -62,10 +62,10 @@ class FrequencyOptions:
     sets: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        self.controllers = tuple(dict.fromkeys(self.controllers or CONTROLLER_PRESETS))
-        unknown = [c for c in self.controllers if c not in CONTROLLER_PRESETS]
+        self.controllers = tuple(dict.fromkeys(self.controllers or controller_names()))
+        unknown = [c for c in self.controllers if c not in controller_names()]
         if unknown:
-            raise FrequencyError(f"--controller must be among {', '.join(CONTROLLER_PRESETS)}, got {unknown[0]!r}")
+            raise FrequencyError(f"--controller must be among {', '.join(controller_names())}, got {unknown[0]!r}")
         if self.excitation not in EXCITATIONS:
             raise FrequencyError(f"--excitation must be one of {', '.join(EXCITATIONS)}, got {self.excitation!r}")
         for name in ("amplitude", "period", "min_frequency", "max_frequency", "chirp_duration", "time_step",
@@ -137,7 +137,7 @@ def planned_model(options: FrequencyOptions, preset: str) -> LinearController | 
     if spec.executable == "passive_controller":
         return LinearController()
     if spec.executable == "pid_controller":
-        routed = {k: v for k, v in options.sets.items() if k in NODE_PARAMETERS["pid_controller"]}
+        routed = {k: v for k, v in options.sets.items() if k in node_parameters()["pid_controller"]}
         return _pid_model({**preset_gains(preset), **spec.parameters, **routed})
     return None
 

@@ -277,11 +277,3 @@ class Scenario:
 
     def describe(self) -> dict:
         return dataclasses.asdict(self)
-
-
-def __getattr__(name: str):
-    # TRANSITIONAL: removed once every caller uses the functions above.
-    lazy = {"CONTROLLER_PRESETS": controller_names, "PID_PRESETS": pid_presets, "NODE_PARAMETERS": node_parameters}
-    if name in lazy:
-        return lazy[name]()
-    raise AttributeError(name)

@@ -38,7 +38,7 @@ from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
-from quartercar_scenario.scenario import CONTROLLER_PRESETS, NODE_PARAMETERS, SIMULATE_OPTIONS, Scenario, ScenarioError
+from quartercar_scenario.scenario import SIMULATE_OPTIONS, Scenario, ScenarioError, controller_names, node_parameters
 from road_profile.profiles import PROFILES, RoadSettings, surface
 
 TOP_KEYS = ("name", "description", "profile", "controllers", "duration", "time_step", "mode", "set", "grid",
@@ -85,7 +85,7 @@ class Study:
     name: str
     description: str = ""
     profiles: list[str] = field(default_factory=lambda: ["step"])
-    controllers: list[str] = field(default_factory=lambda: list(CONTROLLER_PRESETS))
+    controllers: list[str] = field(default_factory=lambda: list(controller_names()))
     duration: float = 10.0
     time_step: float = 1e-3
     mode: str = "lockstep"
@@ -180,7 +180,7 @@ class _Reader:
         """A node parameter (the key ending key_path): declared by some node, not one the study owns, of a
         valid value."""
         name = key_path[-1]
-        known = set().union(*NODE_PARAMETERS.values())
+        known = set().union(*node_parameters().values())
         if name in OWNED:
             self.fail(key_path, f"{what}: '{name}': {OWNED[name]}", at_key=True)
         if name in SIMULATE_OPTIONS:
@@ -233,7 +233,7 @@ def load_study(path: str) -> Study:
     if "profile" in top:
         study.profiles = reader.names(("profile",), "profile", PROFILES)
     if "controllers" in top:
-        study.controllers = reader.names(("controllers",), "controllers", CONTROLLER_PRESETS)
+        study.controllers = reader.names(("controllers",), "controllers", controller_names())
     if "duration" in top:
         study.duration = reader.number(("duration",), "duration")
     if "time_step" in top:

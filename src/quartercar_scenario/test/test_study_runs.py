@@ -1,5 +1,5 @@
 """The study's run list and realism table, without running anything (the study itself is `make demo`)."""
-from quartercar_scenario.scenario import CONTROLLER_PRESETS, NODE_PARAMETERS
+from quartercar_scenario.scenario import controller_names, node_parameters
 from quartercar_scenario.study import CONTROLLERS, REALISM, ROADS, realism_rows, study_runs
 
 
@@ -7,7 +7,7 @@ def test_every_road_meets_every_controller_and_each_realism_option():
     runs = study_runs(10.0)
     study = {(r.road, r.controller) for r in runs if r.group == "study"}
     assert {(road, c) for road in ROADS for c in CONTROLLERS} <= study
-    assert set(CONTROLLERS) == set(CONTROLLER_PRESETS)
+    assert set(CONTROLLERS) == set(controller_names())
     realism = [r for r in runs if r.group == "realism"]
     assert [r.controller for r in realism] == list(REALISM)
     assert all(r.scenario.controller == "lqr" and r.scenario.profile == "step" for r in realism)
@@ -20,9 +20,9 @@ def test_every_road_meets_every_controller_and_each_realism_option():
 def test_realism_options_reach_the_nodes_that_declare_them():
     for sets in REALISM.values():
         for name in sets:
-            assert any(name in NODE_PARAMETERS[node] for node in ("plant", "lqr_controller")), name
-    assert "control_period" in NODE_PARAMETERS["lqr_controller"]
-    assert "actuator_time_constant" in NODE_PARAMETERS["plant"] and "sensor_seed" in NODE_PARAMETERS["plant"]
+            assert any(name in node_parameters()[node] for node in ("plant", "lqr_controller")), name
+    assert "control_period" in node_parameters()["lqr_controller"]
+    assert "actuator_time_constant" in node_parameters()["plant"] and "sensor_seed" in node_parameters()["plant"]
 
 
 def test_realism_table_starts_with_the_ideal_study_run():

@@ -6,7 +6,7 @@ import sys
 
 from quartercar_scenario.frequency import EXCITATIONS, FrequencyOptions, measure, summary_rows, write_outputs
 from quartercar_scenario.runner import Runner
-from quartercar_scenario.scenario import CONTROLLER_PRESETS, parse_sets
+from quartercar_scenario.scenario import controller_names, parse_sets
 from quartercar_scenario.tables import text_table
 from road_profile.chirp import CHIRP_METHODS
 
@@ -19,7 +19,7 @@ SUMMARY_HEADERS = ["controller", "status", "points", "|X1/X3| peak", "at Hz", "X
 
 def add_arguments(parser) -> None:
     defaults = FrequencyOptions.__dataclass_fields__
-    parser.add_argument("--controller", action="append", choices=CONTROLLER_PRESETS, default=[],
+    parser.add_argument("--controller", action="append", choices=controller_names(), default=[],
                         help="controller preset to measure (repeatable; default: every preset)")
     parser.add_argument("--excitation", choices=EXCITATIONS, default="multisine",
                         help="road: multisine (exact per-tone estimate, default) or chirp (H1 estimate)")

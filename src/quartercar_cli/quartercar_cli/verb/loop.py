@@ -8,11 +8,11 @@ from __future__ import annotations
 import json
 
 from quartercar_scenario.loop import characteristics, characteristics_lines, loop_settings
-from quartercar_scenario.scenario import PID_PRESETS, parse_sets
+from quartercar_scenario.scenario import parse_sets, pid_presets
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--controller", default="pid", choices=PID_PRESETS)
+    parser.add_argument("--controller", default="pid", choices=pid_presets())
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="plant or PID parameter, e.g. kp=3000 or unsprung_mass=90")
     parser.add_argument("--params", metavar="FILE", help="a pid_controller params YAML (its gains are used)")

@@ -9,7 +9,7 @@ import threading
 
 from quartercar_common.node_support import StartupError, check_params_file
 from quartercar_scenario.runner import Runner
-from quartercar_scenario.scenario import CONTROLLER_PRESETS, Scenario, ScenarioError, parse_sets
+from quartercar_scenario.scenario import Scenario, ScenarioError, controller_names, parse_sets
 from quartercar_scenario.scenario_file import load_scenario
 from quartercar_scenario.tables import fmt
 from road_profile.profiles import PROFILES
@@ -19,7 +19,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--scenario", metavar="FILE.yaml",
                         help="read the scenario (profile, controller, duration, set, swaps, ...) from a YAML file")
     parser.add_argument("--profile", default="step", choices=PROFILES, help="road profile (default: step)")
-    parser.add_argument("--controller", default="pid", choices=CONTROLLER_PRESETS,
+    parser.add_argument("--controller", default="pid", choices=controller_names(),
                         help="controller: passive, p/pi/pid with the report's gains, skyhook, groundhook, hybrid, lqr "
                              "(default: pid)")
     parser.add_argument("--params", action="append", default=[], metavar="FILE",
