@@ -1,22 +1,27 @@
 """The lockstep loop without ROS: the reference for the nodes and the tool for sweeps.
 
-It runs exactly the sequence the lockstep nodes run (state x_k -> force F_k
--> road sample for t_k+1 -> step), with the same core code, so a ROS run and
-an offline run of the same scenario agree to rounding.
+run_offline steps the plant's own PlantEngine (quartercar_plant.engine), the sequence the lockstep
+plant node runs (state x_k -> force F_k -> road sample for t_k+1 -> step), over DirectTransport:
+the controllers answer by direct call and the road heights are computed in-process, into the same
+buffers the node's subscriptions fill. So a ROS run and an offline run of the same scenario agree
+to rounding.
 """
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from quartercar_controller.measurement import Measurement
 from quartercar_controller.schedule import ControlSchedule
-from quartercar_plant.actuator import Actuator, ActuatorSettings
-from quartercar_plant.model import QuarterCar, QuarterCarParameters
-from quartercar_plant.sensors import Sensors, SensorSettings
-from quartercar_plant.stepping import ForceGuard
+from quartercar_plant.actuator import ActuatorSettings
+from quartercar_plant.engine import PlantEngine, StepMessages
+from quartercar_plant.model import QuarterCarParameters
+from quartercar_plant.sensors import SensorSettings
+from quartercar_plant.stepping import LoopSettings
+from quartercar_plant.vehicles import QuarterCarPlant
 from road_profile.profiles import RoadSettings, road_height
 
 
@@ -44,6 +49,87 @@ def command_of(controller, m: Measurement) -> float:
     return controller.update(m.body_displacement, m.wheel_displacement)
 
 
+class DirectTransport:
+    """PlantEngine's transport without ROS (lockstep only): every answer is there when the engine waits.
+
+    Each corner's controller answers each state as a controller node does: with command_of on its
+    corner's measurement when its ControlSchedule is due, else with the force it holds. Each track's
+    road answers each clock t as the road node does: with road_height at t + dt (and at t, the first
+    time). record(time_ns, commands) sees each state, before it is integrated, with the corners' commands.
+    """
+
+    logger = None  # the force guard counts, silently
+
+    def __init__(self, engine: PlantEngine, controllers: list, roads: list[RoadSettings], control_period: float,
+                 record: Callable[[int, list[float]], None]):
+        car = engine.car
+        joints, road_joints = car.joint_names(), car.road_names()
+        self._corners = []
+        for corner, controller, channel in zip(car.corners, controllers, engine.channels):
+            suffix = f"_{corner}" if corner else ""
+            self._corners.append((controller, ControlSchedule(control_period), channel.forces,
+                                  joints.index("body" + suffix), joints.index("wheel" + suffix),
+                                  road_joints.index("road" + suffix)))
+        self._roads = list(zip(roads, engine.roads))
+        self._dt_ns = engine.dt_ns
+        self._record = record
+        self._clocked = False
+        self.commands = [0.0] * len(self._corners)
+        self.events: list[tuple[str, dict]] = []
+
+    def stop_requested(self) -> bool:
+        return False
+
+    def publish_step(self, time_ns: int, messages: StepMessages) -> None:
+        position, velocity, road, commands = messages.position, messages.velocity, messages.road, self.commands
+        for i, (controller, schedule, forces, body, wheel, under) in enumerate(self._corners):
+            if schedule.due(time_ns):
+                commands[i] = command_of(controller, Measurement(position[body], position[wheel], velocity[body],
+                                                                 velocity[wheel], road[under]))
+            forces.put(time_ns, commands[i])
+        self._record(time_ns, commands)
+
+    def publish_clock(self, time_ns: int) -> None:
+        next_ns = time_ns + self._dt_ns
+        next_s = next_ns * 1e-9
+        for road, buffer in self._roads:
+            if not self._clocked:
+                buffer.put(time_ns, road_height(road, time_ns * 1e-9))
+            buffer.put(next_ns, road_height(road, next_s))
+        self._clocked = True
+
+    def wait(self, answered, timeout: float) -> bool:
+        return answered()
+
+    def between_steps(self) -> None:
+        pass
+
+    def event(self, name: str, **fields) -> None:
+        self.events.append((name, fields))
+
+
+def run_direct(car, controllers: list, roads: list[RoadSettings], steps: int, record, time_step: float,
+               control_period: float = 0.0, actuator: ActuatorSettings | None = None,
+               sensors: SensorSettings | None = None, actuator_force_limit: float = math.inf) -> PlantEngine:
+    """Run `steps` lockstep steps of `car` (QuarterCarPlant or VehiclePlant) on a PlantEngine over
+    DirectTransport; the state diverging does not stop the run. Returns the engine (its statistics, its guards).
+
+    Parameters
+    ----------
+    controllers : list
+        One per corner, each with command(Measurement) or update(body_displacement, wheel_displacement).
+    roads : list of RoadSettings
+        One per track.
+    record : callable
+        record(time_ns, commands) for each state before it is integrated (see DirectTransport).
+    """
+    engine = PlantEngine(car, LoopSettings(time_step=time_step), None, actuator, sensors,
+                         force_limit=actuator_force_limit, stop_on_divergence=False)
+    engine.transport = DirectTransport(engine, controllers, roads, control_period, record)
+    engine.run_lockstep(steps)
+    return engine
+
+
 def run_offline(params: QuarterCarParameters, road: RoadSettings, controller, duration: float,
                 time_step: float = 1e-3, control_period: float = 0.0, actuator: ActuatorSettings | None = None,
                 sensors: SensorSettings | None = None, actuator_force_limit: float = math.inf) -> Trajectory:
@@ -52,22 +138,15 @@ def run_offline(params: QuarterCarParameters, road: RoadSettings, controller, du
     control_period > 0 updates the controller on that grid and holds its force in between (the
     controller node's rule), actuator and sensors are the plant's models, actuator_force_limit its
     force guard. The trajectory holds the true state; the controller sees the sensors' output."""
-    dt_ns = round(time_step * 1e9)
     steps = int(round(duration / time_step))
-    car = QuarterCar(params, time_step)
-    car.reset(road_height(road, 0.0))
-    schedule = ControlSchedule(control_period)
-    guard = ForceGuard(actuator_force_limit)
-    drive = Actuator(actuator, time_step, actuator_force_limit)
-    sense = Sensors(sensors)
-    held = 0.0
-    out = np.zeros((9, steps))
-    for k in range(steps):
+    plant = QuarterCarPlant(params, time_step)
+    car = plant.car
+    rows = []
+
+    def record(time_ns: int, commands: list[float]) -> None:
         x1, v1, x2, v2 = car.physical_state
-        accel = car.body_acceleration()
-        m1, mv1, m2, mv2, _ = sense.measure(x1, v1, x2, v2, accel) if sense.settings.active else (x1, v1, x2, v2, 0)
-        if schedule.due(k * dt_ns):
-            held = command_of(controller, Measurement(m1, m2, mv1, mv2, car.road_height))
-        out[:, k] = (k * dt_ns * 1e-9, x1, x2, v1, v2, accel, car.applied_force, held, car.road_height)
-        car.step(drive.step(guard.check(held)), road_height(road, (k + 1) * dt_ns * 1e-9))
-    return Trajectory(*out)
+        rows.append((time_ns * 1e-9, x1, x2, v1, v2, car.body_acceleration(), car.applied_force, commands[0],
+                     car.road_height))
+    run_direct(plant, [controller], [road], steps, record, time_step, control_period, actuator, sensors,
+               actuator_force_limit)
+    return Trajectory(*np.ascontiguousarray(np.array(rows, dtype=float).reshape(steps, 9).T))

@@ -1,8 +1,9 @@
 """The lockstep loop of a half or full car without ROS: the reference for the vehicle nodes.
 
-Same sequence as the nodes (state x_k -> one force per corner -> each track's road sample for
-t_k+1 -> step), same core code (VehiclePlant, the controllers, the road profiles), so a ROS run
-and an offline run agree to rounding. VehicleTrajectory is also what a vehicle recording loads into.
+The same engine and transport as run_offline (quartercar_analysis.offline): state x_k -> one force per
+corner -> each track's road sample for t_k+1 -> step, with the same core code (VehiclePlant, the
+controllers, the road profiles), so a ROS run and an offline run agree to rounding.
+VehicleTrajectory is also what a vehicle recording loads into.
 """
 from __future__ import annotations
 
@@ -10,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quartercar_analysis.offline import Trajectory
+from quartercar_analysis.offline import Trajectory, run_direct
 from quartercar_plant.vehicles import BODY_COORDINATES, CORNERS, VehicleParameters, VehiclePlant
-from road_profile.profiles import RoadSettings, road_height
+from road_profile.profiles import RoadSettings
 
 
 @dataclass
@@ -55,25 +56,23 @@ class VehicleTrajectory:
 
 def run_vehicle_offline(model: str, params: VehicleParameters, roads: list[RoadSettings], controllers: list,
                         duration: float, time_step: float = 1e-3, vehicle_speed: float = 10.0) -> VehicleTrajectory:
-    """roads: one RoadSettings per track; controllers: one per corner, each with
-    update(body_displacement, wheel_displacement) -> force on the corner's own state."""
+    """roads: one RoadSettings per track; controllers: one per corner, each with command(Measurement) or
+    update(body_displacement, wheel_displacement) -> force on the corner's own state (as run_offline's)."""
     dt_ns = round(time_step * 1e9)
     steps = int(round(duration / time_step))
     plant = VehiclePlant(model, params, time_step, vehicle_speed)
     if len(roads) != len(plant.tracks) or len(controllers) != len(plant.corners):
         raise ValueError(f"a {model} car needs {len(plant.tracks)} road(s) and {len(plant.corners)} controllers")
-    plant.reset([road_height(r, 0.0) for r in roads])
     car = plant.car
     rows = {name: [] for name in ("q", "v", "a", "y", "dy", "ay", "z", "dz", "f", "r")}
-    for k in range(steps):
-        y, z = car.corner_displacement, car.wheel_displacement
-        commands = [c.update(y[i], z[i]) for i, c in enumerate(controllers)]
+
+    def record(_time_ns: int, _commands: list[float]) -> None:
         acceleration = car.body_acceleration()
         for name, value in (("q", car.body_position), ("v", car.body_velocity), ("a", acceleration),
-                            ("y", y), ("dy", car.corner_velocity), ("ay", car.layout.geometry @ acceleration),
-                            ("z", z), ("dz", car.wheel_velocity), ("f", car.applied_forces),
-                            ("r", car.road_heights)):
+                            ("y", car.corner_displacement), ("dy", car.corner_velocity),
+                            ("ay", car.layout.geometry @ acceleration), ("z", car.wheel_displacement),
+                            ("dz", car.wheel_velocity), ("f", car.applied_forces), ("r", car.road_heights)):
             rows[name].append(value)
-        plant.step(commands, [road_height(r, (k + 1) * dt_ns * 1e-9) for r in roads])
+    run_direct(plant, controllers, roads, steps, record, time_step)
     time_s = np.arange(steps) * dt_ns * 1e-9
     return VehicleTrajectory(model, time_s, *(np.array(rows[name]) for name in rows))
