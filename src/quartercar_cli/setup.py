@@ -19,5 +19,5 @@ setup(
     maintainer_email="maintainers@quartercar.dev",
     description="The quartercar command line (simulate, metrics, ...) and a ros2 subset where ros2cli is absent.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["quartercar = quartercar_cli.main:main", "ros2 = quartercar_cli.ros2:main"]},
+    entry_points={"console_scripts": ["quartercar = quartercar_cli.main:main"]},
 )

@@ -7,8 +7,8 @@ environment (ROS_DOMAIN_ID, ...) is inherited.
 """
 from __future__ import annotations
 
-from quartercar_cli.ros2cli import CliError
-from quartercar_cli.ros2cli.bag import add_play_arguments, exec_player
+from quartercar_ros2cli.api import CliError
+from quartercar_ros2cli.api.bag import add_play_arguments, exec_player
 
 
 def add_arguments(parser) -> None:

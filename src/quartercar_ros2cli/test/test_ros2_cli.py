@@ -285,7 +285,7 @@ def test_errors_are_one_line(controller):
 def test_parameter_values_are_typed_like_ros2cli():
     from rcl_interfaces.msg import ParameterType
 
-    from quartercar_cli.ros2cli.api import parameter_value
+    from quartercar_ros2cli.api.parameters import parameter_value
 
     assert parameter_value("3000.0").type == ParameterType.PARAMETER_DOUBLE
     assert parameter_value("3000").type == ParameterType.PARAMETER_INTEGER
@@ -300,7 +300,7 @@ def test_yaml_of_nested_messages_and_fixed_arrays():
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu
 
-    from quartercar_cli.ros2cli.api import fill_message, message_to_yaml
+    from quartercar_ros2cli.api.message import fill_message, message_to_yaml
 
     imu = Imu()
     fill_message(imu, {"linear_acceleration": {"z": 9.81}, "orientation_covariance": [1] + [0] * 8})

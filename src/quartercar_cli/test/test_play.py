@@ -1,7 +1,7 @@
-"""`ros2 bag info|play|record` and `quartercar play`, driven as a user would.
+"""`quartercar play`, driven as a user would.
 
-Commands run as subprocesses from PATH (source /tmp/env.sh first); an rclpy
-node in this test process, in its own context, subscribes or publishes. All
+The command runs as a subprocess from PATH (source /tmp/env.sh first); an
+rclpy node in this test process, in its own context, subscribes. All
 processes use one ROS_DOMAIN_ID chosen for this module, with discovery
 limited to localhost, and are stopped in finally blocks.
 
@@ -11,36 +11,23 @@ to ~3.5 s, and without the wait the first messages would race it.
 """
 from __future__ import annotations
 
-import json
 import os
 import re
 import shutil
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
 
-pytestmark = pytest.mark.skipif(shutil.which("ros2") is None or shutil.which("quartercar") is None,
-                                reason="ros2/quartercar not on PATH: source /tmp/env.sh")
+pytestmark = pytest.mark.skipif(shutil.which("quartercar") is None,
+                                reason="quartercar not on PATH: source /tmp/env.sh")
 
 DOMAIN_ID = os.getpid() % 90 + 5
 ENV = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN_ID), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
        "PYTHONUNBUFFERED": "1"}
 STEPS = 1000  # 1 s at 1 kHz
-
-# `quartercar play` until the verb is registered in quartercar_cli.main
-_RUN_PLAY = ("import argparse, sys\n"
-             "from quartercar_cli.verb import play\n"
-             "p = argparse.ArgumentParser(prog='quartercar play')\n"
-             "play.add_arguments(p)\n"
-             "sys.exit(play.run(p.parse_args()))\n")
-
-
-def quartercar_play() -> list[str]:
-    from quartercar_cli.main import VERBS
-    return ["quartercar", "play"] if "play" in VERBS else [sys.executable, "-c", _RUN_PLAY]
+QUARTERCAR_PLAY = ("quartercar", "play")
 
 
 def _clean(stderr: str) -> str:
@@ -126,40 +113,6 @@ def finish(process: subprocess.Popen, ros: Ros, timeout: float = 20.0) -> tuple[
     return process.returncode, out, err
 
 
-# ---------------------------------------------------------------------------
-def test_info_prints_rosbag2_layout_with_counts_and_types(recording):
-    from quartercar_recording.reader import read_recording
-    result = run("ros2", "bag", "info", recording)
-    assert result.returncode == 0, result.stderr
-    out = result.stdout
-    for label in ("Files:", "Bag size:", "Storage id:        mcap", "ROS Distro:", "Duration:",
-                  "Start:", "End:", "Messages:", "Topic information:"):
-        assert re.search(rf"^{re.escape(label)}", out, re.M), (label, out)
-    rec = read_recording(recording)
-    assert re.search(rf"^Messages:\s+{rec.total_messages}$", out, re.M)
-    assert re.search(r"^Duration:\s+0\.999000000s$", out, re.M)
-    topics = re.findall(r"Topic: (\S+) \| Type: (\S+) \| Count: (\d+) \| Serialization Format: cdr",
-                        out)
-    assert {t: (ty, int(n)) for t, ty, n in topics} == {
-        t: (rec.types[t], rec.message_counts[t]) for t in rec.types}
-    assert [t for t, _, _ in topics] == sorted(rec.types)   # --sort name (the default)
-
-
-def test_info_of_unfinished_and_bad_files(tmp_path):
-    from quartercar_recording import synthetic
-    killed = str(tmp_path / "killed.mcap")
-    synthetic.write_synthetic_recording(killed, 3000, chunk_size_bytes=32 * 1024, close=False)
-    result = run("ros2", "bag", "info", killed)
-    assert result.returncode == 0
-    assert re.search(r"^Messages:\s+\d+$", result.stdout, re.M)
-    assert "WARNING" in result.stderr and "incomplete" in result.stderr
-    junk = tmp_path / "junk.mcap"
-    junk.write_bytes(b"not a bag at all" * 100)
-    for path in (str(junk), str(tmp_path / "missing.mcap")):
-        result = run("ros2", "bag", "info", path)
-        assert result.returncode != 0 and result.stdout == ""
-        assert len(result.stderr.strip().splitlines()) == 1, result.stderr
-
 
 def test_quartercar_play_publishes_the_recorded_messages_at_rate(recording, ros):
     from sensor_msgs.msg import Imu, JointState
@@ -167,7 +120,7 @@ def test_quartercar_play_publishes_the_recorded_messages_at_rate(recording, ros)
     from quartercar_common import contract
     states = ros.subscribe(JointState, "/plant/joint_states")
     imu = ros.subscribe(Imu, "/plant/imu")
-    process = start(*quartercar_play(), recording, "--rate", "5", "--topics", "/plant/joint_states",
+    process = start(*QUARTERCAR_PLAY, recording, "--rate", "5", "--topics", "/plant/joint_states",
                     "--wait-for-subscribers", "1")
     code, out, err = finish(process, ros)
     assert code == 0, err
@@ -184,24 +137,12 @@ def test_quartercar_play_publishes_the_recorded_messages_at_rate(recording, ros)
     assert states[-1][0] - states[0][0] < 2.0
 
 
-def test_ros2_bag_play_remap(recording, ros):
-    from sensor_msgs.msg import Imu
-    remapped = ros.subscribe(Imu, "/replayed/imu")
-    original = ros.subscribe(Imu, "/plant/imu")
-    process = start("ros2", "bag", "play", recording, "--rate", "10", "--topics", "/plant/imu",
-                    "--remap", "/plant/imu:=/replayed/imu", "--wait-for-subscribers", "1")
-    code, out, err = finish(process, ros)
-    assert code == 0, err
-    assert len(remapped) == STEPS and original == []
-    assert remapped[-1][1].header.frame_id == "body"
-
-
 def test_bad_play_input_is_one_line_and_exit_2(recording, tmp_path):
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(os.urandom(512))
     for argv in ([str(tmp_path / "missing.mcap")], [str(junk)],
                  [recording, "--remap", "/plant/imu"], [recording, "--rate", "0"]):
-        result = run(*quartercar_play(), *argv)
+        result = run(*QUARTERCAR_PLAY, *argv)
         assert result.returncode == 2, (argv, result)
         lines = [line for line in result.stderr.splitlines() if line.strip()]
         assert lines and ("error" in lines[-1]), (argv, result.stderr)
@@ -209,39 +150,3 @@ def test_bad_play_input_is_one_line_and_exit_2(recording, tmp_path):
             assert len(lines) == 1, (argv, result.stderr)
 
 
-def test_ros2_bag_record_then_sigint_gives_a_complete_bag(tmp_path, ros):
-    from std_msgs.msg import Float64, String
-
-    from quartercar_common import contract
-    from quartercar_recording.reader import read_recording
-    output = str(tmp_path / "bag")
-    status = ros.subscribe(String, "/recorder/status", qos=contract.latched_qos())
-    publisher = ros.node.create_publisher(Float64, "/actuator/force", contract.loop_qos())
-    process = start("ros2", "bag", "record", "-o", output, "/actuator/force")
-    try:
-        assert ros.spin_until(lambda: publisher.get_subscription_count() > 0, 15), "no recorder"
-        for k in range(50):
-            publisher.publish(Float64(data=float(k)))
-
-        def recorded() -> int:
-            if not status:
-                return 0
-            return json.loads(status[-1][1].data)["message_counts"].get("/actuator/force", 0)
-        assert ros.spin_until(lambda: recorded() >= 50, 10), status[-1:] if status else "no status"
-        process.send_signal(signal.SIGINT)
-        out, err = process.communicate(timeout=10)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.communicate()
-    assert process.returncode == 0, err
-    assert "Traceback" not in err
-    bag_file = os.path.join(output, "bag_0.mcap")
-    rec = read_recording(bag_file)
-    assert rec.complete and rec.warnings == []
-    assert rec.message_counts == {"/actuator/force": 50}
-    assert rec.topics["/actuator/force"]["data"].tolist() == [float(k) for k in range(50)]
-    assert os.path.isfile(os.path.join(output, "metadata.yaml"))
-    info = run("ros2", "bag", "info", output)
-    assert info.returncode == 0
-    assert "Topic: /actuator/force | Type: std_msgs/msg/Float64 | Count: 50" in info.stdout

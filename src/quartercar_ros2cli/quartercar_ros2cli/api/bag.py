@@ -1,11 +1,8 @@
-"""`ros2 bag record|play|info`, with ros2bag's arguments and output, for MCAP only.
+"""`ros2 bag` for MCAP: the recorder and player node command lines, and `bag info`'s text.
 
-`record` runs the recorder node (quartercar_recording recorder_node) and
-`play` the player node (player_node), as `ros2 run` would; `info` reads the
-file itself. Options of ros2bag that make no sense here (other storage
-plugins, compression, splitting, QoS override files) are not offered;
-`--max-cache-size` is accepted and ignored (the recorder writes each chunk
-straight to the file).
+`record` runs the recorder node (quartercar_recording recorder_node) and `play` the player node
+(player_node), as `ros2 run` would; `info` reads the file itself. The play options are shared with
+`quartercar play`.
 """
 from __future__ import annotations
 
@@ -17,8 +14,8 @@ import subprocess
 import sys
 import time
 
-from quartercar_cli.ros2cli import CliError, add_group, verb_main
-from quartercar_cli.ros2cli.arguments import nonnegative_float, nonnegative_int, positive_float
+from quartercar_ros2cli.api import CliError
+from quartercar_ros2cli.api.arguments import nonnegative_float, nonnegative_int, positive_float
 
 STORAGE_ID = "mcap"
 RECORDER = ("quartercar_recording", "recorder_node")
@@ -30,13 +27,13 @@ INDENT = 19  # rosbag2 info: the value column
 # ---------------------------------------------------------------------------
 # arguments
 # ---------------------------------------------------------------------------
-def _add_storage_argument(parser) -> None:
+def add_storage_argument(parser) -> None:
     parser.add_argument("-s", "--storage", default=STORAGE_ID, metavar="STORAGE_ID",
                         help="Storage implementation of bag (only 'mcap' here)")
 
 
 def add_play_arguments(parser, bag_help: str = "Bag to open") -> None:
-    """The playback options, shared by `ros2 bag play` and `quartercar play`."""
+    """The playback options, shared by `ros2 bag play` and `quartercar play` (see player_argv)."""
     parser.add_argument("bag_path", metavar="BAG", help=bag_help + " (an .mcap file, or a bag "
                         "directory holding one)")
     parser.add_argument("-r", "--rate", type=positive_float, default=1.0,
@@ -62,58 +59,18 @@ def add_play_arguments(parser, bag_help: str = "Bag to open") -> None:
                              "(default 0: do not wait, like ros2 bag play)")
 
 
-def add_command(commands) -> None:
-    verbs = add_group(commands, "bag", "Various rosbag related sub-commands")
-
-    record = verbs.add_parser("record", help="Record ROS data to a bag",
-                              description="Record ROS data to a bag (MCAP)")
-    record.add_argument("topics", nargs="*", default=[], metavar="TOPIC",
-                        help="List of topics to record.")
-    record.add_argument("-a", "--all", "--all-topics", dest="all", action="store_true",
-                        help="Record all topics: the quartercar contract topics and every topic "
-                             "found in the graph. Hidden topics are excluded unless "
-                             "--include-hidden-topics.")
-    record.add_argument("--include-hidden-topics", action="store_true",
-                        help="Record also hidden topics (with -a).")
-    record.add_argument("-o", "--output", metavar="URI",
-                        help="Destination of the bagfile to create: a bag directory (default: "
-                             "rosbag2_year_month_day-hour_minute_second), or a file ending in .mcap")
-    _add_storage_argument(record)
-    record.add_argument("--max-cache-size", type=int, default=None, metavar="BYTES",
-                        help="Accepted for compatibility and ignored: each chunk is written "
-                             "straight to the file.")
-    record.add_argument("--use-sim-time", action="store_true",
-                        help="Use simulation time for message timestamps by subscribing to /clock")
-    record.set_defaults(func=verb_main(_record))
-
-    play = verbs.add_parser("play", help="Play back ROS data from a bag",
-                            description="Play back ROS data from a bag (MCAP)")
-    add_play_arguments(play)
-    _add_storage_argument(play)
-    play.set_defaults(func=verb_main(_play))
-
-    info = verbs.add_parser("info", help="Print information about a bag to the screen",
-                            description="Print information about a bag to the screen")
-    info.add_argument("bag_path", metavar="BAG", help="Bag to open (an .mcap file or a bag directory)")
-    _add_storage_argument(info)
-    info.add_argument("-t", "--topic-name", action="store_true", help="Only display topic names.")
-    info.add_argument("--sort", default="name", choices=("name", "type", "count"),
-                      help="Configuration for sorting of output. By default sorts by topic name - "
-                           "use this argument to override.")
-    info.set_defaults(func=verb_main(_info))
+def check_storage(storage_id: str) -> None:
+    if storage_id != STORAGE_ID:
+        raise CliError(f"Storage id '{storage_id}' is not supported here: only 'mcap'")
 
 
-def _check_storage(args) -> None:
-    if args.storage != STORAGE_ID:
-        raise CliError(f"Storage id '{args.storage}' is not supported here: only 'mcap'")
-
-
-def _executable(package: str, executable: str) -> str:
+def executable(package: str, name: str) -> str:
+    """The node executable's path, as `ros2 run` finds it; CliError with the rebuild command if absent."""
     from quartercar_scenario.executables import ExecutableError, find_executable
     try:
-        return find_executable(package, executable)
+        return find_executable(package, name)
     except ExecutableError as error:
-        raise CliError(f"{package} {executable}: {error} (rebuild the overlay: colcon build "
+        raise CliError(f"{package} {name}: {error} (rebuild the overlay: colcon build "
                        f"--symlink-install --packages-select {package})") from None
 
 
@@ -126,7 +83,7 @@ def _yaml(value) -> str:
 # play
 # ---------------------------------------------------------------------------
 def player_argv(args) -> list[str]:
-    """The player_node command line for parsed play arguments."""
+    """The player_node command line for arguments parsed with add_play_arguments."""
     params = [("recording", args.bag_path), ("rate", float(args.rate)), ("loop", bool(args.loop))]
     if args.topics:
         params.append(("topics", list(args.topics)))
@@ -136,7 +93,7 @@ def player_argv(args) -> list[str]:
         params += [("clock", True), ("clock_frequency", float(args.clock))]
     if args.wait_for_subscribers:
         params.append(("wait_for_subscribers", int(args.wait_for_subscribers)))
-    argv = [_executable(*PLAYER), "--ros-args"]
+    argv = [executable(*PLAYER), "--ros-args"]
     for name, value in params:
         argv += ["-p", f"{name}:={_yaml(value)}"]
     return argv
@@ -151,35 +108,35 @@ def exec_player(args) -> int:
     return 0  # not reached
 
 
-def _play(args) -> int:
-    _check_storage(args)
-    return exec_player(args)
-
-
 # ---------------------------------------------------------------------------
 # record
 # ---------------------------------------------------------------------------
 def _graph_topics(include_hidden: bool) -> list[str]:
-    from quartercar_cli.ros2cli import api
-    with api.CliNode() as cli:
-        cli.discover()
-        return [name for name, _types in cli.topic_names_and_types(include_hidden=include_hidden)]
+    from quartercar_ros2cli.api import graph
+    from quartercar_ros2cli.api.node import CliNode
+    with CliNode() as cli:
+        graph.discover(cli)
+        return [name for name, _types in graph.topic_names_and_types(cli, include_hidden=include_hidden)]
 
 
-def record_topics(args) -> list[str]:
+def record_topics(topics: list[str], record_all: bool, include_hidden: bool) -> list[str]:
+    """The topics to record: those named, plus with `record_all` the contract's and the graph's.
+
+    The recorder's own topics are left out; none at all is a CliError.
+    """
     from quartercar_common import contract
-    topics = [t if t.startswith("/") else "/" + t for t in args.topics]
-    if args.all:
-        topics = list(contract.TOPIC_TYPES) + topics + _graph_topics(args.include_hidden_topics)
+    topics = [t if t.startswith("/") else "/" + t for t in topics]
+    if record_all:
+        topics = list(contract.TOPIC_TYPES) + topics + _graph_topics(include_hidden)
     topics = [t for t in dict.fromkeys(topics) if t not in RECORDER_OWN_TOPICS]
     if not topics:
         raise CliError("Need to specify at least one option out of --all, --all-topics, or topics")
     return topics
 
 
-def _output_path(args) -> tuple[str, str | None]:
-    """(recorder output, bag directory or None)."""
-    uri = args.output or datetime.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+def output_path(uri: str | None) -> tuple[str, str | None]:
+    """(recorder output, bag directory or None) for `-o URI`; an existing output is a CliError."""
+    uri = uri or datetime.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
     if uri.endswith(".mcap"):
         if os.path.exists(uri):
             raise CliError(f"Output file '{uri}' already exists.")
@@ -187,6 +144,36 @@ def _output_path(args) -> tuple[str, str | None]:
     if os.path.exists(uri):
         raise CliError(f"Output folder '{uri}' already exists.")
     return uri, uri
+
+
+def recorder_argv(output: str, topics: list[str], use_sim_time: bool) -> list[str]:
+    argv = [executable(*RECORDER), "--ros-args", "-p", f"output:={_yaml(output)}",
+            "-p", f"topics:={_yaml(topics)}"]
+    if use_sim_time:
+        argv += ["-p", "use_sim_time:=true"]
+    return argv
+
+
+def run_recorder(argv: list[str]) -> int:
+    """Run the recorder until it ends; SIGINT and SIGTERM are passed on to it. Its exit code."""
+    child = subprocess.Popen(argv)
+
+    def forward(signum, _frame):
+        if child.poll() is None:
+            child.send_signal(signum)
+
+    # Ctrl-C reaches the whole process group; SIGTERM to us is passed on.
+    # Either way the recorder finalizes the file, and we wait for it.
+    previous = {s: signal.signal(s, forward) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        while True:
+            try:
+                return child.wait()
+            except KeyboardInterrupt:
+                continue
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def write_metadata_yaml(directory: str) -> str | None:
@@ -206,41 +193,36 @@ def write_metadata_yaml(directory: str) -> str | None:
     return path
 
 
-def _record(args) -> int:
-    _check_storage(args)
-    topics = record_topics(args)
-    output, directory = _output_path(args)
-    argv = [_executable(*RECORDER), "--ros-args", "-p", f"output:={_yaml(output)}",
-            "-p", f"topics:={_yaml(topics)}"]
-    if args.use_sim_time:
-        argv += ["-p", "use_sim_time:=true"]
-    child = subprocess.Popen(argv)
-
-    def forward(signum, _frame):
-        if child.poll() is None:
-            child.send_signal(signum)
-
-    # Ctrl-C reaches the whole process group; SIGTERM to us is passed on.
-    # Either way the recorder finalizes the file, and we wait for it.
-    previous = {s: signal.signal(s, forward) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        while True:
-            try:
-                code = child.wait()
-                break
-            except KeyboardInterrupt:
-                continue
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-    if code == 0 and directory is not None:
-        write_metadata_yaml(directory)
-    return code
-
-
 # ---------------------------------------------------------------------------
 # info
 # ---------------------------------------------------------------------------
+def read_info(bag_path: str, sort: str = "name"):
+    """The bag's summary (quartercar_recording.player.inspect_bag), topics sorted by name, type or count."""
+    from quartercar_recording.player import inspect_bag
+    from quartercar_recording.reader import RecordingError
+    try:
+        info = inspect_bag(bag_path)
+    except RecordingError as error:
+        raise CliError(f"Error: {str(error).splitlines()[0]}") from None
+    key = {"name": lambda t: t.name, "type": lambda t: t.type, "count": lambda t: t.count}[sort]
+    info.topics.sort(key=key)
+    return info
+
+
+def shown_files(info, bag_path: str) -> list[str]:
+    """The bag's files as rosbag2 info lists them: relative to a bag directory, else the path given."""
+    if os.path.isdir(bag_path):
+        return [os.path.relpath(f, bag_path) for f in info.files]
+    return [bag_path]
+
+
+def info_warnings(info, bag_path: str) -> list[str]:
+    """What to say on stderr about the bag: its readers' warnings, or that it is incomplete."""
+    if not info.complete and not info.warnings:
+        return [f"{bag_path}: the file is incomplete; shown is what is readable"]
+    return list(info.warnings)
+
+
 def format_file_size(size: int) -> str:
     units = ("B", "KiB", "MiB", "GiB", "TiB")
     value, index = float(size), 0
@@ -263,10 +245,11 @@ def format_time_point(ns: int) -> str:
             f"{time.strftime('%H:%M:%S', local)}.{nanos:09d} ({format_seconds(ns)})")
 
 
-def format_info(info, shown_files: list[str]) -> str:
+def format_info(info, files: list[str]) -> str:
+    """rosbag2 info's layout of the summary."""
     pad = " " * INDENT
     lines = [""]
-    lines.append("Files:             " + ("\n" + pad).join(shown_files))
+    lines.append("Files:             " + ("\n" + pad).join(files))
     lines.append("Bag size:          " + format_file_size(info.bag_size))
     lines.append("Storage id:        " + info.storage_id)
     lines.append("ROS Distro:        " + info.ros_distro)
@@ -280,30 +263,3 @@ def format_info(info, shown_files: list[str]) -> str:
     lines.append("Service:           0")
     lines.append("Service information: ")
     return "\n".join(lines)
-
-
-def _info(args) -> int:
-    _check_storage(args)
-    from quartercar_recording.player import inspect_bag
-    from quartercar_recording.reader import RecordingError
-    try:
-        info = inspect_bag(args.bag_path)
-    except RecordingError as error:
-        raise CliError(f"Error: {str(error).splitlines()[0]}") from None
-    if os.path.isdir(args.bag_path):
-        shown = [os.path.relpath(f, args.bag_path) for f in info.files]
-    else:
-        shown = [args.bag_path]
-    key = {"name": lambda t: t.name, "type": lambda t: t.type, "count": lambda t: t.count}[args.sort]
-    info.topics.sort(key=key)
-    if args.topic_name:
-        for topic in info.topics:
-            print(topic.name)
-    else:
-        print(format_info(info, shown))
-    for warning in info.warnings:
-        print(f"WARNING: {warning}", file=sys.stderr)
-    if not info.complete and not info.warnings:
-        print(f"WARNING: {args.bag_path}: the file is incomplete; shown is what is readable",
-              file=sys.stderr)
-    return 0

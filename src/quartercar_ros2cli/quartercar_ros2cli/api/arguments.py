@@ -1,4 +1,4 @@
-"""argparse types shared by the ros2 verbs: finite numbers with a lower bound, ros2cli's messages."""
+"""argparse types with ros2cli's messages (finite numbers with a lower bound) and ros2cli's discovery options."""
 from __future__ import annotations
 
 import argparse
@@ -23,3 +23,14 @@ positive_int = _bounded(int, True, "positive integer")
 nonnegative_int = _bounded(int, False, "non-negative integer")
 positive_float = _bounded(float, True, "positive number")
 nonnegative_float = _bounded(float, False, "non-negative number")
+
+
+def add_discovery_arguments(parser) -> None:
+    """ros2cli's daemon options: accepted for compatibility; discovery is always direct here."""
+    parser.add_argument("--spin-time", type=float, default=None, metavar="SPIN_TIME",
+                        help="Spin time in seconds to wait for discovery (default: until the "
+                             "graph is quiet, 2 to 3 s)")
+    parser.add_argument("-s", "--use-sim-time", action="store_true",
+                        help="Enable ROS simulation time")
+    parser.add_argument("--no-daemon", action="store_true",
+                        help="Do not spawn nor use an already running daemon (always the case here)")

@@ -3,26 +3,24 @@ from __future__ import annotations
 
 import sys
 
-from quartercar_cli.ros2cli import add_discovery_arguments, add_group, verb_main
+from quartercar_ros2cli.api import graph
+from quartercar_ros2cli.api.arguments import add_discovery_arguments
+from quartercar_ros2cli.api.node import CliNode
+
+HELP = "Output a list of available nodes"
 
 
-def add_command(commands) -> None:
-    verbs = add_group(commands, "node", "Various node related sub-commands")
-    parser = verbs.add_parser("list", help="Output a list of available nodes",
-                              description="Output a list of available nodes")
+def add_arguments(parser) -> None:
     add_discovery_arguments(parser)
     parser.add_argument("-a", "--all", action="store_true", help="Display all nodes even hidden ones")
     parser.add_argument("-c", "--count-nodes", action="store_true",
                         help="Only display the number of nodes discovered")
-    parser.set_defaults(func=verb_main(_list))
 
 
-def _list(args) -> int:
-    from quartercar_cli.ros2cli import api
-
-    with api.CliNode(use_sim_time=args.use_sim_time) as cli:
-        cli.discover(args.spin_time)
-        names = cli.node_names(include_hidden=args.all)
+def main(args) -> int:
+    with CliNode(use_sim_time=args.use_sim_time) as cli:
+        graph.discover(cli, args.spin_time)
+        names = graph.node_names(cli, include_hidden=args.all)
     if args.count_nodes:
         print(len(names))
         return 0

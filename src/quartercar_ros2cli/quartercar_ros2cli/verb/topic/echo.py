@@ -1,0 +1,73 @@
+"""`ros2 topic echo TOPIC [TYPE]`, with ros2topic's arguments and output."""
+from __future__ import annotations
+
+import sys
+
+from quartercar_ros2cli.api import CliError, graph, message
+from quartercar_ros2cli.api.arguments import nonnegative_int, positive_float
+from quartercar_ros2cli.api.node import CliNode
+from quartercar_ros2cli.api.qos import add_qos_arguments, subscription_qos
+
+HELP = "Output messages from a topic"
+DEFAULT_TRUNCATE_LENGTH = 128
+TYPE_WAIT = 5.0  # s: without a type, wait this long for the topic to be discovered
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("topic_name", help="Name of the ROS topic to listen to (e.g. '/chatter')")
+    parser.add_argument("message_type", nargs="?",
+                        help="Type of the ROS message (e.g. 'std_msgs/msg/String')")
+    add_qos_arguments(parser, subscribe=True, default_preset=None)
+    parser.add_argument("--csv", action="store_true",
+                        help="Output all recursive fields separated by commas (e.g. for plotting)")
+    parser.add_argument("--field", type=str, default=None,
+                        help="Echo a selected field of a message. Use '.' to select sub-fields. "
+                             "For example, to echo the position field of a nav_msgs/msg/Odometry "
+                             "message: 'ros2 topic echo /odom --field pose.pose.position'")
+    parser.add_argument("--full-length", "-f", action="store_true",
+                        help="Output all elements for arrays, bytes, and string with a length > "
+                             "'--truncate-length', by default they are truncated after "
+                             "'--truncate-length' elements with '...'")
+    parser.add_argument("--truncate-length", "-l", type=nonnegative_int, default=DEFAULT_TRUNCATE_LENGTH,
+                        help="The length to truncate arrays, bytes, and string to "
+                             f"(default: {DEFAULT_TRUNCATE_LENGTH})")
+    parser.add_argument("--no-arr", action="store_true", help="Don't print array fields of messages")
+    parser.add_argument("--no-str", action="store_true", help="Don't print string fields of messages")
+    parser.add_argument("--flow-style", action="store_true", help="Print collections in the block style")
+    parser.add_argument("--no-lost-messages", action="store_true",
+                        help="Don't report when a message is lost (accepted; loss is not reported here)")
+    parser.add_argument("--once", action="store_true", help="Print the first message received and then exit.")
+    parser.add_argument("--timeout", type=positive_float, default=None, metavar="SEC",
+                        help="Exit with an error if no message arrives within SEC seconds")
+    parser.add_argument("-s", "--use-sim-time", action="store_true", help="Enable ROS simulation time")
+
+
+def main(args) -> int:
+    truncate = None if args.full_length else args.truncate_length
+    with CliNode(use_sim_time=args.use_sim_time) as cli:
+        topic = graph.expand_topic(cli, args.topic_name)
+        msg_class = graph.topic_message_class(cli, topic, args.message_type, TYPE_WAIT)
+        if args.field:
+            message.check_field(msg_class, args.field)
+        qos = subscription_qos(cli, topic, args.qos_profile, args.qos_depth, args.qos_history,
+                               args.qos_reliability, args.qos_durability)
+        received = 0
+
+        def on_message(msg) -> None:
+            nonlocal received
+            if args.once and received:
+                return
+            received += 1
+            value = message.get_field(msg, args.field) if args.field else msg
+            if args.csv:
+                print(message.message_to_csv(value, truncate, args.no_arr, args.no_str), flush=True)
+            else:
+                text = message.message_to_yaml(value, truncate, args.no_arr, args.no_str, args.flow_style)
+                sys.stdout.write(text + ("" if text.endswith("\n") else "\n") + "---\n")
+                sys.stdout.flush()
+
+        cli.node.create_subscription(msg_class, topic, on_message, qos)
+        done = cli.spin_until(lambda: args.once and received > 0, args.timeout)
+        if args.timeout is not None and not received and not done:
+            raise CliError(f"No message received on '{topic}' within {args.timeout:g} s")
+    return 0

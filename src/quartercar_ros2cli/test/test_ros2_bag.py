@@ -1,0 +1,196 @@
+"""`ros2 bag info|play|record`, driven as a user would.
+
+Commands run as subprocesses from PATH (source /tmp/env.sh first); an rclpy
+node in this test process, in its own context, subscribes or publishes. All
+processes use one ROS_DOMAIN_ID chosen for this module, with discovery
+limited to localhost, and are stopped in finally blocks.
+
+The player is started with --wait-for-subscribers 1 so that it publishes only
+once this process's subscriber is matched: DDS discovery here takes from 0.2
+to ~3.5 s, and without the wait the first messages would race it.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import time
+
+import pytest
+
+pytestmark = pytest.mark.skipif(shutil.which("ros2") is None, reason="ros2 not on PATH: source /tmp/env.sh")
+
+DOMAIN_ID = os.getpid() % 90 + 5
+ENV = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN_ID), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+       "PYTHONUNBUFFERED": "1"}
+STEPS = 1000  # 1 s at 1 kHz
+
+
+def _clean(stderr: str) -> str:
+    """stderr without Fast DDS's shared-memory transport warnings (environment noise)."""
+    return "\n".join(line for line in stderr.splitlines() if "RTPS_TRANSPORT_SHM" not in line)
+
+
+def run(*argv: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
+    result = subprocess.run(list(argv), env=ENV, capture_output=True, text=True, timeout=timeout)
+    result.stderr = _clean(result.stderr)
+    assert "Traceback" not in result.stderr, result.stderr
+    return result
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    from quartercar_recording import synthetic
+    path = str(tmp_path_factory.mktemp("bag") / "run.mcap")
+    synthetic.write_synthetic_recording(path, STEPS)
+    return path
+
+
+class Ros:
+    """An rclpy node in its own context on this module's domain."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context, domain_id=DOMAIN_ID)
+        self.node = rclpy.create_node(f"_test_bag_{os.getpid()}", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def subscribe(self, msg_type, topic: str, qos=None) -> list:
+        from quartercar_common import contract
+        received: list = []
+        self.node.create_subscription(msg_type, topic, lambda m: received.append((time.monotonic(), m)),
+                                      qos or contract.loop_qos())
+        return received
+
+    def spin_until(self, done, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while not done() and time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.02)
+        return done()
+
+    def close(self) -> None:
+        import rclpy
+        self.executor.shutdown(timeout_sec=0.5)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def ros():
+    handle = Ros()
+    try:
+        yield handle
+    finally:
+        handle.close()
+
+
+def start(*argv: str) -> subprocess.Popen:
+    return subprocess.Popen(list(argv), env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def finish(process: subprocess.Popen, ros: Ros, timeout: float = 20.0) -> tuple[int, str, str]:
+    """Spin while *process* runs (it publishes to us), then collect its output."""
+    try:
+        ros.spin_until(lambda: process.poll() is not None, timeout)
+        ros.spin_until(lambda: False, 0.3)  # the last samples in flight
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=5)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    err = _clean(err)
+    assert "Traceback" not in err, err
+    return process.returncode, out, err
+
+
+# ---------------------------------------------------------------------------
+def test_info_prints_rosbag2_layout_with_counts_and_types(recording):
+    from quartercar_recording.reader import read_recording
+    result = run("ros2", "bag", "info", recording)
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    for label in ("Files:", "Bag size:", "Storage id:        mcap", "ROS Distro:", "Duration:",
+                  "Start:", "End:", "Messages:", "Topic information:"):
+        assert re.search(rf"^{re.escape(label)}", out, re.M), (label, out)
+    rec = read_recording(recording)
+    assert re.search(rf"^Messages:\s+{rec.total_messages}$", out, re.M)
+    assert re.search(r"^Duration:\s+0\.999000000s$", out, re.M)
+    topics = re.findall(r"Topic: (\S+) \| Type: (\S+) \| Count: (\d+) \| Serialization Format: cdr",
+                        out)
+    assert {t: (ty, int(n)) for t, ty, n in topics} == {
+        t: (rec.types[t], rec.message_counts[t]) for t in rec.types}
+    assert [t for t, _, _ in topics] == sorted(rec.types)   # --sort name (the default)
+
+
+def test_info_of_unfinished_and_bad_files(tmp_path):
+    from quartercar_recording import synthetic
+    killed = str(tmp_path / "killed.mcap")
+    synthetic.write_synthetic_recording(killed, 3000, chunk_size_bytes=32 * 1024, close=False)
+    result = run("ros2", "bag", "info", killed)
+    assert result.returncode == 0
+    assert re.search(r"^Messages:\s+\d+$", result.stdout, re.M)
+    assert "WARNING" in result.stderr and "incomplete" in result.stderr
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not a bag at all" * 100)
+    for path in (str(junk), str(tmp_path / "missing.mcap")):
+        result = run("ros2", "bag", "info", path)
+        assert result.returncode != 0 and result.stdout == ""
+        assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+def test_ros2_bag_play_remap(recording, ros):
+    from sensor_msgs.msg import Imu
+    remapped = ros.subscribe(Imu, "/replayed/imu")
+    original = ros.subscribe(Imu, "/plant/imu")
+    process = start("ros2", "bag", "play", recording, "--rate", "10", "--topics", "/plant/imu",
+                    "--remap", "/plant/imu:=/replayed/imu", "--wait-for-subscribers", "1")
+    code, out, err = finish(process, ros)
+    assert code == 0, err
+    assert len(remapped) == STEPS and original == []
+    assert remapped[-1][1].header.frame_id == "body"
+
+
+def test_ros2_bag_record_then_sigint_gives_a_complete_bag(tmp_path, ros):
+    from std_msgs.msg import Float64, String
+
+    from quartercar_common import contract
+    from quartercar_recording.reader import read_recording
+    output = str(tmp_path / "bag")
+    status = ros.subscribe(String, "/recorder/status", qos=contract.latched_qos())
+    publisher = ros.node.create_publisher(Float64, "/actuator/force", contract.loop_qos())
+    process = start("ros2", "bag", "record", "-o", output, "/actuator/force")
+    try:
+        assert ros.spin_until(lambda: publisher.get_subscription_count() > 0, 15), "no recorder"
+        for k in range(50):
+            publisher.publish(Float64(data=float(k)))
+
+        def recorded() -> int:
+            if not status:
+                return 0
+            return json.loads(status[-1][1].data)["message_counts"].get("/actuator/force", 0)
+        assert ros.spin_until(lambda: recorded() >= 50, 10), status[-1:] if status else "no status"
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=10)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert process.returncode == 0, err
+    assert "Traceback" not in err
+    bag_file = os.path.join(output, "bag_0.mcap")
+    rec = read_recording(bag_file)
+    assert rec.complete and rec.warnings == []
+    assert rec.message_counts == {"/actuator/force": 50}
+    assert rec.topics["/actuator/force"]["data"].tolist() == [float(k) for k in range(50)]
+    assert os.path.isfile(os.path.join(output, "metadata.yaml"))
+    info = run("ros2", "bag", "info", output)
+    assert info.returncode == 0
+    assert "Topic: /actuator/force | Type: std_msgs/msg/Float64 | Count: 50" in info.stdout
