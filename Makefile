@@ -7,7 +7,8 @@ WS     := $(CURDIR)/ros2_ws
 # Every recipe sees the venv first on PATH and, once built, the colcon overlay.
 ENV    := PATH="$(VENV)/bin:$$PATH" ROS_AUTOMATIC_DISCOVERY_RANGE="$${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 SOURCE := . $(WS)/install/setup.sh
-SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' -o -name '*.yaml' | grep -v /test/)
+SOURCES := $(shell find src -name '*.py' -o -name 'package.xml' -o -name 'setup.cfg' -o -name '*.yaml' -o -name '*.md' \
+	| grep -v /test/)
 
 .PHONY: setup build demo test bench clean
 .DEFAULT_GOAL := demo
@@ -31,7 +32,9 @@ $(WS)/install/.built: $(VENV)/.installed $(SOURCES)
 demo: build
 	$(ENV) sh -c '$(SOURCE) && quartercar study'
 
+# One style, checked first: ruff (configured in pyproject.toml).
 test: build
+	$(VENV)/bin/ruff check --no-cache .
 	$(ENV) sh -c '$(SOURCE) && python -m pytest -q'
 
 bench: build

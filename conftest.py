@@ -10,8 +10,8 @@ def pytest_configure(config):
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
     # Fast DDS keeps each shared-memory port, with its settings, in /dev/shm, and a new participant reuses a
-    # port that a dead one left. Ports left by runs with another profile broke later tests (docs/performance.md,
-    # session 13). Fast DDS's own cleaner removes those whose lock file no live process holds (not every one).
+    # port that a dead one left, and ports left by runs with another profile break later tests.
+    # Fast DDS's own cleaner removes those whose lock file no live process holds (not every one).
     fastdds = shutil.which("fastdds")
     if fastdds:
         subprocess.run([fastdds, "shm", "clean"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,

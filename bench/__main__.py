@@ -1,6 +1,6 @@
 """quartercar benchmark suite: `python -m bench` (or `make bench`).
 
-Prints machine info and one table (target | measured | baseline | pass/fail),
+Prints machine info and one table (target | measured | pass/fail),
 and writes runs/bench/results.json (plus a timestamped copy).
 
   python -m bench                 full suite (~10 min)
@@ -26,25 +26,12 @@ import subprocess
 import sys
 import time
 
+from quartercar_common import contract
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_DIR = os.path.join(ROOT, "runs", "bench")
 SECTIONS = ("machine", "realtime", "lockstep", "floors", "composed", "offline", "analysis", "startup", "stalls")
 LONG_RUNS = ("soak", "recorder_check")  # run only with their own flag (--soak S, --recorder-minutes M)
-
-# Baselines from the performance issue (naive rclpy, measured earlier on this machine).
-BASELINE = {
-    "rt_rate": "950 Hz (rclpy 1 ms timer)",
-    "rt_late": "1.2 % of periods > 1.5 ms",
-    "rt_jitter": "p99 period 1716 us",
-    "lockstep": "3,100 (spin_once ping-pong); 3,900 EventsExecutor",
-    "floor2": "4,100 (busy-poll take_message)",
-    "composed": "26,700 EventsExecutor; 3,300 SingleThreaded (in-process ping-pong)",
-    "startup": "session 9: nodes visible 3.5-4.7 s after start",
-    "machine_idle": "p99 4 us, 0.21 % late (busy-wait tail)",
-    "machine_fifo": "0.1 % late (chrt -f 50, idle)",
-    "machine_fifo_hogs": "0 % late (chrt -f 50, two hogs)",
-}
-
 
 # Tiered priorities: the plant first, its peers next, the recorder below them (but above any SCHED_OTHER load:
 # left at SCHED_OTHER it was starved and lost ~13 % of the messages).
@@ -83,7 +70,8 @@ def machine_info() -> dict:
     import quartercar_plant
     from quartercar_scenario.runner import git_commit
     src_root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(quartercar_plant.__file__))))
-    return {"git_commit": git_commit(ROOT), "nodes_git_commit": git_commit(src_root),"nproc": os.cpu_count(), "cpu_model": model, "kernel": platform.release(),
+    return {"git_commit": git_commit(ROOT), "nodes_git_commit": git_commit(src_root),
+            "nproc": os.cpu_count(), "cpu_model": model, "kernel": platform.release(),
             "python": sys.version.split()[0], "rclpy": rclpy_version, "rmw": rmw,
             "rmw_env": {k: v for k, v in os.environ.items() if k.startswith(("RMW_", "FASTDDS", "FASTRTPS"))},
             "loadavg_at_start": os.getloadavg(), "nodes_from": os.path.dirname(os.path.dirname(
@@ -95,8 +83,7 @@ class Table:
     def __init__(self):
         self.rows: list[dict] = []
 
-    def add(self, target: str, measured, baseline: str = "", ok: bool | None = None, unit: str = "",
-            fmt: str = "{:,.1f}") -> None:
+    def add(self, target: str, measured, ok: bool | None = None, unit: str = "", fmt: str = "{:,.1f}") -> None:
         if measured is None:
             text = "n/a"
         elif isinstance(measured, str):
@@ -104,11 +91,11 @@ class Table:
         else:
             text = fmt.format(measured) + (f" {unit}" if unit else "")
         verdict = "-" if ok is None else ("PASS" if ok else "FAIL")
-        self.rows.append({"target": target, "measured": text, "baseline": baseline, "result": verdict})
+        self.rows.append({"target": target, "measured": text, "result": verdict})
         print(f"  {verdict:4}  {target}: {text}", flush=True)
 
     def render(self) -> str:
-        cols = ("target", "measured", "baseline", "result")
+        cols = ("target", "measured", "result")
         width = {c: max(len(c), *(len(r[c]) for r in self.rows)) for c in cols}
         line = " | ".join(c.ljust(width[c]) for c in cols)
         out = [line, "-|-".join("-" * width[c] for c in cols)]
@@ -139,9 +126,11 @@ def bench_machine(args, table: Table, results: dict, seconds: float) -> None:
         log(f"[machine] bare 1 kHz deadline loop, {label}, {seconds:g} s")
         run = runs[key] = run_json([sys.executable, "-m", "bench.deadline_floor", "--seconds", str(seconds), *extra],
                                    seconds + 60)
-        measured = run.get("error") or (f"{run['late_steps_pct']:.3f} % late > 1 ms, p99 {run['jitter_p99_us']:,.0f} us, "
+        measured = run.get("error") or (
+            f"{run['late_steps_pct']:.3f} % late > 1 ms, p99 {run['jitter_p99_us']:,.0f} us, "
                                         f"max {run['jitter_max_us'] / 1e3:,.1f} ms")
-        table.add(f"machine: bare 1 kHz deadline loop, {label} (report)", measured, BASELINE[f"machine_{key}"])
+        table.add(f"machine: bare 1 kHz deadline loop, {label} (report)",
+                  measured)
     results["machine_floor"] = runs
 
 
@@ -154,18 +143,31 @@ def bench_realtime(args, table: Table, results: dict, duration: float, fifo: int
     results[key] = r
     tag = f"realtime {duration:g}s {label}"
     if r.get("error"):
-        table.add(f"{tag}: run completed", r["error"][:100], "", False)
+        table.add(f"{tag}: run completed",
+                  r["error"][:100],
+                  False)
     s = r["summary"]
     rate = s.get("steps_per_s")
     drift_ms = None if s.get("drift_s") is None else s["drift_s"] * 1e3
-    table.add(f"{tag}: mean step rate 1000 Hz +-0.1 %", rate, BASELINE["rt_rate"],
-              rate is not None and abs(rate - 1000) <= 1.0, "Hz", "{:,.2f}")
-    table.add(f"{tag}: sim-wall drift at end < 1 ms", drift_ms, "", drift_ms is not None and abs(drift_ms) < 1,
-              "ms", "{:.3f}")
-    table.add(f"{tag}: p99 step-start jitter < 300 us", s.get("jitter_p99_us"), BASELINE["rt_jitter"],
-              s.get("jitter_p99_us") is not None and s["jitter_p99_us"] < 300, "us")
-    table.add(f"{tag}: steps late > 1 ms < 0.1 %", s.get("late_steps_pct"), BASELINE["rt_late"],
-              s.get("late_steps_pct") is not None and s["late_steps_pct"] < 0.1, "%", "{:.3f}")
+    table.add(f"{tag}: mean step rate 1000 Hz +-0.1 %",
+              rate,
+              rate is not None and abs(rate - 1000) <= 1.0,
+              "Hz",
+              "{:,.2f}")
+    table.add(f"{tag}: sim-wall drift at end < 1 ms",
+              drift_ms,
+              drift_ms is not None and abs(drift_ms) < 1,
+              "ms",
+              "{:.3f}")
+    table.add(f"{tag}: p99 step-start jitter < 300 us",
+              s.get("jitter_p99_us"),
+              s.get("jitter_p99_us") is not None and s["jitter_p99_us"] < 300,
+              "us")
+    table.add(f"{tag}: steps late > 1 ms < 0.1 %",
+              s.get("late_steps_pct"),
+              s.get("late_steps_pct") is not None and s["late_steps_pct"] < 0.1,
+              "%",
+              "{:.3f}")
     table.add(f"{tag}: controller latency p50 / p99 (report)",
               f"{s.get('latency_p50_us') or float('nan'):,.0f} / {s.get('latency_p99_us') or float('nan'):,.0f} us")
     nodes = r["nodes"]
@@ -182,9 +184,9 @@ def bench_lockstep(args, table: Table, results: dict, duration: float, floor_ste
     """Lockstep against the contract floor, measured in interleaved pairs (floors, runs, floors, runs, ...):
     both figures move with the machine's load by +-20 % from one minute to the next, and the target is
     their ratio, so each run is compared with floors measured next to it and the medians decide.
-    Three floors: the traffic as typed rclpy messages; as packed CDR with raw takes (what our nodes do
-    since session 5); and packed with the roles pinned as `simulate --pin-cpus` pins our nodes. Two runs:
-    unpinned and pinned. The target is the faster run against 80 % of the fastest floor."""
+    Three floors: the traffic as typed rclpy messages; as packed CDR with raw takes (what our nodes do);
+    and packed with the roles pinned as `simulate --pin-cpus` pins our nodes. Two runs: unpinned and pinned.
+    The target is the faster run against 80 % of the fastest floor."""
     from bench.floors import run_floor
     from bench.runs import project_run
 
@@ -219,7 +221,9 @@ def bench_lockstep(args, table: Table, results: dict, duration: float, floor_ste
     target = 10000.0 if floor is None or floor >= 10000 else 0.8 * floor
     how = "10,000" if target == 10000.0 else f"80 % of the {floor_name} floor (median {floor:,.0f}) = {target:,.0f}"
     table.add(f"lockstep separate processes + recorder, the faster of unpinned / pinned, median of {pairs}: "
-              f"steps/s >= {how}", rate, BASELINE["lockstep"], rate is not None and rate >= target)
+              f"steps/s >= {how}",
+              rate,
+              rate is not None and rate >= target)
     table.add("lockstep medians: unpinned / pinned steps/s (report)",
               " / ".join(f"{run_medians[n] or 0:,.0f}" for n in runs))
     table.add("lockstep pairs: floors typed / packed / packed pinned -> unpinned / pinned steps/s (report)",
@@ -231,8 +235,9 @@ def bench_lockstep(args, table: Table, results: dict, duration: float, floor_ste
         counts = r.get("recorder_counts", {})
         steps = r["summary"].get("steps", 0)
         table.add(f"{name}: recorder counts == steps (joint_states, force_stamped)",
-                  f"{counts.get('/plant/joint_states')}/{counts.get('/actuator/force_stamped')} of {steps}", "",
-                  counts.get("/plant/joint_states") == steps and counts.get("/actuator/force_stamped") == steps)
+                  f"{counts.get('/plant/joint_states')}/{counts.get('/actuator/force_stamped')} of {steps}",
+                  counts.get(contract.PLANT_JOINT_STATES) == steps
+                  and counts.get(contract.ACTUATOR_FORCE_STAMPED) == steps)
         table.add(f"{name}: CPU % per node (report)",
                   ", ".join(f"{n} {v['cpu_pct']:.0f}" for n, v in r["nodes"].items() if v.get("cpu_pct") is not None))
     results["lockstep_rate"] = rate
@@ -242,20 +247,23 @@ def bench_floors(args, table: Table, results: dict, steps: int) -> None:
     from bench.floors import run_floor
 
     floors = {}
-    for name, baseline in (("2proc", BASELINE["floor2"]), ("3proc", ""), ("3proc+recorder", ""), ("contract", ""),
-                           ("contract-packed", "")):
+    for name in ("2proc", "3proc", "3proc+recorder", "contract", "contract-packed"):
         log(f"[floor] {name} ping-pong, {steps} steps, busy-poll take_message + sched_yield")
         r = run_floor(name, steps, dict(os.environ))
         floors[name] = r
-        table.add(f"floor {name} busy-poll ping-pong steps/s (report)", r.get("steps_per_s"), baseline)
+        table.add(f"floor {name} busy-poll ping-pong steps/s (report)",
+                  r.get("steps_per_s"))
         if "recorder_lost" in r:
-            table.add(f"floor {name}: raw recorder lost messages", r["recorder_lost"], "", r["recorder_lost"] == 0,
+            table.add(f"floor {name}: raw recorder lost messages",
+                      r["recorder_lost"],
+                      r["recorder_lost"] == 0,
                       fmt="{:d}")
     if args.spin_floor:
         log("[floor] 2proc pure spin (no sched_yield)")
         r = run_floor("2proc", steps, dict(os.environ), spin=True)
         floors["2proc-spin"] = r
-        table.add("floor 2proc pure-spin ping-pong steps/s (report)", r.get("steps_per_s"), BASELINE["floor2"])
+        table.add("floor 2proc pure-spin ping-pong steps/s (report)",
+                  r.get("steps_per_s"))
     results["floors"] = floors  # the lockstep section measures its own contract floors, next to its runs
 
 
@@ -267,15 +275,18 @@ def bench_composed(args, table: Table, results: dict, duration: float) -> None:
         out[key] = run_json([sys.executable, "-m", "bench.composed", "--duration", str(duration), *extra], 600)
     results["composed"] = out
     rate = out["composed"].get("steps_per_s")
-    table.add("composed (1 process, EventsExecutor, in-process topics) steps/s >= 20,000", rate,
-              BASELINE["composed"], rate is not None and rate >= 20000)
+    table.add("composed (1 process, EventsExecutor, in-process topics) steps/s >= 20,000",
+              rate,
+              rate is not None and rate >= 20000)
     rec = out["composed+recorder"]
     steps = rec.get("steps", 0)
     lost = {t: steps - n for t, n in rec.get("recorder_counts", {}).items() if t in (
-        "/plant/joint_states", "/plant/imu", "/actuator/force_stamped", "/clock")}
-    table.add("composed + recorder steps/s (report)", rec.get("steps_per_s"), "")
-    table.add("composed + recorder: recorder counts == steps", ", ".join(f"{t} lost {n}" for t, n in lost.items()),
-              "", bool(lost) and not any(lost.values()))
+        contract.PLANT_JOINT_STATES, contract.PLANT_IMU, contract.ACTUATOR_FORCE_STAMPED, contract.CLOCK)}
+    table.add("composed + recorder steps/s (report)",
+              rec.get("steps_per_s"))
+    table.add("composed + recorder: recorder counts == steps",
+              ", ".join(f"{t} lost {n}" for t, n in lost.items()),
+              bool(lost) and not any(lost.values()))
     results["composed_rate"] = rate
 
 
@@ -320,8 +331,9 @@ def bench_startup(args, table: Table, results: dict, runs: int) -> None:
         values = [p[key] for p in phases if key in p]
         return statistics.median(values) if values else None
 
-    table.add("startup: every node visible after (median) s (report)", median("nodes_visible"),
-              BASELINE["startup"], fmt="{:.2f}")
+    table.add("startup: every node visible after (median) s (report)",
+              median("nodes_visible"),
+              fmt="{:.2f}")
     table.add("startup: recorder sees every topic after (median) s (report)", median("recorder_ready"), fmt="{:.2f}")
     table.add("startup: a 1 s lockstep run in all (median) s (report)", median("total"), fmt="{:.2f}")
 
@@ -342,11 +354,15 @@ def bench_stalls(args, table: Table, results: dict, seconds: float, rounds: int)
     def median(name, key):
         values = [r[key] for r in runs[name] if key in r]
         return statistics.median(values) if values else None
-    for name, label in (("fastdds", "Fast DDS defaults (heartbeat 3 s)"), ("quartercar", "our profile (heartbeat 0.1 s)")):
+    for name, label in (("fastdds", "Fast DDS defaults (heartbeat 3 s)"),
+                        ("quartercar", "our profile (heartbeat 0.1 s)")):
         done = [r for r in runs[name] if "depth" in r]
         table.add(f"stalls: 1 kHz writer, depth {done[0]['depth'] if done else '?'}, {label}: publish() > 1 ms per s, "
-                  f"median of {len(done)} of {rounds} (report)", median(name, "over_1ms_per_s"), "", fmt="{:.2f}")
-        table.add(f"stalls: {label}: publish() p99 us, median (report)", median(name, "p99_us"), "")
+                  f"median of {len(done)} of {rounds} (report)",
+                  median(name, "over_1ms_per_s"),
+                  fmt="{:.2f}")
+        table.add(f"stalls: {label}: publish() p99 us, median (report)",
+                  median(name, "p99_us"))
 
 
 def _synthetic(seconds: int) -> str:
@@ -375,16 +391,22 @@ def bench_analysis(args, table: Table, results: dict) -> None:
         n = rec.total_messages
         del rec
     out["decode_600s"] = {"messages": n, "rates_msg_per_s": rates}
-    table.add("MCAP decode (read_recording, 600 s synthetic) >= 2 M msg/s, best of runs", max(rates) / 1e6, "",
-              max(rates) >= 2e6, "M msg/s", "{:.2f}")
+    table.add("MCAP decode (read_recording, 600 s synthetic) >= 2 M msg/s, best of runs",
+              max(rates) / 1e6,
+              max(rates) >= 2e6,
+              "M msg/s",
+              "{:.2f}")
     gc.collect()
     if args.quick:
         t = time.perf_counter()
         recording_metrics(short)
         el = time.perf_counter() - t
         out["metrics_600s_s"] = el
-        table.add("analysis of 600 s recording (recording_metrics), x6 = 1 h estimate < 10 s", el * 6, "",
-                  el * 6 < 10, "s", "{:.2f}")
+        table.add("analysis of 600 s recording (recording_metrics), x6 = 1 h estimate < 10 s",
+                  el * 6,
+                  el * 6 < 10,
+                  "s",
+                  "{:.2f}")
     else:
         big = _synthetic(3600)
         gc.collect()
@@ -392,7 +414,10 @@ def bench_analysis(args, table: Table, results: dict) -> None:
         recording_metrics(big)
         el = time.perf_counter() - t
         out["metrics_3600s_s"] = el
-        table.add("1 h 1 kHz recording analysed (recording_metrics, 3.6 M steps) < 10 s", el, "", el < 10, "s",
+        table.add("1 h 1 kHz recording analysed (recording_metrics, 3.6 M steps) < 10 s",
+                  el,
+                  el < 10,
+                  "s",
                   "{:.2f}")
     results["analysis"] = out
 
@@ -405,19 +430,22 @@ def bench_soak(args, table: Table, results: dict, seconds: float, key: str, labe
     r = project_run("realtime", seconds, os.path.join(OUT_DIR, f"{key}.mcap"), fifo=fifo)
     results[key] = r
     if r.get("error"):
-        table.add(f"{label} ({seconds:g} s): run completed", r["error"][:100], "", False)
+        table.add(f"{label} ({seconds:g} s): run completed",
+                  r["error"][:100],
+                  False)
     steps = r["summary"].get("steps", seconds * 1000)
     counts = r.get("recorder_counts", {})
-    loop_topics = ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force_stamped",
-                   "/actuator/force")
+    loop_topics = (contract.PLANT_JOINT_STATES, contract.PLANT_IMU, contract.PLANT_ROAD,
+                   contract.ACTUATOR_FORCE_STAMPED,
+                   contract.ACTUATOR_FORCE)
     lost = {t: steps - counts.get(t, 0) for t in loop_topics}
     table.add(f"{label} ({seconds:g} s): recorder counts == steps on loop topics",
-              "lost " + ", ".join(f"{t.rsplit('/', 1)[1]}={v}" for t, v in lost.items()), "",
+              "lost " + ", ".join(f"{t.rsplit('/', 1)[1]}={v}" for t, v in lost.items()),
               all(v <= 0 for v in lost.values()))
     if key == "soak":
         growth = {n: v.get("rss_growth_pct") for n, v in r["nodes"].items()}
         table.add(f"{label} ({seconds:g} s): RSS growth < 5 % per node",
-                  ", ".join(f"{n} {g:+.1f}%" for n, g in growth.items() if g is not None), "",
+                  ", ".join(f"{n} {g:+.1f}%" for n, g in growth.items() if g is not None),
                   all(g is not None and g < 5 for g in growth.values()))
     s = r["summary"]
     table.add(f"{label} ({seconds:g} s): late steps % / p99 jitter us (report)",
@@ -460,7 +488,7 @@ def main(argv=None) -> int:
     try:
         from quartercar_common.discovery import discovery_defaults
         discovery_defaults()  # the floors' processes discover as our nodes do
-    except ImportError:  # --src of a tree from before session 10: Fast DDS's own discovery timing
+    except ImportError:  # --src of a tree without discovery_defaults: Fast DDS's own discovery timing
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
     info = machine_info()
@@ -479,7 +507,9 @@ def main(argv=None) -> int:
             except Exception as error:
                 log(f"[{name}] failed: {error!r}")
                 results.setdefault("errors", {})[name] = repr(error)
-                table.add(f"{name}: run failed", f"{type(error).__name__}: {error}"[:100], "", False)
+                table.add(f"{name}: run failed",
+                          f"{type(error).__name__}: {error}"[:100],
+                          False)
                 return None
 
         if "machine" in sections:

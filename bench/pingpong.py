@@ -19,7 +19,7 @@ plain Float64 and reads the tick a second time, as rclpy's TimeSource does under
 use_sim_time (road and recorder take their sim time from the tick reader they have
 anyway); the recorder takes all eight topics.
 
-``--packed`` moves the same messages the way the project's nodes do since session 5:
+``--packed`` moves the same messages the way the project's nodes do:
 published as precompiled CDR bytes (quartercar_common.cdr, rclpy's raw publish) and
 taken raw, decoding only what the role needs (the TimeSource reader stays typed,
 as rclpy's is).

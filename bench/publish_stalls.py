@@ -6,7 +6,7 @@ as the recorder does. With Fast DDS's default writer heartbeat (3 s), a few publ
 block for 1-2 ms here: a heartbeat makes the readers acknowledge, and the writer then works through
 every sample published since the last acknowledgement while its readers and writers wait. The
 profile quartercar applies (quartercar_common/fastdds_profile.xml) shortens the heartbeat, so each
-acknowledgement covers fewer samples (docs/performance.md, session 11).
+acknowledgement covers fewer samples (docs/performance.md).
 
 Run: python -m bench.publish_stalls [--seconds 20] [--depth N] [--fastdds-defaults]
 Prints one JSON line. --fastdds-defaults leaves Fast DDS's own profile (no quartercar XML).

@@ -17,8 +17,8 @@ services:
     command: ["ros2", "run", "road_profile", "road_node", "--ros-args", "-p", "use_sim_time:=true", "-p", "profile:=step"]
   controller:
     <<: *node
-    command: ["ros2", "run", "quartercar_controller", "pid_controller", "--ros-args", "-p", "use_sim_time:=true",
-              "--params-file", "/ws/install/quartercar_controller/share/quartercar_controller/config/pid.yaml"]
+    command: ["ros2", "run", "quartercar_controller", "controller_node", "--ros-args", "-p", "use_sim_time:=true",
+              "-p", "controller:=pid"]
   recorder:
     <<: *node
     command: ["ros2", "run", "quartercar_recording", "recorder_node", "--ros-args", "-p", "use_sim_time:=true",

@@ -69,7 +69,7 @@ def test_compare_prints_side_by_side_with_differences(step_run, tmp_path):
     plot = tmp_path / "cmp.png"
     result = quartercar("compare", str(source), str(source), "--plot", str(plot))
     assert result.returncode == 0, result.stderr
-    line = next(l for l in result.stdout.splitlines() if l.startswith("peak_body_displacement_m"))
+    line = next(row for row in result.stdout.splitlines() if row.startswith("peak_body_displacement_m"))
     assert line.split()[-1] == "0"          # a run compared with itself differs by nothing
     assert plot.stat().st_size > 10_000
 

@@ -76,6 +76,7 @@ def test_the_toy_at_the_p_gain_equals_the_p_preset_both_ways(toy_environ, tmp_pa
 
 def test_descriptors_carry_unit_range_and_read_only():
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
@@ -85,11 +86,13 @@ def test_descriptors_carry_unit_range_and_read_only():
     rclpy.init(context=context)
     try:
         node = rclpy.create_node("descriptor_test", context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
         client = AsyncParameterClient(node, "pid_controller")
         assert client.wait_for_services(timeout_sec=30.0)
 
         def call(future):
-            rclpy.spin_until_future_complete(node, future, timeout_sec=10.0)
+            executor.spin_until_future_complete(future, timeout_sec=10.0)
             return future.result()
 
         kp, time_step = call(client.describe_parameters(["kp", "time_step"])).descriptors
@@ -100,6 +103,7 @@ def test_descriptors_carry_unit_range_and_read_only():
                                                         Parameter("kp", value=3000.0)])).results
         assert not refused.successful and "read-only" in refused.reason
         assert accepted.successful
+        executor.shutdown()
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)

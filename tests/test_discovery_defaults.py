@@ -10,7 +10,8 @@ import pytest
 from quartercar_common.discovery import FASTDDS_PROFILE, discovery_defaults
 
 # A node with a publisher: the participant's and the writer's default profiles are both used.
-CREATE_A_NODE = ("import rclpy; from std_msgs.msg import Float64; rclpy.init(); node = rclpy.create_node('profile_check'); "
+CREATE_A_NODE = ("import rclpy; from std_msgs.msg import Float64; rclpy.init(); "
+                 "node = rclpy.create_node('profile_check'); "
                  "node.create_publisher(Float64, '/profile_check', 10); node.destroy_node(); rclpy.shutdown()")
 
 

@@ -167,11 +167,12 @@ def test_nan_and_out_of_range_forces_never_reach_the_state(tmp_path):
     answers = iter([math.nan, math.inf, -math.inf, 1e9, -1e9] * 200)
     node.create_subscription(JointState, contract.PLANT_JOINT_STATES,
                              lambda m: publisher.publish(Float64(data=next(answers, 0.0))), contract.loop_qos())
-    # answer_timeout 10 s: this test is about the values; a slow step (Fast DDS froze for 1-2 s after an
-    # earlier test's SIGKILL, docs/performance.md) must not make the plant drop the controller.
+    # answer_timeout 10 s: this test is about the values; a slow step (Fast DDS can freeze for 1-2 s after
+    # an earlier test's SIGKILL) must not make the plant drop the controller.
     plant = subprocess.Popen(["ros2", "run", "quartercar_plant", "plant_node", "--ros-args", "-p", "duration:=0.5",
                               "-p", "min_state_subscribers:=2", "-p", "actuator_force_limit:=500.0",
-                              "-p", "answer_timeout:=10.0"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                              "-p", "answer_timeout:=10.0"], env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 60
         while plant.poll() is None and time.monotonic() < deadline:
@@ -215,7 +216,7 @@ def test_a_pause_of_every_node_loses_neither_the_controller_nor_a_message(runner
     """SIGSTOP every node for 0.5 s (a stand-in for a VM pause), then SIGCONT.
 
     The plant did not run either, so the controller's silence must not count against it. Kept under
-    Fast DDS's 1 s shared-memory port check: longer pauses can leave the recorder deaf (docs/performance.md)."""
+    Fast DDS's 1 s shared-memory port check: longer pauses can leave the recorder deaf (issue: reliability)."""
     def pause(nodes):
         plant = next(n for n in nodes if n.spec.name == "plant")
         for node in nodes:          # the plant last: it takes what is in flight, and nothing waits for it after

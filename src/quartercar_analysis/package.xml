@@ -10,6 +10,11 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>quartercar_common</exec_depend>
+  <exec_depend>quartercar_plant</exec_depend>
+  <exec_depend>quartercar_controller</exec_depend>
+  <exec_depend>quartercar_recording</exec_depend>
+  <exec_depend>road_profile</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

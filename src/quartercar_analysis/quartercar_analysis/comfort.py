@@ -43,7 +43,8 @@ def _sections(sample_rate_hz: float | None = None) -> list[tuple[list, list, flo
     sections = [([1.0, 0.0, 0.0], [1.0, w["f1"] / WK["q1"], w["f1"] ** 2], w["f1"]),
                 ([w["f2"] ** 2], [1.0, w["f2"] / WK["q2"], w["f2"] ** 2], w["f2"]),
                 ([1.0 / w["f3"], 1.0], [1.0 / w["f4"] ** 2, 1.0 / (WK["q4"] * w["f4"]), 1.0], w["f4"]),
-                ([(1.0 / w["f5"] ** 2) * (w["f5"] / w["f6"]) ** 2, (1.0 / (WK["q5"] * w["f5"])) * (w["f5"] / w["f6"]) ** 2,
+                ([(1.0 / w["f5"] ** 2) * (w["f5"] / w["f6"]) ** 2,
+                  (1.0 / (WK["q5"] * w["f5"])) * (w["f5"] / w["f6"]) ** 2,
                   (w["f5"] / w["f6"]) ** 2],
                  [1.0 / w["f6"] ** 2, 1.0 / (WK["q6"] * w["f6"]), 1.0], w["f6"])]
     if sample_rate_hz is not None and WK["f2"] >= sample_rate_hz / 2.0:

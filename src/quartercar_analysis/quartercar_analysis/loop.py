@@ -57,6 +57,8 @@ import control as ct
 import numpy as np
 from scipy.optimize import brentq
 
+from quartercar_plant.model import QuarterCarParameters
+
 __all__ = [
     "PLANT_KEYS",
     "TABLE1_PLANT",
@@ -69,25 +71,11 @@ __all__ = [
     "loop_characteristics",
 ]
 
-#: Names (SI units) of the plant parameters, as used across quartercar.
-PLANT_KEYS = (
-    "sprung_mass",            # Mb  [kg]
-    "unsprung_mass",          # Mu  [kg]
-    "suspension_stiffness",   # ks  [N/m]
-    "suspension_damping",     # cs  [N s/m]
-    "tire_stiffness",         # kt  [N/m]
-    "tire_damping",           # ct  [N s/m]
-)
+#: Names (SI units) of the plant parameters: the plant model's own.
+PLANT_KEYS = QuarterCarParameters.names()
 
-#: The report's Table 1 defaults.
-TABLE1_PLANT = {
-    "sprung_mass": 300.0,
-    "unsprung_mass": 50.0,
-    "suspension_stiffness": 18000.0,
-    "suspension_damping": 1200.0,
-    "tire_stiffness": 180000.0,
-    "tire_damping": 800.0,
-}
+#: The report's Table 1 defaults (the plant model's defaults).
+TABLE1_PLANT = QuarterCarParameters().as_dict()
 
 #: Simulink PID block default derivative filter coefficient N [rad/s].
 SIMULINK_DEFAULT_N = 100.0
@@ -100,16 +88,12 @@ _BANDWIDTH_DROP_DB = -3.0
 # plant
 # --------------------------------------------------------------------------
 def _plant_values(plant: Mapping[str, Any]) -> tuple:
+    """The plant's values in PLANT_KEYS order, checked by the plant model (QuarterCarParameters)."""
     missing = [k for k in PLANT_KEYS if k not in plant]
     if missing:
         raise KeyError(f"plant is missing {missing}; expected keys {PLANT_KEYS}")
-    values = tuple(float(plant[k]) for k in PLANT_KEYS)
-    mb, mu, ks, cs, kt, ctire = values
-    if mb <= 0 or mu <= 0:
-        raise ValueError("masses must be positive")
-    if min(ks, cs, kt, ctire) < 0:
-        raise ValueError("stiffness and damping must be non-negative")
-    return values
+    params = QuarterCarParameters(**{k: plant[k] for k in PLANT_KEYS})  # raises ParameterError (a ValueError)
+    return tuple(getattr(params, k) for k in PLANT_KEYS)
 
 
 def force_to_body_polynomials(plant: Mapping[str, Any]) -> tuple:

@@ -133,7 +133,8 @@ def run_direct(car, controllers: list, roads: list[RoadSettings], steps: int, re
 def run_offline(params: QuarterCarParameters, road: RoadSettings, controller, duration: float,
                 time_step: float = 1e-3, control_period: float = 0.0, actuator: ActuatorSettings | None = None,
                 sensors: SensorSettings | None = None, actuator_force_limit: float = math.inf) -> Trajectory:
-    """controller: an object with command(State) -> force (the controller interface). The options mirror the nodes' (all off by default):
+    """controller: an object with command(State) -> force (the controller interface).
+    The options mirror the nodes' (all off by default):
     control_period > 0 updates the controller on that grid and holds its force in between (the
     controller node's rule), actuator and sensors are the plant's models, actuator_force_limit its
     force guard. The trajectory holds the true state; the controller sees the sensors' output."""

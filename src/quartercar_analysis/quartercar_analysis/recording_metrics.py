@@ -12,14 +12,15 @@ from quartercar_analysis.metrics import STEP_METRICS, loop_health, run_metrics
 from quartercar_analysis.offline import Trajectory
 from quartercar_analysis.vehicle_metrics import vehicle_metrics
 from quartercar_analysis.vehicle_offline import VehicleTrajectory
+from quartercar_common import contract
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.vehicles import BODY_COORDINATES, CORNERS, VehicleParameters, body_acceleration, corner_layout
 from quartercar_recording.reader import read_recording
 from road_profile.profiles import RoadSettings
 
-STATES, IMU, ROAD = "/plant/joint_states", "/plant/imu", "/plant/road"
-TRUE_STATES = "/plant/true_joint_states"  # only from a plant with an actuator or sensor model
-EVENTS = "/plant/events"
+STATES, IMU, ROAD = contract.PLANT_JOINT_STATES, contract.PLANT_IMU, contract.PLANT_ROAD
+TRUE_STATES = contract.PLANT_TRUE_JOINT_STATES  # only from a plant with an actuator or sensor model
+EVENTS = contract.PLANT_EVENTS
 
 
 @dataclass
@@ -74,7 +75,8 @@ def _vehicle_trajectory(path: str, model: str, params: VehicleParameters, states
     body = BODY_COORDINATES[model]
     over, wheels = [f"body_{c}" for c in corners], [f"wheel_{c}" for c in corners]
     position, velocity, effort = states["position"], states["velocity"], states["effort"]
-    y, dy, z, dz = columns(position, over), columns(velocity, over), columns(position, wheels), columns(velocity, wheels)
+    y, dy = columns(position, over), columns(velocity, over)
+    z, dz = columns(position, wheels), columns(velocity, wheels)
     force = columns(effort, over)
     layout = corner_layout(model, params)
     acceleration = body_acceleration(layout, y, dy, z, dz, force)

@@ -122,7 +122,7 @@ def test_pinned_figures_continuous_parallel_ideal_derivative():
 def test_simulink_default_filter_also_matches():
     # Simulink PID block default N = 100 rad/s (only matters with a D term):
     # within 1.5 % of the report too, though the ideal derivative is closer
-    for name, kp, ki, kd, rise, settle, overshoot in REPORT_TABLE:
+    for name, kp, ki, kd, rise, settle, _overshoot in REPORT_TABLE:
         if kd == 0:
             continue
         r = loop_characteristics(TABLE1_PLANT, kp, ki, kd, N=100.0)

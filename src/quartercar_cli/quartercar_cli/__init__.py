@@ -1,2 +1,2 @@
-"""The quartercar command line (simulate, study, metrics, loop) and a ros2 subset where ros2cli is absent."""
+"""The quartercar command line: one module per verb (simulate, study, metrics, loop, ...), argparse and printing."""
 __version__ = "0.1.0"

@@ -8,8 +8,8 @@ Two uses:
   whole run (the same joint names, array lengths and frame id every step) is one precompiled
   ``struct.pack`` of its stamp and numbers. rclpy instead validates every field in Python
   setters, converts the message to C and serializes it on each publish; publishing the packed
-  bytes (``Publisher.publish(bytes)``, rclpy's raw path) skips all three. Measured here with one
-  reader in another process: JointState 44-66 us typed, 32-34 us packed (docs/performance.md).
+  bytes (``Publisher.publish(bytes)``, rclpy's raw path) skips all three (bench.pingpong --packed
+  measures the difference).
 
 The bytes are Fast CDR's serialization except for padding, which Fast CDR leaves uninitialised
 and we zero, and for the slack rclpy's serialize_message leaves at the end (tests: rclpy

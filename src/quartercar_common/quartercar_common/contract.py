@@ -2,10 +2,10 @@
 
 Users and external nodes rely on these names; change them only with a
 major version. Types are given as ROS type strings for the recorder.
+No rclpy at import: the ROS-free cores (metrics from a recording, the bench) read the names too;
+the QoS profiles are built on first call.
 """
 from __future__ import annotations
-
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # Public contract
 CLOCK = "/clock"                         # rosgraph_msgs/Clock, lockstep only
@@ -98,12 +98,15 @@ LOOP_TOPICS = tuple(t for t in ALL_TOPIC_TYPES if t != PLANT_EVENTS)
 
 # RELIABLE so that a subscriber with default QoS (RELIABLE, depth 10) connects;
 # KEEP_LAST 5000 is five seconds of data at 1 kHz: after a peer is SIGKILLed, Fast DDS's
-# sends can freeze for 1 s (measured, docs/performance.md), and a recorder one second
-# behind lost 3 messages with depth 1000. A dead reader still cannot grow memory.
+# sends can freeze for 1 s, and a recorder one second behind loses messages with depth 1000.
+# A dead reader still cannot grow memory.
 LOOP_DEPTH = 5000
 
 
-def loop_qos(depth: int = LOOP_DEPTH) -> QoSProfile:
+def loop_qos(depth: int = LOOP_DEPTH):
+    """rclpy QoSProfile of the loop topics: RELIABLE, VOLATILE, KEEP_LAST depth."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415 (names without rclpy)
+
     return QoSProfile(
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.VOLATILE,
@@ -112,8 +115,10 @@ def loop_qos(depth: int = LOOP_DEPTH) -> QoSProfile:
     )
 
 
-def latched_qos() -> QoSProfile:
-    """For events and status: late joiners still get the last messages."""
+def latched_qos():
+    """rclpy QoSProfile for events and status (TRANSIENT_LOCAL): late joiners still get the last messages."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415 (names without rclpy)
+
     return QoSProfile(
         reliability=ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL,

@@ -24,14 +24,11 @@ def fastdds_profile_by_default(environ=os.environ) -> None:
     """Use quartercar's Fast DDS profile (fastdds_profile.xml), unless the user has a Fast DDS profile
     of their own or runs another RMW. Fast DDS 2.x (Jazzy) reads FASTRTPS_DEFAULT_PROFILES_FILE.
 
-    - The participant announces itself every 0.5 s instead of 3 s. Started together, a process often
-      learnt of an older one only at that one's next periodic announcement: simulate saw its four nodes
-      1.87-4.99 s after a run began, 8 times in 10 after more than 3.4 s; with this, 1.88-3.63 s in 21
-      runs (docs/performance.md, session 10).
-    - A reliable writer's heartbeat comes every 0.1 s instead of 3 s. A 1 kHz writer of the loop's depth
-      stalled 1-2 ms in publish() about every 0.75 s, at the readers' acknowledgements of a heartbeat:
-      publishes over 1 ms in 20 s, 5 and 6 interleaved runs, 29-58 (median 33) with Fast DDS's defaults,
-      2-33 (median 6) with this (bench.publish_stalls, docs/performance.md, session 11)."""
+    - The participant announces itself every 0.5 s instead of 3 s: processes started together otherwise
+      often learn of an older one only at its next periodic announcement, seconds later.
+    - A reliable writer's heartbeat comes every 0.1 s instead of 3 s: a 1 kHz writer of the loop's depth
+      otherwise stalls in publish() whenever its readers acknowledge a heartbeat's worth of samples
+      (bench.publish_stalls measures it; docs/performance.md has the figures)."""
     if environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp").strip() not in ("", "rmw_fastrtps_cpp"):
         return
     if environ.get("FASTRTPS_DEFAULT_PROFILES_FILE") or environ.get("FASTDDS_DEFAULT_PROFILES_FILE"):

@@ -89,7 +89,8 @@ class SettingSpec:
         if low is not None and not self.exclusive_minimum:
             # One message for every way a bounded value can be wrong: "x must be a finite number >= 0 s".
             what = "an integer" if self.type is int else "a finite number" if self.finite else "a number"
-            rule = f"in [{low:g}, {high:g}]" if high is not None else f">= {low:g}{' ' + self.unit if self.unit else ''}"
+            unit = f" {self.unit}" if self.unit else ""
+            rule = f"in [{low:g}, {high:g}]" if high is not None else f">= {low:g}{unit}"
             message = f"{name} must be {what} {rule}, got {value!r}"
             if isinstance(value, bool) or not isinstance(value, (int, float)) or (self.type is int and
                                                                                   not isinstance(value, int)):

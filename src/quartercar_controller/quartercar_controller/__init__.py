@@ -1,1 +1,2 @@
-"""Suspension actuator controllers (PID, passive, skyhook/groundhook/hybrid, LQR) as rclpy nodes over a ROS-free core."""
+"""Suspension actuator controllers (PID, passive, skyhook/groundhook/hybrid, LQR): a ROS-free core of
+one interface, and one generic rclpy node that hosts any of them."""

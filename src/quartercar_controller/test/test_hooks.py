@@ -90,7 +90,8 @@ def test_output_limit_clamps():
 
 @pytest.mark.parametrize("cls,changes,message", [
     (SkyhookSettings, {"sky_damping": -1.0}, "sky_damping must be a finite number >= 0 N s/m, got -1.0"),
-    (GroundhookSettings, {"ground_damping": float("nan")}, "ground_damping must be a finite number >= 0 N s/m, got nan"),
+    (GroundhookSettings, {"ground_damping": float("nan")},
+     "ground_damping must be a finite number >= 0 N s/m, got nan"),
     (HybridSettings, {"blend": 1.5}, "blend must be in [0, 1]"),
     (SkyhookSettings, {"semi_active": "yes"}, "semi_active must be true or false"),
     (SkyhookSettings, {"output_limit": 0.0}, "output_limit must be > 0"),

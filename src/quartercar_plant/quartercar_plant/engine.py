@@ -430,5 +430,12 @@ class PlantEngine:
 
     def _log(self, level: str, message: str) -> None:
         logger = self.transport.logger
-        if logger is not None:
-            getattr(logger, level)(message)
+        if logger is None:
+            return
+        # One call per severity: rclpy's logger refuses a call site whose severity changes between calls.
+        if level == "info":
+            logger.info(message)
+        elif level == "warning":
+            logger.warning(message)
+        else:
+            logger.error(message)

@@ -483,5 +483,6 @@ def static_tire_loads(model: str, params: VehicleParameters) -> np.ndarray:
 
 
 __all__ = ["MODELS", "CORNERS", "TRACKS", "BODY_COORDINATES", "VehicleParameters", "ModelSettings", "CornerLayout",
-           "corner_layout", "quarter_layout", "continuous_state_space", "body_acceleration", "CornerVehicle", "WheelbaseDelay",
+           "corner_layout", "quarter_layout", "continuous_state_space", "body_acceleration",
+           "CornerVehicle", "WheelbaseDelay",
            "VehiclePlant", "QuarterCarPlant", "static_tire_loads"]

@@ -40,7 +40,8 @@ def test_plant_with_a_lagged_actuator_follows_the_continuous_augmented_model():
     """Body under a 1000 N command from t = 0 through the lag: the loop (mean force held per step, exact
     plant) against lsim of the continuous plant augmented with tau f' = u - f."""
     params = QuarterCarParameters()
-    run = run_offline(params, RoadSettings(profile="step", amplitude=0.0), PassiveController(PassiveSettings(1000.0)), 1.0,
+    run = run_offline(params, RoadSettings(profile="step", amplitude=0.0),
+                      PassiveController(PassiveSettings(1000.0)), 1.0,
                       actuator=ActuatorSettings(actuator_time_constant=TAU))
     a, b, _, _ = physical_state_space(params)
     aug = np.zeros((5, 5))

@@ -30,6 +30,8 @@ from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk
 
+from quartercar_common import contract
+
 from .mcap_records import (
     MAGIC,
     OP_CHANNEL,
@@ -44,7 +46,7 @@ from .mcap_records import (
 )
 from .reader import RecordingError
 
-CLOCK_TOPIC = "/clock"
+CLOCK_TOPIC = contract.CLOCK
 
 RawMessage = tuple[str, str, int, bytes]   # topic, type name, log time [ns], CDR bytes
 

@@ -9,20 +9,17 @@ not write itself.
 
 import math
 
+from quartercar_common import contract
+
 # Also used as synthetic.encode_* by the tests.
 from quartercar_common.cdr import encode_clock, encode_float64, encode_imu, encode_joint_state
 from quartercar_common.contract import LOOP_DEPTH
 
 from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, qos_profiles_yaml
 
-SYNTHETIC_TOPICS = {
-    "/clock": "rosgraph_msgs/msg/Clock",
-    "/plant/joint_states": "sensor_msgs/msg/JointState",
-    "/plant/imu": "sensor_msgs/msg/Imu",
-    "/plant/road": "sensor_msgs/msg/JointState",
-    "/actuator/force": "std_msgs/msg/Float64",
-    "/road/displacement": "std_msgs/msg/Float64",
-}
+SYNTHETIC_TOPICS = {topic: contract.TOPIC_TYPES[topic] for topic in (
+    contract.CLOCK, contract.PLANT_JOINT_STATES, contract.PLANT_IMU, contract.PLANT_ROAD, contract.ACTUATOR_FORCE,
+    contract.ROAD_DISPLACEMENT)}
 
 
 def synthetic_state(k: int, dt_s: float) -> dict[str, float]:
@@ -62,12 +59,12 @@ def write_synthetic_recording(path: str, steps: int, dt_s: float = 0.001,
     ch = {t: w.add_topic(t, SYNTHETIC_TOPICS[t], qos) for t in wanted}
     dt_ns = int(round(dt_s * 1e9))
     write = w.write
-    c_clock = ch.get("/clock")
-    c_js = ch.get("/plant/joint_states")
-    c_imu = ch.get("/plant/imu")
-    c_road = ch.get("/plant/road")
-    c_force = ch.get("/actuator/force")
-    c_disp = ch.get("/road/displacement")
+    c_clock = ch.get(contract.CLOCK)
+    c_js = ch.get(contract.PLANT_JOINT_STATES)
+    c_imu = ch.get(contract.PLANT_IMU)
+    c_road = ch.get(contract.PLANT_ROAD)
+    c_force = ch.get(contract.ACTUATOR_FORCE)
+    c_disp = ch.get(contract.ROAD_DISPLACEMENT)
     q = (0.0, 0.0, 0.0, 1.0)
     for k in range(steps):
         t_ns = t0_ns + k * dt_ns

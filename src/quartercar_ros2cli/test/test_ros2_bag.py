@@ -1,4 +1,5 @@
-"""`ros2 bag info|play|record`, driven as a user would.
+"""The player and recorder through their command lines, `ros2 bag info|play|record` and `quartercar play`
+(which runs the same player), driven as a user would.
 
 Commands run as subprocesses from PATH (source /tmp/env.sh first); an rclpy
 node in this test process, in its own context, subscribes or publishes. All
@@ -27,6 +28,7 @@ DOMAIN_ID = os.getpid() % 90 + 5
 ENV = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN_ID), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
        "PYTHONUNBUFFERED": "1"}
 STEPS = 1000  # 1 s at 1 kHz
+QUARTERCAR_PLAY = ("quartercar", "play")
 
 
 def _clean(stderr: str) -> str:
@@ -194,3 +196,42 @@ def test_ros2_bag_record_then_sigint_gives_a_complete_bag(tmp_path, ros):
     info = run("ros2", "bag", "info", output)
     assert info.returncode == 0
     assert "Topic: /actuator/force | Type: std_msgs/msg/Float64 | Count: 50" in info.stdout
+
+
+# ---------------------------------------------------------------------------
+def test_quartercar_play_publishes_the_recorded_messages_at_rate(recording, ros):
+    from sensor_msgs.msg import Imu, JointState
+
+    from quartercar_common import contract
+    states = ros.subscribe(JointState, "/plant/joint_states")
+    imu = ros.subscribe(Imu, "/plant/imu")
+    process = start(*QUARTERCAR_PLAY, recording, "--rate", "5", "--topics", "/plant/joint_states",
+                    "--wait-for-subscribers", "1")
+    code, out, err = finish(process, ros)
+    assert code == 0, err
+    assert len(states) == STEPS and imu == []
+    assert [contract.stamp_to_ns(m.header.stamp) for _, m in states] == \
+        [k * 1_000_000 for k in range(STEPS)]
+    assert list(states[10][1].name) == ["body", "wheel"]
+    summary = [line for line in out.splitlines() if line.startswith("player:")]
+    assert len(summary) == 1 and f"published {STEPS} messages" in summary[0]
+    assert f"/plant/joint_states={STEPS}" in summary[0]
+    # 0.999 s of log time at rate 5 take ~0.2 s; loosely, as timing is no test here
+    wall = float(re.search(r"in ([0-9.]+) s", summary[0]).group(1))
+    assert 0.19 <= wall < 1.5, summary[0]     # never early: the schedule is a lower bound
+    assert states[-1][0] - states[0][0] < 2.0
+
+
+def test_bad_play_input_is_one_line_and_exit_2(recording, tmp_path):
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(os.urandom(512))
+    for argv in ([str(tmp_path / "missing.mcap")], [str(junk)],
+                 [recording, "--remap", "/plant/imu"], [recording, "--rate", "0"]):
+        result = run(*QUARTERCAR_PLAY, *argv)
+        assert result.returncode == 2, (argv, result)
+        lines = [line for line in result.stderr.splitlines() if line.strip()]
+        assert lines and ("error" in lines[-1]), (argv, result.stderr)
+        if "--rate" not in argv:      # argparse prints its usage too
+            assert len(lines) == 1, (argv, result.stderr)
+
+

@@ -250,7 +250,8 @@ def test_param_set_tunes_the_running_controller_and_reports_refusals(controller)
         nan = ros2("param", "set", "/pid_controller", "kp", ".nan")
         assert nan.stderr.strip().startswith("Setting parameter failed: Parameter kp out of range")
         text = ros2("param", "set", "/pid_controller", "kp", "stiff")  # not a YAML number: a string
-        assert text.stderr.strip().startswith("Setting parameter failed: kp must be a finite number >= 0 N/m, got 'stiff'")
+        assert text.stderr.strip().startswith(
+            "Setting parameter failed: kp must be a finite number >= 0 N/m, got 'stiff'")
         assert ros2("param", "get", "/pid_controller", "kp").stdout == "Double value is: 3000.0\n"
     finally:
         ros2("param", "set", "/pid_controller", "kp", "2044.0")

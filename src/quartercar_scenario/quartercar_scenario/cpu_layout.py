@@ -5,7 +5,7 @@ takes two answers a step, and it waits by polling. Left to the scheduler, the th
 nodes and the recorder share both cores of a 2-core machine, and so do their DDS threads.
 Pinned, the plant keeps one core. It shares that core only with the recorder, which sleeps
 between drains. The controller and the road take turns on the other core: the road's answer is
-off the critical path, because it only needs the /clock. docs/performance.md has the figures.
+off the critical path, because it only needs the /clock.
 
 With 3 CPUs the recorder gets the third one. With more, the controllers and roads are spread
 over the CPUs between the plant's and the recorder's.

@@ -8,6 +8,7 @@ provenance), for the controllers whose linear model is known: passive and the PI
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -26,9 +27,11 @@ from quartercar_analysis.frequency_response import (
 )
 from quartercar_analysis.loop import pid_controller_tf
 from quartercar_analysis.recording_metrics import RunData, load_run
-from quartercar_controller.pid import PidSettings
+from quartercar_controller import interface
+from quartercar_controller.passive import PassiveController
+from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
-from quartercar_scenario.scenario import Scenario, ScenarioError, controller_names, node_parameters, preset_gains
+from quartercar_scenario.scenario import Scenario, ScenarioError, controller_names, node_parameters
 from road_profile import chirp
 from road_profile.profiles import RoadSettings
 
@@ -131,26 +134,32 @@ def _pid_model(values: dict) -> LinearController:
     return LinearController(pid_controller_tf(pid.kp, pid.ki, pid.kd, N=pid.derivative_filter), pid.measurement)
 
 
-def planned_model(options: FrequencyOptions, preset: str) -> LinearController | None:
-    """The linear model of a preset before its run (for the settle time): preset gains plus --set."""
-    spec = Scenario(controller=preset, sets=options.sets).controller_spec(preset, {})
-    if spec.executable == "passive_controller":
+def _linear_model(preset: str, values: dict) -> LinearController | None:
+    """The linear model of a registered controller with these parameters: passive (no force that depends on
+    the state) and the PID; None for the others."""
+    cls = interface.controller_class(preset)
+    if issubclass(cls, PassiveController):
         return LinearController()
-    if spec.executable == "pid_controller":
-        routed = {k: v for k, v in options.sets.items() if k in node_parameters()["pid_controller"]}
-        return _pid_model({**preset_gains(preset), **spec.parameters, **routed})
+    if issubclass(cls, PidController):
+        return _pid_model(values)
     return None
+
+
+def planned_model(options: FrequencyOptions, preset: str) -> LinearController | None:
+    """The linear model of a preset before its run (for the settle time): its defaults plus --set."""
+    name = Scenario.node_name(preset)
+    defaults = dataclasses.asdict(interface.make_parameters(interface.controller_class(preset), {}))
+    routed = {k: v for k, v in options.sets.items() if k in node_parameters()[name]}
+    return _linear_model(preset, {**defaults, **routed})
 
 
 def recorded_model(run: RunData, preset: str) -> LinearController | None:
     """The linear model of the controller as its node reported its parameters in the recording."""
-    spec = Scenario(controller=preset).controller_spec(preset, {})
-    values = {k: json.loads(v) for k, v in run.metadata.get(f"quartercar.parameters.{spec.name}", {}).items()}
-    if spec.executable == "passive_controller":
-        return LinearController()
-    if spec.executable == "pid_controller" and values:
-        return _pid_model(values)
-    return None
+    name = Scenario.node_name(preset)
+    values = {k: json.loads(v) for k, v in run.metadata.get(f"quartercar.parameters.{name}", {}).items()}
+    if not values:
+        return None
+    return _linear_model(preset, values)
 
 
 def plant_of(options: FrequencyOptions) -> QuarterCarParameters:

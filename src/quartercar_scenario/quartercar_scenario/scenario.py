@@ -182,7 +182,8 @@ class Scenario:
             raise ScenarioError("--right-road: only the full car (--set model=full) has a right track")
         for name in self.right_road:
             if name not in RoadSettings.names():
-                raise ScenarioError(f"--right-road {name}: not a road setting; known: {', '.join(RoadSettings.names())}")
+                known = ", ".join(RoadSettings.names())
+                raise ScenarioError(f"--right-road {name}: not a road setting; known: {known}")
         if self.right_road:
             try:
                 surface(RoadSettings(**{**self._road_settings(), **self.right_road}))

@@ -151,7 +151,7 @@ def summary_markdown(rows, loop_rows, plots, report_dir, realism=()) -> str:
     change = [r for r in rows if r["group"] in SECTION_45]
     lines = ["# quartercar: the report's study, re-run through the ROS 2 nodes", "",
              "Every row is a lockstep run of separate road, plant, controller and recorder processes;",
-             "its recording is in the `recording` column of summary.csv. Metric definitions: README.md.", "",
+             "its recording is in the `recording` column of summary.csv. Metric definitions: docs/metrics.md.", "",
              "## Road responses (Table 1 plant)", "", markdown_table(study, RUN_COLUMNS, RUN_HEADERS), "",
              "## Loop characteristics vs the report's tables", "",
              "The report's rise/settling/overshoot are PID Tuner readouts of T = CG/(1+CG) with G = X1/F,",

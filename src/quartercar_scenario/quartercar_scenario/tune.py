@@ -352,7 +352,7 @@ def _figure(value) -> str:
 
 
 def params_yaml(result: TuneResult) -> str:
-    """A pid_controller params file (the format of quartercar_controller/config/pid.yaml)."""
+    """A params file for the PID node: `/**: ros__parameters:` with kp, ki, kd and derivative_filter."""
     s = result.settings
     header = [f"# quartercar tune: {result.target.describe()}.",
               f"# Loop T = CG/(1+CG), G = X1/F: crossover {_figure(result.characteristics['gain_crossover_rad_s'])} "

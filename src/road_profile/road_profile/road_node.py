@@ -75,7 +75,8 @@ class RoadNode(Node):
             create_clock_subscription(self, contract.CLOCK, self.answer, qos, raw)
             self._set_sim_time = drive_sim_clock(self)  # the answering reader is the node's time source too
         else:
-            create_joint_state_subscription(self, contract.PLANT_JOINT_STATES, lambda state: self.answer(state.stamp_ns),
+            create_joint_state_subscription(self, contract.PLANT_JOINT_STATES,
+                                            lambda state: self.answer(state.stamp_ns),
                                             qos, raw)
         self.get_logger().info(f"{mode} road: {self.settings}")
 

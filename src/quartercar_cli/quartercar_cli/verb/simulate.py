@@ -43,7 +43,7 @@ def add_arguments(parser) -> None:
                         help="run the nodes under SCHED_FIFO at this priority (realtime jitter; needs privileges)")
     parser.add_argument("--pin-cpus", action="store_true",
                         help="pin each node process to CPUs: the plant shares its core with the recorder only, the "
-                             "controllers and roads take the others (lockstep on 2 cores: +7-9 %%, docs/performance.md)")
+                             "controllers and roads take the others")
     parser.add_argument("--composed", action="store_true",
                         help="all nodes in one process and executor, loop topics in-process (fastest lockstep)")
     parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap)")
