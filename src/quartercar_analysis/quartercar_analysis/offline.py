@@ -8,7 +8,7 @@ to rounding.
 """
 from __future__ import annotations
 
-import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,6 +24,7 @@ from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
 from quartercar_plant.vehicles import QuarterCarPlant
 from road_profile.profiles import RoadSettings, road_height
+from road_profile.sampling import BlockSampler
 
 
 @dataclass
@@ -41,21 +42,14 @@ class Trajectory:
     road_m: np.ndarray                  # x3(t_k)
 
 
-def command_of(controller, state: State) -> float:
-    """The controller's force for a state (the controller interface); x3 only for one that needs_road,
-    as the controller node gives it."""
-    if not getattr(controller, "needs_road", False):
-        state = dataclasses.replace(state, x3=0.0)
-    return controller.command(state)
-
-
 class DirectTransport:
     """PlantEngine's transport without ROS (lockstep only): every answer is there when the engine waits.
 
-    Each corner's controller answers each state as a controller node does: with command_of on its
-    corner's measurement when its ControlSchedule is due, else with the force it holds. Each track's
-    road answers each clock t as the road node does: with road_height at t + dt (and at t, the first
-    time). record(time_ns, commands) sees each state, before it is integrated, with the corners' commands.
+    Each corner's controller answers each state as a controller node does: with command(State) on its
+    corner's state (x3 only for a controller that needs_road) when its ControlSchedule is due, else with the
+    force it holds. Each track's road answers each clock t as the road node does: with its height at t + dt
+    (and at t, the first time), from the node's block sampler. record(time_ns, commands) sees each state,
+    before it is integrated, with the corners' commands.
     """
 
     logger = None  # the force guard counts, silently
@@ -67,10 +61,12 @@ class DirectTransport:
         self._corners = []
         for corner, controller, channel in zip(car.corners, controllers, engine.channels):
             suffix = f"_{corner}" if corner else ""
-            self._corners.append((controller, ControlSchedule(control_period), channel.forces,
-                                  joints.index("body" + suffix), joints.index("wheel" + suffix),
-                                  road_joints.index("road" + suffix)))
-        self._roads = list(zip(roads, engine.roads))
+            under = road_joints.index("road" + suffix) if getattr(controller, "needs_road", False) else None
+            self._corners.append((controller.command, ControlSchedule(control_period).due, channel.forces.put,
+                                  joints.index("body" + suffix), joints.index("wheel" + suffix), under))
+        # The road node's own sampler: heights computed in blocks of steps, the same numbers the node sends.
+        self._roads = [(BlockSampler(functools.partial(road_height, road), engine.dt_ns).height, buffer.put)
+                       for road, buffer in zip(roads, engine.roads)]
         self._dt_ns = engine.dt_ns
         self._record = record
         self._clocked = False
@@ -82,20 +78,19 @@ class DirectTransport:
 
     def publish_step(self, time_ns: int, messages: StepMessages) -> None:
         position, velocity, road, commands = messages.position, messages.velocity, messages.road, self.commands
-        for i, (controller, schedule, forces, body, wheel, under) in enumerate(self._corners):
-            if schedule.due(time_ns):
-                commands[i] = command_of(controller, State(time_ns * 1e-9, position[body], position[wheel],
-                                                           velocity[body], velocity[wheel], road[under]))
-            forces.put(time_ns, commands[i])
+        for i, (command, due, put, body, wheel, under) in enumerate(self._corners):
+            if due(time_ns):
+                commands[i] = float(command(State(time_ns * 1e-9, position[body], position[wheel], velocity[body],
+                                                  velocity[wheel], 0.0 if under is None else road[under])))
+            put(time_ns, commands[i])
         self._record(time_ns, commands)
 
     def publish_clock(self, time_ns: int) -> None:
-        next_ns = time_ns + self._dt_ns
-        next_s = next_ns * 1e-9
-        for road, buffer in self._roads:
+        step = time_ns // self._dt_ns
+        for height, put in self._roads:
             if not self._clocked:
-                buffer.put(time_ns, road_height(road, time_ns * 1e-9))
-            buffer.put(next_ns, road_height(road, next_s))
+                put(time_ns, height(step))
+            put(time_ns + self._dt_ns, height(step + 1))
         self._clocked = True
 
     def wait(self, answered, timeout: float) -> bool:

@@ -24,17 +24,17 @@ new instance). No ROS imports.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
+from typing import NamedTuple
 
 from quartercar_common.settings import Settings, SettingSpec
 
 GROUP = "quartercar.controllers"
 
 
-@dataclass(frozen=True)
-class State:
-    """What a controller reads at one control instant, in SI units."""
+class State(NamedTuple):
+    """What a controller reads at one control instant, in SI units (immutable; made once per control step,
+    so a tuple: cheaper to build than a frozen dataclass)."""
 
     t: float          # s, the state's stamp
     x1: float         # m, body displacement
