@@ -70,6 +70,8 @@ class SettingSpec:
         kind = f.type if isinstance(f.type, type) else {"float": float, "int": int, "bool": bool,
                                                         "str": str}.get(str(f.type).split(" |")[0], type(default))
         meta = {k: v for k, v in f.metadata.items() if k in cls.__dataclass_fields__}
+        if "range" in f.metadata:  # a user's shorthand: "range": (minimum, maximum), either may be None
+            meta["minimum"], meta["maximum"] = f.metadata["range"]
         return cls(f.name, kind, default, **meta)
 
     def check(self, value, error: type[ValueError] = SettingError):
