@@ -5,8 +5,12 @@ built beforehand with `make build`), so the figures compare the code and nothing
 alternate A, B, A, B... because the machine's speed drifts by tens of percent from one minute to
 the next: only a ratio measured side by side means something.
 
+Both trees run the same scenario, so their recordings must hold the same messages: each pair's two
+recordings are compared message by message (the bytes of every message on every topic but /plant/events,
+whose timings differ), which checks that a change left the loop's behaviour alone.
+
 Run: python -m bench.ab --other DIR [--pairs 5] [--duration 10] [--engines processes,composed]
-Prints one line per run and a JSON summary (medians and ratio this/other per engine).
+Prints one line per run and a JSON summary (medians, ratio this/other, and identical recordings per engine).
 """
 from __future__ import annotations
 
@@ -18,6 +22,8 @@ import statistics
 import subprocess
 import sys
 import tempfile
+
+from mcap.reader import make_reader
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENGINES = {"processes": [], "composed": ["--composed"]}
@@ -41,6 +47,16 @@ def simulate(tree: str, engine: str, duration: float, output: str) -> float | No
     return json.loads(done.stdout)["steps_per_s"]
 
 
+def messages(path: str) -> dict[str, list[bytes]]:
+    """Every message's bytes, by topic, in log order (/plant/events left out: it carries wall-clock timings)."""
+    out: dict[str, list[bytes]] = {}
+    with open(path, "rb") as stream:
+        for _schema, channel, message in make_reader(stream).iter_messages(log_time_order=True):
+            if channel.topic != "/plant/events":
+                out.setdefault(channel.topic, []).append(bytes(message.data))
+    return out
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.ab", description=__doc__.splitlines()[0])
     parser.add_argument("--other", required=True, help="the other tree (a checkout with a built ros2_ws)")
@@ -51,13 +67,17 @@ def main(argv=None) -> int:
     engines = [e for e in args.engines.split(",") if e]
     trees = {"this": ROOT, "other": os.path.abspath(args.other)}
     rates = {(name, engine): [] for name in trees for engine in engines}
+    identical = {engine: [] for engine in engines}
     with tempfile.TemporaryDirectory() as scratch:
         for i in range(args.pairs):
             for engine in engines:
+                outputs = {name: os.path.join(scratch, f"{name}-{engine}.mcap") for name in trees}
                 for name, tree in (trees.items() if i % 2 == 0 else reversed(trees.items())):
-                    rate = simulate(tree, engine, args.duration, os.path.join(scratch, f"{name}-{engine}.mcap"))
+                    rate = simulate(tree, engine, args.duration, outputs[name])
                     rates[name, engine].append(rate)
                     print(f"pair {i + 1}/{args.pairs} {engine:9s} {name:5s} {rate or 0:10,.0f} steps/s", flush=True)
+                if all(rates[name, engine][-1] is not None for name in trees):
+                    identical[engine].append(messages(outputs["this"]) == messages(outputs["other"]))
     summary = {"this": trees["this"], "other": trees["other"], "pairs": args.pairs, "duration_s": args.duration}
     for engine in engines:
         medians = {}
@@ -66,7 +86,8 @@ def main(argv=None) -> int:
             medians[name] = statistics.median(done) if done else None
         ratio = medians["this"] / medians["other"] if medians["this"] and medians["other"] else None
         summary[engine] = {"this_steps_per_s": medians["this"], "other_steps_per_s": medians["other"],
-                           "ratio": ratio, "runs": {name: rates[name, engine] for name in trees}}
+                           "ratio": ratio, "identical_recordings": identical[engine],
+                           "runs": {name: rates[name, engine] for name in trees}}
     print(json.dumps(summary, indent=2))
     return 0
 

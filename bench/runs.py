@@ -1,4 +1,4 @@
-"""Project runs (the real node processes, through quartercar_cli's Runner) with per-node CPU and RSS.
+"""Project runs (the real node processes, through quartercar_scenario's Runner) with per-node CPU and RSS.
 
 MonitoredRunner wraps Runner: it keeps the Popen of every node it starts,
 optionally moves them to SCHED_FIFO, and a sampler thread reads

@@ -1,19 +1,15 @@
 """Study files for `quartercar sweep`: expansion into runs, the shipped examples, one-line errors with the
 line, the domain lease and the sweep plot's aggregation. No node processes."""
-import argparse
 import os
 import socket
 import subprocess
-from dataclasses import replace
 
 import pytest
 
 from quartercar_analysis.sweep_plot import aggregate, plot_sweep
-from quartercar_cli.verb import simulate
 from quartercar_scenario.domain_lease import DomainLease
 from quartercar_scenario.study import SECTION_45
 from quartercar_scenario.study_file import StudyError, load_study
-from quartercar_scenario.sweep_task import simulate_arguments
 
 STUDIES = os.path.join(os.path.dirname(__file__), "..", "studies")
 
@@ -64,21 +60,6 @@ cases:
     assert runs[-1].scenario.sets["kp"] == 1000.0               # the second case keeps the study-wide value
     assert runs[-1].scenario.duration == 2.0 and study.varying == ["case", "profile", "suspension_stiffness",
                                                                    "frequency"]
-
-
-def test_simulate_reads_back_exactly_the_scenario_a_task_is_given():
-    study_run = load_study(os.path.join(STUDIES, "stiffness.yaml")).runs()[3]
-    assert (study_run.values, study_run.controller) == ({"suspension_stiffness": 9000.0}, "pid")
-    scenario = replace(study_run.scenario, profile="sine", controller="pi", duration=1.5, time_step=5e-4,
-                       sets={"suspension_stiffness": 9000, "amplitude": 0.01, "bumpless": False,
-                             "anti_windup": "back_calculation"})
-    parser = argparse.ArgumentParser()
-    simulate.add_arguments(parser)
-    arguments = simulate_arguments(scenario, "/tmp/x.mcap")
-    assert arguments[0] == "simulate"
-    back = simulate.scenario_from(parser.parse_args(arguments[1:]))
-    assert back.sets == scenario.sets and all(type(back.sets[k]) is type(v) for k, v in scenario.sets.items())
-    assert (back.profile, back.controller, back.duration, back.time_step) == ("sine", "pi", 1.5, 5e-4)
 
 
 # Malformed files: one line, naming the file and the line --------------------------------------------------

@@ -1,19 +1,14 @@
-"""quartercar tune: the gains it returns meet the target by an independent check (python-control on a
-loop built here from the plant's state space), and its params file reaches the pid_controller."""
-import json
+"""tune: the gains it returns meet the target by an independent check (python-control on a loop built here
+from the plant's state space); quartercar_cli's tests follow its params file to the PID node."""
 import math
 
 import control
 import numpy as np
 import pytest
-import rclpy
 import yaml
 
-from quartercar_cli.main import main
-from quartercar_common.params_file import check_params_file
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters, physical_state_space
-from quartercar_scenario.scenario import Scenario
 from quartercar_scenario.tune import TuneError, TuneTarget, params_yaml, tune
 
 PLANT = QuarterCarParameters()
@@ -86,49 +81,6 @@ def test_itae_gains_are_a_local_minimum_with_the_phase_margin_bound():
 def test_infeasible_targets_and_bad_options_are_refused(target, message):
     with pytest.raises(TuneError, match=message):
         tune(PLANT, TuneTarget(**target))
-
-
-def test_cli_errors_are_one_line(capsys):
-    assert main(["tune", "--crossover", "50"]) == 2
-    assert main(["tune", "--crossover", "10", "--weights", "1,2"]) == 2
-    assert main(["tune", "--crossover", "10", "--set", "ks=1"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 3 and all(line.startswith("quartercar: error: ") for line in err)
-    assert "unknown parameter(s) ks" in err[2]
-
-
-def _effective_gains(args):
-    context = rclpy.context.Context()
-    rclpy.init(args=args, context=context)
-    try:
-        node = rclpy.create_node("pid_controller", context=context)
-        values = {name: node.declare_parameter(name, 0.0).value for name in ("kp", "ki", "kd", "derivative_filter")}
-        node.destroy_node()
-        return values
-    finally:
-        rclpy.shutdown(context=context)
-
-
-def test_params_file_reaches_the_pid_node_through_simulate_and_loop(tmp_path, capsys):
-    path = tmp_path / "tuned.yaml"
-    assert main(["tune", "--crossover", "10", "--phase-margin", "60", "--set", "derivative_filter=200",
-                 "--output", str(path), "--json"]) == 0
-    printed = json.loads(capsys.readouterr().out)
-    check_params_file(str(path))  # the nodes' own params-file check
-    gains = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]
-    assert gains == {k: printed[k] for k in ("kp", "ki", "kd", "derivative_filter")}
-    assert gains["derivative_filter"] == 200.0
-    # what quartercar simulate --params gives the node: the tuned gains win over the preset's
-    spec = Scenario(controller="pid", params_files=[str(path)]).controller_spec("pid", {})
-    assert _effective_gains(spec.ros_args()) == gains
-    # and --set still wins over the file
-    spec = Scenario(controller="pid", params_files=[str(path)], sets={"kp": 1000.0}).controller_spec("pid", {})
-    assert _effective_gains(spec.ros_args())["kp"] == 1000.0
-    # quartercar loop reads the file back to the same loop
-    assert main(["loop", "--params", str(path), "--json"]) == 0
-    loop = json.loads(capsys.readouterr().out)
-    assert loop["gain_crossover_rad_s"] == pytest.approx(10.0, rel=0.01)
-    assert loop["phase_margin_deg"] == pytest.approx(60.0, abs=0.01)
 
 
 def test_params_yaml_is_the_shipped_format():
