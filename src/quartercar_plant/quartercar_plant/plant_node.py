@@ -250,8 +250,9 @@ class PlantNode(Node):
             # Matching is per direction: we see the road's writer before its writer sees our reader.
             # Give the other side MATCH_SETTLE_S to catch up, or the first answers are lost.
             peers_since[0] = peers_since[0] or time.monotonic()
-            return self.start_requested and time.monotonic() - peers_since[0] >= MATCH_SETTLE_S
+            return self.start_requested and time.monotonic() - peers_since[0] >= settle_s
         peers_since = [None]
+        settle_s = 0.0 if intra_process.active() else MATCH_SETTLE_S  # in-process peers are matched at once
         self.get_logger().info(
             f"waiting for a controller on {', '.join(contract.actuator_force_topic(c.corner) for c in channels)}"
             f" and a road on {', '.join(contract.road_displacement_topic(t) for t in tracks)}")

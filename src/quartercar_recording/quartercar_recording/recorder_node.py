@@ -134,6 +134,10 @@ class RecorderNode(Node):
         except ValueError as exc:
             self.get_logger().error(f"ignored {METADATA_TOPIC}: {exc}")
             return
+        self.add_metadata(records)
+
+    def add_metadata(self, records: dict[str, dict[str, str]]) -> None:
+        """Metadata records for the file (what /recorder/metadata carries; a composed run calls it directly)."""
         for name, data in records.items():
             self.writer.add_metadata(name, data)
         self.metadata_records += len(records)

@@ -440,26 +440,32 @@ class Runner:
         return next((e for e in self._events if e["event"] in ("finished", "diverged", "road_lost")), None)
 
     def _provenance(self, scenario: Scenario, specs: list[NodeSpec], extra: dict | None) -> dict:
-        """MCAP metadata records: enough to understand and re-run the file alone."""
-        from quartercar_scenario import __version__
+        return provenance(scenario, {spec.name: self.node_parameters(spec.name) for spec in specs}, self.domain_id,
+                          extra)
 
-        root = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
-        metadata = {
-            "quartercar.scenario": {k: json.dumps(v) for k, v in scenario.describe().items()},
-            "quartercar.version": {"version": __version__, "git_commit": git_commit(root),
-                                   "python": sys.version.split()[0],
-                                   "start_time": datetime.datetime.now(datetime.UTC).isoformat(),
-                                   "ros_domain_id": str(self.domain_id)},
-        }
-        for spec in specs:
-            values = self.node_parameters(spec.name)
-            metadata[f"quartercar.parameters.{spec.name}"] = {k: json.dumps(v) for k, v in values.items()}
-        if scenario.road_from:
-            # Step metrics need the source road's shape (height, start): carry its parameters over.
-            from quartercar_recording.reader import read_recording
-            source = read_recording(scenario.road_from).metadata.get("quartercar.parameters.road", {})
-            metadata["quartercar.road_source"] = {**source, "recording": json.dumps(os.path.abspath(
-                scenario.road_from))}
-        for name, record in (extra or {}).items():
-            metadata[name] = {k: str(v) for k, v in record.items()}
-        return metadata
+
+def provenance(scenario: Scenario, parameters: dict[str, dict], domain_id: int, extra: dict | None = None) -> dict:
+    """MCAP metadata records: enough to understand and re-run the file alone.
+
+    parameters: every node's parameters as it reports them, by node name."""
+    from quartercar_scenario import __version__
+
+    root = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
+    metadata = {
+        "quartercar.scenario": {k: json.dumps(v) for k, v in scenario.describe().items()},
+        "quartercar.version": {"version": __version__, "git_commit": git_commit(root),
+                               "python": sys.version.split()[0],
+                               "start_time": datetime.datetime.now(datetime.UTC).isoformat(),
+                               "ros_domain_id": str(domain_id)},
+    }
+    for name, values in parameters.items():
+        metadata[f"quartercar.parameters.{name}"] = {k: json.dumps(v) for k, v in values.items()}
+    if scenario.road_from:
+        # Step metrics need the source road's shape (height, start): carry its parameters over.
+        from quartercar_recording.reader import read_recording
+        source = read_recording(scenario.road_from).metadata.get("quartercar.parameters.road", {})
+        metadata["quartercar.road_source"] = {**source, "recording": json.dumps(os.path.abspath(
+            scenario.road_from))}
+    for name, record in (extra or {}).items():
+        metadata[name] = {k: str(v) for k, v in record.items()}
+    return metadata

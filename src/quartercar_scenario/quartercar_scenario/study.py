@@ -91,11 +91,20 @@ def study_runs(duration: float) -> list[StudyRun]:
 
 
 def execute(runner, runs: list[StudyRun], runs_dir: str, progress=lambda items: items) -> list[tuple]:
+    """Every run on `runner` (a Runner: separate node processes), one after another."""
     done = []
     for item in progress(runs):
         result = runner.run(item.scenario, os.path.join(runs_dir, f"{item.scenario.label}.mcap"))
         done.append((item, result, load_run(result.output)))
     return done
+
+
+def execute_pool(pool, runs: list[StudyRun], runs_dir: str, finished=lambda result: None) -> list[tuple]:
+    """Every run on `pool` (a RunPool: composed runs on worker processes), several at a time;
+    finished(result) as each one ends. The same list as execute(), in the same order."""
+    results = pool.run_all([(item.scenario, os.path.join(runs_dir, f"{item.scenario.label}.mcap")) for item in runs],
+                           done=lambda _index, result: finished(result))
+    return [(item, result, load_run(result.output)) for item, result in zip(runs, results)]
 
 
 def run_row(item: StudyRun, result, data: RunData) -> dict:

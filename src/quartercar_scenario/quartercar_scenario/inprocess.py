@@ -1,0 +1,124 @@
+"""Composed runs in this process, one after another: the fast path of studies and sweeps.
+
+A `quartercar simulate --composed` run starts one container process per run, so each run pays the
+imports, rclpy's initialisation and DDS discovery again. InProcessRunner pays them once: rclpy is
+initialised once in this process, on a ROS domain of its own (leased, like the Runner's), and each run
+composes the same nodes the container composes (quartercar_scenario.container.compose) on a fresh
+in-process bus, runs the plant to its end, writes the recording and destroys the nodes. The messages
+and the recording are the composed run's, bit for bit; the provenance is read from the nodes
+themselves instead of through their parameter services.
+"""
+from __future__ import annotations
+
+import os
+import time
+import uuid
+
+from quartercar_common import contract
+from quartercar_scenario.runner import RunError, RunResult, choose_domain, provenance
+from quartercar_scenario.scenario import NodeSpec, Scenario
+
+FINAL_EVENTS = ("finished", "diverged", "road_lost")
+
+
+class InProcessRunner:
+    """Runs scenarios composed in this process; run() has the Runner's signature and result."""
+
+    def __init__(self, domain_id: int | None = None, log=print):
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+
+        from quartercar_common.discovery import discovery_defaults
+
+        self._lease = None
+        if domain_id is None:
+            domain_id, how, self._lease = choose_domain(dict(os.environ))
+        else:
+            how = "given"
+        self.domain_id = domain_id
+        os.environ["ROS_DOMAIN_ID"] = str(domain_id)
+        discovery_defaults()
+        log(f"ROS domain {domain_id} ({how}); discovery range {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
+        self._rclpy = rclpy
+        self._owns_rclpy = not rclpy.ok()  # the nodes are made in the default context, as the container's
+        if self._owns_rclpy:
+            rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+
+    def close(self) -> None:
+        if self._owns_rclpy:
+            self._rclpy.try_shutdown()
+        if self._lease is not None:
+            self._lease.release()
+            self._lease = None
+
+    def run(self, scenario: Scenario, output: str, log_dir: str | None = None,
+            extra_metadata: dict | None = None) -> RunResult:
+        from quartercar_common import intra_process
+        from quartercar_common.node_support import StartupError, check_params_files
+        from quartercar_scenario.container import compose
+
+        if scenario.kill_controller_at is not None:
+            raise RunError("--kill-controller-at needs the nodes in separate processes (not --composed)")
+        started = time.monotonic()
+        output = os.path.abspath(output)
+        os.makedirs(os.path.dirname(output), exist_ok=True)
+        if os.path.exists(output):
+            os.remove(output)
+        specs = scenario.nodes()
+        run_id = uuid.uuid4().hex
+        for spec in specs:
+            if spec.name == "plant":
+                spec.parameters.update(run_id=run_id, autostart=True)  # nobody else will start it
+        loop_topics = contract.loop_topic_types(scenario.corners, scenario.tracks)
+        recorder_spec = NodeSpec("quartercar_recording", "recorder_node", "recorder",
+                                 {"output": output,
+                                  **({} if scenario.model == "quarter" else {"topics": list(loop_topics)})})
+        nodes = [{"package": s.package, "executable": s.executable, "name": s.name,
+                  "ros_args": [*s.ros_args()]} for s in [recorder_spec, *specs]]
+        result = RunResult(scenario, output, self.domain_id)
+        events: list[dict] = []
+        created = []
+        intra_process.disable()  # a fresh bus: nothing of the last run's nodes is left on it
+        try:
+            try:
+                for spec in nodes:
+                    check_params_files([spec["name"], *spec["ros_args"]])
+                plant, recorder, created = compose(nodes)
+            except (StartupError, ValueError) as error:
+                raise RunError(str(error)) from None
+            result.phase_s["nodes_visible"] = time.monotonic() - started
+            by_name = {node.get_name(): node for node in created}
+            parameters = {spec.name: _parameters(by_name[spec.name]) for spec in specs}
+            recorder.add_metadata(provenance(scenario, parameters, self.domain_id, extra_metadata))
+            result.phase_s["recorder_ready"] = time.monotonic() - started
+            publish_event = plant.event
+
+            def event(name: str, **fields) -> None:  # what a separate simulate hears on /plant/events
+                events.append({"event": name, **fields})
+                publish_event(name, **fields)
+            plant.event = event
+            try:
+                plant.run()
+            except StartupError as error:
+                raise RunError(f"plant: {error}") from None
+            result.phase_s["plant_done"] = time.monotonic() - started
+            recorder.drain_until_quiet()
+            final = next((e for e in events if e["event"] in FINAL_EVENTS), None)
+            if final is None:
+                raise RunError("the plant ended without a final event")
+            result.status, result.message = final["event"], final.get("message", "")
+            result.plant_summary = next(e for e in reversed(events) if e["event"] == "finished")
+            result.recorder_counts = dict(recorder.writer.message_counts)
+            recorder.finish()
+        finally:
+            for node in reversed(created):
+                node.destroy_node()
+            intra_process.disable()
+        result.phase_s["stopped"] = time.monotonic() - started
+        return result
+
+
+def _parameters(node) -> dict:
+    """A node's parameters as its parameter services report them (names and values)."""
+    names = sorted(node.list_parameters([], 0).names)
+    return {name: node.get_parameter(name).value for name in names}
