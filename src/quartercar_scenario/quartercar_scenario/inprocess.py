@@ -97,11 +97,19 @@ class InProcessRunner:
                 events.append({"event": name, **fields})
                 publish_event(name, **fields)
             plant.event = event
+            # The events go through DDS even here (they are latched, not loop topics): the recorder's reader
+            # must be matched before the run, or a short run ends before it ever is.
+            _wait(plant, lambda: plant.events_pub.get_subscription_count() > 0, "the recorder to match /plant/events")
             try:
                 plant.run()
             except StartupError as error:
                 raise RunError(f"plant: {error}") from None
             result.phase_s["plant_done"] = time.monotonic() - started
+
+            def every_event_recorded() -> bool:
+                recorder.drain()
+                return _recorded(recorder, contract.PLANT_EVENTS) >= len(events)
+            _wait(plant, every_event_recorded, "the recorder to receive every event")
             recorder.drain_until_quiet()
             final = next((e for e in events if e["event"] in FINAL_EVENTS), None)
             if final is None:
@@ -116,6 +124,19 @@ class InProcessRunner:
             intra_process.disable()
         result.phase_s["stopped"] = time.monotonic() - started
         return result
+
+
+def _wait(plant, predicate, what: str, timeout: float = 10.0) -> None:
+    """Serve the nodes (the plant's executor has them all) until predicate() or timeout."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise RunError(f"timed out after {timeout:g} s waiting for {what}")
+        plant.executor_.spin_once(timeout_sec=0.01)
+
+
+def _recorded(recorder, topic: str) -> int:
+    return int(recorder.writer.message_counts.get(topic, 0))
 
 
 def _parameters(node) -> dict:
