@@ -8,7 +8,8 @@ from ament_index_python.packages import get_package_prefix
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGES = {"quartercar_plant", "quartercar_controller", "road_profile", "quartercar_recording",
-            "quartercar_analysis", "quartercar_common", "quartercar_cli", "quartercar_scenario", "quartercar_ros2cli"}
+            "quartercar_analysis", "quartercar_common", "quartercar_cli", "quartercar_scenario", "quartercar_ros2cli",
+            "quartercar"}
 
 
 def test_colcon_sees_every_package_as_ament_python():

@@ -105,9 +105,11 @@ class DirectTransport:
 
 def run_direct(car, controllers: list, roads: list[RoadSettings], steps: int, record, time_step: float,
                control_period: float = 0.0, actuator: ActuatorSettings | None = None,
-               sensors: SensorSettings | None = None, actuator_force_limit: float = math.inf) -> PlantEngine:
+               sensors: SensorSettings | None = None, actuator_force_limit: float = math.inf,
+               transport_class: type = DirectTransport, stop_on_divergence: bool = False) -> PlantEngine:
     """Run `steps` lockstep steps of `car` (QuarterCarPlant or VehiclePlant) on a PlantEngine over
-    DirectTransport; the state diverging does not stop the run. Returns the engine (its statistics, its guards).
+    DirectTransport (or a subclass); the state diverging stops the run only if stop_on_divergence, as it
+    does the plant node's. Returns the engine (its statistics, its guards, its exit code).
 
     Parameters
     ----------
@@ -119,9 +121,9 @@ def run_direct(car, controllers: list, roads: list[RoadSettings], steps: int, re
         record(time_ns, commands) for each state before it is integrated (see DirectTransport).
     """
     engine = PlantEngine(car, LoopSettings(time_step=time_step), None, actuator, sensors,
-                         force_limit=actuator_force_limit, stop_on_divergence=False)
-    engine.transport = DirectTransport(engine, controllers, roads, control_period, record)
-    engine.run_lockstep(steps)
+                         force_limit=actuator_force_limit, stop_on_divergence=stop_on_divergence)
+    engine.transport = transport_class(engine, controllers, roads, control_period, record)
+    engine.run(steps)
     return engine
 
 

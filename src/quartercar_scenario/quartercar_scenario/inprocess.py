@@ -24,7 +24,8 @@ FINAL_EVENTS = ("finished", "diverged", "road_lost")
 class InProcessRunner:
     """Runs scenarios composed in this process; run() has the Runner's signature and result."""
 
-    def __init__(self, domain_id: int | None = None, log=print):
+    def __init__(self, domain_id: int | None = None, log=print, node_log_level: str | None = None):
+        """node_log_level: the nodes' logging threshold (rcl's --log-level: debug, info, warn, ...); None: info."""
         import rclpy
         from rclpy.signals import SignalHandlerOptions
 
@@ -39,6 +40,7 @@ class InProcessRunner:
         os.environ["ROS_DOMAIN_ID"] = str(domain_id)
         discovery_defaults()
         log(f"ROS domain {domain_id} ({how}); discovery range {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
+        self.node_log_level = node_log_level
         self._rclpy = rclpy
         self._owns_rclpy = not rclpy.ok()  # the nodes are made in the default context, as the container's
         if self._owns_rclpy:
@@ -74,7 +76,8 @@ class InProcessRunner:
                                  {"output": output,
                                   **({} if scenario.model == "quarter" else {"topics": list(loop_topics)})})
         nodes = [{"package": s.package, "executable": s.executable, "name": s.name,
-                  "ros_args": [*s.ros_args()]} for s in [recorder_spec, *specs]]
+                  "ros_args": [*s.ros_args(), *(["--log-level", self.node_log_level] if self.node_log_level else [])]}
+                 for s in [recorder_spec, *specs]]
         result = RunResult(scenario, output, self.domain_id)
         events: list[dict] = []
         created = []

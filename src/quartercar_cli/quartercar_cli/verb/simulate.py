@@ -14,6 +14,8 @@ from quartercar_scenario.scenario_file import load_scenario
 from quartercar_scenario.tables import fmt
 from road_profile.profiles import PROFILES
 
+ENGINES = ("processes", "composed", "offline")
+
 
 def add_arguments(parser) -> None:
     parser.add_argument("--scenario", metavar="FILE.yaml",
@@ -44,6 +46,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--pin-cpus", action="store_true",
                         help="pin each node process to CPUs: the plant shares its core with the recorder only, the "
                              "controllers and roads take the others")
+    parser.add_argument("--engine", choices=ENGINES, default=None,
+                        help="processes: every node its own process (default, the ROS 2 system as users ros2 run "
+                             "it); composed: every node in one process; offline: the same engine with no ROS "
+                             "(quarter car, one controller, a generated road), still recorded to --output")
     parser.add_argument("--composed", action="store_true",
                         help="all nodes in one process and executor, loop topics in-process (fastest lockstep)")
     parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap)")
@@ -96,20 +102,34 @@ def _preload(module: str) -> None:
         pass
 
 
+def engine_of(args) -> str:
+    if args.composed and args.engine not in (None, "composed"):
+        raise ScenarioError(f"--composed is --engine composed; drop one of --composed and --engine {args.engine}")
+    return args.engine or ("composed" if args.composed else "processes")
+
+
 def run(args) -> int:
     scenario = scenario_from(args)
+    engine = engine_of(args)
     output = args.output or default_output(scenario)
     log = (lambda *_: None) if args.json else print
     if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:
         raise ScenarioError(f"--rt-priority must be 1..99, got {args.rt_priority}")
-    runner = Runner(log=log, rt_priority=args.rt_priority, composed=args.composed, pin_cpus=args.pin_cpus)
-    # The metrics' imports (scipy.signal, ~2 s of CPU here) load while the nodes start and discover each
-    # other, instead of before the first node is started.
-    threading.Thread(target=_preload, args=("quartercar_analysis.recording_metrics",), daemon=True).start()
-    try:
-        result = runner.run(scenario, output)
-    finally:
-        runner.close()
+    if engine == "offline":
+        if scenario.mode != "lockstep" or args.rt_priority is not None or args.pin_cpus:
+            raise ScenarioError("--engine offline runs lockstep with no processes: drop --mode realtime, "
+                                "--rt-priority and --pin-cpus")
+        from quartercar_scenario.offline_recording import record_scenario_offline
+        result = record_scenario_offline(scenario, output)
+    else:
+        runner = Runner(log=log, rt_priority=args.rt_priority, composed=engine == "composed", pin_cpus=args.pin_cpus)
+        # The metrics' imports (scipy.signal, ~2 s of CPU here) load while the nodes start and discover each
+        # other, instead of before the first node is started.
+        threading.Thread(target=_preload, args=("quartercar_analysis.recording_metrics",), daemon=True).start()
+        try:
+            result = runner.run(scenario, output)
+        finally:
+            runner.close()
     from quartercar_analysis.recording_metrics import recording_metrics
     metrics = recording_metrics(result.output)
     metrics.update(status=result.status, recording=result.output)

@@ -1,0 +1,107 @@
+"""quartercar from Python: run a scenario on any engine, open a recording.
+
+    import quartercar
+    run = quartercar.simulate(profile="step", controller="pid", duration=3.0)     # offline: no ROS, ~0.2 s
+    run.metrics["overshoot_pct"], run.t, run.body                                   # the --json keys, numpy arrays
+    run = quartercar.simulate(profile="sine", controller="lqr", engine="processes", output="runs/lqr.mcap")
+    again = quartercar.load("runs/lqr.mcap")
+
+The three engines run the same step sequence (quartercar_plant.engine) and record the same messages:
+"offline" with no ROS at all, "composed" with every node in this process, "processes" with every node
+in its own process, as users `ros2 run` them. A script that uses "composed" or "processes" is a ROS
+participant on a ROS domain of its own (leased, or $ROS_DOMAIN_ID).
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["ENGINES", "Run", "load", "simulate"]
+__version__ = "0.1.0"
+
+ENGINES = ("offline", "composed", "processes")
+
+
+@dataclass
+class Run:
+    """One run: its metrics (the keys of `quartercar simulate --json`) and its signals as numpy arrays."""
+
+    metrics: dict
+    t: np.ndarray       # s, the step times t_k
+    body: np.ndarray    # m, body displacement x1(t_k)
+    wheel: np.ndarray   # m, wheel displacement x2(t_k)
+    road: np.ndarray    # m, road height x3(t_k)
+    force: np.ndarray   # N, the actuator force applied over the step that ended at t_k
+    recording: str | None = None  # the MCAP file, or None when none was asked for
+
+
+def simulate(profile: str = "step", controller: str = "pid", duration: float = 10.0, set: dict | None = None,
+             engine: str = "offline", output: str | None = None, time_step: float = 1e-3) -> Run:
+    """Run one lockstep scenario and return its Run.
+
+    Parameters
+    ----------
+    profile, controller : str
+        A road profile and a registered controller (`quartercar controllers`).
+    duration, time_step : float
+        Simulated seconds, and the plant's step in s.
+    set : dict, optional
+        Any parameter any node declares, by name (`--set NAME=VALUE` of `quartercar simulate`).
+    engine : {"offline", "composed", "processes"}
+        How the loop runs; every engine gives the same numbers.
+    output : str, optional
+        Where the MCAP recording goes; None: a temporary file, removed once read (Run.recording is None).
+    """
+    from quartercar_scenario.scenario import Scenario
+
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    scenario = Scenario(profile=profile, controller=controller, duration=float(duration), time_step=float(time_step),
+                        sets=dict(set or {}))
+    if output is not None:
+        return _run(scenario, engine, os.path.abspath(output), keep=True)
+    with tempfile.TemporaryDirectory(prefix="quartercar-") as scratch:
+        return _run(scenario, engine, os.path.join(scratch, f"{scenario.label}.mcap"), keep=False)
+
+
+def load(path: str) -> Run:
+    """The Run of a recording (any engine's, or a plain `quartercar simulate`'s)."""
+    from quartercar_analysis.recording_metrics import load_run, metrics_of
+
+    data = load_run(path)
+    final = next((e for e in data.events if e.get("event") in ("diverged", "road_lost")), None)
+    metrics = {**metrics_of(data), "status": final["event"] if final else "finished",
+               "recording": os.path.abspath(path)}
+    if final:
+        metrics["message"] = final.get("message", "")
+    trajectory = data.trajectory
+    return Run(metrics, trajectory.time_s, trajectory.body_displacement_m, trajectory.wheel_displacement_m,
+               trajectory.road_m, trajectory.force_n, os.path.abspath(path))
+
+
+def _run(scenario, engine: str, output: str, keep: bool) -> Run:
+    if engine == "offline":
+        from quartercar_scenario.offline_recording import record_scenario_offline
+
+        record_scenario_offline(scenario, output)
+    else:
+        if engine == "composed":
+            from quartercar_scenario.inprocess import InProcessRunner
+
+            runner = InProcessRunner(log=lambda *_: None, node_log_level="warn")  # no node chatter in a notebook
+        else:
+            from quartercar_scenario.runner import Runner
+
+            runner = Runner(log=lambda *_: None)
+        try:
+            runner.run(scenario, output)
+        finally:
+            runner.close()
+    run = load(output)
+    if not keep:
+        run.recording = None
+        run.metrics["recording"] = None
+    return run

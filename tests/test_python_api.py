@@ -1,0 +1,79 @@
+"""`import quartercar`: the three engines give the same numbers, a recording loads back to the same Run, and the
+examples run."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import quartercar
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TIMINGS = {"wall_time_s", "steps_per_s", "answer_wait_p50_us", "answer_wait_p99_us"}
+SIGNALS = ("t", "body", "wheel", "road", "force")
+
+
+def same_numbers(a: quartercar.Run, b: quartercar.Run) -> None:
+    assert set(a.metrics) == set(b.metrics)
+    differ = {k: (a.metrics[k], b.metrics[k]) for k in a.metrics
+              if k not in TIMINGS | {"recording"} and a.metrics[k] != pytest.approx(b.metrics[k], abs=1e-9)}
+    assert not differ
+    for name in SIGNALS:
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-9, err_msg=name)
+
+
+@pytest.mark.parametrize("controller,sets", [("pid", {}), ("lqr", {"actuator_time_constant": 0.01,
+                                                                  "sensor_delay_steps": 1, "sensor_seed": 3,
+                                                                  "sensor_position_noise_std": 1e-4})])
+def test_the_three_engines_give_the_same_numbers(controller, sets):
+    runs = {engine: quartercar.simulate(profile="bump", controller=controller, duration=1.5, set=sets, engine=engine)
+            for engine in quartercar.ENGINES}
+    offline = runs["offline"]
+    assert offline.metrics["status"] == "finished" and offline.metrics["steps"] == 1500
+    assert offline.recording is None and offline.metrics["recording"] is None
+    assert offline.body.shape == (1500,) and abs(offline.body).max() > 0.01  # the bump moved the body
+    same_numbers(offline, runs["composed"])
+    same_numbers(offline, runs["processes"])
+
+
+def test_a_recording_loads_back_to_the_same_run_and_the_cli_reads_it(tmp_path):
+    path = str(tmp_path / "run.mcap")
+    run = quartercar.simulate(profile="sine", controller="skyhook", duration=2.0, output=path)
+    assert run.recording == path and os.path.getsize(path) > 10_000
+    same_numbers(run, quartercar.load(path))
+    printed = subprocess.run(["quartercar", "metrics", path, "--json"], capture_output=True, text=True, timeout=120)
+    assert printed.returncode == 0, printed.stderr
+    assert json.loads(printed.stdout)["rms_body_accel_mps2"] == pytest.approx(run.metrics["rms_body_accel_mps2"],
+                                                                              abs=1e-12)
+
+
+def test_simulate_engine_offline_prints_what_the_processes_engine_prints(tmp_path):
+    def metrics(*engine):
+        done = subprocess.run(["quartercar", "simulate", "--profile", "step", "--controller", "pi", "--duration", "1",
+                               "--json", "--output", str(tmp_path / f"{engine[-1]}.mcap"), *engine],
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        return {k: v for k, v in json.loads(done.stdout).items() if k not in TIMINGS | {"recording"}}
+    assert metrics("--engine", "offline") == metrics("--engine", "processes")
+
+
+def test_bad_engines_and_what_offline_cannot_run_are_refused():
+    with pytest.raises(ValueError, match="engine must be one of offline, composed, processes, got 'gazebo'"):
+        quartercar.simulate(engine="gazebo")
+    with pytest.raises(ValueError, match="the offline engine runs a quarter car"):
+        quartercar.simulate(set={"model": "half"}, duration=0.1)
+
+
+def test_the_examples_run(tmp_path):
+    table = subprocess.run([sys.executable, os.path.join(ROOT, "examples", "compare_controllers.py"),
+                            "--duration", "3"], capture_output=True, text=True, timeout=300)
+    assert table.returncode == 0, table.stderr
+    rows = {line.split()[0]: line.split()[1:] for line in table.stdout.splitlines()[1:]}
+    assert set(rows) == {"passive", "p", "pi", "pid"} and rows["pid"][1] == "16.41"  # overshoot %, as the study's
+    figure = tmp_path / "study.png"
+    done = subprocess.run([sys.executable, os.path.join(ROOT, "examples", "study_figure.py"), "--duration", "1",
+                           "--output", str(figure)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert figure.stat().st_size > 20_000
