@@ -34,6 +34,9 @@ def _start_worker(log_dir: str | None) -> None:
     os.dup2(log, 2)
     os.close(log)
 
+    # Each worker on a free domain of its own, even under a $ROS_DOMAIN_ID: two plants on one domain would hear
+    # each other's events.
+    os.environ.pop("ROS_DOMAIN_ID", None)
     _runner = InProcessRunner(log=lambda *_: None)
     atexit.register(_runner.close)
 
