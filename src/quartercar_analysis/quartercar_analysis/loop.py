@@ -307,6 +307,24 @@ def _step_time_vector(poles: np.ndarray, sample_time: float | None,
     return np.linspace(0.0, float(t_final), n + 1)
 
 
+def _step_outputs(cl, t: np.ndarray) -> np.ndarray:
+    """The unit step response of the stable SISO loop `cl` at times t.
+
+    A continuous loop with distinct modes is evaluated from its modes, at every time at once:
+    y(t) = D + sum_i (C v_i)(w_i B) (exp(lambda_i t) - 1) / lambda_i. python-control's step_response steps
+    200,000 points or more in a Python loop (about 1.2 s a loop here, 6 s of the study's report). A discrete
+    loop, or one whose modes are nearly dependent, goes to step_response.
+    """
+    if ct.isctime(cl, strict=True):
+        sys = ct.ss(cl)
+        a, b, c, d = (np.asarray(m, float) for m in (sys.A, sys.B, sys.C, sys.D))
+        lam, v = np.linalg.eig(a)
+        if a.size and np.all(np.abs(lam) > 1e-12) and np.linalg.cond(v) < 1e8:
+            gains = (c[0] @ v) * np.linalg.solve(v, b[:, 0]) / lam
+            return np.real(d[0, 0] + np.expm1(np.outer(t, lam)) @ gains)
+    return np.asarray(ct.step_response(cl, t).outputs, float).reshape(-1)
+
+
 def loop_characteristics(
     plant: Mapping[str, Any],
     kp: float,
@@ -402,11 +420,10 @@ def loop_characteristics(
     # --- step response (stepinfo definitions) -----------------------------
     t = _step_time_vector(poles, sample_time, t_final)
     yfinal = float(np.real(ct.dcgain(cl)))
-    resp = ct.step_response(cl, t)
-    y = np.asarray(resp.outputs, float).reshape(-1)
+    y = _step_outputs(cl, t)
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
-        info = ct.step_info(y, np.asarray(resp.time, float), final_output=yfinal,
+        info = ct.step_info(y, t, final_output=yfinal,
                             SettlingTimeThreshold=settling_threshold,
                             RiseTimeLimits=tuple(rise_limits))
     result["rise_time_s"] = _float_or_none(info["RiseTime"])
