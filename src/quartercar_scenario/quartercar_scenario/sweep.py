@@ -1,6 +1,7 @@
 """Parameter studies in parallel: a study file's runs as Dask tasks, then the results table and plots.
 
-One task is one isolated run (sweep_task.run_task: its own process group and ROS domain). Locally a
+One task is one run (sweep_task.run_task: composed in the worker, each worker on a ROS domain of its own, or with
+--processes a simulate child with its own process group and domain). Locally a
 LocalCluster of worker processes runs them; `scheduler` joins an existing Dask cluster instead, whose
 workers need the same sourced workspace. Dask only places and tracks the tasks: nothing here schedules.
 """
@@ -47,11 +48,13 @@ def find_study(name_or_path: str) -> str:
     raise FileNotFoundError(f"no study file {name_or_path!r}; shipped studies: {', '.join(shipped) or 'none'}")
 
 
-def run_tasks(study: Study, runs_dir: str) -> list[tuple[StudyRun, dict]]:
+def run_tasks(study: Study, runs_dir: str, engine: str = "composed") -> list[tuple[StudyRun, dict]]:
+    """One task per run: composed in the Dask worker itself, or ("processes") a simulate child per run."""
     out = []
     for run in study.runs():
         output = os.path.abspath(os.path.join(runs_dir, f"{run.label}.mcap"))
-        out.append((run, {"label": run.label, "arguments": simulate_arguments(run.scenario, output),
+        out.append((run, {"label": run.label, "scenario": run.scenario, "output": output, "engine": engine,
+                          "arguments": simulate_arguments(run.scenario, output),
                           "timeout_s": run_budget_s(run.scenario)}))
     return out
 
@@ -104,7 +107,8 @@ class SweepOutcome:
         return [r for r in self.rows if r["status"] not in RESULT_STATUSES]
 
 
-def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, retries: int = 0) -> SweepOutcome:
+def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, retries: int = 0,
+            engine: str = "composed") -> SweepOutcome:
     """Every run of the study as one task; rows in the study's order, whatever order they finish in.
 
     retries: how often a run that gave no result (lost road, timeout, error: a starved machine's
@@ -121,7 +125,7 @@ def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, ret
         return future
 
     futures: dict = {}
-    pending = as_completed([submit(run, task, 0) for run, task in run_tasks(study, runs_dir)])
+    pending = as_completed([submit(run, task, 0) for run, task in run_tasks(study, runs_dir, engine)])
     rows = []
     for future in pending:
         run, task, attempt = futures.pop(future)

@@ -1,10 +1,11 @@
-"""One isolated run of a sweep: what a Dask task executes on a worker.
+"""One run of a sweep: what a Dask task executes on a worker.
 
-The run is a `quartercar simulate` child in a process group of its own, on a ROS domain leased for
-it alone (domain_lease), with the worker's environment plus that ROS_DOMAIN_ID. A separate process
-rather than a Runner inside the worker: rclpy's context reads the domain once per process, and a
-worker runs many tasks one after the other. The child dies with the worker thread that started it
-(PR_SET_PDEATHSIG), and the nodes die with the child, so a killed worker leaves no node behind.
+By default (`"engine": "composed"`) the run is composed in the worker process itself, on the worker's
+InProcessRunner: rclpy, the imports and a ROS domain of its own are set up once per worker and serve
+every run it is given, as the study's pool does. With `"engine": "processes"` (`quartercar sweep
+--processes`) the run is a `quartercar simulate` child in a process group of its own, on a ROS domain
+leased for it alone, with every node its own process; the child dies with the worker thread that
+started it (PR_SET_PDEATHSIG), and the nodes die with the child, so a killed worker leaves no node behind.
 """
 from __future__ import annotations
 
@@ -48,10 +49,16 @@ def run_budget_s(scenario: Scenario) -> float:
     return max(120.0, 20 * scenario.duration) + 120.0
 
 
+_runner = None  # this worker's InProcessRunner, made by its first composed run
+
+
 def run_task(task: dict) -> dict:
-    """task: {"label", "arguments" (simulate's), "timeout_s"}. Never raises: a failed run is a row too."""
+    """task: {"label", "scenario", "output", "engine" (composed or processes), "arguments" (simulate's),
+    "timeout_s"}. Never raises: a failed run is a row too."""
     outcome = {"label": task["label"], "host": socket.gethostname(), "worker_pid": os.getpid(),
                "domain_id": None, "status": "error", "message": "", "metrics": {}}
+    if task.get("engine", "composed") == "composed":
+        return _run_composed(task, outcome)
     lease = DomainLease()
     try:
         domain = lease.acquire()
@@ -98,3 +105,22 @@ def _stop_group(process: subprocess.Popen) -> None:
             return
         except subprocess.TimeoutExpired:
             continue
+
+
+def _run_composed(task: dict, outcome: dict) -> dict:
+    global _runner
+    from quartercar_analysis.recording_metrics import recording_metrics
+    from quartercar_scenario.inprocess import InProcessRunner
+    from quartercar_scenario.runner import RunError
+
+    try:
+        if _runner is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)  # a free domain per worker: runs side by side never meet
+            _runner = InProcessRunner(log=lambda *_: None, node_log_level="warn")
+        outcome.update(domain_id=_runner.domain_id, start_time=time.time())
+        result = _runner.run(task["scenario"], task["output"])
+        metrics = recording_metrics(result.output)
+    except (RunError, ValueError, OSError) as error:
+        return {**outcome, "end_time": time.time(), "message": str(error)}
+    return {**outcome, "end_time": time.time(), "status": result.status, "message": result.message,
+            "metrics": {**metrics, "recording": result.output}}

@@ -25,6 +25,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--report-dir", help="where the tables and plots go (default: report/sweep/<study name>)")
     parser.add_argument("--retries", type=int, default=0, metavar="N",
                         help="run again, up to N times, a run that gave no result (lost road, timeout; default: 0)")
+    parser.add_argument("--processes", action="store_true",
+                        help="every run as a simulate child with every node its own process (default: composed "
+                             "in the Dask worker, which sets rclpy and a ROS domain up once)")
     parser.add_argument("--dry-run", action="store_true", help="list the runs and exit")
 
 
@@ -52,7 +55,8 @@ def run(args) -> int:
                 bar.update()
                 if row["status"] not in RESULT_STATUSES:
                     tqdm.write(f"{row['run']}: {row['status']}: {row['message']}")
-            outcome = execute(study, client, runs_dir, on_result, retries=args.retries)
+            outcome = execute(study, client, runs_dir, on_result, retries=args.retries,
+                              engine="processes" if args.processes else "composed")
     report = write_report(study, outcome, report_dir)
     print(report["text"])
     print(f"\n{len(outcome.rows)} runs in {outcome.batch_wall_s:.1f} s on {outcome.workers} worker(s): "
