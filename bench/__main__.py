@@ -7,7 +7,7 @@ and writes runs/bench/results.json (plus a timestamped copy).
   python -m bench --quick         short versions (~2 min)
   python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
   python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
-  python -m bench --only machine,realtime,lockstep,floors,composed,offline,analysis,startup,stalls
+  python -m bench --only machine,realtime,lockstep,floors,composed,offline,study,analysis,startup,stalls
   python -m bench --only soak --soak 1800   just the soak
   python -m bench --src DIR       run the nodes from DIR/src/* instead of the overlay (A/B of a src change)
 
@@ -30,7 +30,8 @@ from quartercar_common import contract
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_DIR = os.path.join(ROOT, "runs", "bench")
-SECTIONS = ("machine", "realtime", "lockstep", "floors", "composed", "offline", "analysis", "startup", "stalls")
+SECTIONS = ("machine", "realtime", "lockstep", "floors", "composed", "offline", "study", "analysis", "startup",
+            "stalls")
 LONG_RUNS = ("soak", "recorder_check")  # run only with their own flag (--soak S, --recorder-minutes M)
 
 # Tiered priorities: the plant first, its peers next, the recorder below them (but above any SCHED_OTHER load:
@@ -309,6 +310,42 @@ def bench_offline(args, table: Table, results: dict, duration: float) -> None:
             table.add(f"ratio {label} / offline (report)", results[key] / rate, fmt="{:.3f}")
 
 
+def bench_study(args, table: Table, results: dict, duration: float) -> None:
+    """The main job, `quartercar study` (its runs composed on the worker pool, the report written), timed as a user
+    would time it: quiet, then next to one CPU-bound process."""
+    from quartercar_scenario.study import study_runs
+
+    simulated = sum(run.scenario.duration for run in study_runs(duration))
+    walls = {}
+    for label, hog in (("quiet", False), ("one core busy", True)):
+        log(f"[study] quartercar study --duration {duration:g}, {label}")
+        busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if hog else None
+        out = os.path.join(OUT_DIR, "study")
+        try:
+            t = time.monotonic()
+            done = subprocess.run(["quartercar", "study", "--duration", f"{duration:g}", "--runs-dir",
+                                   os.path.join(out, "runs"), "--report-dir", os.path.join(out, "report")],
+                                  capture_output=True, text=True, timeout=1800)
+            walls[label] = time.monotonic() - t
+        finally:
+            if busy is not None:
+                busy.kill()
+                busy.wait()
+        if done.returncode != 0:
+            table.add(f"study, {label}: run completed", (done.stderr.strip().splitlines() or ["?"])[-1][:100], False)
+            return
+    quiet, loaded = walls["quiet"], walls["one core busy"]
+    results["study"] = {"wall_s": walls, "simulated_s": simulated}
+    table.add(f"study ({len(study_runs(duration))} runs, {simulated:g} s simulated, report included): wall s <= 35",
+              quiet, quiet <= 35.0, "s", "{:.1f}")
+    speed = simulated / quiet
+    table.add("study: times faster than real time (target >= 10, goal >= 20)", speed, speed >= 10, fmt="{:.1f}")
+    if results.get("offline_rate"):
+        table.add("study: wall time / the offline loop's time for the same steps (report)",
+                  quiet / (simulated * 1000 / results["offline_rate"]), fmt="{:.2f}")
+    table.add("study next to one CPU-bound process: wall s <= 2x quiet", loaded, loaded <= 2 * quiet, "s", "{:.1f}")
+
+
 def bench_startup(args, table: Table, results: dict, runs: int) -> None:
     """A short run's fixed cost: 1 s lockstep runs one after another on one Runner, as a test module does."""
     from quartercar_scenario.runner import Runner
@@ -530,6 +567,8 @@ def main(argv=None) -> int:
             section("composed", bench_composed, args, table, results, comp_s)
         if "offline" in sections:
             section("offline", bench_offline, args, table, results, off_s)
+        if "study" in sections:
+            section("study", bench_study, args, table, results, 2.0 if args.quick else 10.0)
         if "analysis" in sections:
             section("analysis", bench_analysis, args, table, results)
         if "startup" in sections:
