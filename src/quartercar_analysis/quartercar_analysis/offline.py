@@ -106,10 +106,11 @@ class DirectTransport:
 def run_direct(car, controllers: list, roads: list[RoadSettings], steps: int, record, time_step: float,
                control_period: float = 0.0, actuator: ActuatorSettings | None = None,
                sensors: SensorSettings | None = None, actuator_force_limit: float = math.inf,
-               transport_class: type = DirectTransport, stop_on_divergence: bool = False) -> PlantEngine:
+               transport_class=DirectTransport, stop_on_divergence: bool = False) -> PlantEngine:
     """Run `steps` lockstep steps of `car` (QuarterCarPlant or VehiclePlant) on a PlantEngine over
-    DirectTransport (or a subclass); the state diverging stops the run only if stop_on_divergence, as it
-    does the plant node's. Returns the engine (its statistics, its guards, its exit code).
+    DirectTransport (or a subclass, or a factory with its arguments); the state diverging stops the run
+    only if stop_on_divergence, as it does the plant node's. Returns the engine (its statistics, its guards,
+    its exit code).
 
     Parameters
     ----------

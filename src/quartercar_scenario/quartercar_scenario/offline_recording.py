@@ -10,6 +10,7 @@ run, and its loop messages are a lockstep node run's, byte for byte.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import uuid
@@ -35,11 +36,10 @@ NO_ORIENTATION = (-1.0,) + (0.0,) * 8  # REP 145, as the plant's ImuPublisher
 class RecordingTransport(DirectTransport):
     """The direct transport, writing each step's messages as the recorder would record them."""
 
-    def __init__(self, engine, controllers, roads, control_period, record):
+    def __init__(self, engine, controllers, roads, control_period, record, *, writer: Ros2McapWriter, run_id: str,
+                 controller_node: str):
         super().__init__(engine, controllers, roads, control_period, record)
-        self.writer: Ros2McapWriter = record.writer
-        self.run_id: str = record.run_id
-        controller_node: str = record.controller_node
+        self.writer, self.run_id = writer, run_id
         qos = qos_profiles_yaml("reliable", "volatile", "keep_last", LOOP_DEPTH)
         latched = qos_profiles_yaml("reliable", "transient_local", "keep_last", 100)
         types = contract.TOPIC_TYPES
@@ -96,18 +96,6 @@ class RecordingTransport(DirectTransport):
         self._write(contract.PLANT_EVENTS, cdr.encode_string(text))
 
 
-@dataclasses.dataclass
-class _Recording:
-    """What RecordingTransport needs besides the direct transport's arguments (passed as its `record`)."""
-
-    writer: Ros2McapWriter
-    run_id: str
-    controller_node: str
-
-    def __call__(self, time_ns, commands) -> None:
-        pass
-
-
 def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dict | None = None) -> RunResult:
     """Run `scenario` on the offline engine (a quarter car, one controller, a generated road) into `output`."""
     if scenario.road_from or scenario.swaps or scenario.kill_controller_at is not None or scenario.model != "quarter":
@@ -138,11 +126,12 @@ def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dic
         writer.add_metadata("quartercar.engine", {"engine": "offline"})
         for name, record in provenance(scenario, parameters, -1, extra_metadata).items():
             writer.add_metadata(name, record)
+        transport = functools.partial(RecordingTransport, writer=writer, run_id=run_id, controller_node=node)
         engine = run_direct(QuarterCarPlant(params, scenario.time_step), [controller], [road],
-                            loop.step_count(), _Recording(writer, run_id, node), scenario.time_step,
+                            loop.step_count(), lambda _time_ns, _commands: None, scenario.time_step,
                             control_period=float(sets.get("control_period", 0.0)), actuator=actuator,
                             sensors=sensors, actuator_force_limit=loop.actuator_force_limit,
-                            transport_class=RecordingTransport, stop_on_divergence=True)
+                            transport_class=transport, stop_on_divergence=True)
         events = engine.transport.events
         final = next(fields | {"event": name} for name, fields in events if name in ("finished", "diverged",
                                                                                           "road_lost"))
