@@ -159,6 +159,9 @@ class JointStatePacker:
         return self._struct.pack(ENCAPSULATION_CDR_LE, sec, nanosec, c0, *position, c1, *velocity, c2, *effort)
 
 
+NO_ORIENTATION_COVARIANCE = (-1.0,) + (0.0,) * 8  # REP 145: an Imu without an orientation estimate
+
+
 class ImuPacker:
     """sensor_msgs/Imu with a fixed frame id, orientation and covariances; the rates and
     accelerations vary."""

@@ -83,8 +83,7 @@ class ImuPublisher(_LoopPublisher):
 
     def __init__(self, node, topic: str, qos, frame_id: str):
         super().__init__(node, topic, qos)
-        no_orientation = (-1.0,) + (0.0,) * 8
-        self._packer = cdr.ImuPacker(frame_id, orientation_covariance=no_orientation)
+        self._packer = cdr.ImuPacker(frame_id, orientation_covariance=cdr.NO_ORIENTATION_COVARIANCE)
         self._msg = Imu()
         self._msg.header.frame_id = frame_id
         self._msg.orientation_covariance[0] = -1.0

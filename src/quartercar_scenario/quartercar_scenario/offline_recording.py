@@ -30,8 +30,6 @@ from quartercar_scenario.runner import RunResult, provenance
 from quartercar_scenario.scenario import Scenario, ScenarioError
 from road_profile.profiles import RoadSettings
 
-NO_ORIENTATION = (-1.0,) + (0.0,) * 8  # REP 145, as the plant's ImuPublisher
-
 
 class RecordingTransport(DirectTransport):
     """The direct transport, writing each step's messages as the recorder would record them."""
@@ -55,7 +53,7 @@ class RecordingTransport(DirectTransport):
         n = len(joints)
         self.state_packer = cdr.JointStatePacker(joints, n, n, n)
         self.road_packer = cdr.JointStatePacker(roads_names, len(roads_names), len(roads_names))
-        self.imu_packer = cdr.ImuPacker(contract.BODY_JOINT, orientation_covariance=NO_ORIENTATION)
+        self.imu_packer = cdr.ImuPacker(contract.BODY_JOINT, orientation_covariance=cdr.NO_ORIENTATION_COVARIANCE)
         self.force_packer = cdr.JointStatePacker([controller_node], 0, 0, 1)
         self.sample_packer = cdr.JointStatePacker([contract.ROAD_JOINT], 1)
         self.time_ns = 0  # the sim time the recorder's clock shows

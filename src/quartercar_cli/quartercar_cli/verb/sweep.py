@@ -7,6 +7,7 @@ import time
 
 from tqdm import tqdm
 
+from quartercar_scenario.pool import default_workers
 from quartercar_scenario.study_file import load_study
 from quartercar_scenario.sweep import RESULT_STATUSES, dask_client, describe_runs, execute, find_study, write_report
 
@@ -17,8 +18,8 @@ def add_arguments(parser) -> None:
                              "road_class)")
     where = parser.add_mutually_exclusive_group()
     # A lockstep run is a ping-pong of its nodes: about one core busy, so one run per core.
-    where.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                       help=f"local worker processes, i.e. runs at once (default: the CPU count, {os.cpu_count()})")
+    where.add_argument("--workers", type=int, default=default_workers(),
+                       help="local worker processes, i.e. runs at once (default: one per CPU, %(default)s)")
     where.add_argument("--scheduler", metavar="tcp://HOST:8786",
                        help="run on an existing Dask cluster instead (its workers need the sourced workspace)")
     parser.add_argument("--runs-dir", help="where the recordings go (default: runs/sweep/<study name>)")
