@@ -46,3 +46,12 @@ def runner(module_domain):
     r = Runner(log=lambda *_: None)
     yield r
     r.close()
+
+
+@pytest.fixture(scope="module")
+def inprocess_runner(module_domain):
+    """Composed runs in this test process: for tests about the loop's numbers, not the process boundary."""
+    from quartercar_scenario.inprocess import InProcessRunner
+    r = InProcessRunner(domain_id=module_domain, log=lambda *_: None, node_log_level="warn")
+    yield r
+    r.close()

@@ -1,4 +1,5 @@
-"""The closed loop as separate processes (road, plant, controller, recorder) in lockstep."""
+"""The closed loop in lockstep, as separate processes (road, plant, controller, recorder) and composed in this
+process for the tests about its numbers."""
 import numpy as np
 import pytest
 
@@ -24,14 +25,15 @@ def offline_reference(profile, controller, params, duration, gains=None):
     return run_offline(params, road, control, duration)
 
 
-@pytest.mark.parametrize("profile,controller,sets", [
-    ("step", "pid", {}),
-    ("sine", "p", {}),
-    ("ramp-step-ramp", "passive", NON_TABLE1),
+@pytest.mark.parametrize("profile,controller,sets,processes", [
+    ("step", "pid", {}, True),
+    ("sine", "p", {}, False),
+    ("ramp-step-ramp", "passive", NON_TABLE1, False),
 ])
-def test_lockstep_run_equals_the_offline_loop(runner, tmp_path, profile, controller, sets):
+def test_lockstep_run_equals_the_offline_loop(runner, inprocess_runner, tmp_path, profile, controller, sets,
+                                              processes):
     scenario = Scenario(profile=profile, controller=controller, duration=1.5, sets=sets)
-    result = runner.run(scenario, str(tmp_path / "run.mcap"))
+    result = (runner if processes else inprocess_runner).run(scenario, str(tmp_path / "run.mcap"))
     assert result.status == "finished"
     run = load_run(result.output)
     params = QuarterCarParameters(**{k: float(v) for k, v in sets.items()})
@@ -47,19 +49,24 @@ def test_lockstep_run_equals_the_offline_loop(runner, tmp_path, profile, control
     assert run.params == params                    # the recording carries the plant's parameters
 
 
-def test_every_step_is_recorded(runner, tmp_path):
-    result = runner.run(Scenario(profile="step", controller="pi", duration=1.0), str(tmp_path / "run.mcap"))
-    counts = read_recording(result.output).message_counts
+@pytest.fixture(scope="module")
+def two_step_runs(runner, tmp_path_factory):
+    """The same 1 s lockstep scenario run twice across processes."""
+    directory = tmp_path_factory.mktemp("twice")
+    scenario = Scenario(profile="step", controller="pid", duration=1.0)
+    return [read_recording(runner.run(scenario, str(directory / f"{name}.mcap")).output) for name in "ab"]
+
+
+def test_every_step_is_recorded(two_step_runs):
+    counts = two_step_runs[0].message_counts
     for topic in ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force",
                   "/actuator/force_stamped", "/clock"):
         assert counts[topic] == 1000, topic
     assert counts["/road/sample"] == 1001  # t_0 and t_1 answer the first clock
 
 
-def test_two_lockstep_runs_record_identical_data(runner, tmp_path):
-    scenario = Scenario(profile="step", controller="pid", duration=1.0)
-    first = read_recording(runner.run(scenario, str(tmp_path / "a.mcap")).output)
-    second = read_recording(runner.run(scenario, str(tmp_path / "b.mcap")).output)
+def test_two_lockstep_runs_record_identical_data(two_step_runs):
+    first, second = two_step_runs
     for topic in ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force_stamped", "/clock"):
         a, b = first.topics[topic], second.topics[topic]
         for column in a:
@@ -68,8 +75,8 @@ def test_two_lockstep_runs_record_identical_data(runner, tmp_path):
             np.testing.assert_array_equal(np.asarray(a[column]), np.asarray(b[column]), err_msg=f"{topic} {column}")
 
 
-def test_metrics_of_a_pid_step(runner, tmp_path):
-    result = runner.run(Scenario(profile="step", controller="pid", duration=6.0), str(tmp_path / "run.mcap"))
+def test_metrics_of_a_pid_step(inprocess_runner, tmp_path):
+    result = inprocess_runner.run(Scenario(profile="step", controller="pid", duration=6.0), str(tmp_path / "run.mcap"))
     metrics = metrics_of(load_run(result.output))
     ref = offline_reference("step", "pid", QuarterCarParameters(), 6.0)
     assert metrics["steps"] == 6000

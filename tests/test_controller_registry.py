@@ -68,9 +68,9 @@ def test_the_toy_at_the_p_gain_equals_the_p_preset_both_ways(toy_environ, tmp_pa
         assert values["status"] == "finished" and values["steps"] == 2000
         return {k: v for k, v in values.items() if k not in NOT_COMPARED}
 
-    preset = metrics("--controller", "p")
-    assert metrics("--controller", "toy", "--set", "gain=2044.0") == preset
-    assert metrics("--controller", "toy", "--set", "gain=2044.0", "--composed") == preset
+    preset = metrics("--controller", "p", "--engine", "offline")
+    assert metrics("--controller", "toy", "--set", "gain=2044.0") == preset  # the plugin as a node process
+    assert metrics("--controller", "toy", "--set", "gain=2044.0", "--engine", "offline") == preset
     assert preset["peak_body_displacement_m"] > 0.05  # the step reached the body: the runs compared real motion
 
 

@@ -1,5 +1,6 @@
-"""The new controllers and the hardware-realism options through the real node processes (2 s lockstep):
-each run must equal the offline loop with the same options to 1e-9."""
+"""The new controllers and the hardware-realism options through the real nodes (2 s lockstep), composed in
+this process, and once as separate processes: each run must equal the offline loop with the same options to
+1e-9."""
 import numpy as np
 import pytest
 
@@ -36,16 +37,16 @@ def pick(cls, sets):
     return cls(**{k: v for k, v in sets.items() if k in cls.names()})
 
 
-# Composed (one process, in-process topics) once, on the case that needs the most: road pairing, truth topic.
-COMPOSED = "lqr, realistic hardware, 200 Hz, other plant"
+# Across processes once, on the case that needs the most: road pairing, truth topic, a second controller rate.
+ACROSS_PROCESSES = "lqr, realistic hardware, 200 Hz, other plant"
 
 
-@pytest.mark.parametrize("case,composed", [(c, False) for c in CASES] + [(COMPOSED, True)])
-def test_node_run_equals_the_offline_loop(runner, tmp_path, case, composed):
+@pytest.mark.parametrize("case,processes", [(c, False) for c in CASES] + [(ACROSS_PROCESSES, True)])
+def test_node_run_equals_the_offline_loop(runner, inprocess_runner, tmp_path, case, processes):
     profile, sets, make, period = CASES[case]
     preset = case.split(",")[0].split(" ")[0]
-    result = runner.run(Scenario(profile=profile, controller=preset, duration=2.0, sets=sets),
-                        str(tmp_path / "run.mcap"), composed=composed)
+    result = (runner if processes else inprocess_runner).run(
+        Scenario(profile=profile, controller=preset, duration=2.0, sets=sets), str(tmp_path / "run.mcap"))
     assert result.status == "finished"
     assert result.plant_summary["controller_timeouts"] == 0
     run = load_run(result.output)

@@ -251,23 +251,42 @@ def _catches_sigterm(pid: int) -> bool:
     return bool(int(mask, 16) & (1 << (signal.SIGTERM - 1)))
 
 
-@pytest.mark.parametrize("package,executable,args", [
+SIGTERM_NODES = [
     ("quartercar_plant", "plant_node", []),                         # blocked waiting for peers
     ("road_profile", "road_node", []),
     ("quartercar_controller", "pid_controller", []),
     ("quartercar_controller", "passive_controller", []),
     ("quartercar_recording", "recorder_node", ["-p", "output:={tmp}/term.mcap"]),
-])
-def test_sigterm_stops_every_node_cleanly(package, executable, args, tmp_path):
-    args = [a.format(tmp=tmp_path) for a in args]
-    process = subprocess.Popen(["ros2", "run", package, executable, "--ros-args", *args],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    # `ros2 run` execs the node: once its SIGTERM handler is in, it must stop cleanly from then on
-    # (a fixed sleep is not enough on a loaded machine: start-up alone can take seconds).
-    deadline = time.monotonic() + 60
-    while not _catches_sigterm(process.pid) and process.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.1)
-    time.sleep(1.0)  # and well into its loop
+]
+
+
+@pytest.fixture(scope="module")
+def running_nodes(tmp_path_factory):
+    """Every node of SIGTERM_NODES started at once, each past the point where it handles SIGTERM."""
+    tmp = tmp_path_factory.mktemp("term")
+    processes = [subprocess.Popen(["ros2", "run", package, executable, "--ros-args",
+                                   *[a.format(tmp=tmp) for a in args]],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for package, executable, args in SIGTERM_NODES]
+    try:
+        # `ros2 run` execs the node: once its SIGTERM handler is in, it must stop cleanly from then on
+        # (a fixed sleep is not enough on a loaded machine: start-up alone can take seconds).
+        deadline = time.monotonic() + 60
+        while (not all(_catches_sigterm(p.pid) or p.poll() is not None for p in processes)
+               and time.monotonic() < deadline):
+            time.sleep(0.1)
+        time.sleep(1.0)  # and well into its loop
+        yield processes
+    finally:
+        for p in processes:
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+
+
+@pytest.mark.parametrize("case", range(len(SIGTERM_NODES)), ids=lambda i: SIGTERM_NODES[i][1])
+def test_sigterm_stops_every_node_cleanly(running_nodes, case):
+    process = running_nodes[case]
     assert process.poll() is None, process.communicate()
     process.send_signal(signal.SIGTERM)
     out, err = process.communicate(timeout=10)

@@ -17,11 +17,11 @@ from quartercar_scenario.frequency import (
 )
 
 
-def test_passive_transmissibility_through_the_nodes_matches_the_model(runner, tmp_path):
+def test_passive_transmissibility_through_the_nodes_matches_the_model(inprocess_runner, tmp_path):
     # 4 s of settling (the body mode decays as exp(-1.7 t)) and one 1 s period: 5 s simulated
     options = FrequencyOptions(controllers=("passive",), period=1.0, min_frequency=1.0, max_frequency=25.0,
                                tones=20, settle=4.0)
-    (result,) = measure(runner, options, str(tmp_path / "runs"))
+    (result,) = measure(inprocess_runner, options, str(tmp_path / "runs"))
     assert result.status == "finished" and result.analytic is not None
     assert result.frequency_hz.size >= 12 and result.frequency_hz[0] == 1.0 and result.frequency_hz[-1] == 25.0
     errors = result.errors_pct()

@@ -8,7 +8,7 @@ def ros2_run(*args, timeout=30):
     return subprocess.run(["ros2", "run", *args], capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.mark.parametrize("package,executable,arguments,message", [
+BAD_PARAMETERS = [
     ("quartercar_plant", "plant_node", ["-p", "sprung_mass:=-300.0"], "sprung_mass must be > 0, got -300.0"),
     ("quartercar_plant", "plant_node", ["-p", "time_step:=0.0"], "time_step must be > 0"),
     ("quartercar_plant", "plant_node", ["-p", "tire_stiffness:=stiff"], "tire_stiffness must be a number"),
@@ -22,13 +22,32 @@ def ros2_run(*args, timeout=30):
     ("quartercar_controller", "skyhook_controller", ["-p", "control_period:=-1.0"],
      "control_period must be a finite number >= 0 s"),
     ("quartercar_plant", "plant_node", ["-p", "sensor_delay_steps:=-1"], "sensor_delay_steps must be an integer >= 0"),
-])
-def test_bad_parameters_exit_non_zero_with_one_line(package, executable, arguments, message):
-    result = ros2_run(package, executable, "--ros-args", *arguments)
-    assert result.returncode == 2
-    assert message in result.stderr
-    assert "Traceback" not in result.stderr + result.stdout
-    assert len([line for line in result.stderr.splitlines() if "error" in line]) == 1
+]
+
+
+@pytest.fixture(scope="module")
+def bad_parameter_runs():
+    """Every case's `ros2 run` at once: each is a start-up that fails, and they need not wait for each other."""
+    processes = [subprocess.Popen(["ros2", "run", package, executable, "--ros-args", *arguments],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                 for package, executable, arguments, _ in BAD_PARAMETERS]
+    try:
+        yield [(p, *p.communicate(timeout=60)) for p in processes]
+    finally:
+        for p in processes:
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+
+
+@pytest.mark.parametrize("case", range(len(BAD_PARAMETERS)), ids=lambda i: BAD_PARAMETERS[i][3])
+def test_bad_parameters_exit_non_zero_with_one_line(bad_parameter_runs, case):
+    message = BAD_PARAMETERS[case][3]
+    process, stdout, stderr = bad_parameter_runs[case]
+    assert process.returncode == 2
+    assert message in stderr
+    assert "Traceback" not in stderr + stdout
+    assert len([line for line in stderr.splitlines() if "error" in line]) == 1
 
 
 def test_malformed_params_file_names_file_and_line(tmp_path):

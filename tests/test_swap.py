@@ -17,8 +17,9 @@ def force_jump_at(run, time_s):
     return abs(force[k + 1] - force[k])  # effort at t_k+1 is the first force of the new controller
 
 
-def test_switch_from_pid_to_pi_is_bumpless(runner, tmp_path):
+def test_switch_from_pid_to_pi_is_bumpless(inprocess_runner, tmp_path):
     # Step road, PID on body displacement holding a steady force (about -ks h), switch to PI at 2.5 s.
+    runner = inprocess_runner  # composed: the switch's numbers, not the process boundary
     bumpless = load_run(runner.run(Scenario(profile="step", controller="pid", duration=3.0, swaps=[(2.5, "pi")]),
                                    str(tmp_path / "bumpless.mcap")).output)
     naive = load_run(runner.run(Scenario(profile="step", controller="pid", duration=3.0, swaps=[(2.5, "pi")],

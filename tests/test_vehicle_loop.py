@@ -1,4 +1,5 @@
-"""Half and full car as separate processes in lockstep: one PID or passive controller per corner."""
+"""Half car as separate processes and full car composed in this process, in lockstep: one PID or passive
+controller per corner."""
 import numpy as np
 
 from quartercar_analysis.recording_metrics import load_run, metrics_of
@@ -35,10 +36,10 @@ def test_half_car_with_a_pid_per_corner_equals_the_offline_loop(runner, tmp_path
     assert metrics["peak_pitch_rate_rad_s"] > 0.05
 
 
-def test_full_car_with_a_left_only_bump_rolls(runner, tmp_path):
+def test_full_car_with_a_left_only_bump_rolls(inprocess_runner, tmp_path):
     scenario = Scenario(profile="bump", controller="passive", duration=2.0, sets={"model": "full"},
                         right_road={"amplitude": 0.0})
-    result = runner.run(scenario, str(tmp_path / "full.mcap"))
+    result = inprocess_runner.run(scenario, str(tmp_path / "full.mcap"))
     assert result.status == "finished"
     run = load_run(result.output)
     ref = run_vehicle_offline("full", VehicleParameters(), [RoadSettings(profile="bump"),

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!-- quartercar's default Fast DDS profile (discovery.fastdds_profile_by_default). Two changes only
-     (docs/performance.md, sessions 10 and 11):
+     (measured in docs/performance.md):
      - the participant announces itself every 0.5 s instead of every 3 s: processes started together
        often learn of each other only at a periodic announcement;
      - a reliable writer sends its heartbeat every 0.1 s instead of every 3 s. With the loop's deep

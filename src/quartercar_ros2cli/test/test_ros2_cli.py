@@ -199,12 +199,17 @@ def test_hz_of_a_100_hz_publisher(controller, processes):
     publisher = processes.start("topic", "pub", "/cli_test/rate", "std_msgs/msg/Float64", "{data: 1.0}",
                                 "-r", "100", "-p", "1000")
     hz = processes.start("topic", "hz", "/cli_test/rate", "--window", "200")
-    # Wait for the first report (a loaded machine may take seconds to start), then 5 s more.
+    # Read reports until one covers a full window (a loaded machine may take seconds to start).
     first = ""
-    ready, _, _ = select.select([hz.stdout], [], [], 30.0)
-    if ready:
-        first = hz.stdout.readline()
-    time.sleep(5.0)
+    deadline = time.monotonic() + 30.0
+    while "window: 200" not in first and time.monotonic() < deadline:
+        ready, _, _ = select.select([hz.stdout], [], [], max(0.0, deadline - time.monotonic()))
+        if not ready:
+            break
+        line = hz.stdout.readline()
+        if not line:
+            break
+        first += line
     rc, out, err = Processes.interrupt(hz)
     out = first + out
     assert "Traceback" not in err, err
@@ -261,12 +266,9 @@ def test_param_set_tunes_the_running_controller_and_reports_refusals(controller)
 # errors: one line on stderr, exit code 1, no traceback
 # --------------------------------------------------------------------------
 def test_errors_are_one_line(controller):
-    missing = ros2("param", "get", "/no_such_node", "kp", "--timeout", "1.5")
-    assert (missing.returncode, missing.stderr.strip()) == (1, "Node not found")
-    missing = ros2("param", "set", "/no_such_node", "kp", "1.0", "--timeout", "1.5")
-    assert (missing.returncode, missing.stderr.strip()) == (1, "Node not found")
-
     checks = [
+        (("param", "get", "/no_such_node", "kp", "--timeout", "1.5"), "Node not found"),
+        (("param", "set", "/no_such_node", "kp", "1.0", "--timeout", "1.5"), "Node not found"),
         (("topic", "echo", "/cli_test/x", "foo_msgs/msg/Bar"), "The passed message type is invalid"),
         (("topic", "pub", "/cli_test/x", "std_msgs/msg/Nope", "{}"), "The passed message type is invalid"),
         (("topic", "pub", "/cli_test/x", "std_msgs/msg/Float64", "{data: [1"), "Malformed YAML"),
@@ -275,11 +277,20 @@ def test_errors_are_one_line(controller):
         (("topic", "pub", "/cli_test/x", "std_msgs/msg/Float64", "[1, 2]"),
          "The passed value needs to be a dictionary in YAML format"),
     ]
-    for args, message in checks:
-        result = ros2(*args)
-        assert result.returncode == 1, (args, result.stdout, result.stderr)
-        assert len(result.stderr.strip().splitlines()) == 1, (args, result.stderr)
-        assert result.stderr.startswith(message), (args, result.stderr)
+    processes = Processes()  # all at once: each is a short-lived command that fails on its own
+    try:
+        started = [processes.start(*args) for args, _ in checks]
+        for (args, message), process in zip(checks, started):
+            out, err = process.communicate(timeout=30)
+            err = _clean(err)
+            assert "Traceback" not in err, err
+            assert process.returncode == 1, (args, out, err)
+            assert len(err.strip().splitlines()) == 1, (args, err)
+            if message == "Node not found":
+                assert err.strip() == message, (args, err)
+            assert err.startswith(message), (args, err)
+    finally:
+        processes.stop_all()
 
 
 # --------------------------------------------------------------------------

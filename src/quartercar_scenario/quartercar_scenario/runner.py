@@ -29,6 +29,7 @@ from quartercar_scenario.executables import find_executable
 from quartercar_scenario.scenario import NodeSpec, Scenario
 
 CONTAINER = "container"  # the process name of a composed run
+WRITER_SIDE_SETTLE_S = 0.5  # after the recorder sees every publisher, for the writers to see its readers
 
 
 class RunError(RuntimeError):
@@ -145,18 +146,25 @@ class Runner:
             from rclpy.signals import SignalHandlerOptions
             from std_msgs.msg import Empty, String
 
-            rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+            self._owns_rclpy = not rclpy.ok()  # an InProcessRunner in this process may have initialised it
+            if self._owns_rclpy:
+                rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
             self._rclpy = rclpy
             self._node = rclpy.create_node("quartercar_simulate")
             self._events: list[dict] = []
             self._status: dict = {}
             self._node.create_subscription(String, contract.PLANT_EVENTS, self._on_event, contract.latched_qos())
             self._run_id = ""
-            self._node.create_subscription(String, "/recorder/status",
-                                           lambda m: self._status.update(json.loads(m.data)), contract.latched_qos())
+            self._statuses: list[tuple[float, dict]] = []  # until the start: when each status came
+            self._node.create_subscription(String, "/recorder/status", self._on_status, contract.latched_qos())
             self._sim_time_s = 0.0
             self._Empty, self._String = Empty, String
         return self._node
+
+    def _on_status(self, msg) -> None:
+        self._status.update(json.loads(msg.data))
+        if self._statuses is not None:
+            self._statuses.append((time.monotonic(), dict(self._status)))
 
     def _on_event(self, msg) -> None:
         event = json.loads(msg.data)
@@ -166,7 +174,8 @@ class Runner:
     def close(self) -> None:
         if self._node is not None:
             self._node.destroy_node()
-            self._rclpy.try_shutdown()
+            if self._owns_rclpy:
+                self._rclpy.try_shutdown()
             self._node = None
         if self._lease is not None:
             self._lease.release()
@@ -256,6 +265,7 @@ class Runner:
         node = self._ros()
         self._events.clear()
         self._status.clear()
+        self._statuses = []
         # Latched, so per run: a later run's plant must not see this run's start.
         start_pub = node.create_publisher(self._Empty, "/plant/start", contract.latched_qos())
         metadata_pub = node.create_publisher(self._String, "/recorder/metadata", contract.latched_qos())
@@ -305,10 +315,13 @@ class Runner:
                        processes)
             result.phase_s["recorder_ready"] = time.monotonic() - started
             # The recorder sees every publisher; give the publishers' side of those matches a moment too
-            # (discovery is asymmetric), or a topic's first samples can miss the recording.
-            settled = time.monotonic() + 0.5
-            while time.monotonic() < settled:
-                self._spin(0.05)
+            # (discovery is asymmetric), or a topic's first samples can miss the recording. The moment
+            # counts from when the recorder first saw them all: the parameter reads since then count.
+            seen_at = next(t for t, status in self._statuses if not self._publishers_missing(status, provenance,
+                                                                                               loop_topics))
+            self._statuses = None
+            while time.monotonic() < seen_at + WRITER_SIDE_SETTLE_S:
+                self._spin(min(0.05, seen_at + WRITER_SIDE_SETTLE_S - time.monotonic()))
             start_pub.publish(self._Empty())
             budget = max(120.0, 20 * scenario.duration)
             # Once stepping, the plant handles a dead road or controller itself (stop, hold or fall
@@ -421,12 +434,16 @@ class Runner:
         run's metadata records."""
         if not self._status:
             return "no status from the recorder on /recorder/status"
-        publishers = self._status.get("publisher_counts", {})
-        optional = () if self._plant_publishes_truth(provenance) else (contract.PLANT_TRUE_JOINT_STATES,)
-        missing = [t for t in topics if t not in (contract.PLANT_EVENTS, *optional) and not publishers.get(t)]
+        missing = self._publishers_missing(self._status, provenance, topics)
         records = self._status.get("metadata_records", 0)
         return "; ".join([*(["no publisher seen on " + ", ".join(missing)] if missing else []),
                           *([f"{records} of {len(provenance)} metadata records"] if records < len(provenance) else [])])
+
+    def _publishers_missing(self, status: dict, provenance: dict, topics) -> list[str]:
+        """The recorded topics on which the recorder has not seen a publisher in this status."""
+        publishers = status.get("publisher_counts", {})
+        optional = () if self._plant_publishes_truth(provenance) else (contract.PLANT_TRUE_JOINT_STATES,)
+        return [t for t in topics if t not in (contract.PLANT_EVENTS, *optional) and not publishers.get(t)]
 
     def _plant_gone(self, processes: list[NodeProcess], grace_s: float = 5.0) -> bool:
         """The plant process ended (code 0) and its last event had grace_s to arrive."""
