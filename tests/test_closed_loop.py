@@ -1,5 +1,7 @@
 """The closed loop in lockstep, as separate processes (road, plant, controller, recorder) and composed in this
 process for the tests about its numbers."""
+import os
+
 import numpy as np
 import pytest
 
@@ -9,6 +11,7 @@ from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_recording.reader import read_recording
+from quartercar_scenario.runner import Runner
 from quartercar_scenario.scenario import Scenario
 from road_profile.profiles import RoadSettings
 
@@ -85,11 +88,27 @@ def test_metrics_of_a_pid_step(inprocess_runner, tmp_path):
     assert metrics["wall_time_s"] > 0
 
 
-def test_short_realtime_run_reports_its_lateness(runner, tmp_path):
-    result = runner.run(Scenario(profile="sine", controller="pid", duration=1.0, mode="realtime"),
-                        str(tmp_path / "rt.mcap"))
+def test_short_realtime_run_reports_its_lateness_and_runs_on_where_sched_fifo_is_refused(module_domain, tmp_path,
+                                                                                         monkeypatch):
+    def refuse(*_args):
+        raise PermissionError(1, "Operation not permitted")
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    lines: list[str] = []
+    runner = Runner(domain_id=module_domain, log=lines.append, rt_priority=60)
+    try:
+        result = runner.run(Scenario(profile="sine", controller="pid", duration=1.0, mode="realtime"),
+                            str(tmp_path / "rt.mcap"))
+    finally:
+        runner.close()
+    assert [line for line in lines if "SCHED_FIFO is not permitted" in line and "normal priority" in line]
+    assert "realtime: the nodes run at SCHED_OTHER" in lines
     summary = result.plant_summary
     assert summary["steps"] == 1000
     for key in ("late_steps", "jitter_p99_us", "latency_p50_us", "latency_p99_us", "drift_s"):
         assert key in summary
     assert summary["latency_p50_us"] is not None   # the controller answered states
+    # The log time is when each state reached the recorder (as rosbag2 logs it), not when a drain took it
+    # (every 5 ms: a median of ~2.5 ms after the publish).
+    states = read_recording(result.output).topics["/plant/joint_states"]
+    received_after_ns = np.asarray(states["log_time_ns"]) - np.asarray(states["publish_time_ns"])
+    assert np.all(received_after_ns >= 0) and np.median(received_after_ns) < 1_000_000

@@ -76,3 +76,12 @@ def test_simulate_reads_back_exactly_the_scenario_a_task_is_given():
     back = simulate.scenario_from(parser.parse_args(arguments[1:]))
     assert back.sets == scenario.sets and all(type(back.sets[k]) is type(v) for k, v in scenario.sets.items())
     assert (back.profile, back.controller, back.duration, back.time_step) == ("sine", "pi", 1.5, 5e-4)
+
+
+@pytest.mark.parametrize("late,warns", [(3, False), (4, True)])
+def test_a_realtime_run_prints_its_timing_and_warns_over_a_tenth_of_a_percent(capsys, late, warns):
+    simulate.print_timing({"steps": 3000, "late_steps": late, "late_steps_pct": 100.0 * late / 3000,
+                           "jitter_p99_us": 659.0})
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == f"realtime: {late} of 3000 steps late ({100.0 * late / 3000:.2f} %), step-start jitter p99 659 us"
+    assert (len(err) == 2 and err[1].startswith("quartercar: warning: more than 0.1 % of the steps")) == warns

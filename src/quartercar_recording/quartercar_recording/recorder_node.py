@@ -60,6 +60,12 @@ def _publish_time_ns(info) -> int:
     return info.get("source_timestamp", 0) if isinstance(info, dict) else 0
 
 
+def _received_time_ns(info) -> int:
+    """When the sample reached our reader (the sample info's received timestamp, as rosbag2 logs it; 0 if
+    unknown). Not when a drain took it: a drain runs every few milliseconds."""
+    return info.get("received_timestamp", 0) if isinstance(info, dict) else 0
+
+
 def _message_class(type_name: str):
     """Python message class for *type_name* (imported on demand)."""
     if type_name in _MSG_CLASSES:
@@ -121,8 +127,9 @@ class RecorderNode(Node):
         self._open_since: float | None = None
         clock = self.get_clock()
         self._sim_time_ns = 0
-        # Log time of a message; a composed run (no /clock through DDS) sets it to the loop's sim time.
+        # Log time of a message: its reception time, or on sim time the newest /clock (lockstep).
         self.log_time_ns = lambda: clock.now().nanoseconds
+        self._log_reception = True
         self.status_pub = self.create_publisher(String, STATUS_TOPIC, STATUS_QOS)
         self.metadata_records = 0
         self.create_subscription(String, METADATA_TOPIC, self._on_metadata, contract.latched_qos())
@@ -199,6 +206,7 @@ class RecorderNode(Node):
                 # On sim time the recorded /clock is also our time source: one reader, not two.
                 callback = self._make_clock_callback(channel, set_sim_time)
                 self.log_time_ns = lambda: self._sim_time_ns
+                self._log_reception = False
             sub = self.create_subscription(msg_class, topic, callback, RECORD_QOS, raw=True)
             # /clock first in every drain, so what is drained with it is logged at the newest sim time.
             self._subs.insert(0 if topic == contract.CLOCK else len(self._subs), (sub, callback))
@@ -272,7 +280,7 @@ class RecorderNode(Node):
         write = self.writer.write
 
         def on_message(data: bytes, info) -> None:
-            now = self.log_time_ns()
+            now = (_received_time_ns(info) if self._log_reception else 0) or self.log_time_ns()
             write(channel, now, _publish_time_ns(info) or now, data)
         return on_message
 

@@ -130,6 +130,8 @@ class Runner:
         discovery_defaults(self.environ)
         self.log = log
         self.rt_priority = rt_priority
+        # What the run's nodes get: SCHED_FIFO with --rt-priority where permitted, else SCHED_OTHER.
+        self.scheduling = "SCHED_OTHER" if rt_priority is None else f"SCHED_FIFO {rt_priority}"
         self.log(f"ROS domain {domain_id} ({how}); discovery range {self.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}."
                  f" Join from another terminal with: export ROS_DOMAIN_ID={domain_id}")
         # Our own participant, started later by _ros(), discovers as the nodes do.
@@ -222,14 +224,17 @@ class Runner:
 
     def _make_realtime(self, process: subprocess.Popen, spec: NodeSpec) -> None:
         """SCHED_FIFO for the loop's nodes; the recorder a little lower, still above normal tasks
-        (left at normal priority it starves and drops messages)."""
+        (left at normal priority it starves and drops messages). Where the user may not have it, the run
+        goes on at normal priority, said once."""
+        if self.scheduling == "SCHED_OTHER":
+            return
         priority = self.rt_priority - (5 if spec.name == "recorder" else 0)
         try:
             os.sched_setscheduler(process.pid, os.SCHED_FIFO, os.sched_param(max(1, priority)))
         except PermissionError:
-            process.kill()
-            raise RunError("SCHED_FIFO is not permitted for this user (needs root, CAP_SYS_NICE or an rtprio "
-                           "limit in /etc/security/limits.conf); run without --rt-priority") from None
+            self.scheduling = "SCHED_OTHER"
+            self.log("--rt-priority: SCHED_FIFO is not permitted for this user (needs root, CAP_SYS_NICE or an "
+                     "rtprio limit in /etc/security/limits.conf); running at normal priority")
 
     @staticmethod
     def _stop(processes: list[NodeProcess], timeout: float = 10.0) -> None:
@@ -304,6 +309,10 @@ class Runner:
             else:
                 for spec in [recorder, *specs]:
                     processes.append(self._start(spec, log_dir))
+            if scenario.mode == "realtime":
+                recorder_priority = f", the recorder {max(1, self.rt_priority - 5)}" if self.scheduling != (
+                    "SCHED_OTHER") and not composed else ""
+                self.log(f"realtime: the nodes run at {self.scheduling}{recorder_priority}")
             names = [s.name for s in specs]
             self._wait(lambda: all(n in self._node.get_node_names() for n in names), 30,
                        "the nodes to start", processes)

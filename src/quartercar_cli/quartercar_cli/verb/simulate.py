@@ -5,6 +5,7 @@ import datetime
 import importlib
 import json
 import os
+import sys
 import threading
 
 from quartercar_common.node_support import StartupError, check_params_file
@@ -15,6 +16,7 @@ from quartercar_scenario.tables import fmt
 from road_profile.profiles import PROFILES
 
 ENGINES = ("processes", "composed", "offline")
+LATE_WARNING_PCT = 0.1  # a realtime run with more late steps than this warns
 
 
 def add_arguments(parser) -> None:
@@ -142,7 +144,21 @@ def run(args) -> int:
         for key, value in metrics.items():
             if key not in ("recording",):
                 print(f"  {key:28s} {fmt(value, 6)}")
+    if scenario.mode == "realtime":
+        print_timing(metrics)
     if result.status != "finished":
-        print(f"quartercar: error: {result.message}", file=__import__("sys").stderr)
+        print(f"quartercar: error: {result.message}", file=sys.stderr)
         return 3
     return 0
+
+
+def print_timing(metrics: dict) -> None:
+    """A realtime run's timing on stderr, whatever the output format; a warning when it missed deadlines."""
+    late, pct, jitter = metrics.get("late_steps"), metrics.get("late_steps_pct"), metrics.get("jitter_p99_us")
+    if late is None or pct is None:
+        return
+    print(f"realtime: {late} of {metrics.get('steps')} steps late ({pct:.2f} %), step-start jitter p99 "
+          f"{fmt(jitter, 4)} us", file=sys.stderr)
+    if pct > LATE_WARNING_PCT:
+        print(f"quartercar: warning: more than {LATE_WARNING_PCT} % of the steps started over one time step late: "
+              "the loop did not hold its rate (docs/performance.md says what helps)", file=sys.stderr)
