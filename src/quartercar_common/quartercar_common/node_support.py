@@ -154,11 +154,14 @@ shutdown = _Shutdown()
 
 
 def spin_events(node) -> None:
-    """Spin in slices, so that a signal is seen within 0.1 s: with the EventsExecutor (about
-    10x the message rate of the default one here) on wall time; on sim time (lockstep),
-    busy-polling between messages (polling.py)."""
+    """Spin in slices, so that a signal is seen within 0.1 s: on sim time (lockstep), busy-polling
+    between messages; otherwise blocking until a message comes (polling.py). In one process with
+    others (intra-process), with the EventsExecutor (about 10x the message rate of the default one)."""
     if polling.polls(node):
         polling.spin_polling(node, lambda: shutdown.requested)
+        return
+    if polling.takes_raw(node):
+        polling.spin_waiting(node, lambda: shutdown.requested)
         return
     executor = EventsExecutor()
     executor.add_node(node)

@@ -75,9 +75,14 @@ def on_sim_time(node) -> bool:
 
 
 def polls(node) -> bool:
-    """Whether node_support.spin_events will busy-poll this node (decided once, at the start);
-    such a node can subscribe raw (loop_subscriptions.py)."""
+    """Whether node_support.spin_events will busy-poll this node (decided once, at the start)."""
     return not intra_process.active() and on_sim_time(node) and getattr(node, "polls_in_lockstep", True)
+
+
+def takes_raw(node) -> bool:
+    """Whether node_support.spin_events takes this node's messages itself (spin_polling or spin_waiting), so
+    that its loop subscriptions can be raw and decode the CDR themselves (loop_subscriptions.py)."""
+    return not intra_process.active()
 
 
 def spin_polling(node, stop) -> None:
@@ -101,5 +106,37 @@ def spin_polling(node, stop) -> None:
                 if now >= next_service_spin:
                     executor.spin_once(timeout_sec=0.0)
                     next_service_spin = now + SERVICE_SPIN_S
+    finally:
+        executor.remove_node(node)
+
+
+def spin_waiting(node, stop) -> None:
+    """Spin `node` until stop(): block on a wait set of its subscriptions until one has a message, take
+    what is waiting, and serve services, parameters and timers every SERVICE_SPIN_S.
+
+    Why: off lockstep a message comes at the next period anyway, so nothing is gained by polling, and an
+    executor's spin builds a wait set of every entity of the node (its parameter services too) and
+    hands each message from thread to thread. This waits only for the loop's readers and takes straight
+    from them; a node that waits uses its core for nothing else.
+    """
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop():
+            executor.spin_once(timeout_sec=0.0)  # services, parameters, timers; also takes a message if due
+            poller = Poller(node.subscriptions)  # rebuilt: subscriptions come and go
+            handles = [reader[0] for reader in poller._readers]
+            if not handles:
+                executor.spin_once(timeout_sec=SERVICE_SPIN_S)
+                continue
+            wait_set = _rclpy.WaitSet(len(handles), 0, 0, 0, 0, 0, node.context.handle)
+            end = time.monotonic() + SERVICE_SPIN_S
+            while not stop() and (left := end - time.monotonic()) > 0:
+                wait_set.clear_entities()
+                for handle in handles:
+                    wait_set.add_subscription(handle)
+                wait_set.wait(int(left * 1e9))
+                while poller.take_ready():
+                    pass
     finally:
         executor.remove_node(node)

@@ -102,7 +102,7 @@ class ControllerNode(Node):
         settings_guard(self, tuple(spec.name for spec in specs), self._change)
         self.get_logger().info(f"{name}: {self.controller.controller.__class__.__name__} {values}")
         self.held = 0.0
-        raw = polling.polls(self)  # a polling node decodes the CDR itself (loop_subscriptions.py)
+        raw = polling.takes_raw(self)  # taken by spin_events, decoded here (loop_subscriptions.py)
         if not self.needs_road:
             create_joint_state_subscription(self, contract.PLANT_JOINT_STATES, self._on_state, qos, raw)
             return

@@ -70,7 +70,7 @@ class RoadNode(Node):
         self.first_ns = None
         self.origin_ns = 0
         self._set_sim_time = None
-        raw = polling.polls(self)  # a polling node decodes the CDR itself (loop_subscriptions.py)
+        raw = polling.takes_raw(self)  # taken by spin_events, decoded here (loop_subscriptions.py)
         if mode == "lockstep":
             create_clock_subscription(self, contract.CLOCK, self.answer, qos, raw)
             self._set_sim_time = drive_sim_clock(self)  # the answering reader is the node's time source too
