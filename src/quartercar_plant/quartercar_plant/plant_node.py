@@ -287,8 +287,11 @@ class PlantNode(Node):
         except RoadSilentError as error:
             raise StartupError(str(error)) from None
         finally:
+            # A signal from here on ends the wait below: simulate sends one as soon as it and the recorder
+            # have the last event, which can be before the short spin is over.
+            signals_at_end = shutdown.count
             self.spin_for(0.05)
-            self._wait_until_acked(self._end_of_run_writers())
+            self._wait_until_acked(self._end_of_run_writers(), signals_at_end)
 
     def _end_of_run_writers(self) -> list:
         """The writers whose last samples must reach every reader before this process ends: the events,
@@ -299,14 +302,13 @@ class PlantNode(Node):
                                                self.truth_pub) if p is not None]
         return writers
 
-    def _wait_until_acked(self, writers) -> None:
+    def _wait_until_acked(self, writers, signals_before: int) -> None:
         """Wait until every reader (the orchestrator, the recorder) has acknowledged the writers' samples:
         the latched event dies with this process, or a starved reader under SCHED_FIFO peers never learns
         the run ended, and a sample the transport dropped at the end is resent only at the writer's next
         heartbeat (up to ~3 s here), never once the process is gone. The wait is in slices and a signal
         ends it: simulate sends one once it and the recorder have everything. A SIGKILLed reader never
         acknowledges, so a run that lost one waits out EVENTS_ACK_LIMIT_S unless signalled."""
-        signals_before = shutdown.count
         deadline = time.monotonic() + EVENTS_ACK_LIMIT_S
         pending = list(writers)
         while pending and shutdown.count == signals_before and time.monotonic() < deadline:

@@ -32,8 +32,9 @@ class Plant:
     def __init__(self, *writers):
         self.writers = writers
 
-    def wait(self):
-        plant_node.PlantNode._wait_until_acked(self, self.writers)
+    def wait(self, signals_at_end=None):
+        at_end = shutdown.count if signals_at_end is None else signals_at_end
+        plant_node.PlantNode._wait_until_acked(self, self.writers, at_end)
 
 
 @pytest.fixture(autouse=True)
@@ -61,6 +62,15 @@ def test_a_signal_from_before_the_wait_does_not_end_it():
     writer = EventsWriter([False, False, True])
     Plant(writer).wait()
     assert writer.calls == 3
+
+
+def test_a_signal_after_the_run_ended_but_before_the_wait_ends_it(monkeypatch):
+    monkeypatch.setattr(plant_node, "EVENTS_ACK_LIMIT_S", 60.0)
+    at_end = shutdown.count
+    shutdown.request(2)               # simulate's signal, while the plant still spun after its last event
+    writer = EventsWriter([])
+    Plant(writer).wait(signals_at_end=at_end)
+    assert writer.calls == 0          # not 60 s of slices
 
 
 def test_the_wait_is_bounded(monkeypatch):

@@ -186,28 +186,31 @@ class Runner:
     def _spin(self, seconds: float) -> None:
         self._rclpy.spin_once(self._node, timeout_sec=seconds)
 
-    def node_parameters(self, name: str, timeout: float = 10.0, attempts: int = 3) -> dict:
+    def node_parameters(self, name: str, timeout: float = 30.0, request_timeout: float = 1.0) -> dict:
         """All parameters of a running node, asked through its parameter services.
 
         The recording's provenance depends on them (metrics read the road's shape from it), so a
-        node that does not answer is an error, not an empty record."""
+        node that does not answer is an error, not an empty record. A request is repeated after
+        request_timeout: a service's reader can match before its response writer has matched ours, and
+        the answer to a request sent in between is lost (a lone 10 s wait took a 1 s run to 12 s)."""
         from rclpy.parameter import parameter_value_to_python
         from rclpy.parameter_client import AsyncParameterClient
 
         client = AsyncParameterClient(self._node, name)
-        for _ in range(attempts):
-            if not client.wait_for_services(timeout_sec=timeout):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if not client.wait_for_services(timeout_sec=request_timeout):
                 continue
             listed = client.list_parameters()
-            self._rclpy.spin_until_future_complete(self._node, listed, timeout_sec=timeout)
+            self._rclpy.spin_until_future_complete(self._node, listed, timeout_sec=request_timeout)
             if listed.result() is None:
                 continue
             names = sorted(listed.result().result.names)
             got = client.get_parameters(names)
-            self._rclpy.spin_until_future_complete(self._node, got, timeout_sec=timeout)
+            self._rclpy.spin_until_future_complete(self._node, got, timeout_sec=request_timeout)
             if got.result() is not None:
                 return {n: parameter_value_to_python(v) for n, v in zip(names, got.result().values)}
-        raise RunError(f"node {name} did not report its parameters within {attempts} x {timeout:.0f} s")
+        raise RunError(f"node {name} did not report its parameters within {timeout:.0f} s")
 
     # processes -------------------------------------------------------------------
     def _start(self, spec: NodeSpec, log_dir: str, command: list[str] | None = None) -> NodeProcess:
