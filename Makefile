@@ -32,10 +32,12 @@ $(WS)/install/.built: $(VENV)/.installed $(SOURCES)
 demo: build
 	$(ENV) sh -c '$(SOURCE) && quartercar study'
 
-# One style, checked first: ruff (configured in pyproject.toml).
+# One style, checked first: ruff (configured in pyproject.toml). Then the tests on TEST_WORKERS pytest-xdist
+# workers, a module per worker at a time (each module leases its own ROS domain: conftest.py).
+TEST_WORKERS ?= 2
 test: build
 	$(VENV)/bin/ruff check --no-cache .
-	$(ENV) sh -c '$(SOURCE) && python -m pytest -q'
+	$(ENV) sh -c '$(SOURCE) && python -m pytest -q -n $(TEST_WORKERS) --dist loadfile'
 
 bench: build
 	$(ENV) sh -c '$(SOURCE) && python -m bench'

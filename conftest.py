@@ -1,10 +1,31 @@
 """Settings for every test of the repository (tests/ and src/*/test)."""
+import os
 import shutil
 import signal
 import subprocess
 
+import pytest
+
+_session_lease = None  # held for the whole session: no other session on this host takes its domain
+_used_domains: set[int] = set()
+
+
+def _lease(exclude=()):
+    from quartercar_scenario.runner import choose_domain
+    return choose_domain({k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}, exclude=exclude)
+
 
 def pytest_configure(config):
+    global _session_lease
+    try:
+        from quartercar_common.discovery import discovery_defaults
+    except ImportError:  # not sourced: tests/conftest.py says so
+        return
+    # A free domain for the session (and for what runs outside a module), localhost-only discovery.
+    domain, _, _session_lease = _lease()
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    discovery_defaults()  # as every quartercar entry point: this process's participants and the nodes it starts
     # Started in the background by a non-interactive shell, pytest inherits SIGINT ignored, and so would
     # every node and `ros2` command a test starts: the tests that press Ctrl-C need it delivered.
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
@@ -16,3 +37,15 @@ def pytest_configure(config):
     if fastdds:
         subprocess.run([fastdds, "shm", "clean"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                        timeout=60, check=False)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def module_domain():
+    """A fresh free ROS domain per test module, leased (a file lock) so that no other test session or
+    worker on this host takes it: endpoints of processes a test SIGKILLed linger in DDS discovery for a
+    while, and must not reach the next module's nodes. Tests read it from $ROS_DOMAIN_ID when they need it."""
+    domain, _, lease = _lease(exclude=_used_domains)
+    _used_domains.add(domain)
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    yield domain
+    lease.release()

@@ -63,6 +63,7 @@ class PlayerNode(Node):
         self.clock = bool(self.declare_parameter("clock", False).value)
         clock_hz = self.declare_parameter("clock_frequency", 0.0, dynamic).value
         wait = self.declare_parameter("wait_for_subscribers", 0, dynamic).value
+        delay = self.declare_parameter("delay", 0.0, dynamic).value
         if not recording:
             raise ValueError("parameter 'recording' (path of the .mcap file) is required")
         if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0:
@@ -71,6 +72,9 @@ class PlayerNode(Node):
             raise ValueError(f"parameter 'clock_frequency' must be a number >= 0, got {clock_hz!r}")
         if isinstance(wait, bool) or not isinstance(wait, int) or wait < 0:
             raise ValueError(f"parameter 'wait_for_subscribers' must be an integer >= 0, got {wait!r}")
+        if isinstance(delay, bool) or not isinstance(delay, (int, float)) or not delay >= 0:
+            raise ValueError(f"parameter 'delay' must be a number of seconds >= 0, got {delay!r}")
+        self.delay_s = float(delay)
         self.rate = float(rate)
         self.clock_period_ns = int(1e9 / clock_hz) if clock_hz else 0
         self.wait_for_subscribers = wait
@@ -149,6 +153,14 @@ class PlayerNode(Node):
             time.sleep(0.01)
         return False
 
+    @staticmethod
+    def sleep(seconds: float) -> bool:
+        """Sleep, in slices that a signal ends; False if asked to stop."""
+        end = time.monotonic() + seconds
+        while not shutdown.requested and (left := end - time.monotonic()) > 0:
+            time.sleep(min(left, MAX_SLEEP_S))
+        return not shutdown.requested
+
     def play_once(self) -> bool:
         """One pass through the recording; False if stopped by a signal."""
         start = time.monotonic_ns()
@@ -178,6 +190,8 @@ class PlayerNode(Node):
             if self.wait_for_matches():
                 started = time.monotonic()
                 while self.topics:
+                    if not self.sleep(self.delay_s):
+                        break
                     done = self.play_once()
                     self.passes += done
                     if not done or not self.loop:

@@ -7,18 +7,14 @@ import sys
 import time
 
 import pytest
+import rclpy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, String
+
+from quartercar_recording.reader import read_recording
 
 PKG_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-DOMAIN_ID = str(os.getpid() % 100 + 1)   # 1..100, own domain per test process
-os.environ["ROS_DOMAIN_ID"] = DOMAIN_ID
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-
-import rclpy  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64, String  # noqa: E402
-
-from quartercar_recording.reader import read_recording  # noqa: E402
 
 QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
                  history=HistoryPolicy.KEEP_LAST, depth=1000)
@@ -29,7 +25,7 @@ STATUS_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
 
 @pytest.fixture(scope="module")
 def node():
-    rclpy.init(domain_id=int(DOMAIN_ID))  # not os.environ: other test modules change it
+    rclpy.init(domain_id=int(os.environ["ROS_DOMAIN_ID"]))  # the module's (conftest.py)
     n = rclpy.create_node("recorder_test_publisher")
     yield n
     n.destroy_node()
@@ -37,7 +33,7 @@ def node():
 
 
 def start_recorder(output, *params, node_name=None):
-    env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONPATH=PKG_DIR + os.pathsep + os.environ.get("PYTHONPATH", ""),
                PYTHONUNBUFFERED="1")
     args = [sys.executable, "-m", "quartercar_recording.recorder_node", "--ros-args",
@@ -166,7 +162,7 @@ def test_sigkill_leaves_readable_file_up_to_last_chunk(node, tmp_path):
 
 
 def test_missing_output_parameter_fails_cleanly():
-    env = dict(os.environ, ROS_DOMAIN_ID=DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONPATH=PKG_DIR + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.run([sys.executable, "-m", "quartercar_recording.recorder_node"],
                           env=env, capture_output=True, text=True, timeout=20)

@@ -24,9 +24,12 @@ import pytest
 
 pytestmark = pytest.mark.skipif(shutil.which("ros2") is None, reason="ros2 not on PATH: source /tmp/env.sh")
 
-DOMAIN_ID = os.getpid() % 90 + 5
-ENV = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN_ID), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-       "PYTHONUNBUFFERED": "1"}
+
+def env() -> dict:
+    """The commands' environment: the module's leased domain (conftest.py), localhost discovery."""
+    return {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "PYTHONUNBUFFERED": "1"}
+
+
 STEPS = 1000  # 1 s at 1 kHz
 QUARTERCAR_PLAY = ("quartercar", "play")
 
@@ -37,7 +40,7 @@ def _clean(stderr: str) -> str:
 
 
 def run(*argv: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
-    result = subprocess.run(list(argv), env=ENV, capture_output=True, text=True, timeout=timeout)
+    result = subprocess.run(list(argv), env=env(), capture_output=True, text=True, timeout=timeout)
     result.stderr = _clean(result.stderr)
     assert "Traceback" not in result.stderr, result.stderr
     return result
@@ -58,7 +61,7 @@ class Ros:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         self.context = rclpy.Context()
-        rclpy.init(args=[], context=self.context, domain_id=DOMAIN_ID)
+        rclpy.init(args=[], context=self.context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
         self.node = rclpy.create_node(f"_test_bag_{os.getpid()}", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -93,7 +96,7 @@ def ros():
 
 
 def start(*argv: str) -> subprocess.Popen:
-    return subprocess.Popen(list(argv), env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    return subprocess.Popen(list(argv), env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
 
 
@@ -152,8 +155,10 @@ def test_ros2_bag_play_remap(recording, ros):
     from sensor_msgs.msg import Imu
     remapped = ros.subscribe(Imu, "/replayed/imu")
     original = ros.subscribe(Imu, "/plant/imu")
+    # --delay: after the player's writer matched our reader, our reader's side of the match can lag by
+    # more than the player's settle on a loaded machine, and a volatile reader drops what comes before it.
     process = start("ros2", "bag", "play", recording, "--rate", "10", "--topics", "/plant/imu",
-                    "--remap", "/plant/imu:=/replayed/imu", "--wait-for-subscribers", "1")
+                    "--remap", "/plant/imu:=/replayed/imu", "--wait-for-subscribers", "1", "--delay", "2")
     code, out, err = finish(process, ros)
     assert code == 0, err
     assert len(remapped) == STEPS and original == []
@@ -226,12 +231,12 @@ def test_bad_play_input_is_one_line_and_exit_2(recording, tmp_path):
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(os.urandom(512))
     for argv in ([str(tmp_path / "missing.mcap")], [str(junk)],
-                 [recording, "--remap", "/plant/imu"], [recording, "--rate", "0"]):
+                 [recording, "--remap", "/plant/imu"], [recording, "--rate", "0"], [recording, "--delay", "-1"]):
         result = run(*QUARTERCAR_PLAY, *argv)
         assert result.returncode == 2, (argv, result)
         lines = [line for line in result.stderr.splitlines() if line.strip()]
         assert lines and ("error" in lines[-1]), (argv, result.stderr)
-        if "--rate" not in argv:      # argparse prints its usage too
+        if not {"--rate", "--delay"} & set(argv):  # argparse prints its usage too
             assert len(lines) == 1, (argv, result.stderr)
 
 

@@ -24,9 +24,10 @@ import pytest
 pytestmark = pytest.mark.skipif(shutil.which("ros2") is None,
                                 reason="ros2 not on PATH: source /tmp/env.sh (venv + ros2_ws/install)")
 
-DOMAIN_ID = os.getpid() % 90 + 5
-ENV = {**os.environ, "ROS_DOMAIN_ID": str(DOMAIN_ID), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-       "PYTHONUNBUFFERED": "1"}
+
+def env() -> dict:
+    """The commands' environment: the module's leased domain (conftest.py), localhost discovery."""
+    return {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "PYTHONUNBUFFERED": "1"}
 
 
 def _clean(stderr: str) -> str:
@@ -35,7 +36,7 @@ def _clean(stderr: str) -> str:
 
 
 def ros2(*args: str, timeout: float = 20.0) -> subprocess.CompletedProcess:
-    result = subprocess.run(["ros2", *args], env=ENV, capture_output=True, text=True, timeout=timeout)
+    result = subprocess.run(["ros2", *args], env=env(), capture_output=True, text=True, timeout=timeout)
     result.stderr = _clean(result.stderr)
     assert "Traceback" not in result.stderr, result.stderr
     return result
@@ -56,7 +57,7 @@ class Processes:
         self.started: list[subprocess.Popen] = []
 
     def start(self, *args: str) -> subprocess.Popen:
-        process = subprocess.Popen(["ros2", *args], env=ENV, stdout=subprocess.PIPE,
+        process = subprocess.Popen(["ros2", *args], env=env(), stdout=subprocess.PIPE,
                                    stderr=subprocess.PIPE, text=True)
         self.started.append(process)
         return process

@@ -54,6 +54,9 @@ def add_play_arguments(parser, bag_help: str = "Bag to open") -> None:
                              "if given, else at every recorded log time. Off by default: in "
                              "lockstep the plant owns /clock. The recorded /clock topic is never "
                              "replayed while this is on.")
+    parser.add_argument("-d", "--delay", type=nonnegative_float, default=0.0, metavar="SECONDS",
+                        help="sleep this long before playing (before each pass with --loop), as "
+                             "ros2 bag play does; negative durations are invalid")
     parser.add_argument("--wait-for-subscribers", type=nonnegative_int, default=0, metavar="N",
                         help="wait until every played topic has N subscribers before starting "
                              "(default 0: do not wait, like ros2 bag play)")
@@ -93,6 +96,8 @@ def player_argv(args) -> list[str]:
         params += [("clock", True), ("clock_frequency", float(args.clock))]
     if args.wait_for_subscribers:
         params.append(("wait_for_subscribers", int(args.wait_for_subscribers)))
+    if args.delay:
+        params.append(("delay", float(args.delay)))
     argv = [executable(*PLAYER), "--ros-args"]
     for name, value in params:
         argv += ["-p", f"{name}:={_yaml(value)}"]
