@@ -54,28 +54,37 @@ def test_lockstep_run_equals_the_offline_loop(runner, inprocess_runner, tmp_path
 
 @pytest.fixture(scope="module")
 def two_step_runs(runner, tmp_path_factory):
-    """The same 1 s lockstep scenario run twice across processes."""
+    """The same 1 s lockstep scenario run twice across processes: (first clock repeats, recording) each."""
     directory = tmp_path_factory.mktemp("twice")
     scenario = Scenario(profile="step", controller="pid", duration=1.0)
-    return [read_recording(runner.run(scenario, str(directory / f"{name}.mcap")).output) for name in "ab"]
+    runs = [runner.run(scenario, str(directory / f"{name}.mcap")) for name in "ab"]
+    return [(run.plant_summary["first_clock_repeats"], read_recording(run.output)) for run in runs]
 
 
 def test_every_step_is_recorded(two_step_runs):
-    counts = two_step_runs[0].message_counts
+    # The plant sends its first /clock again when the road's first answer did not come (a match still
+    # settling on a loaded machine); the road then answers it again with both samples.
+    repeats, recording = two_step_runs[0]
+    counts = recording.message_counts
     for topic in ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force",
-                  "/actuator/force_stamped", "/clock"):
+                  "/actuator/force_stamped"):
         assert counts[topic] == 1000, topic
-    assert counts["/road/sample"] == 1001  # t_0 and t_1 answer the first clock
+    assert counts["/clock"] == 1000 + repeats
+    assert counts["/road/sample"] == 1001 + 2 * repeats  # t_0 and t_1 answer the first clock
 
 
 def test_two_lockstep_runs_record_identical_data(two_step_runs):
-    first, second = two_step_runs
+    (_, first), (_, second) = two_step_runs
     for topic in ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force_stamped", "/clock"):
         a, b = first.topics[topic], second.topics[topic]
         for column in a:
             if column in ("log_time_ns", "publish_time_ns"):
                 continue  # reception times, not data
-            np.testing.assert_array_equal(np.asarray(a[column]), np.asarray(b[column]), err_msg=f"{topic} {column}")
+            if topic == "/clock":  # a repeated first clock (see above) is the same clock again
+                a_col, b_col = (np.unique(np.asarray(x[column])) for x in (a, b))
+            else:
+                a_col, b_col = np.asarray(a[column]), np.asarray(b[column])
+            np.testing.assert_array_equal(a_col, b_col, err_msg=f"{topic} {column}")
 
 
 def test_metrics_of_a_pid_step(inprocess_runner, tmp_path):
