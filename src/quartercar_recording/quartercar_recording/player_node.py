@@ -29,7 +29,7 @@ NAME = "player"
 BUSY_WAIT_NS = 200_000          # the last 0.2 ms before a message is due: spin, don't sleep
 MAX_SLEEP_S = 0.05              # sleep in slices: a signal is seen within 50 ms
 ACK_TIMEOUT_S = 5.0             # at the end: at most this long for reliable subscribers to ack (loaded: slow)
-MATCH_SETTLE_S = 0.75           # with --wait-for-subscribers: after the matches, before the first message
+MATCH_SETTLE_S = 0.25           # with --wait-for-subscribers: after the matches, before the first message
 
 
 def message_class(type_name: str):
@@ -146,8 +146,7 @@ class PlayerNode(Node):
             if all(p.get_subscription_count() >= self.wait_for_subscribers
                    for p in self.publishers_by_topic.values()):
                 # Matching is per direction: our writer sees the reader before the reader knows our writer,
-                # and a volatile reader drops what arrives before then. The reader's side can lag by up to one
-                # participant announcement period (0.5 s in fastdds_profile.xml), so wait a little longer.
+                # and what it gets before then arrives only after a heartbeat. Give that side a moment too.
                 time.sleep(MATCH_SETTLE_S)
                 return True
             time.sleep(0.01)

@@ -65,13 +65,27 @@ class Ros:
         self.node = rclpy.create_node(f"_test_bag_{os.getpid()}", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self.taken = 0  # messages received by the subscriptions made with subscribe()
 
     def subscribe(self, msg_type, topic: str, qos=None) -> list:
         from quartercar_common import contract
         received: list = []
-        self.node.create_subscription(msg_type, topic, lambda m: received.append((time.monotonic(), m)),
-                                      qos or contract.loop_qos())
+
+        def on_message(message) -> None:
+            received.append((time.monotonic(), message))
+            self.taken += 1
+        self.node.create_subscription(msg_type, topic, on_message, qos or contract.loop_qos())
         return received
+
+    def spin_until_quiet(self, quiet_s: float, timeout: float) -> None:
+        """Spin until no message came for quiet_s (at most timeout)."""
+        end = time.monotonic() + timeout
+        last = time.monotonic()
+        while time.monotonic() - last < quiet_s and time.monotonic() < end:
+            before = self.taken
+            self.executor.spin_once(timeout_sec=0.02)
+            if self.taken != before:
+                last = time.monotonic()
 
     def spin_until(self, done, timeout: float) -> bool:
         end = time.monotonic() + timeout
@@ -104,7 +118,9 @@ def finish(process: subprocess.Popen, ros: Ros, timeout: float = 20.0) -> tuple[
     """Spin while *process* runs (it publishes to us), then collect its output."""
     try:
         ros.spin_until(lambda: process.poll() is not None, timeout)
-        ros.spin_until(lambda: False, 0.3)  # the last samples in flight
+        # Then take what this process has not taken yet: at rate 10 the player publishes faster than a
+        # Python executor takes (the samples wait in our reader's history), so spin until it is quiet.
+        ros.spin_until_quiet(0.3, timeout)
         if process.poll() is None:
             process.send_signal(signal.SIGINT)
         out, err = process.communicate(timeout=5)
@@ -153,15 +169,16 @@ def test_info_of_unfinished_and_bad_files(tmp_path):
 
 def test_ros2_bag_play_remap(recording, ros):
     from sensor_msgs.msg import Imu
+
+    from quartercar_common import contract
     remapped = ros.subscribe(Imu, "/replayed/imu")
     original = ros.subscribe(Imu, "/plant/imu")
-    # --delay: after the player's writer matched our reader, our reader's side of the match can lag by
-    # more than the player's settle on a loaded machine, and a volatile reader drops what comes before it.
     process = start("ros2", "bag", "play", recording, "--rate", "10", "--topics", "/plant/imu",
-                    "--remap", "/plant/imu:=/replayed/imu", "--wait-for-subscribers", "1", "--delay", "2")
+                    "--remap", "/plant/imu:=/replayed/imu", "--wait-for-subscribers", "1")
     code, out, err = finish(process, ros)
     assert code == 0, err
-    assert len(remapped) == STEPS and original == []
+    assert original == []
+    assert [contract.stamp_to_ns(m.header.stamp) for _, m in remapped] == [k * 1_000_000 for k in range(STEPS)]
     assert remapped[-1][1].header.frame_id == "body"
 
 
