@@ -313,9 +313,9 @@ class Runner:
                 for spec in [recorder, *specs]:
                     processes.append(self._start(spec, log_dir))
             if scenario.mode == "realtime":
-                recorder_priority = f", the recorder {max(1, self.rt_priority - 5)}" if self.scheduling != (
-                    "SCHED_OTHER") and not composed else ""
-                self.log(f"realtime: the nodes run at {self.scheduling}{recorder_priority}")
+                fifo = self.scheduling != "SCHED_OTHER"
+                lower = f", the recorder {max(1, self.rt_priority - 5)}" if fifo and not composed else ""
+                self.log(f"realtime: the nodes run at {self.scheduling}{lower}")
             names = [s.name for s in specs]
             self._wait(lambda: all(n in self._node.get_node_names() for n in names), 30,
                        "the nodes to start", processes)
@@ -329,8 +329,8 @@ class Runner:
             # The recorder sees every publisher; give the publishers' side of those matches a moment too
             # (discovery is asymmetric), or a topic's first samples can miss the recording. The moment
             # counts from when the recorder first saw them all: the parameter reads since then count.
-            seen_at = next(t for t, status in self._statuses if not self._publishers_missing(status, provenance,
-                                                                                               loop_topics))
+            seen_at = next((t for t, status in self._statuses
+                            if not self._publishers_missing(status, provenance, loop_topics)), time.monotonic())
             self._statuses = None
             while time.monotonic() < seen_at + WRITER_SIDE_SETTLE_S:
                 self._spin(min(0.05, seen_at + WRITER_SIDE_SETTLE_S - time.monotonic()))
