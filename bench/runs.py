@@ -40,6 +40,18 @@ def proc_rss_kb(pid: int) -> int | None:
     return None
 
 
+def proc_involuntary_switches(pid: int) -> int | None:
+    """Times the kernel took the CPU from the process's main thread (nonvoluntary_ctxt_switches)."""
+    try:
+        with open(f"/proc/{pid}/status") as stream:
+            for line in stream:
+                if line.startswith("nonvoluntary_ctxt_switches:"):
+                    return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
 def set_fifo(pid: int, priority: int) -> bool:
     """SCHED_FIFO for every thread of pid (chrt -a); threads created later inherit it."""
     done = subprocess.run(["chrt", "-a", "-f", "-p", str(priority), str(pid)], capture_output=True, text=True)
@@ -73,7 +85,8 @@ class MonitoredRunner(Runner):
     def _sample_loop(self) -> None:
         while not self._stop_sampling.is_set():
             now = time.monotonic()
-            self.samples.append((now, {n: (proc_cpu_s(p), proc_rss_kb(p)) for n, p in self.nodes.items()}))
+            self.samples.append((now, {n: (proc_cpu_s(p), proc_rss_kb(p), proc_involuntary_switches(p))
+                                       for n, p in self.nodes.items()}))
             events = getattr(self, "_events", [])
             if self.window[0] is None and any(e.get("event") == "started" for e in events):
                 self.window[0] = now
@@ -124,6 +137,7 @@ class MonitoredRunner(Runner):
             cpu = [(t, v[name][0]) for t, v in inside if name in v and v[name][0] is not None]
             (t_a, cpu_a), (t_b, cpu_b) = (cpu[0], cpu[-1]) if len(cpu) >= 2 else ((0, None), (0, None))
             span = t_b - t_a
+            switches = [(t, v[name][2]) for t, v in inside if name in v and v[name][2] is not None]
             rss = [s[1][name][1] for s in inside if name in s[1] and s[1][name][1]]
             # RSS growth: the first sample 10 % into the run (after warm-up) vs the last one
             warm = rss[len(rss) // 10] if rss else None
@@ -133,6 +147,8 @@ class MonitoredRunner(Runner):
                 "rss_mb_end": rss[-1] / 1024 if rss else None,
                 "rss_mb_max": max(rss) / 1024 if rss else None,
                 "rss_growth_pct": 100.0 * (rss[-1] - warm) / warm if warm else None,
+                "involuntary_switches_per_s": (switches[-1][1] - switches[0][1]) / (switches[-1][0] - switches[0][0])
+                if len(switches) >= 2 and switches[-1][0] > switches[0][0] else None,
             }
         return out
 
