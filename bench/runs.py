@@ -29,27 +29,25 @@ def proc_cpu_s(pid: int) -> float | None:
         return None
 
 
-def proc_rss_kb(pid: int) -> int | None:
+def proc_status_value(pid: int, key: str) -> int | None:
+    """An integer field of /proc/PID/status (its first word), None if the process or the field is gone."""
     try:
         with open(f"/proc/{pid}/status") as stream:
             for line in stream:
-                if line.startswith("VmRSS:"):
+                if line.startswith(key + ":"):
                     return int(line.split()[1])
     except OSError:
         return None
     return None
+
+
+def proc_rss_kb(pid: int) -> int | None:
+    return proc_status_value(pid, "VmRSS")
 
 
 def proc_involuntary_switches(pid: int) -> int | None:
-    """Times the kernel took the CPU from the process's main thread (nonvoluntary_ctxt_switches)."""
-    try:
-        with open(f"/proc/{pid}/status") as stream:
-            for line in stream:
-                if line.startswith("nonvoluntary_ctxt_switches:"):
-                    return int(line.split()[1])
-    except OSError:
-        return None
-    return None
+    """Times the kernel took the CPU from the process's main thread."""
+    return proc_status_value(pid, "nonvoluntary_ctxt_switches")
 
 
 def set_fifo(pid: int, priority: int) -> bool:
