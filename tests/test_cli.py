@@ -83,6 +83,19 @@ def test_loop_reproduces_the_report_pi_row():
     assert abs(loop["overshoot_pct"] - 0.944) < 1.0
 
 
+def test_loop_report_plant_form_on_the_deflection_is_the_report_p_row():
+    physical = json.loads(quartercar("loop", "--controller", "p", "--json").stdout)
+    result = quartercar("loop", "--controller", "p", "--plant-form", "report", "--set",
+                        "measurement=suspension_deflection", "--json")
+    assert result.returncode == 0, result.stderr
+    loop = json.loads(result.stdout)
+    assert sorted(loop) == sorted(physical)            # the same keys as the default form's
+    assert loop["rise_time_s"] == pytest.approx(0.132, rel=0.02)
+    assert loop["settling_time_s"] == pytest.approx(2.17, rel=0.02)
+    assert abs(loop["overshoot_pct"] - 55.4) <= 0.5
+    assert abs(physical["overshoot_pct"] - 55.4) > 4.5   # the P row is not the physical x1 loop
+
+
 def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path):
     path = tmp_path / "unstable.mcap"
     result = quartercar("simulate", "--profile", "step", "--controller", "pi", "--duration", "20",

@@ -1,28 +1,37 @@
-"""Closed-loop characteristics of the quarter-car force -> body-displacement loop.
+"""Closed-loop characteristics of the quarter car's force -> measurement loop.
 
 Pure functions (no ROS imports).  They reproduce what Simulink's PID Tuner shows
 for the report's controllers: the *reference-tracking* step response of the
 unity-feedback loop
 
-    T(s) = C(s) G(s) / (1 + C(s) G(s)),      G(s) = X1(s) / F(s)
+    T(s) = C(s) G(s) / (1 + C(s) G(s)),      G(s) = Y(s) / F(s)
 
-where G is the force -> sprung-mass (body) displacement transfer function of the
-physically correct 2-DOF quarter car (actuator force +F on the body, -F on the
-wheel; road input set to zero):
+with Y the controller's measurement, body displacement X1 or suspension
+deflection X1 - X2, and the road input set to zero.  Two plant forms:
+
+physical (the plant node's model): the force acts between the masses,
 
     Mb x1'' = -ks (x1 - x2) - cs (x1' - x2') + F
     Mu x2'' =  ks (x1 - x2) + cs (x1' - x2') - kt (x2 - x3) - ct (x2' - x3') - F
 
+report: the report's eqs. 8-13, the same force +F on both masses (the last
+term of the second equation is +F).
+
 Laplace transform (x3 = 0), with A = Mb s^2 + cs s + ks,
-B = Mu s^2 + (cs + ct) s + ks + kt and c = cs s + ks:
+B = Mu s^2 + (cs + ct) s + ks + kt, c = cs s + ks and D = A B - c^2:
 
     [ A  -c ] [X1]   [ F ]
-    [-c   B ] [X2] = [-F ]
+    [-c   B ] [X2] = [sF ]      s = -1 (physical) or +1 (report)
 
-    X1 / F = (B - c) / (A B - c^2) = (Mu s^2 + ct s + kt) / (A B - c^2)
+    X1 / F = (B + s c) / D          X2 / F = (c + s A) / D
 
-DC gain: kt / (ks (ks + kt) - ks^2) = 1 / ks (the force acts between the two
-masses, so in steady state only the suspension spring deflects).
+    physical: X1/F = (B - c)/D,  (X1 - X2)/F = (A + B - 2 c)/D
+    report:   X1/F = (B + c)/D (eq. 17),  X2/F = (A + c)/D (eq. 18),
+              (X1 - X2)/F = (B - A)/D = ((Mu - Mb) s^2 + ct s + kt)/D
+
+D is the report's eq. 19 denominator, 300*50*(s^4 + 44 s^3 + 4084 s^2 +
+15360 s + 216000) for Table 1.  Every DC gain is 1/ks except the report's
+X1/F, (2 ks + kt)/(ks kt).
 
 Step-response figures follow MATLAB ``stepinfo`` definitions through
 python-control ``step_info`` (rise 10-90 % of the final value, settling +-2 % of
@@ -34,8 +43,8 @@ Margins come from python-control ``stability_margins`` on the open loop
 L = C G; the bandwidth is the first frequency where |T| falls 3 dB below its DC
 gain (MATLAB ``bandwidth`` definition).
 
-Controller form (see LOOP.md for the investigation): the default is the
-Simulink PID block's *parallel* form, continuous time,
+Controller form (see LOOP.md): the default is the Simulink PID block's
+*parallel* form, continuous time,
 
     C(s) = Kp + Ki / s + Kd s                       (N=None: ideal derivative)
     C(s) = Kp + Ki / s + Kd N s / (s + N)           (filter coefficient N, rad/s)
@@ -63,9 +72,12 @@ __all__ = [
     "PLANT_KEYS",
     "TABLE1_PLANT",
     "SIMULINK_DEFAULT_N",
+    "PLANT_FORMS",
+    "MEASUREMENTS",
     "force_to_body_tf",
+    "plant_polynomials",
+    "plant_tf",
     "pid_controller_tf",
-    "force_to_body_polynomials",
     "open_loop_tf",
     "closed_loop_tf",
     "loop_characteristics",
@@ -76,6 +88,12 @@ PLANT_KEYS = QuarterCarParameters.names()
 
 #: The report's Table 1 defaults (the plant model's defaults).
 TABLE1_PLANT = QuarterCarParameters().as_dict()
+
+#: How the actuator force enters the plant: between the masses, or +F on both as in the report's eqs. 8-13.
+PLANT_FORMS = ("physical", "report")
+
+#: What the loop measures (the PID's `measurement`): x1, or x1 - x2 as the report's controller does.
+MEASUREMENTS = ("body_displacement", "suspension_deflection")
 
 #: Simulink PID block default derivative filter coefficient N [rad/s].
 SIMULINK_DEFAULT_N = 100.0
@@ -96,28 +114,53 @@ def _plant_values(plant: Mapping[str, Any]) -> tuple:
     return tuple(getattr(params, k) for k in PLANT_KEYS)
 
 
-def force_to_body_polynomials(plant: Mapping[str, Any]) -> tuple:
-    """(numerator, denominator) coefficients of X1/F, highest power first."""
+def plant_polynomials(plant: Mapping[str, Any], measurement: str = "body_displacement",
+                      plant_form: str = "physical") -> tuple:
+    """(numerator, denominator) of G = Y/F, highest power first (Cramer's rule, see the module docstring).
+
+    Parameters
+    ----------
+    plant : mapping
+        PLANT_KEYS in SI units.
+    measurement : {"body_displacement", "suspension_deflection"}
+        Y = X1 or X1 - X2.
+    plant_form : {"physical", "report"}
+        -F on the wheel (physical) or +F (the report's eqs. 8-13).
+
+    Raises
+    ------
+    ValueError
+        An unknown measurement or plant form, or a plant value the plant model refuses.
+    """
+    if measurement not in MEASUREMENTS:
+        raise ValueError(f"measurement must be one of {', '.join(MEASUREMENTS)}, got {measurement!r}")
+    if plant_form not in PLANT_FORMS:
+        raise ValueError(f"plant_form must be one of {', '.join(PLANT_FORMS)}, got {plant_form!r}")
     mb, mu, ks, cs, kt, ctire = _plant_values(plant)
     a = np.array([mb, cs, ks])
     b = np.array([mu, cs + ctire, ks + kt])
-    c = np.array([cs, ks])
+    c = np.array([0.0, cs, ks])
     den = np.polysub(np.polymul(a, b), np.polymul(c, c))
-    num = np.polysub(b, c)  # = [mu, ctire, kt]
-    return np.trim_zeros(num, "f"), den
+    wheel_sign = -1.0 if plant_form == "physical" else 1.0
+    x1 = b + wheel_sign * c           # Cramer: | F  -c ; sF  B |
+    x2 = c + wheel_sign * a           # Cramer: | A  F ; -c  sF |
+    num = x1 if measurement == "body_displacement" else x1 - x2
+    return np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
+
+
+def plant_tf(plant: Mapping[str, Any], measurement: str = "body_displacement",
+             plant_form: str = "physical") -> ct.TransferFunction:
+    """G(s) = Y(s)/F(s) [m/N] as a python-control transfer function (plant_polynomials)."""
+    return ct.tf(*plant_polynomials(plant, measurement, plant_form))
 
 
 def force_to_body_tf(plant: Mapping[str, Any]) -> ct.TransferFunction:
-    """G(s) = X1(s)/F(s) [m/N] for the physically correct quarter car.
+    """G(s) = X1(s)/F(s) [m/N] of the physical quarter car (the plant node's model).
 
     G(s) = (Mu s^2 + ct s + kt) /
            ((Mb s^2 + cs s + ks)(Mu s^2 + (cs+ct) s + ks + kt) - (cs s + ks)^2)
-
-    For Table 1 the denominator is 300*50*(s^4 + 44 s^3 + 4084 s^2 + 15360 s
-    + 216000), the report's eq. 19 denominator.
     """
-    num, den = force_to_body_polynomials(plant)
-    return ct.tf(num, den)
+    return plant_tf(plant)
 
 
 # --------------------------------------------------------------------------
@@ -221,25 +264,27 @@ def _normalise(sys: ct.TransferFunction) -> ct.TransferFunction:
 # --------------------------------------------------------------------------
 # loop
 # --------------------------------------------------------------------------
-def open_loop_tf(plant, kp, ki=0.0, kd=0.0, *, sample_time=None, **controller) -> ct.TransferFunction:
-    """L = C G (continuous, or ZOH-discretised plant times discrete C)."""
-    g = _normalise(force_to_body_tf(plant))
+def open_loop_tf(plant, kp, ki=0.0, kd=0.0, *, sample_time=None, measurement="body_displacement",
+                 plant_form="physical", **controller) -> ct.TransferFunction:
+    """L = C G (continuous, or ZOH-discretised plant times discrete C); G = plant_tf(plant, measurement, plant_form)."""
+    g = _normalise(plant_tf(plant, measurement, plant_form))
     if sample_time is not None:
         g = ct.c2d(g, float(sample_time), "zoh")
     c = pid_controller_tf(kp, ki, kd, sample_time=sample_time, **controller)
     return _clean_tf(c * g)
 
 
-def closed_loop_tf(plant, kp, ki=0.0, kd=0.0, *, sample_time=None, **controller) -> ct.TransferFunction:
-    """Reference-tracking loop T = C G / (1 + C G)."""
-    lo = open_loop_tf(plant, kp, ki, kd, sample_time=sample_time, **controller)
+def closed_loop_tf(plant, kp, ki=0.0, kd=0.0, *, sample_time=None, **loop) -> ct.TransferFunction:
+    """Reference-tracking loop T = C G / (1 + C G); `loop` as open_loop_tf's."""
+    lo = open_loop_tf(plant, kp, ki, kd, sample_time=sample_time, **loop)
     num = np.asarray(lo.num[0][0], float)
     den = np.asarray(lo.den[0][0], float)
     return _normalise(ct.tf(num, np.polyadd(den, num), lo.dt))
 
 
-def _closed_loop_ss(plant, kp, ki=0.0, kd=0.0, *, sample_time=None, **controller) -> ct.StateSpace:
-    g = _normalise(force_to_body_tf(plant))
+def _closed_loop_ss(plant, kp, ki=0.0, kd=0.0, *, sample_time=None, measurement="body_displacement",
+                    plant_form="physical", **controller) -> ct.StateSpace:
+    g = _normalise(plant_tf(plant, measurement, plant_form))
     c = pid_controller_tf(kp, ki, kd, sample_time=sample_time, **controller)
     if sample_time is None:
         if len(c.num[0][0]) > len(c.den[0][0]):
@@ -337,6 +382,8 @@ def loop_characteristics(
     sample_time: float | None = None,
     integrator_method: str = "forward_euler",
     filter_method: str = "forward_euler",
+    measurement: str = "body_displacement",
+    plant_form: str = "physical",
     t_final: float | None = None,
     settling_threshold: float = 0.02,
     rise_limits: tuple = (0.1, 0.9),
@@ -352,6 +399,8 @@ def loop_characteristics(
     form : "parallel" (default) or "ideal".
     sample_time : None for continuous time; else Ts [s] for a ZOH plant and a
         discrete Simulink-style PID (integrator_method / filter_method).
+    measurement : "body_displacement" (X1, default) or "suspension_deflection" (X1 - X2).
+    plant_form : "physical" (default, the plant node's model) or "report" (+F on both masses).
     t_final : step-response horizon [s]; default from the slowest pole.
 
     Returns a JSON-friendly dict (floats, None when undefined, never NaN):
@@ -364,7 +413,8 @@ def loop_characteristics(
     bandwidth are None when the closed loop is unstable.
     """
     ctrl = dict(N=N, derivative_filter_hz=derivative_filter_hz, form=form,
-                integrator_method=integrator_method, filter_method=filter_method)
+                integrator_method=integrator_method, filter_method=filter_method,
+                measurement=measurement, plant_form=plant_form)
     loop = open_loop_tf(plant, kp, ki, kd, sample_time=sample_time, **ctrl)
     cl_tf = closed_loop_tf(plant, kp, ki, kd, sample_time=sample_time, **ctrl)
     # state-space copy for poles, DC gain and the step response: products of

@@ -24,6 +24,7 @@ from quartercar_analysis.loop import (
     force_to_body_tf,
     loop_characteristics,
     pid_controller_tf,
+    plant_polynomials,
 )
 
 # the report's section 4.5 plants: Mu 90 kg, kt 170000 N/m, ct 900 N s/m
@@ -140,27 +141,98 @@ def test_ideal_form_does_not_reproduce_report():
     assert r["rise_time_s"] is None
 
 
-def test_p_only_row_does_not_match_and_why():
+def test_p_only_row_does_not_fit_the_physical_x1_loop():
     kp, rise, settle, overshoot = REPORT_P_ROW
     r = loop_characteristics(TABLE1_PLANT, kp)
     # P-only loop on G keeps an offset: final value kp/(ks+kp), not 1
     assert r["steady_state_value"] == pytest.approx(kp / (18000.0 + kp), rel=1e-9)
-    # our figures
     assert r["rise_time_s"] == pytest.approx(0.156, abs=1e-3)
     assert r["settling_time_s"] == pytest.approx(2.178, abs=2e-3)
     assert r["overshoot_pct"] == pytest.approx(50.44, abs=0.05)
-    # settling agrees, rise (+18 %) and overshoot (-5 pp) do not
-    assert r["settling_time_s"] == pytest.approx(settle, rel=0.05)
+    # rise +18 % and overshoot -5 pp: the report's P row is not this loop (it is its own, below)
     assert r["rise_time_s"] / rise - 1 > 0.15
     assert overshoot - r["overshoot_pct"] > 4.5
-    # neither a 1 ms ZOH nor a derivative filter (no D term) closes the gap
-    rd = loop_characteristics(TABLE1_PLANT, kp, sample_time=1e-3)
-    assert abs(rd["overshoot_pct"] - r["overshoot_pct"]) < 0.1
-    # a larger P gain (~7250) would reproduce the row: overshoot barely moves with kp
-    r7 = loop_characteristics(TABLE1_PLANT, 7250.0)
-    assert r7["overshoot_pct"] == pytest.approx(overshoot, abs=0.3)
-    assert r7["rise_time_s"] == pytest.approx(rise, rel=0.05)
-    assert r7["settling_time_s"] == pytest.approx(settle, rel=0.06)
+
+
+# --------------------------------------------------------------------------
+# the report's own loop: +F on both masses (eqs. 8-13), measuring x1 - x2
+# --------------------------------------------------------------------------
+def _report_deflection_polynomials(p):
+    """(X1 - X2)/F of eqs. 12-13, expanded here by hand from eqs. 17-18.
+
+    Eq. 17: X1/F = (Mu s^2 + (2 cs + ct) s + 2 ks + kt) / D; eq. 18: X2/F = (Mb s^2 + 2 cs s + 2 ks) / D;
+    D = Mb Mu s^4 + (cs Mb + ct Mb + cs Mu) s^3 + (ks Mb + kt Mb + ks Mu + cs ct) s^2 + (cs kt + ct ks) s + ks kt
+    (the report's eq. 17 denominator, term by term). Their difference is ((Mu - Mb) s^2 + ct s + kt) / D.
+    """
+    mb, mu = p["sprung_mass"], p["unsprung_mass"]
+    ks, cs, kt, ctire = (p["suspension_stiffness"], p["suspension_damping"], p["tire_stiffness"],
+                         p["tire_damping"])
+    eq17 = [mu, 2 * cs + ctire, 2 * ks + kt]
+    eq18 = [mb, 2 * cs, 2 * ks]
+    den = [mb * mu, cs * mb + ctire * mb + cs * mu, ks * mb + kt * mb + ks * mu + cs * ctire,
+           cs * kt + ctire * ks, ks * kt]
+    return eq17, eq18, np.subtract(eq17, eq18), den
+
+
+def _stepinfo(t, y):
+    """MATLAB stepinfo on a sampled response, written out: rise 10-90 %, settling +-2 %, overshoot."""
+    final = y[-1]
+    rise = t[np.argmax(y >= 0.9 * final)] - t[np.argmax(y >= 0.1 * final)]
+    outside = np.flatnonzero(np.abs(y - final) > 0.02 * abs(final))
+    return rise, t[outside[-1] + 1], max(0.0, (y.max() - final) / final * 100.0)
+
+
+# (label, kp, ki, kd, rise s, settling s, overshoot %): the report's five PID Tuner rows
+REPORT_ROWS = [("P", *REPORT_P_ROW[:1], 0.0, 0.0, *REPORT_P_ROW[1:]), *[(r[0], *r[1:]) for r in REPORT_TABLE]]
+
+
+def test_report_plant_form_is_eqs_17_and_18():
+    eq17, eq18, deflection, den = _report_deflection_polynomials(TABLE1_PLANT)
+    for measurement, num in (("body_displacement", eq17), ("suspension_deflection", deflection)):
+        got_num, got_den = plant_polynomials(TABLE1_PLANT, measurement, "report")
+        np.testing.assert_allclose(got_num, num, rtol=1e-12)
+        np.testing.assert_allclose(got_den, den, rtol=1e-12)
+    # the report's eq. 19: X1/F = (s^2 + 64 s + 4320) / (300 (s^4 + 44 s^3 + 4084 s^2 + 15360 s + 216000))
+    np.testing.assert_allclose(np.divide(eq17, eq17[0]), [1, 64, 4320])
+    np.testing.assert_allclose(np.divide(den, den[0]), [1, 44, 4084, 15360, 216000])
+    # the physical form's deflection: (Mb + Mu) s^2 + ct s + kt over the same D
+    np.testing.assert_allclose(plant_polynomials(TABLE1_PLANT, "suspension_deflection")[0], [350, 800, 180000])
+
+
+@pytest.mark.parametrize("label,kp,ki,kd,rise,settle,overshoot", REPORT_ROWS, ids=[r[0] for r in REPORT_ROWS])
+def test_report_loop_reproduces_all_five_rows(label, kp, ki, kd, rise, settle, overshoot):
+    """Unity feedback on the hand-derived (X1 - X2)/F, stepped by scipy, read by a hand-written stepinfo."""
+    _, _, num, den = _report_deflection_polynomials(TABLE1_PLANT)
+    nc, dc = ([kd, kp, ki], [1.0, 0.0]) if ki or kd else ([kp], [1.0])
+    open_num, open_den = np.polymul(nc, num), np.polymul(dc, den)
+    t = np.linspace(0.0, 20.0, 200_001)
+    _, y = signal.step(signal.lti(open_num, np.polyadd(open_den, open_num)), T=t)
+    ref_rise, ref_settle, ref_overshoot = _stepinfo(t, y)
+    # the independent computation reproduces the report's row ...
+    assert ref_rise == pytest.approx(rise, rel=0.02)
+    assert ref_settle == pytest.approx(settle, rel=0.02)
+    assert abs(ref_overshoot - overshoot) <= 0.5
+    # ... and loop_characteristics computes the same loop
+    r = loop_characteristics(TABLE1_PLANT, kp, ki, kd, measurement="suspension_deflection", plant_form="report")
+    assert r["rise_time_s"] == pytest.approx(ref_rise, abs=2e-4)
+    assert r["settling_time_s"] == pytest.approx(ref_settle, abs=2e-4)
+    assert r["overshoot_pct"] == pytest.approx(ref_overshoot, abs=1e-3)
+
+
+def test_report_rows_fit_the_report_loop_and_not_the_physical_x1_loop():
+    """The P row separates the readings: within 0.5 pp only on the report's own loop."""
+    p = loop_characteristics(TABLE1_PLANT, 2044.0, measurement="suspension_deflection", plant_form="report")
+    assert p["overshoot_pct"] == pytest.approx(55.75, abs=0.01)
+    assert p["rise_time_s"] == pytest.approx(0.1321, abs=2e-4)
+    physical = loop_characteristics(TABLE1_PLANT, 2044.0)
+    assert abs(physical["overshoot_pct"] - 55.4) > 4.5
+
+
+def test_unknown_plant_form_and_measurement_are_refused():
+    with pytest.raises(ValueError, match="plant_form"):
+        plant_polynomials(TABLE1_PLANT, plant_form="mirror")
+    with pytest.raises(ValueError, match="measurement"):
+        loop_characteristics(TABLE1_PLANT, 2044.0, measurement="x2")
 
 
 # --------------------------------------------------------------------------

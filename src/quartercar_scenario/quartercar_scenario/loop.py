@@ -62,9 +62,18 @@ def loop_settings(controller: str = "pid", params_file: str | None = None,
     return plant, pid
 
 
-def characteristics(plant: QuarterCarParameters, pid: PidSettings) -> dict:
-    """T = CG/(1+CG) with the node's PID (its derivative filter included)."""
-    out = loop_characteristics(plant.as_dict(), pid.kp, pid.ki, pid.kd, N=pid.derivative_filter)
+def characteristics(plant: QuarterCarParameters, pid: PidSettings, plant_form: str = "physical") -> dict:
+    """T = CG/(1+CG) with the node's PID (its derivative filter and measurement included).
+
+    Parameters
+    ----------
+    plant, pid
+        The loop's plant and PID.
+    plant_form : {"physical", "report"}
+        G of the plant node's model, or of the report's eqs. 8-13 (+F on both masses).
+    """
+    out = loop_characteristics(plant.as_dict(), pid.kp, pid.ki, pid.kd, N=pid.derivative_filter,
+                               measurement=pid.measurement, plant_form=plant_form)
     return {"kp": pid.kp, "ki": pid.ki, "kd": pid.kd, "derivative_filter": pid.derivative_filter,
             **{k: out.get(k) for k in KEYS}, "closed_loop_poles": out.get("closed_loop_poles")}
 
