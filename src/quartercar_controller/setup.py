@@ -28,6 +28,7 @@ setup(
             "p = quartercar_controller.pid:PController",
             "pi = quartercar_controller.pid:PiController",
             "pid = quartercar_controller.pid:PidController",
+            "report_pid = quartercar_controller.pid:ReportPidController",
             "skyhook = quartercar_controller.skyhook:SkyhookController",
             "groundhook = quartercar_controller.skyhook:GroundhookController",
             "hybrid = quartercar_controller.skyhook:HybridController",

@@ -1,13 +1,20 @@
 """Run metrics from a sampled trajectory (no ROS imports).
 
-Definitions (all on the body displacement x1, relative to the road's step
-height h, because PI and PID drive x1 back to 0):
+Step metrics (all on the body displacement x1, relative to the road's step
+height h, because PI and PID drive x1 back to 0) use one reference, the plateau:
+the samples while the road is up (ramp-step-ramp: until its plateau ends; step:
+the whole run), whose last x1 is the final value:
 - steady_state_error_m: the final x1 (the setpoint is 0);
 - rise_time_s: from the first time x1 reaches 10 % of h to the first time it reaches 90 % of h;
 - settling_time_s: the last time |x1 - final| exceeds 2 % of h, measured from the profile's start;
+  None if that is in the last SETTLED_FRACTION of the plateau (x1 still moving as the road leaves it);
 - overshoot_pct: (peak x1 - h) / h * 100.
-max_dynamic_tire_force_n is the tire spring part kt |x2 - x3|: the damper part
-ct x3' of an ideal step is an impulse ct h / dt that depends on dt.
+Tire force Ft = kt (x3 - x2), the spring part, compression positive (the damper
+part ct x3' of an ideal step is an impulse ct h / dt). max_dynamic_tire_force_n
+includes the sample at an ideal step's jump, kt h less the wheel's motion
+within that one step, so it depends on dt. peak_tire_unloading_n, the largest
+drop below the static load, -min Ft, does not: an upward jump loads the tire,
+and the unloading peak is the wheel's rebound, a smooth extremum.
 Ride figures: RMS and peak body acceleration, its ISO 2631-1 Wk-weighted RMS, VDV and
 comfort reaction (comfort.py), RMS suspension travel, RMS dynamic tire force, and the peak and
 RMS of the dynamic tire force relative to the static tire load (Mb + Mu) g.
@@ -29,6 +36,8 @@ from quartercar_plant.model import QuarterCarParameters
 STEP_METRICS = ("rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error_m")
 # Stated bump-stop limit for the validity flag: +-0.15 m covers Baja-class travel (about 0.25-0.3 m total).
 SUSPENSION_TRAVEL_LIMIT_M = 0.15
+# A settled response stays in its band for at least this last share of the plateau's samples.
+SETTLED_FRACTION = 0.1
 
 
 def _none_if_nan(value):
@@ -40,20 +49,39 @@ def _first_crossing(time_s, signal, level):
     return None if idx.size == 0 else idx[0]
 
 
-def step_metrics(time_s: np.ndarray, x1: np.ndarray, step_height: float, start_time: float) -> dict:
-    """Rise, settling, overshoot and steady-state error of x1 for a road step of height h."""
+def step_metrics(time_s: np.ndarray, x1: np.ndarray, step_height: float, start_time: float,
+                 plateau_end: float = math.inf) -> dict:
+    """Rise, settling, overshoot and steady-state error of x1 for a road step of height h.
+
+    Parameters
+    ----------
+    time_s, x1 : ndarray
+        The samples.
+    step_height, start_time : float
+        The road's plateau height h (m) and when it starts to rise (s).
+    plateau_end : float
+        When the road leaves its plateau (s); every figure uses the samples up to it, and the
+        final value is the last of them. inf: the road stays up.
+    """
     h = step_height
-    final = float(x1[-1])
+    keep = time_s <= plateau_end
+    time_s, x1 = time_s[keep], x1[keep]
     out = dict.fromkeys(STEP_METRICS)
+    if x1.size == 0:
+        return out
+    final = float(x1[-1])
     out["steady_state_error_m"] = final
-    if h == 0 or x1.size == 0:
+    if h == 0:
         return out
     scaled = x1 / h  # sign-free: a negative step is a positive one in scaled units
     i10, i90 = _first_crossing(time_s, scaled, 0.1), _first_crossing(time_s, scaled, 0.9)
     if i10 is not None and i90 is not None and i90 >= i10:
         out["rise_time_s"] = float(time_s[i90] - time_s[i10])
     outside = np.flatnonzero(np.abs(x1 - final) > 0.02 * abs(h))
-    out["settling_time_s"] = 0.0 if outside.size == 0 else max(0.0, float(time_s[outside[-1]] - start_time))
+    if outside.size == 0:
+        out["settling_time_s"] = 0.0
+    elif outside[-1] < (1.0 - SETTLED_FRACTION) * x1.size:
+        out["settling_time_s"] = max(0.0, float(time_s[outside[-1]] - start_time))
     out["overshoot_pct"] = float((scaled.max() - 1.0) * 100.0)
     return out
 
@@ -77,7 +105,8 @@ def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters
     out = dict.fromkeys(STEP_METRICS)
     out["steady_amplitude_ratio"] = None
     if road_settings is not None and road_settings.is_step_like:
-        out.update(step_metrics(time_s, x1, road_settings.amplitude, road_settings.start_time))
+        out.update(step_metrics(time_s, x1, road_settings.amplitude, road_settings.start_time,
+                                road_settings.plateau_end))
     elif road_settings is not None and road_settings.profile == "sine":
         out["steady_state_error_m"] = None
         out["steady_amplitude_ratio"] = steady_amplitude_ratio(time_s, x1, road, road_settings.frequency)
@@ -96,6 +125,7 @@ def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters
         rms_suspension_travel_m=rms(travel),
         max_dynamic_tire_force_n=peak(tire_force),
         rms_dynamic_tire_force_n=rms(tire_force),
+        peak_tire_unloading_n=None if empty else max(0.0, -float(np.min(tire_force))),
         max_dynamic_tire_load_pct=None if empty else 100.0 * peak(tire_force) / static,
         rms_dynamic_tire_load_pct=None if empty else 100.0 * rms(tire_force) / static,
         rms_force_n=rms(force),

@@ -51,7 +51,8 @@ def vehicle_metrics(traj: VehicleTrajectory, params: VehicleParameters, road_set
     out = dict.fromkeys(STEP_METRICS)
     heave = traj.body_position[:, traj.coordinate("body_heave")]
     if road_settings is not None and road_settings.is_step_like:
-        out.update(step_metrics(traj.time_s, heave, road_settings.amplitude, road_settings.start_time))
+        out.update(step_metrics(traj.time_s, heave, road_settings.amplitude, road_settings.start_time,
+                                road_settings.plateau_end))
     out.update(body_metrics(traj))
     corners = {}
     for corner in traj.corners:
@@ -67,6 +68,7 @@ def vehicle_metrics(traj: VehicleTrajectory, params: VehicleParameters, road_set
 
     out.update(max_suspension_travel_m=worst("max_suspension_travel_m"),
                max_dynamic_tire_force_n=worst("max_dynamic_tire_force_n"),
+               peak_tire_unloading_n=worst("peak_tire_unloading_n"),
                rms_dynamic_tire_load_pct=worst("rms_dynamic_tire_load_pct"),
                rms_force_n=_rms(traj.force_n),
                peak_force_n=_peak(traj.force_n),

@@ -121,6 +121,9 @@ class PidController:
 # The report's controllers (its tables): one PID with its gains as defaults.
 PSettings = with_defaults(PidSettings, "PSettings", "The report's P: kp 2044 N/m.", ki=0.0, kd=0.0)
 PiSettings = with_defaults(PidSettings, "PiSettings", "The report's PI: kp 2044 N/m, ki 29116 N/(m s).", kd=0.0)
+ReportPidSettings = with_defaults(PidSettings, "ReportPidSettings", "The report's PID as its section 3.5.2 "
+                                  "describes it: kp 2044, ki 29116, kd 500 on x1 - x2.",
+                                  measurement="suspension_deflection")
 
 
 class PController(PidController):
@@ -133,3 +136,12 @@ class PiController(PidController):
     """The report's PI controller (kp 2044 N/m, ki 29116 N/(m s)): a PID with kd = 0."""
 
     Parameters = PiSettings
+
+
+class ReportPidController(PidController):
+    """The report's PID as the report describes it: kp 2044, ki 29116, kd 500 on the deflection x1 - x2.
+
+    The `pid` preset measures x1 instead. Holding x1 - x2 at 0 stiffens the suspension, so the body
+    follows the road."""
+
+    Parameters = ReportPidSettings

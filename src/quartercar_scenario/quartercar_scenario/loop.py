@@ -86,10 +86,16 @@ def characteristics_lines(result: dict) -> list[str]:
 
 
 def report_comparison(plant: QuarterCarParameters | None = None) -> list[dict]:
+    """The report's five rows next to two loops with the node's PID: the report's own (+F on both masses,
+    measuring x1 - x2) and ours (the physical plant, measuring x1, the p/pi/pid presets' loop)."""
     plant = plant or QuarterCarParameters()
+    loops = (("report: x1 - x2, +F on both masses", "report", "suspension_deflection"),
+             ("ours: x1, physical plant", "physical", "body_displacement"))
     rows = []
-    for label, kp, ki, kd, rise, settle, overshoot in REPORT_LOOP_TABLE:
-        ours = characteristics(plant, PidSettings(kp=kp, ki=ki, kd=kd))
-        rows.append({"controller": label, **ours, "report_rise_time_s": rise, "report_settling_time_s": settle,
-                     "report_overshoot_pct": overshoot})
+    for loop, plant_form, measurement in loops:
+        for label, kp, ki, kd, rise, settle, overshoot in REPORT_LOOP_TABLE:
+            pid = PidSettings(kp=kp, ki=ki, kd=kd, measurement=measurement)
+            rows.append({"loop": loop, "controller": label, **characteristics(plant, pid, plant_form),
+                         "report_rise_time_s": rise, "report_settling_time_s": settle,
+                         "report_overshoot_pct": overshoot})
     return rows

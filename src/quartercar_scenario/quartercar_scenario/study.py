@@ -1,7 +1,8 @@
 """The report's study as node runs, and the report written from their recordings.
 
 Runs: roads {ramp-step-ramp, sine, step} x controllers {passive, P, PI, PID (report
-gains), skyhook, groundhook, hybrid, LQR}, passive with the report's constant 1500 N on
+gains, on x1), the report's PID as it describes it (on x1 - x2), skyhook, groundhook, hybrid,
+LQR}, passive with the report's constant 1500 N on
 the step, the §4.5 parameter change on the ramp-step-ramp road under both readings of
 it, and the LQR on the step with each hardware-realism option (actuator, sensors, 200 Hz).
 """
@@ -17,7 +18,7 @@ from quartercar_scenario.scenario import Scenario
 from quartercar_scenario.tables import markdown_table, text_table
 
 ROADS = ("ramp-step-ramp", "sine", "step")
-CONTROLLERS = ("passive", "p", "pi", "pid", "skyhook", "groundhook", "hybrid", "lqr")
+CONTROLLERS = ("passive", "p", "pi", "pid", "report_pid", "skyhook", "groundhook", "hybrid", "lqr")
 REPORT_CONTROLLERS = ("p", "pi", "pid")  # the report's own, which §4.5 re-tunes nothing for
 # Hardware realism, each option alone and all together, on the controller that measures the most (LQR).
 REALISM_ROAD, REALISM_CONTROLLER = "step", "lqr"
@@ -32,10 +33,10 @@ REALISM = {
     "all three": {**ACTUATOR, **SENSORS, **CONTROL_200HZ},
 }
 REALISM_COLUMNS = ["setting", "status", "peak_body_displacement_m", "overshoot_pct", "settling_time_s",
-                   "rms_body_accel_mps2", "max_suspension_travel_m", "rms_dynamic_tire_force_n", "rms_force_n",
-                   "peak_force_n"]
+                   "rms_body_accel_mps2", "max_suspension_travel_m", "peak_tire_unloading_n",
+                   "rms_dynamic_tire_force_n", "rms_force_n", "peak_force_n"]
 REALISM_HEADERS = ["setting", "status", "peak x1 m", "OS %", "settle s", "rms acc m/s2", "travel m",
-                   "rms tire F N", "rms F N", "peak F N"]
+                   "tire unload N", "rms tire F N", "rms F N", "peak F N"]
 # §4.5: its text says the tire changed (Mu +40 kg, kt -10000 N/m, ct +100 N s/m); its table also
 # prints ks = 1800 N/m. We run both readings and take the text's (ks unchanged) as the physical one.
 SECTION_45 = {
@@ -49,13 +50,13 @@ SECTION_45_REPORT = {"p": (0.135, 2.21, 53.7), "pi": (1.07, 2.83, 1.71), "pid": 
 RUN_COLUMNS = ["road", "controller", "status", "rise_time_s", "settling_time_s", "overshoot_pct",
                "steady_state_error_m", "steady_amplitude_ratio", "peak_body_displacement_m", "rms_body_accel_mps2",
                "weighted_rms_body_accel_mps2", "vdv_body_accel_mps1_75", "max_suspension_travel_m",
-               "rms_suspension_travel_m", "max_dynamic_tire_force_n", "max_dynamic_tire_load_pct",
+               "rms_suspension_travel_m", "peak_tire_unloading_n", "rms_dynamic_tire_force_n",
                "rms_dynamic_tire_load_pct", "rms_force_n", "peak_force_n", "steps", "sim_time_s", "wall_time_s",
                "comfort_reaction"]
 RUN_HEADERS = ["road", "controller", "status", "rise s", "settle s", "OS %", "ss err m", "x1/x3", "peak x1 m",
-               "rms acc m/s2", "Wk rms m/s2", "VDV m/s1.75", "travel m", "rms travel m", "tire F N", "tire load %",
-               "rms tire load %", "rms F N", "peak F N", "steps", "sim s", "wall s", "ISO 2631 comfort"]
-LOOP_COLUMNS = ["controller", "kp", "ki", "kd", "rise_time_s", "report_rise_time_s", "settling_time_s",
+               "rms acc m/s2", "Wk rms m/s2", "VDV m/s1.75", "travel m", "rms travel m", "tire unload N",
+               "rms tire F N", "rms tire load %", "rms F N", "peak F N", "steps", "sim s", "wall s", "ISO 2631 comfort"]
+LOOP_COLUMNS = ["loop", "controller", "kp", "ki", "kd", "rise_time_s", "report_rise_time_s", "settling_time_s",
                 "report_settling_time_s", "overshoot_pct", "report_overshoot_pct", "gain_margin_db",
                 "phase_margin_deg", "bandwidth_hz"]
 
@@ -163,8 +164,9 @@ def summary_markdown(rows, loop_rows, plots, report_dir, realism=()) -> str:
              "its recording is in the `recording` column of summary.csv. Metric definitions: docs/metrics.md.", "",
              "## Road responses (Table 1 plant)", "", markdown_table(study, RUN_COLUMNS, RUN_HEADERS), "",
              "## Loop characteristics vs the report's tables", "",
-             "The report's rise/settling/overshoot are PID Tuner readouts of T = CG/(1+CG) with G = X1/F,",
-             "not road responses, which is why they repeat across roads.", "",
+             "The report's rise/settling/overshoot are PID Tuner readouts of T = CG/(1+CG), not road",
+             "responses, which is why they repeat across roads. Its own loop has +F on both masses and",
+             "G = (X1 - X2)/F (`report`); ours is the physical plant with G = X1/F (`physical`).", "",
              markdown_table(loop_rows, LOOP_COLUMNS), "",
              "## §4.5 parameter change (ramp-step-ramp road)", "",
              "Reading taken: the text's (tire change: Mu 90 kg, kt 170000 N/m, ct 900 N s/m, ks kept at",

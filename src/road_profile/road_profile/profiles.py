@@ -75,6 +75,13 @@ class RoadSettings(Settings):
         """Profiles that rise to a plateau, on which step metrics are defined."""
         return self.profile in ("step", "ramp-step-ramp")
 
+    @property
+    def plateau_end(self) -> float:
+        """When a step-like road leaves its plateau (s): ramp-step-ramp's down-ramp; inf for the others."""
+        if self.profile == "ramp-step-ramp":
+            return self.start_time + self.ramp_duration + self.hold_duration
+        return math.inf
+
 
 def surface(settings: RoadSettings):
     """The road behind an iso8608 or file profile (None for the others). Builds the realization or
