@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,6 +62,8 @@ def simulate(profile: str = "step", controller: str = "pid", duration: float = 1
         raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     scenario = Scenario(profile=profile, controller=controller, duration=float(duration), time_step=float(time_step),
                         sets=dict(set or {}))
+    for line in scenario.pid_warnings():
+        warnings.warn(line, stacklevel=2)
     if output is not None:
         return _run(scenario, engine, os.path.abspath(output), keep=True)
     with tempfile.TemporaryDirectory(prefix="quartercar-") as scratch:

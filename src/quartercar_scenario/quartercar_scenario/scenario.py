@@ -276,5 +276,24 @@ class Scenario:
                          list(self.params_files))
         return [*roads, *controllers, plant]
 
+    def pid_warnings(self) -> list[str]:
+        """The start-up check of a PID preset on this scenario's quarter car and road
+        (quartercar_analysis.pid_check): one line per part that dominates the commanded force."""
+        cls = interface.controller_class(self.controller)
+        if not issubclass(cls, PidController) or self.model != "quarter" or self.road_from:
+            return []
+        from quartercar_analysis.pid_check import pid_warnings  # noqa: PLC0415 (runs the offline loop)
+        from quartercar_common.params_file import read_params_file  # noqa: PLC0415
+
+        values = {}
+        for path in self.params_files:
+            for parameters in read_params_file(path).values():
+                values.update(parameters)
+        values.update(self.sets)
+        plant = QuarterCarParameters(**{k: v for k, v in values.items() if k in QuarterCarParameters.names()})
+        road = RoadSettings(**self._road_settings())
+        period = float(values.get("control_period") or self.time_step)
+        return pid_warnings(plant, interface.make_parameters(cls, values), period, road.amplitude)
+
     def describe(self) -> dict:
         return dataclasses.asdict(self)

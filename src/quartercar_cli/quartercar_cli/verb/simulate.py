@@ -117,6 +117,8 @@ def run(args) -> int:
     log = (lambda *_: None) if args.json else print
     if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:
         raise ScenarioError(f"--rt-priority must be 1..99, got {args.rt_priority}")
+    for line in scenario.pid_warnings():
+        print(f"quartercar: warning: {line}", file=sys.stderr)
     if engine == "offline":
         if scenario.mode != "lockstep" or args.rt_priority is not None or args.pin_cpus:
             raise ScenarioError("--engine offline runs lockstep with no processes: drop --mode realtime, "
