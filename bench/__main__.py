@@ -3,11 +3,11 @@
 Prints machine info and one table (target | measured | pass/fail),
 and writes runs/bench/results.json (plus a timestamped copy).
 
-  python -m bench                 full suite (~10 min)
-  python -m bench --quick         short versions (~2 min)
+  python -m bench                 full suite (~45 min, 30 of them realtime: 10 rounds of every layout)
+  python -m bench --quick         short versions (~6 min)
   python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
   python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
-  python -m bench --only machine,realtime,lockstep,floors,composed,offline,study,analysis,startup,stalls
+  python -m bench --only realtime,lockstep,floors,composed,offline,study,analysis,startup,stalls
   python -m bench --only soak --soak 1800   just the soak
   python -m bench --src DIR       run the nodes from DIR/src/* instead of the overlay (A/B of a src change)
 
@@ -30,14 +30,9 @@ from quartercar_common import contract
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_DIR = os.path.join(ROOT, "runs", "bench")
-SECTIONS = ("machine", "realtime", "lockstep", "floors", "composed", "offline", "study", "analysis", "startup",
+SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "study", "analysis", "startup",
             "stalls")
 LONG_RUNS = ("soak", "recorder_check")  # run only with their own flag (--soak S, --recorder-minutes M)
-
-# Tiered priorities: the plant first, its peers next, the recorder below them (but above any SCHED_OTHER load:
-# left at SCHED_OTHER it was starved and lost ~13 % of the messages).
-TIERED = {"plant": 60, "road": 55, "pid_controller": 55, "passive_controller": 55, "recorder": 50}
-
 
 def use_src(src: str) -> None:
     """Put DIR/src/<pkg> first on the path of this process and of every node it starts."""
@@ -116,69 +111,15 @@ def run_json(cmd: list[str], timeout: float) -> dict:
 
 
 # --- sections ----------------------------------------------------------------------------
-def bench_machine(args, table: Table, results: dict, seconds: float) -> None:
-    """The realtime floor: the issue's bare 1 kHz deadline loop (bench.deadline_floor) three ways."""
-    runs = {}
-    modes = [("idle", [], "SCHED_OTHER")]
-    if not args.no_fifo:
-        modes += [("fifo", ["--fifo", "60"], "SCHED_FIFO 60"),
-                  ("fifo_hogs", ["--fifo", "60", "--hogs", "2"], "SCHED_FIFO 60 + 2 CPU hogs")]
-    for key, extra, label in modes:
-        log(f"[machine] bare 1 kHz deadline loop, {label}, {seconds:g} s")
-        run = runs[key] = run_json([sys.executable, "-m", "bench.deadline_floor", "--seconds", str(seconds), *extra],
-                                   seconds + 60)
-        measured = run.get("error") or (
-            f"{run['late_steps_pct']:.3f} % late > 1 ms, p99 {run['jitter_p99_us']:,.0f} us, "
-                                        f"max {run['jitter_max_us'] / 1e3:,.1f} ms")
-        table.add(f"machine: bare 1 kHz deadline loop, {label} (report)",
-                  measured)
-    results["machine_floor"] = runs
+def bench_realtime(args, table: Table, results: dict, runs: int, duration: float) -> None:
+    """Every realtime layout `runs` times, interleaved with the bare loop's floor (bench/realtime.py)."""
+    from bench import realtime
 
-
-def bench_realtime(args, table: Table, results: dict, duration: float, fifo: int | None, key: str) -> dict:
-    from bench.runs import project_run
-
-    label = ("SCHED_FIFO tiered" if isinstance(fifo, dict) else "SCHED_FIFO 50") if fifo else "SCHED_OTHER"
-    log(f"[realtime {label}] {duration:g} s run, 4 node processes")
-    r = project_run("realtime", duration, os.path.join(OUT_DIR, f"{key}.mcap"), fifo=fifo)
-    results[key] = r
-    tag = f"realtime {duration:g}s {label}"
-    if r.get("error"):
-        table.add(f"{tag}: run completed",
-                  r["error"][:100],
-                  False)
-    s = r["summary"]
-    rate = s.get("steps_per_s")
-    drift_ms = None if s.get("drift_s") is None else s["drift_s"] * 1e3
-    table.add(f"{tag}: mean step rate 1000 Hz +-0.1 %",
-              rate,
-              rate is not None and abs(rate - 1000) <= 1.0,
-              "Hz",
-              "{:,.2f}")
-    table.add(f"{tag}: sim-wall drift at end < 1 ms",
-              drift_ms,
-              drift_ms is not None and abs(drift_ms) < 1,
-              "ms",
-              "{:.3f}")
-    table.add(f"{tag}: p99 step-start jitter < 300 us",
-              s.get("jitter_p99_us"),
-              s.get("jitter_p99_us") is not None and s["jitter_p99_us"] < 300,
-              "us")
-    table.add(f"{tag}: steps late > 1 ms < 0.1 %",
-              s.get("late_steps_pct"),
-              s.get("late_steps_pct") is not None and s["late_steps_pct"] < 0.1,
-              "%",
-              "{:.3f}")
-    table.add(f"{tag}: controller latency p50 / p99 (report)",
-              f"{s.get('latency_p50_us') or float('nan'):,.0f} / {s.get('latency_p99_us') or float('nan'):,.0f} us")
-    nodes = r["nodes"]
-    table.add(f"{tag}: CPU % per node (report)",
-              ", ".join(f"{n} {v['cpu_pct']:.0f}" for n, v in nodes.items() if v.get("cpu_pct") is not None))
-    table.add(f"{tag}: RSS MB per node, end (report)",
-              ", ".join(f"{n} {v['rss_mb_end']:.0f}" for n, v in nodes.items() if v.get("rss_mb_end")))
-    if fifo and r.get("fifo") and not all(r["fifo"].values()):
-        table.add(f"{tag}: chrt applied", "failed for " + ", ".join(n for n, ok in r["fifo"].items() if not ok))
-    return r
+    result = results["realtime"] = realtime.measure(realtime.layouts_for(args.no_fifo), runs, duration, OUT_DIR)
+    for what, value in realtime.table(result):
+        table.add(f"realtime {duration:g} s x {runs}: {what.strip()} (min / median / max)", value)
+    for what, measured, ok in realtime.verdicts(result):
+        table.add(what, measured, ok)
 
 
 def bench_lockstep(args, table: Table, results: dict, duration: float, floor_steps: int, pairs: int) -> None:
@@ -462,9 +403,8 @@ def bench_analysis(args, table: Table, results: dict) -> None:
 def bench_soak(args, table: Table, results: dict, seconds: float, key: str, label: str) -> None:
     from bench.runs import project_run
 
-    fifo = TIERED if args.long_run_fifo else None
-    log(f"[{key}] realtime {seconds:g} s{' (SCHED_FIFO tiered)' if fifo else ''}")
-    r = project_run("realtime", seconds, os.path.join(OUT_DIR, f"{key}.mcap"), fifo=fifo)
+    log(f"[{key}] realtime {seconds:g} s, default scheduling")
+    r = project_run("realtime", seconds, os.path.join(OUT_DIR, f"{key}.mcap"))
     results[key] = r
     if r.get("error"):
         table.add(f"{label} ({seconds:g} s): run completed",
@@ -497,12 +437,11 @@ def main(argv=None) -> int:
     parser.add_argument("--soak", type=float, default=0, metavar="S", help="realtime soak of S seconds (1800: 30 min)")
     parser.add_argument("--recorder-minutes", type=float, default=0, metavar="M",
                         help="realtime recorder no-drop check of M minutes")
-    parser.add_argument("--long-run-fifo", action="store_true",
-                        help="soak and recorder check under tiered SCHED_FIFO (plant 60, peers 55, recorder 50)")
     parser.add_argument("--only", default="", help="comma list of: " + ",".join(SECTIONS))
-    parser.add_argument("--no-fifo", action="store_true", help="skip the SCHED_FIFO realtime run")
-    parser.add_argument("--no-tiered", action="store_true",
-                        help="skip the tiered SCHED_FIFO run (plant 60, road/controller 55, recorder 50)")
+    parser.add_argument("--no-fifo", action="store_true",
+                        help="realtime: normal scheduling only (where SCHED_FIFO is not permitted)")
+    parser.add_argument("--realtime-runs", type=int, default=10, metavar="N",
+                        help="realtime: N rounds of every layout (default 10; --quick: 2)")
     parser.add_argument("--lockstep-pairs", type=int, default=3, metavar="N",
                         help="lockstep: N interleaved (contract floor, run) pairs; the medians decide (default 3)")
     parser.add_argument("--spin-floor", action="store_true", help="also the pure-spin (no sched_yield) floor")
@@ -533,7 +472,8 @@ def main(argv=None) -> int:
     for k, v in info.items():
         print(f"  {k}: {v}")
     print(flush=True)
-    rt_s, ls_s, fl_n, comp_s, off_s = (15, 5, 3000, 10, 10) if args.quick else (60, 20, 10000, 60, 60)
+    rt_s, ls_s, fl_n, comp_s, off_s = (15, 5, 3000, 10, 10) if args.quick else (30, 20, 10000, 60, 60)
+    rt_runs = 2 if args.quick else args.realtime_runs
     ls_pairs = 1 if args.quick else args.lockstep_pairs
     table, results = Table(), {"machine": info, "quick": args.quick, "args": vars(args)}
     t0 = time.monotonic()
@@ -549,16 +489,8 @@ def main(argv=None) -> int:
                           False)
                 return None
 
-        if "machine" in sections:
-            section("machine", bench_machine, args, table, results, 10)
         if "realtime" in sections:
-            section("realtime", bench_realtime, args, table, results, rt_s, None, "realtime")
-            if not args.no_fifo:
-                section("realtime_fifo", bench_realtime, args, table, results, rt_s, 50, "realtime_fifo")
-                if not args.no_tiered:
-                    # what we tried: the loop above the recorder, so the recorder cannot delay a step
-                    section("realtime_fifo_tiered", bench_realtime, args, table, results, rt_s, TIERED,
-                            "realtime_fifo_tiered")
+            section("realtime", bench_realtime, args, table, results, rt_runs, rt_s)
         if "floors" in sections:
             section("floors", bench_floors, args, table, results, fl_n)
         if "lockstep" in sections:

@@ -7,7 +7,7 @@ that answer was published. A step whose state went out more than one time step a
 here (the plant's own late_steps counts its wake-up only, before the step's work). Per process: CPU % of a core
 and involuntary context switches per second over the stepping.
 
-    python -m bench.late_steps --duration 15 [--rt-priority 60] [--output runs/bench/late.mcap]
+    python -m bench.late_steps --duration 15 [--rt-priority 0] [--output runs/bench/late.mcap]
 """
 from __future__ import annotations
 
@@ -62,10 +62,11 @@ def breakdown(path: str, time_step_s: float = 1e-3) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.late_steps", description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=15.0)
-    parser.add_argument("--rt-priority", type=int, default=None, help="SCHED_FIFO for every node (chrt)")
+    parser.add_argument("--rt-priority", type=int, default=None,
+                        help="as quartercar simulate's: 0 normal scheduling, default SCHED_FIFO 60 where permitted")
     parser.add_argument("--output", default=os.path.join("runs", "bench", "late_steps.mcap"))
     args = parser.parse_args(argv)
-    run = project_run("realtime", args.duration, args.output, fifo=args.rt_priority, profile="sine")
+    run = project_run("realtime", args.duration, args.output, rt_priority=args.rt_priority, profile="sine")
     result = {"plant": {k: run["summary"].get(k) for k in ("late_steps_pct", "jitter_p99_us", "latency_p99_us",
                                                           "controller_timeouts")},
               "recording": breakdown(args.output),

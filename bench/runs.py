@@ -1,15 +1,15 @@
 """Project runs (the real node processes, through quartercar_scenario's Runner) with per-node CPU and RSS.
 
-MonitoredRunner wraps Runner: it keeps the Popen of every node it starts,
-optionally moves them to SCHED_FIFO, and a sampler thread reads
-/proc/<pid>/stat (utime+stime) and /proc/<pid>/status (VmRSS) every 0.25 s.
-CPU % is taken over the plant's run only (between its "started" and
-"finished" events), so process start-up (imports, discovery) is excluded.
+MonitoredRunner wraps Runner: it keeps the Popen of every node it starts, and a sampler thread reads
+/proc/<pid>/stat (utime+stime) and /proc/<pid>/status (VmRSS, involuntary switches) every 0.25 s, with
+the machine's steal time (/proc/stat: the hypervisor ran something else on our vCPUs) and CPU pressure
+(/proc/pressure/cpu). Figures are taken over the plant's run only (between its "started" and "finished"
+events), so process start-up (imports, discovery) is excluded. The nodes' scheduling is the Runner's own
+(`rt_priority`), as a user's `quartercar simulate` gets it.
 """
 from __future__ import annotations
 
 import os
-import subprocess
 import threading
 import time
 
@@ -50,34 +50,36 @@ def proc_involuntary_switches(pid: int) -> int | None:
     return proc_status_value(pid, "nonvoluntary_ctxt_switches")
 
 
-def set_fifo(pid: int, priority: int) -> bool:
-    """SCHED_FIFO for every thread of pid (chrt -a); threads created later inherit it."""
-    done = subprocess.run(["chrt", "-a", "-f", "-p", str(priority), str(pid)], capture_output=True, text=True)
-    return done.returncode == 0
+def machine_counters() -> tuple[float | None, float | None]:
+    """(steal s summed over the CPUs, CPU pressure "some" s): how long the hypervisor kept our vCPUs, and how
+    long at least one task waited for a CPU, since boot."""
+    steal = pressure = None
+    try:
+        with open("/proc/stat") as stream:
+            steal = int(stream.readline().split()[8]) / CLK_TCK
+    except (OSError, IndexError, ValueError):
+        pass
+    try:
+        with open("/proc/pressure/cpu") as stream:
+            pressure = int(stream.readline().rsplit("total=", 1)[1]) / 1e6
+    except (OSError, IndexError, ValueError):
+        pass
+    return steal, pressure
 
 
 class MonitoredRunner(Runner):
-    def __init__(self, *args, fifo_priority: int | None = None, **kwargs):
+    def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        self.fifo_priority = fifo_priority
         self.nodes: dict[str, int] = {}
         self.samples: list[tuple[float, dict[str, tuple[float | None, int | None]]]] = []
+        self.machine: list[tuple[float, tuple[float | None, float | None]]] = []
         self.window: list[float | None] = [None, None]
-        self.fifo_ok: dict[str, bool] = {}
         self._stop_sampling = threading.Event()
         self._sampler: threading.Thread | None = None
 
-    def priority(self, name: str) -> int | None:
-        """fifo_priority: one priority for every node, or a dict node name -> priority (None: stay SCHED_OTHER)."""
-        if isinstance(self.fifo_priority, dict):
-            return self.fifo_priority.get(name)
-        return self.fifo_priority
-
-    def _start(self, spec, log_dir):
-        node_process = super()._start(spec, log_dir)
+    def _start(self, spec, log_dir, command=None):
+        node_process = super()._start(spec, log_dir, command)
         self.nodes[spec.name] = node_process.process.pid
-        if self.priority(spec.name) is not None:
-            self.fifo_ok[spec.name] = set_fifo(node_process.process.pid, self.priority(spec.name))
         return node_process
 
     def _sample_loop(self) -> None:
@@ -85,6 +87,7 @@ class MonitoredRunner(Runner):
             now = time.monotonic()
             self.samples.append((now, {n: (proc_cpu_s(p), proc_rss_kb(p), proc_involuntary_switches(p))
                                        for n, p in self.nodes.items()}))
+            self.machine.append((now, machine_counters()))
             events = getattr(self, "_events", [])
             if self.window[0] is None and any(e.get("event") == "started" for e in events):
                 self.window[0] = now
@@ -93,18 +96,10 @@ class MonitoredRunner(Runner):
                 self.window[1] = now
             self._stop_sampling.wait(SAMPLE_PERIOD_S)
 
-    def _recorder_ready(self, provenance, *args, **kwargs):
-        ready = super()._recorder_ready(provenance, *args, **kwargs)
-        if ready and self.fifo_priority is not None:
-            # again, now that every DDS thread exists
-            for name, pid in self.nodes.items():
-                if self.priority(name) is not None:
-                    self.fifo_ok[name] = set_fifo(pid, self.priority(name)) and self.fifo_ok.get(name, True)
-        return ready
-
     def monitored_run(self, scenario: Scenario, output: str) -> dict:
         self.nodes.clear()
         self.samples.clear()
+        self.machine.clear()
         self.window = [None, None]
         self._stop_sampling.clear()
         self._sampler = threading.Thread(target=self._sample_loop, daemon=True)
@@ -115,13 +110,28 @@ class MonitoredRunner(Runner):
         except RunError as error:  # a failed long run still tells its memory and what the recorder got
             return {"summary": {}, "status": "failed", "error": str(error), "nodes": self.node_usage(),
                     "recorder_counts": dict(self._status.get("message_counts", {})),
-                    "total_wall_s": time.monotonic() - t0, "fifo": dict(self.fifo_ok) or None}
+                    "total_wall_s": time.monotonic() - t0, "scheduling": self.scheduling}
         finally:
             self._stop_sampling.set()
             self._sampler.join()
         return {"summary": result.plant_summary, "status": result.status,
                 "recorder_counts": result.recorder_counts, "nodes": self.node_usage(),
-                "total_wall_s": time.monotonic() - t0, "fifo": dict(self.fifo_ok) or None}
+                "total_wall_s": time.monotonic() - t0, "scheduling": self.scheduling,
+                "machine": self.machine_usage()}
+
+    def machine_usage(self) -> dict:
+        """Steal and CPU pressure over the plant's run: seconds, and % of its wall time."""
+        start, end = self.window
+        inside = [m for m in self.machine if m[0] >= (start or 0) and (end is None or m[0] <= end)]
+        if len(inside) < 2:
+            return {}
+        (t_a, (steal_a, pressure_a)), (t_b, (steal_b, pressure_b)) = inside[0], inside[-1]
+        out = {}
+        if steal_a is not None and steal_b is not None:
+            out["steal_ms"] = 1e3 * (steal_b - steal_a)
+        if pressure_a is not None and pressure_b is not None and t_b > t_a:
+            out["cpu_pressure_pct"] = 100.0 * (pressure_b - pressure_a) / (t_b - t_a)
+        return out
 
     def node_usage(self) -> dict:
         start, end = self.window
@@ -151,10 +161,12 @@ class MonitoredRunner(Runner):
         return out
 
 
-def project_run(mode: str, duration: float, output: str, fifo: int | dict | None = None, log=lambda *_: None,
+def project_run(mode: str, duration: float, output: str, rt_priority: int | None = None, log=lambda *_: None,
                 controller: str = "pid", profile: str = "step", environ: dict | None = None,
-                pin_cpus: bool = False) -> dict:
-    runner = MonitoredRunner(log=log, fifo_priority=fifo, environ=environ, pin_cpus=pin_cpus)
+                pin_cpus: bool = False, composed: bool = False) -> dict:
+    """One run of the scenario through MonitoredRunner. rt_priority: the Runner's (realtime: None is
+    SCHED_FIFO where permitted, 0 normal scheduling)."""
+    runner = MonitoredRunner(log=log, rt_priority=rt_priority, environ=environ, pin_cpus=pin_cpus, composed=composed)
     try:
         return runner.monitored_run(Scenario(profile=profile, controller=controller, mode=mode,
                                              duration=duration, label=f"bench-{mode}"), output)

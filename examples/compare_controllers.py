@@ -7,6 +7,11 @@ import argparse
 import quartercar
 
 
+def cell(value, width: int, digits: int) -> str:
+    """A metric, or "-" where the run does not define it (settling: not settled within the run)."""
+    return f"{value:{width}.{digits}f}" if value is not None else f"{'-':>{width}s}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--engine", default="offline", choices=quartercar.ENGINES)
@@ -16,8 +21,8 @@ def main() -> None:
     for controller in ("passive", "p", "pi", "pid"):
         run = quartercar.simulate(profile="step", controller=controller, duration=args.duration, engine=args.engine)
         m = run.metrics
-        print(f"{controller:10s} {m['peak_body_displacement_m']:10.4f} {m['overshoot_pct']:12.2f} "
-              f"{m['settling_time_s']:11.3f} {m['rms_force_n']:9.1f}")
+        print(f"{controller:10s} {cell(m['peak_body_displacement_m'], 10, 4)} {cell(m['overshoot_pct'], 12, 2)} "
+              f"{cell(m['settling_time_s'], 11, 3)} {cell(m['rms_force_n'], 9, 1)}")
 
 
 if __name__ == "__main__":

@@ -117,6 +117,10 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path):
     (["simulate", "--road-from", "/no/such.mcap"], "--road-from /no/such.mcap: no such file"),
     (["metrics", "/no/such.mcap"], "/no/such.mcap"),
     (["simulate", "--composed", "--pin-cpus"], "--pin-cpus places separate node processes"),
+    (["simulate", "--rt-priority", "60"], "--rt-priority sets the scheduling of a --mode realtime run"),
+    (["simulate", "--mode", "realtime", "--rt-priority", "100"], "--rt-priority must be 0..99, got 100"),
+    (["simulate", "--mode", "realtime", "--set", "busy_wait=0.0006"],
+     "busy_wait must be at most half the time_step (0.0005 s), got 0.0006"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, message):
     result = quartercar(*args)

@@ -102,15 +102,21 @@ def test_short_realtime_run_reports_its_lateness_and_runs_on_where_sched_fifo_is
     def refuse(*_args):
         raise PermissionError(1, "Operation not permitted")
     monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    niced: dict[int, int] = {}
+    set_priority = os.setpriority
+    monkeypatch.setattr(os, "setpriority", lambda which, pid, nice: (niced.update({pid: nice}),
+                                                                      set_priority(which, pid, nice)))
     lines: list[str] = []
-    runner = Runner(domain_id=module_domain, log=lines.append, rt_priority=60)
+    runner = Runner(domain_id=module_domain, log=lines.append)  # realtime's default: SCHED_FIFO if permitted
     try:
         result = runner.run(Scenario(profile="sine", controller="pid", duration=1.0, mode="realtime"),
                             str(tmp_path / "rt.mcap"))
     finally:
         runner.close()
-    assert [line for line in lines if "SCHED_FIFO is not permitted" in line and "normal priority" in line]
-    assert "realtime: the nodes run at SCHED_OTHER" in lines
+    assert len([line for line in lines if "SCHED_FIFO is not permitted" in line and "normal priority" in line]) == 1
+    assert "realtime: the nodes run at SCHED_OTHER, every node but the plant at nice 10" in lines
+    assert {p.spec.name: niced.get(p.process.pid, 0) for p in runner.current} == {
+        "recorder": 10, "road": 10, "pid_controller": 10, "plant": 0}
     summary = result.plant_summary
     assert summary["steps"] == 1000
     for key in ("late_steps", "jitter_p99_us", "latency_p50_us", "latency_p99_us", "drift_s"):

@@ -103,6 +103,10 @@ class LoopSettings(Settings):
         if not NODE_NAME.fullmatch(self.active_controller or "x"):
             raise ValueError(f"active_controller must be a node name, got {self.active_controller!r}")
         parse_schedule(self.switch_schedule)
+        # Under SCHED_FIFO a longer spin would keep a core from everything else, up to the kernel's RT throttle.
+        if self.mode == "realtime" and self.busy_wait > self.time_step / 2:
+            raise ValueError(f"busy_wait must be at most half the time_step ({self.time_step / 2:g} s), "
+                             f"got {self.busy_wait:g}")
 
     def step_count(self) -> int | None:
         return None if self.duration == 0 else int(round(self.duration / self.time_step))

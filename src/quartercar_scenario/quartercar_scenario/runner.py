@@ -29,6 +29,9 @@ from quartercar_scenario.executables import find_executable
 from quartercar_scenario.scenario import NodeSpec, Scenario
 
 CONTAINER = "container"  # the process name of a composed run
+DEFAULT_RT_PRIORITY = 60  # realtime runs' SCHED_FIFO priority where permitted (docs/topics-and-timing.md)
+RECORDER_PRIORITY_BELOW = 5  # the recorder's SCHED_FIFO priority is this much lower than the loop's
+PEER_NICE = 10  # realtime at normal scheduling: the nice of every node but the plant
 WRITER_SIDE_SETTLE_S = 0.5  # after the recorder sees every publisher, for the writers to see its readers
 
 
@@ -129,9 +132,12 @@ class Runner:
         # Localhost unless the user chose otherwise: one user's run never drives another's plant.
         discovery_defaults(self.environ)
         self.log = log
+        # Realtime runs: None is SCHED_FIFO DEFAULT_RT_PRIORITY where permitted, 0 is normal scheduling.
         self.rt_priority = rt_priority
-        # What the run's nodes get: SCHED_FIFO with --rt-priority where permitted, else SCHED_OTHER.
-        self.scheduling = "SCHED_OTHER" if rt_priority is None else f"SCHED_FIFO {rt_priority}"
+        self._fifo_priority = 0  # of the current run's loop nodes; 0: SCHED_OTHER, the plant's peers niced
+        self._fifo_refused = False  # said once per Runner
+        self._realtime = False  # the current run's mode is realtime
+        self.scheduling = "SCHED_OTHER"  # what the last realtime run's nodes got
         self.log(f"ROS domain {domain_id} ({how}); discovery range {self.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}."
                  f" Join from another terminal with: export ROS_DOMAIN_ID={domain_id}")
         # Our own participant, started later by _ros(), discovers as the nodes do.
@@ -221,23 +227,39 @@ class Runner:
                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                    preexec_fn=functools.partial(_child_setup, self._cpus.get(spec.name)))
         stream.close()
-        if self.rt_priority is not None:
-            self._make_realtime(process, spec)
+        if self._realtime:
+            self._schedule(process, spec)
         return NodeProcess(spec, process, log_path)
 
-    def _make_realtime(self, process: subprocess.Popen, spec: NodeSpec) -> None:
-        """SCHED_FIFO for the loop's nodes; the recorder a little lower, still above normal tasks
-        (left at normal priority it starves and drops messages). Where the user may not have it, the run
-        goes on at normal priority, said once."""
-        if self.scheduling == "SCHED_OTHER":
-            return
-        priority = self.rt_priority - (5 if spec.name == "recorder" else 0)
-        try:
-            os.sched_setscheduler(process.pid, os.SCHED_FIFO, os.sched_param(max(1, priority)))
-        except PermissionError:
-            self.scheduling = "SCHED_OTHER"
-            self.log("--rt-priority: SCHED_FIFO is not permitted for this user (needs root, CAP_SYS_NICE or an "
-                     "rtprio limit in /etc/security/limits.conf); running at normal priority")
+    def _schedule(self, process: subprocess.Popen, spec: NodeSpec) -> None:
+        """A realtime run's scheduling, set as the process starts (its threads, DDS's too, inherit it).
+
+        SCHED_FIFO for the loop's nodes and the recorder a little lower, still above normal tasks (left at
+        normal priority it starves and drops messages). Where the user may not have SCHED_FIFO, or asks for
+        normal scheduling, every node but the plant runs at nice PEER_NICE: nobody waits on those within a
+        step, and the plant then wins the CPU when its deadline comes (late steps 0.52 -> 0.22 % here)."""
+        if self._fifo_priority:
+            priority = self._fifo_priority - (RECORDER_PRIORITY_BELOW if spec.name == "recorder" else 0)
+            try:
+                os.sched_setscheduler(process.pid, os.SCHED_FIFO, os.sched_param(max(1, priority)))
+                return
+            except PermissionError:
+                self._fifo_priority = 0
+                self.scheduling = "SCHED_OTHER"
+                if not self._fifo_refused:
+                    self._fifo_refused = True
+                    self.log("realtime: SCHED_FIFO is not permitted for this user (needs root, CAP_SYS_NICE or an "
+                             "rtprio limit in /etc/security/limits.conf); running at normal priority")
+        if spec.name not in ("plant", CONTAINER):
+            os.setpriority(os.PRIO_PROCESS, process.pid, PEER_NICE)
+
+    def scheduling_line(self, composed: bool) -> str:
+        """What the current realtime run's nodes got, for its start-up line."""
+        if composed:
+            return self.scheduling
+        if self._fifo_priority:
+            return f"{self.scheduling}, the recorder {max(1, self._fifo_priority - RECORDER_PRIORITY_BELOW)}"
+        return f"SCHED_OTHER, every node but the plant at nice {PEER_NICE}"
 
     @staticmethod
     def _stop(processes: list[NodeProcess], timeout: float = 10.0) -> None:
@@ -270,6 +292,13 @@ class Runner:
             extra_metadata: dict | None = None, composed: bool | None = None) -> RunResult:
         composed = self.composed if composed is None else composed
         started = time.monotonic()
+        self._realtime = scenario.mode == "realtime"
+        self._fifo_priority = 0
+        if self._realtime:
+            self._fifo_priority = DEFAULT_RT_PRIORITY if self.rt_priority is None else self.rt_priority
+            if self._fifo_refused:
+                self._fifo_priority = 0
+            self.scheduling = f"SCHED_FIFO {self._fifo_priority}" if self._fifo_priority else "SCHED_OTHER"
         node = self._ros()
         self._events.clear()
         self._status.clear()
@@ -312,10 +341,8 @@ class Runner:
             else:
                 for spec in [recorder, *specs]:
                     processes.append(self._start(spec, log_dir))
-            if scenario.mode == "realtime":
-                fifo = self.scheduling != "SCHED_OTHER"
-                lower = f", the recorder {max(1, self.rt_priority - 5)}" if fifo and not composed else ""
-                self.log(f"realtime: the nodes run at {self.scheduling}{lower}")
+            if self._realtime:
+                self.log(f"realtime: the nodes run at {self.scheduling_line(composed)}")
             names = [s.name for s in specs]
             self._wait(lambda: all(n in self._node.get_node_names() for n in names), 30,
                        "the nodes to start", processes)

@@ -43,8 +43,9 @@ def add_arguments(parser) -> None:
                         help="switch the active controller at a sim time, e.g. 2.5:passive (repeatable)")
     parser.add_argument("--kill-controller-at", type=float, metavar="T",
                         help="SIGKILL the active controller at sim time T (the plant falls back to 0 N)")
-    parser.add_argument("--rt-priority", type=int, metavar="1-99",
-                        help="run the nodes under SCHED_FIFO at this priority (realtime jitter; needs privileges)")
+    parser.add_argument("--rt-priority", type=int, metavar="0-99",
+                        help="realtime: the nodes' SCHED_FIFO priority (default 60 where the user may have "
+                             "SCHED_FIFO, else normal scheduling); 0: normal scheduling")
     parser.add_argument("--pin-cpus", action="store_true",
                         help="pin each node process to CPUs: the plant shares its core with the recorder only, the "
                              "controllers and roads take the others")
@@ -115,8 +116,12 @@ def run(args) -> int:
     engine = engine_of(args)
     output = args.output or default_output(scenario)
     log = (lambda *_: None) if args.json else print
-    if args.rt_priority is not None and not 1 <= args.rt_priority <= 99:
-        raise ScenarioError(f"--rt-priority must be 1..99, got {args.rt_priority}")
+    if args.rt_priority is not None:
+        if not 0 <= args.rt_priority <= 99:
+            raise ScenarioError(f"--rt-priority must be 0..99, got {args.rt_priority}")
+        if scenario.mode != "realtime":
+            raise ScenarioError("--rt-priority sets the scheduling of a --mode realtime run; lockstep runs at "
+                                "normal priority")
     for line in scenario.pid_warnings():
         print(f"quartercar: warning: {line}", file=sys.stderr)
     if engine == "offline":
