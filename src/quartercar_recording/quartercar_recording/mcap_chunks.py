@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import struct
 import zlib
+from dataclasses import dataclass
 
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
@@ -55,6 +56,16 @@ _MESSAGE = struct.Struct("<BQHIQQ")
 _MESSAGE_BODY = _MESSAGE.size - 9  # after opcode and length
 _MESSAGE_OPCODE = int(Opcode.MESSAGE)
 _MESSAGE_INDEX_OPCODE = int(Opcode.MESSAGE_INDEX)
+
+
+@dataclass(frozen=True)
+class ClosedChunk:
+    """A chunk taken out of the writer, to be written: its records, each channel's flat (log time, offset)
+    index, its log time span."""
+    data: bytearray
+    index: dict[int, list[int]]
+    start_time: int
+    end_time: int
 
 
 class McapChunkWriter:
@@ -143,17 +154,32 @@ class McapChunkWriter:
 
     def flush_chunk(self) -> None:
         """Write the open chunk and its message indexes; a chunk with no message stays open."""
+        closed = self.close_chunk()
+        if closed is not None:
+            self.write_chunk(closed)
+
+    def close_chunk(self) -> ClosedChunk | None:
+        """Take the open chunk out of the writer (None when it holds no message) and open a new one. Its
+        write_chunk may run on another thread, while messages go on into the new chunk; chunks are written
+        in the order they were closed, and nothing else may write to the stream meanwhile."""
         if not self._index:
-            return
-        data = bytes(self._chunk)
+            return None
+        closed = ClosedChunk(self._chunk, self._index, self.chunk_start_time, self.chunk_end_time)
+        self._chunk = bytearray()
+        self._index = {}
+        return closed
+
+    def write_chunk(self, closed: ClosedChunk) -> None:
+        """Compress a closed chunk and write it with its message indexes (one stream write)."""
+        data = closed.data
         if self._compression == "zstd":
-            compressed = zstandard.compress(data)
+            compressed = zstandard.compress(data)  # releases the GIL: another thread steps meanwhile
         elif self._compression == "lz4":
             compressed = lz4.frame.compress(data)
         else:
-            compressed = data
-        chunk = Chunk(compression=self._compression, data=compressed, message_start_time=self.chunk_start_time,
-                      message_end_time=self.chunk_end_time, uncompressed_crc=zlib.crc32(data),
+            compressed = bytes(data)
+        chunk = Chunk(compression=self._compression, data=compressed, message_start_time=closed.start_time,
+                      message_end_time=closed.end_time, uncompressed_crc=zlib.crc32(data),
                       uncompressed_size=len(data))
         builder = RecordBuilder()
         chunk.write(builder)
@@ -162,7 +188,7 @@ class McapChunkWriter:
         offsets = {}
         indexes = []
         position = chunk_start + chunk_length
-        for channel_id, flat in self._index.items():
+        for channel_id, flat in closed.index.items():
             # MessageIndex: channel id, byte length of the pairs, then the (log time, offset) pairs
             record = struct.pack(f"<BQHI{len(flat)}Q", _MESSAGE_INDEX_OPCODE, 6 + 8 * len(flat), channel_id,
                                  8 * len(flat), *flat)
@@ -174,18 +200,16 @@ class McapChunkWriter:
             self.message_count += count
         index_bytes = b"".join(indexes)
         self._chunk_indexes.append(ChunkIndex(
-            message_start_time=self.chunk_start_time, message_end_time=self.chunk_end_time,
+            message_start_time=closed.start_time, message_end_time=closed.end_time,
             chunk_start_offset=chunk_start, chunk_length=chunk_length, message_index_offsets=offsets,
             message_index_length=len(index_bytes), compression=self._compression,
             compressed_size=len(compressed), uncompressed_size=len(data)))
         if len(self._chunk_indexes) == 1:
-            self.message_start_time = self.chunk_start_time
+            self.message_start_time = closed.start_time
         else:
-            self.message_start_time = min(self.message_start_time, self.chunk_start_time)
-        self.message_end_time = max(self.message_end_time, self.chunk_end_time)
+            self.message_start_time = min(self.message_start_time, closed.start_time)
+        self.message_end_time = max(self.message_end_time, closed.end_time)
         self._stream.write(builder.end() + index_bytes)
-        self._chunk = bytearray()
-        self._index = {}
 
     # -- the end ------------------------------------------------------------------
     def finish(self) -> None:

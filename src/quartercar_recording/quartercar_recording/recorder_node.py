@@ -114,8 +114,9 @@ class RecorderNode(Node):
             output = os.path.join(output, os.path.basename(os.path.normpath(output)) + "_0.mcap")
         self.output = output
         self.max_chunk_duration_s = max_dur
+        # Chunks compress on a worker thread: the node's own thread keeps receiving (and, composed, stepping).
         self.writer = Ros2McapWriter(output, chunk_size_bytes=chunk,
-                                     max_chunk_duration_ns=int(max_dur * 1e9))
+                                     max_chunk_duration_ns=int(max_dur * 1e9), background=True)
         for name, data in metadata.items():
             self.writer.add_metadata(name, data)
         self.writer.add_metadata("quartercar_recorder", {

@@ -28,6 +28,7 @@ No rclpy import here.
 import os
 import platform
 from collections.abc import Iterable
+from concurrent.futures import Future, ThreadPoolExecutor
 
 from . import schemas
 from .mcap_chunks import McapChunkWriter
@@ -148,7 +149,7 @@ class Ros2McapWriter:
     def __init__(self, path: str, chunk_size_bytes: int = DEFAULT_CHUNK_SIZE_BYTES,
                  compression: str | None = "zstd",
                  max_chunk_duration_ns: int | None = DEFAULT_MAX_CHUNK_DURATION_NS,
-                 fsync: bool = False, ros_distro: str | None = None):
+                 fsync: bool = False, ros_distro: str | None = None, background: bool = False):
         if compression not in _COMPRESSION:
             raise WriterError(f"compression must be 'zstd', 'lz4' or 'none', got {compression!r}")
         if not isinstance(chunk_size_bytes, int) or chunk_size_bytes <= 0:
@@ -171,6 +172,8 @@ class Ros2McapWriter:
         self._channel_info: dict[int, dict] = {}
         self._counts: dict[int, int] = {}
         self._closed = False
+        self._flusher = ThreadPoolExecutor(1, thread_name_prefix="mcap-chunks") if background else None
+        self._in_flight: Future | None = None  # the chunk being written on the worker
 
     # -- setup -------------------------------------------------------------
     def add_schema(self, type_name: str, definition: str | None = None) -> int:
@@ -220,6 +223,7 @@ class Ros2McapWriter:
         if not isinstance(data, dict) or not all(
                 isinstance(k, str) and isinstance(v, str) for k, v in data.items()):
             raise WriterError(f"metadata {name!r} must be a dict of str -> str")
+        self._wait_for_chunk()  # a record straight to the stream: after the chunk in flight
         self._writer.add_metadata(name, dict(data))
 
     # -- data --------------------------------------------------------------
@@ -245,11 +249,26 @@ class Ros2McapWriter:
             self.flush_chunk()
 
     def flush_chunk(self) -> None:
-        """Close the open chunk now (no-op when it holds no message)."""
+        """Close the open chunk now (no-op when it holds no message); in the background, once the previous
+        one is written."""
         if self._closed or not self._writer.chunk_messages:
             return
-        self._writer.flush_chunk()  # the chunk and its message indexes, in one os.write
-        self._file.flush()          # fsync, if asked for
+        closed = self._writer.close_chunk()
+        self._wait_for_chunk()
+        if self._flusher is None:
+            self._write_chunk(closed)
+        else:
+            self._in_flight = self._flusher.submit(self._write_chunk, closed)
+
+    def _write_chunk(self, closed) -> None:
+        self._writer.write_chunk(closed)  # the chunk and its message indexes, in one os.write
+        self._file.flush()                # fsync, if asked for
+
+    def _wait_for_chunk(self) -> None:
+        """Until the chunk in flight is written; its error, if any, is raised here."""
+        in_flight, self._in_flight = self._in_flight, None
+        if in_flight is not None:
+            in_flight.result()
 
     # -- state -------------------------------------------------------------
     @property
@@ -322,6 +341,7 @@ class Ros2McapWriter:
             return
         try:
             self.flush_chunk()
+            self._wait_for_chunk()
             # Exactly the record rosbag2's MCAP plugin writes in update_metadata().
             self._writer.add_metadata("rosbag2", {
                 "serialized_metadata": self._bag_metadata_yaml(),
@@ -330,6 +350,8 @@ class Ros2McapWriter:
             self._writer.finish()   # DataEnd, summary (+statistics), footer, magic
         finally:
             self._closed = True
+            if self._flusher is not None:
+                self._flusher.shutdown(wait=True)
             self._file.close()
 
     def __enter__(self) -> "Ros2McapWriter":

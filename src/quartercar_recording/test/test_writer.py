@@ -126,3 +126,29 @@ def test_a_negative_time_is_refused_and_the_file_still_closes(tmp_path):
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
         values = [m.data for _, _, _, m in reader.iter_decoded_messages()]
     assert values == [1.0, 3.0]
+
+
+def test_background_chunks_make_the_same_file_byte_for_byte(tmp_path):
+    # Small chunks, so that many are in flight on the worker while messages and a metadata record go on.
+    # The same bytes for both files: rclpy leaves CDR padding bytes uninitialised.
+    states = [serialize_message(_joint_state(k)) for k in range(3000)]
+    forces = [serialize_message(Float64(data=0.5 * k)) for k in range(3000)]
+
+    def write(path, background):
+        with Ros2McapWriter(path, chunk_size_bytes=2048, background=background) as w:
+            js = w.add_topic("/plant/joint_states", "sensor_msgs/msg/JointState")
+            f = w.add_topic("/actuator/force", "std_msgs/msg/Float64")
+            for k in range(3000):
+                w.write(js, 1_000_000 * k, 1_000_000 * k, states[k])
+                w.write(f, 1_000_000 * k, 1_000_000 * k + 1, forces[k])
+                if k == 1500:
+                    w.add_metadata("midway", {"k": str(k)})
+    for where in ("fg", "bg"):  # the same file name: the rosbag2 metadata holds it
+        (tmp_path / where).mkdir()
+        write(str(tmp_path / where / "run.mcap"), background=where == "bg")
+    foreground, background = (tmp_path / "fg" / "run.mcap").read_bytes(), (tmp_path / "bg" / "run.mcap").read_bytes()
+    assert len(foreground) > 100 * 2048 // 4  # many chunks
+    assert background == foreground
+    with open(tmp_path / "bg" / "run.mcap", "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary.statistics.message_count == 6000 and len(summary.chunk_indexes) > 100
