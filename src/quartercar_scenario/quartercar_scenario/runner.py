@@ -29,9 +29,11 @@ from quartercar_scenario.executables import find_executable
 from quartercar_scenario.scenario import NodeSpec, Scenario
 
 CONTAINER = "container"  # the process name of a composed run
+MAX_DOMAIN_ID = 232  # the highest ROS_DOMAIN_ID whose Fast DDS ports fit in 16 bits (ROS 2's domain ID guide)
 DEFAULT_RT_PRIORITY = 60  # realtime runs' SCHED_FIFO priority where permitted (docs/topics-and-timing.md)
 RECORDER_PRIORITY_BELOW = 5  # the recorder's SCHED_FIFO priority is this much lower than the loop's
 PEER_NICE = 10  # realtime at normal scheduling: the nice of every node but the plant
+PLANT_EXIT_S = 10.0  # after its last event and a SIGINT, a plant that has not exited is hung
 WRITER_SIDE_SETTLE_S = 0.5  # after the recorder sees every publisher, for the writers to see its readers
 
 
@@ -60,11 +62,10 @@ def choose_domain(environ=os.environ, exclude=()) -> tuple[int, str, DomainLease
     The lease (a file lock, see domain_lease.py) is held until released, so two runs that start
     together on this host, from any session, never take the same domain."""
     if environ.get("ROS_DOMAIN_ID", "").strip():
-        try:
-            domain = int(environ["ROS_DOMAIN_ID"])
-        except ValueError:
-            raise RunError(f"ROS_DOMAIN_ID must be an integer 0..232, got {environ['ROS_DOMAIN_ID']!r}") from None
-        return domain, "from $ROS_DOMAIN_ID", None
+        text = environ["ROS_DOMAIN_ID"].strip()
+        if not text.isdigit() or int(text) > MAX_DOMAIN_ID:
+            raise RunError(f"ROS_DOMAIN_ID must be an integer 0..{MAX_DOMAIN_ID}, got {environ['ROS_DOMAIN_ID']!r}")
+        return int(text), "from $ROS_DOMAIN_ID", None
     lease = DomainLease([d for d in DOMAINS if d not in exclude])
     try:
         return lease.acquire(), "free domain", lease
@@ -253,6 +254,25 @@ class Runner:
         if spec.name not in ("plant", CONTAINER):
             os.setpriority(os.PRIO_PROCESS, process.pid, PEER_NICE)
 
+    def _receive_at_loop_priority(self, recorder: NodeProcess) -> None:
+        """The recorder's Fast DDS receive threads (named dds.shm.PORT and dds.udp.PORT, all there once it sees
+        every topic) at the loop's priority, its own threads below: a sample's log time is taken as it arrives,
+        on those threads, and at the recorder's priority they waited behind the loop's nodes (p99 0.7-1.7 ms
+        after the step's deadline). They only take a sample in and wake the recorder: no spinning."""
+        task_dir = f"/proc/{recorder.process.pid}/task"
+        try:
+            tasks = os.listdir(task_dir)
+        except OSError:
+            return
+        for tid in tasks:
+            try:
+                with open(f"{task_dir}/{tid}/comm") as stream:
+                    name = stream.read().strip()
+                if name.startswith(("dds.shm.", "dds.udp.")) and name != "dds.shm.wdog":
+                    os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(self._fifo_priority))
+            except (OSError, ValueError):  # the thread ended meanwhile
+                continue
+
     def scheduling_line(self, composed: bool) -> str:
         """What the current realtime run's nodes got, for its start-up line."""
         if composed:
@@ -353,6 +373,8 @@ class Runner:
                        lambda: f"the recorder to see every topic ({self._recorder_missing(provenance, loop_topics)})",
                        processes)
             result.phase_s["recorder_ready"] = time.monotonic() - started
+            if self._fifo_priority and not composed:
+                self._receive_at_loop_priority(processes[0])
             # The recorder sees every publisher; give the publishers' side of those matches a moment too
             # (discovery is asymmetric), or a topic's first samples can miss the recording. The moment
             # counts from when the recorder first saw them all: the parameter reads since then count.
@@ -396,18 +418,20 @@ class Runner:
                        30, lambda: f"the recorder to receive every message (counts so far: "
                        f"{self._status.get('message_counts')}, {steps} steps)", processes_alive)
             plant = next((p for p in processes if p.spec.name == "plant"), None)
-            clean = {0, 3, 4, None}  # 3 diverged, 4 road lost: reported as the run's status
+            clean = {0, 3, 4}  # 3 diverged, 4 road lost: reported as the run's status
             if plant is not None and plant.process.poll() is None:
                 # We and the recorder have its last event: end its wait for the acknowledgements (plant_node).
                 # A plant already past that wait, in Python's exit, dies of the signal instead: clean too.
                 plant.process.send_signal(signal.SIGINT)
                 clean.add(-signal.SIGINT)
-            try:
-                code = plant.process.wait(10) if plant is not None else None
-            except subprocess.TimeoutExpired:
-                code = None
-            if code not in clean:
-                raise RunError(f"plant exited with code {code}: {plant.last_error()}")
+            if plant is not None:  # composed: the container is stopped with the others below
+                try:
+                    code = plant.process.wait(PLANT_EXIT_S)
+                except subprocess.TimeoutExpired:
+                    raise RunError(f"the plant did not exit within {PLANT_EXIT_S:g} s of its last event and a "
+                                   f"SIGINT: {plant.last_error()}") from None
+                if code not in clean:
+                    raise RunError(f"plant exited with code {code}: {plant.last_error()}")
         finally:
             self._stop(list(reversed(processes)))
             node.destroy_publisher(start_pub)
