@@ -1,5 +1,6 @@
 """The quartercar command as a user runs it: simulate, metrics, replay, compare, loop, bad input."""
 import json
+import os
 import subprocess
 
 import numpy as np
@@ -127,6 +128,14 @@ def test_bad_input_is_one_line_and_exit_2(args, message):
     assert result.returncode == 2
     assert message in result.stderr
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("domain", ["233", "seven", "-1"])
+def test_a_ros_domain_id_outside_0_to_232_is_one_line_and_exit_2(domain):
+    result = subprocess.run(["quartercar", "simulate", "--duration", "1"], env={**os.environ, "ROS_DOMAIN_ID": domain},
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert result.stderr.strip() == f"quartercar: error: ROS_DOMAIN_ID must be an integer 0..232, got {domain!r}"
 
 
 def test_a_scenario_file_runs_like_its_flags_and_a_bad_one_names_file_and_line(tmp_path):

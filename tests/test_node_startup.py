@@ -22,6 +22,8 @@ BAD_PARAMETERS = [
     ("quartercar_controller", "skyhook_controller", ["-p", "control_period:=-1.0"],
      "control_period must be a finite number >= 0 s"),
     ("quartercar_plant", "plant_node", ["-p", "sensor_delay_steps:=-1"], "sensor_delay_steps must be an integer >= 0"),
+    ("quartercar_recording", "recorder_node", [], "parameter 'output' (path of the .mcap file) is required"),
+    ("quartercar_recording", "recorder_node", ["-p", "output:=/proc/no/such/run.mcap"], "/proc/no"),
 ]
 
 
@@ -50,10 +52,12 @@ def test_bad_parameters_exit_non_zero_with_one_line(bad_parameter_runs, case):
     assert len([line for line in stderr.splitlines() if "error" in line]) == 1
 
 
-def test_malformed_params_file_names_file_and_line(tmp_path):
+@pytest.mark.parametrize("package,executable", [("quartercar_controller", "pid_controller"),
+                                                ("quartercar_recording", "recorder_node")])
+def test_malformed_params_file_names_file_and_line(tmp_path, package, executable):
     bad = tmp_path / "bad.yaml"
     bad.write_text("/**:\n  ros__parameters:\n    kp: [1, 2\n    ki: 3\n")
-    result = ros2_run("quartercar_controller", "pid_controller", "--ros-args", "--params-file", str(bad))
+    result = ros2_run(package, executable, "--ros-args", "--params-file", str(bad))
     assert result.returncode == 2
     assert f"{bad}:" in result.stderr and "malformed YAML" in result.stderr
     assert "Traceback" not in result.stderr

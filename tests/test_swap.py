@@ -104,6 +104,10 @@ def test_a_controller_started_later_can_be_selected(live_loop, tmp_path):
         assert switched["previous"] == "pid_controller" and switched["active"] == "pid2"
         refused = subprocess.run(["quartercar", "switch", "bad name!"], capture_output=True, text=True, timeout=30)
         assert refused.returncode == 2 and "active_controller must be a node name" in refused.stderr
+        typo = subprocess.run(["quartercar", "switch", "pid3"], capture_output=True, text=True, timeout=30)
+        assert typo.returncode == 2
+        assert typo.stderr.strip() == ("quartercar: error: switch refused: active_controller: no node 'pid3' in this "
+                                       "ROS domain")
     finally:
         node.destroy_node()
         if own_context:

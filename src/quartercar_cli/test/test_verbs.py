@@ -1,6 +1,7 @@
 """Verbs end to end from plain calls: tune's params file reaches the PID node through simulate and loop, and a
 sweep task's arguments read back through simulate's parser as exactly the scenario it was given."""
 import argparse
+import datetime as real_datetime
 import json
 import os
 from dataclasses import replace
@@ -85,3 +86,30 @@ def test_a_realtime_run_prints_its_timing_and_warns_over_a_tenth_of_a_percent(ca
     err = capsys.readouterr().err.splitlines()
     assert err[0] == f"realtime: {late} of 3000 steps late ({100.0 * late / 3000:.2f} %), step-start jitter p99 659 us"
     assert (len(err) == 2 and err[1].startswith("quartercar: warning: more than 0.1 % of the steps")) == warns
+
+
+def test_default_outputs_of_one_second_are_reserved_and_never_shared(tmp_path, monkeypatch):
+    class OneSecond:  # every call in the same second
+        class datetime:
+            @staticmethod
+            def now():
+                return real_datetime.datetime(2026, 12, 23, 20, 0, 0)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(simulate, "datetime", OneSecond)
+    scenario = Scenario(profile="step", controller="pid")
+    paths = [simulate.default_output(scenario) for _ in range(3)]
+    assert paths == [os.path.join("runs", f"20261223-200000-{scenario.label}{suffix}.mcap")
+                     for suffix in ("", "-2", "-3")]
+    assert all(os.path.isfile(p) for p in paths)
+
+
+def test_an_existing_output_is_refused_unless_overwrite(tmp_path, capsys):
+    taken = tmp_path / "taken.mcap"
+    taken.write_bytes(b"another run's file")
+    assert main(["simulate", "--engine", "offline", "--duration", "0.1", "--output", str(taken)]) == 2
+    assert capsys.readouterr().err.strip() == (f"quartercar: error: --output {taken} exists; choose another file or "
+                                               "pass --overwrite")
+    assert taken.read_bytes() == b"another run's file"
+    assert main(["simulate", "--engine", "offline", "--duration", "0.1", "--output", str(taken), "--overwrite",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["steps"] == 100

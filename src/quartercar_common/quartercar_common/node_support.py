@@ -200,7 +200,7 @@ def run_node(make_node: Callable[[], object], args: list[str] | None = None,
         node = make_node()
         freeze_startup_objects()
         (spin or spin_events)(node)
-    except (StartupError, ValueError) as error:
+    except (StartupError, ValueError, OSError) as error:  # OSError: e.g. an output file it may not write
         print(f"{program}: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -118,11 +118,16 @@ class PlantNode(Node):
     def _change_loop(self, changes: dict) -> None:
         if {"time_step", "mode", "switch_schedule"} & set(changes):
             raise ValueError("time_step, mode and switch_schedule are fixed once the plant runs")
-        self.engine.set_loop(self.loop.replace(**changes))
-        if "active_controller" in changes:
-            if not changes["active_controller"]:
+        loop = self.loop.replace(**changes)  # validates every change before any takes effect
+        target = changes.get("active_controller")
+        if target is not None:
+            if not target:
                 raise ValueError("active_controller must name a controller node")
-            self.engine.select(changes["active_controller"])  # takes effect at the next step boundary
+            if target.lstrip("/") not in self.get_node_names():
+                raise ValueError(f"active_controller: no node '{target.lstrip('/')}' in this ROS domain")
+        self.engine.set_loop(loop)
+        if target is not None:
+            self.engine.select(target)  # takes effect at the next step boundary
 
     def _change_model(self, changes: dict) -> None:
         raise ValueError("model and vehicle_speed are fixed once the plant runs")

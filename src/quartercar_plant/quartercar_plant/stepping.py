@@ -54,6 +54,8 @@ class ControllerSelector:
 
     def accepts(self, name: str) -> bool:
         name = name.lstrip("/")
+        if not name:  # the contract names the controller in JointState.name[0]: a nameless answer drives nothing
+            return False
         self.seen.add(name)
         if self.active is None:
             self.active = name  # a single controller needs no configuration
@@ -123,13 +125,14 @@ class AnswerBuffer:
 
     def __init__(self, what: str):
         self.what = what
-        self.keep_stamped = True   # realtime reads only latest(): keeping every answer would leak
+        self.keep_stamped = True   # keep answers to match them; realtime reads only latest(): keeping them would leak
         self.use_stamped = True
         self.stamped_seen = False
         self._by_stamp: dict[int, float] = {}
         self._plain: deque[float] = deque()
         self._last_taken = -1
         self._latest: float | None = None
+        self._latest_stamp = -1  # of the stamped answer in _latest: an older one arriving late never replaces it
         self._sent: dict[int, float] = {}
         self._latency: float | None = None
         self.duplicates = 0
@@ -137,7 +140,8 @@ class AnswerBuffer:
         self.last_put: float | None = None
 
     def put(self, stamp_ns: int, value: float) -> None:
-        self._latest = value
+        if stamp_ns >= self._latest_stamp:
+            self._latest, self._latest_stamp = value, stamp_ns
         self.last_put = self._clock()
         if stamp_ns in self._sent:
             self._latency = self._clock() - self._sent.pop(stamp_ns)
@@ -153,7 +157,7 @@ class AnswerBuffer:
     def put_plain(self, value: float) -> None:
         self._latest = value
         self.last_put = self._clock()
-        if not self.use_stamped:
+        if not self.use_stamped and self.keep_stamped:
             self._plain.append(value)
 
     def restart_watchdog(self, now: float) -> None:

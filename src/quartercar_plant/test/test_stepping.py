@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from quartercar_plant.stepping import AnswerBuffer, ForceGuard, LoopSettings, StepStatistics
+from quartercar_plant.stepping import AnswerBuffer, ControllerSelector, ForceGuard, LoopSettings, StepStatistics
 
 
 def test_stamped_answers_are_matched_by_stamp_and_never_used_twice():
@@ -77,3 +77,22 @@ def test_duration_histogram_percentiles_in_constant_memory():
     assert histogram.percentile_us(99) == pytest.approx(991.0, abs=2.0)
     assert histogram.above(1e-3) == 1 and histogram.max_s == 5.0
     assert histogram.counts.itemsize * len(histogram.counts) == 8 * (DurationHistogram.BINS + 1)
+
+
+def test_a_nameless_answer_is_never_adopted_as_the_active_controller():
+    selector = ControllerSelector()
+    assert not selector.accepts("") and selector.active is None
+    assert selector.accepts("/pid_controller") and selector.active == "pid_controller"
+    assert not selector.accepts("pi_controller") and not selector.accepts("")
+
+
+def test_realtime_keeps_only_the_newest_answer():
+    buffer = AnswerBuffer("force")
+    buffer.keep_stamped = False  # realtime
+    buffer.put(2_000_000, 20.0)
+    buffer.put(1_000_000, 10.0)  # an older step's answer, arriving late
+    assert buffer.latest(0.0) == 20.0
+    buffer.use_stamped = False   # a plain Float64 controller: nothing queues up over a long run
+    for k in range(10_000):
+        buffer.put_plain(float(k))
+    assert buffer.latest(0.0) == 9999.0 and not buffer.has(0)

@@ -26,6 +26,7 @@ OP_METADATA = 0x0C
 OP_DATA_END = 0x0F
 
 RECORD_HEADER = 9   # every record: opcode(1) length(8)
+MAX_CHUNK_BYTES = 1 << 30  # a chunk declaring more is refused before any allocation (ours are 512 KiB)
 # Message record: opcode(1) length(8) channel(2) sequence(4) log time(8) publish time(8), then the data,
 # which for CDR starts with the 4-byte encapsulation header. Byte positions from the record's start:
 MESSAGE_HEADER = 31
@@ -200,15 +201,25 @@ def parse_chunk(buf, body: int, stop: int, size: int):
 
 
 def decompress(compression: str, data, size: int) -> bytes:
-    """A chunk's records, checked to be *size* bytes long."""
-    if compression == "":
-        out = bytes(data)
-    elif compression == "zstd":
-        out = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    elif compression == "lz4":
-        out = lz4.frame.decompress(bytes(data))
-    else:
-        raise UnsupportedFormat(f"unsupported chunk compression {compression!r}")
+    """A chunk's records, checked to be *size* bytes long (the size the chunk declares): neither codec may
+    produce more, and no chunk may declare more than MAX_CHUNK_BYTES."""
+    if size > MAX_CHUNK_BYTES:
+        raise MalformedData(f"a chunk declares {size} bytes uncompressed, more than the reader's cap of "
+                            f"{MAX_CHUNK_BYTES}")
+    try:
+        if compression == "":
+            out = bytes(data)
+        elif compression == "zstd":
+            out = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        elif compression == "lz4":
+            decompressor = lz4.frame.LZ4FrameDecompressor()
+            out = decompressor.decompress(bytes(data), max_length=size)
+            if not decompressor.eof:
+                raise MalformedData(f"chunk decompresses to more than the {size} bytes it declares")
+        else:
+            raise UnsupportedFormat(f"unsupported chunk compression {compression!r}")
+    except (zstandard.ZstdError, RuntimeError) as error:  # lz4 raises RuntimeError for a corrupt frame
+        raise MalformedData(f"chunk does not decompress: {error}") from None
     if len(out) != size:
         raise MalformedData(f"chunk decompressed to {len(out)} bytes, expected {size}")
     return out

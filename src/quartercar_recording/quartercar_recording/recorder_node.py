@@ -9,7 +9,6 @@ orchestrators, and SIGINT/SIGTERM that always finalize the file and exit 0.
 import importlib
 import json
 import os
-import signal
 import sys
 import time
 
@@ -18,15 +17,13 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, String
 
 from quartercar_common import contract, intra_process
 from quartercar_common.cdr import read_clock
-from quartercar_common.discovery import discovery_defaults
-from quartercar_common.node_support import drive_sim_clock, freeze_startup_objects
+from quartercar_common.node_support import drive_sim_clock, run_node, shutdown
 
 from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError, qos_profiles_yaml
 
@@ -315,39 +312,22 @@ class RecorderNode(Node):
                 + ", ".join(f"{t}={n}" for t, n in counts.items()))
 
 
-def main(args=None) -> int:
-    stop = {"flag": False}
-
-    def request_stop(signum, frame):
-        stop["flag"] = True
-
-    # rclpy's own handlers only act while spinning and can swallow SIGTERM;
-    # ours just set a flag that the spin loop checks every <= 50 ms.
-    discovery_defaults()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
-    node = None
-    code = 0
+def spin_recorder(node: RecorderNode) -> None:
+    """Record until SIGINT or SIGTERM, then take what is still queued and finalize the file."""
+    stop = lambda: shutdown.requested or not rclpy.ok()  # noqa: E731
     try:
-        try:
-            node = RecorderNode()
-        except Exception as exc:
-            print(f"recorder: {exc}", file=sys.stderr)
-            return 2
-        freeze_startup_objects()
         # Wakes us when anything is ready; node.drain() then takes in bulk.
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         next_status = next_poll = 0.0
-        while not stop["flag"] and rclpy.ok():
+        while not stop():
             # Let messages pile up a little: one drain per 5 ms instead of a wait-set rebuild per
             # message cuts the recorder's CPU from ~70 % to ~25 % of a core (the loop needs it).
             time.sleep(0.005)
             took = 0
             while (taken := node.drain()):
                 took += taken
-                if stop["flag"] or time.monotonic() >= next_status:
+                if stop() or time.monotonic() >= next_status:
                     break
             if not took:  # idle: sleep in the executor until something arrives
                 executor.spin_once(timeout_sec=0.05)
@@ -362,18 +342,17 @@ def main(args=None) -> int:
                 node.poll_graph()
         # Told to stop: take what is still queued first (samples published just before the signal).
         node.drain_until_quiet()
-        print(node.finish(), flush=True)
     finally:
-        if node is not None:
-            if not node.writer.closed:
-                try:
-                    print(node.finish(), flush=True)
-                except Exception as exc:
-                    print(f"recorder: could not finalize {node.output}: {exc}", file=sys.stderr)
-                    code = 1
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+        try:
+            print(node.finish(), flush=True)
+        except Exception as exc:
+            print(f"recorder: could not finalize {node.output}: {exc}", file=sys.stderr)
+            node.exit_code = 1
+
+
+def main(args=None) -> int:
+    # Params files checked, one-line errors (exit 2), SIGINT and SIGTERM set shutdown.requested: run_node's.
+    return run_node(RecorderNode, args, spin=spin_recorder)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,9 @@
 import os
 
+import lz4.frame
 import numpy as np
 import pytest
+import zstandard
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
@@ -210,3 +212,16 @@ def test_compressions_and_mid_chunk_channel(tmp_path, compression):
     assert_same(fast, read_recording_slow(path))
     expected = [-float(k) for k in range(250, 500)]
     assert fast.topics["/road/displacement"]["data"].tolist() == expected
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+def test_a_chunk_never_decompresses_past_the_size_it_declares(compression):
+    from quartercar_recording.mcap_records import MAX_CHUNK_BYTES, MalformedData, decompress
+
+    records = bytes(range(256)) * 4096  # 1 MiB
+    packed = zstandard.compress(records) if compression == "zstd" else lz4.frame.compress(records)
+    assert decompress(compression, packed, len(records)) == records
+    with pytest.raises(MalformedData, match="decompress"):
+        decompress(compression, packed, 1000)  # a bomb: the frame holds far more than the chunk says
+    with pytest.raises(MalformedData, match="more than the reader's cap"):
+        decompress(compression, packed, MAX_CHUNK_BYTES + 1)

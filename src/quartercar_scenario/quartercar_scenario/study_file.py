@@ -55,7 +55,7 @@ SETTINGS = (QuarterCarParameters, LoopSettings, ActuatorSettings, SensorSettings
 OWNED = {"profile": "use the top-level 'profile' key (a name or a list)", "duration": "use the top-level 'duration'",
          "time_step": "use the top-level 'time_step'", "mode": "use the top-level 'mode'",
          "active_controller": "use 'controllers'"}
-NAME = re.compile(r"[A-Za-z0-9_.-]+")
+NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")  # a file name, never "." or ".." (nor hidden)
 
 
 class StudyError(YamlFileError):
@@ -227,7 +227,8 @@ def load_study(path: str) -> Study:
     stem = os.path.splitext(os.path.basename(path))[0]
     study = Study(path=path, name=stem)
     if "name" in top:
-        study.name = reader.scalar(("name",), "name", (str,), NAME.fullmatch, "letters, digits, _ . -")
+        study.name = reader.scalar(("name",), "name", (str,), NAME.fullmatch,
+                                    "letters, digits, _ . - (not first: .)")
     if "description" in top:
         study.description = reader.scalar(("description",), "description", (str,)).strip()
     if "profile" in top:

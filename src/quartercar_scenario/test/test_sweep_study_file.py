@@ -88,6 +88,7 @@ cases:
     ("cases:\n  - {name: a}\n  - {name: a}\n", 3, "'a' is used twice"),
     ("cases:\n  - {set: {kp: 1.0}}\n", 2, "cases[0]: needs a 'name'"),
     ("duration: 1\nduration: 2\n", 2, "duplicate key 'duration'"),
+    ("name: ..\n", 1, "name must be letters, digits, _ . - (not first: .)"),
     ("plot:\n  metrics: [peak_body_displacement_m, comfort]\n", 2, "plot.metrics must be one of"),
     ("grid: {kp: [1.0]}\nplot: {x: ki}\n", 2, "plot.x must be one of kp, profile, got 'ki'"),
     ("name: a\nduration: !seconds 5\n", 2, "malformed YAML: could not determine a constructor for the tag '!seconds'"),

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import datetime
 import importlib
+import itertools
 import json
 import os
 import sys
@@ -55,7 +56,9 @@ def add_arguments(parser) -> None:
                              "(quarter car, one controller, a generated road), still recorded to --output")
     parser.add_argument("--composed", action="store_true",
                         help="all nodes in one process and executor, loop topics in-process (fastest lockstep)")
-    parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap)")
+    parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap, "
+                                         "-2, -3... for runs started in the same second)")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing --output file")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
@@ -93,8 +96,18 @@ def parse_swap(item: str) -> tuple[float, str]:
 
 
 def default_output(scenario: Scenario) -> str:
+    """runs/<time>-<label>.mcap, reserved (created empty, exclusively): a run started in the same second, from
+    any process, takes the next free -2, -3... and never replaces this one."""
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    return os.path.join("runs", f"{stamp}-{scenario.label}.mcap")
+    os.makedirs("runs", exist_ok=True)
+    for n in itertools.count(1):
+        path = os.path.join("runs", f"{stamp}-{scenario.label}{'' if n == 1 else f'-{n}'}.mcap")
+        try:
+            os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+        except FileExistsError:
+            continue
+        return path
+    raise AssertionError("unreachable")
 
 
 def _preload(module: str) -> None:
@@ -114,7 +127,8 @@ def engine_of(args) -> str:
 def run(args) -> int:
     scenario = scenario_from(args)
     engine = engine_of(args)
-    output = args.output or default_output(scenario)
+    if args.output and os.path.exists(args.output) and not args.overwrite:
+        raise ScenarioError(f"--output {args.output} exists; choose another file or pass --overwrite")
     log = (lambda *_: None) if args.json else print
     if args.rt_priority is not None:
         if not 0 <= args.rt_priority <= 99:
@@ -124,6 +138,7 @@ def run(args) -> int:
                                 "normal priority")
     for line in scenario.pid_warnings():
         print(f"quartercar: warning: {line}", file=sys.stderr)
+    output = args.output or default_output(scenario)
     if engine == "offline":
         if scenario.mode != "lockstep" or args.rt_priority is not None or args.pin_cpus:
             raise ScenarioError("--engine offline runs lockstep with no processes: drop --mode realtime, "
