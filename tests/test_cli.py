@@ -114,7 +114,9 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path):
 @pytest.mark.parametrize("args,message", [
     (["simulate", "--set", "stiffness=1"], "--set stiffness: no node declares 'stiffness'"),
     (["simulate", "--set", "kp"], "--set expects NAME=VALUE"),
-    (["simulate", "--duration", "-1"], "--duration must be > 0"),
+    (["simulate", "--duration", "-1"], "--duration must be a finite number > 0 s, got -1.0"),
+    (["simulate", "--duration", "inf"], "--duration must be a finite number > 0 s, got inf"),
+    (["simulate", "--time-step", "inf"], "--time-step: time_step must be finite, got inf"),
     (["simulate", "--road-from", "/no/such.mcap"], "--road-from /no/such.mcap: no such file"),
     (["metrics", "/no/such.mcap"], "/no/such.mcap"),
     (["simulate", "--composed", "--pin-cpus"], "--pin-cpus places separate node processes"),
@@ -131,11 +133,12 @@ def test_bad_input_is_one_line_and_exit_2(args, message):
 
 
 @pytest.mark.parametrize("domain", ["233", "seven", "-1"])
-def test_a_ros_domain_id_outside_0_to_232_is_one_line_and_exit_2(domain):
+def test_a_ros_domain_id_outside_0_to_232_is_one_line_and_exit_2(domain, tmp_path):
     result = subprocess.run(["quartercar", "simulate", "--duration", "1"], env={**os.environ, "ROS_DOMAIN_ID": domain},
-                            capture_output=True, text=True, timeout=60)
+                            capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert result.returncode == 2
     assert result.stderr.strip() == f"quartercar: error: ROS_DOMAIN_ID must be an integer 0..232, got {domain!r}"
+    assert list((tmp_path / "runs").iterdir()) == []  # the default name it reserved is given back
 
 
 def test_a_scenario_file_runs_like_its_flags_and_a_bad_one_names_file_and_line(tmp_path):

@@ -127,3 +127,25 @@ def test_short_realtime_run_reports_its_lateness_and_runs_on_where_sched_fifo_is
     states = read_recording(result.output).topics["/plant/joint_states"]
     received_after_ns = np.asarray(states["log_time_ns"]) - np.asarray(states["publish_time_ns"])
     assert np.all(received_after_ns >= 0) and np.median(received_after_ns) < 1_000_000
+
+
+def test_another_recorders_status_on_the_domain_is_not_taken_for_this_runs(runner, tmp_path):
+    # A stranger (or a ghost of an earlier run) claims every publisher seen and far more messages than the run has:
+    # taken for this run's recorder, it would start the plant early and end the run before the recording is whole.
+    import json
+
+    from std_msgs.msg import String
+
+    from quartercar_common import contract
+
+    node = runner._ros()
+    claims = {t: 10**6 for t in contract.TOPIC_TYPES}
+    stranger = node.create_publisher(String, "/recorder/status", contract.latched_qos())
+    stranger.publish(String(data=json.dumps({"output": str(tmp_path / "elsewhere.mcap"), "message_counts": claims,
+                                             "publisher_counts": claims, "metadata_records": 99})))
+    try:
+        result = runner.run(Scenario(profile="step", controller="pid", duration=1.0), str(tmp_path / "run.mcap"))
+    finally:
+        node.destroy_publisher(stranger)
+    assert result.recorder_counts[contract.PLANT_JOINT_STATES] == 1000
+    assert len(read_recording(result.output).topics[contract.PLANT_JOINT_STATES]["stamp_s"]) == 1000

@@ -47,7 +47,7 @@ def stop(process) -> None:
     process.wait(15)
 
 
-def test_the_road_answers_a_repeated_first_clock_and_nothing_else_twice(node):
+def test_the_road_answers_a_repeated_first_clock_and_a_restarted_plant_and_nothing_else_twice(node):
     road = subprocess.Popen(["ros2", "run", "road_profile", "road_node"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     samples = []
@@ -70,8 +70,10 @@ def test_the_road_answers_a_repeated_first_clock_and_nothing_else_twice(node):
         send(0, 4)                # its repeat: both again
         send(DT_NS, 5)            # the next clock: t_2 once
         send(DT_NS, 5)            # a repeat of a later clock: ignored
-        send(0, 5)                # an old clock: ignored
-        assert samples == [0, DT_NS, 0, DT_NS, 2 * DT_NS]
+        send(2 * DT_NS, 6)        # t_3
+        send(DT_NS, 6)            # an old clock: ignored
+        send(0, 8)                # the first clock after a run went on: a restarted plant, answered as a first
+        assert samples == [0, DT_NS, 0, DT_NS, 2 * DT_NS, 3 * DT_NS, 0, DT_NS]
     finally:
         stop(road)
 

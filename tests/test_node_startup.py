@@ -1,5 +1,6 @@
 """Each node runs with `ros2 run`; bad input at start-up is one clear line and a non-zero exit."""
 import subprocess
+import time
 
 import pytest
 
@@ -75,3 +76,35 @@ def test_the_report_presets_are_declared_once_as_registered_controllers():
     assert gains["p"] == {"kp": 2044.0, "ki": 0.0, "kd": 0.0}
     assert gains["pi"] == {"kp": 2044.0, "ki": 29116.0, "kd": 0.0}
     assert gains["pid"] == {"kp": 2044.0, "ki": 29116.0, "kd": 500.0}
+
+
+def test_a_controller_given_a_state_without_the_wheel_exits_2_with_one_line():
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    from quartercar_common import contract
+
+    controller = subprocess.Popen(["ros2", "run", "quartercar_controller", "pid_controller"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("short_state", context=context)
+    publisher = node.create_publisher(JointState, contract.PLANT_JOINT_STATES, contract.loop_qos())
+    try:
+        state = JointState(name=["body"], position=[0.01], velocity=[0.0], effort=[0.0])
+        deadline = time.monotonic() + 30
+        while controller.poll() is None and time.monotonic() < deadline:
+            publisher.publish(state)  # until the controller has matched and read one: it then exits
+            try:
+                controller.wait(0.1)
+            except subprocess.TimeoutExpired:
+                pass
+        _, stderr = controller.communicate(timeout=10)
+    finally:
+        if controller.poll() is None:
+            controller.kill()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    assert controller.returncode == 2
+    assert stderr.strip().endswith("/plant/joint_states with 1 position(s): a quarter car's state is [body, wheel]")
+    assert "Traceback" not in stderr and len([line for line in stderr.splitlines() if "error" in line]) == 1

@@ -52,3 +52,47 @@ def test_simulate_with_a_bad_road_is_one_line_before_any_node_starts(profile, se
     assert result.returncode == 2
     assert message in result.stderr and "Traceback" not in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_the_road_answers_a_restarted_plants_first_clock_again():
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from road_profile.road_node import RoadNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    road = RoadNode(context=context, parameter_overrides=[Parameter("profile", value="sine")])
+    answered = []
+    road.publish = answered.append
+    try:
+        for k in (0, 1, 2, 2, 1):  # a run, then a repeated and an old clock: answered once each
+            road.answer(k * road.dt_ns)
+        first_run = list(answered)
+        answered.clear()
+        for k in (0, 1):            # a new plant's run starts again at the first clock
+            road.answer(k * road.dt_ns)
+    finally:
+        road.destroy_node()
+        rclpy.shutdown(context=context)
+    dt = road.dt_ns
+    assert first_run == [0, dt, 2 * dt, 3 * dt]
+    assert answered == [0, dt, 2 * dt]
+
+
+def test_a_recording_whose_first_clock_was_repeated_replays_its_road(tmp_path):
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from quartercar_recording.writer import Ros2McapWriter
+    from road_profile.road_node import load_recorded_road
+
+    path = str(tmp_path / "repeated.mcap")
+    with Ros2McapWriter(path) as writer:
+        channel = writer.add_topic("/road/sample", "sensor_msgs/msg/JointState")
+        for k in (0, 1, 0, 1, 2, 3):  # the first clock answered twice
+            sample = JointState(name=["road"], position=[0.01 * k])
+            sample.header.stamp.nanosec = k * 1_000_000
+            writer.write(channel, k * 1_000_000, k * 1_000_000, serialize_message(sample))
+    road = load_recorded_road(path)
+    np.testing.assert_allclose(road.height(np.array([0.0, 0.001, 0.0025, 0.003])), [0.0, 0.01, 0.025, 0.03])

@@ -156,6 +156,9 @@ class ControllerNode(Node):
                 return
         elif state.name and state.name[0] == contract.BODY_HEAVE:
             return self._refuse("the plant is a half or full car: run one controller per corner (corner:=front ...)")
+        if len(state.position) < 2:
+            return self._refuse(f"{contract.PLANT_JOINT_STATES} with {len(state.position)} position(s): a quarter "
+                                f"car's state is [body, wheel]")
         if not self.needs_road:
             self._answer(state, 0.0)
             return

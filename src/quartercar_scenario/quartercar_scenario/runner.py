@@ -164,6 +164,7 @@ class Runner:
             self._status: dict = {}
             self._node.create_subscription(String, contract.PLANT_EVENTS, self._on_event, contract.latched_qos())
             self._run_id = ""
+            self._output = ""  # the current run's recording: the recorder status that names it is this run's
             self._statuses: list[tuple[float, dict]] = []  # until the start: when each status came
             self._node.create_subscription(String, "/recorder/status", self._on_status, contract.latched_qos())
             self._sim_time_s = 0.0
@@ -171,7 +172,13 @@ class Runner:
         return self._node
 
     def _on_status(self, msg) -> None:
-        self._status.update(json.loads(msg.data))
+        status = json.loads(msg.data)
+        # This run's recorder writes this run's file: a ghost of an earlier run, or another user's recorder on
+        # the domain, writes another (a path without .mcap becomes a file inside it: recorder_node).
+        written = str(status.get("output", ""))
+        if written != self._output and not written.startswith(self._output + os.sep):
+            return
+        self._status.update(status)
         if self._statuses is not None:
             self._statuses.append((time.monotonic(), dict(self._status)))
 
@@ -327,7 +334,7 @@ class Runner:
         start_pub = node.create_publisher(self._Empty, "/plant/start", contract.latched_qos())
         metadata_pub = node.create_publisher(self._String, "/recorder/metadata", contract.latched_qos())
         self._run_id = uuid.uuid4().hex
-        output = os.path.abspath(output)
+        output = self._output = os.path.abspath(output)
         os.makedirs(os.path.dirname(output), exist_ok=True)
         if os.path.exists(output):
             os.remove(output)
@@ -411,7 +418,12 @@ class Runner:
             answers = steps if scenario.kill_controller_at is None else 0  # a killed controller answers less
             truths = steps if self._plant_publishes_truth(provenance) else 0
             answer_topics = [contract.actuator_force_stamped_topic(c) for c in scenario.corners]
-            self._wait(lambda: self._recorded(contract.PLANT_JOINT_STATES) >= steps
+            # Every topic the plant writes each step, not only the states: the SIGINT below ends the plant's
+            # wait for its readers' acknowledgements, so what the recorder lacks then would be lost.
+            clocks = steps if scenario.mode == "lockstep" else 0
+            self._wait(lambda: all(self._recorded(topic) >= steps for topic in (
+                           contract.PLANT_JOINT_STATES, contract.PLANT_IMU, contract.PLANT_ROAD))
+                       and self._recorded(contract.CLOCK) >= clocks
                        and self._recorded(contract.PLANT_TRUE_JOINT_STATES) >= truths
                        and all(self._recorded(topic) >= answers for topic in answer_topics)
                        and self._recorded(contract.PLANT_EVENTS) >= 2,

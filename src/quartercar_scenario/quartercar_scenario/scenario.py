@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import os
 from dataclasses import dataclass, field
 
@@ -141,8 +142,12 @@ class Scenario:
             raise ScenarioError(f"--controller must be one of {', '.join(controller_names())}, got {self.controller!r}")
         if self.mode not in ("lockstep", "realtime"):
             raise ScenarioError(f"--mode must be lockstep or realtime, got {self.mode!r}")
-        if not self.duration > 0:
-            raise ScenarioError(f"--duration must be > 0 s, got {self.duration}")
+        if not (self.duration > 0 and math.isfinite(self.duration)):
+            raise ScenarioError(f"--duration must be a finite number > 0 s, got {self.duration}")
+        try:
+            LoopSettings.spec("time_step").check(self.time_step)  # the plant's own rule, before any node starts
+        except ValueError as error:
+            raise ScenarioError(f"--time-step: {error}") from None
         known = set().union(*node_parameters().values())
         for name in self.sets:
             if name in SIMULATE_OPTIONS:

@@ -10,6 +10,7 @@ publishes on /road/<track>/sample and /road/<track>/displacement instead.
 """
 from __future__ import annotations
 
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
@@ -35,8 +36,9 @@ def load_recorded_road(path: str) -> TabulatedRoad:
     for topic in (contract.ROAD_SAMPLE, contract.PLANT_ROAD):
         columns = rec.topics.get(topic)
         if columns is not None and len(columns["stamp_s"]):
-            stamps = columns["stamp_s"]
-            return TabulatedRoad(stamps - stamps[0], columns["position"][:, 0])  # realtime stamps are wall time
+            # Each time once: the road answers a repeated first clock with its first two samples again.
+            stamps, first = np.unique(columns["stamp_s"], return_index=True)
+            return TabulatedRoad(stamps - stamps[0], columns["position"][first, 0])  # realtime stamps: wall time
     raise ValueError(f"{path} has no {contract.ROAD_SAMPLE} or {contract.PLANT_ROAD} messages")
 
 
@@ -87,6 +89,11 @@ class RoadNode(Node):
         self.sampler.reset()  # the next sample is evaluated with the new settings
 
     def answer(self, time_ns: int) -> None:
+        if self.last_ns is not None and self.mode == "lockstep" and time_ns <= self.first_ns < self.last_ns:
+            # Back to the first clock after a run went on: a new plant's run (one writer's clocks never go
+            # back). Answer it as a first clock; otherwise it would be taken for an old clock, and never answered.
+            self.last_ns = None
+            self.sampler.reset()
         if self.last_ns is None:
             self.origin_ns = time_ns if self.mode == "realtime" else 0
             self.first_ns = time_ns

@@ -138,22 +138,16 @@ def run(args) -> int:
                                 "normal priority")
     for line in scenario.pid_warnings():
         print(f"quartercar: warning: {line}", file=sys.stderr)
+    if engine == "offline" and (scenario.mode != "lockstep" or args.rt_priority is not None or args.pin_cpus):
+        raise ScenarioError("--engine offline runs lockstep with no processes: drop --mode realtime, "
+                            "--rt-priority and --pin-cpus")
     output = args.output or default_output(scenario)
-    if engine == "offline":
-        if scenario.mode != "lockstep" or args.rt_priority is not None or args.pin_cpus:
-            raise ScenarioError("--engine offline runs lockstep with no processes: drop --mode realtime, "
-                                "--rt-priority and --pin-cpus")
-        from quartercar_scenario.offline_recording import record_scenario_offline
-        result = record_scenario_offline(scenario, output)
-    else:
-        runner = Runner(log=log, rt_priority=args.rt_priority, composed=engine == "composed", pin_cpus=args.pin_cpus)
-        # The metrics' imports (scipy.signal, ~2 s of CPU here) load while the nodes start and discover each
-        # other, instead of before the first node is started.
-        threading.Thread(target=_preload, args=("quartercar_analysis.recording_metrics",), daemon=True).start()
-        try:
-            result = runner.run(scenario, output)
-        finally:
-            runner.close()
+    try:
+        result = record(scenario, engine, output, args, log)
+    except BaseException:
+        if not args.output and os.path.isfile(output) and os.path.getsize(output) == 0:
+            os.remove(output)  # the name reserved for a run that never wrote to it
+        raise
     from quartercar_analysis.recording_metrics import recording_metrics
     metrics = recording_metrics(result.output)
     metrics.update(status=result.status, recording=result.output)
@@ -172,6 +166,21 @@ def run(args) -> int:
         print(f"quartercar: error: {result.message}", file=sys.stderr)
         return 3
     return 0
+
+
+def record(scenario: Scenario, engine: str, output: str, args, log):
+    """The run, recorded to output: its RunResult."""
+    if engine == "offline":
+        from quartercar_scenario.offline_recording import record_scenario_offline
+        return record_scenario_offline(scenario, output)
+    runner = Runner(log=log, rt_priority=args.rt_priority, composed=engine == "composed", pin_cpus=args.pin_cpus)
+    # The metrics' imports (scipy.signal, ~2 s of CPU here) load while the nodes start and discover each
+    # other, instead of before the first node is started.
+    threading.Thread(target=_preload, args=("quartercar_analysis.recording_metrics",), daemon=True).start()
+    try:
+        return runner.run(scenario, output)
+    finally:
+        runner.close()
 
 
 def print_timing(metrics: dict) -> None:
