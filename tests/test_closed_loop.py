@@ -114,7 +114,8 @@ def test_short_realtime_run_reports_its_lateness_and_runs_on_where_sched_fifo_is
     finally:
         runner.close()
     assert len([line for line in lines if "SCHED_FIFO is not permitted" in line and "normal priority" in line]) == 1
-    assert "realtime: the nodes run at SCHED_OTHER, every node but the plant at nice 10" in lines
+    assert [line for line in lines
+            if line.startswith("realtime: the nodes run at SCHED_OTHER, every node but the plant at nice 10")]
     assert {p.spec.name: niced.get(p.process.pid, 0) for p in runner.current} == {
         "recorder": 10, "road": 10, "pid_controller": 10, "plant": 0}
     summary = result.plant_summary

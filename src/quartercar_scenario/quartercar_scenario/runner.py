@@ -12,7 +12,9 @@ import datetime
 import functools
 import json
 import os
+import platform
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -33,6 +35,7 @@ MAX_DOMAIN_ID = 232  # the highest ROS_DOMAIN_ID whose Fast DDS ports fit in 16 
 DEFAULT_RT_PRIORITY = 60  # realtime runs' SCHED_FIFO priority where permitted (docs/topics-and-timing.md)
 RECORDER_PRIORITY_BELOW = 5  # the recorder's SCHED_FIFO priority is this much lower than the loop's
 PEER_NICE = 10  # realtime at normal scheduling: the nice of every node but the plant
+PLANT_SLICE_S = 1e-4  # realtime at normal scheduling: the plant's requested slice (EEVDF), the shortest allowed
 PLANT_EXIT_S = 10.0  # after its last event and a SIGINT, a plant that has not exited is hung
 WRITER_SIDE_SETTLE_S = 0.5  # after the recorder sees every publisher, for the writers to see its readers
 
@@ -48,6 +51,23 @@ PR_SET_PDEATHSIG = 1
 def _die_with_parent():
     _libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
     os.setpgrp()  # a terminal Ctrl-C reaches this CLI only; it stops the nodes in order
+
+
+_SYS_SCHED_SETATTR = {"x86_64": 314, "aarch64": 274}.get(platform.machine())
+
+
+def _request_slice(pid: int, seconds: float) -> bool:
+    """Ask the kernel's EEVDF scheduler (Linux 6.12+) for a short time slice for pid's main thread at normal
+    scheduling: a shorter request gets an earlier virtual deadline, so the task wins the CPU sooner when it
+    wakes. Unprivileged; os has no sched_setattr, hence the syscall. False where the kernel refuses it (older
+    kernels ignore the field)."""
+    if _SYS_SCHED_SETATTR is None:
+        return False
+    # struct sched_attr (SCHED_ATTR_SIZE_VER1): size, policy SCHED_OTHER, flags, nice 0, priority 0,
+    # runtime (the slice, ns), deadline, period, util_min, util_max
+    attr = ctypes.create_string_buffer(
+        struct.pack("<IIQiIQQQII", 56, os.SCHED_OTHER, 0, 0, 0, round(seconds * 1e9), 0, 0, 0, 0), 56)
+    return _libc.syscall(_SYS_SCHED_SETATTR, pid, attr, 0) == 0
 
 
 def _child_setup(cpus: frozenset[int] | None) -> None:
@@ -138,6 +158,7 @@ class Runner:
         self._fifo_priority = 0  # of the current run's loop nodes; 0: SCHED_OTHER, the plant's peers niced
         self._fifo_refused = False  # said once per Runner
         self._realtime = False  # the current run's mode is realtime
+        self._plant_slice = False  # normal scheduling: the kernel took the plant's short slice
         self.scheduling = "SCHED_OTHER"  # what the last realtime run's nodes got
         self.log(f"ROS domain {domain_id} ({how}); discovery range {self.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}."
                  f" Join from another terminal with: export ROS_DOMAIN_ID={domain_id}")
@@ -245,7 +266,8 @@ class Runner:
         SCHED_FIFO for the loop's nodes and the recorder a little lower, still above normal tasks (left at
         normal priority it starves and drops messages). Where the user may not have SCHED_FIFO, or asks for
         normal scheduling, every node but the plant runs at nice PEER_NICE: nobody waits on those within a
-        step, and the plant then wins the CPU when its deadline comes (late steps 0.52 -> 0.22 % here)."""
+        step, and the plant then wins the CPU when its deadline comes (late steps 0.52 -> 0.22 % here). The plant
+        also asks for the shortest EEVDF slice (_request_slice: median 0.45 -> 0.23 % in six pairs of runs)."""
         if self._fifo_priority:
             priority = self._fifo_priority - (RECORDER_PRIORITY_BELOW if spec.name == "recorder" else 0)
             try:
@@ -260,6 +282,8 @@ class Runner:
                              "rtprio limit in /etc/security/limits.conf); running at normal priority")
         if spec.name not in ("plant", CONTAINER):
             os.setpriority(os.PRIO_PROCESS, process.pid, PEER_NICE)
+        else:
+            self._plant_slice = _request_slice(process.pid, PLANT_SLICE_S)
 
     def _receive_at_loop_priority(self, recorder: NodeProcess) -> None:
         """The recorder's Fast DDS receive threads (named dds.shm.PORT and dds.udp.PORT, all there once it sees
@@ -286,7 +310,8 @@ class Runner:
             return self.scheduling
         if self._fifo_priority:
             return f"{self.scheduling}, the recorder {max(1, self._fifo_priority - RECORDER_PRIORITY_BELOW)}"
-        return f"SCHED_OTHER, every node but the plant at nice {PEER_NICE}"
+        plant = f", the plant on a {PLANT_SLICE_S * 1e3:g} ms slice" if self._plant_slice else ""
+        return f"SCHED_OTHER, every node but the plant at nice {PEER_NICE}{plant}"
 
     @staticmethod
     def _stop(processes: list[NodeProcess], timeout: float = 10.0) -> None:
