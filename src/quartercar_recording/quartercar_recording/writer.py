@@ -22,6 +22,10 @@ each, road/actuator JointStates 90-105 B; record = 31 B header + CDR), i.e.
 full-rate run; the 1 s time bound covers slower/lighter runs.  Loss after a
 SIGKILL is thus <= 1 s of log time of data (typically ~0.5 s).
 
+With ``background=True`` (the recorder node's choice) a closed chunk is compressed and written on a worker
+thread, one chunk in flight at a time and in order, so the recording thread goes on meanwhile: zstd releases
+the GIL, and in a composed realtime run that thread also steps the plant.
+
 No rclpy import here.
 """
 

@@ -266,8 +266,8 @@ class Runner:
         SCHED_FIFO for the loop's nodes and the recorder a little lower, still above normal tasks (left at
         normal priority it starves and drops messages). Where the user may not have SCHED_FIFO, or asks for
         normal scheduling, every node but the plant runs at nice PEER_NICE: nobody waits on those within a
-        step, and the plant then wins the CPU when its deadline comes (late steps 0.52 -> 0.22 % here). The plant
-        also asks for the shortest EEVDF slice (_request_slice: median 0.45 -> 0.23 % in six pairs of runs)."""
+        step, and the plant then wins the CPU when its deadline comes; the plant also asks for the shortest
+        EEVDF slice (_request_slice). Measured in docs/performance.md ("Realtime")."""
         if self._fifo_priority:
             priority = self._fifo_priority - (RECORDER_PRIORITY_BELOW if spec.name == "recorder" else 0)
             try:
@@ -288,8 +288,8 @@ class Runner:
     def _receive_at_loop_priority(self, recorder: NodeProcess) -> None:
         """The recorder's Fast DDS receive threads (named dds.shm.PORT and dds.udp.PORT, all there once it sees
         every topic) at the loop's priority, its own threads below: a sample's log time is taken as it arrives,
-        on those threads, and at the recorder's priority they waited behind the loop's nodes (p99 0.7-1.7 ms
-        after the step's deadline). They only take a sample in and wake the recorder: no spinning."""
+        on those threads, and at the recorder's priority they waited behind the loop's nodes. They only take a
+        sample in and wake the recorder: no spinning."""
         task_dir = f"/proc/{recorder.process.pid}/task"
         try:
             tasks = os.listdir(task_dir)
