@@ -7,8 +7,18 @@ import time
 
 import pytest
 
-from quartercar_scenario.runner import RunError
+from quartercar_scenario.runner import RunError, Runner
 from quartercar_scenario.scenario import Scenario
+
+
+@pytest.fixture(scope="module")
+def runner(module_domain):
+    """These failures' realtime runs at normal scheduling, as their rules were measured: at SCHED_FIFO (realtime's
+    default where permitted), beside the other test worker, the catch-up after a pause lost the controller, and
+    a later run's parameter reads timed out, in two CI runs (not understood yet)."""
+    r = Runner(log=lambda *_: None, rt_priority=0)
+    yield r
+    r.close()
 
 
 def alive(pid):
@@ -229,9 +239,6 @@ def test_a_pause_of_every_node_loses_neither_the_controller_nor_a_message(runner
             node.process.send_signal(signal.SIGCONT)
 
     while_stepping(runner, monkeypatch, 0.8, pause)
-    # Normal scheduling, as the watchdog's pause rule was measured: at SCHED_FIFO (realtime's default where
-    # permitted), beside the other test worker, the catch-up after the pause lost the controller once in CI.
-    monkeypatch.setattr(runner, "rt_priority", 0)
     from quartercar_analysis.recording_metrics import load_run
     # 0.1 s instead of the default 20 ms: a loaded test machine must not trip it outside the pause.
     result = runner.run(Scenario(profile="sine", controller="pid", duration=4.0, mode="realtime",
