@@ -115,6 +115,12 @@ def spread(values, fmt: str = "{:,.2f}") -> str:
     return " / ".join(fmt.format(v) for v in (min(values), statistics.median(values), max(values)))
 
 
+def on_time(run: dict) -> bool:
+    """The issue's bar for one realtime run: <= 0.1 % late, p99 jitter <= 300 us, no controller timeout."""
+    return ((run["late_steps_pct"] or 0) <= 0.1 and (run["jitter_p99_us"] or 0) <= 300
+            and not run["controller_timeouts"])
+
+
 def longest_streak(runs: list[dict], ok) -> int:
     best = current = 0
     for run in runs:
@@ -142,8 +148,7 @@ def table(result: dict) -> list[tuple[str, str]]:
         rows.append(("  CPU cores, all nodes", spread([r["cpu_cores"] for r in runs])))
         rows.append(("  CPU pressure %, steal ms", f"{spread([r.get('cpu_pressure_pct') for r in runs], '{:.1f}')}; "
                                                    f"{spread([r.get('steal_ms') for r in runs], '{:,.0f}')}"))
-        good = longest_streak(runs, lambda r: (r["late_steps_pct"] or 0) <= 0.1 and (r["jitter_p99_us"] or 0) <= 300
-                              and not r["controller_timeouts"])
+        good = longest_streak(runs, on_time)
         rows.append(("  longest run of runs with <= 0.1 % late, p99 jitter <= 300 us, no timeout",
                      f"{good} of {len(runs)}"))
     return rows
@@ -156,8 +161,7 @@ def verdicts(result: dict) -> list[tuple[str, str, bool]]:
     out = []
     if "default" in layouts:
         runs = layouts["default"]
-        streak = longest_streak(runs, lambda r: (r["late_steps_pct"] or 0) <= 0.1 and (r["jitter_p99_us"] or 0) <= 300
-                                and not r["controller_timeouts"])
+        streak = longest_streak(runs, on_time)
         out.append(("default: 5 consecutive runs with <= 0.1 % late, p99 jitter <= 300 us, no controller timeout",
                     f"longest {streak} of {len(runs)}", streak >= 5))
         stamps = [r["log_after_stamp_p99_us"] for r in runs if r["log_after_stamp_p99_us"] is not None]
