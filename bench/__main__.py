@@ -7,7 +7,7 @@ and writes runs/bench/results.json (plus a timestamped copy).
   python -m bench --quick         short versions (~6 min)
   python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
   python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
-  python -m bench --only realtime,lockstep,floors,composed,offline,study,analysis,startup,stalls
+  python -m bench --only realtime,lockstep,floors,composed,offline,study,analysis,startup,stalls,chaos
   python -m bench --only soak --soak 1800   just the soak
   python -m bench --src DIR       run the nodes from DIR/src/* instead of the overlay (A/B of a src change)
 
@@ -31,7 +31,7 @@ from quartercar_common import contract
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_DIR = os.path.join(ROOT, "runs", "bench")
 SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "study", "analysis", "startup",
-            "stalls")
+            "stalls", "chaos")
 LONG_RUNS = ("soak", "recorder_check")  # run only with their own flag (--soak S, --recorder-minutes M)
 
 def use_src(src: str) -> None:
@@ -316,6 +316,20 @@ def bench_startup(args, table: Table, results: dict, runs: int) -> None:
     table.add("startup: a 1 s lockstep run in all (median) s (report)", median("total"), fmt="{:.2f}")
 
 
+def bench_chaos(args, table: Table, results: dict, seeds: int) -> None:
+    """tests/test_chaos.py with `seeds` seeds per node and its long recorder stops (skipped in make test)."""
+    log(f"[chaos] tests/test_chaos.py, {seeds} seeds per node and the 6.5 s recorder stops")
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rA",
+                           "tests/test_chaos.py"], cwd=ROOT, capture_output=True, text=True, timeout=3600,
+                          env={**os.environ, "QUARTERCAR_CHAOS_SEEDS": str(seeds)})
+    outcomes = [line.split()[:2] for line in done.stdout.splitlines() if line.startswith(("PASSED ", "FAILED "))]
+    results["chaos"] = {"outcomes": outcomes, "summary": (done.stdout.strip().splitlines() or [""])[-1]}
+    for name in ("changes_nothing", "6_5_s_pauses", "in_realtime"):
+        mine = [verdict for verdict, test in outcomes if name in test]
+        table.add(f"chaos: {name.replace('_', ' ')}: tests passed", f"{mine.count('PASSED')} of {len(mine)}",
+                  bool(mine) and mine.count("PASSED") == len(mine))
+
+
 def bench_stalls(args, table: Table, results: dict, seconds: float, rounds: int) -> None:
     """publish() stalls of a 1 kHz writer of the loop's depth: Fast DDS's defaults against our profile, interleaved."""
     runs = {"fastdds": [], "quartercar": []}
@@ -507,6 +521,8 @@ def main(argv=None) -> int:
             section("startup", bench_startup, args, table, results, 3 if args.quick else 7)
         if "stalls" in sections:
             section("stalls", bench_stalls, args, table, results, 10 if args.quick else 20, 1 if args.quick else 3)
+        if "chaos" in sections:
+            section("chaos", bench_chaos, args, table, results, 1 if args.quick else 5)
         if args.recorder_minutes:
             section("recorder_check", bench_soak, args, table, results, args.recorder_minutes * 60,
                     "recorder_check", "recorder no-drop")

@@ -27,7 +27,7 @@ TOY = textwrap.dedent("""\
             return -self.parameters.gain * state.x1
     """)
 # Timing figures and the file name differ between runs of the same loop; every other metric must not.
-NOT_COMPARED = {"wall_time_s", "steps_per_s", "recording"}
+NOT_COMPARED = {"wall_time_s", "steps_per_s", "recording", "recorded_fraction"}
 
 
 @pytest.fixture(scope="module")

@@ -127,7 +127,7 @@ def test_dead_road_stops_a_lockstep_run_with_a_clear_message(runner, tmp_path, m
     kill_while_stepping(runner, monkeypatch, "road", 0.5)
     result = runner.run(Scenario(profile="step", controller="pid", duration=60.0), str(tmp_path / "noroad.mcap"))
     assert result.status == "road_lost"
-    assert "the road did not answer step" in result.message and "within answer_timeout=2.0 s" in result.message
+    assert "the road did not answer step" in result.message and "road exited with code -9" in result.message
 
 
 def test_killing_simulate_leaves_no_node_behind(tmp_path):

@@ -5,7 +5,7 @@ from quartercar_scenario.pool import RunPool
 from quartercar_scenario.study import execute, execute_pool, run_row, study_runs
 
 # Timings differ from one run of the same loop to the next; the recording's path too.
-TIMINGS = {"wall_time_s", "steps_per_s", "recording", "answer_wait_p50_us", "answer_wait_p99_us"}
+TIMINGS = {"wall_time_s", "steps_per_s", "recording", "answer_wait_p50_us", "answer_wait_p99_us", "recorded_fraction"}
 
 
 def rows(done) -> list[dict]:

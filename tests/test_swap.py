@@ -43,11 +43,12 @@ def test_killed_controller_falls_back_to_passive_until_another_is_selected(runne
     assert len(lost) == 1 and lost[0]["controller"] == "pid_controller"
     k_lost = lost[0]["step"]
     force = run.trajectory.force_n
-    assert 1000 <= k_lost < 1100                   # killed at 1.0 s; the wall-clock timeout trips once
+    assert 1000 <= k_lost < 1100                   # killed at 1.0 s; simulate says so, the plant falls back at once
+    assert "pid_controller exited with code -9" in lost[0]["message"]
     assert np.all(force[k_lost + 1:2001] == 0.0)   # passive fallback, the plant kept integrating
     assert np.all(force[2001:] == 100.0)           # the selected passive controller took over
     assert run.trajectory.time_s.size == 3000
-    assert run.finished["controller_timeouts"] == 1
+    assert run.finished["controller_timeouts"] == 0   # no wait for answer_timeout
 
 
 @pytest.fixture

@@ -25,21 +25,35 @@ plot: {x: suspension_stiffness, metrics: [peak_body_displacement_m]}
 
 
 @pytest.fixture(scope="module")
-def cluster():
-    """An 'existing' cluster for `--scheduler`: worker processes, as on a real one (daemonic, with nannies)."""
+def cluster(tmp_path_factory):
+    """An 'existing' cluster for `--scheduler`: worker processes, as on a real one (daemonic, with nannies), on
+    TLS with credentials made for it; yields the cluster and the client's --tls-* options."""
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
-        yield c
+    from distributed.security import Security
+
+    security = Security.temporary()
+    directory = tmp_path_factory.mktemp("tls")
+    options = []
+    for option, pem in (("--tls-ca-file", security.tls_ca_file), ("--tls-cert", security.tls_client_cert),
+                        ("--tls-key", security.tls_client_key)):
+        (directory / option).write_text(pem)
+        options += [option, str(directory / option)]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  security=security) as c:
+        yield c, options
 
 
 def test_sweep_on_two_dask_workers_matches_the_offline_loop_run_by_run(cluster, tmp_path):
+    cluster, tls = cluster
+    assert cluster.scheduler_address.startswith("tls://")
     study = tmp_path / "tiny.yaml"
     study.write_text(STUDY)
     report = tmp_path / "report"
-    result = subprocess.run(["quartercar", "sweep", str(study), "--scheduler", cluster.scheduler_address,
+    result = subprocess.run(["quartercar", "sweep", str(study), "--scheduler", cluster.scheduler_address, *tls,
                              "--runs-dir", str(tmp_path / "runs"), "--report-dir", str(report)],
                             capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stderr[-2000:]
+    assert "warning" not in result.stderr
     assert "4 runs in" in result.stdout and "on 2 worker(s)" in result.stdout
     rows = json.loads((report / "sweep.json").read_text())
     assert [r["run"] for r in rows] == ["000-step-passive", "001-step-pid", "002-step-passive", "003-step-pid"]
@@ -64,3 +78,11 @@ def test_sweep_on_two_dask_workers_matches_the_offline_loop_run_by_run(cluster, 
     assert [float(r["suspension_stiffness"]) for r in table] == [18000.0, 18000.0, 9000.0, 9000.0]
     assert "| 003-step-pid | step | pid | 9000 | finished |" in (report / "sweep.md").read_text()
     assert (report / "peak_body_displacement_m.png").stat().st_size > 10_000
+
+
+def test_a_plain_tcp_scheduler_is_warned_about(tmp_path):
+    study = tmp_path / "tiny.yaml"
+    study.write_text(STUDY)
+    result = subprocess.run(["quartercar", "sweep", str(study), "--scheduler", "tcp://127.0.0.1:9", "--dry-run"],
+                            capture_output=True, text=True, timeout=60)
+    assert "is not tls://: anyone who can reach it can run code" in result.stderr and result.returncode == 0

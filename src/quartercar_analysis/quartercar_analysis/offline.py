@@ -99,6 +99,9 @@ class DirectTransport:
     def between_steps(self) -> None:
         pass
 
+    def silence_reason(self) -> str:
+        return ""
+
     def event(self, name: str, **fields) -> None:
         self.events.append((name, fields))
 

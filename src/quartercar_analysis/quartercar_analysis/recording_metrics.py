@@ -14,7 +14,9 @@ from quartercar_analysis.vehicle_metrics import vehicle_metrics
 from quartercar_analysis.vehicle_offline import VehicleTrajectory
 from quartercar_common import contract
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
+from quartercar_plant.sensors import publishes_true_state
 from quartercar_plant.vehicles import BODY_COORDINATES, CORNERS, VehicleParameters, body_acceleration, corner_layout
+from quartercar_recording.loss import COUNTS_RECORD, recorded_fractions
 from quartercar_recording.reader import read_recording
 from road_profile.profiles import RoadSettings
 
@@ -166,11 +168,25 @@ def metrics_of(run: RunData) -> dict:
                    run.scenario.get("time_step", 1e-3)),
                wall_time_s=finished.get("wall_time_s"))
     out.update(loop_health(finished))
+    out["recorded_fraction"] = recorded_fraction(run)
     diverged = next((e for e in run.events if e.get("event") == "diverged"), None)
     out["diverged"] = diverged is not None
     if diverged:  # response figures of an unstable loop mean nothing: say so instead
         out.update(dict.fromkeys((*STEP_METRICS, "steady_amplitude_ratio")), divergence=diverged.get("message"))
     return out
+
+
+def recorded_fraction(run: RunData) -> dict[str, float | None]:
+    """Per topic, the share of its messages that are in the file (None: cannot be told); the recorder's own
+    counts where it wrote them, else the plant's topics against the run's steps."""
+    steps = run.finished.get("steps")
+    plant = _decoded(run.metadata.get("quartercar.parameters.plant", {}))
+    per_step = (STATES, IMU, ROAD, *((TRUE_STATES,) if publishes_true_state(plant) else ()),
+                *((contract.CLOCK,) if run.finished.get("mode") == "lockstep" else ()))
+    record = run.metadata.get(COUNTS_RECORD) or {
+        topic: json.dumps({"received": run.message_counts.get(topic, 0), "lost": None}) for topic in per_step
+        if topic in run.message_counts}
+    return recorded_fractions(record, steps, per_step)
 
 
 def recording_metrics(path: str) -> dict:

@@ -15,6 +15,12 @@ PLANT_JOINT_STATES = "/plant/joint_states"  # sensor_msgs/JointState, x_k stampe
 PLANT_IMU = "/plant/imu"                  # sensor_msgs/Imu, body acceleration incl. gravity
 PLANT_ROAD = "/plant/road"                # sensor_msgs/JointState, road height the plant used at t_k
 PLANT_EVENTS = "/plant/events"            # std_msgs/String, JSON lines: started, finished, warnings
+# Lockstep flow control: a recorder on sim time says up to which time it has taken every message
+# (time_ref; source: its output file), and the plant never runs more than max_unrecorded_steps past it.
+RECORDER_PROGRESS = "/recorder/progress"  # sensor_msgs/TimeReference
+# An orchestrator (quartercar simulate) says a node process of its run exited (JSON: run_id, node, code),
+# so a lockstep plant stops waiting for that node's answers at once instead of after answer_timeout.
+NODE_EXITED = "/quartercar/node_exited"   # std_msgs/String
 # Only from a plant with an actuator or sensor model (then /plant/joint_states is what the sensors
 # report and its effort the accepted command): the exact state and the applied force, for the record.
 PLANT_TRUE_JOINT_STATES = "/plant/true_joint_states"  # sensor_msgs/JointState, like /plant/joint_states
@@ -113,6 +119,11 @@ def loop_qos(depth: int = LOOP_DEPTH):
         history=HistoryPolicy.KEEP_LAST,
         depth=depth,
     )
+
+
+def progress_qos():
+    """rclpy QoSProfile of /recorder/progress: RELIABLE, VOLATILE, KEEP_LAST 1 (only the newest counts)."""
+    return loop_qos(depth=1)
 
 
 def latched_qos():

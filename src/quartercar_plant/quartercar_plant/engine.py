@@ -87,6 +87,9 @@ class Transport(Protocol):
     def between_steps(self) -> None:
         """Lockstep: after each step (a driver serves its parameters and services now and then)."""
 
+    def silence_reason(self) -> str:
+        """Lockstep: why the last wait ended unanswered before its timeout (a road that exited), '' if it timed out."""
+
     def now_ns(self) -> int:
         """Realtime: wall time in ns, the origin of the stamps."""
 
@@ -217,7 +220,8 @@ class PlantEngine:
             if stop_requested():
                 break
             if not ok and not all(b.has(t_next) for b in roads):
-                message = f"the road did not answer step {k} within answer_timeout={timeout} s; stopping"
+                why = transport.silence_reason() or f"no answer within answer_timeout={timeout} s"
+                message = f"the road did not answer step {k} ({why}); stopping"
                 self._log("error", message)
                 transport.event("road_lost", step=k, message=message)
                 self.exit_code = EXIT_ROAD_LOST
@@ -389,6 +393,14 @@ class PlantEngine:
         if switched_any:
             self.stats.switches += 1
         self._next_switch = self._first_switch_step()
+
+    def controller_exited(self, node: str, why: str) -> None:
+        """Lockstep: the process of controller `node` is gone (an orchestrator says so): every corner it drives
+        falls back now, not after answer_timeout."""
+        k = self.stats.steps  # the step being waited for, or the next one between steps
+        for channel in self.channels:
+            if channel.selector.active == node.lstrip("/") and not channel.selector.lost:
+                self._lose_controller(channel, k, why)
 
     def _lose_controller(self, channel: CornerChannel, k: int, why: str) -> None:
         """Fall back to passive (0 N) once; integrating goes on, the event goes in the recording."""

@@ -15,6 +15,7 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Empty, Float64, String
 
 from quartercar_common import contract, intra_process
@@ -33,6 +34,7 @@ from quartercar_plant.vehicles import ModelSettings, QuarterCarPlant, VehiclePar
 MATCH_SETTLE_S = 0.25       # peers seen this long before the start: their side of the match is done too
 EVENTS_ACK_LIMIT_S = 5.0    # at the end: at most this long for the readers to acknowledge the last samples
 EVENTS_ACK_SLICE_S = 0.05   # ... checking this often whether a signal came to end the wait
+RECORDER_WAIT_LOG_S = 1.0   # lockstep: say so once the run has waited this long for a recorder
 
 
 class PlantNode(Node):
@@ -89,6 +91,13 @@ class PlantNode(Node):
                                                   self._road_plain_callback(buffer), qos)]
         self.start_requested = loop.autostart
         self.create_subscription(Empty, "/plant/start", self._on_start, contract.latched_qos())
+        # Lockstep flow control: recorders on sim time say how far they have got (source -> time in ns).
+        self._recorded_ns: dict[str, int] = {}
+        self._published_ns = 0
+        self.progress_sub = self.create_subscription(TimeReference, contract.RECORDER_PROGRESS, self._on_progress,
+                                                     contract.progress_qos())
+        self._road_exit = ""  # an orchestrator said the road's process exited: why, for the road_lost event
+        self.create_subscription(String, contract.NODE_EXITED, self._on_node_exited, contract.latched_qos())
 
         # Polling needs an executor that does not queue an event per message (and one that serves raw
         # subscriptions); composed runs and real time use the EventsExecutor.
@@ -169,11 +178,30 @@ class PlantNode(Node):
     def _on_start(self, _msg: Empty) -> None:
         self.start_requested = True
 
+    def _on_progress(self, msg: TimeReference) -> None:
+        self._recorded_ns[msg.source] = contract.stamp_to_ns(msg.time_ref)
+
+    def _on_node_exited(self, msg: String) -> None:
+        try:
+            note = json.loads(msg.data)
+            run_id, node, code = note["run_id"], str(note["node"]).lstrip("/"), note.get("code")
+        except (ValueError, KeyError, TypeError):
+            return
+        if self.loop.mode != "lockstep" or run_id != self.loop.run_id:  # realtime: the watchdog's job
+            return
+        why = f"{node} exited with code {code}"
+        roads = {info.node_name for s in self.loop_subscriptions if s.topic_name.startswith("/road/")
+                 for info in self.get_publishers_info_by_topic(s.topic_name)}
+        if node in roads:
+            self._road_exit = why
+        self.engine.controller_exited(node, why)
+
     # the engine's transport ----------------------------------------------
     def stop_requested(self) -> bool:
         return shutdown.requested
 
     def publish_step(self, time_ns: int, messages: StepMessages) -> None:
+        self._published_ns = time_ns
         if self.truth_pub is not None:
             self.truth_pub.publish(time_ns, messages.true_position, messages.true_velocity, messages.true_effort)
         self.state_pub.publish(time_ns, messages.position, messages.velocity, messages.effort())
@@ -188,7 +216,10 @@ class PlantNode(Node):
     def wait(self, answered, timeout: float) -> bool:
         # Across processes the answers are busy-polled for a moment before the executor waits (polling.py).
         return ((self._poller is not None and self._poller.poll(answered, POLL_WINDOW_S))
-                or self.wait_for(answered, timeout))
+                or self.wait_for(lambda: answered() or bool(self._road_exit), timeout) and answered())
+
+    def silence_reason(self) -> str:
+        return self._road_exit
 
     def wait_until(self, deadline: float) -> None:
         busy_tail = self._busy_tail
@@ -208,6 +239,27 @@ class PlantNode(Node):
         if self.service_spin_interval_s is not None and time.monotonic() >= self._next_service_spin:
             self.executor_.spin_once(timeout_sec=0.0)
             self._next_service_spin = time.monotonic() + self.service_spin_interval_s
+        if self._recorded_ns and self._unrecorded_steps() > self.loop.max_unrecorded_steps > 0:
+            self._wait_for_recorders()
+
+    def _unrecorded_steps(self) -> int:
+        return (self._published_ns - min(self._recorded_ns.values())) // self.engine.dt_ns
+
+    def _wait_for_recorders(self) -> None:
+        """Lockstep: a recorder that has fallen max_unrecorded_steps behind (stopped, starved) pauses the run
+        until it catches up, instead of losing what its DDS history can no longer hold. A recorder whose
+        publisher is gone is forgotten."""
+        since, said = time.monotonic(), False
+        while self._unrecorded_steps() > self.loop.max_unrecorded_steps and not shutdown.requested:
+            if self.progress_sub.get_publisher_count() < len(self._recorded_ns):
+                self._recorded_ns.clear()  # a recorder left: follow the others from their next progress
+                return
+            if not said and time.monotonic() - since > RECORDER_WAIT_LOG_S:
+                said = True
+                self.logger.warning(f"waiting for the recorder: {self._unrecorded_steps()} steps not recorded yet")
+            self.spin_for(0.05)
+        if said:
+            self.logger.info(f"the recorder caught up after {time.monotonic() - since:.1f} s")
 
     def now_ns(self) -> int:
         return self.get_clock().now().nanoseconds

@@ -86,12 +86,15 @@ class LoopSettings(Settings):
     autostart: bool = setting(True, "", "false: wait for a message on /plant/start", read_only=True)
     startup_timeout: float = setting(0.0, "s", "wall time to wait for peers; 0 waits forever", minimum=0.0,
                                      read_only=True)
-    answer_timeout: float = setting(2.0, "s", "wall time per lockstep step before a fallback (> Fast DDS's 1 s "
-                                    "freezes)", **POSITIVE, read_only=True)
+    answer_timeout: float = setting(10.0, "s", "wall time per lockstep step before a fallback: a peer stopped "
+                                    "for less (a debugger, SIGSTOP) pauses the run", **POSITIVE, read_only=True)
     divergence_limit: float = setting(0.5, "m", "|x1 - x3| or |x2 - x3| beyond this stops the run", **POSITIVE)
     actuator_force_limit: float = setting(20000.0, "N", "commands beyond it are clamped", **POSITIVE)
     min_state_subscribers: int = setting(1, "", "matched /plant/joint_states readers needed to start", minimum=0,
                                          read_only=True)
+    max_unrecorded_steps: int = setting(2500, "", "lockstep: wait while a recorder on /recorder/progress is this "
+                                        "many steps behind (half the topics' depth); 0 never waits", minimum=0,
+                                        maximum=4000, read_only=True)
     busy_wait: float = setting(2e-4, "s", "realtime: spin-wait this long before each deadline", minimum=0.0,
                                read_only=True)
     active_controller: str = setting("", "", "node whose answers drive the actuator; '' adopts the first to answer")

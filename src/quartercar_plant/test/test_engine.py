@@ -49,6 +49,9 @@ class Script:
     def between_steps(self):
         pass
 
+    def silence_reason(self):
+        return ""
+
     def event(self, name, **fields):
         self.events.append((name, fields))
 
@@ -87,6 +90,24 @@ def test_a_silent_controller_is_lost_once_and_the_plant_applies_zero():
     efforts = [effort for _, _, effort in engine.transport.states]
     assert efforts[50] == 800.0 and set(efforts[51:]) == {0.0}  # lost for good: later answers are not used
     assert engine.summary()["controller_timeouts"] == 1 and engine.exit_code == 0
+
+
+def test_a_controller_whose_process_exited_is_lost_at_once_without_a_timeout():
+    """An orchestrator says the controller exited while the plant waits for its answer to state 50."""
+    engine = engine_with(controllers={"ctrl": lambda k, x1: 800.0}, silent=set(range(50, 100)))
+    publish = engine.transport.publish_step
+
+    def publish_and_exit(time_ns, messages):
+        publish(time_ns, messages)
+        if time_ns == 50 * DT_NS:
+            engine.controller_exited("/ctrl", "ctrl exited with code -9")
+            engine.controller_exited("other", "other exited with code 0")   # not driving: no effect
+    engine.transport.publish_step = publish_and_exit
+    engine.run(100)
+    lost = [fields for name, fields in engine.transport.events if name == "controller_lost"]
+    assert [(e["step"], e["controller"]) for e in lost] == [(50, "ctrl")]
+    assert "ctrl exited with code -9" in lost[0]["message"]
+    assert engine.summary()["controller_timeouts"] == 0 and engine.summary()["steps"] == 100
 
 
 def test_a_silent_road_ends_the_run_with_its_exit_code():

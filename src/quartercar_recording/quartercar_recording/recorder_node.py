@@ -18,13 +18,14 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import Float64, String
 
 from quartercar_common import contract, intra_process
 from quartercar_common.cdr import read_clock
 from quartercar_common.node_support import drive_sim_clock, run_node, shutdown
 
+from .loss import COUNTS_RECORD, SequenceGaps, counts_record
 from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError, qos_profiles_yaml
 
 # Contract topics of the project and their types.
@@ -39,6 +40,7 @@ STATUS_TOPIC = "/recorder/status"
 # Provenance arriving after start (an orchestrator asks the nodes for their parameters first).
 METADATA_TOPIC = "/recorder/metadata"
 STATUS_PERIOD_S = 0.1
+PROGRESS_PERIOD_S = 0.02  # on sim time: /recorder/progress at most this often (a lockstep plant waits on it)
 GRAPH_POLL_S = 0.2
 NODE_CLOCK_UPDATE_NS = 10_000_000  # sim time between updates of the node clock from /clock
 
@@ -61,6 +63,11 @@ def _received_time_ns(info) -> int:
     """When the sample reached our reader (the sample info's received timestamp, as rosbag2 logs it; 0 if
     unknown). Not when a drain took it: a drain runs every few milliseconds."""
     return info.get("received_timestamp", 0) if isinstance(info, dict) else 0
+
+
+def _sequence_number(info) -> int | None:
+    """The writer's number of the sample (1, 2, 3...; None if unknown): its gaps are lost samples."""
+    return info.get("publication_sequence_number") if isinstance(info, dict) else None
 
 
 def _message_class(type_name: str):
@@ -121,6 +128,7 @@ class RecorderNode(Node):
             "started_unix_s": f"{time.time():.6f}", "node": self.get_fully_qualified_name()})
         self._pending = [t for t in topics]
         self._channels: dict[str, int] = {}
+        self._gaps: dict[str, SequenceGaps] = {}  # per topic received through DDS
         self._subs = []
         self._open_since: float | None = None
         clock = self.get_clock()
@@ -129,6 +137,9 @@ class RecorderNode(Node):
         self.log_time_ns = lambda: clock.now().nanoseconds
         self._log_reception = True
         self.status_pub = self.create_publisher(String, STATUS_TOPIC, STATUS_QOS)
+        self.progress_pub = None  # on sim time, once /clock is recorded (poll_graph)
+        self._recorded_through_ns = -1  # sim time before which every queued message has been taken
+        self._progress_sent_ns = -1
         self.metadata_records = 0
         self.create_subscription(String, METADATA_TOPIC, self._on_metadata, contract.latched_qos())
         self.poll_graph()
@@ -198,13 +209,17 @@ class RecorderNode(Node):
                                                    RECORD_QOS)
                 self._subs.append((sub, None))  # None: nothing to drain
                 continue
-            callback = self._make_callback(channel)
+            gaps = self._gaps[topic] = SequenceGaps()
+            callback = self._make_callback(channel, gaps)
             set_sim_time = drive_sim_clock(self, NODE_CLOCK_UPDATE_NS) if topic == contract.CLOCK else None
             if set_sim_time is not None:
                 # On sim time the recorded /clock is also our time source: one reader, not two.
-                callback = self._make_clock_callback(channel, set_sim_time)
+                callback = self._make_clock_callback(channel, set_sim_time, gaps)
                 self.log_time_ns = lambda: self._sim_time_ns
                 self._log_reception = False
+                # Only a recorder on the loop's clock can say how far it has got: a lockstep plant waits on it.
+                self.progress_pub = self.create_publisher(TimeReference, contract.RECORDER_PROGRESS,
+                                                          contract.progress_qos())
             sub = self.create_subscription(msg_class, topic, callback, RECORD_QOS, raw=True)
             # /clock first in every drain, so what is drained with it is logged at the newest sim time.
             self._subs.insert(0 if topic == contract.CLOCK else len(self._subs), (sub, callback))
@@ -219,6 +234,8 @@ class RecorderNode(Node):
         other option, but it hangs with subscriptions in this environment.)
         """
         taken = 0
+        clock_before = self._sim_time_ns
+        emptied = True
         for sub, callback in self._subs:
             if callback is None:
                 continue  # in-process: written on delivery
@@ -234,6 +251,13 @@ class RecorderNode(Node):
                     self.get_logger().error(f"{sub.topic_name}: message not recorded: {exc}",
                                             throttle_duration_sec=5.0)
                 taken += 1
+            else:
+                emptied = False
+        if emptied:
+            # Every queue was emptied after the clock `clock_before` had been taken: a lockstep plant sends
+            # step k's clock only once the answers of step k-1 are in, so the messages of earlier steps had
+            # been published (a plain twin sent after its stamped answer at most a step later), and are recorded.
+            self._recorded_through_ns = clock_before
         return taken
 
     def drain_until_quiet(self, quiet_s: float = 0.05, limit_s: float = 2.0) -> None:
@@ -259,10 +283,11 @@ class RecorderNode(Node):
             write(channel, now, now, data)
         return on_cdr
 
-    def _make_clock_callback(self, channel: int, set_sim_time):
-        write = self.writer.write
+    def _make_clock_callback(self, channel: int, set_sim_time, gaps: SequenceGaps):
+        write, count = self.writer.write, gaps.add
 
         def on_clock(data: bytes, info) -> None:
+            count(_sequence_number(info))
             now = read_clock(data)
             if now < 0:  # no sim time (int32 sec allows it): recorded at the last time we had, not a crash
                 self.get_logger().warning(f"/clock at a negative time ({now} ns): recorded at the previous "
@@ -274,10 +299,11 @@ class RecorderNode(Node):
             set_sim_time(now)  # the node's own clock (its log lines), every NODE_CLOCK_UPDATE_NS
         return on_clock
 
-    def _make_callback(self, channel: int):
-        write = self.writer.write
+    def _make_callback(self, channel: int, gaps: SequenceGaps):
+        write, count = self.writer.write, gaps.add
 
         def on_message(data: bytes, info) -> None:
+            count(_sequence_number(info))
             now = (_received_time_ns(info) if self._log_reception else 0) or self.log_time_ns()
             write(channel, now, _publish_time_ns(info) or now, data)
         return on_message
@@ -285,6 +311,7 @@ class RecorderNode(Node):
     # -- housekeeping ------------------------------------------------------------
     def status(self) -> dict:
         return {"output": self.output, "message_counts": self.writer.message_counts,
+                "lost_messages": {topic: gaps.count() for topic, gaps in self._gaps.items()},
                 "bytes": self.writer.bytes_written + self.writer.open_chunk_bytes,
                 "pending_topics": list(self._pending),
                 "publisher_counts": {sub.topic_name: sub.get_publisher_count() for sub, _ in self._subs},
@@ -292,6 +319,16 @@ class RecorderNode(Node):
 
     def publish_status(self) -> None:
         self.status_pub.publish(String(data=json.dumps(self.status())))
+
+    def publish_progress(self) -> None:
+        """On sim time: the time before which every message is recorded, if it moved (time_ref; source: our file)."""
+        if self.progress_pub is None or self._recorded_through_ns == self._progress_sent_ns:
+            return
+        msg = TimeReference(source=self.output)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        contract.set_stamp(msg.time_ref, max(0, self._recorded_through_ns))
+        self.progress_pub.publish(msg)
+        self._progress_sent_ns = self._recorded_through_ns
 
     def flush_if_stale(self) -> None:
         """Wall-time bound too: a chunk is never open much longer than
@@ -306,6 +343,8 @@ class RecorderNode(Node):
             self._open_since = None
 
     def finish(self) -> str:
+        if self._gaps:
+            self.writer.add_metadata(COUNTS_RECORD, counts_record(self.writer.message_counts, self._gaps))
         self.writer.close()
         counts = self.writer.message_counts
         return (f"recorder: wrote {sum(counts.values())} messages to {self.output}: "
@@ -319,7 +358,7 @@ def spin_recorder(node: RecorderNode) -> None:
         # Wakes us when anything is ready; node.drain() then takes in bulk.
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        next_status = next_poll = 0.0
+        next_status = next_poll = next_progress = 0.0
         while not stop():
             # Let messages pile up a little: one drain per 5 ms instead of a wait-set rebuild per
             # message cuts the recorder's CPU from ~70 % to ~25 % of a core (the loop needs it).
@@ -327,11 +366,14 @@ def spin_recorder(node: RecorderNode) -> None:
             took = 0
             while (taken := node.drain()):
                 took += taken
-                if stop() or time.monotonic() >= next_status:
+                if stop() or time.monotonic() >= min(next_status, next_progress):
                     break
             if not took:  # idle: sleep in the executor until something arrives
                 executor.spin_once(timeout_sec=0.05)
             now = time.monotonic()
+            if now >= next_progress:
+                node.publish_progress()
+                next_progress = now + PROGRESS_PERIOD_S
             if now >= next_status:
                 executor.spin_once(timeout_sec=0.0)  # the metadata topic, while the loop keeps us busy
                 next_status = now + STATUS_PERIOD_S

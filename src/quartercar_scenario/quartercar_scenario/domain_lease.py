@@ -4,20 +4,38 @@ Probing a port (domain_in_use below) alone races: two runs starting together bot
 free before either has bound it. An exclusive flock per domain, in a directory every process on
 the host sees, closes that window; the kernel drops the lock when its holder dies, even by SIGKILL,
 so a crashed run never leaves a domain taken.
+
+The directory is the user's own (mode 0700, refused if another user owns it or it is a symlink) and the lock
+files are opened without following symlinks: another local user can neither hold every lock nor make us open
+their file. Another user's runs are still seen, by the port probe, once their participant exists.
 """
 from __future__ import annotations
 
 import fcntl
 import os
 import socket
+import stat
 import tempfile
 
-LOCK_DIRECTORY = os.path.join(tempfile.gettempdir(), "quartercar-ros-domains")
+LOCK_DIRECTORY = os.path.join(tempfile.gettempdir(), f"quartercar-ros-domains-{os.getuid()}")
 DOMAINS = range(1, 102)  # 0 is everyone's default
 
 
 class NoFreeDomain(RuntimeError):
     """Every candidate domain is leased or in use; the message says where the leases are."""
+
+
+def private_directory(path: str) -> str:
+    """Create path (0700) or check an existing one: a real directory of ours that nobody else may write."""
+    try:
+        os.mkdir(path, 0o700)
+    except FileExistsError:
+        pass
+    info = os.lstat(path)
+    if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid() or info.st_mode & 0o022:
+        raise NoFreeDomain(f"{path} is not a directory of this user's that only they can write: remove it, "
+                           "or set ROS_DOMAIN_ID")
+    return path
 
 
 def domain_in_use(domain_id: int) -> bool:
@@ -45,9 +63,13 @@ class DomainLease:
         self._fd: int | None = None
 
     def acquire(self) -> int:
-        os.makedirs(self.directory, exist_ok=True)
+        private_directory(self.directory)
         for domain in self.domains:
-            fd = os.open(os.path.join(self.directory, f"{domain}.lock"), os.O_CREAT | os.O_RDWR, 0o666)
+            try:
+                fd = os.open(os.path.join(self.directory, f"{domain}.lock"),
+                             os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW, 0o600)
+            except OSError:  # not ours to open (a symlink, another's file): leave that domain
+                continue
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:

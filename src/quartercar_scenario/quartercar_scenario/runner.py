@@ -38,6 +38,7 @@ PEER_NICE = 10  # realtime at normal scheduling: the nice of every node but the 
 PLANT_SLICE_S = 1e-4  # realtime at normal scheduling: the plant's requested slice (EEVDF), the shortest allowed
 PLANT_EXIT_S = 10.0  # after its last event and a SIGINT, a plant that has not exited is hung
 WRITER_SIDE_SETTLE_S = 0.5  # after the recorder sees every publisher, for the writers to see its readers
+REALTIME_QUIET_S = 2.0  # realtime, at the end: the recorder's counts unchanged this long, it has all it will get
 
 
 class RunError(RuntimeError):
@@ -109,6 +110,7 @@ class NodeProcess:
     process: subprocess.Popen
     log_path: str
     exited_at: float | None = None  # monotonic time its exit was first seen
+    announced: bool = False  # its exit was published on contract.NODE_EXITED
 
     def last_error(self) -> str:
         try:
@@ -167,6 +169,7 @@ class Runner:
             if key in self.environ:
                 os.environ[key] = self.environ[key]
         self._node = None
+        self._exit_pub = None
         self.current: list[NodeProcess] = []
 
     # ROS side of the orchestrator --------------------------------------------
@@ -190,6 +193,7 @@ class Runner:
             self._node.create_subscription(String, "/recorder/status", self._on_status, contract.latched_qos())
             self._sim_time_s = 0.0
             self._Empty, self._String = Empty, String
+            self._exit_pub = self._node.create_publisher(String, contract.NODE_EXITED, contract.latched_qos())
         return self._node
 
     def _on_status(self, msg) -> None:
@@ -332,10 +336,20 @@ class Runner:
             if code is not None and code != 0:
                 raise RunError(f"{p.spec.name} exited with code {code}: {p.last_error()}")
 
+    def _announce_exits(self) -> None:
+        """Say on NODE_EXITED which node processes of the run have exited: a lockstep plant then stops waiting
+        for their answers at once, while a stopped one (a debugger, SIGSTOP) only pauses the run."""
+        for p in self.current:
+            if not p.announced and p.process.poll() is not None and self._exit_pub is not None:
+                p.announced = True
+                self._exit_pub.publish(self._String(data=json.dumps(
+                    {"run_id": self._run_id, "node": p.spec.name, "code": p.process.returncode})))
+
     def _wait(self, predicate, timeout: float, what: str, processes: list[NodeProcess]) -> None:
         deadline = time.monotonic() + timeout
         while not predicate():
             self._check_alive(processes)
+            self._announce_exits()
             if time.monotonic() > deadline:
                 raise RunError(f"timed out after {timeout:.0f} s waiting for {what() if callable(what) else what}")
             self._spin(0.05)
@@ -446,14 +460,20 @@ class Runner:
             # Every topic the plant writes each step, not only the states: the SIGINT below ends the plant's
             # wait for its readers' acknowledgements, so what the recorder lacks then would be lost.
             clocks = steps if scenario.mode == "lockstep" else 0
-            self._wait(lambda: all(self._recorded(topic) >= steps for topic in (
-                           contract.PLANT_JOINT_STATES, contract.PLANT_IMU, contract.PLANT_ROAD))
-                       and self._recorded(contract.CLOCK) >= clocks
-                       and self._recorded(contract.PLANT_TRUE_JOINT_STATES) >= truths
-                       and all(self._recorded(topic) >= answers for topic in answer_topics)
-                       and self._recorded(contract.PLANT_EVENTS) >= 2,
-                       30, lambda: f"the recorder to receive every message (counts so far: "
-                       f"{self._status.get('message_counts')}, {steps} steps)", processes_alive)
+            def received_all() -> bool:
+                return (all(self._recorded(topic) >= steps for topic in (
+                            contract.PLANT_JOINT_STATES, contract.PLANT_IMU, contract.PLANT_ROAD))
+                        and self._recorded(contract.CLOCK) >= clocks
+                        and self._recorded(contract.PLANT_TRUE_JOINT_STATES) >= truths
+                        and all(self._recorded(topic) >= answers for topic in answer_topics)
+                        and self._recorded(contract.PLANT_EVENTS) >= 2)
+            # Lockstep loses nothing (the plant waits for the recorder): the count must be reached. Realtime
+            # keeps its clock instead, so a stalled recorder may have lost messages: once its counts stop
+            # growing the run ends, and the metrics' recorded_fraction says what is missing.
+            done = received_all if scenario.mode == "lockstep" else self._quiet_or(received_all, REALTIME_QUIET_S)
+            self._wait(done, 30, lambda: f"the recorder to receive every message (counts so far: "
+                       f"{self._status.get('message_counts')}, {steps} steps; lost in gaps: "
+                       f"{self._status.get('lost_messages')})", processes_alive)
             plant = next((p for p in processes if p.spec.name == "plant"), None)
             clean = {0, 3, 4}  # 3 diverged, 4 road lost: reported as the run's status
             if plant is not None and plant.process.poll() is None:
@@ -517,6 +537,19 @@ class Runner:
             if p.spec.name in victims:
                 p.process.kill()
                 self.log(f"killed {victim} (SIGKILL) at sim time {max(clock_now(), 0):.3f} s")
+
+    def _quiet_or(self, predicate, quiet_s: float):
+        """A predicate: predicate() or the recorder's counts unchanged for quiet_s."""
+        seen = {"counts": None, "since": time.monotonic()}
+
+        def check() -> bool:
+            if predicate():
+                return True
+            counts = self._status.get("message_counts")
+            if counts != seen["counts"]:
+                seen.update(counts=dict(counts or {}), since=time.monotonic())
+            return time.monotonic() - seen["since"] >= quiet_s
+        return check
 
     def _recorded(self, topic: str) -> int:
         return int(self._status.get("message_counts", {}).get(topic, 0))

@@ -60,14 +60,22 @@ def run_tasks(study: Study, runs_dir: str, engine: str = "composed") -> list[tup
 
 
 @contextlib.contextmanager
-def dask_client(workers: int = 1, scheduler: str | None = None):
-    """A Client of an existing scheduler, or of a LocalCluster with `workers` single-threaded processes."""
+def dask_client(workers: int = 1, scheduler: str | None = None, tls: dict | None = None):
+    """A Client of an existing scheduler, or of a LocalCluster with `workers` single-threaded processes.
+
+    The local cluster listens on loopback with temporary TLS credentials (mutual: only this process holds the
+    client's key), so no other local user can submit tasks to it. `tls` (ca_file, cert, key: paths) are the
+    credentials for an existing tls:// scheduler."""
     from distributed import Client, LocalCluster
+    from distributed.security import Security
 
     if scheduler:
-        with Client(scheduler, timeout="15s") as client:
+        security = None if not tls else Security(tls_ca_file=tls["ca_file"], tls_client_cert=tls["cert"],
+                                                 tls_client_key=tls["key"], require_encryption=True)
+        with Client(scheduler, timeout="15s", security=security) as client:
             yield client
         return
+    security = Security.temporary()
     # The workers inherit SIGINT ignored: a terminal's Ctrl-C reaches the whole process group, and the
     # sweep stops them through this process instead of every worker printing a KeyboardInterrupt.
     # (Each run's simulate gets SIGINT back by default: sweep_task's preexec.)
@@ -75,10 +83,10 @@ def dask_client(workers: int = 1, scheduler: str | None = None):
     try:
         # One thread per worker: a worker then holds one run at a time, so --workers is the parallelism.
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+                               host="127.0.0.1", silence_logs=logging.ERROR, security=security)
     finally:
         signal.signal(signal.SIGINT, previous)
-    with cluster, Client(cluster) as client:
+    with cluster, Client(cluster, security=security) as client:
         yield client
 
 

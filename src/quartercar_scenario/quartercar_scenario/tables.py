@@ -14,6 +14,20 @@ def fmt(value, digits: int = 4) -> str:
     return str(value)
 
 
+def metric_lines(metrics: dict, skip: tuple[str, ...] = ()) -> list[str]:
+    """`  name   value` per metric; a dict (recorded_fraction: topic -> value) as one indented line per key."""
+    lines = []
+    for key, value in metrics.items():
+        if key in skip:
+            continue
+        if isinstance(value, dict):
+            lines.append(f"  {key}")
+            lines += [f"    {name:26s} {fmt(item, 6)}" for name, item in value.items()]
+        else:
+            lines.append(f"  {key:28s} {fmt(value, 6)}")
+    return lines
+
+
 def text_table(rows: list[dict], columns: list[str], headers: list[str] | None = None) -> str:
     headers = headers or columns
     cells = [[fmt(row.get(c)) for c in columns] for row in rows]

@@ -6,7 +6,7 @@ import os
 import sys
 
 from quartercar_analysis.recording_metrics import load_run, metrics_of
-from quartercar_scenario.tables import fmt
+from quartercar_scenario.tables import metric_lines
 
 
 def add_arguments(parser) -> None:
@@ -30,6 +30,5 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:
-        for key, value in metrics.items():
-            print(f"  {key:28s} {fmt(value, 6)}")
+        print("\n".join(metric_lines(metrics)))
     return 0

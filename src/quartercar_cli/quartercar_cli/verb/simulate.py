@@ -13,7 +13,7 @@ from quartercar_common.node_support import StartupError, check_params_file
 from quartercar_scenario.runner import Runner
 from quartercar_scenario.scenario import Scenario, ScenarioError, controller_names, parse_sets
 from quartercar_scenario.scenario_file import load_scenario
-from quartercar_scenario.tables import fmt
+from quartercar_scenario.tables import fmt, metric_lines
 from road_profile.profiles import PROFILES
 
 ENGINES = ("processes", "composed", "offline")
@@ -59,6 +59,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap, "
                                          "-2, -3... for runs started in the same second)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --output file")
+    parser.add_argument("--allow-loss", action="store_true",
+                        help="exit 0 even if the recording lacks messages (realtime beside a stalled recorder)")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
@@ -157,14 +159,18 @@ def run(args) -> int:
         print(json.dumps(metrics, indent=2))
     else:
         print(f"recording: {result.output}")
-        for key, value in metrics.items():
-            if key not in ("recording",):
-                print(f"  {key:28s} {fmt(value, 6)}")
+        print("\n".join(metric_lines(metrics, skip=("recording",))))
     if scenario.mode == "realtime":
         print_timing(metrics)
     if result.status != "finished":
         print(f"quartercar: error: {result.message}", file=sys.stderr)
         return 3
+    lost = {topic: share for topic, share in metrics["recorded_fraction"].items() if share is not None and share < 1}
+    if lost:
+        where = ", ".join(f"{topic} {100 * share:.2f} %" for topic, share in lost.items())
+        print(f"quartercar: {'warning' if args.allow_loss else 'error'}: the recording lacks messages (recorded: "
+              f"{where}){'' if args.allow_loss else '; --allow-loss accepts such a run'}", file=sys.stderr)
+        return 0 if args.allow_loss else 4
     return 0
 
 

@@ -20,8 +20,13 @@ def add_arguments(parser) -> None:
     # A lockstep run is a ping-pong of its nodes: about one core busy, so one run per core.
     where.add_argument("--workers", type=int, default=default_workers(),
                        help="local worker processes, i.e. runs at once (default: one per CPU, %(default)s)")
-    where.add_argument("--scheduler", metavar="tcp://HOST:8786",
-                       help="run on an existing Dask cluster instead (its workers need the sourced workspace)")
+    where.add_argument("--scheduler", metavar="tls://HOST:8786",
+                       help="run on an existing Dask cluster instead (its workers need the sourced workspace); "
+                            "tcp:// has neither authentication nor encryption")
+    parser.add_argument("--tls-ca-file", metavar="PEM", help="with a tls:// --scheduler: the CA that signed its "
+                                                            "certificate")
+    parser.add_argument("--tls-cert", metavar="PEM", help="with a tls:// --scheduler: this client's certificate")
+    parser.add_argument("--tls-key", metavar="PEM", help="with a tls:// --scheduler: this client's private key")
     parser.add_argument("--runs-dir", help="where the recordings go (default: runs/sweep/<study name>)")
     parser.add_argument("--report-dir", help="where the tables and plots go (default: report/sweep/<study name>)")
     parser.add_argument("--retries", type=int, default=0, metavar="N",
@@ -34,6 +39,13 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     study = load_study(find_study(args.study))
+    tls_files = (args.tls_ca_file, args.tls_cert, args.tls_key)
+    if any(tls_files) and not (all(tls_files) and args.scheduler and args.scheduler.startswith("tls://")):
+        raise ValueError("--tls-ca-file, --tls-cert and --tls-key go together, with a tls:// --scheduler")
+    if args.scheduler and not args.scheduler.startswith("tls://"):
+        print(f"quartercar: warning: {args.scheduler} is not tls://: anyone who can reach it can run code "
+              "on its workers, and the traffic is not encrypted", file=sys.stderr)
+    tls = dict(zip(("ca_file", "cert", "key"), tls_files)) if all(tls_files) else None
     if args.dry_run:
         print(describe_runs(study))
         print(f"\n{len(study.runs())} runs of {study.duration:g} s")
@@ -43,7 +55,7 @@ def run(args) -> int:
     runs_dir = args.runs_dir or os.path.join("runs", "sweep", study.name)
     report_dir = args.report_dir or os.path.join("report", "sweep", study.name)
     started = time.monotonic()
-    with dask_client(args.workers, args.scheduler) as client:
+    with dask_client(args.workers, args.scheduler, tls) as client:
         workers = len(client.scheduler_info()["workers"])
         if not workers:
             raise RuntimeError(f"the Dask scheduler {args.scheduler} has no workers; start some with "
