@@ -21,6 +21,23 @@ VERBS = {
 }
 
 
+# Words users type from habit that are not verbs here, and what to use instead.
+INSTEAD = {
+    "launch": "`quartercar simulate` starts and records every node of a run (or `ros2 run` each node)",
+    "run": "`quartercar simulate`, or `ros2 run PACKAGE NODE` for one node",
+    "record": "`quartercar simulate` records every run; `ros2 bag record` records any topics",
+}
+
+
+def unknown_verb(argv: list[str]) -> str | None:
+    """The one-line error for a first word that is not a verb (None: it is one, or there is none)."""
+    first = next((a for a in argv if not a.startswith("-")), None)
+    if first is None or first in VERBS:
+        return None
+    hint = INSTEAD.get(first, "`quartercar --help` lists them")
+    return f"quartercar: error: '{first}' is not a verb: {hint}. Verbs: {', '.join(VERBS)}"
+
+
 def requested_verb(argv: list[str]) -> str | None:
     """The verb on the command line (its first word), if it is one of ours."""
     first = next((a for a in argv if not a.startswith("-")), None)
@@ -31,7 +48,10 @@ def build_parser(verb_to_load: str | None = None) -> argparse.ArgumentParser:
     """Every verb is listed, but only verb_to_load's module is imported for its options.
     Why: all of them together import scipy.signal, scipy.stats and matplotlib, ~3 s of CPU here
     before `quartercar switch` could act or `quartercar simulate` could start a node."""
+    from quartercar_cli import __version__
+
     parser = argparse.ArgumentParser(prog="quartercar", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"quartercar {__version__}")
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     for name, help_text in VERBS.items():
         verb = sub.add_parser(name, help=help_text, description=help_text)
@@ -44,6 +64,10 @@ def build_parser(verb_to_load: str | None = None) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    error = unknown_verb(argv)
+    if error:
+        print(error, file=sys.stderr)
+        return 2
     parser = build_parser(requested_verb(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

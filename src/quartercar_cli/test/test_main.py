@@ -43,3 +43,23 @@ def test_the_verb_is_the_first_word():
     assert requested_verb(["-h"]) is None
     assert requested_verb(["bogus", "simulate"]) is None
     assert requested_verb([]) is None
+
+
+def test_an_unknown_verb_is_named_with_what_to_use_instead(capsys):
+    from quartercar_cli.main import main
+
+    assert main(["launch", "quartercar.launch.py"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("quartercar: error: 'launch' is not a verb: `quartercar simulate`")
+    assert error.endswith("Verbs: " + ", ".join(VERBS)) and "\n" not in error
+    assert main(["simulat"]) == 2
+    assert "'simulat' is not a verb: `quartercar --help` lists them" in capsys.readouterr().err
+
+
+def test_version(capsys):
+    from quartercar_cli import __version__
+    from quartercar_cli.main import main
+
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out == f"quartercar {__version__}\n"

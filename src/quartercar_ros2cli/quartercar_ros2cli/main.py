@@ -27,6 +27,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Commands of ros2cli that this subset lacks, and what to use here instead.
+INSTEAD = {
+    "launch": "no launch here: `quartercar simulate` starts and records every node of a run, or `ros2 run` each node",
+    "service": "no services verb here: the nodes' parameters are `ros2 param list|get|set`",
+    "action": "no actions in this project",
+    "interface": "the message definitions are in the recordings' schemas (`ros2 bag info RUN.mcap`)",
+}
+
+
+def unknown_command(argv: list[str], commands) -> str | None:
+    """The one-line error for a first word that is not one of `commands` (None: it is, or there is none)."""
+    first = next((a for a in argv if not a.startswith("-")), None)
+    if first is None or first in commands:
+        return None
+    hint = INSTEAD.get(first, "`ros2 --help` lists them")
+    return (f"ros2: error: '{first}' is not a command of this ros2 (the subset of ros2cli in quartercar_ros2cli: "
+            f"{', '.join(commands)}): {hint}")
+
+
 def main(argv: list[str] | None = None) -> int:
     real = _real_ros2cli()
     if real is not None:
@@ -34,6 +53,11 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
         parser = build_parser()  # imports rclpy: a Ctrl-C this early is no error either
+        commands = next(a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        error = unknown_command(argv, list(commands))
+        if error:
+            print(error, file=sys.stderr)
+            return 2
         args = parser.parse_args(argv)
         if not getattr(args, "func", None):
             parser.print_help()
