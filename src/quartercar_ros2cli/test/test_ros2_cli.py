@@ -249,7 +249,7 @@ def test_param_set_tunes_the_running_controller_and_reports_refusals(controller)
         assert ros2("param", "get", "/pid_controller", "kp").stdout == "Double value is: 3000.0\n"
 
         refused = ros2("param", "set", "/pid_controller", "kp", "-1.0")
-        assert refused.returncode == 1
+        assert refused.returncode == 0                   # ros2cli: the reason on stderr, exit 0
         # The descriptor's range refuses it in rclpy's words; NaN is outside every range.
         assert refused.stderr.strip() == ("Setting parameter failed: Parameter kp out of range Min: 0.0, Max: inf, "
                                           "value: -1.0")

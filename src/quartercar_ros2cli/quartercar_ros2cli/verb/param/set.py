@@ -1,4 +1,5 @@
-"""`ros2 param set NODE NAME VALUE [NAME VALUE ...]`, with ros2param's arguments and output."""
+"""`ros2 param set NODE NAME VALUE`, with ros2param's arguments, output and exit codes: a refused value prints
+ros2param's "Setting parameter failed: REASON" on stderr and exits 0, as ros2cli does; a missing node exits 1."""
 from __future__ import annotations
 
 import sys
@@ -15,29 +16,21 @@ def add_arguments(parser) -> None:
     add_discovery_arguments(parser)
     parser.add_argument("node_name", help="Name of the ROS node")
     parser.add_argument("--include-hidden-nodes", action="store_true", help="Consider hidden nodes as well")
-    parser.add_argument("params_and_values", nargs="+", metavar="name value",
-                        help="Parameter name and value pair(s): name value [name value ...]")
+    parser.add_argument("parameter_name", help="Name of the parameter")
+    parser.add_argument("value", help="Value of the parameter")
     add_timeout_arguments(parser)
 
 
 def main(args) -> int:
-    if len(args.params_and_values) % 2:
-        raise CliError("Parameters must be provided as name/value pairs: name value [name value ...]. "
-                       f"Got {len(args.params_and_values)} argument(s).")
-    pairs = list(zip(args.params_and_values[::2], args.params_and_values[1::2]))
-    values = [(name, parameter_value(text)) for name, text in pairs]
+    value = parameter_value(args.value)
     with CliNode(use_sim_time=args.use_sim_time) as cli:
         node_name = graph.require_node(cli, args.node_name, args.timeout)
-        results = RemoteParameters(cli, node_name, args.service_timeout).set(values)
-    if len(results) != len(values):
-        raise CliError(f"Node '{node_name}' answered {len(results)} results for {len(values)} parameters")
-    rc = 0
-    for (name, _), result in zip(pairs, results):
-        prefix = f"{name}: " if len(pairs) > 1 else ""
-        if result.successful:
-            print(prefix + "Set parameter successful" + (f": {result.reason}" if result.reason else ""))
-        else:
-            rc = 1
-            print(prefix + "Setting parameter failed" + (f": {result.reason}" if result.reason else ""),
-                  file=sys.stderr)
-    return rc
+        results = RemoteParameters(cli, node_name, args.service_timeout).set([(args.parameter_name, value)])
+    if len(results) != 1:
+        raise CliError(f"Node '{node_name}' answered {len(results)} results for 1 parameter")
+    result = results[0]
+    if result.successful:
+        print("Set parameter successful" + (f": {result.reason}" if result.reason else ""))
+    else:
+        print("Setting parameter failed" + (f": {result.reason}" if result.reason else ""), file=sys.stderr)
+    return 0

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import sys
 
-from quartercar_ros2cli.api import CliError, graph, message
+from quartercar_ros2cli.api import graph, message
 from quartercar_ros2cli.api.arguments import nonnegative_int, positive_float
 from quartercar_ros2cli.api.node import CliNode
 from quartercar_ros2cli.api.qos import add_qos_arguments, subscription_qos
@@ -67,7 +67,6 @@ def main(args) -> int:
                 sys.stdout.flush()
 
         cli.node.create_subscription(msg_class, topic, on_message, qos)
-        done = cli.spin_until(lambda: args.once and received > 0, args.timeout)
-        if args.timeout is not None and not received and not done:
-            raise CliError(f"No message received on '{topic}' within {args.timeout:g} s")
+        # --timeout ends the echo quietly with 0, whether or not anything came (ros2topic's echo does so).
+        cli.spin_until(lambda: args.once and received > 0, args.timeout)
     return 0
