@@ -19,7 +19,7 @@ GROUPS = (
     ("bag", "Various rosbag related sub-commands", ("record", "play", "info")),
     ("node", "Various node related sub-commands", ("list",)),
     ("param", "Various param related sub-commands", ("list", "get", "set")),
-    ("topic", "Various topic related sub-commands", ("list", "echo", "hz", "pub")),
+    ("topic", "Various topic related sub-commands", ("list", "info", "type", "echo", "hz", "pub")),
 )
 
 

@@ -1,5 +1,5 @@
 """ros2cli behaviours of the subset: a command it lacks gets one line naming it and what to use instead (exit 2);
-echo --timeout with nothing published ends with 0."""
+echo --timeout with nothing published ends with 0; topic type and topic info [-v]."""
 from quartercar_ros2cli.main import main
 
 
@@ -21,3 +21,39 @@ def test_echo_with_a_timeout_and_nothing_published_ends_quietly_with_0(module_do
     done = subprocess.run(["ros2", "topic", "echo", "/nobody/publishes", "std_msgs/msg/Float64", "--timeout", "0.5"],
                           capture_output=True, text=True, timeout=60)
     assert (done.returncode, done.stdout, done.stderr.strip()) == (0, "", "")   # as ros2topic's echo
+
+
+def test_topic_type_and_info_verbose_show_the_endpoints_and_their_qos(module_domain):
+    """A publisher of the loop's QoS (RELIABLE, KEEP_LAST 5000) in this process; `topic info -v` prints it as ros2cli
+    does (rclpy's TopicEndpointInfo). DDS discovery does not carry the history, so its depth shows as UNKNOWN there
+    too."""
+    import subprocess
+
+    import rclpy
+    from std_msgs.msg import Float64
+
+    from quartercar_common import contract
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("info_probe", context=context)
+    node.create_publisher(Float64, "/info_probe/force", contract.loop_qos())
+    try:
+        kind = subprocess.run(["ros2", "topic", "type", "/info_probe/force"], capture_output=True, text=True,
+                              timeout=60)
+        assert (kind.returncode, kind.stdout) == (0, "std_msgs/msg/Float64\n")
+        info = subprocess.run(["ros2", "topic", "info", "/info_probe/force", "-v"], capture_output=True, text=True,
+                              timeout=60)
+        assert info.returncode == 0, info.stderr
+        lines = info.stdout.splitlines()
+        assert lines[:3] == ["Type: std_msgs/msg/Float64", "", "Publisher count: 1"]
+        assert "Node name: info_probe" in lines and "Endpoint type: PUBLISHER" in lines
+        assert "  Reliability: RELIABLE" in lines and "  Durability: VOLATILE" in lines
+        assert "  History (Depth): UNKNOWN" in lines
+        assert "Subscription count: 0" in lines
+        unknown = subprocess.run(["ros2", "topic", "info", "/no/such/topic"], capture_output=True, text=True,
+                                 timeout=60)
+        assert (unknown.returncode, unknown.stderr.strip()) == (1, "Unknown topic '/no/such/topic'")
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
