@@ -17,7 +17,7 @@ from quartercar_ros2cli.api import CliError
 # (group, its help, its verbs): each verb is the module quartercar_ros2cli.verb.<group>.<verb>
 GROUPS = (
     ("bag", "Various rosbag related sub-commands", ("record", "play", "info")),
-    ("node", "Various node related sub-commands", ("list",)),
+    ("node", "Various node related sub-commands", ("list", "info")),
     ("param", "Various param related sub-commands", ("list", "get", "set")),
     ("topic", "Various topic related sub-commands", ("list", "info", "type", "echo", "hz", "pub")),
 )

@@ -1,6 +1,6 @@
 """`ros2`: the subset of ros2cli this project's users need, where ros2cli is not installed.
 
-No wheel of ros2cli exists for this platform, so `run`, `node list`, `topic list|info|type|echo|hz|pub`,
+No wheel of ros2cli exists for this platform, so `run`, `node list|info`, `topic list|info|type|echo|hz|pub`,
 `param list|get|set` and `bag record|play|info` (MCAP only) are provided here with ros2cli's
 arguments and output. Where a real ros2cli is importable, it is used instead, unchanged.
 """

@@ -1,5 +1,5 @@
 """ros2cli behaviours of the subset: a command it lacks gets one line naming it and what to use instead (exit 2);
-echo --timeout with nothing published ends with 0; topic type and topic info [-v]."""
+echo --timeout with nothing published ends with 0; topic type, topic info [-v] and node info."""
 from quartercar_ros2cli.main import main
 
 
@@ -23,7 +23,7 @@ def test_echo_with_a_timeout_and_nothing_published_ends_quietly_with_0(module_do
     assert (done.returncode, done.stdout, done.stderr.strip()) == (0, "", "")   # as ros2topic's echo
 
 
-def test_topic_type_and_info_verbose_show_the_endpoints_and_their_qos(module_domain):
+def test_topic_type_topic_info_and_node_info_show_the_endpoints(module_domain):
     """A publisher of the loop's QoS (RELIABLE, KEEP_LAST 5000) in this process; `topic info -v` prints it as ros2cli
     does (rclpy's TopicEndpointInfo). DDS discovery does not carry the history, so its depth shows as UNKNOWN there
     too."""
@@ -54,6 +54,14 @@ def test_topic_type_and_info_verbose_show_the_endpoints_and_their_qos(module_dom
         unknown = subprocess.run(["ros2", "topic", "info", "/no/such/topic"], capture_output=True, text=True,
                                  timeout=60)
         assert (unknown.returncode, unknown.stderr.strip()) == (1, "Unknown topic '/no/such/topic'")
+        about = subprocess.run(["ros2", "node", "info", "/info_probe"], capture_output=True, text=True, timeout=60)
+        lines = about.stdout.splitlines()
+        assert about.returncode == 0 and lines[:2] == ["/info_probe", "  Subscribers:"], about.stdout
+        publishers = lines[lines.index("  Publishers:") + 1:lines.index("  Service Servers:")]
+        assert "    /info_probe/force: std_msgs/msg/Float64" in publishers
+        assert lines[-2:] == ["  Action Clients:", ""]            # ros2node prints an empty section so
+        missing = subprocess.run(["ros2", "node", "info", "/nobody"], capture_output=True, text=True, timeout=60)
+        assert (missing.returncode, missing.stderr.strip()) == (1, "Unable to find node '/nobody'")
     finally:
         node.destroy_node()
         rclpy.shutdown(context=context)

@@ -71,6 +71,25 @@ def require_node(cli: CliNode, node_name: str, timeout: float) -> str:
     return name
 
 
+def node_endpoints(cli: CliNode, full_name: str, include_hidden: bool = False) -> list[tuple[str, list]]:
+    """ros2node's sections of one node, in its order: (title, [(name, types), ...]) for its subscribers,
+    publishers, service servers and clients, action servers and clients."""
+    from rclpy.action import graph as action_graph
+
+    namespace, name = full_name.rsplit("/", 1)
+    namespace = namespace or "/"
+    node = cli.node
+    sections = (("Subscribers", node.get_subscriber_names_and_types_by_node),
+                ("Publishers", node.get_publisher_names_and_types_by_node),
+                ("Service Servers", node.get_service_names_and_types_by_node),
+                ("Service Clients", node.get_client_names_and_types_by_node),
+                ("Action Servers", lambda n, ns: action_graph.get_action_server_names_and_types_by_node(node, n, ns)),
+                ("Action Clients", lambda n, ns: action_graph.get_action_client_names_and_types_by_node(node, n, ns)))
+    return [(title, [(endpoint, types) for endpoint, types in names_and_types(name, namespace)
+                     if include_hidden or not is_hidden(endpoint)])
+            for title, names_and_types in sections]
+
+
 def topic_names_and_types(cli: CliNode, include_hidden: bool = False) -> list[tuple[str, list[str]]]:
     """(topic, its sorted types) of the topics discovered so far, sorted by name."""
     return sorted((name, sorted(types)) for name, types in cli.node.get_topic_names_and_types()
