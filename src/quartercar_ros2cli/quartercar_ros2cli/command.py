@@ -18,7 +18,7 @@ from quartercar_ros2cli.api import CliError
 GROUPS = (
     ("bag", "Various rosbag related sub-commands", ("record", "play", "info")),
     ("node", "Various node related sub-commands", ("list", "info")),
-    ("param", "Various param related sub-commands", ("list", "get", "set")),
+    ("param", "Various param related sub-commands", ("list", "get", "set", "describe", "dump")),
     ("topic", "Various topic related sub-commands", ("list", "info", "type", "echo", "hz", "pub")),
 )
 

@@ -1,7 +1,7 @@
 """`ros2`: the subset of ros2cli this project's users need, where ros2cli is not installed.
 
 No wheel of ros2cli exists for this platform, so `run`, `node list|info`, `topic list|info|type|echo|hz|pub`,
-`param list|get|set` and `bag record|play|info` (MCAP only) are provided here with ros2cli's
+`param list|get|set|describe|dump` and `bag record|play|info` (MCAP only) are provided here with ros2cli's
 arguments and output. Where a real ros2cli is importable, it is used instead, unchanged.
 """
 from __future__ import annotations
@@ -30,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
 # Commands of ros2cli that this subset lacks, and what to use here instead.
 INSTEAD = {
     "launch": "no launch here: `quartercar simulate` starts and records every node of a run, or `ros2 run` each node",
-    "service": "no services verb here: the nodes' parameters are `ros2 param list|get|set`",
+    "service": "no services verb here: the nodes' parameters are `ros2 param list|get|set|describe|dump`",
     "action": "no actions in this project",
     "interface": "the message definitions are in the recordings' schemas (`ros2 bag info RUN.mcap`)",
 }

@@ -1,5 +1,5 @@
 """ros2cli behaviours of the subset: a command it lacks gets one line naming it and what to use instead (exit 2);
-echo --timeout with nothing published ends with 0; topic type, topic info [-v] and node info."""
+echo --timeout with nothing published ends with 0; topic type, topic info [-v], node info, param describe and dump."""
 from quartercar_ros2cli.main import main
 
 
@@ -65,3 +65,39 @@ def test_topic_type_topic_info_and_node_info_show_the_endpoints(module_domain):
     finally:
         node.destroy_node()
         rclpy.shutdown(context=context)
+
+
+def _controller(*ros_args):
+    import subprocess
+
+    return subprocess.Popen(["ros2", "run", "quartercar_controller", "pid_controller", "--ros-args", *ros_args],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def _ros2(*args):
+    import subprocess
+
+    return subprocess.run(["ros2", *args], capture_output=True, text=True, timeout=60)
+
+
+def test_param_describe_and_a_dump_that_a_node_starts_from(module_domain, tmp_path):
+    """describe shows the declared range; dump's file, given back with --params-file, restores a changed gain."""
+    first = _controller()
+    try:
+        assert _ros2("param", "set", "/pid_controller", "kp", "3000.0", "--timeout", "10").returncode == 0
+        described = _ros2("param", "describe", "/pid_controller", "kp").stdout.splitlines()
+        assert described[:2] == ["Parameter name: kp", "  Type: double"]
+        assert "    Min value: 0.0" in described and "    Max value: inf" in described
+        dump = _ros2("param", "dump", "/pid_controller")
+        assert dump.returncode == 0 and dump.stdout.startswith("/pid_controller:\n  ros__parameters:\n")
+    finally:
+        first.terminate()
+        first.wait(10)
+    path = tmp_path / "pid.yaml"
+    path.write_text(dump.stdout)
+    second = _controller("--params-file", str(path))
+    try:
+        assert _ros2("param", "get", "/pid_controller", "kp", "--timeout", "10").stdout == "Double value is: 3000.0\n"
+    finally:
+        second.terminate()
+        second.wait(10)
