@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # name: help. Each verb is the module quartercar_cli.verb.<name>, with add_arguments(parser) and run(args).
@@ -62,7 +63,21 @@ def build_parser(verb_to_load: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _complete(parser_for) -> None:
+    """Shell completion (argcomplete; `eval "$(register-python-argcomplete quartercar)"`): the line being completed
+    is in $COMP_LINE, so the verb whose options to load is read from there. A no-op outside completion."""
+    if "_ARGCOMPLETE" not in os.environ:
+        return
+    try:
+        import argcomplete
+    except ImportError:
+        return
+    words = os.environ.get("COMP_LINE", "")[:int(os.environ.get("COMP_POINT", "0") or 0)].split()[1:]
+    argcomplete.autocomplete(parser_for(requested_verb(words)))
+
+
 def main(argv: list[str] | None = None) -> int:
+    _complete(build_parser)
     argv = sys.argv[1:] if argv is None else list(argv)
     error = unknown_verb(argv)
     if error:

@@ -63,3 +63,21 @@ def test_version(capsys):
     with pytest.raises(SystemExit) as done:
         main(["--version"])
     assert done.value.code == 0 and capsys.readouterr().out == f"quartercar {__version__}\n"
+
+
+def completions(line: str) -> list[str]:
+    """What the shell would offer for `line` (argcomplete's protocol: the line in COMP_LINE, the answer in a file)."""
+    import os
+    import tempfile
+
+    with tempfile.NamedTemporaryFile("r") as answer:
+        env = {**os.environ, "_ARGCOMPLETE": "1", "_ARGCOMPLETE_IFS": "\n", "COMP_LINE": line,
+               "COMP_POINT": str(len(line)), "_ARGCOMPLETE_STDOUT_FILENAME": answer.name}
+        subprocess.run(line.split()[:1], env=env, capture_output=True, timeout=60)
+        return [word.strip() for word in answer.read().split("\n")]   # a lone match ends with a space
+
+
+def test_shell_completion_offers_verbs_and_the_verbs_own_options():
+    assert completions("quartercar sim") == ["simulate"]
+    assert "--profile" in completions("quartercar simulate --pro")     # the verb's options, loaded for it
+    assert completions("ros2 topic i") == ["info"]

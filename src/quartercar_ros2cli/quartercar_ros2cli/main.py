@@ -7,6 +7,7 @@ arguments and output. Where a real ros2cli is importable, it is used instead, un
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 
@@ -53,6 +54,9 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
         parser = build_parser()  # imports rclpy: a Ctrl-C this early is no error either
+        if "_ARGCOMPLETE" in os.environ:  # shell completion: `eval "$(register-python-argcomplete ros2)"`
+            import argcomplete
+            argcomplete.autocomplete(parser)
         commands = next(a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction))
         error = unknown_command(argv, list(commands))
         if error:
