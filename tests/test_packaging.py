@@ -49,5 +49,8 @@ def test_dockerfile_builds_the_workspace_with_colcon_on_jazzy():
     cmd = re.search(r'CMD \["ros2", "run", "(\w+)", "(\w+)"\]', dockerfile)
     assert cmd and os.access(os.path.join(get_package_prefix(cmd.group(1)), "lib", cmd.group(1), cmd.group(2)),
                              os.X_OK)
-    for requirement in ("mcap==", "mcap-ros2-support==", "control=="):
-        assert requirement in dockerfile
+    # The image's Python packages that apt does not give, pinned as requirements.txt pins them (sweep needs Dask).
+    with open(os.path.join(ROOT, "requirements.txt"), encoding="utf-8") as stream:
+        pins = dict(line.split("#")[0].strip().split("==") for line in stream if "==" in line.split("#")[0])
+    for name in ("mcap", "mcap-ros2-support", "control", "tqdm", "dask", "distributed", "cryptography", "argcomplete"):
+        assert f"{name}=={pins[name]}" in dockerfile, name
