@@ -6,8 +6,12 @@ import subprocess
 import numpy as np
 import pytest
 
+from quartercar_analysis.offline import run_offline
+from quartercar_controller.pid import PidController, PidSettings
+from quartercar_plant.model import QuarterCarParameters
 from quartercar_recording.reader import read_recording
 from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
+from road_profile.profiles import RoadSettings
 
 FOUNDATION_KEYS = {"rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error_m",
                    "peak_body_displacement_m", "rms_body_accel_mps2", "max_suspension_travel_m",
@@ -27,10 +31,31 @@ def step_run(tmp_path_factory):
     return path, json.loads(result.stdout)
 
 
+@pytest.fixture(scope="module")
+def pi_replay(step_run, tmp_path_factory):
+    """The step_run's road replayed (--road-from) under PI: the same road, another loop."""
+    source, _ = step_run
+    path = tmp_path_factory.mktemp("replay") / "replay-pi.mcap"
+    result = quartercar("simulate", "--road-from", str(source), "--controller", "pi", "--duration", "2",
+                        "--output", str(path), "--json")
+    assert result.returncode == 0, result.stderr
+    return path, json.loads(result.stdout)
+
+
 def test_simulate_prints_every_foundation_metric_and_metrics_reads_the_same_from_the_file(step_run):
     path, live = step_run
     assert FOUNDATION_KEYS <= set(live)
-    assert live["steps"] == 2000 and live["sim_time_s"] == pytest.approx(2.0)
+    # The printed figures against the offline loop (the plant's engine without ROS, as test_sweep.py uses),
+    # each computed here with numpy from its trajectory.
+    ref = run_offline(QuarterCarParameters(), RoadSettings("step"), PidController(PidSettings()), 2.0)
+    x1, x2, force = ref.body_displacement_m, ref.wheel_displacement_m, ref.force_n
+    assert live["steps"] == ref.time_s.size == 2000
+    assert live["sim_time_s"] == pytest.approx(ref.time_s[-1] + (ref.time_s[1] - ref.time_s[0]), abs=1e-12)
+    assert live["peak_body_displacement_m"] == pytest.approx(np.max(np.abs(x1)), abs=1e-9)
+    assert live["steady_state_error_m"] == pytest.approx(x1[-1], abs=1e-9)
+    assert live["max_suspension_travel_m"] == pytest.approx(np.max(np.abs(x1 - x2)), abs=1e-9)
+    assert live["rms_force_n"] == pytest.approx(np.sqrt(np.mean(force ** 2)), abs=1e-6)
+    assert live["peak_force_n"] == pytest.approx(np.max(np.abs(force)), abs=1e-6)
     again = quartercar("metrics", str(path), "--json")
     assert again.returncode == 0, again.stderr
     from_file = json.loads(again.stdout)
@@ -38,16 +63,13 @@ def test_simulate_prints_every_foundation_metric_and_metrics_reads_the_same_from
         assert from_file[key] == live[key], key
 
 
-def test_road_from_replays_the_same_road_exactly(step_run, tmp_path):
+def test_road_from_replays_the_same_road_exactly(step_run, pi_replay):
     source, _ = step_run
-    replay = tmp_path / "replay-pi.mcap"
-    result = quartercar("simulate", "--road-from", str(source), "--controller", "pi", "--duration", "2",
-                        "--output", str(replay), "--json")
-    assert result.returncode == 0, result.stderr
+    replay, metrics = pi_replay
     a, b = read_recording(str(source)), read_recording(str(replay))
     np.testing.assert_array_equal(a.topics["/plant/road"]["position"], b.topics["/plant/road"]["position"])
     assert not np.array_equal(a.topics["/plant/joint_states"]["position"], b.topics["/plant/joint_states"]["position"])
-    assert json.loads(result.stdout)["rise_time_s"] is not None  # step metrics use the source road's shape
+    assert metrics["rise_time_s"] is not None  # step metrics use the source road's shape
 
 
 def test_a_run_pinned_to_cpus_records_the_same_data(step_run, tmp_path):
@@ -65,23 +87,52 @@ def test_a_run_pinned_to_cpus_records_the_same_data(step_run, tmp_path):
             np.testing.assert_array_equal(a.topics[topic][field], b.topics[topic][field])
 
 
-def test_compare_prints_side_by_side_with_differences(step_run, tmp_path):
-    source, _ = step_run
+def test_compare_prints_side_by_side_with_differences(step_run, pi_replay, tmp_path):
+    (source, _), (replay, _) = step_run, pi_replay
     plot = tmp_path / "cmp.png"
-    result = quartercar("compare", str(source), str(source), "--plot", str(plot))
+    result = quartercar("compare", str(source), str(replay), "--plot", str(plot))
     assert result.returncode == 0, result.stderr
-    line = next(row for row in result.stdout.splitlines() if row.startswith("peak_body_displacement_m"))
-    assert line.split()[-1] == "0"          # a run compared with itself differs by nothing
+    lines = result.stdout.splitlines()
+    assert lines[0].split() == ["metric", "step-pid.mcap", "replay-pi.mcap", "replay-pi.mcap", "-", "step-pid.mcap"]
+    rows = {line.split()[0]: line.split()[1:] for line in lines[2:] if line.strip()}
+    # Each run's figures and B - A, computed here from the two recordings with numpy.
+    a, b = (read_recording(str(path)).topics["/plant/joint_states"] for path in (source, replay))
+    x1, x2, force = (lambda s: s["position"][:, 0]), (lambda s: s["position"][:, 1]), (lambda s: s["effort"][:, 0])
+    for metric, of in (("peak_body_displacement_m", lambda s: np.max(np.abs(x1(s)))),
+                       ("rms_force_n", lambda s: np.sqrt(np.mean(force(s) ** 2))),
+                       ("max_suspension_travel_m", lambda s: np.max(np.abs(x1(s) - x2(s))))):
+        first, second, difference = (float(cell) for cell in rows[metric])
+        assert abs(of(b) - of(a)) > 1e-3 * abs(of(a))          # the two runs differ
+        assert first == pytest.approx(of(a), rel=1e-4), metric    # printed to 5 significant digits
+        assert second == pytest.approx(of(b), rel=1e-4), metric
+        assert difference == pytest.approx(of(b) - of(a), rel=1e-4), metric
+    assert rows["steps"] == ["2000", "2000", "0"]
     assert plot.stat().st_size > 10_000
 
 
 def test_loop_reproduces_the_report_pi_row():
+    import control
+
     result = quartercar("loop", "--controller", "pi", "--json")
     assert result.returncode == 0, result.stderr
     loop = json.loads(result.stdout)
-    assert loop["rise_time_s"] == pytest.approx(1.07, rel=0.05)
-    assert loop["settling_time_s"] == pytest.approx(2.78, rel=0.05)
-    assert abs(loop["overshoot_pct"] - 0.944) < 1.0
+    # The same loop built here from the plant's equations of motion (Table 1; +F on the body, -F on the wheel,
+    # y = x1) in state space, under C = kp + ki/s, unity feedback, stepped and read by python-control.
+    mb, mu, ks, cs, kt, ct = 300.0, 50.0, 18000.0, 1200.0, 180000.0, 800.0
+    plant = control.ss([[0, 1, 0, 0], [-ks / mb, -cs / mb, ks / mb, cs / mb],
+                        [0, 0, 0, 1], [ks / mu, cs / mu, -(ks + kt) / mu, -(cs + ct) / mu]],
+                       [[0], [1 / mb], [0], [-1 / mu]], [[1, 0, 0, 0]], [[0]])
+    closed = control.feedback(control.tf([2044.0, 29116.0], [1.0, 0.0]) * plant, 1)
+    reference = control.step_info(closed, T=np.linspace(0.0, 20.0, 50_001))  # 0.4 ms; final value: the DC gain
+    assert loop["rise_time_s"] == pytest.approx(reference["RiseTime"], abs=5e-4)
+    assert loop["settling_time_s"] == pytest.approx(reference["SettlingTime"], abs=5e-4)
+    assert loop["overshoot_pct"] == pytest.approx(reference["Overshoot"], abs=1e-3)
+    # The report's PI row (1.07 s / 2.78 s / 0.944 %) is read off the report's own loop (+F on both masses, on
+    # x1 - x2: LOOP.md; test_loop.py reproduces it within 0.07 pp). This physical x1 loop gives 1.090 s / 2.783 s /
+    # 0.57 %: 1.9 % off in rise time and 0.37 pp in overshoot, so these are the honest tolerances here.
+    assert loop["rise_time_s"] == pytest.approx(1.07, rel=0.02)
+    assert loop["settling_time_s"] == pytest.approx(2.78, rel=0.002)
+    assert abs(loop["overshoot_pct"] - 0.944) < 0.4
 
 
 def test_loop_report_plant_form_on_the_deflection_is_the_report_p_row():
