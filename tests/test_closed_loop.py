@@ -10,6 +10,7 @@ from quartercar_analysis.recording_metrics import load_run, metrics_of
 from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
+from quartercar_plant.stepping import LATE_THRESHOLD_S
 from quartercar_recording.reader import read_recording
 from quartercar_scenario.runner import Runner
 from quartercar_scenario.scenario import Scenario
@@ -93,8 +94,9 @@ def test_metrics_of_a_pid_step(inprocess_runner, tmp_path):
     ref = offline_reference("step", "pid", QuarterCarParameters(), 6.0)
     assert metrics["steps"] == 6000
     assert metrics["peak_body_displacement_m"] == pytest.approx(np.max(np.abs(ref.body_displacement_m)), abs=1e-9)
+    assert metrics["steady_state_error_m"] == pytest.approx(ref.body_displacement_m[-1], abs=1e-9)
     assert abs(metrics["steady_state_error_m"]) < 2e-3       # integral action brings x1 back
-    assert metrics["wall_time_s"] > 0
+    assert metrics["rms_force_n"] == pytest.approx(np.sqrt(np.mean(ref.force_n ** 2)), abs=1e-6)
 
 
 def test_short_realtime_run_reports_its_lateness_and_runs_on_where_sched_fifo_is_refused(module_domain, tmp_path,
@@ -119,10 +121,16 @@ def test_short_realtime_run_reports_its_lateness_and_runs_on_where_sched_fifo_is
     assert {p.spec.name: niced.get(p.process.pid, 0) for p in runner.current} == {
         "recorder": 10, "road": 10, "pid_controller": 10, "plant": 0}
     summary = result.plant_summary
-    assert summary["steps"] == 1000
-    for key in ("late_steps", "jitter_p99_us", "latency_p50_us", "latency_p99_us", "drift_s"):
-        assert key in summary
-    assert summary["latency_p50_us"] is not None   # the controller answered states
+    steps, late = summary["steps"], summary["late_steps"]
+    assert steps == 1000 and 0 <= late <= steps
+    assert summary["late_steps_pct"] == pytest.approx(100.0 * late / steps, abs=1e-12)
+    # The lateness of every step is in one histogram: its 99th percentile is past the late threshold exactly
+    # when more than 1 % of the steps are late, and no percentile is past its largest value.
+    assert 0 <= summary["jitter_p50_us"] <= summary["jitter_p99_us"] <= summary["jitter_max_us"]
+    assert (late > steps / 100) == (round(summary["jitter_p99_us"]) > round(LATE_THRESHOLD_S * 1e6)), summary
+    assert summary["drift_s"] * 1e6 <= summary["jitter_max_us"]   # the last step's lateness
+    assert 0 <= summary["latency_p50_us"] <= summary["latency_p99_us"]   # the controller answered states
+    assert summary["controller_timeouts"] == 0
     # The log time is when each state reached the recorder (as rosbag2 logs it), not when a drain took it
     # (every 5 ms: a median of ~2.5 ms after the publish).
     states = read_recording(result.output).topics["/plant/joint_states"]
