@@ -88,12 +88,22 @@ def publish_until_recorded(node, status, publish, topics):
     return {t: recorded(status, t) for t in topics}
 
 
-def publish_run(node, n):
+def wait_recorder_matched(node, status, output, *publishers):
+    """Matching is per direction: once our writers see the recorder's readers, wait until the recorder's readers
+    see each of our writers too (its status's publisher_counts), or what we send first can be lost."""
+    def matched():
+        counts = (status.last or {}).get("publisher_counts", {}) if (status.last or {}).get("output") == output else {}
+        return all(counts.get(p.topic_name, 0) >= sum(q.topic_name == p.topic_name for q in node.publishers)
+                   for p in publishers)
+    assert spin_until(node, matched, 15), f"the recorder has not matched our writers: {status.last}"
+
+
+def publish_run(node, status, output, n):
     js_pub = node.create_publisher(JointState, "/plant/joint_states", QOS)
     f_pub = node.create_publisher(Float64, "/actuator/force", QOS)
     assert spin_until(node, lambda: js_pub.get_subscription_count() > 0
                       and f_pub.get_subscription_count() > 0, 15), "recorder never subscribed"
-    spin_until(node, lambda: False, 0.3)   # let the reliable matching settle
+    wait_recorder_matched(node, status, output, js_pub, f_pub)
     for k in range(n):
         m = JointState()
         m.header.stamp.sec, m.header.stamp.nanosec = k // 1000, (k % 1000) * 1_000_000
@@ -114,7 +124,7 @@ def test_sigterm_finalizes_file_with_all_messages(node, tmp_path):
     try:
         status = Status(node)
         n = 2000
-        publish_run(node, n)
+        publish_run(node, status, out, n)
         ok = spin_until(node, lambda: status.last is not None and status.last["message_counts"].get(
             "/plant/joint_states") == n and status.last["message_counts"].get(
             "/actuator/force") == n, 20)
@@ -145,7 +155,7 @@ def test_sigkill_leaves_readable_file_up_to_last_chunk(node, tmp_path):
     try:
         status = Status(node)
         n = 1500
-        publish_run(node, n)
+        publish_run(node, status, out, n)
         assert spin_until(node, lambda: status.last is not None and status.last[
             "message_counts"].get("/actuator/force") == n, 20), status.last
         spin_until(node, lambda: False, 1.0)   # > wall-time chunk bound
@@ -181,13 +191,13 @@ def test_on_sim_time_the_recorded_clock_is_the_only_clock_reader_and_sets_log_ti
         js_pub = node.create_publisher(JointState, "/plant/joint_states", QOS)
         assert spin_until(node, lambda: clock_pub.get_subscription_count() > 0
                           and js_pub.get_subscription_count() > 0, 15), "recorder never subscribed"
-        spin_until(node, lambda: False, 0.3)
+        status = Status(node)
+        wait_recorder_matched(node, status, out, clock_pub, js_pub)
         # One reader: rclpy's TimeSource reader of /clock is gone (each reader costs every publish).
         readers = lambda: [i.node_name for i in node.get_subscriptions_info_by_topic("/clock")
                            if i.node_name == "sim_time_recorder"]
         spin_until(node, lambda: readers() == ["sim_time_recorder"], 5)
         assert readers() == ["sim_time_recorder"]
-        status = Status(node)
 
         def step(k):
             tick = Clock()
