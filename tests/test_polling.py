@@ -1,10 +1,12 @@
 """The lockstep receive path (quartercar_common.polling) and the shared /clock reader (drive_sim_clock)."""
 import time
+import types
 
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
@@ -27,39 +29,63 @@ def make_node(name, sim_time: bool):
     return rclpy.create_node(name, parameter_overrides=[Parameter("use_sim_time", value=sim_time)])
 
 
-def wait_matched(publisher, timeout_s=10.0):
+def wait_matched(publisher, subscriptions, timeout_s=10.0):
+    """Until the publisher has matched every one of the subscriptions and each of them the publisher: matching
+    is per direction, and what is sent before the reader's side knows the writer can be lost."""
     deadline = time.monotonic() + timeout_s
-    while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+    matched = lambda: (publisher.get_subscription_count() >= len(subscriptions)
+                       and all(s.get_publisher_count() >= 1 for s in subscriptions))
+    while not matched() and time.monotonic() < deadline:
         time.sleep(0.01)
-    time.sleep(0.2)
+    assert matched(), publisher.topic_name
 
 
-def test_the_poller_serves_the_time_source_first_and_times_out_when_idle(context):
+def wait_until_waiting(node, subscriptions, timeout_s=10.0):
+    """Until each subscription has a message waiting in its reader: a wait set on it alone, which takes nothing."""
+    for subscription in subscriptions:
+        wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
+        wait_set.add_subscription(subscription.handle)
+        wait_set.wait(int(timeout_s * 1e9))
+        assert wait_set.get_ready_entities("subscription"), subscription.topic_name
+
+
+def test_the_poller_serves_the_time_source_first_and_times_out_when_idle(context, monkeypatch):
     node, peer = make_node("polled", True), rclpy.create_node("peer")
     try:
         seen = []  # (what, the node's clock when the callback ran)
         now = lambda: node.get_clock().now().nanoseconds
         node.create_subscription(Clock, contract.CLOCK, lambda m: seen.append(("answer", now())),
                                  contract.loop_qos())
-        node.create_subscription(Float64, "/polling_test/x", lambda m: seen.append(("x", now())),
-                                 contract.loop_qos())
+        x_sub = node.create_subscription(Float64, "/polling_test/x", lambda m: seen.append(("x", now())),
+                                         contract.loop_qos())
         clock_pub = peer.create_publisher(Clock, contract.CLOCK, contract.loop_qos())
         x_pub = peer.create_publisher(Float64, "/polling_test/x", contract.loop_qos())
-        wait_matched(clock_pub)
-        wait_matched(x_pub)
+        clock_subs = [s for s in node.subscriptions if s.topic_name == contract.CLOCK]
+        assert len(clock_subs) == 2  # rclpy's TimeSource reader of /clock and ours
+        wait_matched(clock_pub, clock_subs)
+        wait_matched(x_pub, [x_sub])
         poller = polling.Poller(node.subscriptions)
         assert len(poller._readers) == 3  # rclpy's TimeSource reader of /clock and our two
         tick = Clock()
         tick.clock.nanosec = 5_000_000
         clock_pub.publish(tick)
         x_pub.publish(Float64(data=2.5))
-        time.sleep(0.2)  # both are waiting in their readers before the first poll
+        wait_until_waiting(node, [*clock_subs, x_sub])  # both are waiting in their readers before the first poll
         assert poller.poll(lambda: len(seen) == 2 and now() == 5_000_000, 5.0)
         # The TimeSource ran first: our callbacks already saw the step's sim time.
         assert sorted(seen) == [("answer", 5_000_000), ("x", 5_000_000)]
-        started = time.perf_counter()
-        assert not poller.poll(lambda: False, 0.05)  # nothing more: gives up after its window
-        assert 0.05 <= time.perf_counter() - started < 1.0
+        # Nothing more: it gives up after its window, yielding the core on each empty poll. On a clock that each
+        # yield advances by 0.125 s, a 0.5 s window is 4 empty polls.
+        clock = types.SimpleNamespace(now=0.0, yields=0)
+
+        def sched_yield():
+            clock.now += 0.125
+            clock.yields += 1
+        monkeypatch.setattr(polling, "time", types.SimpleNamespace(perf_counter=lambda: clock.now))
+        monkeypatch.setattr(polling, "os", types.SimpleNamespace(sched_yield=sched_yield))
+        assert not poller.poll(lambda: False, 0.5)
+        assert (clock.yields, clock.now) == (4, 0.5)
+        monkeypatch.undo()
         node.set_parameters([Parameter("use_sim_time", value=False)])  # destroys the TimeSource's reader
         assert poller.take_ready() == 0 and len(poller._readers) == 2  # dropped, not a crash
     finally:
@@ -74,10 +100,10 @@ def test_spin_polling_serves_messages_and_parameter_requests_while_it_polls(cont
     node.declare_parameter("gain", 1.0)
     try:
         got = []
-        node.create_subscription(Float64, "/polling_test/y", lambda m: got.append(m.data), contract.loop_qos())
+        y_sub = node.create_subscription(Float64, "/polling_test/y", lambda m: got.append(m.data), contract.loop_qos())
         pub = peer.create_publisher(Float64, "/polling_test/y", contract.loop_qos())
         client = peer.create_client(SetParameters, "/spun/set_parameters")
-        wait_matched(pub)
+        wait_matched(pub, [y_sub])
         assert client.wait_for_service(timeout_sec=10)
         future = client.call_async(SetParameters.Request(parameters=[Parameter("gain", value=2.0).to_parameter_msg()]))
         deadline = time.monotonic() + 10
