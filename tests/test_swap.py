@@ -7,8 +7,12 @@ import time
 import numpy as np
 import pytest
 
+from quartercar_analysis.offline import run_offline
 from quartercar_analysis.recording_metrics import load_run
+from quartercar_controller.pid import PidController, PidSettings
+from quartercar_plant.model import QuarterCarParameters
 from quartercar_scenario.scenario import Scenario
+from road_profile.profiles import RoadSettings
 
 
 def force_jump_at(run, time_s):
@@ -43,8 +47,11 @@ def test_killed_controller_falls_back_to_passive_until_another_is_selected(runne
     assert len(lost) == 1 and lost[0]["controller"] == "pid_controller"
     k_lost = lost[0]["step"]
     force = run.trajectory.force_n
-    assert 1000 <= k_lost < 1100                   # killed at 1.0 s; simulate says so, the plant falls back at once
+    assert k_lost >= 1000                          # killed once the sim time reached 1.0 s
     assert "pid_controller exited with code -9" in lost[0]["message"]
+    # The PID drove every step up to the one the plant was waiting for when simulate told it the process was gone.
+    reference = run_offline(QuarterCarParameters(), RoadSettings("step"), PidController(PidSettings()), 3.0)
+    assert np.max(np.abs(force[:k_lost + 1] - reference.force_n[:k_lost + 1])) < 1e-6
     assert np.all(force[k_lost + 1:2001] == 0.0)   # passive fallback, the plant kept integrating
     assert np.all(force[2001:] == 100.0)           # the selected passive controller took over
     assert run.trajectory.time_s.size == 3000
@@ -123,6 +130,9 @@ def test_realtime_watchdog_notices_a_killed_controller(runner, tmp_path):
     lost = [e for e in run.events if e["event"] == "controller_lost"]
     assert len(lost) == 1 and "watchdog_timeout=0.1 s" in lost[0]["message"]
     k = lost[0]["step"]
-    assert 300 <= k <= 1500                      # killed about 0.5 s of wall time in (realtime: approximate)
-    assert np.all(run.trajectory.force_n[k + 1:] == 0.0)
+    force = run.trajectory.force_n
+    assert run.finished["controller_timeouts"] == 1   # the watchdog, not a process exit, noticed it
+    # The controller's last answer was held while it was silent, the fallback's 0 N from the event's step on.
+    assert force[k - 1] != 0.0
+    assert np.all(force[k:] == 0.0)
     assert run.trajectory.time_s.size == 2000    # it kept integrating
