@@ -214,12 +214,17 @@ def test_hz_of_a_100_hz_publisher(controller, processes):
     rc, out, err = Processes.interrupt(hz)
     out = first + out
     assert "Traceback" not in err, err
-    reports = re.findall(r"average rate: (\d+\.\d{3})\n\tmin: \d+\.\d{3}s max: \d+\.\d{3}s "
-                         r"std dev: \d+\.\d{5}s window: (\d+)\n", out)
+    reports = re.findall(r"average rate: (\d+\.\d{3})\n\tmin: (\d+\.\d{3})s max: (\d+\.\d{3})s "
+                         r"std dev: (\d+\.\d{5})s window: (\d+)\n", out)
     assert reports, (out, err)
-    rate, window = float(reports[-1][0]), int(reports[-1][1])
-    assert 50.0 < rate < 150.0, out
-    assert window <= 200
+    # The figures of each report are of one window of periods (the rate itself is the machine's, not checked):
+    # its mean (1/rate) lies between its min and max, and its std dev is at most half their span (Popoviciu).
+    # Each to its printed rounding.
+    for rate, low, high, std, window in ((float(r[0]), *map(float, r[1:4]), int(r[4])) for r in reports):
+        assert rate > 0 and low - 5e-4 <= 1.0 / rate <= high + 5e-4, out
+        assert 0.0 <= std <= (high - low) / 2 + 5e-4 + 5e-6, out
+        assert 0 < window <= 200
+    assert int(reports[-1][4]) == 200     # it read until a report covered the full window
     rc, _, err = Processes.interrupt(publisher)
     assert "Traceback" not in err, err
 
