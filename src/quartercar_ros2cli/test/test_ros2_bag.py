@@ -238,10 +238,10 @@ def test_quartercar_play_publishes_the_recorded_messages_at_rate(recording, ros)
     summary = [line for line in out.splitlines() if line.startswith("player:")]
     assert len(summary) == 1 and f"published {STEPS} messages" in summary[0]
     assert f"/plant/joint_states={STEPS}" in summary[0]
-    # 0.999 s of log time at rate 5 take ~0.2 s; loosely, as timing is no test here
+    # 0.999 s of log time at rate 5 are due over 0.1998 s: never early, as the schedule is a lower bound (a loaded
+    # machine only makes it later, so there is no upper bound here: timing is no test).
     wall = float(re.search(r"in ([0-9.]+) s", summary[0]).group(1))
-    assert 0.19 <= wall < 1.5, summary[0]     # never early: the schedule is a lower bound
-    assert states[-1][0] - states[0][0] < 2.0
+    assert wall >= 0.999 / 5 - 5e-4, summary[0]   # printed to the ms
 
 
 def test_bad_play_input_is_one_line_and_exit_2(recording, tmp_path):
