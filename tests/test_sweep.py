@@ -2,6 +2,7 @@
 import csv
 import json
 import os
+import re
 import subprocess
 
 import numpy as np
@@ -54,7 +55,11 @@ def test_sweep_on_two_dask_workers_matches_the_offline_loop_run_by_run(cluster, 
                             capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stderr[-2000:]
     assert "warning" not in result.stderr
-    assert "4 runs in" in result.stdout and "on 2 worker(s)" in result.stdout
+    # The summary's counts; its wall time is the machine's and not checked, only the runs/min that follow from it.
+    summary = re.search(r"^4 runs in ([0-9.]+) s on 2 worker\(s\): ([0-9.]+) runs/min$", result.stdout, re.M)
+    assert summary, result.stdout[-2000:]
+    wall, per_minute = float(summary[1]), float(summary[2])
+    assert per_minute == pytest.approx(60.0 * 4 / wall, rel=0.05 / wall + 0.005)   # the wall printed to 0.1 s
     rows = json.loads((report / "sweep.json").read_text())
     assert [r["run"] for r in rows] == ["000-step-passive", "001-step-pid", "002-step-passive", "003-step-pid"]
     for row in rows:
