@@ -5,6 +5,7 @@ the undisturbed run's, message for message and bit for bit, and no process may b
 CI runs one seed per node; `make bench` more (QUARTERCAR_CHAOS_SEEDS=N) and the long stops below, which fail
 under load where Fast DDS's shared memory leaves the stopped recorder deaf (docs/topics-and-timing.md).
 """
+import json
 import os
 import random
 import signal
@@ -33,7 +34,7 @@ def loop_messages(path: str) -> dict:
     rec = read_recording(path)
     out = {topic: {c: v for c, v in columns.items() if c not in WALL_COLUMNS}
            for topic, columns in rec.topics.items() if topic != contract.PLANT_EVENTS}
-    out["events"] = [e.split('"event": ')[1].split(",")[0] for e in rec.topics[contract.PLANT_EVENTS]["data"]]
+    out["events"] = [json.loads(e)["event"] for e in rec.topics[contract.PLANT_EVENTS]["data"]]
     return out
 
 

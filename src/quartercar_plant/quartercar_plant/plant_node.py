@@ -97,6 +97,9 @@ class PlantNode(Node):
         self.create_subscription(Empty, "/plant/start", self._on_start, contract.latched_qos())
         # Lockstep flow control: recorders on sim time say how far they have got (source -> time in ns).
         self._recorded_ns: dict[str, int] = {}
+        self._slowest_recorded_ns: int | None = None  # min of _recorded_ns, kept for the per-step check
+        # read-only: the lag, in ns of sim time, at which the plant waits (None: never)
+        self._unrecorded_limit_ns = loop.max_unrecorded_steps * self.engine.dt_ns or None
         self._published_ns = 0
         self.progress_sub = self.create_subscription(TimeReference, contract.RECORDER_PROGRESS, self._on_progress,
                                                      contract.progress_qos())
@@ -189,6 +192,7 @@ class PlantNode(Node):
 
     def _on_progress(self, msg: TimeReference) -> None:
         self._recorded_ns[msg.source] = contract.stamp_to_ns(msg.time_ref)
+        self._slowest_recorded_ns = min(self._recorded_ns.values())
 
     def _on_node_exited(self, msg: String) -> None:
         try:
@@ -248,11 +252,12 @@ class PlantNode(Node):
         if self.service_spin_interval_s is not None and time.monotonic() >= self._next_service_spin:
             self.executor_.spin_once(timeout_sec=0.0)
             self._next_service_spin = time.monotonic() + self.service_spin_interval_s
-        if self._recorded_ns and self._unrecorded_steps() > self.loop.max_unrecorded_steps > 0:
+        if self._slowest_recorded_ns is not None and self._unrecorded_limit_ns is not None \
+                and self._published_ns - self._slowest_recorded_ns > self._unrecorded_limit_ns:
             self._wait_for_recorders()
 
     def _unrecorded_steps(self) -> int:
-        return (self._published_ns - min(self._recorded_ns.values())) // self.engine.dt_ns
+        return (self._published_ns - self._slowest_recorded_ns) // self.engine.dt_ns
 
     def _wait_for_recorders(self) -> None:
         """Lockstep: a recorder that has fallen max_unrecorded_steps behind (stopped, starved) pauses the run
@@ -262,6 +267,7 @@ class PlantNode(Node):
         while self._unrecorded_steps() > self.loop.max_unrecorded_steps and not shutdown.requested:
             if self.progress_sub.get_publisher_count() < len(self._recorded_ns):
                 self._recorded_ns.clear()  # a recorder left: follow the others from their next progress
+                self._slowest_recorded_ns = None
                 return
             if not said and time.monotonic() - since > RECORDER_WAIT_LOG_S:
                 said = True
