@@ -18,5 +18,5 @@ setup(
     maintainer_email="maintainers@quartercar.dev",
     description="The Python API: quartercar.simulate() on any engine, quartercar.load() of a recording.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": [], "pytest11": ["quartercar = quartercar.pytest_plugin"]},
 )

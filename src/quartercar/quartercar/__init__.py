@@ -5,6 +5,7 @@
     run.metrics["overshoot_pct"], run.t, run.body                                   # the --json keys, numpy arrays
     run = quartercar.simulate(profile="sine", controller="lqr", engine="processes", output="runs/lqr.mcap")
     again = quartercar.load("runs/lqr.mcap")
+    mine = quartercar.simulate(profile="step", controller_command=["python3", "my_controller.py"])  # a user's node
 
 The three engines run the same step sequence (quartercar_plant.engine) and record the same messages:
 "offline" with no ROS at all, "composed" with every node in this process, "processes" with every node
@@ -14,8 +15,10 @@ participant on a ROS domain of its own (leased, or $ROS_DOMAIN_ID).
 from __future__ import annotations
 
 import os
+import shlex
 import tempfile
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,29 +42,42 @@ class Run:
     recording: str | None = None  # the MCAP file, or None when none was asked for
 
 
-def simulate(profile: str = "step", controller: str = "pid", duration: float = 10.0, set: dict | None = None,
-             engine: str = "offline", output: str | None = None, time_step: float = 1e-3) -> Run:
+def simulate(profile: str = "step", controller: str | None = None, duration: float = 10.0, set: dict | None = None,
+             engine: str | None = None, output: str | None = None, time_step: float = 1e-3,
+             controller_command: Sequence[str] | str | None = None) -> Run:
     """Run one lockstep scenario and return its Run.
 
     Parameters
     ----------
     profile, controller : str
-        A road profile and a registered controller (`quartercar controllers`).
+        A road profile and a registered controller (`quartercar controllers`); controller None: "pid".
     duration, time_step : float
         Simulated seconds, and the plant's step in s.
     set : dict, optional
         Any parameter any node declares, by name (`--set NAME=VALUE` of `quartercar simulate`).
-    engine : {"offline", "composed", "processes"}
-        How the loop runs; every engine gives the same numbers.
+    engine : {"offline", "composed", "processes"}, optional
+        How the loop runs; every engine gives the same numbers. None: "offline", or "processes" with a
+        controller_command.
     output : str, optional
         Where the MCAP recording goes; None: a temporary file, removed once read (Run.recording is None).
+    controller_command : sequence of str, or str, optional
+        A user's executable and its arguments (a str is split like a shell line), run as the controller node
+        instead of a registered controller (`quartercar simulate --controller-command`); needs engine "processes".
     """
-    from quartercar_scenario.scenario import Scenario
+    from quartercar_scenario.scenario import USER_CONTROLLER, Scenario
 
+    if isinstance(controller_command, str):
+        controller_command = shlex.split(controller_command)
+    if controller_command and controller is not None:
+        raise ValueError(f"controller_command runs the controller; drop controller={controller!r}")
+    engine = engine or ("processes" if controller_command else "offline")
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
-    scenario = Scenario(profile=profile, controller=controller, duration=float(duration), time_step=float(time_step),
-                        sets=dict(set or {}))
+    if controller_command and engine != "processes":
+        raise ValueError(f"a controller_command runs in a process of its own: engine 'processes', not {engine!r}")
+    scenario = Scenario(profile=profile, controller=USER_CONTROLLER if controller_command else controller or "pid",
+                        controller_command=list(controller_command or ()), duration=float(duration),
+                        time_step=float(time_step), sets=dict(set or {}))
     for line in scenario.pid_warnings():
         warnings.warn(line, stacklevel=2)
     if output is not None:

@@ -61,6 +61,8 @@ class InProcessRunner:
 
         if scenario.kill_controller_at is not None:
             raise RunError("--kill-controller-at needs the nodes in separate processes (not --composed)")
+        if scenario.controller_command:
+            raise RunError("a --controller-command runs in a process of its own: use the Runner (engine processes)")
         started = time.monotonic()
         output = os.path.abspath(output)
         os.makedirs(os.path.dirname(output), exist_ok=True)

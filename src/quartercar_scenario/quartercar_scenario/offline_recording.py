@@ -96,6 +96,8 @@ class RecordingTransport(DirectTransport):
 
 def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dict | None = None) -> RunResult:
     """Run `scenario` on the offline engine (a quarter car, one controller, a generated road) into `output`."""
+    if scenario.controller_command:
+        raise ScenarioError("the offline engine has no ROS: a --controller-command needs --engine processes")
     if scenario.road_from or scenario.swaps or scenario.kill_controller_at is not None or scenario.model != "quarter":
         raise ScenarioError("the offline engine runs a quarter car with one controller on a generated road "
                             "(no --road-from, --swap, --kill-controller-at or model=half|full)")

@@ -253,7 +253,7 @@ class Runner:
 
     # processes -------------------------------------------------------------------
     def _start(self, spec: NodeSpec, log_dir: str, command: list[str] | None = None) -> NodeProcess:
-        command = command or [find_executable(spec.package, spec.executable), *spec.ros_args()]
+        command = command or [*(spec.command or [find_executable(spec.package, spec.executable)]), *spec.ros_args()]
         log_path = os.path.join(log_dir, f"{spec.name}.log")
         stream = open(log_path, "w", encoding="utf-8")
         process = subprocess.Popen(command, env=self.environ, stdout=stream,
@@ -402,16 +402,16 @@ class Runner:
                 raise RunError(f"--pin-cpus: {error}") from None
             self.log(f"CPUs: {describe(self._cpus)}")
         try:
+            # A user's command runs in a process of its own, also beside a container.
+            own = [s for s in [recorder, *specs] if s.command or not composed]
             if composed:
-                processes.append(self._start_container([recorder, *specs], log_dir))
-            else:
-                for spec in [recorder, *specs]:
-                    processes.append(self._start(spec, log_dir))
+                processes.append(self._start_container([s for s in [recorder, *specs] if not s.command], log_dir))
+            processes += [self._start(spec, log_dir) for spec in own]
             if self._realtime:
                 self.log(f"realtime: the nodes run at {self.scheduling_line(composed)}")
             names = [s.name for s in specs]
             self._wait(lambda: all(n in self._node.get_node_names() for n in names), 30,
-                       "the nodes to start", processes)
+                       lambda: f"the nodes to start ({self._nodes_missing(specs)})", processes)
             result.phase_s["nodes_visible"] = time.monotonic() - started
             provenance = self._provenance(scenario, specs, extra_metadata)
             metadata_pub.publish(self._String(data=json.dumps(provenance)))
@@ -456,7 +456,7 @@ class Runner:
             steps = summary["steps"]
             answers = steps if scenario.kill_controller_at is None else 0  # a killed controller answers less
             truths = steps if self._plant_publishes_truth(provenance) else 0
-            answer_topics = [contract.actuator_force_stamped_topic(c) for c in scenario.corners]
+            answer_topics = [self._answer_topic(c) for c in scenario.corners]
             # Every topic the plant writes each step, not only the states: the SIGINT below ends the plant's
             # wait for its readers' acknowledgements, so what the recorder lacks then would be lost.
             clocks = steps if scenario.mode == "lockstep" else 0
@@ -551,6 +551,20 @@ class Runner:
             return time.monotonic() - seen["since"] >= quiet_s
         return check
 
+    def _answer_topic(self, corner: str) -> str:
+        """Where a corner's controller answers: the stamped topic, or the plain one for a controller that
+        publishes only that (a user's, on the public contract)."""
+        stamped = contract.actuator_force_stamped_topic(corner)
+        publishers = self._status.get("publisher_counts", {})
+        return stamped if publishers.get(stamped) or not publishers.get(contract.actuator_force_topic(corner)) \
+            else contract.actuator_force_topic(corner)
+
+    def _nodes_missing(self, specs: list[NodeSpec]) -> str:
+        missing = [s for s in specs if s.name not in self._node.get_node_names()]
+        hints = [f"{s.name} is started as '{' '.join(s.command)} --ros-args -r __node:={s.name} ...': its "
+                 "rclpy.init() must take those arguments" for s in missing if s.command]
+        return "; ".join([f"not seen: {', '.join(s.name for s in missing)}", *hints])
+
     def _recorded(self, topic: str) -> int:
         return int(self._status.get("message_counts", {}).get(topic, 0))
 
@@ -575,8 +589,14 @@ class Runner:
     def _publishers_missing(self, status: dict, provenance: dict, topics) -> list[str]:
         """The recorded topics on which the recorder has not seen a publisher in this status."""
         publishers = status.get("publisher_counts", {})
-        optional = () if self._plant_publishes_truth(provenance) else (contract.PLANT_TRUE_JOINT_STATES,)
-        return [t for t in topics if t not in (contract.PLANT_EVENTS, *optional) and not publishers.get(t)]
+        optional = [contract.PLANT_EVENTS]
+        if not self._plant_publishes_truth(provenance):
+            optional.append(contract.PLANT_TRUE_JOINT_STATES)
+        if json.loads(provenance.get("quartercar.scenario", {}).get("controller_command", "[]")):
+            # A user's (quarter-car) controller answers on either force topic; the plant takes the stamped one.
+            pair = (contract.ACTUATOR_FORCE, contract.ACTUATOR_FORCE_STAMPED)
+            optional += pair if any(publishers.get(t) for t in pair) else pair[1:]
+        return [t for t in topics if t not in optional and not publishers.get(t)]
 
     def _plant_gone(self, processes: list[NodeProcess], grace_s: float = 5.0) -> bool:
         """The plant process ended (code 0) and its last event had grace_s to arrive."""

@@ -9,6 +9,7 @@ import dataclasses
 import functools
 import math
 import os
+import shutil
 from dataclasses import dataclass, field
 
 import yaml
@@ -24,6 +25,9 @@ from road_profile.profiles import PROFILES, RECORDED, RoadSettings, surface
 
 # Declared by the controller node for every controller, besides the controller's own Parameters.
 CONTROLLER_NODE_PARAMETERS = {"control_period", "time_step"}
+# The controller of a run whose controller is a user's executable (--controller-command): its node is
+# user_controller, whatever the executable calls it (remapped with __node:=, as ros2 launch's name= does).
+USER_CONTROLLER = "user"
 
 
 @functools.cache
@@ -100,6 +104,7 @@ class NodeSpec:
     name: str
     parameters: dict = field(default_factory=dict)
     params_files: list[str] = field(default_factory=list)
+    command: list[str] = field(default_factory=list)  # a user's executable and its arguments, run instead
 
     def ros_args(self) -> list[str]:
         args = ["--ros-args", "-r", f"__node:={self.name}"]
@@ -134,11 +139,14 @@ class Scenario:
     swaps: list = field(default_factory=list)   # [(sim time s, preset)]: scripted controller switches
     kill_controller_at: float | None = None      # sim time s: SIGKILL the active controller (watchdog demo)
     right_road: dict = field(default_factory=dict)  # full car: the right track's road settings that differ
+    controller_command: list[str] = field(default_factory=list)  # a user's executable as the controller node
 
     def __post_init__(self):
         if self.profile not in PROFILES:
             raise ScenarioError(f"--profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
-        if self.controller not in controller_names():
+        if self.controller_command or self.controller == USER_CONTROLLER:
+            self._check_command()
+        elif self.controller not in controller_names():
             raise ScenarioError(f"--controller must be one of {', '.join(controller_names())}, got {self.controller!r}")
         if self.mode not in ("lockstep", "realtime"):
             raise ScenarioError(f"--mode must be lockstep or realtime, got {self.mode!r}")
@@ -167,6 +175,21 @@ class Scenario:
         self._check_model()
         vehicle = "" if self.model == "quarter" else f"-{self.model}"
         self.label = self.label or f"{'replay' if self.road_from else self.profile}-{self.controller}{vehicle}"
+
+    def _check_command(self) -> None:
+        """A user's controller executable: one quarter-car controller node, the only one of the run."""
+        command = [str(part) for part in self.controller_command]
+        if not command:
+            raise ScenarioError(f"--controller {USER_CONTROLLER} is a --controller-command's; give the command")
+        if self.controller != USER_CONTROLLER:
+            raise ScenarioError(f"--controller-command runs the controller; drop --controller {self.controller}")
+        if shutil.which(command[0]) is None:
+            raise ScenarioError(f"--controller-command: {command[0]}: not found, or not an executable file")
+        if self.swaps or self.kill_controller_at is not None:
+            raise ScenarioError("--controller-command: --swap and --kill-controller-at need registered controllers")
+        if self.sets.get("model", "quarter") != "quarter":
+            raise ScenarioError("--controller-command: a user's controller drives the quarter car (one corner)")
+        self.controller_command = command
 
     def _check_model(self) -> None:
         try:
@@ -242,7 +265,11 @@ class Scenario:
         return {k: v for k, v in self.sets.items() if k in node_parameters()[kind]}
 
     def controller_spec(self, preset: str, sim_time: dict, corner: str = "") -> NodeSpec:
-        """The controller node running `preset`; a --params file overrides its defaults, --set overrides both."""
+        """The controller node running `preset`; a --params file overrides its defaults, --set overrides both.
+
+        A user's command gets the run's clock and its node name only: its parameters are its own."""
+        if preset == USER_CONTROLLER:
+            return NodeSpec("", "", self.node_name(preset), dict(sim_time), command=list(self.controller_command))
         where = {"corner": corner} if corner else {}   # a half or full car: one node per corner
         name = self.node_name(preset)
         return NodeSpec("quartercar_controller", "controller_node", corner_node_name(name, corner),
@@ -284,6 +311,8 @@ class Scenario:
     def pid_warnings(self) -> list[str]:
         """The start-up check of a PID preset on this scenario's quarter car and road
         (quartercar_analysis.pid_check): one line per part that dominates the commanded force."""
+        if self.controller == USER_CONTROLLER:
+            return []
         cls = interface.controller_class(self.controller)
         if not issubclass(cls, PidController) or self.model != "quarter" or self.road_from:
             return []

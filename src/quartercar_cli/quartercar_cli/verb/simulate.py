@@ -6,12 +6,13 @@ import importlib
 import itertools
 import json
 import os
+import shlex
 import sys
 import threading
 
 from quartercar_common.node_support import StartupError, check_params_file
 from quartercar_scenario.runner import Runner
-from quartercar_scenario.scenario import Scenario, ScenarioError, controller_names, parse_sets
+from quartercar_scenario.scenario import USER_CONTROLLER, Scenario, ScenarioError, controller_names, parse_sets
 from quartercar_scenario.scenario_file import load_scenario
 from quartercar_scenario.tables import fmt, metric_lines
 from road_profile.profiles import PROFILES
@@ -24,9 +25,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--scenario", metavar="FILE.yaml",
                         help="read the scenario (profile, controller, duration, set, swaps, ...) from a YAML file")
     parser.add_argument("--profile", default="step", choices=PROFILES, help="road profile (default: step)")
-    parser.add_argument("--controller", default="pid", choices=controller_names(),
+    parser.add_argument("--controller", choices=controller_names(),
                         help="controller: passive, p/pi/pid with the report's gains, skyhook, groundhook, hybrid, lqr "
                              "(default: pid)")
+    parser.add_argument("--controller-command", metavar="CMD",
+                        help="run CMD (any executable, split like a shell line) as the controller node: it gets "
+                             "'--ros-args -r __node:=user_controller -p use_sim_time:=...', the run's domain and "
+                             "/clock, and answers /plant/joint_states on /actuator/force (std_msgs/Float64)")
     parser.add_argument("--params", action="append", default=[], metavar="FILE",
                         help="ROS params YAML passed to every node (repeatable)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -65,7 +70,8 @@ def add_arguments(parser) -> None:
 
 
 # Options a --scenario file sets, with their defaults here: giving both is ambiguous.
-SCENARIO_FLAGS = {"profile": "step", "controller": "pid", "mode": "lockstep", "duration": 10.0, "time_step": 1e-3,
+SCENARIO_FLAGS = {"profile": "step", "controller": None, "controller_command": None, "mode": "lockstep",
+                  "duration": 10.0, "time_step": 1e-3,
                   "set": [], "params": [], "road_from": "", "swap": []}
 
 
@@ -82,7 +88,12 @@ def scenario_from(args) -> Scenario:
             check_params_file(path)
         except StartupError as error:
             raise ScenarioError(str(error)) from None
-    return Scenario(profile=args.profile, controller=args.controller, mode=args.mode, duration=args.duration,
+    command = shlex.split(args.controller_command) if args.controller_command is not None else []
+    if args.controller_command is not None and args.controller:
+        raise ScenarioError(f"--controller-command runs the controller; drop --controller {args.controller}")
+    controller = USER_CONTROLLER if args.controller_command is not None else args.controller or "pid"
+    return Scenario(profile=args.profile, controller=controller, controller_command=command, mode=args.mode,
+                    duration=args.duration,
                     time_step=args.time_step, sets=parse_sets(args.set),
                     params_files=[os.path.abspath(p) for p in args.params], road_from=args.road_from,
                     swaps=[parse_swap(item) for item in args.swap], kill_controller_at=args.kill_controller_at,
