@@ -52,5 +52,6 @@ def test_dockerfile_builds_the_workspace_with_colcon_on_jazzy():
     # The image's Python packages that apt does not give, pinned as requirements.txt pins them (sweep needs Dask).
     with open(os.path.join(ROOT, "requirements.txt"), encoding="utf-8") as stream:
         pins = dict(line.split("#")[0].strip().split("==") for line in stream if "==" in line.split("#")[0])
-    for name in ("mcap", "mcap-ros2-support", "control", "tqdm", "dask", "distributed", "cryptography", "argcomplete"):
+    for name in ("mcap", "mcap-ros2-support", "control", "tqdm", "markdown", "dask", "distributed", "cryptography",
+                 "argcomplete"):
         assert f"{name}=={pins[name]}" in dockerfile, name

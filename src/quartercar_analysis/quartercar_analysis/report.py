@@ -1,9 +1,12 @@
 """The study report: tables (md, csv, json) and plots from recorded runs. No ROS imports."""
 from __future__ import annotations
 
+import base64
 import csv
+import html
 import json
 import os
+import re
 
 import matplotlib
 
@@ -96,3 +99,37 @@ def write_tables(rows: list[dict], columns: list[str], directory: str, stem: str
         writer = csv.DictWriter(stream, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
         writer.writerows([{k: ("" if row.get(k) is None else row.get(k)) for k in columns} for row in rows])
+
+
+PAGE_STYLE = """body{font-family:system-ui,sans-serif;max-width:75em;margin:2em auto;padding:0 1em;line-height:1.4}
+table{border-collapse:collapse;font-size:90%;margin:1em 0}
+th,td{border:1px solid #ccc;padding:.2em .5em;text-align:right}
+th:first-child,td:first-child{text-align:left}tr:nth-child(even){background:#f6f6f6}img{max-width:100%}
+code{background:#f2f2f2;padding:0 .2em}"""
+
+
+def html_page(markdown_text: str, base_dir: str) -> str:
+    """A Markdown report as one self-contained HTML page: its tables as HTML and its images (paths relative to
+    base_dir) inlined as data URIs, so the one file opens anywhere, from a mail or another machine.
+
+    Raises
+    ------
+    FileNotFoundError
+        An image the report names is not in base_dir.
+    """
+    import markdown  # noqa: PLC0415 (only the study writes pages)
+
+    body = markdown.markdown(markdown_text, extensions=["tables"], output_format="html")
+
+    def inline(source: str) -> str:
+        if source.startswith("data:"):
+            return source
+        with open(os.path.join(base_dir, html.unescape(source)), "rb") as stream:
+            data = base64.b64encode(stream.read()).decode("ascii")
+        kind = "svg+xml" if source.endswith(".svg") else os.path.splitext(source)[1].lstrip(".").lower()
+        return f"data:image/{kind};base64,{data}"
+
+    body = re.sub(r'(<img\b[^>]*?\bsrc=)"([^"]+)"', lambda m: f'{m.group(1)}"{inline(m.group(2))}"', body)
+    title = next((line[2:].strip() for line in markdown_text.splitlines() if line.startswith("# ")), "report")
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
+            f"<style>{PAGE_STYLE}</style></head>\n<body>\n{body}\n</body></html>\n")

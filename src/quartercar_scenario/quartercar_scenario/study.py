@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass
 
 from quartercar_analysis.recording_metrics import RunData, load_run, metrics_of
-from quartercar_analysis.report import plot_parameter_study, plot_road, write_tables
+from quartercar_analysis.report import html_page, plot_parameter_study, plot_road, write_tables
 from quartercar_scenario.loop import report_comparison
 from quartercar_scenario.scenario import Scenario
 from quartercar_scenario.tables import markdown_table, text_table
@@ -146,6 +146,8 @@ def write_report(done: list[tuple], report_dir: str) -> str:
     markdown = summary_markdown(rows, loop_rows, plots, report_dir, realism)
     with open(os.path.join(report_dir, "summary.md"), "w", encoding="utf-8") as stream:
         stream.write(markdown)
+    with open(os.path.join(report_dir, "summary.html"), "w", encoding="utf-8") as stream:
+        stream.write(html_page(markdown, report_dir))  # the same report as one page, its plots inside
     return text_table(study_rows, RUN_COLUMNS, RUN_HEADERS)
 
 

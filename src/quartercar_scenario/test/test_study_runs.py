@@ -72,6 +72,27 @@ def test_report_is_written_from_the_runs(tmp_path, monkeypatch):
     assert ideal["rms_force_n"] != lag["rms_force_n"]     # the option changed the run
     change = json.loads((tmp_path / "parameter_change.json").read_text())
     assert {r["group"] for r in change} == set(list(study.SECTION_45)[1:])
+    # The one page: the Markdown's tables as HTML tables, and every plot inside it, byte for byte.
+    import base64
+    from html.parser import HTMLParser
+
+    class Page(HTMLParser):
+        tables, images = 0, []
+
+        def handle_starttag(self, tag, attrs):
+            self.tables += tag == "table"
+            if tag == "img":
+                self.images.append(dict(attrs))
+
+    page = Page()
+    page.feed((tmp_path / "summary.html").read_text())
+    assert page.tables == summary.count("\n|---") and page.tables >= 4
+    plots = [line[line.index("(") + 1:-1] for line in summary.splitlines() if line.startswith("![")]
+    assert len(page.images) == len(plots) and "realism/body_step.png" in plots
+    for image, plot in zip(page.images, plots):
+        kind, data = image["src"].split(",", 1)
+        assert kind == "data:image/png;base64"
+        assert base64.b64decode(data) == (tmp_path / plot).read_bytes()
 
 
 def test_offline_scenarios_build_the_nodes_controllers():

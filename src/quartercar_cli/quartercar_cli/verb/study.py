@@ -36,5 +36,6 @@ def run(args) -> int:
         with tqdm(total=len(runs), desc="study", unit="run") as bar, RunPool(args.workers, logs) as pool:
             done = execute_pool(pool, runs, args.runs_dir, finished=lambda _result: bar.update())
     print(write_report(done, args.report_dir))
-    print(f"\nreport: {args.report_dir}/summary.md (tables, plots); recordings: {args.runs_dir}/")
+    print(f"\nreport: {args.report_dir}/summary.html (one page: tables, plots; also summary.md); "
+          f"recordings: {args.runs_dir}/")
     return 0
