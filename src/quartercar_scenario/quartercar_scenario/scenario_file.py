@@ -9,6 +9,7 @@
     swaps: [[2.5, passive]]  # --swap TIME:CONTROLLER
     params: [gains.yaml]     # --params FILE (relative to the scenario file)
     road_from: earlier.mcap  # --road-from (relative to the scenario file)
+    controller_command: python3 my_controller.py   # --controller-command (run from the current directory)
     label: my-run            # names the default output file
 
 Every error names the file and the line: `FILE:LINE: what is wrong`.
@@ -16,10 +17,11 @@ Every error names the file and the line: `FILE:LINE: what is wrong`.
 from __future__ import annotations
 
 import os
+import shlex
 
 from quartercar_common.params_file import ParamsFileError, check_params_file
 from quartercar_common.yaml_file import read_yaml
-from quartercar_scenario.scenario import Scenario, ScenarioError
+from quartercar_scenario.scenario import USER_CONTROLLER, Scenario, ScenarioError
 
 # key -> (the simulate flag its Scenario error names, the Python types it takes)
 KEYS = {
@@ -27,6 +29,7 @@ KEYS = {
     "duration": ("--duration", (int, float)), "time_step": ("--time-step", (int, float)),
     "set": ("--set", (dict,)), "swaps": ("--swap", (list,)), "params": ("--params", (list,)),
     "road_from": ("--road-from", (str,)), "label": ("--label", (str,)),
+    "controller_command": ("--controller-command", (str, list)),
 }
 
 
@@ -69,6 +72,12 @@ def load_scenario(path: str) -> Scenario:
         if not isinstance(value, (bool, int, float, str)):
             document.fail(("set", name), f"set.{name} must be a number, string or boolean, got {value!r}")
     fields = {k: data[k] for k in ("profile", "controller", "mode", "label") if k in data}
+    if "controller_command" in data:
+        command = data["controller_command"]
+        if isinstance(command, list) and not all(isinstance(part, (str, int, float)) for part in command):
+            document.fail(("controller_command",), f"controller_command lists the command's words, got {command!r}")
+        fields["controller_command"] = shlex.split(command) if isinstance(command, str) else [str(p) for p in command]
+        fields.setdefault("controller", USER_CONTROLLER)
     fields.update({k: float(data[k]) for k in ("duration", "time_step") if k in data})
     if "road_from" in data:
         fields["road_from"] = os.path.join(base, data["road_from"])
@@ -76,7 +85,8 @@ def load_scenario(path: str) -> Scenario:
         return Scenario(**fields, sets=dict(sets), swaps=swaps, params_files=params)
     except ScenarioError as error:
         message = str(error)
-        key = next((k for k, (flag, _) in KEYS.items() if message.startswith(flag)), None)
+        key = max((k for k, (flag, _) in KEYS.items() if message.startswith(flag)), key=lambda k: len(KEYS[k][0]),
+                  default=None)  # the longest flag: --controller-command, not --controller
         if key is None:
             document.fail((), message)
         detail = message[len(KEYS[key][0]):]

@@ -32,6 +32,9 @@ def test_a_scenario_file_gives_the_scenario_with_paths_relative_to_it(tmp_path):
     ("swaps:\n  - 2.0\n", 2, "each swap is [TIME_S, CONTROLLER]"),
     ("duration: 2\nswaps: [[5.0, passive]]\n", 2, "TIME must be in [0, duration)"),
     ("params: [missing.yaml]\n", 1, "missing.yaml"),
+    ("duration: 1\ncontroller_command: no-such-controller-xyz --flag\n", 2, "no-such-controller-xyz: not found"),
+    ("controller_command: [python3, {a: 1}]\n", 1, "controller_command lists the command's words"),
+    ("controller: pid\ncontroller_command: python3 c.py\n", 2, "drop --controller pid"),
 ])
 def test_every_error_names_the_file_and_line(tmp_path, text, line, message):
     path = write(tmp_path, text)
@@ -45,3 +48,10 @@ def test_every_error_names_the_file_and_line(tmp_path, text, line, message):
 def test_a_missing_file_is_named(tmp_path):
     with pytest.raises(ScenarioError, match="nope.yaml: cannot read"):
         load_scenario(str(tmp_path / "nope.yaml"))
+
+
+def test_a_controller_command_is_split_like_a_shell_line_or_taken_as_a_list(tmp_path):
+    as_text = load_scenario(write(tmp_path, "controller_command: python3 'my controller.py' -x\n"))
+    as_list = load_scenario(write(tmp_path, "controller_command: [python3, my controller.py, -x]\n", "b.yaml"))
+    assert as_text.controller_command == as_list.controller_command == ["python3", "my controller.py", "-x"]
+    assert as_text.controller_node == "user_controller"
