@@ -24,6 +24,7 @@ import struct
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
+import yaml
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
@@ -83,16 +84,68 @@ class Schedule:
     first_log_time_ns: int
     start_wall_ns: int
     rate: float = 1.0
+    paused_at_ns: int | None = None     # wall time of the pause, while paused
 
     def __post_init__(self) -> None:
         if not self.rate > 0:
             raise ValueError(f"rate must be > 0, got {self.rate!r}")
 
+    @property
+    def paused(self) -> bool:
+        return self.paused_at_ns is not None
+
     def due_ns(self, log_time_ns: int) -> int:
         return due_time_ns(log_time_ns, self.first_log_time_ns, self.start_wall_ns, self.rate)
 
     def playback_time_ns(self, wall_ns: int) -> int:
+        if self.paused_at_ns is not None:   # the playback time stands still while paused
+            wall_ns = min(wall_ns, self.paused_at_ns)
         return self.first_log_time_ns + int(max(0, wall_ns - self.start_wall_ns) * self.rate)
+
+    def pause(self, wall_ns: int) -> None:
+        if self.paused_at_ns is None:
+            self.paused_at_ns = wall_ns
+
+    def resume(self, wall_ns: int) -> None:
+        """Go on from the paused playback time: what was due is due later by the time spent paused."""
+        if self.paused_at_ns is not None:
+            self.start_wall_ns += max(0, wall_ns - self.paused_at_ns)
+            self.paused_at_ns = None
+
+
+@dataclass(frozen=True)
+class Window:
+    """The recorded time span one pass plays, as rosbag2's player computes it.
+
+    Messages before ``start_ns`` (the bag's start plus ``--start-offset``) are skipped, and the pass
+    stops at the first message after ``until_ns`` (None: play to the end). ``--playback-duration``
+    counts from ``start_ns``; with ``--playback-until-*`` too the later of the two ends wins; a
+    duration of 0 plays nothing.
+    """
+    start_ns: int
+    until_ns: int | None = None
+    nothing: bool = False
+
+    def stops_at(self, log_time_ns: int) -> bool:
+        return self.nothing or (self.until_ns is not None and log_time_ns > self.until_ns)
+
+
+def playback_window(bag_start_ns: int, start_offset_ns: int = 0, duration_ns: int | None = None,
+                    until_ns: int | None = None) -> Window:
+    """The :class:`Window` for a bag starting at *bag_start_ns* (rosbag2's configure_play_until_timestamp).
+
+    *duration_ns* and *until_ns* None (or negative) mean unbounded; a negative offset is a ValueError.
+    """
+    if start_offset_ns < 0:
+        raise ValueError(f"start offset must be >= 0, got {start_offset_ns} ns")
+    start = int(bag_start_ns) + int(start_offset_ns)
+    duration = None if duration_ns is None or duration_ns < 0 else int(duration_ns)
+    until = None if until_ns is None or until_ns < 0 else int(until_ns)
+    if duration is None and until is None:
+        return Window(start)
+    from_duration = 0 if duration == 0 else (start + duration if duration is not None else -1)
+    end = max(from_duration, until if until is not None else -1)
+    return Window(start, end, nothing=end == 0)
 
 
 # ---------------------------------------------------------------------------
@@ -170,20 +223,30 @@ class Bag:
         schema = self._schemas.get(channel.schema_id)
         return schema.name if schema is not None else ""
 
-    def messages(self, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
-        """``(topic, type_name, log_time_ns, data)`` in log-time order (file order on ties)."""
+    def offered_qos_profiles(self, topic: str) -> str:
+        """The topic's recorded ``offered_qos_profiles`` (rosbag2's channel metadata, YAML), '' if none."""
+        for channel in self._channels.values():
+            if channel.topic == topic:
+                return (channel.metadata or {}).get("offered_qos_profiles", "")
+        return ""
+
+    def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None) -> Iterator[RawMessage]:
+        """``(topic, type_name, log_time_ns, data)`` in log-time order (file order on ties), from *start_ns* on."""
         wanted = None if topics is None else {absolute_topic(t) for t in topics}
         if self.complete:
-            yield from self._indexed_messages(wanted)
+            yield from self._indexed_messages(wanted, start_ns)
         else:
-            yield from self._scanned_messages(wanted)
+            for message in self._scanned_messages(wanted):
+                if start_ns is None or message[2] >= start_ns:
+                    yield message
 
     # -- complete file: the mcap library's seeking reader ----------------
-    def _indexed_messages(self, wanted) -> Iterator[RawMessage]:
+    def _indexed_messages(self, wanted, start_ns: int | None = None) -> Iterator[RawMessage]:
         with open(self.path, "rb") as stream:
             reader = SeekingReader(stream)
             for schema, channel, message in reader.iter_messages(
-                    topics=None if wanted is None else sorted(wanted), log_time_order=True):
+                    topics=None if wanted is None else sorted(wanted), start_time=start_ns,
+                    log_time_order=True):
                 yield (channel.topic, schema.name if schema is not None else "",
                        message.log_time, message.data)
 
@@ -400,12 +463,13 @@ def inspect_bag(path: str) -> BagInfo:
 # what to play
 # ---------------------------------------------------------------------------
 def select_topics(bag: Bag, topics: Iterable[str] | None = None,
-                  clock: bool = False) -> tuple[list[str], list[str]]:
+                  clock: bool = False, replay_clock: bool = False) -> tuple[list[str], list[str]]:
     """(topics to play, notes) for a bag, a topic filter (empty = all) and the clock option.
 
-    The recorded /clock is skipped unless it is asked for by name and the
-    player does not publish its own clock: replayed next to a running plant,
-    a second /clock source would fight the plant's.
+    Without *replay_clock* (``quartercar play``) the recorded /clock is skipped unless it is asked for by
+    name and the player does not publish its own clock: replayed next to a running plant, a second /clock
+    source would fight the plant's. With *replay_clock* (``ros2 bag play``) it is played like any topic,
+    unless *clock* (the player's own /clock at a frequency) replaces it, as rosbag2 does.
     """
     notes: list[str] = []
     requested = [absolute_topic(t) for t in (topics or []) if t]
@@ -417,9 +481,100 @@ def select_topics(bag: Bag, topics: Iterable[str] | None = None,
     else:
         chosen = list(bag.types)
     explicit_clock = CLOCK_TOPIC in requested
-    if CLOCK_TOPIC in chosen and (clock or not explicit_clock):
+    if CLOCK_TOPIC in chosen and (clock or not (explicit_clock or replay_clock)):
         chosen.remove(CLOCK_TOPIC)
         notes.append("the recorded /clock is not republished"
                      + (" (the player publishes its own)" if clock else
                         " (name it in topics to replay it)"))
     return list(dict.fromkeys(chosen)), notes
+
+
+# ---------------------------------------------------------------------------
+# QoS of the publishers
+# ---------------------------------------------------------------------------
+INFINITE_DURATION = (9223372036, 854775807)   # rmw's RMW_DURATION_INFINITE as {sec, nsec}
+QOS_DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
+QOS_POLICIES = ("history", "reliability", "durability", "liveliness")
+QOS_VALUES = ("depth", "avoid_ros_namespace_conventions")
+# rmw's enum values, which metadata before version 9 stores instead of the names
+_POLICY_NUMBERS = {
+    "history": {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"},
+    "reliability": {0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown", 4: "best_available"},
+    "durability": {0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown", 4: "best_available"},
+    "liveliness": {0: "system_default", 1: "automatic", 3: "manual_by_topic", 4: "unknown", 5: "best_available"},
+}
+# what must match for two recorded offers to count as one (rosbag2's all_profiles_effectively_same)
+_COMPATIBILITY = ("reliability", "durability", "deadline", "liveliness", "liveliness_lease_duration")
+
+
+def _duration_ns(value) -> int | None:
+    """{sec, nsec} -> ns; None for rmw's default (0) and infinite; ValueError with rosbag2's messages."""
+    if not value:
+        return None
+    if not isinstance(value, dict) or "sec" not in value or "nsec" not in value:
+        raise ValueError("Time overrides must include both seconds (sec) and nanoseconds (nsec).")
+    sec, nsec = int(value["sec"]), int(value["nsec"])
+    if (sec, nsec) == INFINITE_DURATION:
+        return None
+    ns = sec * 1_000_000_000 + nsec
+    if ns < 0:
+        raise ValueError("Time duration may not be a negative value.")
+    return ns or None
+
+
+def qos_policies(profile: dict, strict: bool = True) -> dict:
+    """One QoS profile of rosbag2's YAML (short policy names or rmw numbers, durations as {sec, nsec}) as
+    {policy: short name, duration: ns or None, depth: int}. *strict* (an overrides file): an unknown key or a
+    negative value is a ValueError with ros2bag's message; else (recorded metadata) unknown keys are ignored."""
+    if not isinstance(profile, dict):
+        raise ValueError(f"Expected a mapping of QoS policies, got {profile!r}")
+    out: dict = {}
+    for key, value in profile.items():
+        if key in QOS_DURATIONS:
+            out[key] = _duration_ns(value)
+        elif key in QOS_POLICIES:
+            name = _POLICY_NUMBERS[key].get(value, value) if isinstance(value, int) else value
+            if name not in _POLICY_NUMBERS[key].values():
+                raise ValueError(f"Unknown {key} policy '{value}'")
+            out[key] = name
+        elif key in QOS_VALUES:
+            if value < 0:
+                raise ValueError(f"`{key}` may not be a negative value.")
+            out[key] = value
+        elif strict:
+            raise ValueError(f"Unexpected key `{key}` for QoS profile.")
+    return out
+
+
+def adapted_offer(offered_qos_profiles_yaml: str) -> tuple[dict | None, str | None]:
+    """(the policies to offer, a warning) for a topic's recorded offers, as rosbag2's player adapts them:
+    no offers -> None (the default); all effectively the same -> the first one (history excluded: the player
+    sets its own); mixed -> None with a warning (rosbag2 falls back to its default then)."""
+    text = (offered_qos_profiles_yaml or "").strip()
+    if not text:
+        return None, None
+    try:
+        profiles = [qos_policies(p, strict=False) for p in (yaml.safe_load(text) or [])]
+    except (yaml.YAMLError, ValueError, TypeError) as error:
+        return None, f"unreadable offered_qos_profiles ({str(error).splitlines()[0]}): the default QoS is used"
+    if not profiles:
+        return None, None
+    first = profiles[0]
+    if any(any(p.get(k) != first.get(k) for k in _COMPATIBILITY) for p in profiles[1:]):
+        return None, ("not all original publishers offered the same QoS profiles: the default publisher "
+                      "offer is used")
+    return {k: v for k, v in first.items() if k not in ("history", "depth")}, None
+
+
+def load_qos_overrides(mapping) -> dict[str, dict]:
+    """``--qos-profile-overrides-path``'s YAML ({topic: profile}) checked and converted (qos_policies); the
+    profile must give history and/or depth (rclpy's QoSProfile needs one). ValueError with ros2bag's text."""
+    if not isinstance(mapping, dict):
+        raise ValueError("The QoS profile overrides file must map topic names to QoS profiles")
+    overrides = {}
+    for topic, profile in mapping.items():
+        policies = qos_policies(profile, strict=True)
+        if "history" not in policies and "depth" not in policies:
+            raise ValueError("Invalid QoSProfile: History and/or depth settings are required.")
+        overrides[absolute_topic(str(topic))] = policies
+    return overrides

@@ -12,18 +12,32 @@ from __future__ import annotations
 
 import importlib
 import sys
+import threading
 import time
 
-from rcl_interfaces.msg import ParameterDescriptor
+import yaml
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from quartercar_common import contract
 from quartercar_common.node_support import run_node, shutdown
 
-from .player import Schedule, open_bag, parse_remaps, select_topics
+from .player import (
+    QOS_DURATIONS,
+    Schedule,
+    absolute_topic,
+    adapted_offer,
+    load_qos_overrides,
+    open_bag,
+    parse_remaps,
+    playback_window,
+    select_topics,
+)
 
 NAME = "player"
 BUSY_WAIT_NS = 200_000          # the last 0.2 ms before a message is due: spin, don't sleep
@@ -45,10 +59,31 @@ def message_class(type_name: str):
         raise ValueError(f"message type {type_name} is not installed") from None
 
 
-def _qos(topic: str):
-    if topic == contract.PLANT_EVENTS:
-        return contract.latched_qos()
-    return contract.loop_qos()
+def qos_profile(policies: dict, depth: int = contract.LOOP_DEPTH) -> QoSProfile:
+    """An rclpy QoSProfile from player.qos_policies' dict; KEEP_LAST *depth* unless it sets the history."""
+    kwargs: dict = {"history": HistoryPolicy.KEEP_LAST, "depth": depth}
+    for key, value in policies.items():
+        if value is None:
+            continue
+        if key in QOS_DURATIONS:
+            kwargs[key] = Duration(nanoseconds=value)
+        elif key == "history":
+            kwargs[key] = HistoryPolicy.get_from_short_key(value)
+        elif key == "reliability":
+            kwargs[key] = ReliabilityPolicy.get_from_short_key(value)
+        elif key == "durability":
+            kwargs[key] = DurabilityPolicy.get_from_short_key(value)
+        elif key == "liveliness":
+            kwargs[key] = LivelinessPolicy.get_from_short_key(value)
+        else:
+            kwargs[key] = value
+    return QoSProfile(**kwargs)
+
+
+def _number(value, name: str, low: float, what: str, integer: bool = False):
+    if isinstance(value, bool) or not isinstance(value, int if integer else (int, float)) or not value >= low:
+        raise ValueError(f"parameter '{name}' must be {what}, got {value!r}")
+    return value
 
 
 class PlayerNode(Node):
@@ -60,29 +95,44 @@ class PlayerNode(Node):
         self.loop = bool(self.declare_parameter("loop", False).value)
         topics = self.declare_parameter("topics", Parameter.Type.STRING_ARRAY).value or []
         remap = self.declare_parameter("remap", Parameter.Type.STRING_ARRAY).value or []
-        self.clock = bool(self.declare_parameter("clock", False).value)
         clock_hz = self.declare_parameter("clock_frequency", 0.0, dynamic).value
+        self.clock_topics_all = bool(self.declare_parameter("clock_topics_all", False).value)
+        clock_topics = self.declare_parameter("clock_topics", Parameter.Type.STRING_ARRAY).value or []
+        replay_clock = bool(self.declare_parameter("replay_clock", False).value)
         wait = self.declare_parameter("wait_for_subscribers", 0, dynamic).value
         delay = self.declare_parameter("delay", 0.0, dynamic).value
+        start_offset = self.declare_parameter("start_offset", 0.0, dynamic).value
+        duration = self.declare_parameter("playback_duration", -1.0, dynamic).value
+        until_ns = self.declare_parameter("playback_until_ns", -1, dynamic).value
+        overrides_path = self.declare_parameter("qos_profile_overrides_path", "").value
+        self.pause_requested = bool(self.declare_parameter("paused", False).value)
         if not recording:
             raise ValueError("parameter 'recording' (path of the .mcap file) is required")
         if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate > 0:
             raise ValueError(f"parameter 'rate' must be a number > 0, got {rate!r}")
-        if isinstance(clock_hz, bool) or not isinstance(clock_hz, (int, float)) or clock_hz < 0:
-            raise ValueError(f"parameter 'clock_frequency' must be a number >= 0, got {clock_hz!r}")
-        if isinstance(wait, bool) or not isinstance(wait, int) or wait < 0:
-            raise ValueError(f"parameter 'wait_for_subscribers' must be an integer >= 0, got {wait!r}")
-        if isinstance(delay, bool) or not isinstance(delay, (int, float)) or not delay >= 0:
-            raise ValueError(f"parameter 'delay' must be a number of seconds >= 0, got {delay!r}")
+        _number(clock_hz, "clock_frequency", 0, "a number >= 0")
+        _number(wait, "wait_for_subscribers", 0, "an integer >= 0", integer=True)
+        _number(delay, "delay", 0, "a number of seconds >= 0")
+        _number(start_offset, "start_offset", 0, "a number of seconds >= 0")
+        _number(duration, "playback_duration", -float("inf"), "a number of seconds (< 0: to the end)")
+        _number(until_ns, "playback_until_ns", -2**63, "an integer of ns (< 0: to the end)", integer=True)
         self.delay_s = float(delay)
         self.rate = float(rate)
         self.clock_period_ns = int(1e9 / clock_hz) if clock_hz else 0
+        self.clock_topics = {absolute_topic(t) for t in clock_topics}
         self.wait_for_subscribers = wait
         remaps = parse_remaps(remap)
+        overrides = self._load_overrides(overrides_path) if overrides_path else {}
         self.bag = open_bag(recording)      # BagError (a ValueError): one line, exit 2
         for warning in self.bag.warnings:
             print(f"{NAME}: warning: {warning}", file=sys.stderr, flush=True)
-        self.topics, notes = select_topics(self.bag, topics, clock=self.clock)
+        self.window = playback_window(self.bag.start_ns or 0, round(start_offset * 1e9),
+                                      round(duration * 1e9) if duration >= 0 else None,
+                                      until_ns if until_ns >= 0 else None)
+        self.topics, notes = select_topics(self.bag, topics, clock=bool(self.clock_period_ns),
+                                           replay_clock=replay_clock)
+        if not replay_clock and (self.clock_topics_all or self.clock_topics) and contract.CLOCK in self.topics:
+            self.topics.remove(contract.CLOCK)   # the project's rule: one /clock source, the player's
         for note in notes:
             self.get_logger().info(note)
         self.publishers_by_topic: dict[str, object] = {}
@@ -96,7 +146,8 @@ class PlayerNode(Node):
                 continue
             target = remaps.get(topic, topic)
             try:
-                self.publishers_by_topic[topic] = self.create_publisher(cls, target, _qos(target))
+                self.publishers_by_topic[topic] = self.create_publisher(cls, target,
+                                                                        self._qos(topic, target, overrides))
             except Exception as exc:
                 raise ValueError(f"cannot publish {topic} as '{target}': "
                                  f"{str(exc).splitlines()[0]}") from None
@@ -104,31 +155,75 @@ class PlayerNode(Node):
         if unknown:
             self.get_logger().warning("remap of topics not in the recording: " + ", ".join(unknown))
         self.clock_pub = None
-        if self.clock:
+        if self.clock_period_ns or self.clock_topics_all or self.clock_topics:
             self.clock_pub = self.create_publisher(Clock, contract.CLOCK, contract.loop_qos())
             self._clock_msg = Clock()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.counts: dict[str, int] = {t: 0 for t in self.topics}
         self.passes = 0
         self.wall_s = 0.0
         self.stopped_by: str | None = None
         self.exit_code = 0
 
+    def _load_overrides(self, path: str) -> dict[str, dict]:
+        try:
+            with open(path, encoding="utf-8") as stream:
+                return load_qos_overrides(yaml.safe_load(stream))
+        except (OSError, yaml.YAMLError) as exc:
+            raise ValueError(f"{path}: cannot read the QoS profile overrides ({exc})") from None
+
+    def _qos(self, topic: str, target: str, overrides: dict[str, dict]) -> QoSProfile:
+        """rosbag2's choice: the override, else the recorded offer (with this player's history), else the
+        project's default for the topic."""
+        if topic in overrides:
+            self.get_logger().info(f"Overriding QoS profile for topic {topic}")
+            return qos_profile(overrides[topic])
+        offer, warning = adapted_offer(self.bag.offered_qos_profiles(topic))
+        if warning:
+            self.get_logger().warning(f"{topic}: {warning}")
+        if offer is not None:
+            return qos_profile(offer)
+        return contract.latched_qos() if target == contract.PLANT_EVENTS else contract.loop_qos()
+
+    def _on_set_parameters(self, parameters) -> SetParametersResult:
+        """`paused` may be set while playing (ros2 param set /NODE paused false): the pause/resume control."""
+        for parameter in parameters:
+            if parameter.name == "paused":
+                if parameter.type_ != Parameter.Type.BOOL:
+                    return SetParametersResult(successful=False, reason="paused must be true or false")
+                self.pause_requested = bool(parameter.value)
+        return SetParametersResult(successful=True)
+
     # -- playback -------------------------------------------------------------
     def publish_clock(self, time_ns: int) -> None:
         contract.set_stamp(self._clock_msg.clock, time_ns)
         self.clock_pub.publish(self._clock_msg)
 
-    def wait_until(self, due_ns: int, schedule: Schedule, state: dict) -> bool:
-        """Sleep, then spin for the last 0.2 ms, until *due_ns*; False if asked to stop."""
+    def follow_pause(self, schedule: Schedule, now: int) -> None:
+        if self.pause_requested and not schedule.paused:
+            schedule.pause(now)
+            self.get_logger().info("Pausing play.")
+        elif not self.pause_requested and schedule.paused:
+            schedule.resume(now)
+            self.get_logger().info("Resuming play.")
+
+    def wait_until(self, log_time_ns: int, schedule: Schedule, state: dict) -> bool:
+        """Sleep, then spin for the last 0.2 ms, until the message of *log_time_ns* is due (later by the time
+        spent paused); False if asked to stop."""
         periodic = self.clock_pub is not None and self.clock_period_ns
         while True:
             if shutdown.requested:
                 return False
             now = time.monotonic_ns()
+            if self.pause_requested != schedule.paused:
+                self.follow_pause(schedule, now)
             if periodic and now >= state["next_clock"]:
                 self.publish_clock(schedule.playback_time_ns(now))
                 state["next_clock"] = now + self.clock_period_ns
-            left = due_ns - now
+            if schedule.paused:
+                time.sleep(MAX_SLEEP_S if not periodic else min(MAX_SLEEP_S, max(0, state["next_clock"] - now) / 1e9))
+                continue
+            left = schedule.due_ns(log_time_ns) - now
             if left <= 0:
                 return True
             if left > BUSY_WAIT_NS:
@@ -161,20 +256,22 @@ class PlayerNode(Node):
         return not shutdown.requested
 
     def play_once(self) -> bool:
-        """One pass through the recording; False if stopped by a signal."""
+        """One pass through the recording's window; False if stopped by a signal."""
         start = time.monotonic_ns()
-        schedule = None
+        window = self.window
+        schedule = Schedule(window.start_ns, start, self.rate)
         state = {"next_clock": start, "last_clock": None}
-        per_message_clock = self.clock_pub is not None and not self.clock_period_ns
+        clock_all, clock_topics = self.clock_pub is not None and self.clock_topics_all, self.clock_topics
         publishers = self.publishers_by_topic
         counts = self.counts
-        for topic, _type, log_time, data in self.bag.messages(self.topics):
-            if schedule is None:
-                first = self.bag.start_ns if self.bag.start_ns is not None else log_time
-                schedule = Schedule(min(first, log_time), start, self.rate)
-            if not self.wait_until(schedule.due_ns(log_time), schedule, state):
+        if self.pause_requested:
+            self.follow_pause(schedule, start)
+        for topic, _type, log_time, data in self.bag.messages(self.topics, start_ns=window.start_ns):
+            if window.stops_at(log_time):
+                break
+            if not self.wait_until(log_time, schedule, state):
                 return False
-            if per_message_clock and log_time != state["last_clock"]:
+            if (clock_all and log_time != state["last_clock"]) or topic in clock_topics:
                 self.publish_clock(log_time)
                 state["last_clock"] = log_time
             publishers[topic].publish(data)
@@ -184,6 +281,12 @@ class PlayerNode(Node):
     def play(self) -> None:
         if not self.topics:
             print(f"{NAME}: warning: nothing to play", file=sys.stderr, flush=True)
+        # The parameter services (and `paused`) answer while playing: a thread spins the node; it waits in
+        # rcl_wait, without the GIL, until a request comes.
+        executor = SingleThreadedExecutor()
+        executor.add_node(self)
+        spinner = threading.Thread(target=executor.spin, name="player-services", daemon=True)
+        spinner.start()
         started = time.monotonic()
         try:
             if self.wait_for_matches():
@@ -202,6 +305,8 @@ class PlayerNode(Node):
                                                                     str(shutdown.signal_number))
             for publisher in self.publishers_by_topic.values():
                 publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+            executor.shutdown(timeout_sec=1.0)
+            spinner.join(timeout=1.0)
             print(self.summary(), flush=True)
 
     def summary(self) -> str:

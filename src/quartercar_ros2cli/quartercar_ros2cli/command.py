@@ -17,8 +17,9 @@ from quartercar_ros2cli.api import CliError
 # (group, its help, its verbs): each verb is the module quartercar_ros2cli.verb.<group>.<verb>
 GROUPS = (
     ("bag", "Various rosbag related sub-commands", ("record", "play", "info")),
+    ("interface", "Show information about ROS interfaces", ("show",)),
     ("node", "Various node related sub-commands", ("list", "info")),
-    ("param", "Various param related sub-commands", ("list", "get", "set", "describe", "dump")),
+    ("param", "Various param related sub-commands", ("list", "get", "set", "describe", "dump", "load")),
     ("topic", "Various topic related sub-commands", ("list", "info", "type", "echo", "hz", "pub")),
 )
 

@@ -33,7 +33,6 @@ INSTEAD = {
     "launch": "no launch here: `quartercar simulate` starts and records every node of a run, or `ros2 run` each node",
     "service": "no services verb here: the nodes' parameters are `ros2 param list|get|set|describe|dump`",
     "action": "no actions in this project",
-    "interface": "the message definitions are in the recordings' schemas (`ros2 bag info RUN.mcap`)",
 }
 
 

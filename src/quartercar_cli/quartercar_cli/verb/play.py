@@ -12,7 +12,7 @@ from quartercar_ros2cli.api.bag import add_play_arguments, exec_player
 
 
 def add_arguments(parser) -> None:
-    add_play_arguments(parser, bag_help="the recording to play")
+    add_play_arguments(parser, bag_help="the recording to play", ros2bag=False)
 
 
 def run(args) -> int:

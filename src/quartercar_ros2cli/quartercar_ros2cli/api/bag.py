@@ -6,16 +6,20 @@
 """
 from __future__ import annotations
 
+import argparse
 import datetime
 import json
+import math
 import os
 import signal
 import subprocess
 import sys
 import time
 
+import yaml
+
 from quartercar_ros2cli.api import CliError
-from quartercar_ros2cli.api.arguments import nonnegative_float, nonnegative_int, positive_float
+from quartercar_ros2cli.api.arguments import nonnegative_int
 
 STORAGE_ID = "mcap"
 RECORDER = ("quartercar_recording", "recorder_node")
@@ -32,34 +36,120 @@ def add_storage_argument(parser) -> None:
                         help="Storage implementation of bag (only 'mcap' here)")
 
 
-def add_play_arguments(parser, bag_help: str = "Bag to open") -> None:
-    """The playback options, shared by `ros2 bag play` and `quartercar play` (see player_argv)."""
+def check_positive_float(text: str) -> float:
+    """ros2bag's validator and messages (non-finite values are refused too)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text} is not the valid type (float)") from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise argparse.ArgumentTypeError(f"{text} is not in the valid range (> 0.0)")
+    return value
+
+
+def check_not_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text} is not the valid type (float)") from None
+    if not math.isfinite(value) or value < 0.0:
+        raise argparse.ArgumentTypeError(f"Value {text} is less than zero.")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """ros2bag play's own `positive_float` (--clock, --delay): a ValueError, which argparse reports as
+    "invalid positive_float value"."""
+    value = float(text)
+    if not math.isfinite(value) or value <= 0:
+        raise ValueError(f"Value {value} is less than or equal to zero.")
+    return value
+
+
+ROS2BAG_PLAYER_NODE = "rosbag2_player"  # the player node's name under `ros2 bag play`, as in rosbag2
+
+
+def add_play_arguments(parser, bag_help: str = "Bag to open", ros2bag: bool = True) -> None:
+    """The playback options of ros2bag's `play` (Jazzy) that apply here, shared by `ros2 bag play` and
+    `quartercar play` (see player_argv); `--wait-for-subscribers` is this project's. With *ros2bag* the
+    recorded /clock is replayed like any topic and the node is named rosbag2_player, as in rosbag2;
+    `quartercar play` leaves the recorded /clock out unless it is named in --topics (the plant owns /clock)."""
+    parser.set_defaults(replay_clock=ros2bag, node_name=ROS2BAG_PLAYER_NODE if ros2bag else None)
     parser.add_argument("bag_path", metavar="BAG", help=bag_help + " (an .mcap file, or a bag "
                         "directory holding one)")
-    parser.add_argument("-r", "--rate", type=positive_float, default=1.0,
+    parser.add_argument("-r", "--rate", type=check_positive_float, default=1.0,
                         help="rate at which to play back messages. Valid range > 0.0.")
+    parser.add_argument("--topics", nargs="+", default=[], metavar="topic",
+                        help="Space-delimited list of topics to play." + (
+                            "" if ros2bag else " Without it every topic but the recorded /clock is played "
+                                               "(name /clock here to replay it)."))
+    parser.add_argument("--qos-profile-overrides-path", type=argparse.FileType("r"),
+                        help="Path to a yaml file defining overrides of the QoS profile for specific topics.")
     parser.add_argument("-l", "--loop", action="store_true",
                         help="enables loop playback when playing a bagfile: it starts back at the "
                              "beginning on reaching the end and plays indefinitely.")
-    parser.add_argument("--topics", nargs="+", default=[], metavar="TOPIC",
-                        help="topics to replay, separated by space. If none specified, all topics "
-                             "will be replayed, except the recorded /clock (name /clock here to "
-                             "replay it).")
-    parser.add_argument("-m", "--remap", nargs="+", default=[], metavar="FROM:=TO",
+    parser.add_argument("--remap", "-m", nargs="+", default=[],
                         help="list of topics to be remapped: in the form "
-                             '"old_topic1:=new_topic1 old_topic2:=new_topic2 etc."')
-    parser.add_argument("--clock", type=nonnegative_float, nargs="?", const=0.0, default=None,
-                        metavar="HZ",
-                        help="publish to /clock, to act as a ROS Time Source: at HZ of wall time "
-                             "if given, else at every recorded log time. Off by default: in "
-                             "lockstep the plant owns /clock. The recorded /clock topic is never "
-                             "replayed while this is on.")
-    parser.add_argument("-d", "--delay", type=nonnegative_float, default=0.0, metavar="SECONDS",
-                        help="sleep this long before playing (before each pass with --loop), as "
-                             "ros2 bag play does; negative durations are invalid")
+                             '"old_topic1:=new_topic1 old_topic2:=new_topic2 etc." ')
+    clock = parser.add_mutually_exclusive_group()
+    clock.add_argument("--clock", type=positive_float, nargs="?", const=40, default=0,
+                       help="Publish to /clock at a specific frequency in Hz, to act as a ROS Time Source. "
+                            "Value must be positive. Defaults to not publishing. "
+                            "If specified, /clock topic in the bag file is excluded to publish.")
+    clock.add_argument("--clock-topics", type=str, default=[], nargs="+",
+                       help="List of topics separated by spaces that will trigger a /clock update "
+                            "when a message is published on them")
+    clock.add_argument("--clock-topics-all", default=False, action="store_true",
+                       help="Publishes an update on /clock immediately before each replayed message")
+    parser.add_argument("-d", "--delay", type=positive_float, default=0.0,
+                        help="Sleep duration before play (each loop), in seconds. Negative durations invalid.")
+    parser.add_argument("--playback-duration", type=float, default=-1.0,
+                        help="Playback duration, in seconds. Negative durations mark an infinite playback. "
+                             "Default is %(default)d. When positive, the maximum effective time between "
+                             "`playback-until-*` and this argument will determine when playback stops.")
+    until = parser.add_mutually_exclusive_group()
+    until.add_argument("--playback-until-sec", type=float, default=-1.,
+                       help="Playback until timestamp, expressed in seconds since epoch. Mutually exclusive "
+                            "argument with `--playback-until-nsec`. A negative value disables this feature. "
+                            "Default is %(default)f.")
+    until.add_argument("--playback-until-nsec", type=int, default=-1,
+                       help="Playback until timestamp, expressed in nanoseconds since epoch. Mutually "
+                            "exclusive argument with `--playback-until-sec`. A negative value disables "
+                            "this feature. Default is %(default)s.")
+    parser.add_argument("--disable-keyboard-controls", action="store_true",
+                        help="disables keyboard controls for playback (accepted: there are none here; "
+                             "pause and resume with `ros2 param set /NODE paused true|false`)")
+    parser.add_argument("-p", "--start-paused", action="store_true", default=False,
+                        help="Start the playback player in a paused state "
+                             "(resume: `ros2 param set /rosbag2_player paused false`).")
+    parser.add_argument("--start-offset", type=check_not_negative_float, default=0.0,
+                        help="Start the playback player this many seconds into the bag file.")
     parser.add_argument("--wait-for-subscribers", type=nonnegative_int, default=0, metavar="N",
                         help="wait until every played topic has N subscribers before starting "
                              "(default 0: do not wait, like ros2 bag play)")
+
+
+def playback_until_ns(args) -> int:
+    """ros2bag's get_playback_until_from_arg_group: --playback-until-sec or -nsec, -1 for neither."""
+    if args.playback_until_sec and args.playback_until_sec >= 0.0:
+        return int(args.playback_until_sec * 1_000_000_000)
+    if args.playback_until_nsec and args.playback_until_nsec >= 0:
+        return args.playback_until_nsec
+    return -1
+
+
+def check_qos_overrides(args) -> str | None:
+    """The overrides file's path once it reads as ros2bag reads it; CliError with ros2bag's error line."""
+    stream = args.qos_profile_overrides_path
+    if stream is None:
+        return None
+    from quartercar_recording.player import load_qos_overrides
+    try:
+        with stream:
+            load_qos_overrides(yaml.safe_load(stream))
+    except (ValueError, yaml.YAMLError) as error:
+        raise CliError(f"[ERROR] [ros2bag]: {str(error).splitlines()[0]}") from None
+    return os.path.abspath(stream.name)
 
 
 def check_storage(storage_id: str) -> None:
@@ -92,13 +182,32 @@ def player_argv(args) -> list[str]:
         params.append(("topics", list(args.topics)))
     if args.remap:
         params.append(("remap", list(args.remap)))
-    if args.clock is not None:
-        params += [("clock", True), ("clock_frequency", float(args.clock))]
+    if args.clock:
+        params.append(("clock_frequency", float(args.clock)))
+    if args.clock_topics_all:
+        params.append(("clock_topics_all", True))
+    if args.clock_topics:
+        params.append(("clock_topics", list(args.clock_topics)))
+    if getattr(args, "replay_clock", False):
+        params.append(("replay_clock", True))
     if args.wait_for_subscribers:
         params.append(("wait_for_subscribers", int(args.wait_for_subscribers)))
     if args.delay:
         params.append(("delay", float(args.delay)))
+    if args.start_offset:
+        params.append(("start_offset", float(args.start_offset)))
+    if args.playback_duration >= 0:
+        params.append(("playback_duration", float(args.playback_duration)))
+    if playback_until_ns(args) >= 0:
+        params.append(("playback_until_ns", playback_until_ns(args)))
+    if args.start_paused:
+        params.append(("paused", True))
+    overrides = check_qos_overrides(args)
+    if overrides:
+        params.append(("qos_profile_overrides_path", overrides))
     argv = [executable(*PLAYER), "--ros-args"]
+    if getattr(args, "node_name", None):
+        argv += ["-r", f"__node:={args.node_name}"]
     for name, value in params:
         argv += ["-p", f"{name}:={_yaml(value)}"]
     return argv

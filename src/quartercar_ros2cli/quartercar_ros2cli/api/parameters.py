@@ -113,5 +113,23 @@ class RemoteParameters:
 
     def set(self, pairs: list[tuple[str, ParameterValue]]):
         """Set each (name, value); the SetParametersResults, in order."""
-        parameters = [Parameter(name=name, value=value) for name, value in pairs]
-        return list(self._answer(lambda: self.client.set_parameters(parameters)).results)
+        return self.set_parameters([Parameter(name=name, value=value) for name, value in pairs])
+
+    def set_parameters(self, parameters: list[Parameter]):
+        """Set each Parameter (one request, not atomically: each is accepted or refused); the results, in order."""
+        return list(self._answer(lambda: self.client.set_parameters(list(parameters))).results)
+
+
+def parameters_from_file(path: str, use_wildcard: bool) -> list[Parameter]:
+    """The parameters of a params file (the format `param dump` writes), as ros2param's load reads it: every
+    node's `ros__parameters` in the file, those under '/**' first if use_wildcard (rclpy's reader)."""
+    from rclpy.parameter import parameter_dict_from_yaml_file
+    try:
+        return list(parameter_dict_from_yaml_file(path, use_wildcard).values())
+    except OSError as error:
+        raise CliError(f"Cannot read parameter file '{path}': {error.strerror or error}") from None
+    except yaml.YAMLError as error:
+        raise CliError(f"Parameter file '{path}' is not valid YAML: {str(error).splitlines()[0]}") from None
+    except (RuntimeError, AttributeError, TypeError) as error:  # rclpy: not a params file (ros2cli's message)
+        text = str(error).splitlines()[0] if str(error) else "not a ROS parameter file"
+        raise CliError(text) from None

@@ -8,7 +8,7 @@ DESCRIPTION = "Play back ROS data from a bag (MCAP)"
 
 
 def add_arguments(parser) -> None:
-    bag.add_play_arguments(parser)
+    bag.add_play_arguments(parser, ros2bag=True)
     bag.add_storage_argument(parser)
 
 

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import sys
 
+import yaml
+
 from quartercar_ros2cli.api import graph, message
 from quartercar_ros2cli.api.arguments import nonnegative_int, positive_float
 from quartercar_ros2cli.api.node import CliNode
@@ -19,7 +21,10 @@ def add_arguments(parser) -> None:
                         help="Type of the ROS message (e.g. 'std_msgs/msg/String')")
     add_qos_arguments(parser, subscribe=True, default_preset=None)
     parser.add_argument("--csv", action="store_true",
-                        help="Output all recursive fields separated by commas (e.g. for plotting)")
+                        help="Output all recursive fields separated by commas (e.g. for plotting). "
+                             "If --include-message-info is also passed, the following fields are "
+                             "prepended: source_timestamp, received_timestamp, "
+                             "publication_sequence_number, reception_sequence_number.")
     parser.add_argument("--field", type=str, default=None,
                         help="Echo a selected field of a message. Use '.' to select sub-fields. "
                              "For example, to echo the position field of a nav_msgs/msg/Odometry "
@@ -36,9 +41,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--flow-style", action="store_true", help="Print collections in the block style")
     parser.add_argument("--no-lost-messages", action="store_true",
                         help="Don't report when a message is lost (accepted; loss is not reported here)")
+    parser.add_argument("--raw", action="store_true", help="Echo the raw binary representation")
     parser.add_argument("--once", action="store_true", help="Print the first message received and then exit.")
     parser.add_argument("--timeout", type=positive_float, default=None, metavar="SEC",
                         help="Exit with an error if no message arrives within SEC seconds")
+    parser.add_argument("--include-message-info", "-i", action="store_true",
+                        help="Shows the associated message info.")
     parser.add_argument("-s", "--use-sim-time", action="store_true", help="Enable ROS simulation time")
 
 
@@ -53,20 +61,29 @@ def main(args) -> int:
                                args.qos_reliability, args.qos_durability)
         received = 0
 
-        def on_message(msg) -> None:
+        def on_message(msg, info) -> None:  # two parameters: rclpy passes the MessageInfo (a dict)
             nonlocal received
             if args.once and received:
                 return
             received += 1
             value = message.get_field(msg, args.field) if args.field else msg
-            if args.csv:
-                print(message.message_to_csv(value, truncate, args.no_arr, args.no_str), flush=True)
+            if args.raw:  # the serialized bytes, as ros2topic prints them (Python's bytes repr)
+                if args.include_message_info:
+                    sys.stdout.write(f"---Got new message, message info:---\n{info}\n---Message data:---\n")
+                sys.stdout.write(f"{value}\n---\n")
+            elif args.csv:
+                text = message.message_to_csv(value, truncate, args.no_arr, args.no_str)
+                if args.include_message_info:  # source_timestamp, received_timestamp, the two sequence numbers
+                    text = ",".join(str(v) for v in info.values()) + "," + text
+                sys.stdout.write(text + "\n")
             else:
+                if args.include_message_info:
+                    sys.stdout.write(yaml.dump(info) + "---\n")
                 text = message.message_to_yaml(value, truncate, args.no_arr, args.no_str, args.flow_style)
                 sys.stdout.write(text + ("" if text.endswith("\n") else "\n") + "---\n")
-                sys.stdout.flush()
+            sys.stdout.flush()
 
-        cli.node.create_subscription(msg_class, topic, on_message, qos)
+        cli.node.create_subscription(msg_class, topic, on_message, qos, raw=args.raw)
         # --timeout ends the echo quietly with 0, whether or not anything came (ros2topic's echo does so).
         cli.spin_until(lambda: args.once and received > 0, args.timeout)
     return 0
