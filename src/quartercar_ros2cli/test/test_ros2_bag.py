@@ -257,3 +257,124 @@ def test_bad_play_input_is_one_line_and_exit_2(recording, tmp_path):
             assert len(lines) == 1, (argv, result.stderr)
 
 
+
+
+# ---------------------------------------------------------------------------
+# ros2bag play's (Jazzy) options and defaults
+def _message_classes(types: dict) -> dict:
+    import importlib
+    return {topic: getattr(importlib.import_module(".".join(name.split("/")[:2]).replace("/", ".")),
+                           name.split("/")[2]) for topic, name in types.items()}
+
+
+def test_ros2_bag_play_replays_the_recorded_clock_like_any_topic(recording, ros):
+    """rosbag2 plays every recorded topic, /clock too (quartercar play leaves it out: the plant owns /clock)."""
+    from quartercar_common import contract
+    from quartercar_recording.reader import read_recording
+    rec = read_recording(recording)
+    received = {topic: ros.subscribe(cls, topic) for topic, cls in _message_classes(rec.types).items()}
+    code, _out, err = finish(start("ros2", "bag", "play", recording, "--rate", "10", "--wait-for-subscribers", "1"),
+                             ros)
+    assert code == 0, err
+    clocks = [contract.stamp_to_ns(m.clock) for _, m in received["/clock"]]
+    assert clocks == [round(s * 1e9) for s in rec.topics["/clock"]["clock_s"]]   # the recorded samples
+    assert {topic: len(messages) for topic, messages in received.items()} == rec.message_counts
+
+
+def test_bare_clock_publishes_the_playback_time_at_40_hz(recording, ros):
+    """A bare --clock is rosbag2's 40 Hz of the player's playback time, not one Clock per recorded message: over
+    the recording's 1 s at rate 1, ~40 Clocks (a per-message clock would send 1000), rising, within the
+    recording's span; the recorded /clock is excluded meanwhile."""
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu
+
+    from quartercar_common import contract
+    clocks = ros.subscribe(Clock, "/clock")
+    imu = ros.subscribe(Imu, "/plant/imu")
+    code, _out, err = finish(start("ros2", "bag", "play", recording, "--clock", "--topics", "/plant/imu", "/clock",
+                                   "--wait-for-subscribers", "1"), ros)
+    assert code == 0, err
+    assert len(imu) == STEPS
+    times = [contract.stamp_to_ns(m.clock) for _, m in clocks]
+    assert 10 <= len(times) <= 100, len(times)            # 40 Hz over ~1 s (a loaded machine: fewer)
+    assert times == sorted(times) and 0 <= times[0] and times[-1] <= (STEPS - 1) * 1_000_000
+    assert len(set(times)) >= len(times) - 2               # the playback time, not the recorded samples
+
+
+def test_play_flags_are_ros2bags(recording):
+    """ros2bag's own positive_float refuses 0 for --delay and --clock (argparse's 'invalid positive_float value',
+    exit 2); --clock-topics-all and --clock are mutually exclusive."""
+    for argv, message in ((["-d", "0"], "argument -d/--delay: invalid positive_float value: '0'"),
+                          (["--clock", "0"], "argument --clock: invalid positive_float value: '0'"),
+                          (["--start-offset", "-1"], "argument --start-offset: Value -1 is less than zero."),
+                          (["--clock", "--clock-topics-all"], "not allowed with argument")):
+        result = run("ros2", "bag", "play", recording, *argv)
+        assert result.returncode == 2 and message in result.stderr, (argv, result.stderr)
+
+
+def test_start_offset_and_playback_duration_bound_what_is_played(recording, ros):
+    """--start-offset 0.5 --playback-duration 0.2: the messages logged from 0.5 s to 0.7 s after the start
+    (rosbag2: playback stops at the first message after start + offset + duration)."""
+    from sensor_msgs.msg import Imu
+
+    from quartercar_common import contract
+    imu = ros.subscribe(Imu, "/plant/imu")
+    code, _out, err = finish(start("ros2", "bag", "play", recording, "-r", "10", "--topics", "/plant/imu",
+                                   "--start-offset", "0.5", "--playback-duration", "0.2",
+                                   "--wait-for-subscribers", "1"), ros)
+    assert code == 0, err
+    assert [contract.stamp_to_ns(m.header.stamp) for _, m in imu] == [k * 1_000_000 for k in range(500, 701)]
+
+
+def test_recorded_qos_start_paused_and_resume(tmp_path, ros):
+    """The publishers offer each topic's recorded offered_qos_profiles (a best-effort, transient-local topic
+    here), an overrides file wins for its topic; --start-paused publishes nothing until `paused` is set false."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64
+
+    from quartercar_recording import synthetic
+    from quartercar_recording.writer import Ros2McapWriter, qos_profiles_yaml
+    path = str(tmp_path / "qos.mcap")
+    writer = Ros2McapWriter(path)
+    sensor = writer.add_topic("/sensor", "std_msgs/msg/Float64",
+                              qos_profiles_yaml("best_effort", "transient_local", "keep_last", 1))
+    other = writer.add_topic("/other", "std_msgs/msg/Float64", qos_profiles_yaml("reliable", "volatile"))
+    for k in range(20):
+        writer.write(sensor, k * 1_000_000, k * 1_000_000, synthetic.encode_float64(float(k)))
+        writer.write(other, k * 1_000_000, k * 1_000_000, synthetic.encode_float64(-float(k)))
+    writer.close()
+    overrides = tmp_path / "overrides.yaml"
+    overrides.write_text("/other:\n  reliability: best_effort\n  durability: transient_local\n  depth: 3\n")
+    received = ros.subscribe(Float64, "/sensor", qos=QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+                                                                durability=DurabilityPolicy.VOLATILE))
+    process = start("ros2", "bag", "play", path, "--start-paused", "--qos-profile-overrides-path", str(overrides))
+    try:
+        def publisher(topic):
+            found = ros.node.get_publishers_info_by_topic(topic)
+            return found[0].qos_profile if found else None
+        assert ros.spin_until(lambda: publisher("/sensor") and publisher("/other"), 15), "no player"
+        for topic in ("/sensor", "/other"):
+            qos = publisher(topic)
+            assert (qos.reliability, qos.durability) == (ReliabilityPolicy.BEST_EFFORT,
+                                                         DurabilityPolicy.TRANSIENT_LOCAL), topic
+        assert ros.spin_until(lambda: "rosbag2_player" in ros.node.get_node_names(), 10)   # rosbag2's node name
+        ros.spin_until(lambda: False, 0.5)
+        assert received == [] and process.poll() is None                  # paused
+        resume = run("ros2", "param", "set", "/rosbag2_player", "paused", "false")
+        assert (resume.returncode, resume.stdout) == (0, "Set parameter successful\n"), resume
+        code, out, err = finish(process, ros)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    assert code == 0, err
+    assert [m.data for _, m in received] == [float(k) for k in range(20)][-len(received):] and received
+    assert "published 40 messages" in out
+
+
+def test_bad_qos_overrides_is_ros2bags_error_line(recording, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/plant/imu:\n  reliability: reliable\n  speed: 3\n")
+    result = run("ros2", "bag", "play", recording, "--qos-profile-overrides-path", str(bad))
+    assert (result.returncode, result.stderr.strip()) == (1, "[ERROR] [ros2bag]: Unexpected key `speed` for QoS "
+                                                             "profile.")

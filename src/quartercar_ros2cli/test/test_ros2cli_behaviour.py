@@ -7,7 +7,7 @@ def test_launch_names_the_command_and_the_alternative(capsys):
     assert main(["launch", "quartercar", "loop.launch.py"]) == 2
     error = capsys.readouterr().err.strip()
     assert error.startswith("ros2: error: 'launch' is not a command of this ros2")
-    assert "run, bag, node, param, topic" in error and "`quartercar simulate`" in error and "\n" not in error
+    assert "run, bag, interface, node, param, topic" in error and "`quartercar simulate`" in error and "\n" not in error
 
 
 def test_a_typo_points_to_the_help(capsys):
@@ -101,3 +101,158 @@ def test_param_describe_and_a_dump_that_a_node_starts_from(module_domain, tmp_pa
     finally:
         second.terminate()
         second.wait(10)
+
+
+def test_param_load_sets_a_dumped_and_edited_file_and_reports_refusals(module_domain, tmp_path):
+    """dump, change kp in the file, load: get shows it (ros2param's load: one "Set parameter NAME successful" line
+    each). A value the node refuses is "Set parameter kp failed: REASON" on stderr, exit 0, as ros2cli."""
+    import yaml
+
+    controller = _controller()
+    try:
+        dump = _ros2("param", "dump", "/pid_controller", "--timeout", "10")
+        assert dump.returncode == 0, dump.stderr
+        params = yaml.safe_load(dump.stdout)
+        params["/pid_controller"]["ros__parameters"]["kp"] = 2345.0
+        path = tmp_path / "pid.yaml"
+        path.write_text(yaml.safe_dump(params))
+        load = _ros2("param", "load", "/pid_controller", str(path))
+        assert load.returncode == 0, load.stderr
+        # Each parameter of the file gets one line; those the node declared read-only (controller, time_step,
+        # ...) are refused with rclpy's reason, on stderr.
+        done = {line.split()[2]: line for line in load.stdout.splitlines()}
+        failed = {line.split()[2]: line for line in load.stderr.splitlines() if line.startswith("Set parameter ")}
+        assert sorted(done) + sorted(failed) and sorted([*done, *failed]) == \
+            sorted(_flat(params["/pid_controller"]["ros__parameters"]))
+        assert all(line == f"Set parameter {n} successful" for n, line in done.items())
+        assert all(line == f"Set parameter {n} failed: Trying to set a read-only parameter: {n}."
+                   for n, line in failed.items())
+        assert "kp" in done and "controller" in failed
+        assert _ros2("param", "get", "/pid_controller", "kp").stdout == "Double value is: 2345.0\n"
+        path.write_text("/pid_controller:\n  ros__parameters:\n    kp: -1.0\n")
+        refused = _ros2("param", "load", "/pid_controller", str(path))
+        assert (refused.returncode, refused.stdout) == (0, "")
+        assert refused.stderr.strip().startswith("Set parameter kp failed: "), refused.stderr
+        assert _ros2("param", "get", "/pid_controller", "kp").stdout == "Double value is: 2345.0\n"
+    finally:
+        controller.terminate()
+        controller.wait(10)
+    missing = _ros2("param", "load", "/nobody", str(path), "--timeout", "0.5")
+    assert (missing.returncode, missing.stderr.strip()) == (1, "Node not found")
+
+
+def _flat(values: dict, prefix: str = "") -> list[str]:
+    """The dotted parameter names of a params file's nested ros__parameters (as rclpy unpacks them)."""
+    names = []
+    for key, value in values.items():
+        name = f"{prefix}{key}"
+        names += _flat(value, name + ".") if isinstance(value, dict) else [name]
+    return names
+
+
+def _definition(package: str, name: str) -> list[str]:
+    """The lines of an installed .msg file: the reference `interface show` prints at the top level."""
+    import sys
+    from pathlib import Path
+
+    return [line.rstrip() for line in (Path(sys.prefix) / "share" / package / "msg" / f"{name}.msg")
+            .read_text().splitlines()]
+
+
+def test_interface_show_expands_nested_types_under_their_field(capsys):
+    """ros2interface's show: the file verbatim, each nested message type's fields one tab deeper under its field
+    (without their comments, unless --all-comments); --no-comments drops comments and blank lines."""
+    assert main(["interface", "show", "sensor_msgs/msg/JointState"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    header = _definition("sensor_msgs", "JointState").index("std_msgs/Header header")
+    expanded = ["\tbuiltin_interfaces/Time stamp", "\t\tint32 sec", "\t\tuint32 nanosec", "\tstring frame_id"]
+    reference = _definition("sensor_msgs", "JointState")
+    assert lines == reference[:header + 1] + expanded + reference[header + 1:]
+    assert main(["interface", "show", "sensor_msgs/msg/JointState", "--no-comments"]) == 0
+    # A bare '#' carries no comment text for rosidl_adapter's parser, so ros2interface keeps those lines.
+    bare = [line for line in reference if line == "#"]
+    assert capsys.readouterr().out.splitlines() == [
+        *bare, "std_msgs/Header header", *expanded, "string[] name", "float64[] position", "float64[] velocity",
+        "float64[] effort"]
+    assert main(["interface", "show", "std_msgs/msg/Float64"]) == 0
+    assert capsys.readouterr().out.splitlines() == _definition("std_msgs", "Float64")
+
+
+def test_interface_show_of_an_unknown_type_is_ros2interfaces_error(capsys):
+    import sys
+
+    assert main(["interface", "show", "std_msgs/msg/Nope"]) == 1
+    assert capsys.readouterr().err.strip() == \
+        f"Could not find the interface '{sys.prefix}/share/std_msgs/msg/Nope.idl'"
+    assert main(["interface", "show", "nope_msgs/msg/X"]) == 1
+    assert capsys.readouterr().err.strip() == "Unknown package 'nope_msgs'"
+    assert main(["interface", "show", "std_msgs/Float64"]) == 1
+    assert capsys.readouterr().err.strip() == "Invalid name 'std_msgs/Float64'. Expected three parts separated by '/'"
+
+
+def test_echo_raw_and_include_message_info(module_domain):
+    """--raw prints the serialized message as Python bytes (rclpy's serialize_message is the reference);
+    -i prints rclpy's MessageInfo as YAML before each message; with --csv its values lead the line."""
+    import subprocess
+    import time
+
+    import rclpy
+    import yaml
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("echo_probe", context=context)
+    publisher = node.create_publisher(Float64, "/echo_probe/value", 10)
+
+    def echo(*options):
+        process = subprocess.Popen(["ros2", "topic", "echo", "/echo_probe/value", "std_msgs/msg/Float64", "--once",
+                                    *options], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        end = time.monotonic() + 30
+        while process.poll() is None and time.monotonic() < end:
+            publisher.publish(Float64(data=1.5))
+            time.sleep(0.05)    # the publisher's pace, not a wait for an event: the echo ends at the first message
+        out, err = process.communicate(timeout=5)
+        return process.returncode, out, err
+
+    try:
+        code, out, err = echo("--raw")
+        assert (code, out) == (0, f"{serialize_message(Float64(data=1.5))}\n---\n"), err
+        code, out, err = echo("-i")
+        assert code == 0, err
+        info, message, rest = out.split("---\n")
+        assert set(yaml.safe_load(info)) == {"source_timestamp", "received_timestamp",
+                                             "publication_sequence_number", "reception_sequence_number"}
+        assert (message, rest) == ("data: 1.5\n", "")
+        code, out, err = echo("-i", "--csv")
+        fields = out.strip().split(",")
+        # rclpy's MessageInfo order; Fast DDS gives no reception sequence number (None)
+        assert code == 0 and len(fields) == 5 and fields[-1] == "1.5", out
+        assert all(f.isdigit() for f in fields[:3]) and (fields[3].isdigit() or fields[3] == "None"), out
+        code, out, err = echo("--raw", "-i")
+        assert out.startswith("---Got new message, message info:---\n{") and \
+            out.endswith(f"---Message data:---\n{serialize_message(Float64(data=1.5))}\n---\n"), out
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def _completions(line: str) -> list[str]:
+    """What the shell would offer for `line` (argcomplete's protocol)."""
+    import os
+    import subprocess
+    import tempfile
+
+    with tempfile.NamedTemporaryFile("r") as answer:
+        env = {**os.environ, "_ARGCOMPLETE": "1", "_ARGCOMPLETE_IFS": "\n", "COMP_LINE": line,
+               "COMP_POINT": str(len(line)), "_ARGCOMPLETE_STDOUT_FILENAME": answer.name}
+        subprocess.run(line.split()[:1], env=env, capture_output=True, timeout=60)
+        return [word.strip() for word in answer.read().split("\n")]
+
+
+def test_completion_of_the_new_verbs_and_options():
+    assert _completions("ros2 param lo") == ["load"]
+    assert _completions("ros2 interface show std_msgs/msg/Float6") == ["std_msgs/msg/Float64",
+                                                                        "std_msgs/msg/Float64MultiArray"]
+    assert {"--start-offset", "--start-paused"} <= set(_completions("ros2 bag play x.mcap --start-"))
