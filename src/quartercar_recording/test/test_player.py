@@ -187,3 +187,35 @@ def test_recorded_clock_is_skipped_unless_asked_for(complete_file):
     assert select_topics(bag, ["/clock", "/plant/imu"], clock=True)[0] == ["/plant/imu"]
     played, notes = select_topics(bag, ["/plant/imu", "/nope"])
     assert played == ["/plant/imu"] and any("/nope" in n for n in notes)
+
+
+def test_playback_window_and_pause_follow_rosbag2():
+    from quartercar_recording.player import playback_window
+    w = playback_window(1_000, start_offset_ns=500, duration_ns=200)
+    assert (w.start_ns, w.until_ns) == (1_500, 1_700) and not w.stops_at(1_700) and w.stops_at(1_701)
+    assert playback_window(1_000, 0, 0).stops_at(1_000)                     # duration 0: nothing
+    assert playback_window(1_000, 0, 100, until_ns=5_000).until_ns == 5_000  # the later end wins
+    assert not playback_window(1_000).stops_at(10**18)
+    s = Schedule(first_log_time_ns=0, start_wall_ns=0, rate=1.0)
+    s.pause(100)
+    assert s.playback_time_ns(900) == 100                                   # stands still while paused
+    s.resume(1_100)
+    assert s.due_ns(200) == 1_200 and s.playback_time_ns(1_200) == 200
+
+
+def test_adapted_offer_is_rosbag2s():
+    from quartercar_recording.player import adapted_offer, load_qos_overrides
+    from quartercar_recording.writer import qos_profiles_yaml
+    one = qos_profiles_yaml("best_effort", "transient_local", "keep_last", 7)
+    offer, warning = adapted_offer(one + "\n" + qos_profiles_yaml("best_effort", "transient_local", "keep_all", 1))
+    assert warning is None and (offer["reliability"], offer["durability"]) == ("best_effort", "transient_local")
+    assert "history" not in offer and "depth" not in offer and offer["deadline"] is None   # infinite: the default
+    mixed, warning = adapted_offer(one + "\n" + qos_profiles_yaml("reliable"))
+    assert mixed is None and "not all original publishers" in warning
+    assert adapted_offer("") == (None, None)
+    old = "- history: 1\n  depth: 5\n  reliability: 2\n  durability: 2\n"    # metadata before version 9: numbers
+    assert adapted_offer(old)[0]["reliability"] == "best_effort"
+    with pytest.raises(ValueError, match="Unexpected key `speed` for QoS profile."):
+        load_qos_overrides({"/a": {"depth": 1, "speed": 2}})
+    with pytest.raises(ValueError, match="History and/or depth"):
+        load_qos_overrides({"/a": {"reliability": "reliable"}})

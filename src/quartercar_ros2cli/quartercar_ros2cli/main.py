@@ -1,8 +1,8 @@
 """`ros2`: the subset of ros2cli this project's users need, where ros2cli is not installed.
 
 No wheel of ros2cli exists for this platform, so `run`, `node list|info`, `topic list|info|type|echo|hz|pub`,
-`param list|get|set|describe|dump` and `bag record|play|info` (MCAP only) are provided here with ros2cli's
-arguments and output. Where a real ros2cli is importable, it is used instead, unchanged.
+`param list|get|set|describe|dump|load`, `interface show` and `bag record|play|info` (MCAP only) are provided here
+with ros2cli's arguments and output. Where a real ros2cli is importable, it is used instead, unchanged.
 """
 from __future__ import annotations
 

@@ -6,7 +6,8 @@
 - `qos`: QoS profiles from the command line, and the one a subscription should use
 - `parameters`: a remote node's parameters (rclpy's AsyncParameterClient), parameter values
 - `rate`: `topic hz`'s rate meter and message filter
-- `bag`: the recorder and player command lines, `bag info`'s text
+- `bag`: the recorder and player command lines (rosbag2's play options), `bag info`'s text
+- `interface`: interface definition files and `interface show`'s lines
 - `arguments`: argparse types and the options several verbs share
 
 Problems are raised as CliError, with the one line the user sees.
