@@ -25,7 +25,7 @@ from quartercar_common.loop_subscriptions import create_joint_state_subscription
 from quartercar_common.node_support import StartupError, declare_settings, run_node, settings_guard, shutdown
 from quartercar_common.polling import POLL_WINDOW_S, SERVICE_SPIN_S, Poller
 from quartercar_plant.actuator import ActuatorSettings
-from quartercar_plant.description import quarter_car_urdf
+from quartercar_plant.description import robot_description
 from quartercar_plant.engine import PlantEngine, RoadSilentError, StepMessages
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
@@ -69,7 +69,7 @@ class PlantNode(Node):
         self.imu_pub = ImuPublisher(self, contract.PLANT_IMU, qos, frame_id=contract.BODY_JOINT)
         self.road_pub = JointStatePublisher(self, contract.PLANT_ROAD, qos, roads, len(roads), len(roads))
         self.events_pub = self.create_publisher(String, contract.PLANT_EVENTS, contract.latched_qos())
-        # The quarter car's URDF, latched as robot_state_publisher publishes it (RViz, Foxglove's 3D panel).
+        # The model's URDF, latched as robot_state_publisher publishes it (RViz, Foxglove's 3D panel).
         self.description_pub = self.create_publisher(String, contract.ROBOT_DESCRIPTION, contract.latched_qos())
         self._publish_description()
         # With an actuator or sensor model the published state is a measurement: the truth goes here.
@@ -133,8 +133,8 @@ class PlantNode(Node):
         self._publish_description()
 
     def _publish_description(self) -> None:
-        if self.model.model == "quarter":  # the half and full car have no URDF yet
-            self.description_pub.publish(String(data=quarter_car_urdf(self.params, self.engine.loop.divergence_limit)))
+        self.description_pub.publish(String(data=robot_description(self.model.model, self.params,
+                                                                   self.engine.loop.divergence_limit)))
 
     def _change_loop(self, changes: dict) -> None:
         if {"time_step", "mode", "switch_schedule"} & set(changes):
@@ -147,6 +147,8 @@ class PlantNode(Node):
             if target.lstrip("/") not in self.get_node_names():
                 raise ValueError(f"active_controller: no node '{target.lstrip('/')}' in this ROS domain")
         self.engine.set_loop(loop)
+        if "divergence_limit" in changes:  # the URDF's joint limits
+            self._publish_description()
         if target is not None:
             self.engine.select(target)  # takes effect at the next step boundary
 
