@@ -10,6 +10,10 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>quartercar_scenario</exec_depend>
   <exec_depend>quartercar_analysis</exec_depend>
+  <!-- launch/simulate.launch.py only: a full ROS install has them, the PyPI wheels do not -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -19,12 +19,14 @@ VERBS = {
     "frequency": "road transmissibility per controller, measured through the nodes vs the model",
     "tune": "choose PID gains for a crossover and phase margin, or a minimum cost (like pidtune)",
     "controllers": "the registered controllers (entry points quartercar.controllers) and their parameters",
+    "urdf": "the plant's URDF (/robot_description), from parameters or the running plant",
 }
 
 
 # Words users type from habit that are not verbs here, and what to use instead.
 INSTEAD = {
-    "launch": "`quartercar simulate` starts and records every node of a run (or `ros2 run` each node)",
+    "launch": "`quartercar simulate` starts and records every node of a run (or `ros2 run` each node; with a full "
+              "ROS install, `ros2 launch quartercar simulate.launch.py`)",
     "run": "`quartercar simulate`, or `ros2 run PACKAGE NODE` for one node",
     "record": "`quartercar simulate` records every run; `ros2 bag record` records any topics",
 }

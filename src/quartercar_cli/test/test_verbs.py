@@ -14,6 +14,7 @@ from ament_index_python.packages import get_package_share_directory
 from quartercar_cli.main import main
 from quartercar_cli.verb import simulate
 from quartercar_common.params_file import check_params_file
+from quartercar_scenario import scenario as scenario_module
 from quartercar_scenario.scenario import Scenario
 from quartercar_scenario.study_file import load_study
 from quartercar_scenario.sweep_task import simulate_arguments
@@ -95,7 +96,7 @@ def test_default_outputs_of_one_second_are_reserved_and_never_shared(tmp_path, m
             def now():
                 return real_datetime.datetime(2026, 12, 23, 20, 0, 0)
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(simulate, "datetime", OneSecond)
+    monkeypatch.setattr(scenario_module, "datetime", OneSecond)
     scenario = Scenario(profile="step", controller="pid")
     paths = [simulate.default_output(scenario) for _ in range(3)]
     assert paths == [os.path.join("runs", f"20261223-200000-{scenario.label}{suffix}.mcap")
@@ -113,3 +114,18 @@ def test_an_existing_output_is_refused_unless_overwrite(tmp_path, capsys):
     assert main(["simulate", "--engine", "offline", "--duration", "0.1", "--output", str(taken), "--overwrite",
                  "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["steps"] == 100
+
+
+def test_urdf_prints_or_writes_the_plants_description(tmp_path, capsys):
+    from quartercar_plant.description import vehicle_urdf
+    from quartercar_plant.vehicles import VehicleParameters
+
+    assert main(["urdf", "--set", "model=full", "--set", "body_mass=250.0"]) == 0
+    assert capsys.readouterr().out == vehicle_urdf("full", VehicleParameters(body_mass=250.0))
+    path = tmp_path / "rsp.yaml"
+    assert main(["urdf", "--params-file", str(path)]) == 0
+    assert capsys.readouterr().out.startswith(f"{path}: robot_description (")
+    written = yaml.safe_load(path.read_text())["/**"]["ros__parameters"]["robot_description"]
+    assert '<robot name="quarter_car">' in written
+    assert main(["urdf", "--set", "kp=1.0"]) == 2
+    assert capsys.readouterr().err.strip() == "quartercar: error: --set kp: not a plant parameter"

@@ -384,9 +384,7 @@ class Runner:
             if spec.name == "plant":
                 spec.parameters["run_id"] = self._run_id
         loop_topics = contract.loop_topic_types(scenario.corners, scenario.tracks)
-        recorder = NodeSpec("quartercar_recording", "recorder_node", "recorder",
-                            {"use_sim_time": scenario.mode == "lockstep", "output": output,
-                             **({} if scenario.model == "quarter" else {"topics": list(loop_topics)})})
+        recorder = scenario.recorder(output)
         processes: list[NodeProcess] = []
         self.current = processes  # the run's node processes, for callers that watch or test them
         result = RunResult(scenario, output, self.domain_id)

@@ -6,13 +6,16 @@ node declares come from the same settings classes the nodes use.
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import functools
+import itertools
 import math
 import os
 from dataclasses import dataclass, field
 
 import yaml
 
+from quartercar_common import contract
 from quartercar_controller import interface
 from quartercar_controller.pid import PidController
 from quartercar_plant.actuator import ActuatorSettings
@@ -100,9 +103,12 @@ class NodeSpec:
     name: str
     parameters: dict = field(default_factory=dict)
     params_files: list[str] = field(default_factory=list)
+    remappings: dict[str, str] = field(default_factory=dict)   # topic name -> name, as ros2 run's -r FROM:=TO
 
     def ros_args(self) -> list[str]:
         args = ["--ros-args", "-r", f"__node:={self.name}"]
+        for source, target in self.remappings.items():
+            args += ["-r", f"{source}:={target}"]
         for path in self.params_files:
             args += ["--params-file", path]
         for key, value in self.parameters.items():
@@ -281,6 +287,15 @@ class Scenario:
                          list(self.params_files))
         return [*roads, *controllers, plant]
 
+    def recorder(self, output: str, metadata_json: str = "") -> NodeSpec:
+        """The recorder of this scenario's run, writing `output`: the half and full car's topics too.
+        metadata_json: MCAP metadata records to write at its start (simulate sends them on /recorder/metadata)."""
+        topics = {} if self.model == "quarter" else {"topics": list(contract.loop_topic_types(self.corners,
+                                                                                              self.tracks))}
+        return NodeSpec("quartercar_recording", "recorder_node", "recorder",
+                        {"use_sim_time": self.mode == "lockstep", "output": output, **topics,
+                         **({"metadata_json": metadata_json} if metadata_json else {})})
+
     def pid_warnings(self) -> list[str]:
         """The start-up check of a PID preset on this scenario's quarter car and road
         (quartercar_analysis.pid_check): one line per part that dominates the commanded force."""
@@ -302,3 +317,18 @@ class Scenario:
 
     def describe(self) -> dict:
         return dataclasses.asdict(self)
+
+
+def default_output(scenario: Scenario) -> str:
+    """runs/<time>-<label>.mcap, reserved (created empty, exclusively): a run started in the same second, from
+    any process, takes the next free -2, -3... and never replaces this one."""
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    os.makedirs("runs", exist_ok=True)
+    for n in itertools.count(1):
+        path = os.path.join("runs", f"{stamp}-{scenario.label}{'' if n == 1 else f'-{n}'}.mcap")
+        try:
+            os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+        except FileExistsError:
+            continue
+        return path
+    raise AssertionError("unreachable")

@@ -1,9 +1,7 @@
 """quartercar simulate: one scenario as separate node processes; prints its metrics."""
 from __future__ import annotations
 
-import datetime
 import importlib
-import itertools
 import json
 import os
 import sys
@@ -11,7 +9,7 @@ import threading
 
 from quartercar_common.node_support import StartupError, check_params_file
 from quartercar_scenario.runner import Runner
-from quartercar_scenario.scenario import Scenario, ScenarioError, controller_names, parse_sets
+from quartercar_scenario.scenario import Scenario, ScenarioError, controller_names, default_output, parse_sets
 from quartercar_scenario.scenario_file import load_scenario
 from quartercar_scenario.tables import fmt, metric_lines
 from road_profile.profiles import PROFILES
@@ -95,21 +93,6 @@ def parse_swap(item: str) -> tuple[float, str]:
         return float(when), preset if sep else ""
     except ValueError:
         raise ScenarioError(f"--swap expects TIME:CONTROLLER, got {item!r}") from None
-
-
-def default_output(scenario: Scenario) -> str:
-    """runs/<time>-<label>.mcap, reserved (created empty, exclusively): a run started in the same second, from
-    any process, takes the next free -2, -3... and never replaces this one."""
-    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    os.makedirs("runs", exist_ok=True)
-    for n in itertools.count(1):
-        path = os.path.join("runs", f"{stamp}-{scenario.label}{'' if n == 1 else f'-{n}'}.mcap")
-        try:
-            os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
-        except FileExistsError:
-            continue
-        return path
-    raise AssertionError("unreachable")
 
 
 def _preload(module: str) -> None:
