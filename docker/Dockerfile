@@ -7,7 +7,7 @@ FROM ros:jazzy
 
 RUN apt-get update && apt-get install -y --no-install-recommends \
         python3-venv python3-numpy python3-scipy python3-matplotlib python3-yaml \
-        ros-jazzy-sensor-msgs ros-jazzy-rosgraph-msgs \
+        ros-jazzy-sensor-msgs ros-jazzy-rosgraph-msgs ros-jazzy-robot-state-publisher \
     && rm -rf /var/lib/apt/lists/*
 
 RUN python3 -m venv --system-site-packages /opt/quartercar-venv \
