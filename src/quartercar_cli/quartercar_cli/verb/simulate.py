@@ -10,8 +10,14 @@ import threading
 
 from quartercar_common.node_support import StartupError, check_params_file
 from quartercar_scenario.runner import Runner
-from quartercar_scenario.scenario import (USER_CONTROLLER, Scenario, ScenarioError, controller_names, default_output,
-                                         parse_sets)
+from quartercar_scenario.scenario import (
+    USER_CONTROLLER,
+    Scenario,
+    ScenarioError,
+    controller_names,
+    default_output,
+    parse_sets,
+)
 from quartercar_scenario.scenario_file import load_scenario
 from quartercar_scenario.tables import fmt, metric_lines
 from road_profile.profiles import PROFILES
