@@ -30,7 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 # Commands of ros2cli that this subset lacks, and what to use here instead.
 INSTEAD = {
-    "launch": "no launch here: `quartercar simulate` starts and records every node of a run, or `ros2 run` each node",
+    "launch": "no launch here: `quartercar simulate` starts and records every node of a run, or `ros2 run` each "
+              "node (with a full ROS install: `ros2 launch quartercar simulate.launch.py`)",
     "service": "no services verb here: the nodes' parameters are `ros2 param list|get|set|describe|dump`",
     "action": "no actions in this project",
 }
