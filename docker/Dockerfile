@@ -13,7 +13,7 @@ RUN apt-get update && apt-get install -y --no-install-recommends \
 RUN python3 -m venv --system-site-packages /opt/quartercar-venv \
     && /opt/quartercar-venv/bin/pip install --no-cache-dir \
         mcap==1.6.0 mcap-ros2-support==0.6.0 control==0.10.2 tqdm==4.70.1 \
-        dask==2026.8.0 distributed==2026.8.0 cryptography==50.0.2 argcomplete==3.9.1
+        dask==2026.8.0 distributed==2026.8.0 cryptography==50.0.2 argcomplete==3.9.1 foxglove-sdk==0.30.3
 
 WORKDIR /ws
 COPY src/ src/

@@ -9,7 +9,7 @@ from ament_index_python.packages import get_package_prefix
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGES = {"quartercar_plant", "quartercar_controller", "road_profile", "quartercar_recording",
             "quartercar_analysis", "quartercar_common", "quartercar_cli", "quartercar_scenario", "quartercar_ros2cli",
-            "quartercar"}
+            "quartercar_foxglove", "quartercar"}
 
 
 def test_colcon_sees_every_package_as_ament_python():
@@ -52,5 +52,6 @@ def test_dockerfile_builds_the_workspace_with_colcon_on_jazzy():
     # The image's Python packages that apt does not give, pinned as requirements.txt pins them (sweep needs Dask).
     with open(os.path.join(ROOT, "requirements.txt"), encoding="utf-8") as stream:
         pins = dict(line.split("#")[0].strip().split("==") for line in stream if "==" in line.split("#")[0])
-    for name in ("mcap", "mcap-ros2-support", "control", "tqdm", "dask", "distributed", "cryptography", "argcomplete"):
+    for name in ("mcap", "mcap-ros2-support", "control", "tqdm", "dask", "distributed", "cryptography", "argcomplete",
+                 "foxglove-sdk"):
         assert f"{name}=={pins[name]}" in dockerfile, name

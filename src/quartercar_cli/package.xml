@@ -17,6 +17,7 @@
   <exec_depend>quartercar_analysis</exec_depend>
   <exec_depend>quartercar_scenario</exec_depend>
   <exec_depend>quartercar_ros2cli</exec_depend>
+  <exec_depend>quartercar_foxglove</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -13,6 +13,7 @@
   <exec_depend>quartercar_controller</exec_depend>
   <exec_depend>road_profile</exec_depend>
   <exec_depend>quartercar_recording</exec_depend>
+  <exec_depend>quartercar_foxglove</exec_depend>
   <exec_depend>quartercar_analysis</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

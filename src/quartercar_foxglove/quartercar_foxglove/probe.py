@@ -41,14 +41,14 @@ class Probe:
     """One client connection: serverInfo first, then channels (by topic) as advertised."""
 
     def __init__(self, url: str, timeout: float = 10.0):
-        from websockets.sync.client import connect  # a test requirement, not the bridge's
+        from websockets.sync.client import connect  # noqa: PLC0415 (a test requirement, not the bridge's)
 
         # Entered by hand: websockets 17 warns about a connection not opened in a with block; close() ends it.
         self.ws = connect(url, subprotocols=[SUBPROTOCOL], open_timeout=timeout, max_size=None).__enter__()
         self.server_info = json.loads(self.ws.recv(timeout=timeout))
         self.channels: dict[str, dict] = {}
         self.subscriptions: dict[int, str] = {}
-        self.frames: list = []      # binary frames seen while waiting for something else
+        self.frames: list = []      # binary frames read while waiting for something else (the newest 10,000)
         self.texts: list[dict] = []  # JSON messages likewise
         self._next_id = 1
 
@@ -70,7 +70,12 @@ class Probe:
         return msg
 
     def wait(self, predicate, timeout: float = 10.0, what: str = "a message"):
-        """Read until predicate(message) is true for one; return it. TimeoutError after timeout."""
+        """The first message, kept from earlier waits or read now, for which predicate(message) is true.
+        TimeoutError after timeout."""
+        for kept in (self.frames, self.texts):
+            for i, msg in enumerate(kept):
+                if predicate(msg):
+                    return kept.pop(i)
         deadline = time.monotonic() + timeout
         while True:
             left = deadline - time.monotonic()
@@ -82,7 +87,9 @@ class Probe:
                 continue
             if predicate(msg):
                 return msg
-            (self.texts if isinstance(msg, dict) else self.frames).append(msg)
+            kept = self.texts if isinstance(msg, dict) else self.frames
+            kept.append(msg)
+            del kept[:-10_000]
 
     def wait_channels(self, topics, timeout: float = 10.0) -> dict[str, dict]:
         if not set(topics) <= set(self.channels):

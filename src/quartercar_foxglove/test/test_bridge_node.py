@@ -11,6 +11,7 @@ import time
 
 import pytest
 import rclpy
+from quartercar_foxglove.probe import Probe
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSCompatibility, ReliabilityPolicy, qos_check_compatible
@@ -20,7 +21,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from quartercar_common import contract
-from quartercar_foxglove.probe import Probe
 from quartercar_recording import schemas
 
 PERIOD_S = 0.01

@@ -39,6 +39,8 @@ PLANT_SLICE_S = 1e-4  # realtime at normal scheduling: the plant's requested sli
 PLANT_EXIT_S = 10.0  # after its last event and a SIGINT, a plant that has not exited is hung
 WRITER_SIDE_SETTLE_S = 0.5  # after the recorder sees every publisher, for the writers to see its readers
 REALTIME_QUIET_S = 2.0  # realtime, at the end: the recorder's counts unchanged this long, it has all it will get
+FOXGLOVE = "foxglove_bridge"  # the live view's node (quartercar_foxglove), a process of its own
+FOXGLOVE_NICE = 10  # it takes the CPU the loop leaves: the plant never waits for it
 
 
 class RunError(RuntimeError):
@@ -71,10 +73,12 @@ def _request_slice(pid: int, seconds: float) -> bool:
     return _libc.syscall(_SYS_SCHED_SETATTR, pid, attr, 0) == 0
 
 
-def _child_setup(cpus: frozenset[int] | None) -> None:
+def _child_setup(cpus: frozenset[int] | None, nice: int = 0) -> None:
     _die_with_parent()
     if cpus:  # before exec: every thread the node starts (its DDS threads too) inherits it
         os.sched_setaffinity(0, cpus)
+    if nice:
+        os.nice(nice)
 
 
 def choose_domain(environ=os.environ, exclude=()) -> tuple[int, str, DomainLease | None]:
@@ -140,8 +144,10 @@ class Runner:
     """Runs scenarios one after another on one ROS domain."""
 
     def __init__(self, domain_id: int | None = None, log=print, environ=None, rt_priority: int | None = None,
-                 composed: bool = False, pin_cpus: bool = False):
+                 composed: bool = False, pin_cpus: bool = False, foxglove: tuple[str, int] | None = None):
         self.composed = composed  # all nodes in one process (quartercar_scenario.container) instead of one each
+        # (host, port): serve the run live to Foxglove, from a bridge node process beside the loop's (docs/foxglove.md)
+        self.foxglove = foxglove
         self.pin_cpus = pin_cpus  # each node process on the CPUs cpu_layout gives it
         self._cpus: dict[str, frozenset[int]] = {}
         self.environ = dict(os.environ if environ is None else environ)
@@ -252,15 +258,16 @@ class Runner:
         raise RunError(f"node {name} did not report its parameters within {timeout:.0f} s")
 
     # processes -------------------------------------------------------------------
-    def _start(self, spec: NodeSpec, log_dir: str, command: list[str] | None = None) -> NodeProcess:
+    def _start(self, spec: NodeSpec, log_dir: str, command: list[str] | None = None, nice: int = 0) -> NodeProcess:
+        """A node process; nice > 0: an observer at that nice, left out of the realtime scheduling."""
         command = command or [find_executable(spec.package, spec.executable), *spec.ros_args()]
         log_path = os.path.join(log_dir, f"{spec.name}.log")
         stream = open(log_path, "w", encoding="utf-8")
         process = subprocess.Popen(command, env=self.environ, stdout=stream,
                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                   preexec_fn=functools.partial(_child_setup, self._cpus.get(spec.name)))
+                                   preexec_fn=functools.partial(_child_setup, self._cpus.get(spec.name), nice))
         stream.close()
-        if self._realtime:
+        if self._realtime and not nice:
             self._schedule(process, spec)
         return NodeProcess(spec, process, log_path)
 
@@ -407,9 +414,13 @@ class Runner:
             else:
                 for spec in [recorder, *specs]:
                     processes.append(self._start(spec, log_dir))
+            if self.foxglove:
+                processes.append(self._start(foxglove_spec(*self.foxglove, scenario.mode == "lockstep"), log_dir,
+                                             nice=FOXGLOVE_NICE))
             if self._realtime:
                 self.log(f"realtime: the nodes run at {self.scheduling_line(composed)}")
-            names = [s.name for s in specs]
+            # The bridge too: its server listens once its node is up, so a client can be there from the first step.
+            names = [s.name for s in specs] + ([FOXGLOVE] if self.foxglove else [])
             self._wait(lambda: all(n in self._node.get_node_names() for n in names), 30,
                        "the nodes to start", processes)
             result.phase_s["nodes_visible"] = time.monotonic() - started
@@ -592,6 +603,21 @@ class Runner:
     def _provenance(self, scenario: Scenario, specs: list[NodeSpec], extra: dict | None) -> dict:
         return provenance(scenario, {spec.name: self.node_parameters(spec.name) for spec in specs}, self.domain_id,
                           extra)
+
+
+def foxglove_spec(host: str, port: int, use_sim_time: bool) -> NodeSpec:
+    """The live view's bridge node (quartercar_foxglove bridge_node, as `ros2 run` starts it)."""
+    from quartercar_foxglove.bridge_core import bridge_parameters
+    return NodeSpec("quartercar_foxglove", "bridge_node", FOXGLOVE, bridge_parameters(host, port, use_sim_time))
+
+
+def start_foxglove_bridge(host: str, port: int, use_sim_time: bool,
+                          extra_args: tuple[str, ...] = ()) -> subprocess.Popen:
+    """The bridge node beside a process that is not a Runner (quartercar play): it dies with this process,
+    its output goes where this process's goes."""
+    spec = foxglove_spec(host, port, use_sim_time)
+    return subprocess.Popen([find_executable(spec.package, spec.executable), *spec.ros_args(), *extra_args],
+                            stdin=subprocess.DEVNULL, preexec_fn=functools.partial(_child_setup, None, FOXGLOVE_NICE))
 
 
 def provenance(scenario: Scenario, parameters: dict[str, dict], domain_id: int, extra: dict | None = None) -> dict:

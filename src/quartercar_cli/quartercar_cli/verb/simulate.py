@@ -9,6 +9,8 @@ import os
 import sys
 import threading
 
+from quartercar_foxglove.bridge_core import address_argument, connect_line
+
 from quartercar_common.node_support import StartupError, check_params_file
 from quartercar_scenario.runner import Runner
 from quartercar_scenario.scenario import Scenario, ScenarioError, controller_names, parse_sets
@@ -62,6 +64,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--allow-loss", action="store_true",
                         help="exit 0 even if the recording lacks messages (realtime beside a stalled recorder)")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    parser.add_argument("--foxglove", type=address_argument, metavar="[HOST:]PORT",
+                        help="serve the run live to Foxglove on ws://HOST:PORT (HOST default 127.0.0.1): every "
+                             "topic, sim time and the nodes' parameters, from a bridge node beside the loop "
+                             "(docs/foxglove.md)")
 
 
 # Options a --scenario file sets, with their defaults here: giving both is ambiguous.
@@ -140,9 +146,10 @@ def run(args) -> int:
                                 "normal priority")
     for line in scenario.pid_warnings():
         print(f"quartercar: warning: {line}", file=sys.stderr)
-    if engine == "offline" and (scenario.mode != "lockstep" or args.rt_priority is not None or args.pin_cpus):
+    if engine == "offline" and (scenario.mode != "lockstep" or args.rt_priority is not None or args.pin_cpus
+                                or args.foxglove):
         raise ScenarioError("--engine offline runs lockstep with no processes: drop --mode realtime, "
-                            "--rt-priority and --pin-cpus")
+                            "--rt-priority, --pin-cpus and --foxglove")
     output = args.output or default_output(scenario)
     try:
         result = record(scenario, engine, output, args, log)
@@ -179,7 +186,10 @@ def record(scenario: Scenario, engine: str, output: str, args, log):
     if engine == "offline":
         from quartercar_scenario.offline_recording import record_scenario_offline
         return record_scenario_offline(scenario, output)
-    runner = Runner(log=log, rt_priority=args.rt_priority, composed=engine == "composed", pin_cpus=args.pin_cpus)
+    runner = Runner(log=log, rt_priority=args.rt_priority, composed=engine == "composed", pin_cpus=args.pin_cpus,
+                    foxglove=args.foxglove)
+    if args.foxglove:  # on stderr beside --json, whose stdout is the metrics alone
+        print(connect_line(*args.foxglove), file=sys.stderr if args.json else sys.stdout, flush=True)
     # The metrics' imports (scipy.signal, ~2 s of CPU here) load while the nodes start and discover each
     # other, instead of before the first node is started.
     threading.Thread(target=_preload, args=("quartercar_analysis.recording_metrics",), daemon=True).start()

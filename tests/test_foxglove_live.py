@@ -1,0 +1,107 @@
+"""`quartercar simulate --foxglove` as a Foxglove user sees it, through a WebSocket client that is not the
+foxglove-sdk (quartercar_foxglove.probe): the loop's channels, a JointState, the URDF and a gain."""
+import json
+import os
+import re
+import select
+import socket
+import subprocess
+import time
+
+import pytest
+from quartercar_foxglove.probe import Probe
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, String
+
+from quartercar_common import contract
+
+LAYOUT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs", "foxglove-layout.json")
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def connect(url: str, process, timeout: float = 30.0) -> Probe:
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return Probe(url)
+        except OSError:  # not listening yet
+            if time.monotonic() > deadline or process.poll() is not None:
+                raise
+            time.sleep(0.1)
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory):
+    """A 2 s realtime run served on a free port (the bridge is listening before the first step; a lockstep run
+    could be over before a client has subscribed), a client subscribed to what the layout shows, and what it
+    received. Sim time (lockstep's Time capability) is test_bridge_node's."""
+    port = free_port()
+    output = tmp_path_factory.mktemp("live") / "run.mcap"
+    process = subprocess.Popen(["quartercar", "simulate", "--duration", "2", "--mode", "realtime", "--foxglove",
+                                str(port), "--output", str(output)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    while not any("foxglove:" in line for line in lines) and process.poll() is None:
+        if select.select([process.stdout], [], [], 1.0)[0]:
+            lines.append(process.stdout.readline())
+    line = next(line for line in lines if "foxglove:" in line)
+    client = connect(f"ws://127.0.0.1:{port}", process)
+    topics = [contract.PLANT_JOINT_STATES, contract.ROBOT_DESCRIPTION, contract.ACTUATOR_FORCE,
+              contract.PLANT_ROAD]
+    channels = client.wait_channels(topics, timeout=30)
+    ids = client.subscribe(*topics)
+    got = {"line": line, "channels": channels, "server_info": client.server_info}
+    got["kp"] = client.parameters({"op": "getParameters", "parameterNames": ["/pid_controller.kp"]})
+    got["set"] = client.parameters({"op": "setParameters",
+                                    "parameters": [{"name": "/pid_controller.kp", "value": 2100}]})
+    got["kp_after"] = client.parameters({"op": "getParameters", "parameterNames": ["/pid_controller.kp"]})
+    got["joint"] = client.message(ids[contract.PLANT_JOINT_STATES], timeout=60)
+    got["force"] = client.message(ids[contract.ACTUATOR_FORCE], timeout=30)
+    got["urdf"] = client.message(ids[contract.ROBOT_DESCRIPTION], timeout=30)
+    client.close()
+    out, err = process.communicate(timeout=120)
+    got.update(code=process.returncode, stdout="".join(lines) + out, stderr=err)
+    return got
+
+
+def test_simulate_prints_where_to_connect_and_finishes(live):
+    assert live["code"] == 0, live["stderr"]
+    assert re.match(r"foxglove: ws://127\.0\.0\.1:\d+ \(Foxglove: Open connection", live["line"])
+    assert "recording:" in live["stdout"]
+
+
+def test_the_loop_topics_come_as_cdr_with_their_ros_types(live):
+    assert "parameters" in live["server_info"]["capabilities"]
+    assert "time" not in live["server_info"]["capabilities"]  # realtime: wall time, as foxglove_bridge off sim time
+    for topic, channel in live["channels"].items():
+        assert (channel["encoding"], channel["schemaEncoding"]) == ("cdr", "ros2msg"), topic
+        assert channel["schemaName"] == contract.ALL_TOPIC_TYPES.get(topic, "std_msgs/msg/String"), topic
+
+
+def test_a_joint_state_a_force_and_the_urdf_decode(live):
+    joint = deserialize_message(live["joint"].payload, JointState)
+    assert list(joint.name) == [contract.BODY_JOINT, contract.WHEEL_JOINT]
+    assert all(abs(x) < 0.5 for x in joint.position)  # within the plant's divergence limit
+    assert abs(deserialize_message(live["force"].payload, Float64).data) < 1e5
+    assert '<robot name="quarter_car">' in deserialize_message(live["urdf"].payload, String).data
+
+
+def test_the_pid_gain_is_read_and_set_through_the_bridge(live):
+    assert live["kp"] == [{"name": "/pid_controller.kp", "value": 2044.0, "type": "float64"}]
+    assert live["set"] == live["kp_after"] == [{"name": "/pid_controller.kp", "value": 2100.0, "type": "float64"}]
+
+
+def test_the_layout_shows_loop_topics_and_the_urdf_topic():
+    with open(LAYOUT, encoding="utf-8") as stream:
+        layout = json.load(stream)
+    paths = [p["value"] for config in layout["configById"].values() for p in config.get("paths", [])]
+    assert paths and all(path.split(".")[0] in contract.ALL_TOPIC_TYPES for path in paths)
+    urdf = [layer for config in layout["configById"].values() for layer in config.get("layers", {}).values()
+            if layer.get("layerId") == "foxglove.Urdf"]
+    assert [layer["topic"] for layer in urdf] == [contract.ROBOT_DESCRIPTION]
