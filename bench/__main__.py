@@ -7,7 +7,7 @@ and writes runs/bench/results.json (plus a timestamped copy).
   python -m bench --quick         short versions (~6 min)
   python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
   python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
-  python -m bench --only realtime,lockstep,floors,composed,offline,study,analysis,startup,stalls,chaos
+  python -m bench --only realtime,lockstep,floors,composed,offline,study,analysis,startup,stalls,chaos,foxglove
   python -m bench --only soak --soak 1800   just the soak
   python -m bench --src DIR       run the nodes from DIR/src/* instead of the overlay (A/B of a src change)
 
@@ -31,7 +31,7 @@ from quartercar_common import contract
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_DIR = os.path.join(ROOT, "runs", "bench")
 SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "study", "analysis", "startup",
-            "stalls", "chaos")
+            "stalls", "chaos", "foxglove")
 LONG_RUNS = ("soak", "recorder_check")  # run only with their own flag (--soak S, --recorder-minutes M)
 
 def use_src(src: str) -> None:
@@ -357,6 +357,23 @@ def bench_stalls(args, table: Table, results: dict, seconds: float, rounds: int)
                   median(name, "p99_us"))
 
 
+def bench_foxglove(args, table: Table, results: dict, duration: float, pairs: int) -> None:
+    """A lockstep run with and without --foxglove and one client on every channel, interleaved (bench/foxglove.py):
+    the served run's wall time against the plain one's. The bridge is niced and subscribes best effort, so the
+    loop should not wait for it; on a machine without a spare core it still competes for the CPU."""
+    from bench import foxglove
+
+    log(f"[foxglove] {pairs} pairs of {duration:g} s lockstep runs, plain then --foxglove with a client on every "
+        f"channel")
+    result = results["foxglove"] = foxglove.measure(pairs, duration, OUT_DIR)
+    loop, process = result["loop_wall_s"], result["process_wall_s"]
+    table.add(f"foxglove: lockstep {duration:g} s wall, plain / served, median of {pairs} (report)",
+              f"{loop['plain'] or 0:.2f} / {loop['foxglove'] or 0:.2f} s")
+    table.add("foxglove: served / plain wall time of the loop (report)", loop["ratio"], fmt="{:.3f}")
+    table.add("foxglove: served / plain wall time of the whole simulate (report)", process["ratio"], fmt="{:.3f}")
+    table.add("foxglove: message frames the client got, median (report)", result["frames_median"], fmt="{:,.0f}")
+
+
 def _synthetic(seconds: int) -> str:
     path = os.path.join(OUT_DIR, f"synthetic_{seconds}s.mcap")
     if not os.path.exists(path):
@@ -523,6 +540,8 @@ def main(argv=None) -> int:
             section("stalls", bench_stalls, args, table, results, 10 if args.quick else 20, 1 if args.quick else 3)
         if "chaos" in sections:
             section("chaos", bench_chaos, args, table, results, 1 if args.quick else 5)
+        if "foxglove" in sections:
+            section("foxglove", bench_foxglove, args, table, results, 5 if args.quick else 10, 1 if args.quick else 3)
         if args.recorder_minutes:
             section("recorder_check", bench_soak, args, table, results, args.recorder_minutes * 60,
                     "recorder_check", "recorder no-drop")
