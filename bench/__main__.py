@@ -358,20 +358,26 @@ def bench_stalls(args, table: Table, results: dict, seconds: float, rounds: int)
 
 
 def bench_foxglove(args, table: Table, results: dict, duration: float, pairs: int) -> None:
-    """A lockstep run with and without --foxglove and one client on every channel, interleaved (bench/foxglove.py):
-    the served run's wall time against the plain one's. The bridge is niced and subscribes best effort, so the
-    loop should not wait for it; on a machine without a spare core it still competes for the CPU."""
+    """A lockstep run plain, with --foxglove and a client on the layout's channels, and with one on every channel,
+    interleaved (bench/foxglove.py): the served runs' wall times against the plain one's. The bridge is niced and
+    subscribes best effort, so the loop does not wait for it; on a machine without a spare core it (and the
+    client) still compete for the CPU."""
     from bench import foxglove
 
-    log(f"[foxglove] {pairs} pairs of {duration:g} s lockstep runs, plain then --foxglove with a client on every "
-        f"channel")
+    log(f"[foxglove] {pairs} rounds of {duration:g} s lockstep runs: plain, a client on the layout's channels, "
+        "a client on every channel")
     result = results["foxglove"] = foxglove.measure(pairs, duration, OUT_DIR)
     loop, process = result["loop_wall_s"], result["process_wall_s"]
-    table.add(f"foxglove: lockstep {duration:g} s wall, plain / served, median of {pairs} (report)",
-              f"{loop['plain'] or 0:.2f} / {loop['foxglove'] or 0:.2f} s")
-    table.add("foxglove: served / plain wall time of the loop (report)", loop["ratio"], fmt="{:.3f}")
-    table.add("foxglove: served / plain wall time of the whole simulate (report)", process["ratio"], fmt="{:.3f}")
-    table.add("foxglove: message frames the client got, median (report)", result["frames_median"], fmt="{:,.0f}")
+    table.add(f"foxglove: lockstep {duration:g} s wall, plain / layout / every channel, median of {pairs} (report)",
+              f"{loop['plain'] or 0:.2f} / {loop['layout'] or 0:.2f} / {loop['every_channel'] or 0:.2f} s")
+    for name in ("layout", "every_channel"):
+        label = name.replace("_", " ")
+        table.add(f"foxglove: {label}: served / plain wall time of the loop (report)", loop[f"{name}_ratio"],
+                  fmt="{:.3f}")
+        table.add(f"foxglove: {label}: served / plain wall time of the whole simulate (report)",
+                  process[f"{name}_ratio"], fmt="{:.3f}")
+        table.add(f"foxglove: {label}: message frames the client got, median (report)",
+                  result["frames_median"][name], fmt="{:,.0f}")
 
 
 def _synthetic(seconds: int) -> str:

@@ -1,10 +1,10 @@
 """What a live Foxglove view costs the loop: the same lockstep run with and without --foxglove, interleaved.
 
-With --foxglove, one client (quartercar_foxglove.probe, over `websockets`) connects as soon as the bridge
-listens and subscribes to every channel as it is advertised, reading every frame until the run ends; so the
-bridge forwards every message of every topic it gets while the plant steps. The runs alternate plain,
-served, plain, served... (the machine's speed drifts from one minute to the next) and the ratio of the
-medians is the figure.
+With --foxglove, one client (quartercar_foxglove.probe, over `websockets`, in this process) connects as soon as
+the bridge listens and subscribes, as they are advertised, either to the channels of the shipped layout
+(docs/foxglove-layout.json: the states, the road, the force and the URDF) or to every channel, reading every
+frame until the run ends. The runs alternate plain, layout, every channel, plain... (the machine's speed drifts
+from one minute to the next) and the ratios of the medians to the plain run's are the figures.
 
 Run: python -m bench.foxglove [--pairs 3] [--duration 10]; prints one line per run and a JSON summary.
 """
@@ -28,12 +28,18 @@ def _free_port() -> int:
         return probe.getsockname()[1]
 
 
-class Watcher(threading.Thread):
-    """A Foxglove client subscribed to every advertised channel, counting the message frames it gets."""
+LAYOUT_TOPICS = frozenset({"/plant/joint_states", "/plant/road", "/actuator/force", "/robot_description"})
+VARIANTS = {"plain": None, "layout": LAYOUT_TOPICS, "every_channel": frozenset()}  # frozenset(): every channel
 
-    def __init__(self, url: str):
+
+class Watcher(threading.Thread):
+    """A Foxglove client subscribed to the advertised channels of `wanted` (empty: every one), counting the
+    message frames it gets."""
+
+    def __init__(self, url: str, wanted: frozenset = frozenset()):
         super().__init__(daemon=True)
         self.url, self.frames, self.topics, self.stop = url, 0, set(), threading.Event()
+        self.wanted = wanted
 
     def run(self) -> None:
         from quartercar_foxglove.probe import MESSAGE_DATA, Probe
@@ -62,7 +68,8 @@ class Watcher(threading.Thread):
                 if msg.get("op") == "advertise":
                     for channel in msg["channels"]:
                         probe.channels[channel["topic"]] = channel
-                    new = [c["topic"] for c in msg["channels"] if c["topic"] not in self.topics]
+                    new = [c["topic"] for c in msg["channels"] if c["topic"] not in self.topics
+                           and (not self.wanted or c["topic"] in self.wanted)]
                     self.topics.update(new)
                     if new:
                         probe.subscribe(*new)
@@ -72,15 +79,15 @@ class Watcher(threading.Thread):
             probe.close()
 
 
-def simulate(duration: float, output: str, foxglove: bool) -> dict:
+def simulate(duration: float, output: str, wanted: frozenset | None) -> dict:
     """One lockstep run (quartercar simulate --json): its wall times, and what a watcher got when served."""
     command = ["quartercar", "simulate", "--profile", "sine", "--controller", "pid", "--duration", f"{duration:g}",
                "--json", "--overwrite", "--output", output]
     watcher = None
-    if foxglove:
+    if wanted is not None:
         port = _free_port()
         command += ["--foxglove", str(port)]
-        watcher = Watcher(f"ws://127.0.0.1:{port}")
+        watcher = Watcher(f"ws://127.0.0.1:{port}", wanted)
         watcher.start()
     started = time.monotonic()
     done = subprocess.run(command, capture_output=True, text=True, timeout=600)
@@ -99,10 +106,10 @@ def simulate(duration: float, output: str, foxglove: bool) -> dict:
 
 def measure(pairs: int, duration: float, out_dir: str | None = None) -> dict:
     out_dir = out_dir or tempfile.mkdtemp(prefix="bench-foxglove-")
-    runs = {"plain": [], "foxglove": []}
+    runs = {name: [] for name in VARIANTS}
     for i in range(pairs):
-        for name in runs:
-            run = simulate(duration, os.path.join(out_dir, f"foxglove-{name}.mcap"), name == "foxglove")
+        for name, wanted in VARIANTS.items():
+            run = simulate(duration, os.path.join(out_dir, f"foxglove-{name}.mcap"), wanted)
             print(f"  pair {i + 1}/{pairs} {name}: {json.dumps(run)}", file=sys.stderr, flush=True)
             runs[name].append(run)
 
@@ -112,10 +119,13 @@ def measure(pairs: int, duration: float, out_dir: str | None = None) -> dict:
 
     result = {"pairs": pairs, "duration_s": duration, "runs": runs}
     for key in ("loop_wall_s", "process_wall_s"):
-        plain, served = median("plain", key), median("foxglove", key)
-        result[key] = {"plain": plain, "foxglove": served,
-                       "ratio": served / plain if plain and served else None}
-    result["frames_median"] = median("foxglove", "frames")
+        plain = median("plain", key)
+        result[key] = {"plain": plain}
+        for name in list(VARIANTS)[1:]:
+            served = median(name, key)
+            result[key][name] = served
+            result[key][f"{name}_ratio"] = served / plain if plain and served else None
+    result["frames_median"] = {name: median(name, "frames") for name in list(VARIANTS)[1:]}
     return result
 
 

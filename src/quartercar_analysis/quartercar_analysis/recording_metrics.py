@@ -15,6 +15,7 @@ from quartercar_analysis.vehicle_offline import VehicleTrajectory
 from quartercar_common import contract
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.sensors import publishes_true_state
+from quartercar_plant.stepping import LoopSettings
 from quartercar_plant.vehicles import BODY_COORDINATES, CORNERS, VehicleParameters, body_acceleration, corner_layout
 from quartercar_recording.loss import COUNTS_RECORD, recorded_fractions
 from quartercar_recording.reader import read_recording
@@ -178,11 +179,15 @@ def metrics_of(run: RunData) -> dict:
 
 def recorded_fraction(run: RunData) -> dict[str, float | None]:
     """Per topic, the share of its messages that are in the file (None: cannot be told); the recorder's own
-    counts where it wrote them, else the plant's topics against the run's steps."""
-    steps = run.finished.get("steps")
+    counts where it wrote them, else the plant's topics against the run's steps. A file without the plant's
+    end-of-run summary (a recorder that stopped receiving) holds them to the steps its duration asks for."""
     plant = _decoded(run.metadata.get("quartercar.parameters.plant", {}))
+    steps = run.finished.get("steps")
+    if steps is None and plant.get("duration") and plant.get("time_step"):
+        steps = LoopSettings(duration=float(plant["duration"]), time_step=float(plant["time_step"])).step_count()
+    mode = run.finished.get("mode", plant.get("mode"))
     per_step = (STATES, IMU, ROAD, *((TRUE_STATES,) if publishes_true_state(plant) else ()),
-                *((contract.CLOCK,) if run.finished.get("mode") == "lockstep" else ()))
+                *((contract.CLOCK,) if mode == "lockstep" else ()))
     record = run.metadata.get(COUNTS_RECORD) or {
         topic: json.dumps({"received": run.message_counts.get(topic, 0), "lost": None}) for topic in per_step
         if topic in run.message_counts}
