@@ -2,8 +2,9 @@
 
 Lockstep waits for every answer and the plant for its recorder (max_unrecorded_steps), so the recording must be
 the undisturbed run's, message for message and bit for bit, and no process may be left behind.
-CI runs one seed per node; `make bench` more (QUARTERCAR_CHAOS_SEEDS=N) and the long stops below, which fail
-under load where Fast DDS's shared memory leaves the stopped recorder deaf (docs/topics-and-timing.md).
+CI runs one seed per node; `make bench` more (QUARTERCAR_CHAOS_SEEDS=N) and the two 6.5 s recorder stops below
+(30 s of the suite's time). They pass because the recorder receives over UDP: over shared memory a recorder stopped
+that long can stay deaf (docs/topics-and-timing.md, "Transport limits").
 """
 import json
 import os
@@ -21,7 +22,7 @@ from quartercar_scenario.scenario import Scenario
 NODES = ("road", "pid_controller", "recorder", "plant")
 SEEDS = range(int(os.environ.get("QUARTERCAR_CHAOS_SEEDS", "1")))
 BENCH_ONLY = pytest.mark.skipif("QUARTERCAR_CHAOS_SEEDS" not in os.environ,
-                                reason="make bench: a stopped shared-memory reader can stay deaf under load")
+                                reason="make bench: the long recorder stops (QUARTERCAR_CHAOS_SEEDS=N)")
 SCENARIO = dict(profile="sine", controller="pid", duration=2.0)
 STOP_S = (0.5, 6.5)
 # When a message was sent (wall clock) and when the recorder took it (its newest /clock then): the timing, which a

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from quartercar_common.discovery import FASTDDS_PROFILE, discovery_defaults
+from quartercar_common.discovery import FASTDDS_PROFILE, discovery_defaults, udp_only_environment, udp_only_profile
 
 # A node with a publisher: the participant's and the writer's default profiles are both used.
 CREATE_A_NODE = ("import rclpy; from std_msgs.msg import Float64; rclpy.init(); "
@@ -65,3 +65,40 @@ def test_fast_dds_loads_the_shipped_profile_without_an_error(tmp_path):
         start = shipped.index(f"<{part}>")
         broken.write_text(shipped[:start] + shipped[start:].replace("<sec>0</sec>", "<sec>zero</sec>", 1))
         assert "[XMLPARSER Error]" in _node_output(str(broken)), part
+
+
+def test_the_udp_only_profile_keeps_ours_with_one_udp_transport(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    ns = {"d": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ET.parse(udp_only_profile(str(tmp_path / "udp.xml"), loopback=True)).getroot()
+    (descriptor,) = root.findall("d:profiles/d:transport_descriptors/d:transport_descriptor", ns)
+    assert descriptor.findtext("d:type", namespaces=ns) == "UDPv4"
+    assert [a.text for a in descriptor.findall("d:interfaceWhiteList/d:address", ns)] == ["127.0.0.1"]
+    rtps = root.find("d:profiles/d:participant/d:rtps", ns)
+    assert rtps.findtext("d:userTransports/d:transport_id", namespaces=ns) == descriptor.findtext(
+        "d:transport_id", namespaces=ns)
+    assert rtps.findtext("d:useBuiltinTransports", namespaces=ns) == "false"
+    assert rtps.find("d:builtin/d:discovery_config/d:leaseAnnouncement", ns) is not None  # ours, kept
+    assert root.find("d:profiles/d:data_writer/d:times/d:heartbeatPeriod", ns) is not None
+    assert "XMLPARSER" not in _node_output(str(tmp_path / "udp.xml"))
+    anywhere = ET.parse(udp_only_profile(str(tmp_path / "any.xml"), loopback=False)).getroot()
+    assert anywhere.find(".//d:interfaceWhiteList", ns) is None
+
+
+@pytest.mark.parametrize("reach, loopback", [("LOCALHOST", True), ("SUBNET", False)])
+def test_a_udp_only_process_keeps_the_runs_reach(tmp_path, reach, loopback):
+    environ = {"ROS_AUTOMATIC_DISCOVERY_RANGE": reach, "FASTRTPS_DEFAULT_PROFILES_FILE": FASTDDS_PROFILE}
+    out = udp_only_environment(environ, str(tmp_path))
+    # rmw_fastrtps replaces the transports of a LOCALHOST participant: SUBNET with UDP on 127.0.0.1 instead.
+    assert out["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+    assert ("127.0.0.1" in open(out["FASTRTPS_DEFAULT_PROFILES_FILE"]).read()) == loopback
+    assert environ["FASTRTPS_DEFAULT_PROFILES_FILE"] == FASTDDS_PROFILE   # the run's own is untouched
+
+
+@pytest.mark.parametrize("user", [
+    {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "FASTRTPS_DEFAULT_PROFILES_FILE": "/home/me/fastdds.xml"},
+    {"ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF", "FASTRTPS_DEFAULT_PROFILES_FILE": FASTDDS_PROFILE},
+])
+def test_a_users_own_transport_choice_is_kept(tmp_path, user):
+    assert udp_only_environment(user, str(tmp_path)) == user

@@ -225,8 +225,8 @@ def test_dead_road_in_realtime_is_held_with_a_warning(runner, tmp_path, monkeypa
 def test_a_pause_of_every_node_loses_neither_the_controller_nor_a_message(runner, tmp_path, monkeypatch):
     """SIGSTOP every node for 0.5 s (a stand-in for a VM pause), then SIGCONT.
 
-    The plant did not run either, so the controller's silence must not count against it. Kept under
-    Fast DDS's 1 s shared-memory port check: longer pauses can leave the recorder deaf (issue: reliability)."""
+    The plant did not run either, so the controller's silence must not count against it (tests/test_chaos.py
+    stops one node at a time for up to 6.5 s)."""
     def pause(nodes):
         plant = next(n for n in nodes if n.spec.name == "plant")
         for node in nodes:          # the plant last: it takes what is in flight, and nothing waits for it after

@@ -22,7 +22,7 @@ import uuid
 from dataclasses import dataclass, field
 
 from quartercar_common import contract
-from quartercar_common.discovery import discovery_defaults
+from quartercar_common.discovery import discovery_defaults, udp_only_environment
 from quartercar_plant.sensors import publishes_true_state
 from quartercar_plant.stepping import corner_node_name
 from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
@@ -151,6 +151,7 @@ class Runner:
         self.pin_cpus = pin_cpus  # each node process on the CPUs cpu_layout gives it
         self._cpus: dict[str, frozenset[int]] = {}
         self.environ = dict(os.environ if environ is None else environ)
+        self._recorder_environ = self.environ  # per run: the recorder's own transport (run())
         self._lease = None
         if domain_id is None:
             domain_id, how, self._lease = choose_domain(self.environ)
@@ -263,7 +264,8 @@ class Runner:
         command = command or [*(spec.command or [find_executable(spec.package, spec.executable)]), *spec.ros_args()]
         log_path = os.path.join(log_dir, f"{spec.name}.log")
         stream = open(log_path, "w", encoding="utf-8")
-        process = subprocess.Popen(command, env=self.environ, stdout=stream,
+        environ = self._recorder_environ if spec.name == "recorder" else self.environ
+        process = subprocess.Popen(command, env=environ, stdout=stream,
                                    stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                    preexec_fn=functools.partial(_child_setup, self._cpus.get(spec.name), nice))
         stream.close()
@@ -386,6 +388,8 @@ class Runner:
             os.remove(output)
         log_dir = log_dir or os.path.splitext(output)[0] + ".logs"
         os.makedirs(log_dir, exist_ok=True)
+        # The recorder receives over UDP alone: a recorder stopped for seconds then records again (discovery.py).
+        self._recorder_environ = udp_only_environment(self.environ, log_dir)
         specs = scenario.nodes()
         for spec in specs:
             if spec.name == "plant":
