@@ -77,8 +77,8 @@ class MonitoredRunner(Runner):
         self._stop_sampling = threading.Event()
         self._sampler: threading.Thread | None = None
 
-    def _start(self, spec, log_dir, command=None):
-        node_process = super()._start(spec, log_dir, command)
+    def _start(self, spec, log_dir, command=None, **options):
+        node_process = super()._start(spec, log_dir, command, **options)
         self.nodes[spec.name] = node_process.process.pid
         return node_process
 
@@ -86,7 +86,7 @@ class MonitoredRunner(Runner):
         while not self._stop_sampling.is_set():
             now = time.monotonic()
             self.samples.append((now, {n: (proc_cpu_s(p), proc_rss_kb(p), proc_involuntary_switches(p))
-                                       for n, p in self.nodes.items()}))
+                                       for n, p in list(self.nodes.items())}))  # _start adds to it meanwhile
             self.machine.append((now, machine_counters()))
             events = getattr(self, "_events", [])
             if self.window[0] is None and any(e.get("event") == "started" for e in events):

@@ -123,11 +123,15 @@ class AnswerBuffer:
     Stamped answers (a JointState whose stamp names the step) are matched
     exactly; a duplicate or late one is counted, never used twice. Plain
     Float64 answers carry no stamp, so in lockstep they are matched by order:
-    the n-th message answers the n-th step.
+    the n-th message answers the n-th step. With one_per_step (the forces: the
+    plant sends the next state only after it took this step's answer), a plain
+    answer still queued after the take answered a state twice: it is counted as
+    a duplicate and dropped, so that it cannot answer the next state.
     """
 
-    def __init__(self, what: str):
+    def __init__(self, what: str, one_per_step: bool = False):
         self.what = what
+        self.one_per_step = one_per_step
         self.keep_stamped = True   # keep answers to match them; realtime reads only latest(): keeping them would leak
         self.use_stamped = True
         self.stamped_seen = False
@@ -176,7 +180,11 @@ class AnswerBuffer:
             self._last_taken = stamp_ns
         if self.use_stamped or stamp_ns in self._by_stamp:
             return self._by_stamp.pop(stamp_ns)
-        return self._plain.popleft()
+        value = self._plain.popleft()
+        if self.one_per_step and self._plain:
+            self.duplicates += len(self._plain)
+            self._plain.clear()
+        return value
 
     def discard_through(self, stamp_ns: int) -> None:
         """Forget answers up to stamp_ns (used while falling back without them)."""
@@ -324,7 +332,7 @@ class CornerChannel:
 
     def __init__(self, corner: str, settings: LoopSettings):
         self.corner = corner
-        self.forces = AnswerBuffer("force")
+        self.forces = AnswerBuffer("force", one_per_step=True)
         self.guard = ForceGuard(settings.actuator_force_limit)
         self.selector = ControllerSelector(corner_node_name(settings.active_controller, corner), [
             (round(t / settings.time_step), corner_node_name(name, corner))

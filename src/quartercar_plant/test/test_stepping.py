@@ -25,6 +25,19 @@ def test_plain_answers_are_matched_by_order():
     assert not buffer.has(2_000_000)
 
 
+def test_a_plain_force_answering_one_state_twice_does_not_answer_the_next():
+    """The plant sends state k+1 only after it took the answer to state k: a second answer queued by then
+    answered state k again (a controller that publishes twice per state, or on a timer)."""
+    forces = AnswerBuffer("force", one_per_step=True)
+    forces.use_stamped = False
+    forces.put_plain(1.0)
+    forces.put_plain(1.5)                # the same state answered again
+    assert forces.take(0) == 1.0 and forces.duplicates == 1
+    assert not forces.has(1_000_000)     # waits for the answer to the next state
+    forces.put_plain(2.0)
+    assert forces.take(1_000_000) == 2.0
+
+
 def test_restarting_the_watchdog_moves_only_an_armed_one(monkeypatch):
     now = [10.0]
     monkeypatch.setattr(AnswerBuffer, "_clock", staticmethod(lambda: now[0]))

@@ -5,6 +5,10 @@ free before either has bound it. An exclusive flock per domain, in a directory e
 the host sees, closes that window; the kernel drops the lock when its holder dies, even by SIGKILL,
 so a crashed run never leaves a domain taken.
 
+Domains are tried least recently used first: each lock file holds the time its lease was taken and given
+back, so consecutive runs take different domains and a run never starts where a SIGKILLed one's participants
+may still linger in discovery (their lease: 20 s), which would count as this run's endpoints.
+
 The directory is the user's own (mode 0700, refused if another user owns it or it is a symlink) and the lock
 files are opened without following symlinks: another local user can neither hold every lock nor make us open
 their file. Another user's runs are still seen, by the port probe, once their participant exists.
@@ -16,6 +20,7 @@ import os
 import socket
 import stat
 import tempfile
+import time
 
 LOCK_DIRECTORY = os.path.join(tempfile.gettempdir(), f"quartercar-ros-domains-{os.getuid()}")
 DOMAINS = range(1, 102)  # 0 is everyone's default
@@ -64,10 +69,9 @@ class DomainLease:
 
     def acquire(self) -> int:
         private_directory(self.directory)
-        for domain in self.domains:
+        for domain in sorted(self.domains, key=self._last_used):
             try:
-                fd = os.open(os.path.join(self.directory, f"{domain}.lock"),
-                             os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW, 0o600)
+                fd = os.open(self._path(domain), os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW, 0o600)
             except OSError:  # not ours to open (a symlink, another's file): leave that domain
                 continue
             try:
@@ -79,14 +83,41 @@ class DomainLease:
                 os.close(fd)
                 continue
             self._fd, self.domain_id = fd, domain
+            self._stamp()
             return domain
         raise NoFreeDomain(f"no free ROS domain in {self.domains[0]}..{self.domains[-1]} "
                        f"(leases in {self.directory})")
 
     def release(self) -> None:
         if self._fd is not None:
+            self._stamp()
             os.close(self._fd)  # closing the only descriptor drops the flock
             self._fd, self.domain_id = None, None
+
+    def _path(self, domain: int) -> str:
+        return os.path.join(self.directory, f"{domain}.lock")
+
+    def _stamp(self) -> None:
+        """Write when this lease was last taken or given back (wall clock: other processes read it)."""
+        os.ftruncate(self._fd, 0)
+        os.pwrite(self._fd, f"{time.time():.3f}\n".encode(), 0)
+
+    def _last_used(self, domain: int) -> float:
+        """When the domain's lease was last taken or given back; 0 if never; now if unreadable (last)."""
+        try:
+            fd = os.open(self._path(domain), os.O_RDONLY | os.O_NOFOLLOW)
+        except FileNotFoundError:
+            return 0.0
+        except OSError:
+            return time.time()
+        try:
+            text = os.read(fd, 64).decode("ascii", "replace").strip()
+        finally:
+            os.close(fd)
+        try:
+            return float(text) if text else 0.0
+        except ValueError:
+            return time.time()
 
     def __enter__(self) -> int:
         return self.acquire()

@@ -35,3 +35,20 @@ def test_a_new_directory_is_made_0700(tmp_path):
     lease.acquire()
     lease.release()
     assert oct(os.stat(tmp_path / "new").st_mode & 0o777) == "0o700"
+
+
+def test_the_least_recently_used_domain_comes_first(tmp_path):
+    """A run that just ended (or was SIGKILLed, its lease never given back) leaves its domain for last: its
+    participants may linger in discovery for their 20 s lease."""
+    directory = str(tmp_path / "leases")
+    first = DomainLease(DOMAINS, directory)
+    assert first.acquire() == 180
+    first.release()
+    second = DomainLease(DOMAINS, directory)
+    assert second.acquire() == 181          # not 180, free again but just used
+    crashed = DomainLease(DOMAINS, directory)
+    assert crashed.acquire() == 182
+    crashed._fd = os.close(crashed._fd)     # dies holding it: the lock drops, its stamp is the acquire time
+    assert DomainLease(DOMAINS, directory).acquire() == 183
+    second.release()
+    assert DomainLease(DOMAINS, directory).acquire() == 180   # the oldest stamp
