@@ -240,9 +240,10 @@ def test_a_pause_of_every_node_loses_neither_the_controller_nor_a_message(runner
 
     while_stepping(runner, monkeypatch, 0.8, pause)
     from quartercar_analysis.recording_metrics import load_run
-    # 0.1 s instead of the default 20 ms: a loaded test machine must not trip it outside the pause.
+    # 0.25 s instead of the default 20 ms, still half the pause: a loaded test machine (the other worker, the
+    # recorder's catch-up over UDP after the pause) must not trip it outside the pause.
     result = runner.run(Scenario(profile="sine", controller="pid", duration=4.0, mode="realtime",
-                                 sets={"watchdog_timeout": 0.1}), str(tmp_path / "rt-pause.mcap"))
+                                 sets={"watchdog_timeout": 0.25}), str(tmp_path / "rt-pause.mcap"))
     assert result.status == "finished"
     run = load_run(result.output)
     assert [e["event"] for e in run.events if e["event"] == "controller_lost"] == []

@@ -38,12 +38,12 @@ def connect(url: str, process, timeout: float = 30.0) -> Probe:
 
 @pytest.fixture(scope="module")
 def live(tmp_path_factory):
-    """A 2 s realtime run served on a free port (the bridge is listening before the first step; a lockstep run
+    """A 6 s realtime run served on a free port (the bridge is listening before the first step; a lockstep run
     could be over before a client has subscribed), a client subscribed to what the layout shows, and what it
     received. Sim time (lockstep's Time capability) is test_bridge_node's."""
     port = free_port()
     output = tmp_path_factory.mktemp("live") / "run.mcap"
-    process = subprocess.Popen(["quartercar", "simulate", "--duration", "2", "--mode", "realtime", "--foxglove",
+    process = subprocess.Popen(["quartercar", "simulate", "--duration", "6", "--mode", "realtime", "--foxglove",
                                 str(port), "--output", str(output)],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []

@@ -34,6 +34,18 @@ POLL_WINDOW_S = 0.002   # a lockstep peer answers well within this; after it, sl
 SERVICE_SPIN_S = 0.1    # services and parameter changes are served this often while polling
 
 
+def take_queued(subscription, limit: int):
+    """Yield (CDR bytes, message info) of up to `limit` samples waiting in a raw subscription's reader, oldest
+    first, without an executor: a node that drains its readers in bulk (the recorder, the Foxglove bridge)."""
+    handle = subscription.handle
+    for _ in range(limit):
+        with handle:
+            got = handle.take_message(subscription.msg_type, True)
+        if got is None:
+            return
+        yield got
+
+
 class Poller:
     """Takes what is waiting in the given subscriptions' readers and runs their callbacks (a raw
     subscription's callback gets the CDR bytes, as from an executor: loop_subscriptions.py)."""

@@ -43,6 +43,7 @@ from rosgraph_msgs.msg import Clock
 from quartercar_common import contract
 from quartercar_common.cdr import read_clock
 from quartercar_common.node_support import StartupError, drive_sim_clock, run_node, shutdown
+from quartercar_common.polling import take_queued
 from quartercar_recording.player_node import message_class
 
 from . import bridge_core as core
@@ -276,13 +277,8 @@ class FoxgloveBridge(Node):
         readers = [(self._clock_reader, self._on_clock)] if self._clock_reader is not None else []
         readers += [(e.subscription, e.forward) for e in self._topics.values() if e.subscription is not None]
         for subscription, callback in readers:
-            handle = subscription.handle
-            for _ in range(DRAIN_LIMIT):
-                with handle:
-                    got = handle.take_message(subscription.msg_type, True)
-                if got is None:
-                    break
-                callback(got[0])
+            for data, _ in take_queued(subscription, DRAIN_LIMIT):
+                callback(data)
                 taken += 1
         return taken
 

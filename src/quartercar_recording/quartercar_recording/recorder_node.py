@@ -24,6 +24,7 @@ from std_msgs.msg import Float64, String
 from quartercar_common import contract, intra_process
 from quartercar_common.cdr import read_clock
 from quartercar_common.node_support import drive_sim_clock, run_node, shutdown
+from quartercar_common.polling import take_queued
 
 from .loss import COUNTS_RECORD, SequenceGaps, counts_record
 from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError, qos_profiles_yaml
@@ -239,20 +240,16 @@ class RecorderNode(Node):
         for sub, callback in self._subs:
             if callback is None:
                 continue  # in-process: written on delivery
-            handle = sub.handle
-            for _ in range(max_per_topic):
-                with handle:
-                    got = handle.take_message(sub.msg_type, True)
-                if got is None:
-                    break
+            count = 0
+            for got in take_queued(sub, max_per_topic):
                 try:
                     callback(*got)
                 except WriterError as exc:  # one unrecordable message must not end the recording
                     self.get_logger().error(f"{sub.topic_name}: message not recorded: {exc}",
                                             throttle_duration_sec=5.0)
-                taken += 1
-            else:
-                emptied = False
+                count += 1
+            taken += count
+            emptied = emptied and count < max_per_topic  # at the limit, more may be waiting
         if emptied:
             # Every queue was emptied after the clock `clock_before` had been taken: a lockstep plant sends
             # step k's clock only once the answers of step k-1 are in, so the messages of earlier steps had

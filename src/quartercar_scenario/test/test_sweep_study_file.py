@@ -125,7 +125,9 @@ def test_leases_never_share_a_domain_and_skip_one_a_participant_holds(tmp_path):
         assert (first.acquire(), second.acquire()) == (229, 230)
         first.release()
         with lease() as third:
-            assert third == 229                             # released, so free again
+            assert third == 231                             # the least recently used free one
+            with lease() as fourth:
+                assert fourth == 229                        # released, so free again
         second.release()
 
 
