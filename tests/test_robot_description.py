@@ -8,6 +8,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import rclpy
+from quartercar_foxglove.bridge_core import UrdfTree
 from std_msgs.msg import String
 
 from quartercar_common import contract
@@ -132,19 +133,12 @@ def test_the_body_chain_moves_the_corners_as_the_model_does(model):
     found = joints(urdf)
     layout = corner_layout(model, VehicleParameters())
     q = np.array([0.01, 0.002, -0.003][:len(layout.body_coordinates)])
-
-    def rotation(axis, angle):
-        k = np.array(axis, dtype=float)
-        cross = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-        return np.eye(3) + math.sin(angle) * cross + (1 - math.cos(angle)) * cross @ cross
-
-    turn = np.eye(3)
-    for name, angle in zip(layout.body_coordinates[1:], q[1:]):
-        turn = turn @ rotation(xyz(found[name], "axis"), angle)
+    tree = UrdfTree.from_urdf(urdf)  # the bridge's /tf: each joint's origin, then its motion along or about its axis
+    body = tree.pose("body", dict(zip(layout.body_coordinates, q)))
     heave = xyz(found[contract.BODY_HEAVE], "origin")
     for i, corner in enumerate(plant.corners):
         mount = xyz(found[contract.body_corner_joint(corner)], "origin")
-        point = heave + np.array([0, 0, q[0]]) + turn @ (mount - heave)
+        point = body.apply(mount - heave)  # the corner in the body's frame at rest, where the moved body puts it
         assert math.isclose(point[2] - mount[2], layout.geometry[i] @ q, abs_tol=1e-5), corner
 
 

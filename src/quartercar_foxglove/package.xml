@@ -4,7 +4,7 @@
   <name>quartercar_foxglove</name>
   <version>0.1.0</version>
   <description>Live view in Foxglove: a WebSocket bridge node (foxglove-sdk) serving the loop's topics as CDR with
-    ros2msg schemas, sim time and the nodes' parameters.</description>
+    ros2msg schemas, sim time, the nodes' parameters and /tf from the URDF and the joint states.</description>
   <maintainer email="maintainers@quartercar.dev">quartercar maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -14,6 +14,7 @@
   <exec_depend>quartercar_recording</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>quartercar_plant</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
