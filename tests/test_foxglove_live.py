@@ -1,5 +1,5 @@
 """`quartercar simulate --foxglove` as a Foxglove user sees it, through a WebSocket client that is not the
-foxglove-sdk (quartercar_foxglove.probe): the loop's channels, a JointState, the URDF and a gain."""
+foxglove-sdk (quartercar_foxglove.probe): the loop's channels, a JointState, the URDF, its /tf and a gain."""
 import json
 import os
 import re
@@ -9,12 +9,15 @@ import subprocess
 import time
 
 import pytest
-from quartercar_foxglove.probe import Probe
+from quartercar_foxglove.bridge_core import UrdfTree
+from quartercar_foxglove.probe import MessageFrame, Probe
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 
 from quartercar_common import contract
+from quartercar_plant.description import quarter_car_urdf
+from quartercar_plant.model import QuarterCarParameters
 
 LAYOUT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "docs", "foxglove-layout.json")
 
@@ -54,9 +57,10 @@ def live(tmp_path_factory):
     client = connect(f"ws://127.0.0.1:{port}", process)
     topics = [contract.PLANT_JOINT_STATES, contract.ROBOT_DESCRIPTION, contract.ACTUATOR_FORCE,
               contract.PLANT_ROAD]
-    channels = client.wait_channels(topics, timeout=30)
-    ids = client.subscribe(*topics)
-    got = {"line": line, "channels": channels, "server_info": client.server_info}
+    channels = client.wait_channels([*topics, contract.TF], timeout=30)
+    ids = client.subscribe(*topics, contract.TF)
+    got = {"line": line, "channels": {t: channels[t] for t in topics}, "tf_channel": channels[contract.TF],
+           "server_info": client.server_info}
     got["kp"] = client.parameters({"op": "getParameters", "parameterNames": ["/pid_controller.kp"]})
     got["set"] = client.parameters({"op": "setParameters",
                                     "parameters": [{"name": "/pid_controller.kp", "value": 2100}]})
@@ -64,6 +68,16 @@ def live(tmp_path_factory):
     got["joint"] = client.message(ids[contract.PLANT_JOINT_STATES], timeout=60)
     got["force"] = client.message(ids[contract.ACTUATOR_FORCE], timeout=30)
     got["urdf"] = client.message(ids[contract.ROBOT_DESCRIPTION], timeout=30)
+    # /tf until the body is drawn somewhere else than in its first message: the road steps up at 0.5 s.
+    bodies = []
+
+    def body_moved(frame) -> bool:
+        if isinstance(frame, MessageFrame) and frame.subscription == ids[contract.TF]:
+            bodies.extend(t for t in client.decode(contract.TF, frame.payload)["transforms"]
+                          if t["child_frame_id"] == "body")
+        return len(bodies) > 1 and abs(bodies[-1]["translation"]["z"] - bodies[0]["translation"]["z"]) > 1e-3
+    client.wait(body_moved, 30, "a /tf message with the body moved")
+    got["tf"] = [bodies[0], bodies[-1]]
     client.close()
     out, err = process.communicate(timeout=120)
     got.update(code=process.returncode, stdout="".join(lines) + out, stderr=err)
@@ -92,12 +106,20 @@ def test_a_joint_state_a_force_and_the_urdf_decode(live):
     assert '<robot name="quarter_car">' in deserialize_message(live["urdf"].payload, String).data
 
 
+def test_tf_moves_the_urdfs_body_link_as_the_car_moves(live):
+    channel = live["tf_channel"]
+    assert (channel["schemaName"], channel["encoding"]) == ("foxglove.FrameTransforms", "protobuf")
+    first, later = live["tf"]
+    assert first["parent_frame_id"] == later["parent_frame_id"] == "ground"  # the URDF's root and links
+    assert abs(later["translation"]["z"] - first["translation"]["z"]) > 1e-3
+
+
 def test_the_pid_gain_is_read_and_set_through_the_bridge(live):
     assert live["kp"] == [{"name": "/pid_controller.kp", "value": 2044.0, "type": "float64"}]
     assert live["set"] == live["kp_after"] == [{"name": "/pid_controller.kp", "value": 2100.0, "type": "float64"}]
 
 
-def test_the_layout_shows_loop_topics_and_the_urdf_topic():
+def test_the_layout_shows_loop_topics_and_the_urdf_moved_by_tf():
     with open(LAYOUT, encoding="utf-8") as stream:
         layout = json.load(stream)
     paths = [p["value"] for config in layout["configById"].values() for p in config.get("paths", [])]
@@ -105,3 +127,7 @@ def test_the_layout_shows_loop_topics_and_the_urdf_topic():
     urdf = [layer for config in layout["configById"].values() for layer in config.get("layers", {}).values()
             if layer.get("layerId") == "foxglove.Urdf"]
     assert [layer["topic"] for layer in urdf] == [contract.ROBOT_DESCRIPTION]
+    # The 3D panel follows the URDF's root link and takes the bridge's /tf, which moves the links.
+    [three_d] = [config for key, config in layout["configById"].items() if key.startswith("3D!")]
+    assert three_d["followTf"] == UrdfTree.from_urdf(quarter_car_urdf(QuarterCarParameters())).root == "ground"
+    assert three_d["topics"][contract.TF]["visible"] is True

@@ -16,6 +16,9 @@ PLANT_IMU = "/plant/imu"                  # sensor_msgs/Imu, body acceleration i
 PLANT_ROAD = "/plant/road"                # sensor_msgs/JointState, road height the plant used at t_k
 PLANT_EVENTS = "/plant/events"            # std_msgs/String, JSON lines: started, finished, warnings
 ROBOT_DESCRIPTION = "/robot_description"  # std_msgs/String, the plant's URDF, latched (robot_state_publisher's)
+# Not a ROS topic: the Foxglove bridge's channel of the URDF's transforms (foxglove.FrameTransforms), what
+# robot_state_publisher would publish on /tf from /plant/joint_states and /plant/road.
+TF = "/tf"
 # Lockstep flow control: a recorder on sim time says up to which time it has taken every message
 # (time_ref; source: its output file), and the plant never runs more than max_unrecorded_steps past it.
 RECORDER_PROGRESS = "/recorder/progress"  # sensor_msgs/TimeReference

@@ -12,7 +12,12 @@ What foxglove_bridge (the ROS package) serves, for this project's nodes, in Pyth
   times on it; /clock is read only while some client subscribes to something (each reader costs the plant's
   every step);
 * the Parameters capability: get, set and subscribe, relayed to every node's parameter services, names
-  ``/node.parameter``.
+  ``/node.parameter``;
+* ``/tf`` (foxglove.FrameTransforms, protobuf), what robot_state_publisher would publish: the URDF from
+  /robot_description (parsed when it arrives or changes) and the newest /plant/joint_states and /plant/road
+  samples made into each joint's transform (bridge_core.UrdfTree), at most TF_RATE_HZ times a wall second, the
+  fixed joints once per new client and URDF; its readers exist only while a client subscribes to /tf. A graph
+  with a ROS /tf of its own (robot_state_publisher running) is served that one instead.
 
 The WebSocket server calls back on its own thread; every ROS call runs on the executor's thread (tasks
 handed over with Executor.create_task), and a parameter request waits there for at most
@@ -30,6 +35,8 @@ import time
 import foxglove
 import rclpy
 from foxglove import Channel, Schema
+from foxglove.channels import FrameTransformsChannel
+from foxglove.messages import FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3
 from foxglove.websocket import Capability
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterEvent, ParameterValue
@@ -38,10 +45,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
 
 from quartercar_common import contract
-from quartercar_common.cdr import read_clock
+from quartercar_common.cdr import read_clock, read_joint_state
 from quartercar_common.node_support import StartupError, drive_sim_clock, run_node, shutdown
 from quartercar_recording.player_node import message_class
 
@@ -54,6 +63,9 @@ TIME_PERIOD_S = 0.01     # the Time capability: at most 100 time updates a secon
 NODE_CLOCK_UPDATE_NS = 10_000_000
 DRAIN_LIMIT = 1000       # per subscription and drain: samples beyond it wait for the next one
 LATCHED_DEPTH = 100      # as contract.latched_qos: what a latched topic's late subscriber gets
+TF_RATE_HZ = 60.0        # /tf: at most this many messages a wall second (the plant steps at up to 1 kHz)
+TF_JOINT_TOPICS = (contract.PLANT_JOINT_STATES, contract.PLANT_ROAD)  # the joint positions /tf is made of
+TF_INPUTS = (*TF_JOINT_TOPICS, contract.ROBOT_DESCRIPTION)
 
 # foxglove.ParameterType for bridge_core's hints (the SDK derives the rest from the value)
 _HINTS = {core.HINT_FLOAT64: foxglove.ParameterType.Float64,
@@ -90,6 +102,14 @@ def ros_value(ros_type: int, value) -> ParameterValue:
             value = [bytes([b]) for b in value]
         setattr(msg, _VALUE_FIELDS[ros_type], value)
     return msg
+
+
+def frame_transform(stamp_ns: int, transform: core.Transform) -> FrameTransform:
+    sec, nsec = divmod(stamp_ns, 1_000_000_000)
+    (x, y, z), (qx, qy, qz, qw) = transform.translation, transform.rotation
+    return FrameTransform(timestamp=Timestamp(sec, nsec), parent_frame_id=transform.parent,
+                          child_frame_id=transform.child, translation=Vector3(x=x, y=y, z=z),
+                          rotation=Quaternion(x=qx, y=qy, z=qz, w=qw))
 
 
 def foxglove_parameter(name: str, ros_type: int, value) -> foxglove.Parameter:
@@ -132,6 +152,14 @@ class FoxgloveBridge(Node):
         self._param_clients: dict[str, AsyncParameterClient] = {}
         self._watched_parameters: set[str] = set()
         self._parameter_events = None
+        self._tf_channel: FrameTransformsChannel | None = None
+        self._tf_clients: set[int] = set()
+        self._tf_tree: core.UrdfTree | None = None
+        self._tf_urdf: bytes | None = None        # the CDR of the URDF parsed (or refused) last
+        self._tf_samples: dict[str, bytes] = {}   # the newest sample of each of TF_JOINT_TOPICS
+        self._tf_fresh = False                    # a sample or URDF not yet sent
+        self._tf_fixed_due = False                # the fixed joints: a new client or URDF
+        self._next_tf_s = 0.0
         self._relays = 0  # parameter requests under way: the loop then spins the executor more often
         self._relays_lock = threading.Lock()
         self.executor_ = SingleThreadedExecutor()
@@ -159,6 +187,7 @@ class FoxgloveBridge(Node):
             self._by_channel.pop(entry.channel.id(), None)
             self._unsubscribe_ros(entry)
             entry.channel.close()
+        self._advertise_tf(contract.TF not in table)
         for topic, spec in table.items():
             if topic in self._topics or topic in self._skipped:
                 continue
@@ -173,6 +202,7 @@ class FoxgloveBridge(Node):
                               message_encoding=spec.encoding, context=self.fg_context)
             self._topics[topic] = entry = _Topic(spec, channel, msg_type)
             self._by_channel[channel.id()] = entry
+            self._update_reader(entry)  # /tf's clients may be waiting for it
 
     def _schema_missing(self, topic: str, type_name: str, error) -> None:
         if topic not in self._skipped:
@@ -186,6 +216,11 @@ class FoxgloveBridge(Node):
         self.executor_.create_task(self._unsubscribe, channel.id, client.id)
 
     def _subscribe(self, channel_id: int, client_id: int) -> None:
+        if self._tf_channel is not None and channel_id == self._tf_channel.id():
+            self._tf_clients.add(client_id)
+            self._tf_fixed_due = self._tf_fresh = True  # the new client gets every transform at once
+            self._update_tf_readers()
+            return
         entry = self._by_channel.get(channel_id)
         if entry is None:
             return
@@ -200,13 +235,28 @@ class FoxgloveBridge(Node):
         self._update_clock_reader()
 
     def _unsubscribe(self, channel_id: int, client_id: int) -> None:
+        if self._tf_channel is not None and channel_id == self._tf_channel.id():
+            self._tf_clients.discard(client_id)
+            self._update_tf_readers()
+            return
         entry = self._by_channel.get(channel_id)
         if entry is None:
             return
         entry.clients.discard(client_id)
-        if not entry.clients:
-            self._unsubscribe_ros(entry)
+        self._update_reader(entry)
         self._update_clock_reader()
+
+    def _wanted(self, entry: _Topic) -> bool:
+        """A topic is read while a client subscribes to it, or to /tf if /tf is made of it."""
+        return bool(entry.clients) or (bool(self._tf_clients) and entry.spec.topic in TF_INPUTS)
+
+    def _update_reader(self, entry: _Topic) -> None:
+        if entry.spec.topic == contract.CLOCK:
+            return  # _update_clock_reader's
+        if self._wanted(entry) and entry.subscription is None:
+            self._subscribe_ros(entry)
+        elif not self._wanted(entry):
+            self._unsubscribe_ros(entry)
 
     def _subscribe_ros(self, entry: _Topic) -> None:
         topic = entry.spec.topic
@@ -214,12 +264,17 @@ class FoxgloveBridge(Node):
         latched = core.stream_or_latched(durabilities) == "latched"
         entry.cache = collections.deque(maxlen=LATCHED_DEPTH) if latched else None
         log = entry.channel.log
+        tf_input = self._on_description if topic == contract.ROBOT_DESCRIPTION else (
+            self._on_joint_sample(topic) if topic in TF_JOINT_TOPICS else None)
 
         def forward(data: bytes) -> None:
+            if tf_input is not None:
+                tf_input(data)
             if self.sim_time and self._clock_reader is not None and not self.sim_ns and not latched:
                 return  # on sim time before the first /clock: no time to log it at (a latched message is state)
             log_time = self.log_time_ns()
-            log(data, log_time=log_time)
+            if entry.clients:
+                log(data, log_time=log_time)
             if entry.cache is not None:
                 entry.cache.append((data, log_time))
         entry.forward = forward
@@ -239,13 +294,15 @@ class FoxgloveBridge(Node):
         """/clock is read while its channel has clients, or on sim time while any channel has (the Time
         capability): one reader for both."""
         clock = self._topics.get(contract.CLOCK)
-        wanted = bool(clock and clock.clients) or (self.sim_time and any(e.clients for e in self._topics.values()))
+        wanted = bool(clock and clock.clients) or (self.sim_time and (
+            bool(self._tf_clients) or any(e.clients for e in self._topics.values())))
         if wanted and self._clock_reader is None:
             self._clock_reader = self.create_subscription(Clock, contract.CLOCK, self._on_clock,
                                                           stream_qos(self.depth), raw=True)
         elif not wanted and self._clock_reader is not None:
             self.destroy_subscription(self._clock_reader)
             self._clock_reader = None
+            self.sim_ns = 0  # unknown until /clock is read again: nothing is logged at a stale time meanwhile
 
     def _on_clock(self, data: bytes) -> None:
         try:
@@ -261,13 +318,76 @@ class FoxgloveBridge(Node):
 
     def broadcast_time(self) -> None:
         """The newest sim time to the clients, at most every TIME_PERIOD_S."""
-        if not self.sim_time or self.sim_ns == self._sent_time_ns:
+        if not self.sim_time or not self.sim_ns or self.sim_ns == self._sent_time_ns:
             return
         now = time.monotonic()
         if now >= self._next_time_s:
             self._next_time_s = now + TIME_PERIOD_S
             self._sent_time_ns = self.sim_ns
             self.server.broadcast_time(self.sim_ns)
+
+    # -- /tf -----------------------------------------------------------------------------------------------
+    def _advertise_tf(self, wanted: bool) -> None:
+        """The /tf channel, unless the graph has a /tf of its own (then served as any other topic)."""
+        if wanted and self._tf_channel is None:
+            self._tf_channel = FrameTransformsChannel(contract.TF, context=self.fg_context)
+        elif not wanted and self._tf_channel is not None:
+            self._tf_channel.close()
+            self._tf_channel = None
+            self._tf_clients.clear()
+            self._update_tf_readers()
+
+    def _update_tf_readers(self) -> None:
+        if not self._tf_clients:
+            self._tf_samples.clear()  # stale once the readers go: a later client waits for new samples
+        for topic in TF_INPUTS:
+            entry = self._topics.get(topic)
+            if entry is not None:
+                self._update_reader(entry)
+        self._update_clock_reader()
+
+    def _on_joint_sample(self, topic: str):
+        samples = self._tf_samples
+
+        def keep(data: bytes) -> None:  # per sample: the newest is kept, decoded only when sent
+            samples[topic] = data
+            self._tf_fresh = True
+        return keep
+
+    def _on_description(self, data: bytes) -> None:
+        if data == self._tf_urdf:
+            return
+        self._tf_urdf = data
+        try:
+            self._tf_tree = core.UrdfTree.from_urdf(deserialize_message(data, String).data)
+        except ValueError as error:
+            self._tf_tree = None
+            self.get_logger().warning(f"no {contract.TF} from {contract.ROBOT_DESCRIPTION}: {error}")
+        self._tf_fixed_due = self._tf_fresh = True
+
+    def publish_tf(self) -> None:
+        """The transforms of the newest joint positions (and the fixed joints when due) to /tf's clients, at most
+        TF_RATE_HZ times a second."""
+        channel, tree = self._tf_channel, self._tf_tree
+        if channel is None or tree is None or not self._tf_clients or not (self._tf_fresh or self._tf_fixed_due):
+            return
+        now = time.monotonic()
+        if now < self._next_tf_s or (self.sim_time and not self.sim_ns):
+            return  # too soon, or on sim time before the first /clock
+        log_time = self.log_time_ns()
+        stamped = [(log_time, t) for t in tree.fixed_transforms()] if self._tf_fixed_due else []
+        samples = []
+        for topic in TF_JOINT_TOPICS:
+            if topic in self._tf_samples:
+                try:
+                    samples.append(read_joint_state(self._tf_samples[topic]))
+                except ValueError:
+                    pass  # not little-endian CDR (a foreign writer): its joints are not drawn
+        stamped += core.stamped_transforms(tree, samples)
+        self._tf_fresh = self._tf_fixed_due = False
+        if stamped:
+            self._next_tf_s = now + 1.0 / TF_RATE_HZ
+            channel.log(FrameTransforms(transforms=[frame_transform(*item) for item in stamped]), log_time=log_time)
 
     # -- the loop --------------------------------------------------------------------------------------------
     def drain(self) -> int:
@@ -298,6 +418,7 @@ class FoxgloveBridge(Node):
                 self.executor_.spin_once(timeout_sec=0.0 if i or self.busy() else IDLE_WAIT_S)
             self.drain()
             self.broadcast_time()
+            self.publish_tf()
             if time.monotonic() >= next_poll:
                 next_poll = time.monotonic() + GRAPH_POLL_S
                 self.poll_graph()

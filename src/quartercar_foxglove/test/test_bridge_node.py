@@ -8,6 +8,7 @@ import subprocess
 import sys
 import threading
 import time
+import xml.etree.ElementTree as ET
 
 import pytest
 import rclpy
@@ -21,14 +22,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from quartercar_common import contract
+from quartercar_plant.description import quarter_car_urdf
+from quartercar_plant.model import QuarterCarParameters
 from quartercar_recording import schemas
 
 PERIOD_S = 0.01
 
 
 class FakeLoop:
-    """A node with a parameter, /plant/joint_states and /clock at 100 Hz (1 ms of sim time each), and a latched
-    /robot_description, spun in a thread."""
+    """A node with a parameter, /plant/joint_states and /clock at 100 Hz (1 ms of sim time each; the body's
+    position in m is the time in s), and the quarter car's URDF latched on /robot_description, spun in a thread."""
 
     def __init__(self):
         self.node = rclpy.create_node("fake_controller")
@@ -37,7 +40,8 @@ class FakeLoop:
         self.joints = self.node.create_publisher(JointState, contract.PLANT_JOINT_STATES, contract.loop_qos())
         self.clock = self.node.create_publisher(Clock, contract.CLOCK, contract.loop_qos())
         self.description = self.node.create_publisher(String, contract.ROBOT_DESCRIPTION, contract.latched_qos())
-        self.description.publish(String(data="<robot name='quarter_car'/>"))
+        self.urdf = quarter_car_urdf(QuarterCarParameters())
+        self.description.publish(String(data=self.urdf))
         self.k = 0
         self.node.create_timer(PERIOD_S, self.tick)
         self.executor = SingleThreadedExecutor()
@@ -172,14 +176,14 @@ def test_the_latched_robot_description_reaches_a_late_subscriber(loop, bridge, c
     client.wait_channels([contract.ROBOT_DESCRIPTION])
     ids = client.subscribe(contract.ROBOT_DESCRIPTION)
     frame = client.message(ids[contract.ROBOT_DESCRIPTION])
-    assert deserialize_message(frame.payload, String).data == "<robot name='quarter_car'/>"
+    assert deserialize_message(frame.payload, String).data == loop.urdf
     endpoints = bridge_endpoints(loop.node, contract.ROBOT_DESCRIPTION)
     assert_compatible(loop.node, contract.ROBOT_DESCRIPTION, endpoints[0])
     other = Probe(bridge)
     try:  # a second client while the bridge's subscription already exists gets it too
         other.wait_channels([contract.ROBOT_DESCRIPTION])
         again = other.message(other.subscribe(contract.ROBOT_DESCRIPTION)[contract.ROBOT_DESCRIPTION])
-        assert deserialize_message(again.payload, String).data == "<robot name='quarter_car'/>"
+        assert deserialize_message(again.payload, String).data == loop.urdf
     finally:
         other.close()
 
@@ -216,3 +220,45 @@ def test_parameter_updates_reach_a_subscribed_client(loop, client):
     assert update is not None
     [changed] = update["parameters"]
     assert changed["name"] == "/fake_controller.mode" and changed["value"] in written
+
+
+def rest_height(urdf: str, joint: str) -> float:
+    """A joint's origin z in the URDF (read here with ElementTree, not with the bridge's parser)."""
+    [element] = [j for j in ET.fromstring(urdf).iter("joint") if j.get("name") == joint]
+    return float(element.find("origin").get("xyz").split()[2])
+
+
+def test_tf_carries_each_joints_transform_from_the_urdf_and_the_joint_states(loop, client):
+    channel = client.wait_channels([contract.TF])[contract.TF]
+    assert (channel["schemaName"], channel["encoding"], channel["schemaEncoding"]) == (
+        "foxglove.FrameTransforms", "protobuf", "protobuf")
+    assert wait_for(lambda: not bridge_endpoints(loop.node, contract.PLANT_JOINT_STATES))  # nobody watches yet
+    sub = client.subscribe(contract.TF)[contract.TF]
+    received = []
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and (len(received) < 2 or time.monotonic() - received[0][0] < 1.0):
+        frame = client.message(sub)
+        received.append((time.monotonic(), client.decode(contract.TF, frame.payload), frame.log_time_ns))
+    # robot_state_publisher's /tf: parent and child are the URDF's links, each moving joint's origin plus the
+    # position (the body's is the time in s, the wheel's -0.5 m), stamped with the joint state's stamp.
+    body_rest, wheel_rest = rest_height(loop.urdf, contract.BODY_JOINT), rest_height(loop.urdf, contract.WHEEL_JOINT)
+    heights = []
+    for _, message, log_time in received:
+        got = {t["child_frame_id"]: t for t in message["transforms"]}
+        assert sorted(got) == ["body", "wheel"] and {t["parent_frame_id"] for t in got.values()} == {"ground"}
+        body = got["body"]
+        stamp_ns = body["timestamp"]["seconds"] * 1_000_000_000 + body["timestamp"]["nanos"]
+        assert body["translation"]["z"] == pytest.approx(body_rest + stamp_ns * 1e-9, abs=1e-9)
+        assert (body["translation"]["x"], body["translation"]["y"]) == (0.0, 0.0)
+        assert body["rotation"] == {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+        assert got["wheel"]["translation"]["z"] == pytest.approx(wheel_rest - 0.5)
+        assert abs(log_time - stamp_ns) < 50 * 1_000_000  # logged on sim time
+        heights.append(body["translation"]["z"])
+    assert heights[-1] > heights[0]  # the car moves
+    # At most TF_RATE_HZ (60) a wall second, however fast the joint states come.
+    span = received[-1][0] - received[0][0]
+    assert span >= 1.0 and len(received) <= 60 * span + 2
+    # Read only while watched.
+    assert bridge_endpoints(loop.node, contract.PLANT_JOINT_STATES)
+    client.unsubscribe(sub)
+    assert wait_for(lambda: not bridge_endpoints(loop.node, contract.PLANT_JOINT_STATES))
