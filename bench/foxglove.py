@@ -2,7 +2,7 @@
 
 With --foxglove, one client (quartercar_foxglove.probe, over `websockets`, in this process) connects as soon as
 the bridge listens and subscribes, as they are advertised, either to the channels of the shipped layout
-(docs/foxglove-layout.json: the states, the road, the force and the URDF) or to every channel, reading every
+(docs/foxglove-layout.json: the states, the road, the force, the URDF and /tf) or to every channel, reading every
 frame until the run ends. The runs alternate plain, layout, every channel, plain... (the machine's speed drifts
 from one minute to the next) and the ratios of the medians to the plain run's are the figures.
 
@@ -28,7 +28,7 @@ def _free_port() -> int:
         return probe.getsockname()[1]
 
 
-LAYOUT_TOPICS = frozenset({"/plant/joint_states", "/plant/road", "/actuator/force", "/robot_description"})
+LAYOUT_TOPICS = frozenset({"/plant/joint_states", "/plant/road", "/actuator/force", "/robot_description", "/tf"})
 VARIANTS = {"plain": None, "layout": LAYOUT_TOPICS, "every_channel": frozenset()}  # frozenset(): every channel
 
 
