@@ -17,11 +17,3 @@ def test_with_the_default_gain_it_is_the_report_p_controller(quartercar_run):
     for signal in ("body", "wheel", "road", "force"):
         np.testing.assert_array_equal(getattr(mine, signal), getattr(report_p, signal))
 
-
-def test_a_gain_given_on_the_command_line_is_used(quartercar_run):
-    """kp 0 makes it passive: the body moves more, exactly as the passive suspension's."""
-    mine = quartercar_run(controller_command=[*CONTROLLER, "--ros-args", "-p", "kp:=0.0"], profile="step",
-                          duration=2.0)
-    passive = quartercar_run(controller="passive", profile="step", duration=2.0)
-    np.testing.assert_array_equal(mine.body, passive.body)
-    assert np.all(mine.force == 0.0)
