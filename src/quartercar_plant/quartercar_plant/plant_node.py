@@ -8,6 +8,7 @@ See the package README for topics and parameters.
 """
 from __future__ import annotations
 
+import ctypes
 import json
 import time
 
@@ -36,6 +37,19 @@ MATCH_SETTLE_S = 0.25       # peers seen this long before the start: their side 
 EVENTS_ACK_LIMIT_S = 5.0    # at the end: at most this long for the readers to acknowledge the last samples
 EVENTS_ACK_SLICE_S = 0.05   # ... checking this often whether a signal came to end the wait
 RECORDER_WAIT_LOG_S = 1.0   # lockstep: say so once the run has waited this long for a recorder
+REALTIME_TIMER_SLACK_NS = 1000  # realtime: the main thread's timed waits end within 1 us of their timeout
+
+_PR_SET_TIMERSLACK = 29
+
+
+def set_timer_slack(nanoseconds: int) -> bool:
+    """Let the calling thread's timed waits overshoot by at most this much (Linux; the default is 50 us at
+    normal scheduling, 0 under SCHED_FIFO). A tighter slack lets the realtime loop sleep closer to its deadline
+    and busy-wait less of each period. False where the kernel refuses it."""
+    try:
+        return ctypes.CDLL(None).prctl(_PR_SET_TIMERSLACK, nanoseconds, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 class PlantNode(Node):
@@ -356,6 +370,8 @@ class PlantNode(Node):
         self._poller = Poller(self.loop_subscriptions) if self.polls_answers else None
         self._next_service_spin = time.monotonic()
         self._busy_tail = self.loop.busy_wait
+        if self.loop.mode == "realtime":
+            set_timer_slack(REALTIME_TIMER_SLACK_NS)
         try:
             self.engine.run(self.loop.step_count())
         except RoadSilentError as error:

@@ -95,7 +95,7 @@ class LoopSettings(Settings):
     max_unrecorded_steps: int = setting(2500, "", "lockstep: wait while a recorder on /recorder/progress is this "
                                         "many steps behind (half the topics' depth); 0 never waits", minimum=0,
                                         maximum=4000, read_only=True)
-    busy_wait: float = setting(2e-4, "s", "realtime: spin-wait this long before each deadline", minimum=0.0,
+    busy_wait: float = setting(5e-5, "s", "realtime: spin-wait this long before each deadline", minimum=0.0,
                                read_only=True)
     active_controller: str = setting("", "", "node whose answers drive the actuator; '' adopts the first to answer")
     switch_schedule: str = setting("", "", "scripted switches TIME:NODE,TIME:NODE (s of sim time)", read_only=True)

@@ -65,7 +65,7 @@ def test_loop_settings_validation():
     with pytest.raises(ValueError, match="time_step must be > 0"):
         LoopSettings(time_step=-1e-3)
     assert LoopSettings(mode="realtime", time_step=1e-3, busy_wait=5e-4).busy_wait == 5e-4
-    assert LoopSettings(mode="lockstep", time_step=1e-4).busy_wait == 2e-4  # lockstep never busy-waits
+    assert LoopSettings(mode="lockstep", time_step=1e-4).busy_wait == 5e-5  # lockstep never busy-waits
     with pytest.raises(ValueError, match=r"busy_wait must be at most half the time_step \(0.0005 s\), got 0.0006"):
         LoopSettings(mode="realtime", time_step=1e-3, busy_wait=6e-4)
 
