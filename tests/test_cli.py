@@ -75,16 +75,19 @@ def test_road_from_replays_the_same_road_exactly(step_run, pi_replay):
 def test_a_run_pinned_to_cpus_records_the_same_data(step_run, tmp_path):
     source, _ = step_run
     pinned = tmp_path / "pinned.mcap"
-    result = quartercar("simulate", "--profile", "step", "--controller", "pid", "--duration", "2", "--pin-cpus",
+    result = quartercar("simulate", "--profile", "step", "--controller", "pid", "--duration", "1", "--pin-cpus",
                         "--output", str(pinned))
     assert result.returncode == 0, result.stderr
     # the layout itself is unit-tested (test_cpu_layout.py); here: simulate applies and reports it
     expected = describe(cpu_layout(["recorder", "road", "pid_controller", "plant"], available_cpus()))
     assert f"CPUs: {expected}\n" in result.stdout
+    # A lockstep run is deterministic: the pinned 1 s is the first second of the unpinned 2 s (the step at 0.5 s).
     a, b = read_recording(str(source)), read_recording(str(pinned))
     for topic in ("/plant/joint_states", "/actuator/force_stamped"):
         for field in ("position", "effort"):
-            np.testing.assert_array_equal(a.topics[topic][field], b.topics[topic][field])
+            assert b.topics[topic][field].shape[0] == 1000
+            np.testing.assert_array_equal(a.topics[topic][field][:1000], b.topics[topic][field])
+    assert np.max(np.abs(b.topics["/plant/joint_states"]["position"][:, 0])) > 0.01  # the body moved
 
 
 def test_compare_prints_side_by_side_with_differences(step_run, pi_replay, tmp_path):
@@ -149,17 +152,31 @@ def test_loop_report_plant_form_on_the_deflection_is_the_report_p_row():
 
 
 def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path):
+    # The report's other plant under PI grows without bound; divergence_limit 0.1 m stops it at 1.4 s.
+    unstable = ["--profile", "step", "--controller", "pi", "--duration", "20", "--set", "suspension_stiffness=1800",
+                "--set", "unsprung_mass=90", "--set", "tire_stiffness=170000", "--set", "tire_damping=900",
+                "--set", "divergence_limit=0.1", "--json"]
     path = tmp_path / "unstable.mcap"
-    result = quartercar("simulate", "--profile", "step", "--controller", "pi", "--duration", "20",
-                        "--set", "suspension_stiffness=1800", "--set", "unsprung_mass=90",
-                        "--set", "tire_stiffness=170000", "--set", "tire_damping=900", "--output", str(path), "--json")
+    result = quartercar("simulate", *unstable, "--output", str(path))
     assert result.returncode == 3
     assert "state diverged at t=" in result.stderr and "Traceback" not in result.stderr
+    assert "beyond divergence_limit=0.1 m" in result.stderr
     metrics = json.loads(result.stdout)
     assert metrics["diverged"] is True and metrics["overshoot_pct"] is None
     recording = read_recording(str(path))
     assert recording.complete                       # finalized, and it keeps the divergence
-    assert np.max(np.abs(recording.topics["/plant/joint_states"]["position"][:, 0])) > 0.4
+    states, road = recording.topics["/plant/joint_states"], recording.topics["/plant/road"]
+    assert np.max(np.abs(states["position"][:, 0] - road["position"][:, 0])) > 0.09
+    # --engine offline prints what the node processes print, and takes the plant's loop parameters too.
+    offline = quartercar("simulate", *unstable, "--engine", "offline", "--output", str(tmp_path / "offline.mcap"))
+    assert offline.returncode == 3
+    assert [line for line in offline.stderr.splitlines() if "diverged at" in line] == \
+        [line for line in result.stderr.splitlines() if "diverged at" in line]
+    untimed = {"wall_time_s", "steps_per_s", "answer_wait_p50_us", "answer_wait_p99_us", "recorded_fraction",
+               "recording"}
+    assert {k: v for k, v in json.loads(offline.stdout).items() if k not in untimed} == \
+        {k: v for k, v in metrics.items() if k not in untimed}
+    assert 1000 < metrics["steps"] < 2000
 
 
 @pytest.mark.parametrize("args,message", [

@@ -50,16 +50,6 @@ def test_a_recording_loads_back_to_the_same_run_and_the_cli_reads_it(tmp_path):
                                                                               abs=1e-12)
 
 
-def test_simulate_engine_offline_prints_what_the_processes_engine_prints(tmp_path):
-    def metrics(*engine):
-        done = subprocess.run(["quartercar", "simulate", "--profile", "step", "--controller", "pi", "--duration", "1",
-                               "--json", "--output", str(tmp_path / f"{engine[-1]}.mcap"), *engine],
-                              capture_output=True, text=True, timeout=120)
-        assert done.returncode == 0, done.stderr
-        return {k: v for k, v in json.loads(done.stdout).items() if k not in TIMINGS | {"recording"}}
-    assert metrics("--engine", "offline") == metrics("--engine", "processes")
-
-
 def test_bad_engines_and_what_offline_cannot_run_are_refused():
     with pytest.raises(ValueError, match="engine must be one of offline, composed, processes, got 'gazebo'"):
         quartercar.simulate(engine="gazebo")

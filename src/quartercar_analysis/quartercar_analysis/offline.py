@@ -109,7 +109,8 @@ class DirectTransport:
 def run_direct(car, controllers: list, roads: list[RoadSettings], steps: int, record, time_step: float,
                control_period: float = 0.0, actuator: ActuatorSettings | None = None,
                sensors: SensorSettings | None = None, actuator_force_limit: float = math.inf,
-               transport_class=DirectTransport, stop_on_divergence: bool = False) -> PlantEngine:
+               transport_class=DirectTransport, stop_on_divergence: bool = False,
+               loop: LoopSettings | None = None) -> PlantEngine:
     """Run `steps` lockstep steps of `car` (QuarterCarPlant or VehiclePlant) on a PlantEngine over
     DirectTransport (or a subclass, or a factory with its arguments); the state diverging stops the run
     only if stop_on_divergence, as it does the plant node's. Returns the engine (its statistics, its guards,
@@ -123,8 +124,15 @@ def run_direct(car, controllers: list, roads: list[RoadSettings], steps: int, re
         One per track.
     record : callable
         record(time_ns, commands) for each state before it is integrated (see DirectTransport).
+    loop : LoopSettings, optional
+        The plant's loop parameters (divergence_limit, ...) as a node would get them; its time_step must be
+        `time_step`. Default: LoopSettings(time_step=time_step).
     """
-    engine = PlantEngine(car, LoopSettings(time_step=time_step), None, actuator, sensors,
+    if loop is None:
+        loop = LoopSettings(time_step=time_step)
+    elif loop.time_step != time_step:
+        raise ValueError(f"loop.time_step {loop.time_step:g} s differs from time_step {time_step:g} s")
+    engine = PlantEngine(car, loop, None, actuator, sensors,
                          force_limit=actuator_force_limit, stop_on_divergence=stop_on_divergence)
     engine.transport = transport_class(engine, controllers, roads, control_period, record)
     engine.run(steps)

@@ -131,7 +131,7 @@ def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dic
                             loop.step_count(), lambda _time_ns, _commands: None, scenario.time_step,
                             control_period=float(sets.get("control_period", 0.0)), actuator=actuator,
                             sensors=sensors, actuator_force_limit=loop.actuator_force_limit,
-                            transport_class=transport, stop_on_divergence=True)
+                            transport_class=transport, stop_on_divergence=True, loop=loop)
         events = engine.transport.events
         final = next(fields | {"event": name} for name, fields in events if name in ("finished", "diverged",
                                                                                           "road_lost"))

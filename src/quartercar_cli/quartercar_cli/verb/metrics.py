@@ -26,7 +26,7 @@ def run(args) -> int:
         for path in (plot_body_motion(data.vehicle, args.plot, stem), plot_corners(data.vehicle, args.plot, stem)):
             print(f"plot: {path}", file=sys.stderr)
     for warning in data.warnings:
-        print(f"quartercar: warning: {warning}", file=__import__("sys").stderr)
+        print(f"quartercar: warning: {warning}", file=sys.stderr)
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:
