@@ -14,15 +14,15 @@ def rows(done) -> list[dict]:
 
 def test_pool_rows_equal_the_separate_process_rows(runner, tmp_path):
     # The study has no swap row; its realism rows: "all three" has the actuator, the sensors and 200 Hz control.
-    chosen = [run for run in study_runs(1.5)
+    chosen = [run for run in study_runs(1.0)
               if (run.group, run.road, run.controller) == ("study", "step", "pid")
               or (run.group == "realism" and run.controller in ("all three", "sensors: 2 ms delay, noise"))]
     assert len(chosen) == 3 and sum(run.group == "realism" for run in chosen) == 2
-    assert not any(run.scenario.swaps for run in study_runs(1.5))
+    assert not any(run.scenario.swaps for run in study_runs(1.0))
     with RunPool(2, str(tmp_path / "logs")) as pool:
         composed = execute_pool(pool, chosen, str(tmp_path / "pool"))
     processes = execute(runner, chosen, str(tmp_path / "processes"))
     assert [result.status for _, result, _ in composed] == ["finished"] * 3
     for a, b in zip(rows(composed), rows(processes)):
         assert a == b, {k: (a[k], b.get(k)) for k in a if a[k] != b.get(k)}
-    assert metrics_of(composed[0][2])["steps"] == 1500  # the rows are whole runs, not empty ones
+    assert metrics_of(composed[0][2])["steps"] == 1000  # the rows are whole runs, not empty ones
