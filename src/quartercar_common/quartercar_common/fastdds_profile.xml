@@ -8,9 +8,9 @@
        heartbeat: our reading is that the writer then works through every sample since the previous
        acknowledgement while the publishing thread waits, so acknowledgements come more often;
      - a reliable writer ignores a reader's negative acknowledgement of a sample for 10 ms after sending it,
-       instead of 0 s: with 0, each sample sent to each reader wakes the writer's event thread once (5,000
-       wake-ups a second in a realtime plant); with 10 ms, once per 10 ms at most. A sample really lost is
-       resent at the next acknowledgement exchange (the heartbeat above) instead.
+       instead of 0 s: with 0, each sample sent to each reader in another process wakes the writer's event
+       thread once; with 10 ms, once per 10 ms at most. A sample really lost is resent at the next
+       acknowledgement exchange (the heartbeat above) instead.
      Transports, ROS_AUTOMATIC_DISCOVERY_RANGE, the 20 s lease and every QoS ROS sets stay rmw_fastrtps's.
      Your own FASTRTPS_DEFAULT_PROFILES_FILE (or FASTDDS_DEFAULT_PROFILES_FILE) replaces this file. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
