@@ -6,6 +6,7 @@ answers with an RCLError from C code), and stops cleanly on SIGINT/SIGTERM.
 """
 from __future__ import annotations
 
+import ctypes
 import gc
 import math
 import signal
@@ -26,6 +27,20 @@ from quartercar_common.discovery import discovery_defaults
 from quartercar_common.settings import SettingError, SettingSpec
 
 EXIT_BAD_INPUT = 2
+
+
+REALTIME_TIMER_SLACK_NS = 1000  # a realtime wait's thread: its timed waits end within 1 us of their timeout
+_PR_SET_TIMERSLACK = 29
+
+
+def set_timer_slack(nanoseconds: int) -> bool:
+    """Let the calling thread's timed waits overshoot by at most this much (Linux; the default is 50 us at
+    normal scheduling, 0 under SCHED_FIFO). A tighter slack lets a deadline loop sleep closer to its deadline
+    and busy-wait less of each period. False where the kernel refuses it."""
+    try:
+        return ctypes.CDLL(None).prctl(_PR_SET_TIMERSLACK, nanoseconds, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 class StartupError(Exception):

@@ -8,7 +8,6 @@ See the package README for topics and parameters.
 """
 from __future__ import annotations
 
-import ctypes
 import json
 import time
 
@@ -23,7 +22,15 @@ from quartercar_common import contract, intra_process
 from quartercar_common.cdr import JointStateFields
 from quartercar_common.loop_publishers import ClockPublisher, ImuPublisher, JointStatePublisher
 from quartercar_common.loop_subscriptions import create_joint_state_subscription
-from quartercar_common.node_support import StartupError, declare_settings, run_node, settings_guard, shutdown
+from quartercar_common.node_support import (
+    REALTIME_TIMER_SLACK_NS,
+    StartupError,
+    declare_settings,
+    run_node,
+    set_timer_slack,
+    settings_guard,
+    shutdown,
+)
 from quartercar_common.polling import POLL_WINDOW_S, SERVICE_SPIN_S, Poller
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.description import robot_description
@@ -37,19 +44,6 @@ MATCH_SETTLE_S = 0.25       # peers seen this long before the start: their side 
 EVENTS_ACK_LIMIT_S = 5.0    # at the end: at most this long for the readers to acknowledge the last samples
 EVENTS_ACK_SLICE_S = 0.05   # ... checking this often whether a signal came to end the wait
 RECORDER_WAIT_LOG_S = 1.0   # lockstep: say so once the run has waited this long for a recorder
-REALTIME_TIMER_SLACK_NS = 1000  # realtime: the main thread's timed waits end within 1 us of their timeout
-
-_PR_SET_TIMERSLACK = 29
-
-
-def set_timer_slack(nanoseconds: int) -> bool:
-    """Let the calling thread's timed waits overshoot by at most this much (Linux; the default is 50 us at
-    normal scheduling, 0 under SCHED_FIFO). A tighter slack lets the realtime loop sleep closer to its deadline
-    and busy-wait less of each period. False where the kernel refuses it."""
-    try:
-        return ctypes.CDLL(None).prctl(_PR_SET_TIMERSLACK, nanoseconds, 0, 0, 0) == 0
-    except (OSError, AttributeError):
-        return False
 
 
 class PlantNode(Node):

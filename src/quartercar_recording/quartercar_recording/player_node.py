@@ -25,7 +25,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 from rosgraph_msgs.msg import Clock
 
 from quartercar_common import contract
-from quartercar_common.node_support import run_node, shutdown
+from quartercar_common.node_support import REALTIME_TIMER_SLACK_NS, run_node, set_timer_slack, shutdown
 
 from .player import (
     QOS_DURATIONS,
@@ -40,7 +40,7 @@ from .player import (
 )
 
 NAME = "player"
-BUSY_WAIT_NS = 200_000          # the last 0.2 ms before a message is due: spin, don't sleep
+BUSY_WAIT_NS = 50_000           # the last 50 us before a message is due: spin, don't sleep (1 us timer slack)
 MAX_SLEEP_S = 0.05              # sleep in slices: a signal is seen within 50 ms
 ACK_TIMEOUT_S = 5.0             # at the end: at most this long for reliable subscribers to ack (loaded: slow)
 MATCH_SETTLE_S = 0.25           # with --wait-for-subscribers: after the matches, before the first message
@@ -208,7 +208,7 @@ class PlayerNode(Node):
             self.get_logger().info("Resuming play.")
 
     def wait_until(self, log_time_ns: int, schedule: Schedule, state: dict) -> bool:
-        """Sleep, then spin for the last 0.2 ms, until the message of *log_time_ns* is due (later by the time
+        """Sleep, then spin for the last BUSY_WAIT_NS, until the message of *log_time_ns* is due (later by the time
         spent paused); False if asked to stop."""
         periodic = self.clock_pub is not None and self.clock_period_ns
         while True:
@@ -287,6 +287,7 @@ class PlayerNode(Node):
         executor.add_node(self)
         spinner = threading.Thread(target=executor.spin, name="player-services", daemon=True)
         spinner.start()
+        set_timer_slack(REALTIME_TIMER_SLACK_NS)  # this thread's sleeps end on time: a short spin is enough
         started = time.monotonic()
         try:
             if self.wait_for_matches():

@@ -1,4 +1,5 @@
-"""The realtime plant's timer slack: set on the calling thread only, read back from the kernel."""
+"""The timer slack of a realtime wait (the plant's loop, the player): set on the calling thread only, read back
+from the kernel."""
 import ctypes
 import threading
 
@@ -6,7 +7,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from quartercar_plant.plant_node import REALTIME_TIMER_SLACK_NS, set_timer_slack
+from quartercar_common.node_support import REALTIME_TIMER_SLACK_NS, set_timer_slack
 
 PR_GET_TIMERSLACK = 30
 
