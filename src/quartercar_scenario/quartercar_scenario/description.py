@@ -11,6 +11,11 @@ from quartercar_common import contract
 from quartercar_common.discovery import discovery_defaults
 from quartercar_plant.description import plant_robot_description  # noqa: F401 (the offline one, re-exported)
 
+# The latched history (a URDF per parameter change) can arrive in more than one delivery: after the first sample,
+# the newest is the one held once nothing new has come for this long (over two of our writers' heartbeat periods,
+# after which a sample still missing is resent).
+HISTORY_QUIET_S = 0.25
+
 
 class _BlockDumper(yaml.SafeDumper):
     """Multi-line strings as literal blocks (|): the URDF stays readable in the file."""
@@ -49,7 +54,7 @@ def published_description(timeout_s: float = 30.0) -> str:
     got: list[str] = []
     try:
         executor.add_node(node)
-        # Depth 1: of the plant's latched history (a URDF per parameter change) only the newest comes.
+        # Depth 1: of the plant's latched history only the newest is kept, whatever is still queued.
         newest = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(String, contract.ROBOT_DESCRIPTION, lambda msg: got.append(msg.data), newest)
@@ -59,6 +64,12 @@ def published_description(timeout_s: float = 30.0) -> str:
         if not got:
             raise RuntimeError(f"no URDF on {contract.ROBOT_DESCRIPTION} within {timeout_s:g} s "
                                "(is a plant running in this ROS domain? check ROS_DOMAIN_ID)")
+        quiet_until = time.monotonic() + HISTORY_QUIET_S
+        while (now := time.monotonic()) < quiet_until:
+            count = len(got)
+            executor.spin_once(timeout_sec=quiet_until - now)
+            if len(got) > count:
+                quiet_until = time.monotonic() + HISTORY_QUIET_S
         return got[-1]
     finally:
         executor.shutdown()
