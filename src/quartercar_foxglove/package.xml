@@ -12,6 +12,8 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>quartercar_common</exec_depend>
   <exec_depend>quartercar_recording</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>quartercar_plant</test_depend>

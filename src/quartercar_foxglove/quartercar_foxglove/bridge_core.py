@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import argparse
 import base64
-import math
 import urllib.parse
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
 
 from quartercar_recording import schemas
 
@@ -241,34 +243,24 @@ IDENTITY = (0.0, 0.0, 0.0, 1.0)
 
 def quaternion_multiply(a, b) -> tuple[float, float, float, float]:
     """The Hamilton product a b of quaternions (x, y, z, w): rotate by b, then by a."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz)
+    return tuple((Rotation.from_quat(a) * Rotation.from_quat(b)).as_quat())
 
 
 def axis_angle_quaternion(axis, angle: float) -> tuple[float, float, float, float]:
     """The rotation by angle (rad) about axis (any length but 0) as a quaternion (x, y, z, w)."""
-    norm = math.sqrt(sum(c * c for c in axis))
-    s = math.sin(angle / 2) / norm
-    return (axis[0] * s, axis[1] * s, axis[2] * s, math.cos(angle / 2))
+    axis = np.asarray(axis, dtype=float)
+    return tuple(Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_quat())
 
 
 def rpy_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
     """A URDF origin's rpy: roll about x, then pitch about y, then yaw about z, all about the parent's fixed
-    axes (R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    return quaternion_multiply(axis_angle_quaternion((0, 0, 1), yaw), quaternion_multiply(
-        axis_angle_quaternion((0, 1, 0), pitch), axis_angle_quaternion((1, 0, 0), roll)))
+    axes (R = Rz(yaw) Ry(pitch) Rx(roll); scipy's extrinsic "xyz")."""
+    return tuple(Rotation.from_euler("xyz", (roll, pitch, yaw)).as_quat())
 
 
 def rotate(q, v) -> tuple[float, float, float]:
     """The vector v (x, y, z) rotated by the unit quaternion q (x, y, z, w)."""
-    x, y, z, w = q
-    # v + 2 w (u x v) + 2 u x (u x v), u the vector part
-    tx, ty, tz = 2 * (y * v[2] - z * v[1]), 2 * (z * v[0] - x * v[2]), 2 * (x * v[1] - y * v[0])
-    return (v[0] + w * tx + y * tz - z * ty, v[1] + w * ty + z * tx - x * tz, v[2] + w * tz + x * ty - y * tx)
+    return tuple(Rotation.from_quat(q).apply(v))
 
 
 @dataclass(frozen=True)
