@@ -50,11 +50,17 @@ class Poller:
     """Takes what is waiting in the given subscriptions' readers and runs their callbacks (a raw
     subscription's callback gets the CDR bytes, as from an executor: loop_subscriptions.py)."""
 
-    def __init__(self, subscriptions):
+    def __init__(self, subscriptions, context=None):
         # In the node's order: rclpy's TimeSource reader comes first, so a callback that reads the node's
         # clock sees the step's /clock whenever it has arrived (serving it last measured no faster).
         self._readers = [(s.handle, s.msg_type, s.raw, s.callback) for s in subscriptions
                          if s._callback_type == s.CallbackType.MessageOnly]
+        self._wait_set = (_rclpy.WaitSet(len(self._readers), 0, 0, 0, 0, 0, context.handle)
+                          if context is not None and self._readers else None)
+
+    @property
+    def empty(self) -> bool:
+        return not self._readers
 
     def take_ready(self) -> int:
         """Run the callback of the first reader (in the node's order) that has a message: 1, or 0."""
@@ -70,6 +76,17 @@ class Poller:
                 callback(got[0])
                 return 1
         return 0
+
+    def wait(self, seconds: float) -> None:
+        """Block until one of the readers has a message or `seconds` have passed, then take all that is waiting
+        (needs the context the Poller was made with)."""
+        wait_set = self._wait_set
+        wait_set.clear_entities()
+        for reader in self._readers:
+            wait_set.add_subscription(reader[0])
+        wait_set.wait(int(seconds * 1e9))
+        while self.take_ready():
+            pass
 
     def poll(self, done, seconds: float) -> bool:
         """Take and dispatch until done() or `seconds` have passed; the core is yielded on each empty poll."""
@@ -136,19 +153,12 @@ def spin_waiting(node, stop) -> None:
     try:
         while not stop():
             executor.spin_once(timeout_sec=0.0)  # services, parameters, timers; also takes a message if due
-            poller = Poller(node.subscriptions)  # rebuilt: subscriptions come and go
-            handles = [reader[0] for reader in poller._readers]
-            if not handles:
+            poller = Poller(node.subscriptions, node.context)  # rebuilt: subscriptions come and go
+            if poller.empty:
                 executor.spin_once(timeout_sec=SERVICE_SPIN_S)
                 continue
-            wait_set = _rclpy.WaitSet(len(handles), 0, 0, 0, 0, 0, node.context.handle)
             end = time.monotonic() + SERVICE_SPIN_S
             while not stop() and (left := end - time.monotonic()) > 0:
-                wait_set.clear_entities()
-                for handle in handles:
-                    wait_set.add_subscription(handle)
-                wait_set.wait(int(left * 1e9))
-                while poller.take_ready():
-                    pass
+                poller.wait(left)
     finally:
         executor.remove_node(node)

@@ -85,9 +85,10 @@ class PlantNode(Node):
                           if self.engine.modelled else None)
 
         # The engine's buffers take the answers: one per corner (force), one per road track.
-        # Lockstep across processes busy-polls its answers (polling.py), and then decodes them itself.
-        self.polls_answers = loop.mode == "lockstep" and not intra_process.active()
-        raw = self.polls_answers
+        # Across processes the plant takes its answers from its readers and decodes them itself: busy-polled in
+        # lockstep, from a wait set in real time (polling.py).
+        self.takes_answers = not intra_process.active()
+        raw = self.takes_answers
         self.loop_subscriptions = []
         for channel in self.engine.channels:
             self.loop_subscriptions += [
@@ -114,12 +115,11 @@ class PlantNode(Node):
         self._road_exit = ""  # an orchestrator said the road's process exited: why, for the road_lost event
         self.create_subscription(String, contract.NODE_EXITED, self._on_node_exited, contract.latched_qos())
 
-        # Polling needs an executor that does not queue an event per message (and one that serves raw
-        # subscriptions); composed runs and real time use the EventsExecutor.
-        self.executor_ = SingleThreadedExecutor() if self.polls_answers else EventsExecutor()
-        # Composed runs answer by direct call and a polling plant takes its answers itself: either way the
-        # executor is spun every SERVICE_SPIN_S in the lockstep loop, for services and parameters.
-        self.service_spin_interval_s = SERVICE_SPIN_S if intra_process.active() or self.polls_answers else None
+        # Taking answers needs an executor that does not queue an event per message (and one that serves raw
+        # subscriptions); composed runs use the EventsExecutor.
+        self.executor_ = SingleThreadedExecutor() if self.takes_answers else EventsExecutor()
+        # Composed runs answer by direct call and across processes the plant takes its answers itself: either
+        # way the executor is spun every SERVICE_SPIN_S during a run, for services and parameters.
         self.executor_.add_node(self)
         self._poller = None
         self._next_service_spin = 0.0
@@ -246,22 +246,33 @@ class PlantNode(Node):
 
     def wait_until(self, deadline: float) -> None:
         busy_tail = self._busy_tail
+        if self._poller is not None and deadline - time.monotonic() > self.loop.time_step / 2:
+            self._serve_services()  # early in the period: its executor spin (~0.25 ms) delays no step
         received = False
         while True:  # receive while waiting; leave a busy-wait tail for precision
             remaining = deadline - time.monotonic()
             if remaining <= busy_tail:
                 if not received:  # behind schedule: still take what has arrived, or nothing ever would
-                    self.spin_for(0.0)
+                    self._receive_for(0.0)
                 break
-            self.spin_for(remaining - busy_tail)
+            self._receive_for(remaining - busy_tail)
             received = True
         while time.monotonic() < deadline:
             pass
 
-    def between_steps(self) -> None:
-        if self.service_spin_interval_s is not None and time.monotonic() >= self._next_service_spin:
+    def _receive_for(self, seconds: float) -> None:
+        if self._poller is None:
+            self.spin_for(seconds)
+        else:
+            self._poller.wait(seconds)
+
+    def _serve_services(self) -> None:
+        if time.monotonic() >= self._next_service_spin:
             self.executor_.spin_once(timeout_sec=0.0)
-            self._next_service_spin = time.monotonic() + self.service_spin_interval_s
+            self._next_service_spin = time.monotonic() + SERVICE_SPIN_S
+
+    def between_steps(self) -> None:
+        self._serve_services()
         if self._slowest_recorded_ns is not None and self._unrecorded_limit_ns is not None \
                 and self._published_ns - self._slowest_recorded_ns > self._unrecorded_limit_ns:
             self._wait_for_recorders()
@@ -361,7 +372,7 @@ class PlantNode(Node):
 
     def run(self) -> None:
         self.wait_for_peers()
-        self._poller = Poller(self.loop_subscriptions) if self.polls_answers else None
+        self._poller = Poller(self.loop_subscriptions, self.context) if self.takes_answers else None
         self._next_service_spin = time.monotonic()
         self._busy_tail = self.loop.busy_wait
         if self.loop.mode == "realtime":
