@@ -6,7 +6,7 @@ processes share one ROS_DOMAIN_ID chosen for this module, with discovery
 limited to localhost, and are stopped in the fixtures' finally blocks.
 
 DDS discovery here occasionally takes up to ~3.5 s, longer than the list
-verbs wait (2-3 s): the list checks retry the command (like a user would
+verbs wait (1-3 s): the list checks retry the command (like a user would
 retype it) rather than assert on a single discovery.
 """
 from __future__ import annotations

@@ -29,7 +29,7 @@ def add_discovery_arguments(parser) -> None:
     """ros2cli's daemon options: accepted for compatibility; discovery is always direct here."""
     parser.add_argument("--spin-time", type=float, default=None, metavar="SPIN_TIME",
                         help="Spin time in seconds to wait for discovery (default: until the "
-                             "graph is quiet, 2 to 3 s)")
+                             "graph is quiet, 1 to 3 s)")
     parser.add_argument("-s", "--use-sim-time", action="store_true",
                         help="Enable ROS simulation time")
     parser.add_argument("--no-daemon", action="store_true",

@@ -10,10 +10,11 @@ from quartercar_ros2cli.api import CliError
 from quartercar_ros2cli.api.message import get_message_class
 from quartercar_ros2cli.api.node import HIDDEN_PREFIX, POLL, CliNode
 
-# Measured here (Fast DDS, LOCALHOST): another process is usually discovered
-# within 0.25 s, but one time in five only after 1.5-3.5 s.
-DISCOVERY_MIN = 2.0     # s: look at the graph at least this long ...
-DISCOVERY_QUIET = 0.5   # s: ... then answer once it has not changed for this long ...
+# A first contact that is missed is made at the peer's next announcement, every 0.5 s in the project's
+# Fast DDS profile (3 s in Fast DDS's own): the quiet spell outlasts one announcement period.
+# Measured in this package's README.
+DISCOVERY_MIN = 1.0     # s: look at the graph at least this long ...
+DISCOVERY_QUIET = 0.6   # s: ... then answer once it has not changed for this long ...
 DISCOVERY_MAX = 3.0     # s: ... and in any case after this long
 
 
@@ -38,9 +39,10 @@ def _signature(cli: CliNode):
 def discover(cli: CliNode, spin_time: float | None = None) -> None:
     """Wait for DDS discovery: a fixed spin_time if given, else until the graph is quiet.
 
-    ros2cli without its daemon spins a fixed 0.5 s, which often misses
-    nodes here; waiting for a quiet graph (at least 2 s, at most 3 s)
-    finds them nearly always. There is no daemon to remember the graph.
+    ros2cli without its daemon spins a fixed 0.5 s, which can miss nodes
+    whose first announcement was lost; waiting for a quiet graph (at least
+    1 s, at most 3 s) waits out one more announcement. There is no daemon
+    to remember the graph.
     """
     if spin_time is not None:
         cli.spin_for(max(0.0, spin_time - (time.monotonic() - cli.started)))
