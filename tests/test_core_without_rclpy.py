@@ -13,7 +13,7 @@ CORE = [
     "road_profile.profiles", "road_profile.iso8608", "road_profile.chirp", "road_profile.road_file",
     "quartercar_analysis.metrics", "quartercar_analysis.loop", "quartercar_analysis.offline",
     "quartercar_analysis.vehicle_offline", "quartercar_analysis.recording_metrics", "quartercar_analysis.comfort",
-    "quartercar_foxglove.bridge_core",
+    "quartercar_foxglove.bridge_core", "quartercar_foxglove.urdf_tf",
 ]
 
 # A meta-path finder that refuses every ROS client module: an import of one fails loudly.

@@ -9,13 +9,13 @@ import subprocess
 import time
 
 import pytest
-from quartercar_foxglove.bridge_core import UrdfTree
-from quartercar_foxglove.probe import MessageFrame, Probe
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 
 from quartercar_common import contract
+from quartercar_foxglove.probe import MessageFrame, Probe
+from quartercar_foxglove.urdf_tf import UrdfTree
 from quartercar_plant.description import quarter_car_urdf
 from quartercar_plant.model import QuarterCarParameters
 

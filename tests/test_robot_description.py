@@ -8,10 +8,10 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import rclpy
-from quartercar_foxglove.bridge_core import UrdfTree
 from std_msgs.msg import String
 
 from quartercar_common import contract
+from quartercar_foxglove.urdf_tf import UrdfTree
 from quartercar_plant.description import WHEEL_RADIUS_M, quarter_car_urdf, vehicle_urdf
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.vehicles import QuarterCarPlant, VehicleParameters, VehiclePlant, corner_layout

@@ -6,7 +6,7 @@ import pytest
 
 from quartercar_cli.main import VERBS, build_parser, requested_verb
 
-HEAVY = ("matplotlib", "scipy.signal", "scipy.stats", "quartercar_analysis.recording_metrics")
+HEAVY = ("matplotlib", "scipy.signal", "scipy.stats", "scipy.spatial", "quartercar_analysis.recording_metrics")
 
 
 def modules_loaded_by(code: str) -> set[str]:
@@ -19,6 +19,13 @@ def modules_loaded_by(code: str) -> set[str]:
 def test_switch_and_help_do_not_import_scipy_signal_or_matplotlib():
     assert modules_loaded_by("from quartercar_cli.main import build_parser; build_parser('switch')") == set()
     assert modules_loaded_by("from quartercar_cli.main import build_parser; build_parser(None)") == set()
+
+
+@pytest.mark.parametrize("verb", ["simulate", "play"])
+def test_simulate_and_play_parse_their_options_without_the_analysis_or_the_bridge_s_rotations(verb):
+    # The run needs scipy.signal only for its metrics at the end; --foxglove is parsed by bridge_core, which
+    # must not bring scipy.spatial (urdf_tf's rotations, for the bridge node only).
+    assert modules_loaded_by(f"from quartercar_cli.main import build_parser; build_parser({verb!r})") == set()
 
 
 def test_compare_still_gets_its_imports():

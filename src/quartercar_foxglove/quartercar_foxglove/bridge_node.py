@@ -15,7 +15,7 @@ What foxglove_bridge (the ROS package) serves, for this project's nodes, in Pyth
   ``/node.parameter``;
 * ``/tf`` (foxglove.FrameTransforms, protobuf), what robot_state_publisher would publish: the URDF from
   /robot_description (parsed when it arrives or changes) and the newest /plant/joint_states and /plant/road
-  samples made into each joint's transform (bridge_core.UrdfTree), at most TF_RATE_HZ times a wall second, the
+  samples made into each joint's transform (urdf_tf.UrdfTree), at most TF_RATE_HZ times a wall second, the
   fixed joints once per new client and URDF; its readers exist only while a client subscribes to /tf. A graph
   with a ROS /tf of its own (robot_state_publisher running) is served that one instead.
 
@@ -56,6 +56,7 @@ from quartercar_common.polling import take_queued
 from quartercar_recording.player_node import message_class
 
 from . import bridge_core as core
+from . import urdf_tf
 
 GRAPH_POLL_S = 1.0       # new topics are advertised within this
 BATCH_S = 0.01           # while samples flow: one drain of every subscription per 10 ms
@@ -105,7 +106,7 @@ def ros_value(ros_type: int, value) -> ParameterValue:
     return msg
 
 
-def frame_transform(stamp_ns: int, transform: core.Transform) -> FrameTransform:
+def frame_transform(stamp_ns: int, transform: urdf_tf.Transform) -> FrameTransform:
     sec, nsec = divmod(stamp_ns, 1_000_000_000)
     (x, y, z), (qx, qy, qz, qw) = transform.translation, transform.rotation
     return FrameTransform(timestamp=Timestamp(sec, nsec), parent_frame_id=transform.parent,
@@ -155,7 +156,7 @@ class FoxgloveBridge(Node):
         self._parameter_events = None
         self._tf_channel: FrameTransformsChannel | None = None
         self._tf_clients: set[int] = set()
-        self._tf_tree: core.UrdfTree | None = None
+        self._tf_tree: urdf_tf.UrdfTree | None = None
         self._tf_urdf: bytes | None = None        # the CDR of the URDF parsed (or refused) last
         self._tf_samples: dict[str, bytes] = {}   # the newest sample of each of TF_JOINT_TOPICS
         self._tf_fresh = False                    # a sample or URDF not yet sent
@@ -360,7 +361,7 @@ class FoxgloveBridge(Node):
             return
         self._tf_urdf = data
         try:
-            self._tf_tree = core.UrdfTree.from_urdf(deserialize_message(data, String).data)
+            self._tf_tree = urdf_tf.UrdfTree.from_urdf(deserialize_message(data, String).data)
         except ValueError as error:
             self._tf_tree = None
             self.get_logger().warning(f"no {contract.TF} from {contract.ROBOT_DESCRIPTION}: {error}")
@@ -384,7 +385,7 @@ class FoxgloveBridge(Node):
                     samples.append(read_joint_state(self._tf_samples[topic]))
                 except ValueError:
                     pass  # not little-endian CDR (a foreign writer): its joints are not drawn
-        stamped += core.stamped_transforms(tree, samples)
+        stamped += urdf_tf.stamped_transforms(tree, samples)
         self._tf_fresh = self._tf_fixed_due = False
         if stamped:
             self._next_tf_s = now + 1.0 / TF_RATE_HZ

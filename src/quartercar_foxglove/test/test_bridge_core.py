@@ -1,5 +1,5 @@
-"""bridge_core without a ROS graph: addresses, the channel table, parameter names and values, the URDF's
-transforms."""
+"""bridge_core and urdf_tf without a ROS graph: addresses, the channel table, parameter names and values, the
+URDF's transforms."""
 import math
 import urllib.parse
 
@@ -10,6 +10,7 @@ from rclpy.parameter import Parameter
 from quartercar_common import contract
 from quartercar_common.cdr import encode_joint_state, read_joint_state
 from quartercar_foxglove import bridge_core as core
+from quartercar_foxglove import urdf_tf
 from quartercar_plant.description import WHEEL_RADIUS_M, quarter_car_urdf
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 
@@ -110,23 +111,23 @@ def close(actual, expected):
 
 
 def test_a_prismatic_joint_moves_its_child_along_the_axis_from_the_origin():
-    tree = core.UrdfTree.from_urdf(urdf(joint("lift", "prismatic", "base", "top", xyz="0.1 0.2 0.3")))
+    tree = urdf_tf.UrdfTree.from_urdf(urdf(joint("lift", "prismatic", "base", "top", xyz="0.1 0.2 0.3")))
     [t] = tree.transforms({"lift": 0.05})
     assert (t.parent, t.child) == ("base", "top") and tree.root == "base"
-    assert close(t.translation, (0.1, 0.2, 0.35)) and t.rotation == core.IDENTITY
+    assert close(t.translation, (0.1, 0.2, 0.35)) and t.rotation == urdf_tf.IDENTITY
     # The axis is in the joint's frame: an origin turned 90 degrees about z makes x the parent's y.
-    tree = core.UrdfTree.from_urdf(urdf(joint("slide", "prismatic", "a", "b", xyz="1 0 0", rpy="0 0 1.5707963267948966",
-                                              axis="1 0 0")))
+    tree = urdf_tf.UrdfTree.from_urdf(urdf(joint("slide", "prismatic", "a", "b", xyz="1 0 0",
+                                                 rpy="0 0 1.5707963267948966", axis="1 0 0")))
     assert close(tree.transforms({"slide": 0.2})[0].translation, (1.0, 0.2, 0.0))
 
 
 def test_a_revolute_joint_turns_its_child_about_the_axis_after_the_origin():
-    tree = core.UrdfTree.from_urdf(urdf(joint("pitch", "revolute", "a", "b", axis="0 1 0")))
+    tree = urdf_tf.UrdfTree.from_urdf(urdf(joint("pitch", "revolute", "a", "b", axis="0 1 0")))
     [t] = tree.transforms({"pitch": 0.1})
     assert close(t.rotation, (0.0, math.sin(0.05), 0.0, math.cos(0.05))) and t.translation == (0.0, 0.0, 0.0)
     # With an origin (1, 2, 3), yaw 90 degrees: the origin's rotation first, then the joint's, by hand:
     # (0, 0, s, c) (0, sin .05, 0, cos .05) = (-s sin .05, c sin .05, s cos .05, c cos .05), s = c = sqrt(1/2).
-    tree = core.UrdfTree.from_urdf(urdf(joint("pitch", "revolute", "a", "b", xyz="1 2 3",
+    tree = urdf_tf.UrdfTree.from_urdf(urdf(joint("pitch", "revolute", "a", "b", xyz="1 2 3",
                                               rpy="0 0 1.5707963267948966", axis="0 1 0")))
     [t] = tree.transforms({"pitch": 0.1})
     s = math.sqrt(0.5)
@@ -137,14 +138,14 @@ def test_a_revolute_joint_turns_its_child_about_the_axis_after_the_origin():
 
 
 def test_an_origins_rpy_is_roll_then_pitch_then_yaw_about_fixed_axes():
-    q = core.rpy_quaternion(math.pi / 2, 0.0, math.pi / 2)  # Rz(90) Rx(90)
-    assert close(core.rotate(q, (0.0, 1.0, 0.0)), (0.0, 0.0, 1.0))
-    assert close(core.rotate(q, (1.0, 0.0, 0.0)), (0.0, 1.0, 0.0))
-    assert close(core.rotate(core.rpy_quaternion(0.0, math.pi / 2, 0.0), (1.0, 0.0, 0.0)), (0.0, 0.0, -1.0))
+    q = urdf_tf.rpy_quaternion(math.pi / 2, 0.0, math.pi / 2)  # Rz(90) Rx(90)
+    assert close(urdf_tf.rotate(q, (0.0, 1.0, 0.0)), (0.0, 0.0, 1.0))
+    assert close(urdf_tf.rotate(q, (1.0, 0.0, 0.0)), (0.0, 1.0, 0.0))
+    assert close(urdf_tf.rotate(urdf_tf.rpy_quaternion(0.0, math.pi / 2, 0.0), (1.0, 0.0, 0.0)), (0.0, 0.0, -1.0))
 
 
 def test_fixed_joints_once_moving_ones_with_a_position_and_mimic_joints_follow():
-    tree = core.UrdfTree.from_urdf(urdf(
+    tree = urdf_tf.UrdfTree.from_urdf(urdf(
         joint("mount", "fixed", "world", "base", xyz="0 0 1"),
         joint("lift", "prismatic", "base", "top"),
         joint("twin", "prismatic", "base", "shadow", extra="<mimic joint='lift' multiplier='2' offset='0.1'/>"),
@@ -167,17 +168,17 @@ def test_fixed_joints_once_moving_ones_with_a_position_and_mimic_joints_follow()
                                   urdf(joint("j", "fixed", "a", "b", xyz="1 2"))])
 def test_a_broken_urdf_is_refused(text):
     with pytest.raises(ValueError):
-        core.UrdfTree.from_urdf(text)
+        urdf_tf.UrdfTree.from_urdf(text)
 
 
 def test_the_quarter_cars_links_sit_where_the_plants_joint_states_put_them():
     """The plant's URDF fed a /plant/joint_states and a /plant/road sample, through their CDR: each link its rest
     height above the ground plus its displacement (description.py's geometry)."""
     params = QuarterCarParameters()
-    tree = core.UrdfTree.from_urdf(quarter_car_urdf(params))
+    tree = urdf_tf.UrdfTree.from_urdf(quarter_car_urdf(params))
     states = read_joint_state(encode_joint_state(5_000, [contract.BODY_JOINT, contract.WHEEL_JOINT], [0.01, -0.02]))
     road = read_joint_state(encode_joint_state(4_000, [contract.ROAD_JOINT], [0.005]))
-    got = {t.child: (stamp, t) for stamp, t in core.stamped_transforms(tree, [states, road])}
+    got = {t.child: (stamp, t) for stamp, t in urdf_tf.stamped_transforms(tree, [states, road])}
     rest = {"body": WHEEL_RADIUS_M + 2 * params.sprung_mass * STANDARD_GRAVITY / params.suspension_stiffness,
             "wheel": WHEEL_RADIUS_M, "road": 0.0}
     moved = {"body": 0.01, "wheel": -0.02, "road": 0.005}
@@ -186,4 +187,4 @@ def test_the_quarter_cars_links_sit_where_the_plants_joint_states_put_them():
         assert stamp == (4_000 if link == "road" else 5_000) and t.parent == "ground"
         # the URDF holds 6 significant digits
         assert t.translation == pytest.approx((0.0, 0.0, rest[link] + moved[link]), abs=1e-6)
-        assert t.rotation == core.IDENTITY
+        assert t.rotation == urdf_tf.IDENTITY

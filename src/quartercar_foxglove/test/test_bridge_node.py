@@ -12,7 +12,6 @@ import xml.etree.ElementTree as ET
 
 import pytest
 import rclpy
-from quartercar_foxglove.probe import Probe
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSCompatibility, ReliabilityPolicy, qos_check_compatible
@@ -22,6 +21,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from quartercar_common import contract
+from quartercar_foxglove.probe import Probe
 from quartercar_plant.description import quarter_car_urdf
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_recording import schemas

@@ -10,7 +10,6 @@ ends with the player.
 from __future__ import annotations
 
 from quartercar_foxglove.bridge_core import address_argument, connect_line
-
 from quartercar_ros2cli.api import CliError
 from quartercar_ros2cli.api.bag import add_play_arguments, exec_player
 

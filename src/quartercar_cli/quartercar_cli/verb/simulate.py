@@ -8,9 +8,8 @@ import shlex
 import sys
 import threading
 
-from quartercar_foxglove.bridge_core import address_argument, connect_line
-
 from quartercar_common.node_support import StartupError, check_params_file
+from quartercar_foxglove.bridge_core import address_argument, connect_line
 from quartercar_scenario.runner import Runner
 from quartercar_scenario.scenario import (
     USER_CONTROLLER,
