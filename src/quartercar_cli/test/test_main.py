@@ -21,10 +21,10 @@ def test_switch_and_help_do_not_import_scipy_signal_or_matplotlib():
     assert modules_loaded_by("from quartercar_cli.main import build_parser; build_parser(None)") == set()
 
 
-@pytest.mark.parametrize("verb", ["simulate", "play"])
-def test_simulate_and_play_parse_their_options_without_the_analysis_or_the_bridge_s_rotations(verb):
-    # The run needs scipy.signal only for its metrics at the end; --foxglove is parsed by bridge_core, which
-    # must not bring scipy.spatial (urdf_tf's rotations, for the bridge node only).
+@pytest.mark.parametrize("verb", ["simulate", "play", "metrics"])
+def test_run_verbs_parse_their_options_without_the_analysis_or_the_bridge_s_rotations(verb):
+    # simulate needs scipy.signal only for its metrics at the end, metrics once the file is there; --foxglove
+    # is parsed by bridge_core, which must not bring scipy.spatial (urdf_tf's rotations, for the bridge node).
     assert modules_loaded_by(f"from quartercar_cli.main import build_parser; build_parser({verb!r})") == set()
 
 

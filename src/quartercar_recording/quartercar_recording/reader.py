@@ -63,6 +63,17 @@ class RecordingError(ValueError):
     """Nothing readable in the file (or it is not an MCAP file)."""
 
 
+def file_size(path: str) -> int:
+    """The size of a recording that can be opened and is not empty; RecordingError otherwise."""
+    try:
+        size = os.path.getsize(path)
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot open ({exc.strerror or exc})") from None
+    if size == 0:
+        raise RecordingError(f"{path}: empty file, not an MCAP recording")
+    return size
+
+
 @dataclass
 class Recording:
     """Columns of a recording: ``topics[topic][column] -> np.ndarray``."""
@@ -179,12 +190,7 @@ class _Reader:
             p = stop
 
     def run(self) -> Recording:
-        try:
-            size = os.path.getsize(self.path)
-        except OSError as exc:
-            raise RecordingError(f"{self.path}: cannot open ({exc.strerror or exc})") from None
-        if size == 0:
-            raise RecordingError(f"{self.path}: empty file, not an MCAP recording")
+        size = file_size(self.path)
         try:
             with open(self.path, "rb") as f:
                 mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)

@@ -5,7 +5,7 @@ import json
 import os
 import sys
 
-from quartercar_analysis.recording_metrics import load_run, metrics_of
+from quartercar_recording.reader import file_size
 from quartercar_scenario.tables import metric_lines
 
 
@@ -16,6 +16,8 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    file_size(args.recording)  # a missing or empty file is said before the analysis is imported (scipy.signal, ~1 s)
+    from quartercar_analysis.recording_metrics import load_run, metrics_of
     data = load_run(args.recording)
     metrics = metrics_of(data)
     if args.plot:
