@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>quartercar_common</exec_depend>
   <exec_depend>quartercar_scenario</exec_depend>
   <exec_depend>quartercar_analysis</exec_depend>
   <!-- launch/simulate.launch.py only: a full ROS install has them, the PyPI wheels do not -->

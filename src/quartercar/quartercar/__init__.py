@@ -23,8 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ENGINES", "Run", "load", "simulate"]
-__version__ = "0.1.0"
+from quartercar_common import __version__
+
+__all__ = ["ENGINES", "Run", "__version__", "load", "simulate"]
 
 ENGINES = ("offline", "composed", "processes")
 

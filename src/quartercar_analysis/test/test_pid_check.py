@@ -75,5 +75,9 @@ def test_a_run_warns_at_start_up():
 
     bus = {**BUS.as_dict(), "kp": 1664200.0, "ki": 1248150.0, "kd": 416050.0,
            "measurement": "suspension_deflection", "amplitude": STEP}
-    with pytest.warns(UserWarning, match="output_limit 10000 N dominates"):
+    with pytest.warns(UserWarning) as warned:
         quartercar.simulate(profile="step", controller="pid", duration=0.2, set=bus)
+    messages = [str(w.message) for w in warned]
+    assert len(messages) == 2
+    assert messages[0].startswith("derivative_filter 100 rad/s dominates")
+    assert messages[1].startswith("output_limit 10000 N dominates")

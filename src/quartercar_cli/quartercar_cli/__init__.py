@@ -1,2 +1,1 @@
 """The quartercar command line: one module per verb (simulate, study, metrics, loop, ...), argparse and printing."""
-__version__ = "0.1.0"

@@ -51,7 +51,7 @@ def build_parser(verb_to_load: str | None = None) -> argparse.ArgumentParser:
     """Every verb is listed, but only verb_to_load's module is imported for its options.
     Why: all of them together import scipy.signal, scipy.stats and matplotlib, ~3 s of CPU here
     before `quartercar switch` could act or `quartercar simulate` could start a node."""
-    from quartercar_cli import __version__
+    from quartercar_common import __version__
 
     parser = argparse.ArgumentParser(prog="quartercar", description=__doc__)
     parser.add_argument("--version", action="version", version=f"quartercar {__version__}")

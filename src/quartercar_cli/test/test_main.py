@@ -64,8 +64,8 @@ def test_an_unknown_verb_is_named_with_what_to_use_instead(capsys):
 
 
 def test_version(capsys):
-    from quartercar_cli import __version__
     from quartercar_cli.main import main
+    from quartercar_common import __version__
 
     with pytest.raises(SystemExit) as done:
         main(["--version"])

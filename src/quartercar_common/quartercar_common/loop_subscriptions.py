@@ -1,12 +1,12 @@
 """Subscriptions to the loop's stamped messages whose callbacks get plain fields, not messages.
 
-A node that busy-polls in lockstep (polling.py) subscribes raw and decodes the CDR with
-``struct`` (cdr.read_joint_state: ~2 us a JointState here, against ~10 us for rclpy to build
-the Python message, on the round trip's critical path). Every other node subscribes typed,
-because rclpy's EventsExecutor cannot serve raw subscriptions, and the same callback gets the
-message's fields. In a composed run the loop publisher hands the fields over as it was given
-them, with no message in between (intra_process.py). Bytes in another encoding (a big-endian
-publisher) fall back to rclpy's deserializer.
+Across processes every loop node takes its messages from its readers itself (polling.py: busy-polled
+in lockstep, from a wait set otherwise), so it subscribes raw and decodes the CDR with ``struct``
+(cdr.read_joint_state: ~2 us a JointState here, against ~10 us for rclpy to build the Python
+message). In a composed run the loop publisher hands the fields over as it was given them, with no
+message in between (intra_process.py). A typed subscription (raw False outside a composed run, for
+an executor that cannot serve raw ones, as rclpy's EventsExecutor) gets the same fields. Bytes in
+another encoding (a big-endian publisher) fall back to rclpy's deserializer.
 """
 from __future__ import annotations
 

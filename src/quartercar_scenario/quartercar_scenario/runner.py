@@ -646,7 +646,7 @@ def provenance(scenario: Scenario, parameters: dict[str, dict], domain_id: int, 
     """MCAP metadata records: enough to understand and re-run the file alone.
 
     parameters: every node's parameters as it reports them, by node name."""
-    from quartercar_scenario import __version__
+    from quartercar_common import __version__
 
     root = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
     metadata = {
