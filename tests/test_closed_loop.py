@@ -104,10 +104,14 @@ def test_short_realtime_run_reports_its_lateness_and_runs_on_where_sched_fifo_is
     def refuse(*_args):
         raise PermissionError(1, "Operation not permitted")
     monkeypatch.setattr(os, "sched_setscheduler", refuse)
-    niced: dict[int, int] = {}
+    niced: dict[int, tuple[int, str]] = {}  # process or thread id -> (nice, its name then)
     set_priority = os.setpriority
-    monkeypatch.setattr(os, "setpriority", lambda which, pid, nice: (niced.update({pid: nice}),
-                                                                      set_priority(which, pid, nice)))
+
+    def record_nice(which, pid, nice):
+        with open(f"/proc/{pid}/comm") as stream:
+            niced[pid] = (nice, stream.read().strip())
+        set_priority(which, pid, nice)
+    monkeypatch.setattr(os, "setpriority", record_nice)
     lines: list[str] = []
     runner = Runner(domain_id=module_domain, log=lines.append)  # realtime's default: SCHED_FIFO if permitted
     try:
@@ -118,8 +122,12 @@ def test_short_realtime_run_reports_its_lateness_and_runs_on_where_sched_fifo_is
     assert len([line for line in lines if "SCHED_FIFO is not permitted" in line and "normal priority" in line]) == 1
     assert [line for line in lines
             if line.startswith("realtime: the nodes run at SCHED_OTHER, every node but the plant at nice 10")]
-    assert {p.spec.name: niced.get(p.process.pid, 0) for p in runner.current} == {
+    assert {p.spec.name: niced.get(p.process.pid, (0, ""))[0] for p in runner.current} == {
         "recorder": 10, "road": 10, "pid_controller": 10, "plant": 0}
+    # The recorder thread by thread: its Fast DDS threads too, but not the receive threads, which take the log time.
+    names = [name for _, name in niced.values()]
+    assert any(name.startswith("dds.ev.") for name in names), names
+    assert not [name for name in names if name.startswith(("dds.shm.", "dds.udp.")) and name != "dds.shm.wdog"], names
     summary = result.plant_summary
     steps, late = summary["steps"], summary["late_steps"]
     assert steps == 1000 and 0 <= late <= steps

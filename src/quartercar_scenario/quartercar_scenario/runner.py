@@ -293,16 +293,17 @@ class Runner:
                     self._fifo_refused = True
                     self.log("realtime: SCHED_FIFO is not permitted for this user (needs root, CAP_SYS_NICE or an "
                              "rtprio limit in /etc/security/limits.conf); running at normal priority")
-        if spec.name not in ("plant", CONTAINER):
-            os.setpriority(os.PRIO_PROCESS, process.pid, PEER_NICE)
-        else:
+        if spec.name in ("plant", CONTAINER):
             self._plant_slice = _request_slice(process.pid, PLANT_SLICE_S)
+        elif spec.name != "recorder":  # niced thread by thread once ready (_receive_at_loop_priority)
+            os.setpriority(os.PRIO_PROCESS, process.pid, PEER_NICE)
 
     def _receive_at_loop_priority(self, recorder: NodeProcess) -> None:
         """The recorder's Fast DDS receive threads (named dds.shm.PORT and dds.udp.PORT, all there once it sees
         every topic) at the loop's priority, its own threads below: a sample's log time is taken as it arrives,
         on those threads, and at the recorder's priority they waited behind the loop's nodes. They only take a
-        sample in and wake the recorder: no spinning."""
+        sample in and wake the recorder: no spinning. At normal scheduling the receive threads stay at nice 0
+        and every other thread goes to PEER_NICE (a thread the niced ones start inherits their nice)."""
         task_dir = f"/proc/{recorder.process.pid}/task"
         try:
             tasks = os.listdir(task_dir)
@@ -312,8 +313,11 @@ class Runner:
             try:
                 with open(f"{task_dir}/{tid}/comm") as stream:
                     name = stream.read().strip()
-                if name.startswith(("dds.shm.", "dds.udp.")) and name != "dds.shm.wdog":
+                receive = name.startswith(("dds.shm.", "dds.udp.")) and name != "dds.shm.wdog"
+                if self._fifo_priority and receive:
                     os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(self._fifo_priority))
+                elif not self._fifo_priority and not receive:
+                    os.setpriority(os.PRIO_PROCESS, int(tid), PEER_NICE)
             except (OSError, ValueError):  # the thread ended meanwhile
                 continue
 
@@ -324,7 +328,7 @@ class Runner:
         if self._fifo_priority:
             return f"{self.scheduling}, the recorder {max(1, self._fifo_priority - RECORDER_PRIORITY_BELOW)}"
         plant = f", the plant on a {PLANT_SLICE_S * 1e3:g} ms slice" if self._plant_slice else ""
-        return f"SCHED_OTHER, every node but the plant at nice {PEER_NICE}{plant}"
+        return f"SCHED_OTHER, every node but the plant at nice {PEER_NICE} (the recorder's receive threads 0){plant}"
 
     @staticmethod
     def _stop(processes: list[NodeProcess], timeout: float = 10.0) -> None:
@@ -432,7 +436,7 @@ class Runner:
                        lambda: f"the recorder to see every topic ({self._recorder_missing(provenance, loop_topics)})",
                        processes)
             result.phase_s["recorder_ready"] = time.monotonic() - started
-            if self._fifo_priority and not composed:
+            if self._realtime and not composed:
                 self._receive_at_loop_priority(processes[0])
             # The recorder sees every publisher; give the publishers' side of those matches a moment too
             # (discovery is asymmetric), or a topic's first samples can miss the recording. The moment
