@@ -4,7 +4,8 @@ machine's own floor for the same scheduling, measured in the same rounds.
 Each round runs, for each scheduling, the bare 1 kHz deadline loop (bench.deadline_floor), and then one
 realtime run (sine road, PID) per layout that uses it:
 
-- normal: `--rt-priority 0` (SCHED_OTHER, every node but the plant at nice 10); floor: SCHED_OTHER;
+- normal: `--rt-priority 0` (SCHED_OTHER, every node but the plant at nice 10, the recorder's receive threads
+  excepted); floor: SCHED_OTHER;
 - default: no option (SCHED_FIFO 60 where permitted, the recorder 55); floor: SCHED_FIFO 60;
 - default + 1 hog: the same next to one CPU-bound SCHED_OTHER process; floor: SCHED_FIFO 60 + 1 hog;
 - composed: `--engine composed` (one process, SCHED_FIFO 60 where permitted); floor: SCHED_FIFO 60.
