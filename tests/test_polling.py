@@ -1,4 +1,4 @@
-"""The lockstep receive path (quartercar_common.polling) and the shared /clock reader (drive_sim_clock)."""
+"""The receive paths across processes (quartercar_common.polling) and the shared /clock reader (drive_sim_clock)."""
 import time
 import types
 
@@ -119,6 +119,28 @@ def test_spin_polling_serves_messages_and_parameter_requests_while_it_polls(cont
         assert got == [float(i) for i in range(2000)]
         assert future.done() and future.result().results[0].successful
         assert node.get_parameter("gain").value == 2.0
+    finally:
+        node.destroy_node()
+        peer.destroy_node()
+
+
+def test_poller_wait_blocks_until_a_message_and_takes_every_one_waiting(context):
+    node, peer = make_node("waiting", False), rclpy.create_node("sender")
+    try:
+        got = []
+        z_sub = node.create_subscription(Float64, "/polling_test/z", lambda m: got.append(m.data), contract.loop_qos())
+        pub = peer.create_publisher(Float64, "/polling_test/z", contract.loop_qos())
+        wait_matched(pub, [z_sub])
+        poller = polling.Poller(node.subscriptions, node.context)
+        poller.wait(0.05)  # nothing sent: it times out and takes nothing
+        assert got == []
+        for value in (1.0, 2.0, 3.0):
+            pub.publish(Float64(data=value))
+        wait_until_waiting(node, [z_sub])
+        started = time.monotonic()
+        poller.wait(30.0)  # returns with what waits, not after 30 s
+        assert got == [1.0, 2.0, 3.0] and time.monotonic() - started < 10.0
+        assert polling.Poller([], node.context).empty
     finally:
         node.destroy_node()
         peer.destroy_node()

@@ -79,8 +79,11 @@ class Poller:
 
     def wait(self, seconds: float) -> None:
         """Block until one of the readers has a message or `seconds` have passed, then take all that is waiting
-        (needs the context the Poller was made with)."""
+        (the Poller needs the node's context for this)."""
         wait_set = self._wait_set
+        if wait_set is None:  # no readers: nothing can arrive
+            time.sleep(seconds)
+            return
         wait_set.clear_entities()
         for reader in self._readers:
             wait_set.add_subscription(reader[0])
