@@ -24,6 +24,7 @@ new instance). No ROS imports.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from importlib.metadata import EntryPoint, entry_points
 from typing import NamedTuple
 
@@ -63,9 +64,16 @@ class ControllerNotFound(LookupError):
     """No installed distribution registers a controller of that name."""
 
 
+@functools.cache
+def _registered_points() -> tuple[EntryPoint, ...]:
+    # importlib.metadata reads every installed distribution's metadata on each call (~25 ms here, and a
+    # simulate asked 11 times); what is installed does not change while a process runs.
+    return tuple(sorted(entry_points(group=GROUP), key=lambda p: p.name))
+
+
 def registered() -> dict[str, EntryPoint]:
-    """Every controller registered in the entry-point group, by name."""
-    return {point.name: point for point in sorted(entry_points(group=GROUP), key=lambda p: p.name)}
+    """Every controller registered in the entry-point group, by name (read once per process)."""
+    return {point.name: point for point in _registered_points()}
 
 
 def controller_class(name: str) -> type:
