@@ -66,8 +66,8 @@ class ControllerNotFound(LookupError):
 
 @functools.cache
 def _registered_points() -> tuple[EntryPoint, ...]:
-    # importlib.metadata reads every installed distribution's metadata on each call (~25 ms here, and a
-    # simulate asked 11 times); what is installed does not change while a process runs.
+    # importlib.metadata rereads every installed distribution's metadata on each call, and one simulate asks
+    # many times; what is installed does not change while a process runs.
     return tuple(sorted(entry_points(group=GROUP), key=lambda p: p.name))
 
 

@@ -2,8 +2,8 @@
 each joint's transform parent link -> child link (:class:`UrdfTree`, the URDF's forward kinematics).
 
 No rclpy and no foxglove import here: the tests check it against hand-computed transforms without a ROS graph.
-Apart from bridge_core because scipy's rotations take ~0.25 s to import, which `quartercar simulate` and
-`quartercar play` (they parse their --foxglove address with bridge_core) need not pay.
+Apart from bridge_core because scipy's rotations are slow to import (the package README), and `quartercar
+simulate` and `quartercar play`, which parse their --foxglove address with bridge_core, need not pay for them.
 """
 from __future__ import annotations
 

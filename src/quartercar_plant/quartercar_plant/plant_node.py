@@ -247,7 +247,7 @@ class PlantNode(Node):
     def wait_until(self, deadline: float) -> None:
         busy_tail = self._busy_tail
         if self._poller is not None and deadline - time.monotonic() > self.loop.time_step / 2:
-            self._serve_services()  # early in the period: its executor spin (~0.25 ms) delays no step
+            self._serve_services()  # early in the period, where the executor's spin delays no step
         received = False
         while True:  # receive while waiting; leave a busy-wait tail for precision
             remaining = deadline - time.monotonic()

@@ -16,7 +16,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    file_size(args.recording)  # a missing or empty file is said before the analysis is imported (scipy.signal, ~1 s)
+    file_size(args.recording)  # a missing or empty file is said before the slow import of the analysis
     from quartercar_analysis.recording_metrics import load_run, metrics_of
     data = load_run(args.recording)
     metrics = metrics_of(data)
