@@ -295,15 +295,15 @@ class Runner:
                              "rtprio limit in /etc/security/limits.conf); running at normal priority")
         if spec.name in ("plant", CONTAINER):
             self._plant_slice = _request_slice(process.pid, PLANT_SLICE_S)
-        elif spec.name != "recorder":  # niced thread by thread once ready (_receive_at_loop_priority)
+        elif spec.name != "recorder":  # niced thread by thread once ready (_schedule_recorder_threads)
             os.setpriority(os.PRIO_PROCESS, process.pid, PEER_NICE)
 
-    def _receive_at_loop_priority(self, recorder: NodeProcess) -> None:
-        """The recorder's Fast DDS receive threads (named dds.shm.PORT and dds.udp.PORT, all there once it sees
-        every topic) at the loop's priority, its own threads below: a sample's log time is taken as it arrives,
-        on those threads, and at the recorder's priority they waited behind the loop's nodes. They only take a
-        sample in and wake the recorder: no spinning. At normal scheduling the receive threads stay at nice 0
-        and every other thread goes to PEER_NICE (a thread the niced ones start inherits their nice)."""
+    def _schedule_recorder_threads(self, recorder: NodeProcess) -> None:
+        """The recorder's threads, once it sees every topic (its Fast DDS receive threads, dds.shm.PORT and
+        dds.udp.PORT, are all there then). They take each sample's log time as it arrives and only wake the
+        recorder: no spinning. Under SCHED_FIFO they run at the loop's priority (at the recorder's they waited
+        behind the loop's nodes), its other threads below; at normal scheduling they stay at nice 0 and every
+        other thread goes to PEER_NICE (a thread the niced ones start inherits their nice)."""
         task_dir = f"/proc/{recorder.process.pid}/task"
         try:
             tasks = os.listdir(task_dir)
@@ -437,7 +437,7 @@ class Runner:
                        processes)
             result.phase_s["recorder_ready"] = time.monotonic() - started
             if self._realtime and not composed:
-                self._receive_at_loop_priority(processes[0])
+                self._schedule_recorder_threads(processes[0])
             # The recorder sees every publisher; give the publishers' side of those matches a moment too
             # (discovery is asymmetric), or a topic's first samples can miss the recording. The moment
             # counts from when the recorder first saw them all: the parameter reads since then count.
