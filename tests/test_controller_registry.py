@@ -2,43 +2,29 @@
 parameter descriptors carry units, ranges and read_only."""
 import json
 import os
+import shutil
 import subprocess
 import sys
-import textwrap
+from pathlib import Path
 
 import pytest
 
-TOY = textwrap.dedent("""\
-    from dataclasses import dataclass, field
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "registered_controller"
 
-
-    @dataclass(frozen=True)
-    class ToyParameters:
-        gain: float = field(default=1000.0, metadata={"unit": "N/m", "description": "force per metre of x1"})
-
-
-    class Toy:
-        Parameters = ToyParameters
-
-        def __init__(self, parameters):
-            self.parameters = parameters
-
-        def command(self, state) -> float:
-            return -self.parameters.gain * state.x1
-    """)
 # Timing figures and the file name differ between runs of the same loop; every other metric must not.
 NOT_COMPARED = {"wall_time_s", "steps_per_s", "recording", "recorded_fraction"}
 
 
 @pytest.fixture(scope="module")
-def toy_environ(tmp_path_factory):
-    """A temporary distribution on PYTHONPATH: one module and its entry point, nothing of the project edited."""
+def example_environ(tmp_path_factory):
+    """examples/registered_controller installed as a user installs it (pip, its own pyproject and entry point)
+    into a directory on PYTHONPATH: nothing of the project edited."""
+    source = tmp_path_factory.mktemp("source") / "registered_controller"
+    shutil.copytree(EXAMPLE, source)  # pip builds in the source tree: keep the checkout clean
     site = tmp_path_factory.mktemp("site")
-    (site / "toy_controller.py").write_text(TOY)
-    info = site / "toy_controller-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: toy-controller\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[quartercar.controllers]\ntoy = toy_controller:Toy\n")
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--disable-pip-version-check", "--no-deps",
+                    "--no-build-isolation", "--no-index", "--target", str(site), str(source)],
+                   check=True, capture_output=True, timeout=120)
     return {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")])}
 
 
@@ -48,29 +34,34 @@ def quartercar(environ, *args, timeout=180):
     return done.stdout
 
 
-def test_the_toy_is_listed_with_its_parameters(toy_environ):
-    listed = {c["name"]: c for c in json.loads(quartercar(toy_environ, "controllers", "--json"))}
-    assert {"passive", "p", "pi", "pid", "skyhook", "groundhook", "hybrid", "lqr", "toy"} <= set(listed)
-    toy = listed["toy"]
-    assert toy["class"] == "toy_controller:Toy" and toy["distribution"] == "toy-controller"
-    assert toy["parameters"] == [{"name": "gain", "type": "float", "default": 1000.0, "unit": "N/m", "range": "",
-                                  "minimum": None, "maximum": None, "description": "force per metre of x1",
-                                  "read_only": False}]
+def test_the_example_is_listed_with_its_parameters(example_environ):
+    listed = {c["name"]: c for c in json.loads(quartercar(example_environ, "controllers", "--json"))}
+    assert {"passive", "p", "pi", "pid", "skyhook", "groundhook", "hybrid", "lqr", "spring_damper"} <= set(listed)
+    example = listed["spring_damper"]
+    assert example["class"] == "spring_damper_controller:SpringDamper"
+    assert example["distribution"] == "spring-damper-controller"
+    stiffness = example["parameters"][0]
+    assert stiffness == {"name": "stiffness", "type": "float", "default": 2044.0, "unit": "N/m", "range": ">= 0",
+                         "minimum": 0.0, "maximum": None, "description": "force per metre of body displacement x1",
+                         "read_only": False}
+    assert [p["name"] for p in example["parameters"]] == ["stiffness", "damping", "output_limit"]
     kp = next(p for p in listed["pid"]["parameters"] if p["name"] == "kp")
     assert (kp["unit"], kp["range"], kp["default"]) == ("N/m", ">= 0", 2044.0)
 
 
-def test_the_toy_at_the_p_gain_equals_the_p_preset_both_ways(toy_environ, tmp_path):
+def test_the_example_at_its_defaults_equals_the_p_preset_both_ways(example_environ, tmp_path):
     def metrics(*args):
-        out = quartercar(toy_environ, "simulate", "--profile", "step", "--duration", "2", "--json",
+        out = quartercar(example_environ, "simulate", "--profile", "step", "--duration", "2", "--json",
                          "--output", str(tmp_path / f"run{len(list(tmp_path.iterdir()))}.mcap"), *args)
         values = json.loads(out)
         assert values["status"] == "finished" and values["steps"] == 2000
         return {k: v for k, v in values.items() if k not in NOT_COMPARED}
 
     preset = metrics("--controller", "p", "--engine", "offline")
-    assert metrics("--controller", "toy", "--set", "gain=2044.0") == preset  # the plugin as a node process
-    assert metrics("--controller", "toy", "--set", "gain=2044.0", "--engine", "offline") == preset
+    assert metrics("--controller", "spring_damper") == preset  # the plugin as a node process
+    assert metrics("--controller", "spring_damper", "--engine", "offline") == preset
+    damped = metrics("--controller", "spring_damper", "--set", "damping=1500.0", "--engine", "offline")
+    assert damped["overshoot_pct"] < preset["overshoot_pct"] - 10  # its parameter reaches it through --set
     assert preset["peak_body_displacement_m"] > 0.05  # the step reached the body: the runs compared real motion
 
 
