@@ -28,6 +28,32 @@ def metric_lines(metrics: dict, skip: tuple[str, ...] = ()) -> list[str]:
     return lines
 
 
+# What `simulate` and `metrics` print by default, the figures a reader compares first; --all or --json: every one.
+HEADLINE = ("rise_time_s", "settling_time_s", "overshoot_pct", "peak_body_displacement_m",
+            "weighted_rms_body_accel_mps2", "max_suspension_travel_m", "peak_tire_unloading_n", "rms_force_n",
+            "peak_force_n", "steps", "sim_time_s", "wall_time_s")
+# Shown by default too, but only when a figure is not its healthy value: what went wrong is never hidden.
+HEALTHY = {"wheel_lift_off": False, "travel_beyond_limit": False, "linear_model_valid": True, "diverged": False,
+           "controller_timeouts": 0, "controller_switches": 0, "duplicate_answers": 0, "late_answers": 0,
+           "rejected_forces": 0, "clamped_forces": 0}
+
+
+def summary_lines(metrics: dict, skip: tuple[str, ...] = ()) -> list[str]:
+    """The headline metrics, any unhealthy figure, the least recorded topic if one lacks messages, the status,
+    and a count of the metrics left out."""
+    shown = {k: metrics[k] for k in HEADLINE if k in metrics and k not in skip}
+    shown.update({k: metrics[k] for k, healthy in HEALTHY.items() if metrics.get(k, healthy) not in (healthy, None)})
+    fractions = {topic: share for topic, share in (metrics.get("recorded_fraction") or {}).items() if share is not None}
+    if fractions and min(fractions.values()) < 1:
+        topic = min(fractions, key=fractions.get)
+        shown["recorded_fraction"] = f"{fmt(fractions[topic], 6)} ({topic}, the least recorded topic)"
+    for key in ("message", "status"):
+        if key in metrics and key not in skip:
+            shown[key] = metrics[key]
+    hidden = len([k for k in metrics if k not in shown and k not in skip])
+    return metric_lines(shown) + ([f"  ({hidden} more: --all, or --json)"] if hidden else [])
+
+
 def text_table(rows: list[dict], columns: list[str], headers: list[str] | None = None) -> str:
     headers = headers or columns
     cells = [[fmt(row.get(c)) for c in columns] for row in rows]

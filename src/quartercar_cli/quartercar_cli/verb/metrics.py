@@ -6,12 +6,14 @@ import os
 import sys
 
 from quartercar_recording.reader import file_size
-from quartercar_scenario.tables import metric_lines
+from quartercar_scenario.tables import metric_lines, summary_lines
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("recording", help="an MCAP file written by quartercar simulate or the recorder")
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--json", action="store_true", help="print every metric as JSON")
+    parser.add_argument("--all", action="store_true", help="print every metric (default: the headline figures and "
+                                                           "any unhealthy one)")
     parser.add_argument("--plot", metavar="DIR", help="half or full car: write body-motion and corner plots to DIR")
 
 
@@ -32,5 +34,5 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:
-        print("\n".join(metric_lines(metrics)))
+        print("\n".join((metric_lines if args.all else summary_lines)(metrics)))
     return 0

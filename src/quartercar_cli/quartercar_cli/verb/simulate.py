@@ -20,7 +20,7 @@ from quartercar_scenario.scenario import (
     parse_sets,
 )
 from quartercar_scenario.scenario_file import load_scenario
-from quartercar_scenario.tables import fmt, metric_lines
+from quartercar_scenario.tables import fmt, metric_lines, summary_lines
 from road_profile.profiles import PROFILES
 
 ENGINES = ("processes", "composed", "offline")
@@ -72,7 +72,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --output file")
     parser.add_argument("--allow-loss", action="store_true",
                         help="exit 0 even if the recording lacks messages (realtime beside a stalled recorder)")
-    parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    parser.add_argument("--json", action="store_true", help="print the metrics as JSON (every metric)")
+    parser.add_argument("--all", action="store_true", help="print every metric (default: the headline figures and "
+                                                           "any unhealthy one)")
     parser.add_argument("--foxglove", type=address_argument, metavar="[HOST:]PORT",
                         help="serve the run live to Foxglove on ws://HOST:PORT (HOST default 127.0.0.1): every "
                              "topic, sim time and the nodes' parameters, from a bridge node beside the loop "
@@ -166,7 +168,7 @@ def run(args) -> int:
         print(json.dumps(metrics, indent=2))
     else:
         print(f"recording: {result.output}")
-        print("\n".join(metric_lines(metrics, skip=("recording",))))
+        print("\n".join((metric_lines if args.all else summary_lines)(metrics, skip=("recording",))))
     if scenario.mode == "realtime":
         print_timing(metrics)
     if result.status != "finished":
