@@ -14,7 +14,7 @@ import sys
 from collections.abc import Callable
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.clock import ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
@@ -66,10 +66,10 @@ def check_params_file(path: str) -> None:
 def parameter_descriptor(spec: SettingSpec) -> ParameterDescriptor:
     """What `ros2 param describe` shows: the description with its unit, the range, read_only.
 
-    dynamic_typing lets users write 300 for 300.0; the settings class then checks type and range, and its
-    error names the parameter (rclpy checks a range only on a double)."""
+    Statically typed, as the default value's type: rclpy refuses a value of another type in its words, so a
+    parameter never changes type (an integer for a double is made a double first: integers_as_doubles)."""
     unit = f" [{spec.unit}]" if spec.unit else ""
-    descriptor = ParameterDescriptor(name=spec.name, dynamic_typing=True, read_only=spec.read_only,
+    descriptor = ParameterDescriptor(name=spec.name, read_only=spec.read_only,
                                      description=f"{spec.description}{unit}".strip(),
                                      additional_constraints=spec.rule())
     if spec.type is float and (spec.minimum is not None or spec.maximum is not None):
@@ -97,9 +97,34 @@ def declare_settings(node, settings_class, overrides: dict | None = None, skip: 
         # rather than by rclpy's range check (rclpy 7.1 keeps the overrides in _parameter_overrides).
         given = node._parameter_overrides.get(spec.name)
         if given is not None:
-            spec.check(given.value, getattr(settings_class, "error", SettingError))
-        values[spec.name] = node.declare_parameter(spec.name, default, parameter_descriptor(spec)).value
+            default = spec.check(given.value, getattr(settings_class, "error", SettingError))
+        elif spec.type is float and isinstance(default, int) and not isinstance(default, bool):
+            default = float(default)
+        values[spec.name] = node.declare_parameter(spec.name, default, parameter_descriptor(spec),
+                                                   ignore_override=True).value
+    integers_as_doubles(node)
     return values
+
+
+def integers_as_doubles(node) -> None:
+    """Let `ros2 param set NODE kp 3000` (an integer, as ros2param types it) set a double parameter to 3000.0,
+    as `-p kp:=3000` does at start-up, instead of rclpy's type refusal; any other type change is still refused
+    in rclpy's words. Registered once per node: rclpy joins the lists of all its pre-set callbacks."""
+    if getattr(node, "_integers_as_doubles", False):
+        return
+    node._integers_as_doubles = True
+
+    def declared_double(name: str) -> bool:
+        if not node.has_parameter(name):
+            return False
+        descriptor = node.describe_parameter(name)
+        return descriptor.type == ParameterType.PARAMETER_DOUBLE and not descriptor.dynamic_typing
+
+    def to_double(parameters: list[Parameter]) -> list[Parameter]:
+        return [Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+                if p.type_ == Parameter.Type.INTEGER and declared_double(p.name) else p for p in parameters]
+
+    node.add_pre_set_parameters_callback(to_double)
 
 
 def settings_guard(node, names: tuple[str, ...], apply: Callable[[dict], None]):

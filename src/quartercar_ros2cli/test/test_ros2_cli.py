@@ -260,10 +260,20 @@ def test_param_set_tunes_the_running_controller_and_reports_refusals(controller)
                                           "value: -1.0")
         nan = ros2("param", "set", "/pid_controller", "kp", ".nan")
         assert nan.stderr.strip().startswith("Setting parameter failed: Parameter kp out of range")
-        text = ros2("param", "set", "/pid_controller", "kp", "stiff")  # not a YAML number: a string
-        assert text.stderr.strip().startswith(
-            "Setting parameter failed: kp must be a finite number >= 0 N/m, got 'stiff'")
+        # kp is a declared double: another type is refused in rclpy's words, and kp stays a double.
+        for value, kind in (("stiff", "STRING"), ("true", "BOOL"), ("[1.0, 2.0]", "DOUBLE_ARRAY")):
+            wrong = ros2("param", "set", "/pid_controller", "kp", value)
+            assert (wrong.returncode, wrong.stderr.strip()) == (
+                0, f"Setting parameter failed: Wrong parameter type, expected 'Type.DOUBLE' got 'Type.{kind}'")
         assert ros2("param", "get", "/pid_controller", "kp").stdout == "Double value is: 3000.0\n"
+        # An integer (ros2param types 2500 so) is that number as a double, as `-p kp:=2500` is at start-up.
+        integer = ros2("param", "set", "/pid_controller", "kp", "2500")
+        assert (integer.returncode, integer.stdout) == (0, "Set parameter successful\n"), integer.stderr
+        assert ros2("param", "get", "/pid_controller", "kp").stdout == "Double value is: 2500.0\n"
+        assert "    kp: 2500.0" in ros2("param", "dump", "/pid_controller").stdout.splitlines()
+        refused_integer = ros2("param", "set", "/pid_controller", "kp", "-3")  # and the range still holds
+        assert refused_integer.stderr.strip() == ("Setting parameter failed: Parameter kp out of range Min: 0.0, "
+                                                  "Max: inf, value: -3.0")
     finally:
         ros2("param", "set", "/pid_controller", "kp", "2044.0")
 
