@@ -23,6 +23,10 @@ def build_parser() -> argparse.ArgumentParser:
     from quartercar_ros2cli.command import add_commands
 
     parser = argparse.ArgumentParser(prog="ros2", description="ros2 is an extensible command-line tool for ROS 2.")
+    parser.add_argument("--use-python-default-buffering", action="store_true",
+                        help="Do not force line buffering in stdout and instead use the python default buffering, "
+                             "which might be affected by PYTHONUNBUFFERED/-u and depends on whatever stdout is "
+                             "interactive or not")
     commands = parser.add_subparsers(title="Commands", dest="command", metavar="")
     add_commands(commands)
     return parser
@@ -63,6 +67,11 @@ def main(argv: list[str] | None = None) -> int:
             print(error, file=sys.stderr)
             return 2
         args = parser.parse_args(argv)
+        if not args.use_python_default_buffering:  # ros2cli's default: each line is written as it is printed
+            try:
+                sys.stdout.reconfigure(line_buffering=True)
+            except AttributeError:  # not a TextIOWrapper (an embedding's stdout): left as it is
+                pass
         if not getattr(args, "func", None):
             parser.print_help()
             return 0

@@ -256,3 +256,86 @@ def test_completion_of_the_new_verbs_and_options():
     assert _completions("ros2 interface show std_msgs/msg/Float6") == ["std_msgs/msg/Float64",
                                                                         "std_msgs/msg/Float64MultiArray"]
     assert {"--start-offset", "--start-paused"} <= set(_completions("ros2 bag play x.mcap --start-"))
+
+
+def _latched_publisher(topic: str, msg_type, values, depth: int):
+    """A node in this process that has published `values` on a TRANSIENT_LOCAL topic keeping the last `depth`
+    (as the plant's /robot_description), before any echo starts; returns (node, context)."""
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("latched_probe", context=context)
+    qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    publisher = node.create_publisher(msg_type, topic, qos)
+    for value in values:
+        publisher.publish(msg_type(data=value))
+    return node, context
+
+
+def test_echo_gets_a_latched_topics_message_with_or_without_the_type(module_domain):
+    """The QoS follows the publishers whether the type is given or not: TRANSIENT_LOCAL here, so the message
+    published before the echo started is delivered (with the type given it used to wait forever)."""
+    import subprocess
+
+    import rclpy
+    from std_msgs.msg import String
+
+    node, context = _latched_publisher("/latched_probe/text", String, ['<robot name="probe"/>'], 1)
+    try:
+        for type_given in (["std_msgs/msg/String"], []):
+            # --timeout bounds a failure only: a message ends the echo at once
+            done = subprocess.run(["ros2", "topic", "echo", "--once", "/latched_probe/text", *type_given,
+                                   "--timeout", "15"], capture_output=True, text=True, timeout=60)
+            assert (done.returncode, done.stdout) == (0, 'data: <robot name="probe"/>\n---\n'), \
+                (type_given, done.stderr)
+        # --field of a value that is no message prints it as Python does (ros2topic's): the URDF as it is
+        field = subprocess.run(["ros2", "topic", "echo", "--once", "/latched_probe/text", "--field", "data",
+                                "--timeout", "15"], capture_output=True, text=True, timeout=60)
+        assert (field.returncode, field.stdout) == (0, '<robot name="probe"/>\n---\n'), field.stderr
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def test_echo_filter_prints_the_messages_the_expression_accepts(module_domain):
+    """--filter EXPR (ros2topic's): m is the message, or the --field selected; Python's builtins are there.
+    Five latched values are all delivered to each echo, in order."""
+    import subprocess
+
+    import rclpy
+    from std_msgs.msg import Float64
+
+    node, context = _latched_publisher("/latched_probe/values", Float64, [1.0, 2.0, 3.0, 4.0, 5.0], 5)
+
+    def echo(*options):
+        done = subprocess.run(["ros2", "topic", "echo", "/latched_probe/values", "std_msgs/msg/Float64", *options],
+                              capture_output=True, text=True, timeout=60)
+        return done.returncode, done.stdout, done.stderr.strip()
+
+    try:
+        assert echo("--once", "--filter", "m.data > 3.5", "--timeout", "15")[:2] == (0, "data: 4.0\n---\n")
+        assert echo("--once", "--field", "data", "--filter", "abs(m - 2) < 0.5", "--timeout", "15")[:2] == \
+            (0, "2.0\n---\n")
+        assert echo("--csv", "--filter", "int(m.data) % 2 == 0", "--timeout", "3")[:2] == (0, "2.0\n4.0\n")
+        assert echo("--filter", "m.data >")[0::2] == (1, "Invalid --filter expression: invalid syntax")
+        assert echo("--filter", "m.nope", "--timeout", "15")[0::2] == \
+            (1, "--filter expression failed: 'Float64' object has no attribute 'nope'")
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def test_stdout_is_line_buffered_unless_use_python_default_buffering(monkeypatch):
+    """ros2cli's top-level option: by default stdout is made line-buffered (a pipe sees each line as it is
+    printed); --use-python-default-buffering leaves Python's buffering as it is."""
+    import io
+
+    for options, line_buffered in (([], True), (["--use-python-default-buffering"], False)):
+        stdout = io.TextIOWrapper(io.BytesIO(), encoding="utf-8")  # a pipe's stdout: block-buffered
+        monkeypatch.setattr("sys.stdout", stdout)
+        assert main([*options, "interface", "show", "std_msgs/msg/Bool"]) == 0
+        assert stdout.line_buffering is line_buffered, options
+        stdout.flush()
+        assert "\nbool data\n" in stdout.buffer.getvalue().decode(), options

@@ -2,10 +2,10 @@
 
 - `node`: the command's own hidden node and its executor (spinning with timeouts)
 - `graph`: discovery, node and topic names, a topic's message type
-- `message`: message classes, messages to YAML/CSV, YAML values into messages
+- `message`: message classes, messages to YAML/CSV, YAML values into messages, the --filter predicate
 - `qos`: QoS profiles from the command line, and the one a subscription should use
 - `parameters`: a remote node's parameters (rclpy's AsyncParameterClient), parameter values
-- `rate`: `topic hz`'s rate meter and message filter
+- `rate`: `topic hz`'s rate meter
 - `bag`: the recorder and player command lines (rosbag2's play options), `bag info`'s text
 - `interface`: interface definition files and `interface show`'s lines
 - `arguments`: argparse types and the options several verbs share

@@ -119,6 +119,14 @@ def topic_message_class(cli: CliNode, topic: str, given: str | None, wait: float
     return get_message_class(types[0])
 
 
+def wait_for_publishers(cli: CliNode, topic: str, timeout: float | None) -> bool:
+    """Whether the topic has a publisher, waiting up to `timeout` seconds (None: forever) for one to be discovered.
+
+    A subscription that adapts its QoS to the publishers (qos.subscription_qos) is made after this: made
+    before, it is VOLATILE and gets nothing a TRANSIENT_LOCAL (latched) publisher sent before it matched."""
+    return cli.spin_until(lambda: bool(cli.node.get_publishers_info_by_topic(topic)), timeout)
+
+
 def expand_topic(cli: CliNode, topic: str) -> str:
     """The topic's fully qualified name, relative to the command's node; CliError if it is invalid."""
     try:

@@ -166,6 +166,22 @@ def check_field(msg_class, path: str) -> None:
     get_field(msg_class(), path)
 
 
+def message_filter(expression: str) -> Callable[[object], bool]:
+    """`--filter EXPR` of echo and hz: a predicate of the message `m` from a Python expression (with Python's
+    builtins, as ros2topic's); CliError if it does not compile or, on a message, fails."""
+    try:
+        compiled = compile(expression, "<filter>", "eval")
+    except SyntaxError as error:
+        raise CliError(f"Invalid --filter expression: {error.msg}") from None
+
+    def accept(m) -> bool:
+        try:
+            return bool(eval(compiled, {}, {"m": m}))
+        except Exception as error:
+            raise CliError(f"--filter expression failed: {error}") from None
+    return accept
+
+
 # ---------------------------------------------------------------- from YAML
 def parse_yaml_values(text: str) -> dict:
     """The VALUES of `ros2 topic pub`: a YAML mapping (empty means all defaults)."""

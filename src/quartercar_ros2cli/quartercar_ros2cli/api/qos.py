@@ -57,15 +57,21 @@ def qos_profile(profile: str | None, depth: int | None, history: str | None,
     return qos
 
 
+def adapts_to_publishers(profile: str | None, reliability: str | None, durability: str | None) -> bool:
+    """Whether subscription_qos takes a policy from the publishers (none of the options fixes them all)."""
+    return profile is None and (reliability is None or durability is None)
+
+
 def subscription_qos(cli: CliNode, topic: str, profile=None, depth=None, history=None,
                      reliability=None, durability=None) -> QoSProfile:
-    """ros2cli's choice: what the user asked for, else what all publishers offer.
+    """ros2cli's choice: what the user asked for, else what all publishers offer (those discovered so far:
+    graph.wait_for_publishers first).
 
     RELIABLE only if every publisher is reliable (a reliable reader cannot
     match a best-effort writer), TRANSIENT_LOCAL only if every publisher is.
     """
     qos = qos_profile(profile, depth, history, reliability, durability)
-    if profile is not None:
+    if not adapts_to_publishers(profile, reliability, durability):
         return qos
     publishers = cli.node.get_publishers_info_by_topic(topic)
     if reliability is None:

@@ -1,10 +1,7 @@
-"""`topic hz`'s helpers: the rate of arrivals over a window of messages, and the --filter predicate."""
+"""`topic hz`'s rate of arrivals over a window of messages."""
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-
-from quartercar_ros2cli.api import CliError
 
 
 class RateMeter:
@@ -47,17 +44,3 @@ class RateMeter:
         return (f"average rate: {rate:.3f}\n\tmin: {min(self.deltas) * 1e-9:.3f}s "
                 f"max: {max(self.deltas) * 1e-9:.3f}s std dev: {std * 1e-9:.5f}s window: {n}")
 
-
-def message_filter(expression: str) -> Callable[[object], bool]:
-    """A predicate of the message `m` from a Python expression; CliError if it does not compile or fails."""
-    try:
-        compiled = compile(expression, "<filter>", "eval")
-    except SyntaxError as error:
-        raise CliError(f"Invalid --filter expression: {error.msg}") from None
-
-    def accept(m) -> bool:
-        try:
-            return bool(eval(compiled, {}, {"m": m}))
-        except Exception as error:
-            raise CliError(f"--filter expression failed: {error}") from None
-    return accept

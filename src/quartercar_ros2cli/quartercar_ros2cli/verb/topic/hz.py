@@ -7,9 +7,10 @@ from rclpy.clock import Clock, ClockType
 
 from quartercar_ros2cli.api import CliError, graph
 from quartercar_ros2cli.api.arguments import positive_int
+from quartercar_ros2cli.api.message import message_filter
 from quartercar_ros2cli.api.node import CliNode
 from quartercar_ros2cli.api.qos import subscription_qos
-from quartercar_ros2cli.api.rate import RateMeter, message_filter
+from quartercar_ros2cli.api.rate import RateMeter
 
 HELP = "Print the average receiving rate to screen"
 DESCRIPTION = ("Print the average receiving rate to screen.\n\nnote:\n  This rate reflects the "
@@ -50,8 +51,9 @@ def main(args) -> int:
                     failure.append(error)
                     return
             if meter.add(clock.now().nanoseconds):
-                print("time has reset, resetting counters", flush=True)
+                print("time has reset, resetting counters")
 
+        graph.wait_for_publishers(cli, topic, None)  # the topic may be known from a subscriber only
         qos = subscription_qos(cli, topic)
         cli.node.create_subscription(msg_class, topic, on_message, qos, raw=accept is None)
         while cli.ok():
@@ -60,5 +62,5 @@ def main(args) -> int:
                 raise failure[0]
             text = meter.report()
             if text:
-                print(text, flush=True)
+                print(text)
     return 0

@@ -61,12 +61,12 @@ def main(args) -> int:
         publisher = cli.node.create_publisher(msg_class, topic, qos)
 
         if wait_for > 0 and publisher.get_subscription_count() < wait_for:
-            print(f"Waiting for at least {wait_for} matching subscription(s)...", flush=True)
+            print(f"Waiting for at least {wait_for} matching subscription(s)...")
             if not cli.spin_until(lambda: publisher.get_subscription_count() >= wait_for,
                                   args.max_wait_time_secs):
                 raise CliError(f"Timed out waiting for subscribers: Expected {wait_for} subscribers "
                                f"but only got {publisher.get_subscription_count()} subscribers")
-        print("publisher: beginning loop", flush=True)
+        print("publisher: beginning loop")
         count = 0
         needs_refresh = message.has_auto_stamps(values)
 
@@ -76,7 +76,7 @@ def main(args) -> int:
                 msg = filled()
             count += 1
             if args.print and count % args.print == 0:
-                print(f"publishing #{count}: {msg!r}\n", flush=True)
+                print(f"publishing #{count}: {msg!r}\n")
             publisher.publish(msg)
 
         publish()
