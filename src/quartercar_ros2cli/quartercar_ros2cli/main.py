@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
         parser = build_parser()  # imports rclpy: a Ctrl-C this early is no error either
         if "_ARGCOMPLETE" in os.environ:  # shell completion: `eval "$(register-python-argcomplete ros2)"`
             import argcomplete
-            argcomplete.autocomplete(parser)
+            argcomplete.autocomplete(parser, exclude=["-h", "--help"])  # as ros2cli
         commands = next(a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction))
         error = unknown_command(argv, list(commands))
         if error:

@@ -339,3 +339,25 @@ def test_stdout_is_line_buffered_unless_use_python_default_buffering(monkeypatch
         assert stdout.line_buffering is line_buffered, options
         stdout.flush()
         assert "\nbool data\n" in stdout.buffer.getvalue().decode(), options
+
+
+def test_completion_of_node_parameter_and_topic_names(module_domain):
+    """<TAB> after `ros2 param set` offers the nodes, after a node its parameters (ros2param's completers; `param
+    list` is the reference), after `ros2 topic echo` the topics: not the files here."""
+    controller = _controller()
+    try:
+        listed = _ros2("param", "list", "/pid_controller", "--timeout", "10")
+        assert listed.returncode == 0, listed.stderr
+        parameters = [line.strip() for line in listed.stdout.splitlines()]
+        assert {"kp", "ki", "kd", "anti_windup"} <= set(parameters)
+        offered = _completions("ros2 param set /pid_controller ")   # argcomplete adds the options (ros2cli too)
+        assert [word for word in offered if not word.startswith("-")] == parameters
+        assert "--timeout" in offered and "--help" not in offered            # ros2cli leaves -h/--help out
+        assert _completions("ros2 param get /pid_controller k") == [n for n in parameters if n.startswith("k")]
+        assert _completions("ros2 param set /pid_con") == ["/pid_controller"]
+        assert _completions("ros2 topic echo /actuator/forc") == ["/actuator/force", "/actuator/force_stamped"]
+        # no such node: only the options (after the node's --timeout)
+        assert all(word.startswith("-") for word in _completions("ros2 param set /no_such_node --timeout 0.5 "))
+    finally:
+        controller.terminate()
+        controller.wait(10)

@@ -5,17 +5,27 @@ import os
 import sys
 import time
 
+from argcomplete.completers import FilesCompleter
 from tqdm import tqdm
 
 from quartercar_scenario.pool import default_workers
 from quartercar_scenario.study_file import load_study
-from quartercar_scenario.sweep import RESULT_STATUSES, dask_client, describe_runs, execute, find_study, write_report
+from quartercar_scenario.sweep import (
+    RESULT_STATUSES,
+    dask_client,
+    describe_runs,
+    execute,
+    find_study,
+    shipped_studies,
+    write_report,
+)
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("study", metavar="STUDY.yaml",
-                        help="a study file, or the name of a shipped one (section_4_5, stiffness, sine_frequency, "
-                             "road_class)")
+    study = parser.add_argument("study", metavar="STUDY.yaml",
+                                help=f"a study file, or the name of a shipped one ({', '.join(shipped_studies())})")
+    # <TAB>: the shipped studies' names and the study files here
+    study.completer = lambda prefix, **_kwargs: [*shipped_studies(), *FilesCompleter(("yaml", "yml"))(prefix)]
     where = parser.add_mutually_exclusive_group()
     # A lockstep run is a ping-pong of its nodes: about one core busy, so one run per core.
     where.add_argument("--workers", type=int, default=default_workers(),

@@ -136,3 +136,21 @@ def expand_topic(cli: CliNode, topic: str) -> str:
         reason = str(error).splitlines()[0].split(", at /")[0]
         raise CliError(f"Invalid topic name '{topic}': {reason}") from None
     return expanded
+
+
+# Shell completion (argcomplete calls a completer with prefix, action, parser and parsed_args): what the graph
+# has, as ros2cli's NodeNameCompleter and TopicNameCompleter offer it.
+def complete_node_names(parsed_args=None, **_kwargs) -> list[str]:
+    """The nodes in the graph (hidden ones with --include-hidden-nodes), for NODE_NAME."""
+    with CliNode() as cli:
+        discover(cli, getattr(parsed_args, "spin_time", None))
+        return node_names(cli, include_hidden=bool(getattr(parsed_args, "include_hidden_nodes", False)))
+
+
+def complete_topic_names(parsed_args=None, **_kwargs) -> list[str]:
+    """The topics in the graph (hidden ones with --include-hidden-topics), for TOPIC_NAME."""
+    with CliNode() as cli:
+        discover(cli, getattr(parsed_args, "spin_time", None))
+        hidden = bool(getattr(parsed_args, "include_hidden_topics", False))
+        return [name for name, _types in topic_names_and_types(cli, include_hidden=hidden)]
+

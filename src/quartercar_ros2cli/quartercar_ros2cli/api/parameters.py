@@ -8,7 +8,7 @@ import yaml
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rclpy.parameter_client import AsyncParameterClient
 
-from quartercar_ros2cli.api import CliError
+from quartercar_ros2cli.api import CliError, graph
 from quartercar_ros2cli.api.node import CliNode
 
 NODE_TIMEOUT = 5.0    # s to wait for the node to be discovered (ros2cli: 1 s; see graph.DISCOVERY_MIN)
@@ -133,3 +133,16 @@ def parameters_from_file(path: str, use_wildcard: bool) -> list[Parameter]:
     except (RuntimeError, AttributeError, TypeError) as error:  # rclpy: not a params file (ros2cli's message)
         text = str(error).splitlines()[0] if str(error) else "not a ROS parameter file"
         raise CliError(text) from None
+
+
+def complete_parameter_names(prefix: str = "", parsed_args=None, **_kwargs) -> list[str]:
+    """Shell completion of PARAMETER_NAME: the parameters of the node on the line (ros2param's
+    ParameterNameCompleter); none if the node does not answer."""
+    try:
+        with CliNode() as cli:
+            node_name = graph.require_node(cli, parsed_args.node_name, parsed_args.timeout)
+            names = RemoteParameters(cli, node_name, parsed_args.service_timeout).list()
+    except CliError:
+        return []
+    return [name for name in names if name.startswith(prefix)]
+

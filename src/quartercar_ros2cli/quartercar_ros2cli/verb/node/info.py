@@ -12,7 +12,8 @@ HELP = "Output information about a node"
 
 def add_arguments(parser) -> None:
     add_discovery_arguments(parser)
-    parser.add_argument("node_name", help="Fully qualified node name to request information")
+    arg = parser.add_argument("node_name", help="Fully qualified node name to request information")
+    arg.completer = graph.complete_node_names
     parser.add_argument("--include-hidden", action="store_true",
                         help="Display hidden topics, services, and actions as well")
 

@@ -5,16 +5,23 @@ from __future__ import annotations
 from quartercar_ros2cli.api import graph
 from quartercar_ros2cli.api.arguments import add_discovery_arguments
 from quartercar_ros2cli.api.node import CliNode
-from quartercar_ros2cli.api.parameters import RemoteParameters, add_timeout_arguments, type_name
+from quartercar_ros2cli.api.parameters import (
+    RemoteParameters,
+    add_timeout_arguments,
+    complete_parameter_names,
+    type_name,
+)
 
 HELP = "Show descriptive information about declared parameters"
 
 
 def add_arguments(parser) -> None:
     add_discovery_arguments(parser)
-    parser.add_argument("node_name", help="Name of the ROS node")
+    arg = parser.add_argument("node_name", help="Name of the ROS node")
+    arg.completer = graph.complete_node_names
     parser.add_argument("--include-hidden-nodes", action="store_true", help="Consider hidden nodes as well")
-    parser.add_argument("parameter_names", nargs="+", help="Names of the parameters")
+    arg = parser.add_argument("parameter_names", nargs="+", help="Names of the parameters")
+    arg.completer = complete_parameter_names
     add_timeout_arguments(parser)
 
 

@@ -14,7 +14,8 @@ HELP = "Show all of the parameters of a node in a YAML file format"
 
 def add_arguments(parser) -> None:
     add_discovery_arguments(parser)
-    parser.add_argument("node_name", help="Name of the ROS node")
+    arg = parser.add_argument("node_name", help="Name of the ROS node")
+    arg.completer = graph.complete_node_names
     parser.add_argument("--include-hidden-nodes", action="store_true", help="Consider hidden nodes as well")
     add_timeout_arguments(parser)
 

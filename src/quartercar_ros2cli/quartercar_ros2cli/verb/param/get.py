@@ -6,16 +6,24 @@ from rcl_interfaces.msg import ParameterType
 from quartercar_ros2cli.api import CliError, graph
 from quartercar_ros2cli.api.arguments import add_discovery_arguments
 from quartercar_ros2cli.api.node import CliNode
-from quartercar_ros2cli.api.parameters import TYPE_LABELS, RemoteParameters, add_timeout_arguments, python_value
+from quartercar_ros2cli.api.parameters import (
+    TYPE_LABELS,
+    RemoteParameters,
+    add_timeout_arguments,
+    complete_parameter_names,
+    python_value,
+)
 
 HELP = "Get parameter"
 
 
 def add_arguments(parser) -> None:
     add_discovery_arguments(parser)
-    parser.add_argument("node_name", help="Name of the ROS node")
+    arg = parser.add_argument("node_name", help="Name of the ROS node")
+    arg.completer = graph.complete_node_names
     parser.add_argument("--include-hidden-nodes", action="store_true", help="Consider hidden nodes as well")
-    parser.add_argument("parameter_name", help="Name of the parameter")
+    arg = parser.add_argument("parameter_name", help="Name of the parameter")
+    arg.completer = complete_parameter_names
     parser.add_argument("--hide-type", action="store_true", help="Hide the type information")
     add_timeout_arguments(parser)
 

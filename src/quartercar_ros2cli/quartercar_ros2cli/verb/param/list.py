@@ -18,7 +18,8 @@ HELP = "Output a list of available parameters"
 
 def add_arguments(parser) -> None:
     add_discovery_arguments(parser)
-    parser.add_argument("node_name", nargs="?", help="Name of the ROS node")
+    arg = parser.add_argument("node_name", nargs="?", help="Name of the ROS node")
+    arg.completer = graph.complete_node_names
     parser.add_argument("--include-hidden-nodes", action="store_true", help="Consider hidden nodes as well")
     parser.add_argument("--param-prefixes", nargs="+", default=[],
                         help="Only list parameters with the provided prefixes")

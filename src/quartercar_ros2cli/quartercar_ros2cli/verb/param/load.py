@@ -15,7 +15,8 @@ HELP = "Load parameter file for a node"
 
 def add_arguments(parser) -> None:
     add_discovery_arguments(parser)
-    parser.add_argument("node_name", help="Name of the ROS node")
+    arg = parser.add_argument("node_name", help="Name of the ROS node")
+    arg.completer = graph.complete_node_names
     parser.add_argument("--include-hidden-nodes", action="store_true", help="Consider hidden nodes as well")
     parser.add_argument("parameter_file", help="Parameter file")
     parser.add_argument("--no-use-wildcard", action="store_true",

@@ -7,16 +7,23 @@ import sys
 from quartercar_ros2cli.api import CliError, graph
 from quartercar_ros2cli.api.arguments import add_discovery_arguments
 from quartercar_ros2cli.api.node import CliNode
-from quartercar_ros2cli.api.parameters import RemoteParameters, add_timeout_arguments, parameter_value
+from quartercar_ros2cli.api.parameters import (
+    RemoteParameters,
+    add_timeout_arguments,
+    complete_parameter_names,
+    parameter_value,
+)
 
 HELP = "Set parameter"
 
 
 def add_arguments(parser) -> None:
     add_discovery_arguments(parser)
-    parser.add_argument("node_name", help="Name of the ROS node")
+    arg = parser.add_argument("node_name", help="Name of the ROS node")
+    arg.completer = graph.complete_node_names
     parser.add_argument("--include-hidden-nodes", action="store_true", help="Consider hidden nodes as well")
-    parser.add_argument("parameter_name", help="Name of the parameter")
+    arg = parser.add_argument("parameter_name", help="Name of the parameter")
+    arg.completer = complete_parameter_names
     parser.add_argument("value", help="Value of the parameter")
     add_timeout_arguments(parser)
 

@@ -17,7 +17,8 @@ TYPE_WAIT = 5.0  # s: without a type, wait this long for the topic to be discove
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("topic_name", help="Name of the ROS topic to listen to (e.g. '/chatter')")
+    arg = parser.add_argument("topic_name", help="Name of the ROS topic to listen to (e.g. '/chatter')")
+    arg.completer = graph.complete_topic_names
     parser.add_argument("message_type", nargs="?",
                         help="Type of the ROS message (e.g. 'std_msgs/msg/String')")
     add_qos_arguments(parser, subscribe=True, default_preset=None)

@@ -21,7 +21,8 @@ DEFAULT_WINDOW_SIZE = 10000
 
 def add_arguments(parser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter  # DESCRIPTION's line breaks
-    parser.add_argument("topic_name", help="Name of the ROS topic to listen to (e.g. '/chatter')")
+    arg = parser.add_argument("topic_name", help="Name of the ROS topic to listen to (e.g. '/chatter')")
+    arg.completer = graph.complete_topic_names
     parser.add_argument("--window", "-w", dest="window_size", type=positive_int, default=DEFAULT_WINDOW_SIZE,
                         metavar="WINDOW",
                         help=f"window size, in # of messages, for calculating rate (default: {DEFAULT_WINDOW_SIZE})")

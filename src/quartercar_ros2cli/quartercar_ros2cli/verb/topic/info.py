@@ -11,7 +11,8 @@ HELP = "Print information about a topic"
 
 def add_arguments(parser) -> None:
     add_discovery_arguments(parser)
-    parser.add_argument("topic_name", help="Name of the ROS topic to get info (e.g. '/chatter')")
+    arg = parser.add_argument("topic_name", help="Name of the ROS topic to get info (e.g. '/chatter')")
+    arg.completer = graph.complete_topic_names
     parser.add_argument("--verbose", "-v", action="store_true",
                         help="Prints detailed information like the node name, node namespace, topic type, topic type "
                              "hash, GUID, and QoS Profile of the publishers and subscribers to this topic")

@@ -14,7 +14,8 @@ ACK_WAIT = 5.0  # s: --once/--times waits this long for reliable subscribers to 
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("topic_name", help="Name of the ROS topic to publish to (e.g. '/chatter')")
+    arg = parser.add_argument("topic_name", help="Name of the ROS topic to publish to (e.g. '/chatter')")
+    arg.completer = graph.complete_topic_names
     parser.add_argument("message_type", help="Type of the ROS message (e.g. 'std_msgs/String')")
     parser.add_argument("values", nargs="?", default="{}",
                         help="Values to fill the message with in YAML format (e.g. 'data: Hello World'), "

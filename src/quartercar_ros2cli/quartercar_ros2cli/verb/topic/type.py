@@ -10,7 +10,8 @@ HELP = "Print a topic's type"
 
 def add_arguments(parser) -> None:
     add_discovery_arguments(parser)
-    parser.add_argument("topic_name", help="Name of the ROS topic to get type (e.g. '/chatter')")
+    arg = parser.add_argument("topic_name", help="Name of the ROS topic to get type (e.g. '/chatter')")
+    arg.completer = graph.complete_topic_names
 
 
 def main(args) -> int:
