@@ -346,7 +346,7 @@ def test_completion_of_node_parameter_and_topic_names(module_domain):
     list` is the reference), after `ros2 topic echo` the topics: not the files here."""
     controller = _controller()
     try:
-        listed = _ros2("param", "list", "/pid_controller", "--timeout", "10")
+        listed = _ros2("param", "list", "/pid_controller", "--timeout", "30")  # waits for the node to start
         assert listed.returncode == 0, listed.stderr
         parameters = [line.strip() for line in listed.stdout.splitlines()]
         assert {"kp", "ki", "kd", "anti_windup"} <= set(parameters)
