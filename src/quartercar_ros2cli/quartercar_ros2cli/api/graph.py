@@ -119,6 +119,14 @@ def topic_message_class(cli: CliNode, topic: str, given: str | None, wait: float
     return get_message_class(types[0])
 
 
+def wait_for_publishers(cli: CliNode, topic: str, timeout: float | None) -> bool:
+    """Whether the topic has a publisher, waiting up to `timeout` seconds (None: forever) for one to be discovered.
+
+    A subscription that adapts its QoS to the publishers (qos.subscription_qos) is made after this: made
+    before, it is VOLATILE and gets nothing a TRANSIENT_LOCAL (latched) publisher sent before it matched."""
+    return cli.spin_until(lambda: bool(cli.node.get_publishers_info_by_topic(topic)), timeout)
+
+
 def expand_topic(cli: CliNode, topic: str) -> str:
     """The topic's fully qualified name, relative to the command's node; CliError if it is invalid."""
     try:
@@ -128,3 +136,21 @@ def expand_topic(cli: CliNode, topic: str) -> str:
         reason = str(error).splitlines()[0].split(", at /")[0]
         raise CliError(f"Invalid topic name '{topic}': {reason}") from None
     return expanded
+
+
+# Shell completion (argcomplete calls a completer with prefix, action, parser and parsed_args): what the graph
+# has, as ros2cli's NodeNameCompleter and TopicNameCompleter offer it.
+def complete_node_names(parsed_args=None, **_kwargs) -> list[str]:
+    """The nodes in the graph (hidden ones with --include-hidden-nodes), for NODE_NAME."""
+    with CliNode() as cli:
+        discover(cli, getattr(parsed_args, "spin_time", None))
+        return node_names(cli, include_hidden=bool(getattr(parsed_args, "include_hidden_nodes", False)))
+
+
+def complete_topic_names(parsed_args=None, **_kwargs) -> list[str]:
+    """The topics in the graph (hidden ones with --include-hidden-topics), for TOPIC_NAME."""
+    with CliNode() as cli:
+        discover(cli, getattr(parsed_args, "spin_time", None))
+        hidden = bool(getattr(parsed_args, "include_hidden_topics", False))
+        return [name for name, _types in topic_names_and_types(cli, include_hidden=hidden)]
+

@@ -7,9 +7,10 @@ from rclpy.clock import Clock, ClockType
 
 from quartercar_ros2cli.api import CliError, graph
 from quartercar_ros2cli.api.arguments import positive_int
+from quartercar_ros2cli.api.message import message_filter
 from quartercar_ros2cli.api.node import CliNode
 from quartercar_ros2cli.api.qos import subscription_qos
-from quartercar_ros2cli.api.rate import RateMeter, message_filter
+from quartercar_ros2cli.api.rate import RateMeter
 
 HELP = "Print the average receiving rate to screen"
 DESCRIPTION = ("Print the average receiving rate to screen.\n\nnote:\n  This rate reflects the "
@@ -20,7 +21,8 @@ DEFAULT_WINDOW_SIZE = 10000
 
 def add_arguments(parser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter  # DESCRIPTION's line breaks
-    parser.add_argument("topic_name", help="Name of the ROS topic to listen to (e.g. '/chatter')")
+    arg = parser.add_argument("topic_name", help="Name of the ROS topic to listen to (e.g. '/chatter')")
+    arg.completer = graph.complete_topic_names
     parser.add_argument("--window", "-w", dest="window_size", type=positive_int, default=DEFAULT_WINDOW_SIZE,
                         metavar="WINDOW",
                         help=f"window size, in # of messages, for calculating rate (default: {DEFAULT_WINDOW_SIZE})")
@@ -50,8 +52,9 @@ def main(args) -> int:
                     failure.append(error)
                     return
             if meter.add(clock.now().nanoseconds):
-                print("time has reset, resetting counters", flush=True)
+                print("time has reset, resetting counters")
 
+        graph.wait_for_publishers(cli, topic, None)  # the topic may be known from a subscriber only
         qos = subscription_qos(cli, topic)
         cli.node.create_subscription(msg_class, topic, on_message, qos, raw=accept is None)
         while cli.ok():
@@ -60,5 +63,5 @@ def main(args) -> int:
                 raise failure[0]
             text = meter.report()
             if text:
-                print(text, flush=True)
+                print(text)
     return 0

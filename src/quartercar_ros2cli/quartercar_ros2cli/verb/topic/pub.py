@@ -14,7 +14,8 @@ ACK_WAIT = 5.0  # s: --once/--times waits this long for reliable subscribers to 
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("topic_name", help="Name of the ROS topic to publish to (e.g. '/chatter')")
+    arg = parser.add_argument("topic_name", help="Name of the ROS topic to publish to (e.g. '/chatter')")
+    arg.completer = graph.complete_topic_names
     parser.add_argument("message_type", help="Type of the ROS message (e.g. 'std_msgs/String')")
     parser.add_argument("values", nargs="?", default="{}",
                         help="Values to fill the message with in YAML format (e.g. 'data: Hello World'), "
@@ -61,12 +62,12 @@ def main(args) -> int:
         publisher = cli.node.create_publisher(msg_class, topic, qos)
 
         if wait_for > 0 and publisher.get_subscription_count() < wait_for:
-            print(f"Waiting for at least {wait_for} matching subscription(s)...", flush=True)
+            print(f"Waiting for at least {wait_for} matching subscription(s)...")
             if not cli.spin_until(lambda: publisher.get_subscription_count() >= wait_for,
                                   args.max_wait_time_secs):
                 raise CliError(f"Timed out waiting for subscribers: Expected {wait_for} subscribers "
                                f"but only got {publisher.get_subscription_count()} subscribers")
-        print("publisher: beginning loop", flush=True)
+        print("publisher: beginning loop")
         count = 0
         needs_refresh = message.has_auto_stamps(values)
 
@@ -76,7 +77,7 @@ def main(args) -> int:
                 msg = filled()
             count += 1
             if args.print and count % args.print == 0:
-                print(f"publishing #{count}: {msg!r}\n", flush=True)
+                print(f"publishing #{count}: {msg!r}\n")
             publisher.publish(msg)
 
         publish()
