@@ -62,8 +62,45 @@ def _common_steps(states: dict, *others: dict) -> int:
     return min([len(states["stamp_s"])] + [len(topic["stamp_s"]) for topic in others if topic])
 
 
+def _run_time_s(stamp_s: np.ndarray, events: list[dict], plant_values: dict,
+                started_s: float | None) -> np.ndarray:
+    """The plant's step times from its run's start, t_k = k dt, as a lockstep run's and the offline engine's.
+
+    The start is the stamp of the plant's step 0. A lockstep run stamps step k with sim time k dt, so it is 0.
+    A realtime run stamps step k with its schedule, the wall-clock time of step 0 plus k dt: that is the first
+    recorded stamp, unless the recorder missed the first steps (it joined late); the plant publishes its
+    'started' event just before step 0, so the steps between that event's publish time and the first stamp
+    are the ones missed. The step index is the stamp's offset in steps, which keeps the precision that an
+    epoch stamp's float lacks.
+    """
+    started = next((e for e in events if e.get("event") == "started"), {})
+    mode = started.get("mode", plant_values.get("mode"))
+    time_step = float(started.get("time_step", plant_values.get("time_step", 0.0)))
+    dt_s = round(time_step * 1e9) * 1e-9  # the plant's step in whole ns, as it stamps
+    origin_s = 0.0
+    if mode != "lockstep" and stamp_s.size:
+        missed = 0 if started_s is None or dt_s <= 0 else max(0, round((stamp_s[0] - started_s) / dt_s))
+        origin_s = stamp_s[0] - missed * dt_s
+    offset_s = stamp_s - origin_s
+    if dt_s <= 0 or not stamp_s.size:
+        return offset_s
+    steps = np.rint(offset_s / dt_s)
+    on_grid = np.max(np.abs(offset_s - steps * dt_s)) <= 0.25 * dt_s
+    return steps * dt_s if on_grid else offset_s
+
+
+def _events(rec) -> tuple[list[dict], float | None]:
+    """The plant's events, and the publish time (s) of its 'started' event, if recorded."""
+    topic = rec.topics.get(EVENTS, {})
+    events = [json.loads(s) for s in topic.get("data", [])]
+    started = next((i for i, e in enumerate(events) if e.get("event") == "started"), None)
+    times = topic.get("publish_time_ns")
+    started_s = None if started is None or times is None or len(times) <= started else float(times[started]) * 1e-9
+    return events, started_s
+
+
 def _vehicle_trajectory(path: str, model: str, params: VehicleParameters, states: dict, imu: dict,
-                        road: dict) -> VehicleTrajectory:
+                        road: dict, time_s: np.ndarray) -> VehicleTrajectory:
     """Columns by joint name; pitch and roll accelerations from the plant's own equations."""
     n = _common_steps(states, imu, road)
     names = list(states["name"])
@@ -86,7 +123,7 @@ def _vehicle_trajectory(path: str, model: str, params: VehicleParameters, states
     if imu:  # the heave acceleration as the plant's IMU reported it
         acceleration[:, 0] = imu["linear_acceleration"][:n, 2] - STANDARD_GRAVITY
     roads = road["position"][:n, :len(corners)] if road else np.zeros((n, len(corners)))
-    return VehicleTrajectory(model, states["stamp_s"][:n], columns(position, body), columns(velocity, body),
+    return VehicleTrajectory(model, time_s[:n], columns(position, body), columns(velocity, body),
                              acceleration, y, dy, acceleration @ layout.geometry.T, z, dz, force, roads)
 
 
@@ -97,8 +134,9 @@ def load_run(path: str) -> RunData:
         raise ValueError(f"{path}: no {STATES} messages: not a quartercar run")
     plant_values = _decoded(rec.metadata.get("quartercar.parameters.plant", {}))
     model = plant_values.get("model", "quarter")
+    events, started_s = _events(rec)
     if model != "quarter":
-        return _load_vehicle_run(path, rec, model, plant_values)
+        return _load_vehicle_run(path, rec, model, plant_values, events, started_s)
     imu = rec.topics.get(IMU, {})
     road = rec.topics.get(ROAD, {})
     n = _common_steps(states, imu, road)
@@ -119,11 +157,11 @@ def load_run(path: str) -> RunData:
     if accel is None:
         accel = (-params.suspension_stiffness * (position[:, 0] - position[:, 1])
                  - params.suspension_damping * (velocity[:, 0] - velocity[:, 1]) + effort[:, 0]) / params.sprung_mass
-    trajectory = Trajectory(states["stamp_s"][:n], position[:, 0], position[:, 1], velocity[:, 0], velocity[:, 1],
+    time_s = _run_time_s(states["stamp_s"][:n], events, plant_values, started_s)
+    trajectory = Trajectory(time_s, position[:, 0], position[:, 1], velocity[:, 0], velocity[:, 1],
                             accel, effort[:, 0], command, x3)
     road_settings = _road_settings(meta)
     scenario = _decoded(meta.get("quartercar.scenario", {}))
-    events = [json.loads(s) for s in rec.topics.get(EVENTS, {}).get("data", [])]
     return RunData(path, trajectory, params, road_settings, scenario, events, rec.complete, list(rec.warnings),
                    dict(rec.message_counts), meta)
 
@@ -136,7 +174,8 @@ def _road_settings(meta: dict, node: str = "road") -> RoadSettings | None:
     return _settings(RoadSettings, road_values) if road_values else None
 
 
-def _load_vehicle_run(path: str, rec, model: str, plant_values: dict) -> RunData:
+def _load_vehicle_run(path: str, rec, model: str, plant_values: dict, events: list[dict],
+                      started_s: float | None) -> RunData:
     if model not in CORNERS:
         raise ValueError(f"{path}: unknown plant model {model!r}")
     vehicle_params = _settings(VehicleParameters, plant_values)
@@ -144,13 +183,13 @@ def _load_vehicle_run(path: str, rec, model: str, plant_values: dict) -> RunData
     # With an actuator model the published effort is the command: the truth has the applied forces.
     states = truth if truth is not None and len(truth["stamp_s"]) else rec.topics[STATES]
     vehicle = _vehicle_trajectory(path, model, vehicle_params, states, rec.topics.get(IMU, {}),
-                                  rec.topics.get(ROAD, {}))
+                                  rec.topics.get(ROAD, {}), _run_time_s(states["stamp_s"], events, plant_values,
+                                                                        started_s))
     first = vehicle.corners[0]
     meta = rec.metadata
     # The road settings (for step metrics) of the one road, or of the left track of a full car.
     road_settings = _road_settings(meta, "road" if "quartercar.parameters.road" in meta else "road_left")
     scenario = _decoded(meta.get("quartercar.scenario", {}))
-    events = [json.loads(s) for s in rec.topics.get(EVENTS, {}).get("data", [])]
     return RunData(path, vehicle.corner(first), vehicle_params.quarter_car(first.split("_")[0]), road_settings,
                    scenario, events, rec.complete, list(rec.warnings), dict(rec.message_counts), meta,
                    vehicle=vehicle, vehicle_params=vehicle_params)
