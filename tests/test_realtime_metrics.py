@@ -100,3 +100,37 @@ def test_a_recorder_that_missed_the_first_steps_keeps_the_run_time(runs, tmp_pat
     assert data.trajectory.time_s[0] == pytest.approx(0.2, abs=1e-12)
     whole = metrics_of(load_run(runs[0]))
     assert {k: metrics_of(data)[k] for k in STEP} == {k: whole[k] for k in STEP}
+
+
+def stale_forces(path: str) -> int:
+    """Steps of a realtime run whose applied force was not the controller's answer to the step before: the run's
+    own timing error (a lockstep run has none; a realtime plant takes the newest answer at each deadline)."""
+    from quartercar_recording.reader import read_recording
+    rec = read_recording(path, topics=(contract.PLANT_JOINT_STATES, contract.ACTUATOR_FORCE_STAMPED))
+    states, answers = rec.topics[contract.PLANT_JOINT_STATES], rec.topics[contract.ACTUATOR_FORCE_STAMPED]
+    origin, dt = states["stamp_s"][0], 1e-3
+    answer = dict(zip(np.rint((answers["stamp_s"] - origin) / dt).astype(int), answers["effort"][:, 0]))
+    steps = np.rint((states["stamp_s"] - origin) / dt).astype(int)
+    applied = states["effort"][1:, 0]  # the effort at step k is the force applied over the step before
+    return int(sum(answer.get(k - 1) != force for k, force in zip(steps[1:], applied)))
+
+
+def test_a_realtime_step_run_and_its_metrics_agree_with_lockstep(inprocess_runner, tmp_path):
+    """A real realtime run (composed, so that the load of other processes moves it less): its figures, and
+    `quartercar metrics` of its file, are the lockstep run's within the done-when tolerances (20 ms, 1 pp)
+    widened by the steps this run applied a stale force in (each a step's worth of settling, and its share of
+    the run in overshoot points)."""
+    import subprocess
+    scenario = Scenario(profile="step", controller="pid", duration=4.0, mode="realtime")
+    realtime = inprocess_runner.run(scenario, str(tmp_path / "realtime.mcap")).output
+    lockstep = str(tmp_path / "lockstep.mcap")
+    record_scenario_offline(Scenario(profile="step", controller="pid", duration=4.0), lockstep)
+    reference = metrics_of(load_run(lockstep))
+    cli = subprocess.run(["quartercar", "metrics", "--json", realtime], capture_output=True, text=True, check=True)
+    stale = stale_forces(realtime)
+    for metrics in (metrics_of(load_run(realtime)), json.loads(cli.stdout)):
+        why = f"{stale} stale forces, {metrics['late_steps']} late steps of {metrics['steps']}"
+        assert metrics["steps"] == 4000, why
+        assert metrics["settling_time_s"] == pytest.approx(reference["settling_time_s"], abs=0.020 + stale * 1e-3), why
+        assert metrics["overshoot_pct"] == pytest.approx(reference["overshoot_pct"], abs=1.0 + 100 * stale / 4000), why
+        assert metrics["rise_time_s"] == pytest.approx(reference["rise_time_s"], abs=0.020 + stale * 1e-3), why
