@@ -17,6 +17,10 @@ C = kp + ki/s + kd N s/(s + N), N its derivative_filter. Objectives:
   suspension travel and dynamic tire force, each relative to the passive suspension's, with the
   same phase-margin bound and search.
 The gains are checked with loop_characteristics (python-control margins) before they are returned.
+
+The loop's figures (rise, settling, overshoot) are of a unit step of the reference in that linear loop; a road
+run measures x1 against the road's step, a disturbance the PID rejects. road_run runs the tuned gains on the
+step road (offline engine) so that both are shown, each said what it is a figure of.
 """
 from __future__ import annotations
 
@@ -33,15 +37,26 @@ import yaml
 
 from quartercar_analysis.frequency_response import LinearController, analytic_transmissibility
 from quartercar_analysis.loop import force_to_body_tf, open_loop_tf, pid_controller_tf
+from quartercar_analysis.metrics import trajectory_metrics
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_scenario.loop import characteristics
+from quartercar_scenario.offline import run_scenario_offline
+from quartercar_scenario.scenario import Scenario
+from road_profile.profiles import RoadSettings
 
 OBJECTIVES = ("margin", "itae", "ride")
 FORMS = ("p", "pi", "pid")
 CROSSOVER_TOLERANCE = 0.01     # relative: the returned crossover is within 1 % of the target
 MARGIN_TOLERANCE_DEG = 0.01    # the returned phase margin is at least the target minus this
 RIDE_BAND_HZ = (0.1, 30.0)
+# What the loop's figures are figures of (characteristics(), plant form "physical", measurement x1).
+LOOP_FIGURES = ("the linear loop T = CG/(1+CG): G = X1/F of the physical plant (the plant node's model, +F on the "
+                "body and -F on the wheel), C the node's PID measuring x1 (body displacement), continuous time, no "
+                "output_limit; rise, settling and overshoot of a unit step of the reference, against T's final value")
+# The road run's figures shown beside the loop's: the step response and what limits it.
+ROAD_FIGURES = ("rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error_m", "peak_body_displacement_m",
+                "max_suspension_travel_m", "peak_force_n")
 _GRID = np.geomspace(1e-3, 1e5, 3000)  # rad/s, for crossovers and the sensitivity peak
 
 
@@ -347,6 +362,28 @@ def check(result: TuneResult) -> None:
         raise TuneError(f"the gains found have a phase margin of {pm} deg, below {target.phase_margin:g}")
 
 
+@dataclass
+class RoadRun:
+    """The tuned PID on the step road, as `quartercar simulate --controller pid --params FILE` runs it."""
+    description: str
+    metrics: dict
+    simulate_sets: dict  # the plant's --set values the simulate command needs to run the same car
+
+
+def road_run(plant: QuarterCarParameters, settings: PidSettings, duration: float | None = None) -> RoadRun:
+    """The step road with these gains on the offline engine (simulate's default duration unless given)."""
+    duration = Scenario().duration if duration is None else duration
+    changed = {k: v for k, v in plant.as_dict().items() if v != getattr(QuarterCarParameters(), k)}
+    road = RoadSettings.pick({"profile": "step"})
+    scenario = Scenario(profile="step", controller="pid", duration=duration,
+                        sets={**changed, **settings.as_dict()})
+    metrics = trajectory_metrics(run_scenario_offline(scenario), plant, road)
+    description = (f"the step road ({road.amplitude:g} m at {road.start_time:g} s, {duration:g} s, offline engine) "
+                   "with these gains: x1 against the road's step height h, a disturbance the PID returns to 0, so "
+                   "overshoot_pct is (peak x1 / h - 1) x 100 and rise_time_s is none while x1 stays below 90 % of h")
+    return RoadRun(description, {k: metrics[k] for k in ROAD_FIGURES}, changed)
+
+
 def _figure(value) -> str:
     return "none" if value is None else f"{value:.4g}"
 
@@ -354,13 +391,16 @@ def _figure(value) -> str:
 def params_yaml(result: TuneResult) -> str:
     """A params file for the PID node: `/**: ros__parameters:` with kp, ki, kd and derivative_filter."""
     s = result.settings
+    # The PID's other options as the loop was designed with them (output_limit, anti_windup, ...).
+    options = {k: v for k, v in s.as_dict().items()
+               if k not in ("kp", "ki", "kd", "derivative_filter", "measurement") and v != getattr(PidSettings(), k)}
     header = [f"# quartercar tune: {result.target.describe()}.",
               f"# Loop T = CG/(1+CG), G = X1/F: crossover {_figure(result.characteristics['gain_crossover_rad_s'])} "
               f"rad/s, phase margin {_figure(result.characteristics['phase_margin_deg'])} deg.",
               '# "/**" applies to any node name: quartercar simulate --params FILE, or',
               "# ros2 run quartercar_controller pid_controller --ros-args --params-file FILE"]
     body = {"/**": {"ros__parameters": {"kp": s.kp, "ki": s.ki, "kd": s.kd,
-                                        "derivative_filter": s.derivative_filter}}}
+                                        "derivative_filter": s.derivative_filter, **options}}}
     return "\n".join(header) + "\n" + yaml.safe_dump(body, default_flow_style=False, sort_keys=False)
 
 

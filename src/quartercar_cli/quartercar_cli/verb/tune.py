@@ -1,16 +1,29 @@
 """quartercar tune: PID gains for a crossover and phase margin, or a minimum ITAE / ride cost (like pidtune).
 
-Prints the loop characteristics `quartercar loop` prints for the gains found and writes them as a
-pid_controller params file.
+Prints the loop characteristics `quartercar loop` prints for the gains found, then what the step road run with
+them shows, each labelled with what it is a figure of, and writes the gains as a pid_controller params file.
 """
 from __future__ import annotations
 
 import json
 import os
+import textwrap
 
 from quartercar_scenario.loop import characteristics_lines, loop_settings
 from quartercar_scenario.scenario import parse_sets
-from quartercar_scenario.tune import FORMS, OBJECTIVES, TuneError, TuneTarget, tune, write_params_file
+from quartercar_scenario.tables import metric_lines
+from quartercar_scenario.tune import (
+    FORMS,
+    LOOP_FIGURES,
+    OBJECTIVES,
+    TuneError,
+    TuneTarget,
+    road_run,
+    tune,
+    write_params_file,
+)
+
+WIDTH = 110  # the labels' lines
 
 
 def add_arguments(parser) -> None:
@@ -49,10 +62,16 @@ def run(args) -> int:
     output = args.output or os.path.join("runs", f"tune-{args.objective}-{args.form}.yaml")
     write_params_file(result, output)
     s = result.settings
+    road = road_run(plant, s)
+    simulate = " ".join(["quartercar simulate --controller pid --params", output,
+                         *(f"--set {k}={v:g}" for k, v in road.simulate_sets.items())])
     if args.json:
         print(json.dumps({"target": target.describe(), "kp": s.kp, "ki": s.ki, "kd": s.kd,
                           "derivative_filter": s.derivative_filter, "cost": result.cost, "notes": result.notes,
-                          "characteristics": result.characteristics, "params_file": output}, indent=2))
+                          "loop": LOOP_FIGURES, "characteristics": result.characteristics,
+                          "road_run": {"description": road.description, "metrics": road.metrics,
+                                       "command": simulate},
+                          "params_file": output}, indent=2))
         return 0
     print(f"target: {target.describe()}")
     if result.cost is not None:
@@ -60,8 +79,11 @@ def run(args) -> int:
                                              else "  (ride: 1 = passive)" if target.objective == "ride" else ""))
     for note in result.notes:
         print(f"note: {note}")
+    print(textwrap.fill(LOOP_FIGURES, WIDTH, initial_indent="loop: ", subsequent_indent="      "))
     print("\n".join(characteristics_lines(result.characteristics)))
+    print(textwrap.fill(road.description, WIDTH, initial_indent="road run: ", subsequent_indent="      "))
+    print("\n".join(metric_lines(road.metrics)))
     print(f"params: {output}")
-    print(f"  quartercar simulate --controller pid --params {output}")
+    print(f"  {simulate}")
     print(f"  ros2 run quartercar_controller pid_controller --ros-args --params-file {output}")
     return 0
