@@ -11,10 +11,34 @@ import matplotlib.pyplot as plt
 from quartercar_analysis.recording_metrics import RunData, metrics_of
 
 
-def metric_differences(runs: list[RunData]) -> tuple[list[str], dict[str, list]]:
-    """(labels, {metric: [value of each run]}) plus, per later run, its difference to the first."""
+def _lowest(per_key: dict | None) -> tuple[float | None, str | None]:
+    """The smallest value of a per-topic metric and its topic (None, None: nothing can be told)."""
+    known = {k: v for k, v in (per_key or {}).items() if isinstance(v, (int, float))}
+    if not known:
+        return None, None
+    key = min(known, key=known.get)
+    return known[key], key
+
+
+def summarised(metrics: dict) -> dict:
+    """The metrics with one value each, for a table cell: a per-topic metric (recorded_fraction) becomes its
+    minimum and, beside it, the topic it belongs to."""
+    out = {}
+    for key, value in metrics.items():
+        if isinstance(value, dict):
+            out[f"{key}_min"], out[f"{key}_min_topic"] = _lowest(value)
+        else:
+            out[key] = value
+    return out
+
+
+def metric_differences(runs: list[RunData], table_cells: bool = False) -> tuple[list[str], dict[str, list]]:
+    """(labels, {metric: [value of each run]}) plus, per later run, its difference to the first.
+
+    table_cells: every value one number, string or None (summarised), for a printed table; otherwise a
+    per-topic metric stays a dict per run (JSON)."""
     labels = [os.path.basename(r.path) for r in runs]
-    values = [metrics_of(r) for r in runs]
+    values = [summarised(metrics_of(r)) if table_cells else metrics_of(r) for r in runs]
     table: dict[str, list] = {}
     for key in values[0]:
         row = [v.get(key) for v in values]

@@ -18,7 +18,7 @@ def run(args) -> int:
     if len(args.recordings) < 2:
         raise ValueError("compare needs at least two recordings")
     runs = [load_run(path) for path in args.recordings]
-    labels, table = metric_differences(runs)
+    labels, table = metric_differences(runs, table_cells=not args.json)
     plot = plot_overlay(runs, args.plot)
     if args.json:
         print(json.dumps({"runs": labels, "metrics": table, "plot": plot}, indent=2))
