@@ -35,7 +35,7 @@ class Run:
     """One run: its metrics (the keys of `quartercar simulate --json`) and its signals as numpy arrays."""
 
     metrics: dict
-    t: np.ndarray       # s, the step times t_k
+    t: np.ndarray       # s, the step times t_k = k dt from the run's start, in every mode (docs/metrics.md)
     body: np.ndarray    # m, body displacement x1(t_k)
     wheel: np.ndarray   # m, wheel displacement x2(t_k)
     road: np.ndarray    # m, road height x3(t_k)
