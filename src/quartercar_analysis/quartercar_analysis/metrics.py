@@ -138,8 +138,8 @@ def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters
 
 
 LOOP_HEALTH = ("late_steps", "late_steps_pct", "jitter_p99_us", "latency_p50_us", "latency_p99_us", "drift_s",
-               "controller_timeouts", "controller_switches", "duplicate_answers", "late_answers", "rejected_forces",
-               "clamped_forces",
+               "controller_timeouts", "controller_switches", "fallback_spans", "fallback_time_s", "road_stale_spans",
+               "road_stale_time_s", "duplicate_answers", "late_answers", "rejected_forces", "clamped_forces",
                "steps_per_s")
 
 

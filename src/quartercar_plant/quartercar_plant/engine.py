@@ -17,7 +17,16 @@ from typing import Protocol
 
 from quartercar_plant.actuator import Actuator, ActuatorSettings
 from quartercar_plant.sensors import Sensors, SensorSettings
-from quartercar_plant.stepping import AnswerBuffer, CornerChannel, LoopSettings, StepStatistics
+from quartercar_plant.stepping import (
+    AnswerBuffer,
+    CornerChannel,
+    LoopSettings,
+    Span,
+    Spans,
+    StepStatistics,
+    degradation,
+    union_steps,
+)
 
 FIRST_CLOCK_REPEAT_S = 1.0  # unanswered first clock: sent again (slow first answers are not repeats)
 FIRST_ANSWER_LIMIT_S = 5.0  # at least this long for the road's first answer
@@ -94,7 +103,7 @@ class Transport(Protocol):
         """Realtime: wall time in ns, the origin of the stamps."""
 
     def event(self, name: str, **fields) -> None:
-        """Tell the observers: started, finished, switched, controller_lost, road_lost, road_stale, ..."""
+        """Tell the observers: started, finished, switched, controller_lost, fallback, road_lost, road_stale, ..."""
 
 
 class PlantEngine:
@@ -145,7 +154,9 @@ class PlantEngine:
         self._waiting_for = (0, 0)  # lockstep: the stamps of the force and the road sample the step waits for
         self._next_switch = self._first_switch_step()
         self._road_stale = [False] * len(self.roads)
+        self._road_spans = [Spans() for _ in self.roads]
         self._track_heights = [0.0] * len(self.roads)
+        self._fallbacks = 0  # corners whose controller is lost: a step boundary looks for its answers then
 
     # settings while running --------------------------------------------------
     def set_loop(self, loop: LoopSettings) -> None:
@@ -178,6 +189,7 @@ class PlantEngine:
             else:
                 self.run_realtime(steps)
         finally:
+            self._end_spans(self.stats.steps)
             summary = self.summary()
             self.transport.event("finished", **summary)
             self._log("info", "finished: " + json.dumps(summary))
@@ -188,6 +200,7 @@ class PlantEngine:
         summary = self.stats.summary()
         summary.update(rejected_forces=sum(c.guard.rejected for c in self.channels),
                        clamped_forces=sum(c.guard.clamped for c in self.channels))
+        summary.update(self._span_summary())
         if self.loop.mode == "lockstep":
             summary.update(first_clock_repeats=self.first_clock_repeats)
         return summary
@@ -212,6 +225,8 @@ class PlantEngine:
             t_next = t_k + dt_ns
             if k >= self._next_switch:
                 self._switch_if_due(k)
+            if self._fallbacks:
+                self._take_back_answering(k, t_k, None)
             road = self._publish_step(t_k, road)
             t_wait = perf_counter()
             self._waiting_for = (t_k, t_next)
@@ -293,6 +308,8 @@ class PlantEngine:
                     stats.timeouts += 1
                     self._lose_controller(channel, k,
                                           f"silent for more than watchdog_timeout={self.loop.watchdog_timeout} s")
+            if self._fallbacks:
+                self._take_back_answering(k, stamp_ns, self.loop.watchdog_timeout)
             if k:
                 forces = []
                 for channel in channels:
@@ -380,10 +397,13 @@ class PlantEngine:
     def _switch_if_due(self, k: int) -> None:
         switched_any = False
         for channel in self.channels:
+            was_lost = channel.selector.lost
             switched = channel.selector.boundary(k)
             if not switched:
                 continue
             switched_any = True
+            if was_lost:
+                self._fallback_ended(channel, channel.fallback.end(k), "a controller was selected")
             channel.forces.last_put = time.monotonic()  # the watchdog gives the new controller a fresh start
             previous, target = switched
             corner = {"corner": channel.corner} if channel.corner else {}
@@ -405,12 +425,58 @@ class PlantEngine:
     def _lose_controller(self, channel: CornerChannel, k: int, why: str) -> None:
         """Fall back to passive (0 N) once; integrating goes on, the event goes in the recording."""
         selector = channel.selector
-        selector.lost = True
-        message = f"controller {selector.active} lost at step {k}: {why}; applying 0 N until one is selected"
+        channel.lose(k, k * self.dt_ns, time.monotonic())
+        self._fallbacks += 1
+        message = (f"controller {selector.active} lost at step {k}: {why}; applying 0 N until it answers again or "
+                   "one is selected")
         corner = {"corner": channel.corner} if channel.corner else {}
         self._log("error", message)
         self.transport.event("controller_lost", step=k, time_s=k * self.loop.time_step, controller=selector.active,
                              message=message, **corner)
+
+    def _take_back_answering(self, k: int, stamp_ns: int, watchdog_s: float | None) -> None:
+        """At the boundary before step k: a lost controller that answers again drives from this step on. Its
+        answers while lost came in standby, tracking the 0 N applied, so it takes over without a bump, as after
+        a switch (stepping.CornerChannel.answers_again says when it is back)."""
+        now = time.monotonic()
+        for channel in self.channels:
+            if channel.answers_again(now, stamp_ns, watchdog_s):
+                self._fallback_ended(channel, channel.take_back(k), "taken back: it answers again")
+
+    def _fallback_ended(self, channel: CornerChannel, span: Span | None, how: str) -> None:
+        """A span of fallback is over (the controller is back, another was selected, the run ended): its event."""
+        self._fallbacks = sum(c.fallback.open is not None for c in self.channels)
+        if span is None:
+            return
+        dt = self.loop.time_step
+        corner = {"corner": channel.corner} if channel.corner else {}
+        message = (f"controller {span.who}: {span.steps * dt:.3f} s of fallback (0 N) from step {span.start} to "
+                   f"{span.end}; {how}")
+        self._log("warning", message)
+        self.transport.event("fallback", step=span.end, time_s=span.end * dt, controller=span.who,
+                             start_step=span.start, start_s=span.start * dt, duration_s=span.steps * dt, ended=how,
+                             message=message, **corner)
+
+    def _end_spans(self, k: int) -> None:
+        """The run ended before step k: the fallback spans still open end there."""
+        for channel in self.channels:
+            if channel.fallback.open is not None:
+                self._fallback_ended(channel, channel.fallback.end(k), "the run ended")
+        for spans in self._road_spans:
+            spans.end(k)
+
+    def _span_summary(self) -> dict:
+        """The fallback spans and held-road spans, and the one line saying a run is degraded ('' if it is not)."""
+        dt, steps, loop = self.loop.time_step, self.stats.steps, self.loop
+        controller = [s for c in self.channels for s in [*c.fallback.closed, *filter(None, [c.fallback.open])]]
+        road = [s for spans in self._road_spans for s in [*spans.closed, *filter(None, [spans.open])]]
+        lines = [degradation(controller, steps, dt, loop.max_fallback_pct, "controller {who} fell back to 0 N",
+                             "max_fallback_pct"),
+                 degradation(road, steps, dt, loop.max_road_stale_pct, "{who} was frozen at its last height",
+                             "max_road_stale_pct")]
+        return {"fallback_spans": len(controller), "fallback_time_s": union_steps(controller) * dt,
+                "road_stale_spans": len(road), "road_stale_time_s": union_steps(road) * dt,
+                "degraded": "; ".join(filter(None, lines))}
 
     def _watch_road(self, k: int) -> None:
         """Realtime: a silent road is held at its last value, with one warning (and one when it is back)."""
@@ -422,6 +488,10 @@ class PlantEngine:
             self._road_stale[i] = stale
             what = "road_stale" if stale else "road_back"
             road = f"the {track} road" if track else "the road"
+            if stale:
+                self._road_spans[i].begin(k, road)
+            else:
+                self._road_spans[i].end(k)
             message = (f"{road} is silent (> watchdog_timeout={self.loop.watchdog_timeout} s): holding "
                        f"{self._track_heights[i]:.4g} m" if stale else f"{road} answers again")
             self._log("warning", message)

@@ -42,7 +42,8 @@ class ControllerSelector:
 
     Answers of other controllers are ignored (they stay warm and track the
     applied force). A controller that stops answering is 'lost': the plant
-    applies 0 N (passive) until a controller is selected again.
+    applies 0 N (passive) until it answers again (CornerChannel.answers_again)
+    or a controller is selected.
     """
 
     def __init__(self, active: str = "", schedule: list[tuple[int, str]] | None = None):
@@ -102,6 +103,12 @@ class LoopSettings(Settings):
     watchdog_timeout: float = setting(0.02, "s", "wall time, realtime: no answer for this long falls back to 0 N",
                                       **POSITIVE)
     run_id: str = setting("", "", "copied into every event, so an orchestrator can tell runs apart", read_only=True)
+    max_fallback_pct: float = setting(1.0, "%", "a run whose controller fell back to 0 N for more than this share "
+                                      "of its sim time is degraded (quartercar simulate exits 3)", minimum=0.0,
+                                      maximum=100.0, read_only=True)
+    max_road_stale_pct: float = setting(1.0, "%", "realtime: a run whose road was held at its last height for more "
+                                        "than this share of its sim time is degraded", minimum=0.0, maximum=100.0,
+                                        read_only=True)
 
     def __post_init__(self):
         super().__post_init__()
@@ -144,12 +151,18 @@ class AnswerBuffer:
         self._latency: float | None = None
         self.duplicates = 0
         self.late = 0
-        self.last_put: float | None = None
+        self.last_put: float | None = None  # the watchdog's: restarted after a stall of the plant, or a switch
+        self.last_received: float | None = None  # when an answer really came
+
+    @property
+    def latest_stamp(self) -> int:
+        """The stamp of the newest stamped answer (-1: none yet)."""
+        return self._latest_stamp
 
     def put(self, stamp_ns: int, value: float) -> None:
         if stamp_ns >= self._latest_stamp:
             self._latest, self._latest_stamp = value, stamp_ns
-        self.last_put = self._clock()
+        self.last_put = self.last_received = self._clock()
         if stamp_ns in self._sent:
             self._latency = self._clock() - self._sent.pop(stamp_ns)
         if not self.keep_stamped:
@@ -163,7 +176,7 @@ class AnswerBuffer:
 
     def put_plain(self, value: float) -> None:
         self._latest = value
-        self.last_put = self._clock()
+        self.last_put = self.last_received = self._clock()
         if not self.use_stamped and self.keep_stamped:
             self._plain.append(value)
 
@@ -327,8 +340,67 @@ def corner_node_name(node: str, corner: str) -> str:
     return f"{node}_{corner}" if node and corner else node
 
 
+@dataclass
+class Span:
+    """Steps start..end (end excluded) spent in a fallback by `who` (a controller, a road track)."""
+    start: int
+    end: int
+    who: str
+
+    @property
+    def steps(self) -> int:
+        return self.end - self.start
+
+
+class Spans:
+    """The fallback spans of one corner's controller or one road track, from plain step numbers."""
+
+    def __init__(self):
+        self.closed: list[Span] = []
+        self.open: Span | None = None
+
+    def begin(self, step: int, who: str) -> None:
+        if self.open is None:
+            self.open = Span(step, step, who)
+
+    def end(self, step: int) -> Span | None:
+        """Close the open span before step `step` (it ran the steps before); the span, None if none was open."""
+        span, self.open = self.open, None
+        if span is not None:
+            span.end = max(step, span.start)
+            self.closed.append(span)
+        return span
+
+
+def union_steps(spans: list[Span]) -> int:
+    """The steps in at least one of the spans (corners that fell back together count once)."""
+    total, reach = 0, -1
+    for span in sorted(spans, key=lambda s: s.start):
+        if span.end > max(reach, span.start):
+            total += span.end - max(reach, span.start)
+            reach = span.end
+    return total
+
+
+def degradation(spans: list[Span], steps: int, time_step: float, limit_pct: float, what: str, bound: str) -> str:
+    """One line when the spans cover more than limit_pct of the run's steps, else ''.
+
+    what: what happened, with {who} for the first span's node ("controller {who} fell back to 0 N");
+    bound: the setting's name, for the line."""
+    if not spans or steps <= 0:
+        return ""
+    covered = union_steps(spans)
+    pct = 100.0 * covered / steps
+    if pct <= limit_pct:
+        return ""
+    first = min(spans, key=lambda s: s.start)
+    count = f"{len(spans)} span{'s' if len(spans) > 1 else ''}"
+    return (f"{what.format(who=first.who)} for {covered * time_step:.3f} s of {steps * time_step:.3f} s "
+            f"({pct:.1f} % > {bound}={limit_pct:g} %), {count} from t={first.start * time_step:.3f} s")
+
+
 class CornerChannel:
-    """One corner's answers: its buffer, its force guard and which controller drives it."""
+    """One corner's answers: its buffer, its force guard, which controller drives it and its fallback spans."""
 
     def __init__(self, corner: str, settings: LoopSettings):
         self.corner = corner
@@ -337,6 +409,36 @@ class CornerChannel:
         self.selector = ControllerSelector(corner_node_name(settings.active_controller, corner), [
             (round(t / settings.time_step), corner_node_name(name, corner))
             for t, name in parse_schedule(settings.switch_schedule)])
+        self.fallback = Spans()
+        self.lost_at = 0.0     # monotonic time of the loss
+        self.lost_stamp = -1   # the stamp of the step it was lost at
 
     def select(self, node: str) -> None:
         self.selector.select(corner_node_name(node, self.corner))
+
+    def lose(self, step: int, stamp_ns: int, now: float) -> None:
+        self.selector.lost = True
+        self.lost_at, self.lost_stamp = now, stamp_ns
+        self.fallback.begin(step, self.selector.active or "")
+
+    def answers_again(self, now: float, stamp_ns: int, watchdog_s: float | None) -> bool:
+        """Whether the lost controller answers again, so that it can drive from this step (stamp_ns) on.
+
+        Real time (watchdog_s): an answer received after the loss, within watchdog_s, that names a state at most
+        watchdog_s old (a plain answer names none: its arrival is enough); a burst of answers to states queued
+        while it was stopped does not count. Lockstep (watchdog_s None): an answer that names a state published
+        after the loss; plain answers are matched by order, which a loss breaks: never."""
+        forces = self.forces
+        if not self.selector.lost:
+            return False
+        if watchdog_s is None:
+            return forces.use_stamped and forces.latest_stamp > self.lost_stamp
+        received = forces.last_received
+        if received is None or received <= self.lost_at or now - received > watchdog_s:
+            return False
+        return not forces.use_stamped or forces.latest_stamp >= stamp_ns - round(watchdog_s * 1e9)
+
+    def take_back(self, step: int) -> Span | None:
+        self.selector.lost = False
+        self.forces.last_put = self.forces.last_received
+        return self.fallback.end(step)

@@ -8,7 +8,7 @@ import pytest
 from quartercar_plant import engine as engine_module
 from quartercar_plant.engine import EXIT_DIVERGED, EXIT_ROAD_LOST, PlantEngine, RoadSilentError
 from quartercar_plant.model import QuarterCar, QuarterCarParameters
-from quartercar_plant.stepping import LoopSettings
+from quartercar_plant.stepping import AnswerBuffer, LoopSettings
 from quartercar_plant.vehicles import QuarterCarPlant
 
 DT_NS = 1_000_000
@@ -82,14 +82,23 @@ def test_the_steps_integrate_what_the_controller_answered():
     assert engine.transport.clocks == [k * DT_NS for k in range(200)]
 
 
-def test_a_silent_controller_is_lost_once_and_the_plant_applies_zero():
+def test_a_silent_controller_falls_back_and_is_taken_back_once_it_answers_again():
+    """Silent at state 50 only: 0 N for the steps the plant could not match to an answer, then its own again."""
     engine = engine_with(controllers={"ctrl": lambda k, x1: 800.0}, silent={50})
-    engine.run(100)
+    summary = engine.run(100)
     lost = [fields for name, fields in engine.transport.events if name == "controller_lost"]
     assert len(lost) == 1 and lost[0]["step"] == 50 and lost[0]["controller"] == "ctrl"
     efforts = [effort for _, _, effort in engine.transport.states]
-    assert efforts[50] == 800.0 and set(efforts[51:]) == {0.0}  # lost for good: later answers are not used
-    assert engine.summary()["controller_timeouts"] == 1 and engine.exit_code == 0
+    # Its answer to state 51 names a state after the loss: back at the boundary before step 52. The effort
+    # published with x_k is the command of step k - 1.
+    assert efforts[50] == 800.0 and efforts[51:53] == [0.0, 0.0] and set(efforts[53:]) == {800.0}
+    spans = [fields for name, fields in engine.transport.events if name == "fallback"]
+    assert [(s["start_step"], s["step"], s["controller"]) for s in spans] == [(50, 52, "ctrl")]
+    assert spans[0]["duration_s"] == pytest.approx(0.002) and spans[0]["ended"].startswith("taken back")
+    assert summary["fallback_spans"] == 1 and summary["fallback_time_s"] == pytest.approx(0.002)
+    assert summary["controller_timeouts"] == 1 and engine.exit_code == 0
+    assert summary["degraded"] == ("controller ctrl fell back to 0 N for 0.002 s of 0.100 s (2.0 % > "
+                                   "max_fallback_pct=1 %), 1 span from t=0.050 s")
 
 
 def test_a_controller_whose_process_exited_is_lost_at_once_without_a_timeout():
@@ -107,7 +116,13 @@ def test_a_controller_whose_process_exited_is_lost_at_once_without_a_timeout():
     lost = [fields for name, fields in engine.transport.events if name == "controller_lost"]
     assert [(e["step"], e["controller"]) for e in lost] == [(50, "ctrl")]
     assert "ctrl exited with code -9" in lost[0]["message"]
-    assert engine.summary()["controller_timeouts"] == 0 and engine.summary()["steps"] == 100
+    summary = engine.summary()
+    assert summary["controller_timeouts"] == 0 and summary["steps"] == 100
+    # One span, open until the run ended: steps 50..99 at 0 N.
+    spans = [fields for name, fields in engine.transport.events if name == "fallback"]
+    assert [(s["start_step"], s["step"], s["ended"]) for s in spans] == [(50, 100, "the run ended")]
+    assert summary["fallback_spans"] == 1 and summary["fallback_time_s"] == pytest.approx(0.05)
+    assert summary["degraded"].startswith("controller ctrl fell back to 0 N for 0.050 s of 0.100 s (50.0 %")
 
 
 def test_a_silent_road_ends_the_run_with_its_exit_code():
@@ -145,3 +160,117 @@ def test_a_scheduled_switch_happens_at_its_step_boundary():
     assert [(s["step"], s["previous"], s["active"]) for s in switched] == [(40, "a", "b")]
     efforts = [effort for _, _, effort in engine.transport.states]
     assert set(efforts[1:41]) == {100.0} and set(efforts[41:]) == {200.0}
+
+
+class Clock:
+    """Wall time for a realtime run without waiting: wait_until() moves it to the deadline."""
+
+    def __init__(self):
+        self.t = 100.0
+
+    def monotonic(self):
+        return self.t
+
+    perf_counter = monotonic
+
+
+class RealtimeScript:
+    """A realtime transport on a Clock: at each deadline, before step k, the controller answers the states
+    queued for it, at most `catch_up` of them, unless `stopped(k)` (a SIGSTOPped node); the road answers the
+    state of step k as it is published unless `road_stopped(k)`."""
+
+    logger = None
+
+    def __init__(self, engine, clock, force=300.0, stopped=lambda k: False, road_stopped=lambda k: False,
+                 catch_up=5):
+        self.engine, self.clock, self.force, self.catch_up = engine, clock, force, catch_up
+        self.stopped, self.road_stopped = stopped, road_stopped
+        self.queue, self.answered, self.events, self.efforts = [], [], [], []
+        self.t0 = clock.t
+
+    def step(self) -> int:
+        return round((self.clock.t - self.t0) / 1e-3)
+
+    def stop_requested(self):
+        return False
+
+    def now_ns(self):
+        return 0
+
+    def publish_step(self, time_ns, messages):
+        self.queue.append(time_ns)
+        self.efforts.append(messages.effort()[0])
+        if not self.road_stopped(self.step()):
+            self.engine.roads[0].put(time_ns, 0.0)
+
+    def wait_until(self, deadline):
+        self.clock.t = max(self.clock.t, deadline)
+        k = self.step()
+        if self.stopped(k):
+            return
+        channel = self.engine.channels[0]
+        for stamp in self.queue[:self.catch_up]:
+            if channel.selector.accepts("ctrl"):
+                channel.forces.put(stamp, self.force)
+            self.answered.append((k, stamp))
+        del self.queue[:self.catch_up]
+
+    def event(self, name, **fields):
+        self.events.append((name, fields))
+
+
+def realtime_engine(monkeypatch, **script):
+    """20.5 ms, not 20: step times are sums of floats, and a silence of exactly 20 ms would be a tie."""
+    clock = Clock()
+    monkeypatch.setattr(engine_module, "time", clock)
+    monkeypatch.setattr(AnswerBuffer, "_clock", staticmethod(clock.monotonic))
+    loop = LoopSettings(mode="realtime", watchdog_timeout=0.0205)
+    engine = PlantEngine(QuarterCarPlant(QuarterCarParameters(), loop.time_step), loop, None)
+    engine.transport = RealtimeScript(engine, clock, **script)
+    return engine
+
+
+def events_named(engine, name):
+    return [fields for event, fields in engine.transport.events if event == name]
+
+
+def test_realtime_a_controller_stopped_for_half_a_second_is_taken_back_once_it_has_caught_up(monkeypatch):
+    """Stopped before steps 500..999: its last answer came at step 499, so it is lost at step 520 (21 ms). From
+    step 1000 on it answers the 501 states queued meanwhile, 5 a step while one more comes each step: before step
+    1000 + j its newest answer names state 503 + 5 j, current (>= 1000 + j - 20.5) from j = 120 on."""
+    engine = realtime_engine(monkeypatch, stopped=lambda k: 500 <= k < 1000)
+    summary = engine.run(2000)
+    script = engine.transport
+    lost, spans = events_named(engine, "controller_lost"), events_named(engine, "fallback")
+    assert [e["step"] for e in lost] == [520] and "watchdog_timeout=0.0205 s" in lost[0]["message"]
+    assert next(k for k, _ in script.answered if k > 499) == 1000   # it answered at once after the stop ...
+    assert [(s["start_step"], s["step"]) for s in spans] == [(520, 1120)]   # ... and drives once it is current
+    assert spans[0]["duration_s"] == pytest.approx(0.6) and spans[0]["ended"].startswith("taken back")
+    efforts = script.efforts                             # published with x_k: the command of step k
+    assert set(efforts[1:520]) == {300.0} and set(efforts[520:1120]) == {0.0} and set(efforts[1120:]) == {300.0}
+    assert summary["fallback_spans"] == 1 and summary["controller_timeouts"] == 1
+    assert summary["fallback_time_s"] == pytest.approx(0.6)
+    assert summary["degraded"] == ("controller ctrl fell back to 0 N for 0.600 s of 2.000 s (30.0 % > "
+                                   "max_fallback_pct=1 %), 1 span from t=0.520 s")
+
+
+def test_realtime_a_controller_late_once_is_taken_back_at_its_next_answer(monkeypatch):
+    """Silent before steps 300..324 (a watchdog miss at step 320), then answering every state: back at 325."""
+    engine = realtime_engine(monkeypatch, stopped=lambda k: 300 <= k < 325, catch_up=100)
+    summary = engine.run(1000)
+    spans = events_named(engine, "fallback")
+    assert [(s["start_step"], s["step"]) for s in spans] == [(320, 325)]
+    assert summary["fallback_time_s"] == pytest.approx(0.005) and summary["degraded"] == ""  # 0.5 % of the run
+
+
+def test_realtime_a_frozen_road_is_counted_and_degrades_the_run(monkeypatch):
+    """No road sample for the states of steps 200..599: its last at step 199, stale at 220 (21 ms), back at 601
+    (the sample of state 600 is in before step 601)."""
+    engine = realtime_engine(monkeypatch, road_stopped=lambda k: 200 <= k < 600)
+    summary = engine.run(1000)
+    stale, back = events_named(engine, "road_stale"), events_named(engine, "road_back")
+    assert [e["step"] for e in stale] == [220] and [e["step"] for e in back] == [601]
+    assert summary["road_stale_spans"] == 1 and summary["road_stale_time_s"] == pytest.approx(0.381)
+    assert summary["fallback_spans"] == 0
+    assert summary["degraded"] == ("the road was frozen at its last height for 0.381 s of 1.000 s (38.1 % > "
+                                   "max_road_stale_pct=1 %), 1 span from t=0.220 s")

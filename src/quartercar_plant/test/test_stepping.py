@@ -2,7 +2,18 @@ import math
 
 import pytest
 
-from quartercar_plant.stepping import AnswerBuffer, ControllerSelector, ForceGuard, LoopSettings, StepStatistics
+from quartercar_plant.stepping import (
+    AnswerBuffer,
+    ControllerSelector,
+    CornerChannel,
+    ForceGuard,
+    LoopSettings,
+    Span,
+    Spans,
+    StepStatistics,
+    degradation,
+    union_steps,
+)
 
 
 def test_stamped_answers_are_matched_by_stamp_and_never_used_twice():
@@ -109,3 +120,60 @@ def test_realtime_keeps_only_the_newest_answer():
     for k in range(10_000):
         buffer.put_plain(float(k))
     assert buffer.latest(0.0) == 9999.0 and not buffer.has(0)
+
+
+def test_fallback_spans_count_the_steps_between_their_boundaries():
+    spans = Spans()
+    assert spans.end(5) is None                       # nothing open
+    spans.begin(10, "pid")
+    spans.begin(12, "pid")                            # already open: the first start stands
+    assert spans.end(15) == Span(10, 15, "pid") and spans.open is None
+    spans.begin(20, "pid")
+    assert spans.end(20).steps == 0                   # back at the same boundary: no step at 0 N
+    assert [s.steps for s in spans.closed] == [5, 0]
+
+
+def test_spans_of_corners_falling_back_together_count_once():
+    spans = [Span(10, 20, "a"), Span(15, 30, "b"), Span(40, 45, "a"), Span(41, 42, "b")]
+    assert union_steps(spans) == 10 + 10 + 5          # 10..30 and 40..45
+    assert union_steps([]) == 0
+
+
+def test_a_run_is_degraded_when_its_spans_exceed_the_bound():
+    spans = [Span(500, 520, "pid_controller"), Span(900, 905, "pid_controller")]
+    what, bound = "controller {who} fell back to 0 N", "max_fallback_pct"
+    # 25 of 2000 steps = 1.25 %
+    assert degradation(spans, 2000, 1e-3, 1.25, what, bound) == ""
+    assert degradation(spans, 2000, 1e-3, 1.0, what, bound) == (
+        "controller pid_controller fell back to 0 N for 0.025 s of 2.000 s (1.2 % > max_fallback_pct=1 %), "
+        "2 spans from t=0.500 s")
+    assert degradation([], 2000, 1e-3, 0.0, what, bound) == ""
+
+
+def test_a_lost_controller_answers_again_with_an_answer_to_a_current_state(monkeypatch):
+    """Real time: an answer after the loss, within the watchdog, naming a state at most the watchdog old."""
+    now = [10.0]
+    monkeypatch.setattr(AnswerBuffer, "_clock", staticmethod(lambda: now[0]))
+    channel = CornerChannel("", LoopSettings(mode="realtime"))
+    channel.forces.put(1_000_000_000, 5.0)            # the answer to the state stamped 1 s, at t = 10 s
+    assert not channel.answers_again(10.0, 1_001_000_000, 0.02)   # not lost: nothing to take back
+    channel.lose(30, 1_030_000_000, now=10.03)
+    assert not channel.answers_again(10.03, 1_030_000_000, 0.02)  # nothing came since the loss
+    now[0] = 10.5
+    channel.forces.put(1_040_000_000, 0.0)            # after a stop: the answer to a state 0.46 s old
+    assert not channel.answers_again(10.5, 1_500_000_000, 0.02)
+    channel.forces.put(1_481_000_000, 0.0)            # 19 ms old
+    assert channel.answers_again(10.5, 1_500_000_000, 0.02)
+    assert not channel.answers_again(10.521, 1_521_000_000, 0.02)  # and silent since: not any more
+    assert channel.take_back(530) == Span(30, 530, "") and not channel.selector.lost
+
+
+def test_in_lockstep_a_lost_controller_answers_again_with_an_answer_to_a_later_step():
+    channel = CornerChannel("", LoopSettings(active_controller="pid"))
+    channel.lose(50, 50_000_000, now=0.0)
+    channel.forces.put(50_000_000, 1.0)               # the answer it owed for the step it was lost at: too late
+    assert not channel.answers_again(0.0, 52_000_000, None)
+    channel.forces.put(51_000_000, 1.0)
+    assert channel.answers_again(0.0, 52_000_000, None)
+    channel.forces.use_stamped = False                # plain answers: which step they answer is unknown
+    assert not channel.answers_again(0.0, 52_000_000, None)

@@ -139,6 +139,11 @@ class RunResult:
     # and the nodes stopped (the run's fixed cost is the first two and the last minus the third).
     phase_s: dict = field(default_factory=dict)
 
+    @property
+    def degraded(self) -> str:
+        """One line when the controller's fallback or a held road exceeded the plant's bounds, else ''."""
+        return self.plant_summary.get("degraded") or ""
+
 
 class Runner:
     """Runs scenarios one after another on one ROS domain."""
@@ -471,7 +476,7 @@ class Runner:
                 summary = next(e for e in reversed(self._events) if e["event"] == "finished")
             result.plant_summary = summary
             steps = summary["steps"]
-            answers = steps if scenario.kill_controller_at is None else 0  # a killed controller answers less
+            answers = _answers_expected(scenario, summary)
             truths = steps if self._plant_publishes_truth(provenance) else 0
             answer_topics = [self._answer_topic(c) for c in scenario.corners]
             # Every topic the plant writes each step, not only the states: the SIGINT below ends the plant's
@@ -629,6 +634,14 @@ class Runner:
     def _provenance(self, scenario: Scenario, specs: list[NodeSpec], extra: dict | None) -> dict:
         return provenance(scenario, {spec.name: self.node_parameters(spec.name) for spec in specs}, self.domain_id,
                           extra)
+
+
+def _answers_expected(scenario: Scenario, summary: dict) -> int:
+    """The answers the recorder must hold on each answer topic: one per step, unless the active controller was
+    lost for a while (killed, stopped): then as many as it sent, which nobody can count."""
+    if scenario.kill_controller_at is not None or summary.get("fallback_spans"):
+        return 0
+    return summary["steps"]
 
 
 def foxglove_spec(host: str, port: int, use_sim_time: bool) -> NodeSpec:

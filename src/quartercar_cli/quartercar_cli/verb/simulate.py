@@ -72,6 +72,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --output file")
     parser.add_argument("--allow-loss", action="store_true",
                         help="exit 0 even if the recording lacks messages (realtime beside a stalled recorder)")
+    parser.add_argument("--allow-degraded", action="store_true",
+                        help="exit 0 even if the controller fell back to 0 N, or the road was held, for longer than "
+                             "the plant's max_fallback_pct / max_road_stale_pct of the run (the status says "
+                             "degraded)")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
     parser.add_argument("--foxglove", type=address_argument, metavar="[HOST:]PORT",
                         help="serve the run live to Foxglove on ws://HOST:PORT (HOST default 127.0.0.1): every "
@@ -159,9 +163,10 @@ def run(args) -> int:
         raise
     from quartercar_analysis.recording_metrics import recording_metrics
     metrics = recording_metrics(result.output)
-    metrics.update(status=result.status, recording=result.output)
-    if result.message:
-        metrics["message"] = result.message
+    degraded = result.status == "finished" and result.degraded
+    metrics.update(status="degraded" if degraded else result.status, recording=result.output)
+    if result.message or degraded:
+        metrics["message"] = result.message or degraded
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:
@@ -172,6 +177,11 @@ def run(args) -> int:
     if result.status != "finished":
         print(f"quartercar: error: {result.message}", file=sys.stderr)
         return 3
+    if degraded:
+        print(f"quartercar: {'warning' if args.allow_degraded else 'error'}: degraded run: {degraded}"
+              f"{'' if args.allow_degraded else '; --allow-degraded accepts such a run'}", file=sys.stderr)
+        if not args.allow_degraded:
+            return 3
     lost = {topic: share for topic, share in metrics["recorded_fraction"].items() if share is not None and share < 1}
     if lost:
         where = ", ".join(f"{topic} {100 * share:.2f} %" for topic, share in lost.items())
