@@ -3,11 +3,12 @@
 Prints machine info and one table (target | measured | pass/fail),
 and writes runs/bench/results.json (plus a timestamped copy).
 
-  python -m bench                 full suite (~45 min, 30 of them realtime: 10 rounds of every layout)
-  python -m bench --quick         short versions (~6 min)
+  python -m bench                 full suite (~55 min, 40 of them realtime: 10 rounds of every layout, and 10 min
+                                  beside a CPU hog counting the controller's fallback spans)
+  python -m bench --quick         short versions (~7 min)
   python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
   python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
-  python -m bench --only realtime,lockstep,floors,composed,offline,study,analysis,startup,stalls,chaos,foxglove
+  python -m bench --only realtime,lockstep,floors,composed,offline,study,analysis,startup,stalls,chaos,foxglove,fallback
   python -m bench --only soak --soak 1800   just the soak
   python -m bench --src DIR       run the nodes from DIR/src/* instead of the overlay (A/B of a src change)
 
@@ -31,7 +32,7 @@ from quartercar_common import contract
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_DIR = os.path.join(ROOT, "runs", "bench")
 SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "study", "analysis", "startup",
-            "stalls", "chaos", "foxglove")
+            "stalls", "chaos", "foxglove", "fallback")
 LONG_RUNS = ("soak", "recorder_check")  # run only with their own flag (--soak S, --recorder-minutes M)
 
 def use_src(src: str) -> None:
@@ -249,6 +250,16 @@ def bench_offline(args, table: Table, results: dict, duration: float) -> None:
     for key, label in (("lockstep_rate", "lockstep"), ("composed_rate", "composed")):
         if results.get(key):
             table.add(f"ratio {label} / offline (report)", results[key] / rate, fmt="{:.3f}")
+
+
+def bench_fallback(args, table: Table, results: dict, duration: float) -> None:
+    """A long realtime run beside a CPU hog: fallback spans counted, no silent passive run (bench/fallback.py)."""
+    from bench import fallback
+
+    log(f"[fallback] realtime {duration:g} s beside a CPU hog")
+    result = results["fallback"] = fallback.measure(duration, 1, OUT_DIR)
+    for what, measured, ok in fallback.verdicts(result):
+        table.add(what, measured, ok)
 
 
 def bench_study(args, table: Table, results: dict, duration: float) -> None:
@@ -548,6 +559,8 @@ def main(argv=None) -> int:
             section("chaos", bench_chaos, args, table, results, 1 if args.quick else 5)
         if "foxglove" in sections:
             section("foxglove", bench_foxglove, args, table, results, 5 if args.quick else 10, 1 if args.quick else 3)
+        if "fallback" in sections:
+            section("fallback", bench_fallback, args, table, results, 60.0 if args.quick else 600.0)
         if args.recorder_minutes:
             section("recorder_check", bench_soak, args, table, results, args.recorder_minutes * 60,
                     "recorder_check", "recorder no-drop")
