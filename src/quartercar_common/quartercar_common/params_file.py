@@ -30,7 +30,7 @@ def read_params_file(path: str) -> dict[str, dict]:
     ParamsFileError
         One line naming the file and, where there is one, the line.
     """
-    document = read_yaml(path, error=ParamsFileError)
+    document = read_yaml(path, error=ParamsFileError, aliases=False)  # rcl refuses aliases
     content = document.data
     if not isinstance(content, dict):
         document.fail((), "params file must map node names to 'ros__parameters'")

@@ -8,6 +8,7 @@ by ``quartercar controllers``. No ROS imports.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import MISSING, asdict, dataclass, field, fields, make_dataclass
 from typing import Any
 
@@ -17,6 +18,16 @@ class SettingError(ValueError):
 
 
 POSITIVE = {"minimum": 0.0, "exclusive_minimum": True}  # setting(..., **POSITIVE): a finite number > 0
+# rcl reads a number below the smallest normal double (strtod's underflow) as a string: such a value given
+# as `-p NAME:=VALUE` or in a params file would reach the node as text, so no float setting takes one.
+SMALLEST_NORMAL = sys.float_info.min
+
+
+def _transportable(name: str, value: float, error: type[ValueError]) -> float:
+    if value != 0.0 and abs(value) < SMALLEST_NORMAL:
+        raise error(f"{name}={value!r} is below {SMALLEST_NORMAL:.4g} in magnitude, the smallest number ROS "
+                    "reads as one (rcl reads it as text)")
+    return value
 
 
 def setting(default, unit: str = "", description: str = "", *, minimum: float | None = None,
@@ -97,7 +108,7 @@ class SettingSpec:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or (self.type is int and
                                                                                   not isinstance(value, int)):
                 raise error(message)
-            value = value if self.type is int else float(value)
+            value = value if self.type is int else _transportable(name, float(value), error)
             if math.isnan(value) or (self.finite and math.isinf(value)) or value < low or (high is not None
                                                                                            and value > high):
                 raise error(f"{name} must be in [{low:g}, {high:g}], got {value}" if high is not None else message)
@@ -108,7 +119,7 @@ class SettingSpec:
             if not isinstance(value, int):
                 raise error(f"{name} must be an integer, got {value!r}")
         else:
-            value = float(value)
+            value = _transportable(name, float(value), error)
         if low is None and high is None and (math.isnan(value) or (self.finite and math.isinf(value))):
             raise error(f"{name} must be a finite number, got {value!r}")
         if math.isnan(value) or (self.finite and math.isinf(value)):

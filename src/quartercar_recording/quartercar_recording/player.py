@@ -24,7 +24,6 @@ import struct
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
-import yaml
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
@@ -32,6 +31,7 @@ from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk
 
 from quartercar_common import contract
+from quartercar_common.yaml_file import load_yaml_text
 
 from .mcap_records import (
     MAGIC,
@@ -554,8 +554,8 @@ def adapted_offer(offered_qos_profiles_yaml: str) -> tuple[dict | None, str | No
     if not text:
         return None, None
     try:
-        profiles = [qos_policies(p, strict=False) for p in (yaml.safe_load(text) or [])]
-    except (yaml.YAMLError, ValueError, TypeError) as error:
+        profiles = [qos_policies(p, strict=False) for p in (load_yaml_text(text, "offered_qos_profiles") or [])]
+    except (ValueError, TypeError) as error:
         return None, f"unreadable offered_qos_profiles ({str(error).splitlines()[0]}): the default QoS is used"
     if not profiles:
         return None, None

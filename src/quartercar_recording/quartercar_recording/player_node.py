@@ -15,7 +15,6 @@ import sys
 import threading
 import time
 
-import yaml
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
@@ -26,6 +25,7 @@ from rosgraph_msgs.msg import Clock
 
 from quartercar_common import contract
 from quartercar_common.node_support import REALTIME_TIMER_SLACK_NS, run_node, set_timer_slack, shutdown
+from quartercar_common.yaml_file import YamlFileError, load_yaml_text
 
 from .player import (
     QOS_DURATIONS,
@@ -168,8 +168,8 @@ class PlayerNode(Node):
     def _load_overrides(self, path: str) -> dict[str, dict]:
         try:
             with open(path, encoding="utf-8") as stream:
-                return load_qos_overrides(yaml.safe_load(stream))
-        except (OSError, yaml.YAMLError) as exc:
+                return load_qos_overrides(load_yaml_text(stream.read(), path))
+        except (OSError, YamlFileError) as exc:
             raise ValueError(f"{path}: cannot read the QoS profile overrides ({exc})") from None
 
     def _qos(self, topic: str, target: str, overrides: dict[str, dict]) -> QoSProfile:

@@ -14,11 +14,12 @@ import os
 import shutil
 from dataclasses import dataclass, field
 
-import yaml
-
 from quartercar_common import contract
+from quartercar_common.settings import SettingSpec
+from quartercar_common.yaml_file import YamlFileError, load_yaml_text
 from quartercar_controller import interface
 from quartercar_controller.pid import PidController
+from quartercar_controller.schedule import CONTROL_PERIOD
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
@@ -27,7 +28,8 @@ from quartercar_plant.vehicles import CORNERS, TRACKS, ModelSettings, VehiclePar
 from road_profile.profiles import PROFILES, RECORDED, RoadSettings, surface
 
 # Declared by the controller node for every controller, besides the controller's own Parameters.
-CONTROLLER_NODE_PARAMETERS = {"control_period", "time_step"}
+CONTROLLER_NODE_SPECS = (CONTROL_PERIOD, LoopSettings.spec("time_step"))
+CONTROLLER_NODE_PARAMETERS = {spec.name for spec in CONTROLLER_NODE_SPECS}
 # The controller of a run whose controller is a user's executable (--controller-command): its node is
 # user_controller, whatever the executable calls it (remapped with __node:=, as ros2 launch's name= does).
 USER_CONTROLLER = "user"
@@ -46,18 +48,25 @@ def pid_presets() -> tuple[str, ...]:
 
 
 @functools.cache
-def node_parameters() -> dict[str, frozenset[str]]:
-    """The parameters each node declares, by node name (a controller's: <name>_controller)."""
+def node_specs() -> dict[str, dict[str, SettingSpec]]:
+    """The specs of the parameters each node declares, by node name (a controller's: <name>_controller):
+    the settings classes the nodes declare their parameters from, so a value is checked by the node's rule."""
+    plant = (QuarterCarParameters, LoopSettings, ActuatorSettings, SensorSettings, ModelSettings, VehicleParameters)
     out = {
-        "plant": frozenset(set(QuarterCarParameters.names()) | set(LoopSettings.names())
-                           | set(ActuatorSettings.names()) | set(SensorSettings.names())
-                           | set(ModelSettings.names()) | set(VehicleParameters.names())),
-        "road": frozenset(set(RoadSettings.names()) | {"mode", "time_step"}),
+        "plant": {spec.name: spec for cls in plant for spec in cls.specs()},
+        "road": {spec.name: spec for spec in (*RoadSettings.specs(), LoopSettings.spec("mode"),
+                                              LoopSettings.spec("time_step"))},
     }
     for name in controller_names():
         specs = interface.parameter_specs(interface.controller_class(name))
-        out[Scenario.node_name(name)] = frozenset({s.name for s in specs} | CONTROLLER_NODE_PARAMETERS)
+        out[Scenario.node_name(name)] = {spec.name: spec for spec in (*specs, *CONTROLLER_NODE_SPECS)}
     return out
+
+
+@functools.cache
+def node_parameters() -> dict[str, frozenset[str]]:
+    """The parameters each node declares, by node name (a controller's: <name>_controller)."""
+    return {node: frozenset(specs) for node, specs in node_specs().items()}
 
 
 def preset_gains(preset: str) -> dict[str, float]:
@@ -82,10 +91,11 @@ class ScenarioError(ValueError):
 
 
 def parse_value(text: str):
-    """ROS-style scalar parsing: 3000 -> int, 3000.0 -> float, true -> bool, else str."""
+    """ROS-style scalar parsing, numbers as YAML 1.2 reads them: 3000 -> int, 3000.0 and 1e4 -> float,
+    true -> bool, else str."""
     try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError:
+        value = load_yaml_text(text)
+    except YamlFileError:
         return text
     return value if isinstance(value, (bool, int, float, str)) else text
 
@@ -168,6 +178,7 @@ class Scenario:
                 raise ScenarioError(f"--set {name}: {SIMULATE_OPTIONS[name]}")
             if name not in known:
                 raise ScenarioError(f"--set {name}: no node declares '{name}'; known: {', '.join(sorted(known))}")
+        self._check_set_values()
         for when, preset in self.swaps:
             if preset not in controller_names() or not (0 <= when < self.duration):
                 raise ScenarioError(f"--swap {when}:{preset}: TIME must be in [0, duration) and CONTROLLER one of "
@@ -181,6 +192,32 @@ class Scenario:
         self._check_model()
         vehicle = "" if self.model == "quarter" else f"-{self.model}"
         self.label = self.label or f"{'replay' if self.road_from else self.profile}-{self.controller}{vehicle}"
+
+    def _check_set_values(self) -> None:
+        """Each --set value by the rule of every node that declares it, the rule the node applies at start-up."""
+        for name, value in self.sets.items():
+            for specs in node_specs().values():
+                if name in specs:
+                    try:
+                        specs[name].check(value)
+                    except ValueError as error:  # "NAME must be ...": the node's own words
+                        raise ScenarioError(f"--set {error}") from None
+
+    def run_nodes(self) -> list[str]:
+        """The names (node_specs' keys) of the kinds of node this run starts: road, plant and its controllers."""
+        presets = dict.fromkeys([self.controller, *(preset for _, preset in self.swaps)])
+        return ["road", "plant", *(self.node_name(p) for p in presets if p != USER_CONTROLLER)]
+
+    def unused_set_warnings(self) -> list[str]:
+        """One line per --set that no node of this run declares (a parameter of a controller not in the run)."""
+        run = self.run_nodes()
+        lines = []
+        for name in self.sets:
+            declared = [node for node, names in node_parameters().items() if name in names]
+            if declared and not set(declared) & set(run):
+                lines.append(f"--set {name} is ignored: no node of this run declares it (declared by "
+                             f"{', '.join(declared)}; this run has {', '.join(run)})")
+        return lines
 
     def _check_command(self) -> None:
         """A user's controller executable: one quarter-car controller node, the only one of the run."""

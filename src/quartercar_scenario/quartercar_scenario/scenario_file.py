@@ -91,6 +91,6 @@ def load_scenario(path: str) -> Scenario:
             document.fail((), message)
         detail = message[len(KEYS[key][0]):]
         where = (key,)
-        if key == "set":  # "--set kp: ..." -> the line of set.kp
-            where = ("set", detail.split(":")[0].strip())
+        if key == "set":  # "--set kp: ..." or "--set kp must be ..." -> the line of set.kp
+            where = ("set", (detail.split(":")[0].split() or [""])[0])
         document.fail(where, key + detail, at_key=True)

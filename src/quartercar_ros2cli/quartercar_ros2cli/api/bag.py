@@ -16,8 +16,7 @@ import subprocess
 import sys
 import time
 
-import yaml
-
+from quartercar_common.yaml_file import load_yaml_text
 from quartercar_ros2cli.api import CliError
 from quartercar_ros2cli.api.arguments import nonnegative_int
 
@@ -146,8 +145,8 @@ def check_qos_overrides(args) -> str | None:
     from quartercar_recording.player import load_qos_overrides
     try:
         with stream:
-            load_qos_overrides(yaml.safe_load(stream))
-    except (ValueError, yaml.YAMLError) as error:
+            load_qos_overrides(load_yaml_text(stream.read(), stream.name))
+    except ValueError as error:  # a YamlFileError too
         raise CliError(f"[ERROR] [ros2bag]: {str(error).splitlines()[0]}") from None
     return os.path.abspath(stream.name)
 
