@@ -14,6 +14,7 @@ participant on a ROS domain of its own (leased, or $ROS_DOMAIN_ID).
 """
 from __future__ import annotations
 
+import numbers
 import os
 import shlex
 import tempfile
@@ -67,6 +68,11 @@ def simulate(profile: str = "step", controller: str | None = None, duration: flo
     """
     from quartercar_scenario.scenario import USER_CONTROLLER, Scenario
 
+    for name, value in (("duration", duration), ("time_step", time_step)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise TypeError(f"{name} must be a number of seconds, got {type(value).__name__} {value!r}")
+    if set is not None and not isinstance(set, dict):
+        raise TypeError(f"set must be a dict of parameter names to values, got {type(set).__name__} {set!r}")
     if isinstance(controller_command, str):
         controller_command = shlex.split(controller_command)
     if controller_command and controller is not None:
@@ -79,7 +85,7 @@ def simulate(profile: str = "step", controller: str | None = None, duration: flo
     scenario = Scenario(profile=profile, controller=USER_CONTROLLER if controller_command else controller or "pid",
                         controller_command=list(controller_command or ()), duration=float(duration),
                         time_step=float(time_step), sets=dict(set or {}))
-    for line in scenario.pid_warnings():
+    for line in [*scenario.unused_set_warnings(), *scenario.pid_warnings()]:
         warnings.warn(line, stacklevel=2)
     if output is not None:
         return _run(scenario, engine, os.path.abspath(output), keep=True)

@@ -40,9 +40,23 @@ from quartercar_common import contract, polling
 from quartercar_common.cdr import JointStateFields
 from quartercar_common.loop_publishers import Float64Publisher, JointStatePublisher
 from quartercar_common.loop_subscriptions import create_joint_state_subscription
-from quartercar_common.node_support import EXIT_BAD_INPUT, declare_settings, run_node, settings_guard, shutdown
+from quartercar_common.node_support import (
+    EXIT_BAD_INPUT,
+    StartupError,
+    declare_settings,
+    run_node,
+    settings_guard,
+    shutdown,
+)
 from quartercar_common.settings import SettingSpec
-from quartercar_controller.interface import Hosted, State, controller_class, make_parameters, parameter_specs
+from quartercar_controller.interface import (
+    ControllerNotFound,
+    Hosted,
+    State,
+    controller_class,
+    make_parameters,
+    parameter_specs,
+)
 from quartercar_controller.schedule import CONTROL_PERIOD, ControlSchedule
 
 PAIRING_DEPTH = 1000  # states or road samples kept while their partner is on its way
@@ -75,7 +89,10 @@ class ControllerNode(Node):
         super().__init__(f"{name}_controller", **node_options)
         hosting = declare_settings(self, SpecList(HOST_PARAMETERS), {"controller": name})
         name, corner = hosting["controller"], hosting["corner"]
-        cls = controller_class(name)  # LookupError: not registered
+        try:
+            cls = controller_class(name)
+        except ControllerNotFound as error:  # a bad -p controller:=NAME: run_node's one line and exit 2
+            raise StartupError(str(error)) from None
         self.needs_road = bool(getattr(cls, "needs_road", False))
         if not CORNER_NAME.fullmatch(corner):
             raise ValueError(f"corner must be '' or a corner name such as front or rear_left, got {corner!r}")

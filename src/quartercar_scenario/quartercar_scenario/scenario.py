@@ -90,6 +90,43 @@ class ScenarioError(ValueError):
     """A bad scenario option; the message names it."""
 
 
+DEFAULT_DURATION = 10.0  # s, unless --road-from gives the recording's
+# What a run keeps per step, rounded up: its recording on disk, and the metrics' columns read back from it
+# (the figures: src/quartercar_scenario/README.md). A run that would keep more than the cap is refused.
+BYTES_PER_STEP = 1000
+MAX_RUN_BYTES_VARIABLE = "QUARTERCAR_MAX_RUN_BYTES"
+DEFAULT_MAX_RUN_BYTES = 4 * 2**30
+
+
+def max_run_bytes() -> int:
+    """The memory cap of one run: $QUARTERCAR_MAX_RUN_BYTES, else DEFAULT_MAX_RUN_BYTES."""
+    text = os.environ.get(MAX_RUN_BYTES_VARIABLE, "").strip()
+    if not text:
+        return DEFAULT_MAX_RUN_BYTES
+    try:
+        value = int(float(text))
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise ScenarioError(f"{MAX_RUN_BYTES_VARIABLE} must be a number of bytes > 0, got {text!r}")
+    return value
+
+
+def recording_duration(path: str) -> float:
+    """The span of the road an earlier recording replays (its road samples, else the plant's road), s."""
+    from quartercar_recording.reader import read_recording  # noqa: PLC0415 - only --road-from needs it
+
+    try:
+        recording = read_recording(path, topics=(contract.ROAD_SAMPLE, contract.PLANT_ROAD))
+    except (OSError, ValueError) as error:
+        raise ScenarioError(f"--road-from {path}: {error}") from None
+    for topic in (contract.ROAD_SAMPLE, contract.PLANT_ROAD):
+        stamps = recording.topics.get(topic, {}).get("stamp_s")
+        if stamps is not None and len(stamps) > 1:
+            return float(stamps.max() - stamps.min())
+    raise ScenarioError(f"--road-from {path}: no {contract.ROAD_SAMPLE} or {contract.PLANT_ROAD} messages to replay")
+
+
 def parse_value(text: str):
     """ROS-style scalar parsing, numbers as YAML 1.2 reads them: 3000 -> int, 3000.0 and 1e4 -> float,
     true -> bool, else str."""
@@ -146,7 +183,7 @@ class Scenario:
     profile: str = "step"
     controller: str = "pid"
     mode: str = "lockstep"
-    duration: float = 10.0
+    duration: float | None = None   # None: DEFAULT_DURATION, or the length of the road_from recording
     time_step: float = 1e-3
     sets: dict = field(default_factory=dict)
     params_files: list[str] = field(default_factory=list)
@@ -166,12 +203,11 @@ class Scenario:
             raise ScenarioError(f"--controller must be one of {', '.join(controller_names())}, got {self.controller!r}")
         if self.mode not in ("lockstep", "realtime"):
             raise ScenarioError(f"--mode must be lockstep or realtime, got {self.mode!r}")
-        if not (self.duration > 0 and math.isfinite(self.duration)):
-            raise ScenarioError(f"--duration must be a finite number > 0 s, got {self.duration}")
-        try:
-            LoopSettings.spec("time_step").check(self.time_step)  # the plant's own rule, before any node starts
-        except ValueError as error:
-            raise ScenarioError(f"--time-step: {error}") from None
+        if self.road_from and not os.path.isfile(self.road_from):
+            raise ScenarioError(f"--road-from {self.road_from}: no such file")
+        if self.duration is None:
+            self.duration = recording_duration(self.road_from) if self.road_from else DEFAULT_DURATION
+        self._check_steps()
         known = set().union(*node_parameters().values())
         for name in self.sets:
             if name in SIMULATE_OPTIONS:
@@ -185,13 +221,27 @@ class Scenario:
                                     f"{', '.join(controller_names())}")
         if self.kill_controller_at is not None and not (0 <= self.kill_controller_at < self.duration):
             raise ScenarioError(f"--kill-controller-at {self.kill_controller_at}: must be in [0, duration)")
-        if self.road_from and not os.path.isfile(self.road_from):
-            raise ScenarioError(f"--road-from {self.road_from}: no such file")
         if not self.road_from:
             self._check_road()
         self._check_model()
         vehicle = "" if self.model == "quarter" else f"-{self.model}"
         self.label = self.label or f"{'replay' if self.road_from else self.profile}-{self.controller}{vehicle}"
+
+    def _check_steps(self) -> None:
+        """duration and time_step, each by its rule, and the memory their steps would take, before any node starts."""
+        if isinstance(self.duration, bool) or not isinstance(self.duration, (int, float)) or not (
+                self.duration > 0 and math.isfinite(self.duration)):  # the plant's 0 ("until stopped") is not a run's
+            raise ScenarioError(f"--duration must be a finite number > 0 s, got {self.duration!r}")
+        try:
+            LoopSettings.spec("time_step").check(self.time_step)  # the plant's own rule, before any node starts
+        except ValueError as error:
+            raise ScenarioError(f"--time-step: {error}") from None
+        steps = self.duration / self.time_step
+        need, cap = steps * BYTES_PER_STEP, max_run_bytes()
+        if need > cap:
+            raise ScenarioError(f"--duration {self.duration:g} s at --time-step {self.time_step:g} s is {steps:.3g} "
+                                f"steps, about {need / 2**30:.3g} GiB at {BYTES_PER_STEP} B a step: over the "
+                                f"{cap / 2**30:.3g} GiB a run may take (${MAX_RUN_BYTES_VARIABLE} raises it)")
 
     def _check_set_values(self) -> None:
         """Each --set value by the rule of every node that declares it, the rule the node applies at start-up."""

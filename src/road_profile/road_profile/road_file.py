@@ -4,6 +4,9 @@ Format: two comma-separated numbers per row, the first column increasing; an opt
 as the first row, blank lines and `#` comments are skipped. Heights are in m, the first column in
 s (axis `time`) or m (axis `distance`), counted from the first row. Every problem is one line
 naming the file and, where there is one, the line.
+
+A file is bounded before it is parsed: at most MAX_BYTES bytes and MAX_ROWS data rows (a road of a
+million samples is over 16 minutes at 1 kHz); a larger one is refused with one line, in bounded memory.
 """
 from __future__ import annotations
 
@@ -15,6 +18,8 @@ import numpy as np
 
 FILE = "file"
 AXES = ("time", "distance")
+MAX_BYTES = 64 * 2**20
+MAX_ROWS = 1_000_000
 
 
 class RoadFileError(ValueError):
@@ -25,7 +30,12 @@ def read_road_file(path: str) -> tuple[np.ndarray, np.ndarray]:
     """(first column, height) as arrays, the first column shifted to start at 0."""
     try:
         with open(path, encoding="utf-8") as stream:
-            lines = stream.readlines()
+            too_big = os.fstat(stream.fileno()).st_size > MAX_BYTES   # a pipe's size is 0: its read is bounded
+            text = "" if too_big else stream.read(MAX_BYTES + 1)
+            if too_big or len(text) > MAX_BYTES:
+                raise RoadFileError(f"{path}: over the {MAX_BYTES // 2**20} MiB a road file may have "
+                                    f"(at most {MAX_ROWS:,} rows)")
+            lines = text.split("\n")
     except OSError as error:
         raise RoadFileError(f"{path}: cannot read road file: {error.strerror}") from None
     except UnicodeDecodeError:
@@ -52,6 +62,8 @@ def read_road_file(path: str) -> tuple[np.ndarray, np.ndarray]:
         if rows and values[0] <= rows[-1][0]:
             raise RoadFileError(f"{path}:{number}: the first column must increase ({rows[-1][0]!r} then "
                                 f"{values[0]!r})")
+        if len(rows) == MAX_ROWS:
+            raise RoadFileError(f"{path}:{number}: more than {MAX_ROWS:,} data rows, the most a road file may have")
         rows.append(values)
     if len(rows) < 2:
         raise RoadFileError(f"{path}: needs at least 2 data rows, found {len(rows)}")

@@ -46,7 +46,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--right-road", action="append", default=[], metavar="NAME=VALUE",
                         help="full car: a road setting of the right track that differs from the left, "
                              "e.g. amplitude=0 for a bump under the left wheels only (repeatable)")
-    parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default: 10)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="simulated seconds (default: 10, or the --road-from recording's length)")
     parser.add_argument("--time-step", type=float, default=1e-3, help="plant time step in s (default: 0.001)")
     parser.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
     parser.add_argument("--road-from", metavar="RUN.mcap", default="",
@@ -81,7 +82,7 @@ def add_arguments(parser) -> None:
 
 # Options a --scenario file sets, with their defaults here: giving both is ambiguous.
 SCENARIO_FLAGS = {"profile": "step", "controller": None, "controller_command": None, "mode": "lockstep",
-                  "duration": 10.0, "time_step": 1e-3,
+                  "duration": None, "time_step": 1e-3,
                   "set": [], "params": [], "road_from": "", "swap": []}
 
 
@@ -144,7 +145,7 @@ def run(args) -> int:
         if scenario.mode != "realtime":
             raise ScenarioError("--rt-priority sets the scheduling of a --mode realtime run; lockstep runs at "
                                 "normal priority")
-    for line in scenario.pid_warnings():
+    for line in [*scenario.unused_set_warnings(), *scenario.pid_warnings()]:
         print(f"quartercar: warning: {line}", file=sys.stderr)
     if engine == "offline" and (scenario.mode != "lockstep" or args.rt_priority is not None or args.pin_cpus
                                 or args.foxglove):
