@@ -126,3 +126,64 @@ def test_a_missing_a_non_text_and_a_directory_file_are_named(tmp_path):
     with pytest.raises(YamlFileError) as error:
         read_yaml(str(tmp_path))
     assert str(error.value) == f"{tmp_path}: cannot read: Is a directory"
+
+
+@pytest.mark.parametrize("text,value", [
+    ("1e4", 10000.0), ("1.0e4", 10000.0), ("1E4", 10000.0), ("-2e-3", -0.002), ("1.0e308", 1e308),
+    ("1_000", 1000), ("1_000.5", 1000.5), (".5", 0.5), ("010", 10), ("0o17", 15), ("0x1F", 31),
+    ("-.inf", float("-inf")), ("1:30", "1:30"), ("1__0", "1__0"), ("1e4x", "1e4x"), ("true", True)])
+def test_numbers_are_read_as_yaml_1_2_reads_them(tmp_path, text, value):
+    """YAML 1.2's core schema, not PyYAML's YAML 1.1: 1e4 is a number, 010 is ten, 1:30 is text."""
+    data = read_yaml(write(tmp_path, f"value: {text}\n")).data["value"]
+    assert data == value and type(data) is type(value)
+
+
+def billion_laughs(levels=9):
+    lines = ['a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    lines += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, levels + 1)]
+    return "\n".join(lines) + "\n"
+
+
+def read_capped(path, memory_bytes=1 << 30, *extra):
+    """read_yaml(path) in a child process capped at memory_bytes and 20 s: what it printed, or how it failed."""
+    script = ("import resource, sys\n"
+              f"resource.setrlimit(resource.RLIMIT_AS, ({memory_bytes}, {memory_bytes}))\n"
+              "from quartercar_common.yaml_file import read_yaml\n"
+              "try:\n"
+              f"    read_yaml(sys.argv[1]{''.join(extra)})\n"
+              "    print('read')\n"
+              "except ValueError as error:\n"
+              "    print(error)\n")
+    return subprocess.run([sys.executable, "-c", script, path], capture_output=True, text=True, timeout=20)
+
+
+def test_a_billion_laughs_is_refused_at_the_alias_that_overflows_in_bounded_memory(tmp_path):
+    path = write(tmp_path, billion_laughs())
+    result = read_capped(path)
+    # a5's aliases would make a4's 9**4 values 9**5 (> MAX_NODES in all): the line of a5, the sixth
+    assert result.stdout.strip() == f"{path}:6: malformed YAML: more than 100000 values once the aliases are expanded"
+    assert result.returncode == 0, result.stderr
+
+
+def test_aliases_that_stay_small_are_read(tmp_path):
+    document = read_yaml(write(tmp_path, billion_laughs(levels=3)))
+    assert len(document.data["a3"]) == 9 and document.data["a3"][8][8][8] == ["lol"] * 9
+
+
+def test_nesting_a_thousand_levels_deep_is_refused_with_file_and_line(tmp_path):
+    block = "top:\n" + "".join("  " * i + f"k{i}:\n" for i in range(1, 1000)) + "  " * 1000 + "leaf: 1\n"
+    path = write(tmp_path, block)
+    with pytest.raises(YamlFileError) as error:
+        read_yaml(path)
+    # the top mapping is level 1 and k99's value (k100 onwards) would be level 101: the mark is k99's line
+    assert str(error.value) == f"{path}:100: malformed YAML: nested deeper than 100 levels"
+    flow = write(tmp_path, "x: " + "[" * 1000 + "]" * 1000 + "\n", "flow.yaml")
+    with pytest.raises(YamlFileError, match=r"flow.yaml:1: malformed YAML: nested deeper than 100 levels$"):
+        read_yaml(flow)
+
+
+def test_a_params_file_may_hold_no_alias_as_rcl_refuses_them(tmp_path):
+    path = write(tmp_path, "/**:\n  ros__parameters:\n    kp: &gain 3000.0\n    ki: *gain\n")
+    assert read_yaml(path).data["/**"]["ros__parameters"]["ki"] == 3000.0
+    with pytest.raises(YamlFileError, match=r"file.yaml:4: malformed YAML: an alias \(\*NAME\): a ROS params file"):
+        read_yaml(path, aliases=False)
