@@ -17,6 +17,7 @@ Every error names the file and the line: `FILE:LINE: what is wrong`.
 from __future__ import annotations
 
 import os
+import re
 import shlex
 
 from quartercar_common.params_file import ParamsFileError, check_params_file
@@ -91,6 +92,6 @@ def load_scenario(path: str) -> Scenario:
             document.fail((), message)
         detail = message[len(KEYS[key][0]):]
         where = (key,)
-        if key == "set":  # "--set kp: ..." or "--set kp must be ..." -> the line of set.kp
-            where = ("set", (detail.split(":")[0].split() or [""])[0])
+        if key == "set":  # "--set kp: ...", "--set kp must be ...", "--set kp=... is ..." -> the line of set.kp
+            where = ("set", re.match(r"\s*([^\s:=]*)", detail).group(1))
         document.fail(where, key + detail, at_key=True)
