@@ -150,8 +150,8 @@ def test_a_road_file_over_the_size_cap_is_refused_up_front(tmp_path):
     with open(road, "wb") as stream:
         stream.truncate(65 * 2**20)  # sparse: the size is what is checked, before anything is read
     code, out, err, seconds = run("quartercar", "simulate", "--profile", "file", "--set", f"road_file={road}")
-    assert (code, error_line(err)) == (2, f"quartercar: error: road: {road}: over the 64 MiB a road file may have "
-                                          "(at most 1,000,000 rows)")
+    assert (code, error_line(err)) == (2, f"quartercar: error: road: {road}: over the 67,108,864 bytes a road file "
+                                          "may have (and at most 1,000,000 rows)")
     assert "ROS domain" not in out and seconds < 20
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import functools
 import math
 import os
+from array import array
 
 import numpy as np
 
@@ -30,19 +31,32 @@ def read_road_file(path: str) -> tuple[np.ndarray, np.ndarray]:
     """(first column, height) as arrays, the first column shifted to start at 0."""
     try:
         with open(path, encoding="utf-8") as stream:
-            too_big = os.fstat(stream.fileno()).st_size > MAX_BYTES   # a pipe's size is 0: its read is bounded
-            text = "" if too_big else stream.read(MAX_BYTES + 1)
-            if too_big or len(text) > MAX_BYTES:
-                raise RoadFileError(f"{path}: over the {MAX_BYTES // 2**20} MiB a road file may have "
-                                    f"(at most {MAX_ROWS:,} rows)")
-            lines = text.split("\n")
+            if os.fstat(stream.fileno()).st_size > MAX_BYTES:
+                raise RoadFileError(_too_big(path))
+            first, height = _rows(path, stream)
     except OSError as error:
         raise RoadFileError(f"{path}: cannot read road file: {error.strerror}") from None
     except UnicodeDecodeError:
         raise RoadFileError(f"{path}: not a text file") from None
-    rows: list[tuple[float, float]] = []
+    if len(first) < 2:
+        raise RoadFileError(f"{path}: needs at least 2 data rows, found {len(first)}")
+    abscissa = np.frombuffer(first, dtype=float)
+    return abscissa - abscissa[0], np.frombuffer(height, dtype=float).copy()
+
+
+def _too_big(path: str) -> str:
+    return f"{path}: over the {MAX_BYTES:,} bytes a road file may have (and at most {MAX_ROWS:,} rows)"
+
+
+def _rows(path: str, stream) -> tuple[array, array]:
+    """The data rows of the open file, line by line (a pipe's size is unknown: the bytes are counted too)."""
+    first, height = array("d"), array("d")
     seen_content = False
-    for number, raw in enumerate(lines, start=1):
+    read = 0
+    for number, raw in enumerate(stream, start=1):
+        read += len(raw)
+        if read > MAX_BYTES:
+            raise RoadFileError(_too_big(path))
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
@@ -59,16 +73,14 @@ def read_road_file(path: str) -> tuple[np.ndarray, np.ndarray]:
             raise RoadFileError(f"{path}:{number}: not a number: {line[:60]!r}") from None
         if not all(math.isfinite(v) for v in values):
             raise RoadFileError(f"{path}:{number}: values must be finite: {line[:60]!r}")
-        if rows and values[0] <= rows[-1][0]:
-            raise RoadFileError(f"{path}:{number}: the first column must increase ({rows[-1][0]!r} then "
+        if first and values[0] <= first[-1]:
+            raise RoadFileError(f"{path}:{number}: the first column must increase ({first[-1]!r} then "
                                 f"{values[0]!r})")
-        if len(rows) == MAX_ROWS:
+        if len(first) == MAX_ROWS:
             raise RoadFileError(f"{path}:{number}: more than {MAX_ROWS:,} data rows, the most a road file may have")
-        rows.append(values)
-    if len(rows) < 2:
-        raise RoadFileError(f"{path}: needs at least 2 data rows, found {len(rows)}")
-    table = np.array(rows)
-    return table[:, 0] - table[0, 0], table[:, 1]
+        first.append(values[0])
+        height.append(values[1])
+    return first, height
 
 
 class RoadFile:

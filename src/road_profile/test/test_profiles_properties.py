@@ -5,13 +5,14 @@ from hypothesis import strategies as st
 
 from road_profile.profiles import SHAPED, ProfileError, RoadSettings, TabulatedRoad, road_height
 
-finite = st.floats(min_value=-1.0, max_value=1.0, allow_nan=False)
+finite = st.floats(min_value=-1.0, max_value=1.0, allow_nan=False, allow_subnormal=False)  # settings refuse them
+duration = st.floats(0, 5, allow_subnormal=False)
 positive = st.floats(min_value=1e-3, max_value=20.0)
 
 
 @settings(max_examples=200, deadline=None)
-@given(profile=st.sampled_from(SHAPED), amplitude=finite, frequency=positive, start=st.floats(0, 5),
-       ramp=positive, hold=st.floats(0, 5), length=positive, times=st.lists(st.floats(-10, 60), min_size=1))
+@given(profile=st.sampled_from(SHAPED), amplitude=finite, frequency=positive, start=duration,
+       ramp=positive, hold=duration, length=positive, times=st.lists(st.floats(-10, 60), min_size=1))
 def test_heights_are_finite_and_bounded(profile, amplitude, frequency, start, ramp, hold, length, times):
     road = RoadSettings(profile=profile, amplitude=amplitude, frequency=frequency, start_time=start,
                         ramp_duration=ramp, hold_duration=hold, bump_length=length)

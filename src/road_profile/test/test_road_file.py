@@ -66,3 +66,20 @@ def test_a_missing_file_or_none_given_is_refused_when_the_road_is_built(tmp_path
 def test_bad_axis_is_refused():
     with pytest.raises(ValueError, match="road_file_axis must be one of time, distance, got 'space'"):
         RoadSettings(profile="file", road_file_axis="space")
+
+
+def test_a_file_with_more_rows_than_the_cap_is_refused_at_the_first_row_over(tmp_path, monkeypatch):
+    monkeypatch.setattr("road_profile.road_file.MAX_ROWS", 3)
+    path = write(tmp_path, "time,height\n0,0\n1,0.01\n2,0\n3,0.01\n4,0\n")
+    with pytest.raises(RoadFileError) as error:
+        read_road_file(path)
+    assert str(error.value) == f"{path}:5: more than 3 data rows, the most a road file may have"
+    assert read_road_file(write(tmp_path, "0,0\n1,0.01\n2,0\n", "three.csv"))[0].tolist() == [0.0, 1.0, 2.0]
+
+
+def test_a_file_over_the_byte_cap_is_refused_before_it_is_parsed(tmp_path, monkeypatch):
+    monkeypatch.setattr("road_profile.road_file.MAX_BYTES", 16)
+    path = write(tmp_path, "0,0\n1,0.01\n2,0.02\n3,0\n")   # 24 bytes
+    with pytest.raises(RoadFileError) as error:
+        read_road_file(path)
+    assert str(error.value) == f"{path}: over the 16 bytes a road file may have (and at most 1,000,000 rows)"
