@@ -132,9 +132,14 @@ def test_a_bad_set_value_is_refused_up_front_by_the_nodes_rule(item, message):
 
 def test_a_params_file_value_is_checked_up_front_by_the_same_rule(tmp_path):
     params = tmp_path / "tiny.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    sprung_mass: 3.0e-310\n")  # a number to PyYAML, text to rcl
-    code, _, err, _ = run("quartercar", "simulate", "--params", str(params), "--duration", "1")
-    assert code == 2 and "3e-310 is below 2.225e-308 in magnitude" in error_line(err)
+    params.write_text("/**:\n  ros__parameters:\n    sky_damping: 2000.0\n    sprung_mass: 3.0e-310\n")
+    code, out, err, seconds = run("quartercar", "simulate", "--params", str(params), "--controller", "skyhook")
+    assert (code, error_line(err)) == (2, f"quartercar: error: {params}:4: sprung_mass=3e-310 is below 2.225e-308 in "
+                                          "magnitude, the smallest number ROS reads as one (rcl reads it as text)")
+    assert "ROS domain" not in out and seconds < 20
+    params.write_text("plant:\n  ros__parameters:\n    tire_stiffness: -5\n")
+    code, _, err, _ = run("quartercar", "simulate", "--params", str(params), "--controller", "skyhook")
+    assert (code, error_line(err)) == (2, f"quartercar: error: {params}:3: tire_stiffness must be > 0, got -5.0")
 
 
 def test_a_run_whose_steps_would_not_fit_the_memory_cap_is_refused_up_front():

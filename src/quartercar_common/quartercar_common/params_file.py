@@ -5,11 +5,26 @@ rclpy's own parser answers a malformed file with an RCLError from C code and no 
 """
 from __future__ import annotations
 
-from quartercar_common.yaml_file import read_yaml
+from quartercar_common.yaml_file import YamlFile, read_yaml
 
 
 class ParamsFileError(ValueError):
     """An unreadable or malformed params file: `FILE:LINE: what is wrong`."""
+
+
+def read_params_document(path: str) -> YamlFile:
+    """The params file with the lines of its keys and values, after checking its form; ParamsFileError
+    names the file and, where there is one, the line."""
+    document = read_yaml(path, error=ParamsFileError, aliases=False)  # rcl refuses aliases
+    content = document.data
+    if not isinstance(content, dict):
+        document.fail((), "params file must map node names to 'ros__parameters'")
+    for node_name, section in content.items():
+        if not isinstance(section, dict) or "ros__parameters" not in section:
+            document.fail((node_name,), f"node '{node_name}' has no 'ros__parameters' mapping", at_key=True)
+        if not isinstance(section["ros__parameters"], dict):
+            document.fail((node_name, "ros__parameters"), f"'ros__parameters' of '{node_name}' must be a mapping")
+    return document
 
 
 def read_params_file(path: str) -> dict[str, dict]:
@@ -30,16 +45,7 @@ def read_params_file(path: str) -> dict[str, dict]:
     ParamsFileError
         One line naming the file and, where there is one, the line.
     """
-    document = read_yaml(path, error=ParamsFileError, aliases=False)  # rcl refuses aliases
-    content = document.data
-    if not isinstance(content, dict):
-        document.fail((), "params file must map node names to 'ros__parameters'")
-    for node_name, section in content.items():
-        if not isinstance(section, dict) or "ros__parameters" not in section:
-            document.fail((node_name,), f"node '{node_name}' has no 'ros__parameters' mapping", at_key=True)
-        if not isinstance(section["ros__parameters"], dict):
-            document.fail((node_name, "ros__parameters"), f"'ros__parameters' of '{node_name}' must be a mapping")
-    return {node_name: section["ros__parameters"] for node_name, section in content.items()}
+    return {node_name: section["ros__parameters"] for node_name, section in read_params_document(path).data.items()}
 
 
 def check_params_file(path: str) -> None:

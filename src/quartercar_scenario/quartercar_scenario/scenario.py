@@ -215,6 +215,7 @@ class Scenario:
             if name not in known:
                 raise ScenarioError(f"--set {name}: no node declares '{name}'; known: {', '.join(sorted(known))}")
         self._check_set_values()
+        self._check_params_values()
         for when, preset in self.swaps:
             if preset not in controller_names() or not (0 <= when < self.duration):
                 raise ScenarioError(f"--swap {when}:{preset}: TIME must be in [0, duration) and CONTROLLER one of "
@@ -252,6 +253,27 @@ class Scenario:
                         specs[name].check(value)
                     except ValueError as error:  # "NAME must be ...": the node's own words
                         raise ScenarioError(f"--set {error}") from None
+
+    def _check_params_values(self) -> None:
+        """Each value of a --params file for a node of this run (by name, or /** for all) by that node's rule:
+        `FILE:LINE: NAME must be ...`, before any node starts."""
+        from quartercar_common.params_file import ParamsFileError, read_params_document  # noqa: PLC0415
+
+        specs = node_specs()
+        for path in self.params_files:
+            try:
+                document = read_params_document(path)
+            except ParamsFileError as error:
+                raise ScenarioError(str(error)) from None
+            for section, values in document.data.items():
+                nodes = self.run_nodes() if str(section).strip("/") in ("**", "*") else [str(section).strip("/")]
+                for name, value in values["ros__parameters"].items():
+                    for node in (n for n in nodes if name in specs.get(n, {})):
+                        try:
+                            specs[node][name].check(value)
+                        except ValueError as error:
+                            raise ScenarioError(f"{document.where((section, 'ros__parameters', name))}: "
+                                                f"{error}") from None
 
     def run_nodes(self) -> list[str]:
         """The names (node_specs' keys) of the kinds of node this run starts: road, plant and its controllers."""
