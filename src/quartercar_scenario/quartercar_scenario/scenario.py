@@ -14,11 +14,12 @@ import os
 import shutil
 from dataclasses import dataclass, field
 
-import yaml
-
 from quartercar_common import contract
+from quartercar_common.settings import SettingSpec
+from quartercar_common.yaml_file import YamlFileError, load_yaml_text
 from quartercar_controller import interface
 from quartercar_controller.pid import PidController
+from quartercar_controller.schedule import CONTROL_PERIOD
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
@@ -27,7 +28,8 @@ from quartercar_plant.vehicles import CORNERS, TRACKS, ModelSettings, VehiclePar
 from road_profile.profiles import PROFILES, RECORDED, RoadSettings, surface
 
 # Declared by the controller node for every controller, besides the controller's own Parameters.
-CONTROLLER_NODE_PARAMETERS = {"control_period", "time_step"}
+CONTROLLER_NODE_SPECS = (CONTROL_PERIOD, LoopSettings.spec("time_step"))
+CONTROLLER_NODE_PARAMETERS = {spec.name for spec in CONTROLLER_NODE_SPECS}
 # The controller of a run whose controller is a user's executable (--controller-command): its node is
 # user_controller, whatever the executable calls it (remapped with __node:=, as ros2 launch's name= does).
 USER_CONTROLLER = "user"
@@ -46,18 +48,25 @@ def pid_presets() -> tuple[str, ...]:
 
 
 @functools.cache
-def node_parameters() -> dict[str, frozenset[str]]:
-    """The parameters each node declares, by node name (a controller's: <name>_controller)."""
+def node_specs() -> dict[str, dict[str, SettingSpec]]:
+    """The specs of the parameters each node declares, by node name (a controller's: <name>_controller):
+    the settings classes the nodes declare their parameters from, so a value is checked by the node's rule."""
+    plant = (QuarterCarParameters, LoopSettings, ActuatorSettings, SensorSettings, ModelSettings, VehicleParameters)
     out = {
-        "plant": frozenset(set(QuarterCarParameters.names()) | set(LoopSettings.names())
-                           | set(ActuatorSettings.names()) | set(SensorSettings.names())
-                           | set(ModelSettings.names()) | set(VehicleParameters.names())),
-        "road": frozenset(set(RoadSettings.names()) | {"mode", "time_step"}),
+        "plant": {spec.name: spec for cls in plant for spec in cls.specs()},
+        "road": {spec.name: spec for spec in (*RoadSettings.specs(), LoopSettings.spec("mode"),
+                                              LoopSettings.spec("time_step"))},
     }
     for name in controller_names():
         specs = interface.parameter_specs(interface.controller_class(name))
-        out[Scenario.node_name(name)] = frozenset({s.name for s in specs} | CONTROLLER_NODE_PARAMETERS)
+        out[Scenario.node_name(name)] = {spec.name: spec for spec in (*specs, *CONTROLLER_NODE_SPECS)}
     return out
+
+
+@functools.cache
+def node_parameters() -> dict[str, frozenset[str]]:
+    """The parameters each node declares, by node name (a controller's: <name>_controller)."""
+    return {node: frozenset(specs) for node, specs in node_specs().items()}
 
 
 def preset_gains(preset: str) -> dict[str, float]:
@@ -81,11 +90,49 @@ class ScenarioError(ValueError):
     """A bad scenario option; the message names it."""
 
 
-def parse_value(text: str):
-    """ROS-style scalar parsing: 3000 -> int, 3000.0 -> float, true -> bool, else str."""
+DEFAULT_DURATION = 10.0  # s, unless --road-from gives the recording's
+# What a run keeps per step, rounded up: its recording on disk, and the metrics' columns read back from it
+# (the figures: src/quartercar_scenario/README.md). A run that would keep more than the cap is refused.
+BYTES_PER_STEP = 1000
+MAX_RUN_BYTES_VARIABLE = "QUARTERCAR_MAX_RUN_BYTES"
+DEFAULT_MAX_RUN_BYTES = 4 * 2**30
+
+
+def max_run_bytes() -> int:
+    """The memory cap of one run: $QUARTERCAR_MAX_RUN_BYTES, else DEFAULT_MAX_RUN_BYTES."""
+    text = os.environ.get(MAX_RUN_BYTES_VARIABLE, "").strip()
+    if not text:
+        return DEFAULT_MAX_RUN_BYTES
     try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError:
+        value = int(float(text))
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise ScenarioError(f"{MAX_RUN_BYTES_VARIABLE} must be a number of bytes > 0, got {text!r}")
+    return value
+
+
+def recording_duration(path: str) -> float:
+    """The span of the road an earlier recording replays (its road samples, else the plant's road), s."""
+    from quartercar_recording.reader import read_recording  # noqa: PLC0415 - only --road-from needs it
+
+    try:
+        recording = read_recording(path, topics=(contract.ROAD_SAMPLE, contract.PLANT_ROAD))
+    except (OSError, ValueError) as error:
+        raise ScenarioError(f"--road-from {path}: {error}") from None
+    for topic in (contract.ROAD_SAMPLE, contract.PLANT_ROAD):
+        stamps = recording.topics.get(topic, {}).get("stamp_s")
+        if stamps is not None and len(stamps) > 1:
+            return float(stamps.max() - stamps.min())
+    raise ScenarioError(f"--road-from {path}: no {contract.ROAD_SAMPLE} or {contract.PLANT_ROAD} messages to replay")
+
+
+def parse_value(text: str):
+    """ROS-style scalar parsing, numbers as YAML 1.2 reads them: 3000 -> int, 3000.0 and 1e4 -> float,
+    true -> bool, else str."""
+    try:
+        value = load_yaml_text(text)
+    except YamlFileError:
         return text
     return value if isinstance(value, (bool, int, float, str)) else text
 
@@ -136,7 +183,7 @@ class Scenario:
     profile: str = "step"
     controller: str = "pid"
     mode: str = "lockstep"
-    duration: float = 10.0
+    duration: float | None = None   # None: DEFAULT_DURATION, or the length of the road_from recording
     time_step: float = 1e-3
     sets: dict = field(default_factory=dict)
     params_files: list[str] = field(default_factory=list)
@@ -156,31 +203,93 @@ class Scenario:
             raise ScenarioError(f"--controller must be one of {', '.join(controller_names())}, got {self.controller!r}")
         if self.mode not in ("lockstep", "realtime"):
             raise ScenarioError(f"--mode must be lockstep or realtime, got {self.mode!r}")
-        if not (self.duration > 0 and math.isfinite(self.duration)):
-            raise ScenarioError(f"--duration must be a finite number > 0 s, got {self.duration}")
-        try:
-            LoopSettings.spec("time_step").check(self.time_step)  # the plant's own rule, before any node starts
-        except ValueError as error:
-            raise ScenarioError(f"--time-step: {error}") from None
+        if self.road_from and not os.path.isfile(self.road_from):
+            raise ScenarioError(f"--road-from {self.road_from}: no such file")
+        if self.duration is None:
+            self.duration = recording_duration(self.road_from) if self.road_from else DEFAULT_DURATION
+        self._check_steps()
         known = set().union(*node_parameters().values())
         for name in self.sets:
             if name in SIMULATE_OPTIONS:
                 raise ScenarioError(f"--set {name}: {SIMULATE_OPTIONS[name]}")
             if name not in known:
                 raise ScenarioError(f"--set {name}: no node declares '{name}'; known: {', '.join(sorted(known))}")
+        self._check_set_values()
+        self._check_params_values()
         for when, preset in self.swaps:
             if preset not in controller_names() or not (0 <= when < self.duration):
                 raise ScenarioError(f"--swap {when}:{preset}: TIME must be in [0, duration) and CONTROLLER one of "
                                     f"{', '.join(controller_names())}")
         if self.kill_controller_at is not None and not (0 <= self.kill_controller_at < self.duration):
             raise ScenarioError(f"--kill-controller-at {self.kill_controller_at}: must be in [0, duration)")
-        if self.road_from and not os.path.isfile(self.road_from):
-            raise ScenarioError(f"--road-from {self.road_from}: no such file")
         if not self.road_from:
             self._check_road()
         self._check_model()
         vehicle = "" if self.model == "quarter" else f"-{self.model}"
         self.label = self.label or f"{'replay' if self.road_from else self.profile}-{self.controller}{vehicle}"
+
+    def _check_steps(self) -> None:
+        """duration and time_step, each by its rule, and the memory their steps would take, before any node starts."""
+        if isinstance(self.duration, bool) or not isinstance(self.duration, (int, float)) or not (
+                self.duration > 0 and math.isfinite(self.duration)):  # the plant's 0 ("until stopped") is not a run's
+            raise ScenarioError(f"--duration must be a finite number > 0 s, got {self.duration!r}")
+        try:
+            LoopSettings.spec("time_step").check(self.time_step)  # the plant's own rule, before any node starts
+        except ValueError as error:
+            raise ScenarioError(f"--time-step: {error}") from None
+        steps = self.duration / self.time_step
+        need, cap = steps * BYTES_PER_STEP, max_run_bytes()
+        if need > cap:
+            raise ScenarioError(f"--duration {self.duration:g} s at --time-step {self.time_step:g} s is {steps:.3g} "
+                                f"steps, about {need / 2**30:.3g} GiB at {BYTES_PER_STEP} B a step: over the "
+                                f"{cap / 2**30:.3g} GiB a run may take (${MAX_RUN_BYTES_VARIABLE} raises it)")
+
+    def _check_set_values(self) -> None:
+        """Each --set value by the rule of every node that declares it, the rule the node applies at start-up."""
+        for name, value in self.sets.items():
+            for specs in node_specs().values():
+                if name in specs:
+                    try:
+                        specs[name].check(value)
+                    except ValueError as error:  # "NAME must be ...": the node's own words
+                        raise ScenarioError(f"--set {error}") from None
+
+    def _check_params_values(self) -> None:
+        """Each value of a --params file for a node of this run (by name, or /** for all) by that node's rule:
+        `FILE:LINE: NAME must be ...`, before any node starts."""
+        from quartercar_common.params_file import ParamsFileError, read_params_document  # noqa: PLC0415
+
+        specs = node_specs()
+        for path in self.params_files:
+            try:
+                document = read_params_document(path)
+            except ParamsFileError as error:
+                raise ScenarioError(str(error)) from None
+            for section, values in document.data.items():
+                nodes = self.run_nodes() if str(section).strip("/") in ("**", "*") else [str(section).strip("/")]
+                for name, value in values["ros__parameters"].items():
+                    for node in (n for n in nodes if name in specs.get(n, {})):
+                        try:
+                            specs[node][name].check(value)
+                        except ValueError as error:
+                            raise ScenarioError(f"{document.where((section, 'ros__parameters', name))}: "
+                                                f"{error}") from None
+
+    def run_nodes(self) -> list[str]:
+        """The names (node_specs' keys) of the kinds of node this run starts: road, plant and its controllers."""
+        presets = dict.fromkeys([self.controller, *(preset for _, preset in self.swaps)])
+        return ["road", "plant", *(self.node_name(p) for p in presets if p != USER_CONTROLLER)]
+
+    def unused_set_warnings(self) -> list[str]:
+        """One line per --set that no node of this run declares (a parameter of a controller not in the run)."""
+        run = self.run_nodes()
+        lines = []
+        for name in self.sets:
+            declared = [node for node, names in node_parameters().items() if name in names]
+            if declared and not set(declared) & set(run):
+                lines.append(f"--set {name} is ignored: no node of this run declares it (declared by "
+                             f"{', '.join(declared)}; this run has {', '.join(run)})")
+        return lines
 
     def _check_command(self) -> None:
         """A user's controller executable: one quarter-car controller node, the only one of the run."""

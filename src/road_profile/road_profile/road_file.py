@@ -4,17 +4,23 @@ Format: two comma-separated numbers per row, the first column increasing; an opt
 as the first row, blank lines and `#` comments are skipped. Heights are in m, the first column in
 s (axis `time`) or m (axis `distance`), counted from the first row. Every problem is one line
 naming the file and, where there is one, the line.
+
+A file is bounded before it is parsed: at most MAX_BYTES bytes and MAX_ROWS data rows (a road of a
+million samples is over 16 minutes at 1 kHz); a larger one is refused with one line, in bounded memory.
 """
 from __future__ import annotations
 
 import functools
 import math
 import os
+from array import array
 
 import numpy as np
 
 FILE = "file"
 AXES = ("time", "distance")
+MAX_BYTES = 64 * 2**20
+MAX_ROWS = 1_000_000
 
 
 class RoadFileError(ValueError):
@@ -25,14 +31,32 @@ def read_road_file(path: str) -> tuple[np.ndarray, np.ndarray]:
     """(first column, height) as arrays, the first column shifted to start at 0."""
     try:
         with open(path, encoding="utf-8") as stream:
-            lines = stream.readlines()
+            if os.fstat(stream.fileno()).st_size > MAX_BYTES:
+                raise RoadFileError(_too_big(path))
+            first, height = _rows(path, stream)
     except OSError as error:
         raise RoadFileError(f"{path}: cannot read road file: {error.strerror}") from None
     except UnicodeDecodeError:
         raise RoadFileError(f"{path}: not a text file") from None
-    rows: list[tuple[float, float]] = []
+    if len(first) < 2:
+        raise RoadFileError(f"{path}: needs at least 2 data rows, found {len(first)}")
+    abscissa = np.frombuffer(first, dtype=float)
+    return abscissa - abscissa[0], np.frombuffer(height, dtype=float).copy()
+
+
+def _too_big(path: str) -> str:
+    return f"{path}: over the {MAX_BYTES:,} bytes a road file may have (and at most {MAX_ROWS:,} rows)"
+
+
+def _rows(path: str, stream) -> tuple[array, array]:
+    """The data rows of the open file, line by line (a pipe's size is unknown: the bytes are counted too)."""
+    first, height = array("d"), array("d")
     seen_content = False
-    for number, raw in enumerate(lines, start=1):
+    read = 0
+    for number, raw in enumerate(stream, start=1):
+        read += len(raw)
+        if read > MAX_BYTES:
+            raise RoadFileError(_too_big(path))
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
@@ -49,14 +73,14 @@ def read_road_file(path: str) -> tuple[np.ndarray, np.ndarray]:
             raise RoadFileError(f"{path}:{number}: not a number: {line[:60]!r}") from None
         if not all(math.isfinite(v) for v in values):
             raise RoadFileError(f"{path}:{number}: values must be finite: {line[:60]!r}")
-        if rows and values[0] <= rows[-1][0]:
-            raise RoadFileError(f"{path}:{number}: the first column must increase ({rows[-1][0]!r} then "
+        if first and values[0] <= first[-1]:
+            raise RoadFileError(f"{path}:{number}: the first column must increase ({first[-1]!r} then "
                                 f"{values[0]!r})")
-        rows.append(values)
-    if len(rows) < 2:
-        raise RoadFileError(f"{path}: needs at least 2 data rows, found {len(rows)}")
-    table = np.array(rows)
-    return table[:, 0] - table[0, 0], table[:, 1]
+        if len(first) == MAX_ROWS:
+            raise RoadFileError(f"{path}:{number}: more than {MAX_ROWS:,} data rows, the most a road file may have")
+        first.append(values[0])
+        height.append(values[1])
+    return first, height
 
 
 class RoadFile:
