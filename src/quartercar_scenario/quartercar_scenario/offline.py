@@ -26,7 +26,7 @@ def run_scenario_offline(scenario: Scenario) -> Trajectory:
     if scenario.road_from or scenario.swaps or scenario.kill_controller_at is not None:
         raise ScenarioError("the offline loop runs one controller on a generated road (no --road-from, --swap, "
                             "--kill-controller-at)")
-    sets = scenario.sets
+    sets = scenario.node_values()
     road = RoadSettings.pick( {**sets, "profile": scenario.profile})
     return run_offline(QuarterCarParameters.pick(sets), road, controller_for(scenario.controller, sets,
                                                                                scenario.time_step),

@@ -101,7 +101,7 @@ def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dic
     if scenario.road_from or scenario.swaps or scenario.kill_controller_at is not None or scenario.model != "quarter":
         raise ScenarioError("the offline engine runs a quarter car with one controller on a generated road "
                             "(no --road-from, --swap, --kill-controller-at or model=half|full)")
-    sets = scenario.sets
+    sets = scenario.node_values()
     params = QuarterCarParameters.pick(sets)
     road = RoadSettings.pick({**sets, "profile": scenario.profile})
     actuator, sensors = ActuatorSettings.pick(sets), SensorSettings.pick(sets)

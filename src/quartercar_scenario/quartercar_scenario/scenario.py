@@ -441,17 +441,26 @@ class Scenario:
         if not issubclass(cls, PidController) or self.model != "quarter" or self.road_from:
             return []
         from quartercar_analysis.pid_check import pid_warnings  # noqa: PLC0415 (runs the offline loop)
-        from quartercar_common.params_file import read_params_file  # noqa: PLC0415
 
-        values = {}
-        for path in self.params_files:
-            for parameters in read_params_file(path).values():
-                values.update(parameters)
-        values.update(self.sets)
+        values = self.node_values()
         plant = QuarterCarParameters(**{k: v for k, v in values.items() if k in QuarterCarParameters.names()})
         road = RoadSettings(**self._road_settings())
         period = float(values.get("control_period") or self.time_step)
         return pid_warnings(plant, interface.make_parameters(cls, values), period, road.amplitude)
+
+    def node_values(self) -> dict:
+        """The values this run's nodes get: its --params files' sections for `/**` or for a node of the run, in
+        file order, then --set. What the offline engine, which starts no node, applies."""
+        from quartercar_common.params_file import read_params_file  # noqa: PLC0415
+
+        names = {spec.name for spec in self.nodes()}
+        values = {}
+        for path in self.params_files:
+            for node, parameters in read_params_file(path).items():
+                if node == "/**" or node.lstrip("/") in names:
+                    values.update(parameters)
+        values.update(self.sets)
+        return values
 
     def describe(self) -> dict:
         return dataclasses.asdict(self)
