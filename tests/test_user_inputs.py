@@ -219,3 +219,17 @@ def test_road_from_takes_the_recordings_length_unless_a_duration_is_given(half_s
 
 if __name__ == "__main__":
     sys.exit(pytest.main([__file__, "-q"]))
+
+
+def test_a_node_that_refuses_its_parameters_at_start_up_ends_the_run_at_once(tmp_path):
+    """rcl reads 1_000 as text (YAML 1.2 reads a number), so the plant exits 2 once started: simulate says so at
+    once instead of waiting 30 s for parameters that will never come."""
+    params = tmp_path / "mass.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    sprung_mass: 1_000\n")
+    started = time.monotonic()
+    done = subprocess.run(["quartercar", "simulate", "--duration", "1", "--params", str(params),
+                           "--output", str(tmp_path / "run.mcap")], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines()[-1] == ("quartercar: error: plant exited with code 2: plant_node: error: "
+                                                    "sprung_mass must be a number, got str '1_000'")
+    assert time.monotonic() - started < 25

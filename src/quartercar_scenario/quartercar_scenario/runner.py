@@ -237,19 +237,22 @@ class Runner:
     def _spin(self, seconds: float) -> None:
         self._rclpy.spin_once(self._node, timeout_sec=seconds)
 
-    def node_parameters(self, name: str, timeout: float = 30.0, request_timeout: float = 1.0) -> dict:
+    def node_parameters(self, name: str, timeout: float = 30.0, request_timeout: float = 1.0,
+                        check_alive=lambda: None) -> dict:
         """All parameters of a running node, asked through its parameter services.
 
         The recording's provenance depends on them (metrics read the road's shape from it), so a
         node that does not answer is an error, not an empty record. A request is repeated after
         request_timeout: a service's reader can match before its response writer has matched ours, and
-        the answer to a request sent in between is lost (a lone 10 s wait took a 1 s run to 12 s)."""
+        the answer to a request sent in between is lost (a lone 10 s wait took a 1 s run to 12 s).
+        check_alive raises if a node of the run has exited meanwhile (one that refused its parameters)."""
         from rclpy.parameter import parameter_value_to_python
         from rclpy.parameter_client import AsyncParameterClient
 
         client = AsyncParameterClient(self._node, name)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
+            check_alive()
             if not client.wait_for_services(timeout_sec=request_timeout):
                 continue
             listed = client.list_parameters()
@@ -435,7 +438,7 @@ class Runner:
             self._wait(lambda: all(n in self._node.get_node_names() for n in names), 30,
                        lambda: f"the nodes to start ({self._nodes_missing(specs)})", processes)
             result.phase_s["nodes_visible"] = time.monotonic() - started
-            provenance = self._provenance(scenario, specs, extra_metadata)
+            provenance = self._provenance(scenario, specs, extra_metadata, processes)
             metadata_pub.publish(self._String(data=json.dumps(provenance)))
             self._wait(lambda: self._recorder_ready(provenance, loop_topics), 30,
                        lambda: f"the recorder to see every topic ({self._recorder_missing(provenance, loop_topics)})",
@@ -631,9 +634,11 @@ class Runner:
     def _plant_done(self):
         return next((e for e in self._events if e["event"] in ("finished", "diverged", "road_lost")), None)
 
-    def _provenance(self, scenario: Scenario, specs: list[NodeSpec], extra: dict | None) -> dict:
-        return provenance(scenario, {spec.name: self.node_parameters(spec.name) for spec in specs}, self.domain_id,
-                          extra)
+    def _provenance(self, scenario: Scenario, specs: list[NodeSpec], extra: dict | None,
+                    processes: list[NodeProcess]) -> dict:
+        check = lambda: self._check_alive(processes)
+        return provenance(scenario, {spec.name: self.node_parameters(spec.name, check_alive=check) for spec in specs},
+                          self.domain_id, extra)
 
 
 def _answers_expected(scenario: Scenario, summary: dict) -> int:
