@@ -48,25 +48,29 @@ def find_study(name_or_path: str) -> str:
     raise FileNotFoundError(f"no study file {name_or_path!r}; shipped studies: {', '.join(shipped) or 'none'}")
 
 
-def run_tasks(study: Study, runs_dir: str, engine: str = "composed") -> list[tuple[StudyRun, dict]]:
-    """One task per run: composed in the Dask worker itself, or ("processes") a simulate child per run."""
+def run_tasks(study: Study, runs_dir: str, engine: str = "composed", verbose: bool = False
+              ) -> list[tuple[StudyRun, dict]]:
+    """One task per run: composed in the Dask worker itself, or ("processes") a simulate child per run.
+    verbose: a composed run's node info lines on the worker's stderr too (else its warnings and errors only)."""
     out = []
     for run in study.runs():
         output = os.path.abspath(os.path.join(runs_dir, f"{run.label}.mcap"))
         out.append((run, {"label": run.label, "scenario": run.scenario, "output": output, "engine": engine,
                           "arguments": simulate_arguments(run.scenario, output),
-                          "timeout_s": run_budget_s(run.scenario)}))
+                          "timeout_s": run_budget_s(run.scenario), "node_log_level": "info" if verbose else "warn"}))
     return out
 
 
 @contextlib.contextmanager
-def dask_client(workers: int = 1, scheduler: str | None = None, tls: dict | None = None):
-    """A Client of an existing scheduler, or of a LocalCluster with `workers` single-threaded processes.
+def dask_client(workers: int = 1, scheduler: str | None = None, tls: dict | None = None,
+                dashboard: str | None = None):
+    """A Client of an existing scheduler, or of a local cluster of `workers` single-threaded worker processes.
 
     The local cluster listens on loopback with temporary TLS credentials (mutual: only this process holds the
-    client's key), so no other local user can submit tasks to it. `tls` (ca_file, cert, key: paths) are the
-    credentials for an existing tls:// scheduler."""
-    from distributed import Client, LocalCluster
+    client's key), so no other local user can submit tasks to it, and serves no HTTP at all unless `dashboard`
+    (an address such as 127.0.0.1:8787) asks for the scheduler's dashboard, which has no authentication.
+    `tls` (ca_file, cert, key: paths) are the credentials for an existing tls:// scheduler."""
+    from distributed import Client
     from distributed.security import Security
 
     if scheduler:
@@ -81,13 +85,30 @@ def dask_client(workers: int = 1, scheduler: str | None = None, tls: dict | None
     # (Each run's simulate gets SIGINT back by default: sweep_task's preexec.)
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        # One thread per worker: a worker then holds one run at a time, so --workers is the parallelism.
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               host="127.0.0.1", silence_logs=logging.ERROR, security=security)
+        cluster = local_cluster(workers, security, dashboard)
     finally:
         signal.signal(signal.SIGINT, previous)
     with cluster, Client(cluster, security=security) as client:
         yield client
+
+
+def local_cluster(workers: int, security, dashboard: str | None = None):
+    """LocalCluster's processes (a scheduler here, a nanny and a worker process per worker) as a SpecCluster, for
+    its servers' classes: distributed starts an HTTP server on the dashboard port whatever dashboard_address says
+    (None turns off only the Bokeh pages; prometheus, /json and /info stay, dask/distributed#7207), so without
+    `dashboard` the scheduler and the workers are dask_servers', which never start one."""
+    from distributed import Nanny, Scheduler, SpecCluster
+
+    from quartercar_scenario.dask_servers import HttpFreeScheduler, HttpFreeWorker
+
+    common = {"host": "127.0.0.1", "protocol": "tls://", "security": security}
+    scheduler = {"cls": HttpFreeScheduler if dashboard is None else Scheduler,
+                 "options": {**common, "dashboard": dashboard is not None, "dashboard_address": dashboard}}
+    # One thread per worker: a worker then holds one run at a time, so --workers is the parallelism.
+    worker = {"cls": Nanny, "options": {**common, "nthreads": 1, "worker_class": HttpFreeWorker, "dashboard": False,
+                                        "silence_logs": logging.ERROR}}
+    return SpecCluster(scheduler=scheduler, workers={i: worker for i in range(workers)}, worker=worker,
+                       security=security, silence_logs=logging.ERROR)
 
 
 def result_row(run: StudyRun, outcome: dict) -> dict:
@@ -116,7 +137,7 @@ class SweepOutcome:
 
 
 def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, retries: int = 0,
-            engine: str = "composed") -> SweepOutcome:
+            engine: str = "composed", verbose: bool = False) -> SweepOutcome:
     """Every run of the study as one task; rows in the study's order, whatever order they finish in.
 
     retries: how often a run that gave no result (lost road, timeout, error: a starved machine's
@@ -133,7 +154,7 @@ def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, ret
         return future
 
     futures: dict = {}
-    pending = as_completed([submit(run, task, 0) for run, task in run_tasks(study, runs_dir, engine)])
+    pending = as_completed([submit(run, task, 0) for run, task in run_tasks(study, runs_dir, engine, verbose)])
     rows = []
     for future in pending:
         run, task, attempt = futures.pop(future)
