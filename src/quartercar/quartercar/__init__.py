@@ -45,7 +45,7 @@ class Run:
 
 def simulate(profile: str = "step", controller: str | None = None, duration: float = 10.0, set: dict | None = None,
              engine: str | None = None, output: str | None = None, time_step: float = 1e-3,
-             controller_command: Sequence[str] | str | None = None) -> Run:
+             controller_command: Sequence[str] | str | None = None, verbose: bool = False) -> Run:
     """Run one lockstep scenario and return its Run.
 
     Parameters
@@ -64,6 +64,9 @@ def simulate(profile: str = "step", controller: str | None = None, duration: flo
     controller_command : sequence of str, or str, optional
         A user's executable and its arguments (a str is split like a shell line), run as the controller node
         instead of a registered controller (`quartercar simulate --controller-command`); needs engine "processes".
+    verbose : bool
+        Also the nodes' info lines on stderr ("composed"; the "processes" nodes' go to the files beside the
+        recording either way); by default a clean run writes nothing to stdout or stderr.
     """
     from quartercar_scenario.scenario import USER_CONTROLLER, Scenario
 
@@ -82,9 +85,9 @@ def simulate(profile: str = "step", controller: str | None = None, duration: flo
     for line in scenario.pid_warnings():
         warnings.warn(line, stacklevel=2)
     if output is not None:
-        return _run(scenario, engine, os.path.abspath(output), keep=True)
+        return _run(scenario, engine, os.path.abspath(output), keep=True, verbose=verbose)
     with tempfile.TemporaryDirectory(prefix="quartercar-") as scratch:
-        return _run(scenario, engine, os.path.join(scratch, f"{scenario.label}.mcap"), keep=False)
+        return _run(scenario, engine, os.path.join(scratch, f"{scenario.label}.mcap"), keep=False, verbose=verbose)
 
 
 def load(path: str) -> Run:
@@ -102,7 +105,7 @@ def load(path: str) -> Run:
                trajectory.road_m, trajectory.force_n, os.path.abspath(path))
 
 
-def _run(scenario, engine: str, output: str, keep: bool) -> Run:
+def _run(scenario, engine: str, output: str, keep: bool, verbose: bool = False) -> Run:
     if engine == "offline":
         from quartercar_scenario.offline_recording import record_scenario_offline
 
@@ -111,11 +114,11 @@ def _run(scenario, engine: str, output: str, keep: bool) -> Run:
         if engine == "composed":
             from quartercar_scenario.inprocess import InProcessRunner
 
-            runner = InProcessRunner(log=lambda *_: None, node_log_level="warn")  # no node chatter in a notebook
+            runner = InProcessRunner(log=lambda *_: None, node_log_level="info" if verbose else "warn")
         else:
             from quartercar_scenario.runner import Runner
 
-            runner = Runner(log=lambda *_: None)
+            runner = Runner(log=print if verbose else lambda *_: None)
         try:
             runner.run(scenario, output)
         finally:

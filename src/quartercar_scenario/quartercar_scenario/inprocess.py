@@ -24,9 +24,11 @@ FINAL_EVENTS = ("finished", "diverged", "road_lost")
 class InProcessRunner:
     """Runs scenarios composed in this process; run() has the Runner's signature and result."""
 
-    def __init__(self, domain_id: int | None = None, log=print, node_log_level: str | None = None):
-        """node_log_level: the nodes' logging threshold (rcl's --log-level: debug, info, warn, ...); None: info."""
+    def __init__(self, domain_id: int | None = None, log=print, node_log_level: str = "warn"):
+        """node_log_level: the nodes' logging threshold (debug, info, warn, error, fatal): by default only their
+        warnings and errors reach this process's stderr (a notebook, a sweep's progress bar)."""
         import rclpy
+        import rclpy.logging
         from rclpy.signals import SignalHandlerOptions
 
         from quartercar_common.discovery import discovery_defaults
@@ -40,7 +42,11 @@ class InProcessRunner:
         os.environ["ROS_DOMAIN_ID"] = str(domain_id)
         discovery_defaults()
         log(f"ROS domain {domain_id} ({how}); discovery range {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
-        self.node_log_level = node_log_level
+        try:  # rclpy's names and its validator
+            self.node_log_level = rclpy.logging.get_logging_severity_from_string(node_log_level)
+        except RuntimeError:
+            raise ValueError(f"node_log_level must be debug, info, warn, error or fatal, got {node_log_level!r}") \
+                from None
         self._rclpy = rclpy
         self._owns_rclpy = not rclpy.ok()  # the nodes are made in the default context, as the container's
         if self._owns_rclpy:
@@ -77,9 +83,12 @@ class InProcessRunner:
         recorder_spec = NodeSpec("quartercar_recording", "recorder_node", "recorder",
                                  {"output": output,
                                   **({} if scenario.model == "quarter" else {"topics": list(loop_topics)})})
-        nodes = [{"package": s.package, "executable": s.executable, "name": s.name,
-                  "ros_args": [*s.ros_args(), *(["--log-level", self.node_log_level] if self.node_log_level else [])]}
+        nodes = [{"package": s.package, "executable": s.executable, "name": s.name, "ros_args": s.ros_args()}
                  for s in [recorder_spec, *specs]]
+        # By logger name, before the nodes exist: a node's own `--log-level` is read only at rclpy.init, which this
+        # process did once (or its user did).
+        for spec in nodes:
+            self._rclpy.logging.set_logger_level(spec["name"], self.node_log_level)
         result = RunResult(scenario, output, self.domain_id)
         events: list[dict] = []
         created = []

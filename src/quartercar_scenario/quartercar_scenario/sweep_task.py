@@ -54,7 +54,7 @@ _runner = None  # this worker's InProcessRunner, made by its first composed run
 
 def run_task(task: dict) -> dict:
     """task: {"label", "scenario", "output", "engine" (composed or processes), "arguments" (simulate's),
-    "timeout_s"}. Never raises: a failed run is a row too."""
+    "timeout_s", "node_log_level" (composed)}. Never raises: a failed run is a row too."""
     outcome = {"label": task["label"], "host": socket.gethostname(), "worker_pid": os.getpid(),
                "domain_id": None, "status": "error", "message": "", "metrics": {}}
     if task.get("engine", "composed") == "composed":
@@ -116,7 +116,7 @@ def _run_composed(task: dict, outcome: dict) -> dict:
     try:
         if _runner is None:
             os.environ.pop("ROS_DOMAIN_ID", None)  # a free domain per worker: runs side by side never meet
-            _runner = InProcessRunner(log=lambda *_: None, node_log_level="warn")
+            _runner = InProcessRunner(log=lambda *_: None, node_log_level=task.get("node_log_level", "warn"))
         outcome.update(domain_id=_runner.domain_id, start_time=time.time())
         result = _runner.run(task["scenario"], task["output"])
         metrics = recording_metrics(result.output)

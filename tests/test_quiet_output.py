@@ -1,0 +1,43 @@
+"""What a person sees: a composed run from Python writes nothing unless asked (verbose=True), and a sweep's
+progress bar is not mixed with the nodes' info lines."""
+import os
+import subprocess
+import sys
+
+SCRIPT = """
+import sys
+import quartercar
+quartercar.simulate(engine="composed", duration=0.2)
+sys.stderr.write("--- verbose\\n")
+quartercar.simulate(engine="composed", duration=0.2, verbose=True)
+"""
+
+STUDY = """
+name: quiet
+profile: step
+controllers: [pid]
+duration: 0.2
+grid:
+  suspension_stiffness: [18000.0]
+plot: {x: suspension_stiffness, metrics: [peak_body_displacement_m]}
+"""
+
+
+def test_composed_simulate_writes_nothing_and_verbose_shows_the_nodes_info_lines():
+    result = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, timeout=120)
+    quiet, _, verbose = result.stderr.partition("--- verbose\n")
+    assert result.stdout == ""
+    assert quiet == ""
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "[INFO]" in verbose and "[plant]: lockstep: 200 steps of 1 ms" in verbose
+
+
+def test_a_sweep_shows_no_node_info_lines(tmp_path):
+    study = tmp_path / "quiet.yaml"
+    study.write_text(STUDY)
+    result = subprocess.run(["quartercar", "sweep", str(study), "--workers", "1", "--runs-dir", str(tmp_path / "runs"),
+                             "--report-dir", str(tmp_path / "report")],
+                            capture_output=True, text=True, timeout=180, env={**os.environ, "COLUMNS": "120"})
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "1 runs in" in result.stdout
+    assert [line for line in result.stderr.splitlines() if "[INFO]" in line] == []
