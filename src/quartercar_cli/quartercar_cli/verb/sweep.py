@@ -27,6 +27,9 @@ def add_arguments(parser) -> None:
                                                             "certificate")
     parser.add_argument("--tls-cert", metavar="PEM", help="with a tls:// --scheduler: this client's certificate")
     parser.add_argument("--tls-key", metavar="PEM", help="with a tls:// --scheduler: this client's private key")
+    parser.add_argument("--dashboard", metavar="HOST:PORT",
+                        help="serve the local cluster's Dask dashboard there (no authentication; default: no HTTP "
+                             "server at all)")
     parser.add_argument("--runs-dir", help="where the recordings go (default: runs/sweep/<study name>)")
     parser.add_argument("--report-dir", help="where the tables and plots go (default: report/sweep/<study name>)")
     parser.add_argument("--retries", type=int, default=0, metavar="N",
@@ -57,7 +60,9 @@ def run(args) -> int:
     runs_dir = args.runs_dir or os.path.join("runs", "sweep", study.name)
     report_dir = args.report_dir or os.path.join("report", "sweep", study.name)
     started = time.monotonic()
-    with dask_client(args.workers, args.scheduler, tls) as client:
+    if args.dashboard and args.scheduler:
+        raise ValueError("--dashboard is the local cluster's; an existing --scheduler serves its own")
+    with dask_client(args.workers, args.scheduler, tls, dashboard=args.dashboard) as client:
         workers = len(client.scheduler_info()["workers"])
         if not workers:
             raise RuntimeError(f"the Dask scheduler {args.scheduler} has no workers; start some with "
