@@ -4,6 +4,9 @@ Thin rclpy shell around :class:`~quartercar_recording.writer.Ros2McapWriter`:
 raw subscriptions (no deserialisation), log time = reception time on the
 node clock (sim time under ``use_sim_time``), a JSON status topic for
 orchestrators, and SIGINT/SIGTERM that always finalize the file and exit 0.
+Run by hand (``ros2 run``), it also ends when the plant reports its run finished
+(``stop_after_run``): it waits for the run's last messages, closes the file and
+exits 0; ``quartercar simulate`` stops it itself instead.
 """
 
 import importlib
@@ -16,7 +19,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import Float64, String
@@ -44,6 +47,10 @@ STATUS_PERIOD_S = 0.1
 PROGRESS_PERIOD_S = 0.02  # on sim time: /recorder/progress at most this often (a lockstep plant waits on it)
 GRAPH_POLL_S = 0.2
 NODE_CLOCK_UPDATE_NS = 10_000_000  # sim time between updates of the node clock from /clock
+# After the plant's `finished`: its per-step topics' last samples may still be on their way (another reader each);
+# a realtime run may have lost some, so the wait for them is bounded.
+RUN_END_TOPICS = (contract.PLANT_JOINT_STATES, contract.PLANT_IMU, contract.PLANT_ROAD)
+RUN_END_WAIT_S = 2.0
 
 # As deep as the loop's writers (contract.LOOP_DEPTH, 5 s of a 1 kHz topic): a stall of the recorder
 # or of Fast DDS (GC, disk, a peer's SIGKILL) is absorbed by the DDS history instead of dropping samples.
@@ -106,6 +113,9 @@ class RecorderNode(Node):
         self.declare_parameter("chunk_size_bytes", DEFAULT_CHUNK_SIZE_BYTES)
         self.declare_parameter("max_chunk_duration_s", 1.0)
         self.declare_parameter("metadata_json", "")
+        self.stop_after_run = bool(self.declare_parameter("stop_after_run", True).value)
+        self.run_finished: dict | None = None  # the plant's `finished` event, once recorded
+        self._run_finished_at = 0.0
         output = self.get_parameter("output").value
         if not output:
             raise ValueError("parameter 'output' (path of the .mcap file) is required")
@@ -221,6 +231,8 @@ class RecorderNode(Node):
                 # Only a recorder on the loop's clock can say how far it has got: a lockstep plant waits on it.
                 self.progress_pub = self.create_publisher(TimeReference, contract.RECORDER_PROGRESS,
                                                           contract.progress_qos())
+            if topic == contract.PLANT_EVENTS and self.stop_after_run:
+                callback = self._watch_run_end(callback)
             sub = self.create_subscription(msg_class, topic, callback, RECORD_QOS, raw=True)
             # /clock first in every drain, so what is drained with it is logged at the newest sim time.
             self._subs.insert(0 if topic == contract.CLOCK else len(self._subs), (sub, callback))
@@ -305,6 +317,31 @@ class RecorderNode(Node):
             write(channel, now, _publish_time_ns(info) or now, data)
         return on_message
 
+    def _watch_run_end(self, record):
+        """The /plant/events callback `record`, noting the plant's `finished` event (stop_after_run)."""
+        def on_event(data: bytes, info) -> None:
+            record(data, info)
+            try:
+                event = json.loads(deserialize_message(data, String).data)
+            except Exception:  # not JSON: recorded, and ends nothing
+                return
+            # A `finished` latched by a plant whose run this recorder did not see ends nothing either.
+            if (isinstance(event, dict) and event.get("event") == "finished" and self.run_finished is None
+                    and self.writer.message_counts.get(contract.PLANT_JOINT_STATES, 0)):
+                self.run_finished, self._run_finished_at = event, time.monotonic()
+        return on_event
+
+    def run_recorded(self) -> bool:
+        """The plant's run finished and its per-step messages are in (every step's, or after RUN_END_WAIT_S what
+        came: a realtime run may have lost some)."""
+        if self.run_finished is None:
+            return False
+        steps = self.run_finished.get("steps")
+        counts = self.writer.message_counts
+        complete = isinstance(steps, int) and all(counts.get(t, 0) >= steps for t in RUN_END_TOPICS
+                                                  if t in self._channels)
+        return complete or time.monotonic() - self._run_finished_at >= RUN_END_WAIT_S
+
     # -- housekeeping ------------------------------------------------------------
     def status(self) -> dict:
         return {"output": self.output, "message_counts": self.writer.message_counts,
@@ -349,8 +386,9 @@ class RecorderNode(Node):
 
 
 def spin_recorder(node: RecorderNode) -> None:
-    """Record until SIGINT or SIGTERM, then take what is still queued and finalize the file."""
-    stop = lambda: shutdown.requested or not rclpy.ok()  # noqa: E731
+    """Record until SIGINT or SIGTERM (or the plant's run is recorded: stop_after_run), then take what is still
+    queued and finalize the file."""
+    stop = lambda: shutdown.requested or not rclpy.ok() or node.run_recorded()  # noqa: E731
     try:
         # Wakes us when anything is ready; node.drain() then takes in bulk.
         executor = SingleThreadedExecutor()
@@ -381,6 +419,9 @@ def spin_recorder(node: RecorderNode) -> None:
                 node.poll_graph()
         # Told to stop: take what is still queued first (samples published just before the signal).
         node.drain_until_quiet()
+        if node.run_finished is not None and not shutdown.requested:
+            node.get_logger().info(f"the plant's run finished ({node.run_finished.get('steps')} steps): closing "
+                                   f"{node.output}")
     finally:
         try:
             print(node.finish(), flush=True)

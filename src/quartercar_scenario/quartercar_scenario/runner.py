@@ -400,6 +400,7 @@ class Runner:
                 spec.parameters["run_id"] = self._run_id
         loop_topics = contract.loop_topic_types(scenario.corners, scenario.tracks)
         recorder = scenario.recorder(output)
+        recorder.parameters["stop_after_run"] = False  # stopped below, once we know it has every message
         processes: list[NodeProcess] = []
         self.current = processes  # the run's node processes, for callers that watch or test them
         result = RunResult(scenario, output, self.domain_id)
