@@ -92,8 +92,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return args.func(args)
-    except KeyboardInterrupt:
-        print("quartercar: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as interrupt:  # a verb's may say what it left behind (simulate: the recording)
+        print(f"quartercar: interrupted{f': {interrupt}' if str(interrupt) else ''}", file=sys.stderr)
         return 130
     except (ValueError, RuntimeError, LookupError, OSError) as error:
         print(f"quartercar: error: {error}", file=sys.stderr)

@@ -47,6 +47,32 @@ class RunError(RuntimeError):
     """The run could not complete; the message says why in one line."""
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a run, its nodes stopped: the message says where the recording is and how complete."""
+
+
+def recording_state(path: str, scenario: Scenario) -> str:
+    """One line on the recording a stopped run left: written or not, closed or not, how many of its steps."""
+    if not os.path.isfile(path) or not os.path.getsize(path):
+        return f"no recording was written ({path})"
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as stream:
+            summary = make_reader(stream).get_summary()
+    except Exception:  # cut short: the reader's errors are its own types
+        summary = None
+    if summary is None or summary.statistics is None:
+        return f"the recording {path} was not closed (the recorder did not finish it): it may be cut short"
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()
+              if c in summary.channels}
+    recorded, steps = counts.get(contract.PLANT_JOINT_STATES, 0), round(scenario.duration / scenario.time_step)
+    if recorded >= steps:
+        return f"the recording {path} is complete ({recorded} steps)"
+    return (f"the recording {path} is closed but incomplete: {recorded} of {steps} steps "
+            f"({recorded * scenario.time_step:.3f} of {scenario.duration:g} s)")
+
+
 _libc = ctypes.CDLL(None, use_errno=True)
 PR_SET_PDEATHSIG = 1
 

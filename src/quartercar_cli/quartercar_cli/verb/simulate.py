@@ -10,7 +10,7 @@ import threading
 
 from quartercar_common.node_support import StartupError, check_params_file
 from quartercar_foxglove.bridge_core import address_argument, connect_line
-from quartercar_scenario.runner import Runner
+from quartercar_scenario.runner import RunInterrupted, Runner, recording_state
 from quartercar_scenario.scenario import (
     USER_CONTROLLER,
     Scenario,
@@ -164,8 +164,7 @@ def run(args) -> int:
         metrics["message"] = result.message
     if args.json:
         print(json.dumps(metrics, indent=2))
-    else:
-        print(f"recording: {result.output}")
+    else:  # the recording's line came first
         print("\n".join(metric_lines(metrics, skip=("recording",))))
     if scenario.mode == "realtime":
         print_timing(metrics)
@@ -182,14 +181,31 @@ def run(args) -> int:
 
 
 def record(scenario: Scenario, engine: str, output: str, args, log):
-    """The run, recorded to output: its RunResult."""
+    """The run, recorded to output: its RunResult. Ctrl-C: RunInterrupted, once the nodes have stopped (the
+    recorder closes its file on SIGINT), saying what the recording holds."""
+    try:
+        return _record(scenario, engine, output, args, log)
+    except KeyboardInterrupt:
+        raise RunInterrupted(recording_state(os.path.abspath(output), scenario)) from None
+
+
+def announce_recording(output: str, args) -> None:
+    """Where the recording goes, before the run (also where to look if it is cut short); --json: stdout is the
+    metrics alone."""
+    if not args.json:
+        print(f"recording: {os.path.abspath(output)}", flush=True)
+
+
+def _record(scenario: Scenario, engine: str, output: str, args, log):
     if engine == "offline":
         from quartercar_scenario.offline_recording import record_scenario_offline
+        announce_recording(output, args)
         return record_scenario_offline(scenario, output)
     runner = Runner(log=log, rt_priority=args.rt_priority, composed=engine == "composed", pin_cpus=args.pin_cpus,
                     foxglove=args.foxglove)
     if args.foxglove:  # on stderr beside --json, whose stdout is the metrics alone
         print(connect_line(*args.foxglove), file=sys.stderr if args.json else sys.stdout, flush=True)
+    announce_recording(output, args)
     # The metrics' imports (scipy.signal, ~2 s of CPU here) load while the nodes start and discover each
     # other, instead of before the first node is started.
     threading.Thread(target=_preload, args=("quartercar_analysis.recording_metrics",), daemon=True).start()
