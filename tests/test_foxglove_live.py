@@ -47,10 +47,11 @@ def live(tmp_path_factory):
     port = free_port()
     output = tmp_path_factory.mktemp("live") / "run.mcap"
     process = subprocess.Popen(["quartercar", "simulate", "--duration", "6", "--mode", "realtime", "--foxglove",
-                                str(port), "--output", str(output)],
+                                str(port), "--foxglove-params", "--output", str(output)],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
-    while not any("foxglove:" in line for line in lines) and process.poll() is None:
+    # Both lines come before the nodes start; what readline() buffered past them communicate() would not see.
+    while not any(line.startswith("recording:") for line in lines) and process.poll() is None:
         if select.select([process.stdout], [], [], 1.0)[0]:
             lines.append(process.stdout.readline())
     line = next(line for line in lines if "foxglove:" in line)

@@ -9,7 +9,9 @@ Spelled as foxglove_bridge (the ROS package) spells them, so that Foxglove layou
 * a parameter per node parameter, named ``<fully qualified node name>.<parameter name>``
   (``/pid_controller.kp``): split at the first ``.``, since node names cannot hold one;
 * doubles carry the type hint ``float64`` (JSON cannot tell 2.0 from 2), byte arrays ``byte_array``;
-* ``/tf``: in :mod:`quartercar_foxglove.urdf_tf` (scipy's rotations, which the command line need not import).
+* ``/tf``: in :mod:`quartercar_foxglove.urdf_tf` (scipy's rotations, which the command line need not import);
+* who may connect: the WebSocket handshake's Origin against patterns (:func:`origin_allowed`), enforced in front of
+  the SDK's server by :mod:`quartercar_foxglove.origin_gate`.
 
 No rclpy and no foxglove import here: the tests check this module against rcl_interfaces and the
 protocol text without a ROS graph.
@@ -19,7 +21,7 @@ from __future__ import annotations
 import argparse
 import base64
 import urllib.parse
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from quartercar_recording import schemas
 
@@ -78,9 +80,109 @@ def connect_line(host: str, port: int, layout: str = "docs/foxglove-layout.json"
             f"layout {layout})")
 
 
-def bridge_parameters(host: str, port: int, use_sim_time: bool) -> dict:
-    """The bridge node's ROS parameters for a run (its `-p` overrides)."""
-    return {"address": host, "port": port, "use_sim_time": use_sim_time}
+@dataclass(frozen=True)
+class BridgeOptions:
+    """What `--foxglove`, `--foxglove-params` and `--foxglove-origin` ask of the bridge."""
+    host: str
+    port: int
+    writable: bool = False                    # clients may set the nodes' parameters
+    origins: tuple[str, ...] = field(default=())  # allowed besides DEFAULT_ORIGINS
+
+    def parameters(self, use_sim_time: bool) -> dict:
+        """The bridge node's ROS parameters (its `-p` overrides)."""
+        return {"address": self.host, "port": self.port, "use_sim_time": use_sim_time,
+                "read_only": not self.writable, "allowed_origins": [*DEFAULT_ORIGINS, *self.origins]}
+
+
+def add_bridge_arguments(parser, serves: str) -> None:
+    """The verbs' Foxglove options (simulate, play); serves: what the bridge serves, for the help."""
+    parser.add_argument("--foxglove", type=address_argument, metavar="[HOST:]PORT",
+                        help=f"serve {serves} live to Foxglove on ws://HOST:PORT (HOST default 127.0.0.1): every "
+                             "topic, sim time and the nodes' parameters, read-only (docs/foxglove.md)")
+    parser.add_argument("--foxglove-params", action="store_true",
+                        help="let Foxglove clients change the nodes' parameters (gains, the active controller) "
+                             "while the loop runs")
+    parser.add_argument("--foxglove-origin", action="append", default=[], type=origin_argument, metavar="ORIGIN",
+                        help="also accept browser clients from this origin, e.g. https://studio.example.com or "
+                             "https://*.example.com (repeatable; always accepted: local tools, which send none, "
+                             f"and {', '.join(DEFAULT_ORIGINS[:2])}, http(s)://localhost and 127.0.0.1)")
+
+
+def bridge_options(args) -> BridgeOptions | None:
+    """The verb's BridgeOptions, None without --foxglove."""
+    if not args.foxglove:
+        if args.foxglove_params or args.foxglove_origin:
+            raise ValueError("--foxglove-params and --foxglove-origin go with --foxglove [HOST:]PORT")
+        return None
+    return BridgeOptions(*args.foxglove, writable=args.foxglove_params, origins=tuple(args.foxglove_origin))
+
+
+# --- who may connect ---------------------------------------------------------------------------------
+# A browser sends the page's origin with every WebSocket handshake; a local tool sends none. These are the
+# Foxglove app's and pages served from this machine (any port).
+DEFAULT_ORIGINS = ("https://app.foxglove.dev", "https://*.foxglove.dev", "http://localhost:*",
+                   "https://localhost:*", "http://127.0.0.1:*", "https://127.0.0.1:*", "http://[::1]:*",
+                   "https://[::1]:*")
+_DEFAULT_PORTS = {"http": "80", "https": "443"}
+ANY_ORIGIN = "*"
+
+
+def _split_origin(text: str, pattern: bool) -> tuple[str, str, str]:
+    """'https://Host:8080' -> ('https', 'host', '8080'); a pattern may have a host '*.domain' and the port '*'.
+    ValueError for anything else (a path, a user, no scheme)."""
+    scheme, sep, rest = text.strip().partition("://")
+    if not sep or not scheme.isascii() or not scheme.isalpha() or not rest or any(c in rest for c in "/?#@ "):
+        raise ValueError(f"{text!r} is not an origin: SCHEME://HOST[:PORT], e.g. https://app.foxglove.dev")
+    if rest.startswith("["):
+        end = rest.find("]")
+        host, after = rest[:end + 1], rest[end + 1:]
+        if end < 0 or (after and not after.startswith(":")):
+            raise ValueError(f"{text!r}: an IPv6 host goes in brackets, e.g. http://[::1]:8080")
+        port = after[1:]
+    else:
+        host, _, port = rest.partition(":")
+    name = host[2:] if pattern and host.startswith("*.") else host
+    port_ok = not port or (pattern and port == "*") or (port.isdigit() and 0 < int(port) < 65536)
+    if not name or "*" in name or not port_ok:
+        raise ValueError(f"{text!r} is not an origin{' pattern' if pattern else ''}: SCHEME://HOST[:PORT]"
+                         f"{' (HOST may be *.DOMAIN, PORT *)' if pattern else ''}")
+    return scheme.lower(), host.lower(), port
+
+
+def parse_origin_pattern(text: str) -> str:
+    """The pattern as given, checked: ``*`` (any origin), or SCHEME://HOST[:PORT] with HOST ``*.DOMAIN`` for its
+    subdomains and PORT ``*`` for any port (no port: the scheme's default)."""
+    if text.strip() != ANY_ORIGIN:
+        _split_origin(text, pattern=True)
+    return text.strip()
+
+
+def origin_argument(text: str) -> str:
+    """parse_origin_pattern for argparse's type=."""
+    try:
+        return parse_origin_pattern(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def origin_allowed(origin: str | None, patterns) -> bool:
+    """A handshake's Origin header (None: none sent, a local tool) against the patterns."""
+    if origin is None:
+        return True
+    try:
+        scheme, host, port = _split_origin(origin, pattern=False)
+    except ValueError:
+        return False  # 'null' (a sandboxed or file page), or garbage
+    port = port or _DEFAULT_PORTS.get(scheme, "")
+    for pattern in patterns:
+        if pattern.strip() == ANY_ORIGIN:
+            return True
+        p_scheme, p_host, p_port = _split_origin(pattern, pattern=True)
+        host_matches = host.endswith(p_host[1:]) if p_host.startswith("*.") else host == p_host
+        port_matches = p_port == "*" or (p_port or _DEFAULT_PORTS.get(p_scheme, "")) == port
+        if scheme == p_scheme and host_matches and port_matches:
+            return True
+    return False
 
 
 # --- channels ---------------------------------------------------------------------------------------

@@ -12,7 +12,9 @@ What foxglove_bridge (the ROS package) serves, for this project's nodes, in Pyth
   times on it; /clock is read only while some client subscribes to something (each reader costs the plant's
   every step);
 * the Parameters capability: get, set and subscribe, relayed to every node's parameter services, names
-  ``/node.parameter``;
+  ``/node.parameter``; read-only unless ``read_only`` is false (a set is answered with the values the nodes
+  keep, and a warning status);
+* only to local tools and the browser origins in ``allowed_origins`` (origin_gate: the SDK checks no Origin);
 * ``/tf`` (foxglove.FrameTransforms, protobuf), what robot_state_publisher would publish: the URDF from
   /robot_description (parsed when it arrives or changes) and the newest /plant/joint_states and /plant/road
   samples made into each joint's transform (urdf_tf.UrdfTree), at most TF_RATE_HZ times a wall second, the
@@ -37,7 +39,7 @@ import rclpy
 from foxglove import Channel, Schema
 from foxglove.channels import FrameTransformsChannel
 from foxglove.messages import FrameTransform, FrameTransforms, Quaternion, Timestamp, Vector3
-from foxglove.websocket import Capability
+from foxglove.websocket import Capability, StatusLevel
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterEvent, ParameterValue
 from rclpy.executors import SingleThreadedExecutor
@@ -56,7 +58,7 @@ from quartercar_common.polling import take_queued
 from quartercar_recording.player_node import message_class
 
 from . import bridge_core as core
-from . import urdf_tf
+from . import origin_gate, urdf_tf
 
 GRAPH_POLL_S = 1.0       # new topics are advertised within this
 BATCH_S = 0.01           # while samples flow: one drain of every subscription per 10 ms
@@ -138,6 +140,9 @@ class FoxgloveBridge(Node):
         self.depth = int(self.declare_parameter("depth", 100).value)
         self.parameter_timeout = float(self.declare_parameter("parameter_timeout", 2.0).value)
         self.include_hidden = bool(self.declare_parameter("include_hidden", False).value)
+        self.read_only = bool(self.declare_parameter("read_only", True).value)
+        origins = [core.parse_origin_pattern(o) for o in
+                   self.declare_parameter("allowed_origins", list(core.DEFAULT_ORIGINS)).value]
         if not 0 <= port <= 65535 or self.depth < 1 or not self.parameter_timeout > 0:
             raise ValueError(f"port must be 0..65535, depth >= 1 and parameter_timeout > 0, got {port}, "
                              f"{self.depth}, {self.parameter_timeout}")
@@ -168,13 +173,20 @@ class FoxgloveBridge(Node):
         self.executor_.add_node(self)
         capabilities = [Capability.Parameters, *([Capability.Time] if self.sim_time else [])]
         self.fg_context = foxglove.Context()
+        # The SDK's server on loopback behind TLS that only the gate can speak; clients connect to the gate.
+        certificate, key = origin_gate.loopback_credentials()
+        self.server = foxglove.start_server(name="quartercar", host=origin_gate.LOOPBACK, port=0,
+                                            capabilities=capabilities, server_listener=self,
+                                            supported_encodings=[core.MESSAGE_ENCODING], context=self.fg_context,
+                                            tls_cert=certificate, tls_key=key)
         try:
-            self.server = foxglove.start_server(name="quartercar", host=host, port=port, capabilities=capabilities,
-                                                server_listener=self, supported_encodings=[core.MESSAGE_ENCODING],
-                                                context=self.fg_context)
-        except Exception as error:  # the SDK's own error type: the port taken, a host not of this machine
-            raise StartupError(f"cannot serve on {host}:{port}: {error}") from None
-        self.port = self.server.port
+            self.gate = origin_gate.OriginGate(host, port, self.server.port, certificate,
+                                               allowed=lambda origin: core.origin_allowed(origin, origins),
+                                               refused=self._refused_origin)
+        except OSError as error:  # the port taken, a host not of this machine
+            self.server.stop()
+            raise StartupError(f"cannot serve on {host}:{port}: {error.strerror or error}") from None
+        self.port = self.gate.port
         self.set_parameters([Parameter("port", value=self.port)])  # the port taken, as foxglove_bridge does
         self.get_logger().info(core.connect_line(host, self.port))
         self.poll_graph()
@@ -423,13 +435,26 @@ class FoxgloveBridge(Node):
                 time.sleep(BATCH_S)  # let samples pile up: a drain per batch, not a wake-up per sample
 
     def close(self) -> None:
+        self.gate.close()
         self.server.stop()
+
+    def _refused_origin(self, origin: str) -> None:  # the gate's thread
+        self.get_logger().warning(f"refused a client from origin {origin}; to allow it: --foxglove-origin {origin} "
+                                  f"(or -p allowed_origins:=\"[..., '{origin}']\")")
 
     # -- parameters ------------------------------------------------------------------------------------------
     def on_get_parameters(self, client, param_names, request_id=None):  # the server's thread
         return self._relay(self._plan_get, list(param_names))
 
     def on_set_parameters(self, client, parameters, request_id=None):
+        if self.read_only:  # the values the nodes keep, and why
+            names = [p.name for p in parameters]
+            self.get_logger().warning(f"refused to set {', '.join(names)}: the bridge is read-only (quartercar "
+                                      "simulate --foxglove-params, or -p read_only:=false, allows changes)")
+            self.server.publish_status("This bridge is read-only: parameters cannot be changed from Foxglove "
+                                       "(start the run with --foxglove-params to allow it).", StatusLevel.Warning,
+                                       id="read-only")
+            return self._relay(self._plan_get, names) if names else []
         items = [(p.name, p.get_value(), hint_of(p.type)) for p in parameters]
         return self._relay(self._plan_set, items)
 

@@ -177,11 +177,13 @@ def decode_message(types, type_name: str, data: bytes) -> dict:
 class Probe:
     """One client connection: serverInfo first, then channels (by topic) as advertised."""
 
-    def __init__(self, url: str, timeout: float = 10.0):
+    def __init__(self, url: str, timeout: float = 10.0, origin: str | None = None):
+        """origin: the Origin header a browser's page would send (None: none, as a local tool)."""
         from websockets.sync.client import connect  # noqa: PLC0415 (a test requirement, not the bridge's)
 
         # Entered by hand: websockets 17 warns about a connection not opened in a with block; close() ends it.
-        self.ws = connect(url, subprotocols=[SUBPROTOCOL], open_timeout=timeout, max_size=None).__enter__()
+        self.ws = connect(url, subprotocols=[SUBPROTOCOL], open_timeout=timeout, max_size=None,
+                          origin=origin).__enter__()
         self.server_info = json.loads(self.ws.recv(timeout=timeout))
         self.channels: dict[str, dict] = {}
         self.subscriptions: dict[int, str] = {}

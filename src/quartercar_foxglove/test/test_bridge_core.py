@@ -188,3 +188,29 @@ def test_the_quarter_cars_links_sit_where_the_plants_joint_states_put_them():
         # the URDF holds 6 significant digits
         assert t.translation == pytest.approx((0.0, 0.0, rest[link] + moved[link]), abs=1e-6)
         assert t.rotation == urdf_tf.IDENTITY
+
+
+@pytest.mark.parametrize("origin, allowed", [
+    (None, True), ("https://app.foxglove.dev", True), ("https://app.foxglove.dev:443", True),
+    ("https://eu.foxglove.dev", True), ("http://localhost:5173", True), ("http://localhost", True),
+    ("https://127.0.0.1:8443", True), ("http://[::1]:8080", True),
+    ("https://foxglove.dev", False), ("http://app.foxglove.dev", False), ("https://app.foxglove.dev:8443", False),
+    ("https://evilfoxglove.dev", False), ("https://app.foxglove.dev.evil.example", False),
+    ("https://user@app.foxglove.dev", False), ("http://localhost.evil.example", False), ("null", False),
+    ("file://", False), ("", False),
+])
+def test_origins_the_app_and_this_machines_pages_and_local_tools(origin, allowed):
+    assert core.origin_allowed(origin, core.DEFAULT_ORIGINS) is allowed
+
+
+def test_origin_patterns_add_to_the_defaults_and_are_checked():
+    options = core.BridgeOptions("127.0.0.1", 8765, origins=("https://*.example.com",))
+    patterns = options.parameters(use_sim_time=True)["allowed_origins"]
+    assert patterns[:len(core.DEFAULT_ORIGINS)] == list(core.DEFAULT_ORIGINS)
+    assert core.origin_allowed("https://studio.example.com", patterns)
+    assert not core.origin_allowed("https://example.com", patterns)
+    assert options.parameters(use_sim_time=True)["read_only"] is True
+    assert core.origin_allowed("https://anything.example", [core.ANY_ORIGIN])
+    for bad in ("app.foxglove.dev", "https://", "https://a/b", "https://*", "https://a:0", "http://[::1"):
+        with pytest.raises(ValueError):
+            core.parse_origin_pattern(bad)

@@ -10,6 +10,7 @@ import threading
 import time
 import xml.etree.ElementTree as ET
 
+import psutil
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -19,6 +20,8 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from websockets.exceptions import InvalidMessage, InvalidStatus
+from websockets.sync.client import connect
 
 from quartercar_common import contract
 from quartercar_foxglove.probe import Probe
@@ -72,11 +75,10 @@ def loop():
     rclpy.try_shutdown()
 
 
-@pytest.fixture(scope="module")
-def bridge(loop):
-    """The bridge on a free port (port:=0); its URL from the line it logs."""
-    process = subprocess.Popen([sys.executable, "-m", "quartercar_foxglove.bridge_node", "--ros-args",
-                                "-p", "port:=0", "-p", "use_sim_time:=true"],
+def start_bridge(*parameters: str):
+    """A bridge on a free port (port:=0): the process, its URL from the line it logs, the lines seen so far."""
+    args = [a for p in ("port:=0", "use_sim_time:=true", *parameters) for a in ("-p", p)]
+    process = subprocess.Popen([sys.executable, "-m", "quartercar_foxglove.bridge_node", "--ros-args", *args],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     url, seen = None, []
     deadline = time.monotonic() + 30
@@ -87,9 +89,28 @@ def bridge(loop):
             match = re.search(r"foxglove: (ws://\S+)", line)
             url = match.group(1) if match else None
     assert url, "".join(seen)
-    yield url
+    return process, url, seen
+
+
+def stop_bridge(process) -> str:
+    """SIGINT, a clean exit, and what it logged after its URL."""
     process.send_signal(signal.SIGINT)
-    assert process.wait(15) == 0
+    rest = process.communicate(timeout=15)[0]
+    assert process.returncode == 0
+    return rest
+
+
+@pytest.fixture(scope="module")
+def writable_bridge(loop):
+    """A bridge that lets clients set parameters (read_only:=false): its process and URL."""
+    process, url, _ = start_bridge("read_only:=false")
+    yield process, url
+    stop_bridge(process)
+
+
+@pytest.fixture(scope="module")
+def bridge(writable_bridge):
+    return writable_bridge[1]
 
 
 @pytest.fixture()
@@ -262,3 +283,46 @@ def test_tf_carries_each_joints_transform_from_the_urdf_and_the_joint_states(loo
     assert bridge_endpoints(loop.node, contract.PLANT_JOINT_STATES)
     client.unsubscribe(sub)
     assert wait_for(lambda: not bridge_endpoints(loop.node, contract.PLANT_JOINT_STATES))
+
+
+def test_browser_pages_of_other_origins_are_refused_the_apps_and_local_tools_served(bridge):
+    for origin in (None, "https://app.foxglove.dev", "https://eu.foxglove.dev", "http://localhost:5173",
+                   "http://127.0.0.1:8080"):
+        probe = Probe(bridge, origin=origin)
+        assert probe.server_info["op"] == "serverInfo"
+        probe.close()
+    for origin in ("https://evil.example", "https://foxglove.dev.evil.example", "null", "http://localhost.evil.example"):
+        with pytest.raises(InvalidStatus) as refused:
+            Probe(bridge, origin=origin)
+        assert refused.value.response.status_code == 403
+
+
+def test_the_sdk_server_behind_the_gate_takes_no_plain_websocket(writable_bridge):
+    """What a browser could try instead: the bridge's other port (the SDK's, TLS with a certificate of its own)."""
+    process, url = writable_bridge
+    gate_port = int(url.rsplit(":", 1)[1])
+    [inner_port] = {c.laddr.port for c in psutil.Process(process.pid).net_connections("inet")
+                    if c.status == psutil.CONN_LISTEN} - {gate_port}
+    with pytest.raises((InvalidMessage, InvalidStatus, OSError)):
+        connect(f"ws://127.0.0.1:{inner_port}", subprotocols=["foxglove.sdk.v1"], origin="https://evil.example",
+                open_timeout=5).__enter__()
+
+
+def test_a_read_only_bridge_answers_a_set_with_the_value_the_node_keeps(loop):
+    process, url, _ = start_bridge()  # read-only: the default
+    try:
+        client = Probe(url)
+        before = loop.node.get_parameter("kp").value
+        get = {"op": "getParameters", "parameterNames": ["/fake_controller.kp"]}
+        assert wait_for(lambda: client.parameters(get))  # the new bridge has discovered the node's services
+        answer = client.parameters({"op": "setParameters", "parameters": [{"name": "/fake_controller.kp",
+                                                                           "value": before + 100.0}]})
+        assert answer == [{"name": "/fake_controller.kp", "value": before, "type": "float64"}]
+        assert loop.node.get_parameter("kp").value == before
+        status = client.wait(lambda m: isinstance(m, dict) and m.get("op") == "status", 10, "a status")
+        assert status["level"] == 1 and "read-only" in status["message"]  # 1: warning
+        assert client.server_info["capabilities"][:1] == ["parameters"]  # still readable
+        client.close()
+    finally:
+        log = stop_bridge(process)
+    assert "refused to set /fake_controller.kp: the bridge is read-only" in log

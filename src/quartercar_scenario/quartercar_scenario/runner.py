@@ -170,9 +170,10 @@ class Runner:
     """Runs scenarios one after another on one ROS domain."""
 
     def __init__(self, domain_id: int | None = None, log=print, environ=None, rt_priority: int | None = None,
-                 composed: bool = False, pin_cpus: bool = False, foxglove: tuple[str, int] | None = None):
+                 composed: bool = False, pin_cpus: bool = False, foxglove=None):
         self.composed = composed  # all nodes in one process (quartercar_scenario.container) instead of one each
-        # (host, port): serve the run live to Foxglove, from a bridge node process beside the loop's (docs/foxglove.md)
+        # A bridge_core.BridgeOptions: serve the run live to Foxglove, from a bridge node process beside the loop's
+        # (docs/foxglove.md)
         self.foxglove = foxglove
         self.pin_cpus = pin_cpus  # each node process on the CPUs cpu_layout gives it
         self._cpus: dict[str, frozenset[int]] = {}
@@ -425,8 +426,7 @@ class Runner:
             if spec.name == "plant":
                 spec.parameters["run_id"] = self._run_id
         loop_topics = contract.loop_topic_types(scenario.corners, scenario.tracks)
-        recorder = scenario.recorder(output)
-        recorder.parameters["stop_after_run"] = False  # stopped below, once we know it has every message
+        recorder = stopped_by_the_runner(scenario.recorder(output))
         processes: list[NodeProcess] = []
         self.current = processes  # the run's node processes, for callers that watch or test them
         result = RunResult(scenario, output, self.domain_id)
@@ -448,7 +448,7 @@ class Runner:
                 processes.append(self._start_container([s for s in [recorder, *specs] if not s.command], log_dir))
             processes += [self._start(spec, log_dir) for spec in own]
             if self.foxglove:
-                processes.append(self._start(foxglove_spec(*self.foxglove, scenario.mode == "lockstep"), log_dir,
+                processes.append(self._start(foxglove_spec(self.foxglove, scenario.mode == "lockstep"), log_dir,
                                              nice=FOXGLOVE_NICE))
             if self._realtime:
                 self.log(f"realtime: the nodes run at {self.scheduling_line(composed)}")
@@ -658,17 +658,23 @@ class Runner:
                           extra)
 
 
-def foxglove_spec(host: str, port: int, use_sim_time: bool) -> NodeSpec:
-    """The live view's bridge node (quartercar_foxglove bridge_node, as `ros2 run` starts it)."""
-    from quartercar_foxglove.bridge_core import bridge_parameters
-    return NodeSpec("quartercar_foxglove", "bridge_node", FOXGLOVE, bridge_parameters(host, port, use_sim_time))
+def stopped_by_the_runner(recorder: NodeSpec) -> NodeSpec:
+    """The recorder does not end with the plant's run by itself: the Runner stops it once its counts say it has
+    every message."""
+    recorder.parameters["stop_after_run"] = False
+    return recorder
 
 
-def start_foxglove_bridge(host: str, port: int, use_sim_time: bool,
-                          extra_args: tuple[str, ...] = ()) -> subprocess.Popen:
+def foxglove_spec(options, use_sim_time: bool) -> NodeSpec:
+    """The live view's bridge node (quartercar_foxglove bridge_node, as `ros2 run` starts it); options: a
+    bridge_core.BridgeOptions."""
+    return NodeSpec("quartercar_foxglove", "bridge_node", FOXGLOVE, options.parameters(use_sim_time))
+
+
+def start_foxglove_bridge(options, use_sim_time: bool, extra_args: tuple[str, ...] = ()) -> subprocess.Popen:
     """The bridge node beside a process that is not a Runner (quartercar play): it dies with this process,
     its output goes where this process's goes."""
-    spec = foxglove_spec(host, port, use_sim_time)
+    spec = foxglove_spec(options, use_sim_time)
     return subprocess.Popen([find_executable(spec.package, spec.executable), *spec.ros_args(), *extra_args],
                             stdin=subprocess.DEVNULL, preexec_fn=functools.partial(_child_setup, None, FOXGLOVE_NICE))
 

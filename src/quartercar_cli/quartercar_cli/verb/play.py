@@ -9,23 +9,22 @@ ends with the player.
 """
 from __future__ import annotations
 
-from quartercar_foxglove.bridge_core import address_argument, connect_line
+from quartercar_foxglove.bridge_core import add_bridge_arguments, bridge_options, connect_line
 from quartercar_ros2cli.api import CliError
 from quartercar_ros2cli.api.bag import add_play_arguments, exec_player
 
 
 def add_arguments(parser) -> None:
     add_play_arguments(parser, bag_help="the recording to play", ros2bag=False)
-    parser.add_argument("--foxglove", type=address_argument, metavar="[HOST:]PORT",
-                        help="serve the replay live to Foxglove on ws://HOST:PORT (HOST default 127.0.0.1); "
-                             "on the replayed /clock's time with --clock (docs/foxglove.md)")
+    add_bridge_arguments(parser, "the replay (on the replayed /clock's time with --clock)")
 
 
 def run(args) -> int:
+    options = bridge_options(args)
     try:
-        if args.foxglove:
+        if options:
             from quartercar_scenario.runner import start_foxglove_bridge
-            start_foxglove_bridge(*args.foxglove, use_sim_time=args.clock is not None,
+            start_foxglove_bridge(options, use_sim_time=args.clock is not None,
                                   extra_args=("--log-level", "warn"))  # its errors only: the line below says where
             print(connect_line(*args.foxglove), flush=True)
         return exec_player(args)

@@ -9,7 +9,7 @@ import sys
 import threading
 
 from quartercar_common.node_support import StartupError, check_params_file
-from quartercar_foxglove.bridge_core import address_argument, connect_line
+from quartercar_foxglove.bridge_core import add_bridge_arguments, bridge_options, connect_line
 from quartercar_scenario.runner import RunInterrupted, Runner, recording_state
 from quartercar_scenario.scenario import (
     USER_CONTROLLER,
@@ -73,10 +73,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--allow-loss", action="store_true",
                         help="exit 0 even if the recording lacks messages (realtime beside a stalled recorder)")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
-    parser.add_argument("--foxglove", type=address_argument, metavar="[HOST:]PORT",
-                        help="serve the run live to Foxglove on ws://HOST:PORT (HOST default 127.0.0.1): every "
-                             "topic, sim time and the nodes' parameters, from a bridge node beside the loop "
-                             "(docs/foxglove.md)")
+    add_bridge_arguments(parser, "the run")
 
 
 # Options a --scenario file sets, with their defaults here: giving both is ambiguous.
@@ -202,7 +199,7 @@ def _record(scenario: Scenario, engine: str, output: str, args, log):
         announce_recording(output, args)
         return record_scenario_offline(scenario, output)
     runner = Runner(log=log, rt_priority=args.rt_priority, composed=engine == "composed", pin_cpus=args.pin_cpus,
-                    foxglove=args.foxglove)
+                    foxglove=bridge_options(args))
     if args.foxglove:  # on stderr beside --json, whose stdout is the metrics alone
         print(connect_line(*args.foxglove), file=sys.stderr if args.json else sys.stdout, flush=True)
     announce_recording(output, args)
