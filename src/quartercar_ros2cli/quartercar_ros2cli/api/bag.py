@@ -261,8 +261,9 @@ def output_path(uri: str | None) -> tuple[str, str | None]:
 
 
 def recorder_argv(output: str, topics: list[str], use_sim_time: bool) -> list[str]:
+    # Until Ctrl-C, as rosbag2: not ended by a plant's run (the recorder node's stop_after_run).
     argv = [executable(*RECORDER), "--ros-args", "-p", f"output:={_yaml(output)}",
-            "-p", f"topics:={_yaml(topics)}"]
+            "-p", f"topics:={_yaml(topics)}", "-p", "stop_after_run:=false"]
     if use_sim_time:
         argv += ["-p", "use_sim_time:=true"]
     return argv
