@@ -98,15 +98,18 @@ def local_cluster(workers: int, security, dashboard: str | None = None):
     (None turns off only the Bokeh pages; prometheus, /json and /info stay, dask/distributed#7207), so without
     `dashboard` the scheduler and the workers are dask_servers', which never start one."""
     from distributed import Nanny, Scheduler, SpecCluster
+    from distributed.worker_memory import parse_memory_limit
 
     from quartercar_scenario.dask_servers import HttpFreeScheduler, HttpFreeWorker
 
     common = {"host": "127.0.0.1", "protocol": "tls://", "security": security}
     scheduler = {"cls": HttpFreeScheduler if dashboard is None else Scheduler,
                  "options": {**common, "dashboard": dashboard is not None, "dashboard_address": dashboard}}
-    # One thread per worker: a worker then holds one run at a time, so --workers is the parallelism.
+    # One thread per worker: a worker then holds one run at a time, so --workers is the parallelism; each its share
+    # of the memory, as LocalCluster gives it.
+    memory = parse_memory_limit("auto", 1, workers, logger=logging.getLogger(__name__))
     worker = {"cls": Nanny, "options": {**common, "nthreads": 1, "worker_class": HttpFreeWorker, "dashboard": False,
-                                        "silence_logs": logging.ERROR}}
+                                        "silence_logs": logging.ERROR, "memory_limit": memory}}
     return SpecCluster(scheduler=scheduler, workers={i: worker for i in range(workers)}, worker=worker,
                        security=security, silence_logs=logging.ERROR)
 
