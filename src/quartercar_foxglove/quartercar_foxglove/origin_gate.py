@@ -68,7 +68,8 @@ class OriginGate:
 
     def __init__(self, host: str, port: int, inner_port: int, inner_certificate: bytes, allowed, refused):
         family = socket.AF_INET6 if ":" in host else socket.AF_INET
-        self._socket = socket.create_server((host, port), family=family, reuse_port=False)
+        dualstack = host == "::" and socket.has_dualstack_ipv6()  # every address, IPv4 too
+        self._socket = socket.create_server((host, port), family=family, dualstack_ipv6=dualstack)
         self.port = self._socket.getsockname()[1]
         self._inner_port = inner_port
         self._tls = ssl.create_default_context(cadata=inner_certificate.decode())
