@@ -7,7 +7,7 @@ import sys
 SCRIPT = """
 import sys
 import quartercar
-quartercar.simulate(engine="composed", duration=0.2)
+quartercar.simulate(engine="composed", duration=0.2, output=sys.argv[1])
 sys.stderr.write("--- verbose\\n")
 quartercar.simulate(engine="composed", duration=0.2, verbose=True)
 """
@@ -23,13 +23,17 @@ plot: {x: suspension_stiffness, metrics: [peak_body_displacement_m]}
 """
 
 
-def test_composed_simulate_writes_nothing_and_verbose_shows_the_nodes_info_lines():
-    result = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, timeout=120)
+def test_composed_simulate_writes_nothing_and_verbose_shows_the_nodes_info_lines(tmp_path):
+    output = tmp_path / "quiet.mcap"
+    result = subprocess.run([sys.executable, "-c", SCRIPT, str(output)], capture_output=True, text=True, timeout=120)
     quiet, _, verbose = result.stderr.partition("--- verbose\n")
     assert result.stdout == ""
     assert quiet == ""
     assert result.returncode == 0, result.stderr[-2000:]
     assert "[INFO]" in verbose and "[plant]: lockstep: 200 steps of 1 ms" in verbose
+    # The quiet run's lines are in its log folder, as a run of node processes keeps them.
+    logged = (tmp_path / "quiet.logs" / "nodes.log").read_text()
+    assert "[plant]: lockstep: 200 steps of 1 ms" in logged and "[road]: lockstep road:" in logged
 
 
 def test_a_sweep_shows_no_node_info_lines(tmp_path):
@@ -41,3 +45,5 @@ def test_a_sweep_shows_no_node_info_lines(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     assert "1 runs in" in result.stdout
     assert [line for line in result.stderr.splitlines() if "[INFO]" in line] == []
+    [log] = (tmp_path / "runs").glob("*.logs/nodes.log")  # the run's lines, beside its recording
+    assert "[plant]: lockstep: 200 steps of 1 ms" in log.read_text()

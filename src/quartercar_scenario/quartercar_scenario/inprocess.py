@@ -25,8 +25,8 @@ class InProcessRunner:
     """Runs scenarios composed in this process; run() has the Runner's signature and result."""
 
     def __init__(self, domain_id: int | None = None, log=print, node_log_level: str = "warn"):
-        """node_log_level: the nodes' logging threshold (debug, info, warn, error, fatal): by default only their
-        warnings and errors reach this process's stderr (a notebook, a sweep's progress bar)."""
+        """node_log_level: the nodes' lines this process's stderr shows (debug, info, warn, error, fatal): by default
+        only their warnings and errors (a notebook, a sweep's progress bar); every line goes to the run's log."""
         import rclpy
         import rclpy.logging
         from rclpy.signals import SignalHandlerOptions
@@ -48,6 +48,7 @@ class InProcessRunner:
             raise ValueError(f"node_log_level must be debug, info, warn, error or fatal, got {node_log_level!r}") \
                 from None
         self._rclpy = rclpy
+        self._info = rclpy.logging.LoggingSeverity.INFO
         self._owns_rclpy = not rclpy.ok()  # the nodes are made in the default context, as the container's
         if self._owns_rclpy:
             rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -61,6 +62,17 @@ class InProcessRunner:
 
     def run(self, scenario: Scenario, output: str, log_dir: str | None = None,
             extra_metadata: dict | None = None) -> RunResult:
+        """The nodes' log lines go to LOG_DIR/nodes.log (default: beside the recording, RUN.logs/, as the Runner's
+        node processes' do), and those at node_log_level or above to this process's stderr too."""
+        from quartercar_scenario import node_logs
+
+        output = os.path.abspath(output)
+        log_dir = log_dir or os.path.splitext(output)[0] + ".logs"
+        os.makedirs(log_dir, exist_ok=True)
+        with node_logs.routed(os.path.join(log_dir, "nodes.log"), int(self.node_log_level)):
+            return self._run(scenario, output, extra_metadata)
+
+    def _run(self, scenario: Scenario, output: str, extra_metadata: dict | None) -> RunResult:
         from quartercar_common import intra_process
         from quartercar_common.node_support import StartupError, check_params_files
         from quartercar_scenario.container import compose
@@ -85,10 +97,10 @@ class InProcessRunner:
                                   **({} if scenario.model == "quarter" else {"topics": list(loop_topics)})})
         nodes = [{"package": s.package, "executable": s.executable, "name": s.name, "ros_args": s.ros_args()}
                  for s in [recorder_spec, *specs]]
-        # By logger name, before the nodes exist: a node's own `--log-level` is read only at rclpy.init, which this
-        # process did once (or its user did).
+        # By logger name, before the nodes exist (a node's own `--log-level` is read only at rclpy.init, which this
+        # process did once, or its user did): info at least, for the log file; node_logs shows what was asked.
         for spec in nodes:
-            self._rclpy.logging.set_logger_level(spec["name"], self.node_log_level)
+            self._rclpy.logging.set_logger_level(spec["name"], min(self.node_log_level, self._info))
         result = RunResult(scenario, output, self.domain_id)
         events: list[dict] = []
         created = []
