@@ -53,11 +53,21 @@ def _pump(read_fd: int, stderr_fd: int, path: str, threshold: int) -> None:
             _write_all(stderr_fd, pending)
 
 
+def _flush_stderr() -> None:
+    if sys.stderr is not None:  # None: no console (pythonw)
+        sys.stderr.flush()
+
+
 @contextlib.contextmanager
 def routed(path: str, threshold: int):
-    """While open, this process's fd 2 is split as the module says; path: the log file (appended to)."""
-    sys.stderr.flush()
-    stderr_fd = os.dup(2)
+    """While open, this process's fd 2 is split as the module says; path: the log file (appended to). A process
+    without an fd 2 (closed) is left as it is."""
+    _flush_stderr()
+    try:
+        stderr_fd = os.dup(2)
+    except OSError:
+        yield
+        return
     read_fd, write_fd = os.pipe()
     os.dup2(write_fd, 2)
     os.close(write_fd)
@@ -66,7 +76,7 @@ def routed(path: str, threshold: int):
     try:
         yield
     finally:
-        sys.stderr.flush()
+        _flush_stderr()
         os.dup2(stderr_fd, 2)  # closes the pipe's last write end: the pump reads to EOF
         pump.join(10.0)
         os.close(read_fd)
