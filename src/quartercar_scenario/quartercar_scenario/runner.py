@@ -47,6 +47,32 @@ class RunError(RuntimeError):
     """The run could not complete; the message says why in one line."""
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a run, its nodes stopped: the message says where the recording is and how complete."""
+
+
+def recording_state(path: str, scenario: Scenario) -> str:
+    """One line on the recording a stopped run left: written or not, closed or not, how many of its steps."""
+    if not os.path.isfile(path) or not os.path.getsize(path):
+        return f"no recording was written ({path})"
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as stream:
+            summary = make_reader(stream).get_summary()
+    except Exception:  # cut short: the reader's errors are its own types
+        summary = None
+    if summary is None or summary.statistics is None:
+        return f"the recording {path} was not closed (the recorder did not finish it): it may be cut short"
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()
+              if c in summary.channels}
+    recorded, steps = counts.get(contract.PLANT_JOINT_STATES, 0), round(scenario.duration / scenario.time_step)
+    if recorded >= steps:
+        return f"the recording {path} is complete ({recorded} steps)"
+    return (f"the recording {path} is closed but incomplete: {recorded} of {steps} steps "
+            f"({recorded * scenario.time_step:.3f} of {scenario.duration:g} s)")
+
+
 _libc = ctypes.CDLL(None, use_errno=True)
 PR_SET_PDEATHSIG = 1
 
@@ -149,9 +175,10 @@ class Runner:
     """Runs scenarios one after another on one ROS domain."""
 
     def __init__(self, domain_id: int | None = None, log=print, environ=None, rt_priority: int | None = None,
-                 composed: bool = False, pin_cpus: bool = False, foxglove: tuple[str, int] | None = None):
+                 composed: bool = False, pin_cpus: bool = False, foxglove=None):
         self.composed = composed  # all nodes in one process (quartercar_scenario.container) instead of one each
-        # (host, port): serve the run live to Foxglove, from a bridge node process beside the loop's (docs/foxglove.md)
+        # A bridge_core.BridgeOptions: serve the run live to Foxglove, from a bridge node process beside the loop's
+        # (docs/foxglove.md)
         self.foxglove = foxglove
         self.pin_cpus = pin_cpus  # each node process on the CPUs cpu_layout gives it
         self._cpus: dict[str, frozenset[int]] = {}
@@ -407,7 +434,7 @@ class Runner:
             if spec.name == "plant":
                 spec.parameters["run_id"] = self._run_id
         loop_topics = contract.loop_topic_types(scenario.corners, scenario.tracks)
-        recorder = scenario.recorder(output)
+        recorder = stopped_by_the_runner(scenario.recorder(output))
         processes: list[NodeProcess] = []
         self.current = processes  # the run's node processes, for callers that watch or test them
         result = RunResult(scenario, output, self.domain_id)
@@ -429,7 +456,7 @@ class Runner:
                 processes.append(self._start_container([s for s in [recorder, *specs] if not s.command], log_dir))
             processes += [self._start(spec, log_dir) for spec in own]
             if self.foxglove:
-                processes.append(self._start(foxglove_spec(*self.foxglove, scenario.mode == "lockstep"), log_dir,
+                processes.append(self._start(foxglove_spec(self.foxglove, scenario.mode == "lockstep"), log_dir,
                                              nice=FOXGLOVE_NICE))
             if self._realtime:
                 self.log(f"realtime: the nodes run at {self.scheduling_line(composed)}")
@@ -649,17 +676,23 @@ def _answers_expected(scenario: Scenario, summary: dict) -> int:
     return summary["steps"]
 
 
-def foxglove_spec(host: str, port: int, use_sim_time: bool) -> NodeSpec:
-    """The live view's bridge node (quartercar_foxglove bridge_node, as `ros2 run` starts it)."""
-    from quartercar_foxglove.bridge_core import bridge_parameters
-    return NodeSpec("quartercar_foxglove", "bridge_node", FOXGLOVE, bridge_parameters(host, port, use_sim_time))
+def stopped_by_the_runner(recorder: NodeSpec) -> NodeSpec:
+    """The recorder does not end with the plant's run by itself: the Runner stops it once its counts say it has
+    every message."""
+    recorder.parameters["stop_after_run"] = False
+    return recorder
 
 
-def start_foxglove_bridge(host: str, port: int, use_sim_time: bool,
-                          extra_args: tuple[str, ...] = ()) -> subprocess.Popen:
+def foxglove_spec(options, use_sim_time: bool) -> NodeSpec:
+    """The live view's bridge node (quartercar_foxglove bridge_node, as `ros2 run` starts it); options: a
+    bridge_core.BridgeOptions."""
+    return NodeSpec("quartercar_foxglove", "bridge_node", FOXGLOVE, options.parameters(use_sim_time))
+
+
+def start_foxglove_bridge(options, use_sim_time: bool, extra_args: tuple[str, ...] = ()) -> subprocess.Popen:
     """The bridge node beside a process that is not a Runner (quartercar play): it dies with this process,
     its output goes where this process's goes."""
-    spec = foxglove_spec(host, port, use_sim_time)
+    spec = foxglove_spec(options, use_sim_time)
     return subprocess.Popen([find_executable(spec.package, spec.executable), *spec.ros_args(), *extra_args],
                             stdin=subprocess.DEVNULL, preexec_fn=functools.partial(_child_setup, None, FOXGLOVE_NICE))
 

@@ -37,6 +37,9 @@ def add_arguments(parser) -> None:
                                                             "certificate")
     parser.add_argument("--tls-cert", metavar="PEM", help="with a tls:// --scheduler: this client's certificate")
     parser.add_argument("--tls-key", metavar="PEM", help="with a tls:// --scheduler: this client's private key")
+    parser.add_argument("--dashboard", metavar="HOST:PORT",
+                        help="serve the local cluster's Dask dashboard there (no authentication; default: no HTTP "
+                             "server at all)")
     parser.add_argument("--runs-dir", help="where the recordings go (default: runs/sweep/<study name>)")
     parser.add_argument("--report-dir", help="where the tables and plots go (default: report/sweep/<study name>)")
     parser.add_argument("--retries", type=int, default=0, metavar="N",
@@ -44,6 +47,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--processes", action="store_true",
                         help="every run as a simulate child with every node its own process (default: composed "
                              "in the Dask worker, which sets rclpy and a ROS domain up once)")
+    parser.add_argument("--verbose", action="store_true",
+                        help="the composed runs' node info lines too (default: their warnings and errors only)")
     parser.add_argument("--dry-run", action="store_true", help="list the runs and exit")
 
 
@@ -65,7 +70,9 @@ def run(args) -> int:
     runs_dir = args.runs_dir or os.path.join("runs", "sweep", study.name)
     report_dir = args.report_dir or os.path.join("report", "sweep", study.name)
     started = time.monotonic()
-    with dask_client(args.workers, args.scheduler, tls) as client:
+    if args.dashboard and args.scheduler:
+        raise ValueError("--dashboard is the local cluster's; an existing --scheduler serves its own")
+    with dask_client(args.workers, args.scheduler, tls, dashboard=args.dashboard) as client:
         workers = len(client.scheduler_info()["workers"])
         if not workers:
             raise RuntimeError(f"the Dask scheduler {args.scheduler} has no workers; start some with "
@@ -79,7 +86,7 @@ def run(args) -> int:
                 if row["status"] not in RESULT_STATUSES:
                     tqdm.write(f"{row['run']}: {row['status']}: {row['message']}")
             outcome = execute(study, client, runs_dir, on_result, retries=args.retries,
-                              engine="processes" if args.processes else "composed")
+                              engine="processes" if args.processes else "composed", verbose=args.verbose)
     report = write_report(study, outcome, report_dir)
     print(report["text"])
     print(f"\n{len(outcome.rows)} runs in {outcome.batch_wall_s:.1f} s on {outcome.workers} worker(s): "
