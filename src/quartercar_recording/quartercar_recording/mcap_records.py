@@ -1,8 +1,12 @@
 """MCAP records as the fast reader sees them: opcodes, the Message record layout, parsers and chunk decompression.
 
 Every parser takes a buffer (an mmap's memoryview or bytes) and byte positions and copies only the fields it
-returns; a record that runs past its end raises :class:`MalformedData`. The reader (:mod:`.reader`) walks the
-file; :mod:`.cdr_columns` decodes the messages. No rclpy and no mcap import here.
+returns; a record that runs past its end raises :class:`MalformedData`. This module is where every reader of the
+package bounds what a file declares: :func:`walk` never goes past the buffer it is given (the file, a record, a
+chunk), :func:`chunk_fields` refuses a chunk whose records run past it or that declares more than
+:data:`MAX_CHUNK_BYTES`, and :func:`decompress` never produces more than the chunk declares. The fast reader
+(:mod:`.reader`) and the player (:mod:`.player`) walk files with them; :mod:`.cdr_columns` decodes the messages.
+No rclpy and no mcap import here.
 """
 
 import struct
@@ -26,7 +30,10 @@ OP_METADATA = 0x0C
 OP_DATA_END = 0x0F
 
 RECORD_HEADER = 9   # every record: opcode(1) length(8)
-MAX_CHUNK_BYTES = 1 << 30  # a chunk declaring more is refused before any allocation (ours are 512 KiB)
+# A chunk declaring more is refused before any allocation: it bounds a reader's memory (a few chunks are in
+# memory at once) on a hostile file. Writers' chunks are far smaller (ours 512 KiB, rosbag2's and mcap's ~1 MiB).
+MAX_CHUNK_BYTES = 64 << 20
+CHUNK_RECORDS = (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE)   # what the spec allows inside a chunk
 # Message record: opcode(1) length(8) channel(2) sequence(4) log time(8) publish time(8), then the data,
 # which for CDR starts with the 4-byte encapsulation header. Byte positions from the record's start:
 MESSAGE_HEADER = 31
@@ -40,6 +47,7 @@ CDR_BODY_AT = 35
 BATCH_BYTES = 2 << 20
 
 U16 = struct.Struct("<H")
+MESSAGE_FIELDS = struct.Struct("<HIQQ")   # channel, sequence, log time, publish time
 U32 = struct.Struct("<I")
 U64 = struct.Struct("<Q")
 _FOOTER_LENGTH = 20   # summary start(8) summary offset start(8) summary CRC(4)
@@ -51,6 +59,19 @@ class MalformedData(Exception):
 
 class UnsupportedFormat(Exception):
     """A compression, schema or encoding the reader does not support."""
+
+
+def walk(buf, start: int, end: int):
+    """``(opcode, body, stop)`` of each record in ``buf[start:end]``, in order, where the record is
+    ``buf[body - RECORD_HEADER:stop]``. Stops before the first record that runs past *end* (a caller
+    compares the last *stop* with *end* to tell a complete walk from a cut one)."""
+    p = start
+    while p + RECORD_HEADER <= end:
+        length = U64.unpack_from(buf, p + 1)[0]
+        if length > end - p - RECORD_HEADER:
+            return
+        yield buf[p], p + RECORD_HEADER, p + RECORD_HEADER + length
+        p += RECORD_HEADER + length
 
 
 def read_string(buf, pos: int, end: int) -> tuple[str, int]:
@@ -151,18 +172,12 @@ def count_indexed(buf, size: int) -> dict[int, int]:
     once, at their final size.
     """
     counts: dict[int, int] = {}
-    p = 8
-    while p + RECORD_HEADER <= size:
-        op = buf[p]
-        length = U64.unpack_from(buf, p + 1)[0]
-        if length > size - p - RECORD_HEADER:
-            break
-        if op == OP_MESSAGE_INDEX and length >= 6:
-            cid = U16.unpack_from(buf, p + 9)[0]
-            counts[cid] = counts.get(cid, 0) + U32.unpack_from(buf, p + 11)[0] // 16
+    for op, body, stop in walk(buf, 8, size):
+        if op == OP_MESSAGE_INDEX and stop - body >= 6:
+            cid = U16.unpack_from(buf, body)[0]
+            counts[cid] = counts.get(cid, 0) + min(U32.unpack_from(buf, body + 2)[0], stop - body - 6) // 16
         elif op in (OP_DATA_END, OP_FOOTER):
             break
-        p += RECORD_HEADER + length
     return counts
 
 
@@ -173,16 +188,7 @@ def parse_chunk(buf, body: int, stop: int, size: int):
     (compressed) slice of *buf*, ``indexes`` maps channel id -> int64 message offsets in the decompressed
     chunk (None when no MessageIndex follows), ``end`` is the position after the last MessageIndex.
     """
-    if stop - body < 40:
-        raise MalformedData("chunk record too short")
-    usize = U64.unpack_from(buf, body + 16)[0]
-    crc = U32.unpack_from(buf, body + 24)[0]
-    compression, q = read_string(buf, body + 28, stop)
-    if q + 8 > stop:
-        raise MalformedData("chunk record too short")
-    rlen = U64.unpack_from(buf, q)[0]
-    if rlen > stop - q - 8 or usize > (1 << 34):
-        raise MalformedData("chunk records beyond the record")
+    compression, q, rlen, usize, crc = chunk_fields(buf, body, stop)
     indexes: dict | None = None
     r = stop
     while r + RECORD_HEADER <= size and buf[r] == OP_MESSAGE_INDEX:
@@ -197,7 +203,38 @@ def parse_chunk(buf, body: int, stop: int, size: int):
         pairs = np.frombuffer(buf, dtype="<u8", count=nbytes // 8, offset=r + 15).reshape(-1, 2)
         indexes[cid] = pairs[:, 1].astype(np.int64)   # (log time, offset) pairs
         r += RECORD_HEADER + ilen
-    return compression, buf[q + 8:q + 8 + rlen], usize, crc, indexes, r
+    return compression, buf[q:q + rlen], usize, crc, indexes, r
+
+
+def chunk_fields(buf, body: int, stop: int) -> tuple[str, int, int, int, int]:
+    """A Chunk record's ``(compression, records start, records length, uncompressed size, uncompressed crc)``,
+    checked: its records within the record, a known compression, at most MAX_CHUNK_BYTES uncompressed (and
+    as many as stored when uncompressed). MalformedData or UnsupportedFormat otherwise."""
+    if stop - body < 40:
+        raise MalformedData("chunk record too short")
+    usize = U64.unpack_from(buf, body + 16)[0]
+    crc = U32.unpack_from(buf, body + 24)[0]
+    compression, q = read_string(buf, body + 28, stop)
+    if q + 8 > stop:
+        raise MalformedData("chunk record too short")
+    rlen = U64.unpack_from(buf, q)[0]
+    if rlen > stop - q - 8:
+        raise MalformedData(f"a chunk declares {rlen} bytes of records, more than its record holds")
+    if compression not in ("", "zstd", "lz4"):
+        raise UnsupportedFormat(f"unsupported chunk compression {compression!r}")
+    if usize > MAX_CHUNK_BYTES:
+        raise MalformedData(f"a chunk declares {usize} bytes uncompressed, more than the reader's cap of "
+                            f"{MAX_CHUNK_BYTES}")
+    if compression == "" and usize != rlen:
+        raise MalformedData(f"an uncompressed chunk declares {usize} bytes and holds {rlen}")
+    return compression, q + 8, rlen, usize, crc
+
+
+def parse_message(buf, body: int, stop: int) -> tuple[int, int, int, int, bytes]:
+    """Message record: ``(channel id, sequence, log time, publish time, data)``."""
+    if stop - body < MESSAGE_FIELDS.size:
+        raise MalformedData("message record too short")
+    return (*MESSAGE_FIELDS.unpack_from(buf, body), bytes(buf[body + MESSAGE_FIELDS.size:stop]))
 
 
 def decompress(compression: str, data, size: int) -> bytes:
@@ -210,6 +247,10 @@ def decompress(compression: str, data, size: int) -> bytes:
         if compression == "":
             out = bytes(data)
         elif compression == "zstd":
+            declared = zstandard.frame_content_size(data)  # the frame's own size is allocated: it must agree
+            if declared not in (-1, size):
+                raise MalformedData(f"chunk does not decompress to the {size} bytes it declares: its frame "
+                                    f"holds {declared}")
             out = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
         elif compression == "lz4":
             decompressor = lz4.frame.LZ4FrameDecompressor()

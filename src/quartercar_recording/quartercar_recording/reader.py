@@ -47,6 +47,7 @@ from .mcap_records import (
     U16,
     U64,
     MalformedData,
+    UnsupportedFormat,
     count_indexed,
     decompress_batch,
     parse_channel,
@@ -56,6 +57,7 @@ from .mcap_records import (
     parse_schema,
     parse_statistics,
     summary_span,
+    walk,
 )
 
 
@@ -141,19 +143,13 @@ class _Reader:
 
         Returns the position where walking stopped (``end`` when complete).
         """
-        p = start
-        while p + RECORD_HEADER <= end:
-            op = buf[p]
-            length = U64.unpack_from(buf, p + 1)[0]
-            body = p + RECORD_HEADER
-            if length > end - body:
-                return p
-            stop = body + length
+        reached = start
+        for op, body, stop in walk(buf, start, end):
             try:
                 if op == OP_MESSAGE:
-                    if messages is not None and length >= 22:
+                    if messages is not None and stop - body >= 22:
                         cid = U16.unpack_from(buf, body)[0]
-                        messages.setdefault(cid, []).append(p)
+                        messages.setdefault(cid, []).append(body - RECORD_HEADER)
                 elif op == OP_SCHEMA:
                     self.handle_schema(buf, body, stop)
                 elif op == OP_CHANNEL:
@@ -162,8 +158,8 @@ class _Reader:
                     self.handle_metadata(buf, body, stop)
             except (MalformedData, struct.error) as exc:
                 self.warn(f"skipped a malformed record (opcode {op:#x}): {exc}")
-            p = stop
-        return p
+            reached = stop
+        return reached
 
     # -- main scan ------------------------------------------------------
     def read_summary(self, buf, size: int) -> None:
@@ -171,13 +167,7 @@ class _Reader:
         span = summary_span(buf, size)
         if span is None:
             return
-        p, fp = span
-        while p + RECORD_HEADER <= fp:
-            op = buf[p]
-            length = U64.unpack_from(buf, p + 1)[0]
-            if length > fp - p - RECORD_HEADER:
-                return
-            body, stop = p + RECORD_HEADER, p + RECORD_HEADER + length
+        for op, body, stop in walk(buf, *span):
             try:
                 if op == OP_SCHEMA:
                     self.handle_schema(buf, body, stop)
@@ -187,7 +177,6 @@ class _Reader:
                     self.stats_counts = parse_statistics(buf, body, stop)
             except (MalformedData, struct.error):
                 pass
-            p = stop
 
     def run(self) -> Recording:
         size = file_size(self.path)
@@ -214,21 +203,13 @@ class _Reader:
         pending: list = []
         pending_bytes = 0
         futures = []
-        truncated_at = None
         pool = ThreadPoolExecutor(max_workers=self.threads)
         try:
-            while p + RECORD_HEADER <= size:
-                op = buf[p]
-                length = U64.unpack_from(buf, p + 1)[0]
-                body = p + RECORD_HEADER
-                if length > size - body:
-                    truncated_at = p
-                    break
-                stop = body + length
+            for op, body, stop in walk(buf, 8, size):
                 try:
                     if op == OP_CHUNK:
-                        # The MessageIndex records that follow belong to this chunk.
-                        compression, records, usize, crc, indexes, stop = parse_chunk(buf, body, stop, size)
+                        # The MessageIndex records that follow belong to this chunk (the walk passes over them).
+                        compression, records, usize, crc, indexes, _ = parse_chunk(buf, body, stop, size)
                         pending.append((compression, records, usize, crc, indexes, self.verify_crc))
                         pending_bytes += usize
                         if pending_bytes >= BATCH_BYTES:
@@ -244,26 +225,16 @@ class _Reader:
                         for fut in futures:
                             self.process_batch(*fut.result())
                         futures = []
-                        self.toplevel_message(buf, p, stop)
-                    elif op == OP_SCHEMA:
-                        self.handle_schema(buf, body, stop)
-                    elif op == OP_CHANNEL:
-                        self.handle_channel(buf, body, stop)
-                    elif op == OP_METADATA:
-                        self.handle_metadata(buf, body, stop)
-                    elif op == OP_STATISTICS:
-                        self.stats_counts = parse_statistics(buf, body, stop)
-                    elif op == OP_HEADER:
-                        self.rec.profile, self.rec.library = parse_header(buf, body, stop)
-                    elif op == OP_DATA_END:
-                        seen_data_end = True
+                        self.toplevel_message(buf, body - RECORD_HEADER, stop)
                     elif op == OP_FOOTER:
                         seen_footer = True
-                        p = stop
-                        break
-                except (MalformedData, struct.error, ValueError) as exc:
-                    self.warn(f"skipped a malformed record (opcode {op:#x}) at byte {p}: {exc}")
+                    else:
+                        seen_data_end |= self.toplevel_record(op, buf, body, stop)
+                except (MalformedData, UnsupportedFormat, struct.error, ValueError) as exc:
+                    self.warn(f"skipped a malformed record (opcode {op:#x}) at byte {body - RECORD_HEADER}: {exc}")
                 p = stop
+                if seen_footer:
+                    break
             if pending:
                 futures.append(pool.submit(decompress_batch, pending))
             for fut in futures:
@@ -274,11 +245,24 @@ class _Reader:
         self.rec.complete = (seen_footer and seen_data_end and p + 8 == size
                              and bytes(buf[size - 8:size]) == MAGIC)
         if not self.rec.complete:
-            where = f"byte {truncated_at}" if truncated_at is not None else f"byte {p}"
             self.warn(f"{self.path}: file is incomplete (no summary/footer; truncated at "
-                      f"{where} of {size}), e.g. the recorder was killed; read every "
+                      f"byte {p} of {size}), e.g. the recorder was killed; read every "
                       f"complete chunk")
         return self.finish()
+
+    def toplevel_record(self, op: int, buf, body: int, stop: int) -> bool:
+        """Read a top-level record other than a chunk, a message or the footer; True for DataEnd."""
+        if op == OP_SCHEMA:
+            self.handle_schema(buf, body, stop)
+        elif op == OP_CHANNEL:
+            self.handle_channel(buf, body, stop)
+        elif op == OP_METADATA:
+            self.handle_metadata(buf, body, stop)
+        elif op == OP_STATISTICS:
+            self.stats_counts = parse_statistics(buf, body, stop)
+        elif op == OP_HEADER:
+            self.rec.profile, self.rec.library = parse_header(buf, body, stop)
+        return op == OP_DATA_END
 
     # -- batches --------------------------------------------------------
     def toplevel_message(self, buf, p: int, stop: int) -> None:
