@@ -92,9 +92,15 @@ def _vehicle_trajectory(path: str, model: str, params: VehicleParameters, states
 
 def load_run(path: str) -> RunData:
     rec = read_recording(path, topics=(STATES, TRUE_STATES, IMU, ROAD, EVENTS))  # what metrics use: ~2x faster
+    for topic in rec.undecoded:  # only their times were read: as if absent (a warning says why)
+        rec.topics.pop(topic)
     states = rec.topics.get(STATES)
     if states is None or len(states["stamp_s"]) == 0:
-        raise ValueError(f"{path}: no {STATES} messages: not a quartercar run")
+        # A damaged file says why (the topic's own warning, else the first), anything else is not a run of ours.
+        own = [w for w in rec.warnings if w.startswith(STATES) and "statistics say" not in w]
+        why = (own + rec.warnings + [""])[0]
+        raise ValueError(f"{path}: no readable {STATES} messages ({why.removeprefix(path + ': ')})" if why else
+                         f"{path}: no {STATES} messages: not a quartercar run")
     plant_values = _decoded(rec.metadata.get("quartercar.parameters.plant", {}))
     model = plant_values.get("model", "quarter")
     if model != "quarter":

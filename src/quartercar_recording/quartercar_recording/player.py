@@ -1,10 +1,12 @@
 """Replay logic without rclpy: a recording's raw messages in log-time order, and their timing.
 
 * :func:`open_bag` opens an MCAP file (or a rosbag2 bag directory holding one).
-  A complete file is read through the mcap library's indexed reader. A file
+  A complete file is read through its summary (the chunk index). A file
   without a usable summary, such as a recorder that was killed, is read by a
   streaming scan that recovers every complete chunk (and loose message record)
-  up to the first truncated or corrupt record.
+  up to the first truncated or corrupt record. Either way the records are
+  walked and the chunks decompressed by :mod:`.mcap_records`, which bounds
+  every size the file declares; a damaged chunk is skipped with a warning.
 * :meth:`Bag.messages` yields ``(topic, type_name, log_time_ns, data)`` in log-time
   order, where ``data`` is the serialized CDR payload as recorded.
 * :func:`inspect_bag` gives what ``ros2 bag info`` prints: files, size, per-topic
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import heapq
 import io
+import mmap
 import os
 import struct
 from collections.abc import Iterable, Iterator
@@ -26,10 +29,7 @@ from dataclasses import dataclass, field
 
 import yaml
 from mcap.data_stream import ReadDataStream
-from mcap.exceptions import McapError
-from mcap.reader import SeekingReader
-from mcap.records import Channel, Chunk, Message, Metadata, Schema
-from mcap.stream_reader import breakup_chunk
+from mcap.records import Channel, ChunkIndex, Message, Metadata, MetadataIndex, Schema, Statistics
 
 from quartercar_common import contract
 
@@ -37,13 +37,22 @@ from .mcap_records import (
     MAGIC,
     OP_CHANNEL,
     OP_CHUNK,
+    OP_CHUNK_INDEX,
     OP_DATA_END,
     OP_FOOTER,
     OP_MESSAGE,
     OP_METADATA,
+    OP_METADATA_INDEX,
     OP_SCHEMA,
+    OP_STATISTICS,
     RECORD_HEADER,
-    U64,
+    MalformedData,
+    UnsupportedFormat,
+    chunk_fields,
+    decompress,
+    parse_message,
+    summary_span,
+    walk,
 )
 from .reader import RecordingError
 
@@ -210,6 +219,7 @@ class Bag:
     _schemas: dict[int, Schema] = field(default_factory=dict, repr=False)
     _chunks: list[_ChunkEntry] = field(default_factory=list, repr=False)
     _loose: list[tuple[int, int, Message]] = field(default_factory=list, repr=False)
+    on_warning: object = field(default=None, repr=False)
 
     @property
     def total_messages(self) -> int:
@@ -230,42 +240,33 @@ class Bag:
                 return (channel.metadata or {}).get("offered_qos_profiles", "")
         return ""
 
+    def warn(self, text: str) -> None:
+        """Keep a warning (once) and pass it on to ``on_warning``, which a player sets to say it while playing."""
+        if text not in self.warnings:
+            self.warnings.append(text)
+            if self.on_warning is not None:
+                self.on_warning(text)
+
     def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None) -> Iterator[RawMessage]:
-        """``(topic, type_name, log_time_ns, data)`` in log-time order (file order on ties), from *start_ns* on."""
+        """``(topic, type_name, log_time_ns, data)`` in log-time order (file order on ties), from *start_ns* on.
+
+        The chunks (of the summary's chunk index, or found by the scan) are merged by log time: a heap of
+        chunks keyed by their first log time and of decoded messages, so that a chunk is decompressed only
+        once the merge reaches its start time and memory holds just the chunks that overlap in time.
+        """
         wanted = None if topics is None else {absolute_topic(t) for t in topics}
-        if self.complete:
-            yield from self._indexed_messages(wanted, start_ns)
-        else:
-            for message in self._scanned_messages(wanted):
-                if start_ns is None or message[2] >= start_ns:
-                    yield message
-
-    # -- complete file: the mcap library's seeking reader ----------------
-    def _indexed_messages(self, wanted, start_ns: int | None = None) -> Iterator[RawMessage]:
-        with open(self.path, "rb") as stream:
-            reader = SeekingReader(stream)
-            for schema, channel, message in reader.iter_messages(
-                    topics=None if wanted is None else sorted(wanted), start_time=start_ns,
-                    log_time_order=True):
-                yield (channel.topic, schema.name if schema is not None else "",
-                       message.log_time, message.data)
-
-    # -- unfinished file: merge the recovered chunks by log time ---------
-    def _scanned_messages(self, wanted) -> Iterator[RawMessage]:
-        # A heap of chunks (keyed by their first log time) and of decoded
-        # messages: a chunk is decompressed only once the merge reaches its
-        # start time, so memory holds just the chunks that overlap in time.
         heap: list = []
         for entry in self._chunks:
-            heapq.heappush(heap, (entry.start_ns, entry.offset, -1, entry))
+            if start_ns is None or entry.end_ns >= start_ns:
+                heapq.heappush(heap, (entry.start_ns, entry.offset, -1, entry))
         for offset, index, message in self._loose:
             heapq.heappush(heap, (message.log_time, offset, index, message))
         unknown = 0
-        with open(self.path, "rb") as stream:
+        with open(self.path, "rb") as stream, mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ) as buf:
             while heap:
                 _, offset, index, item = heapq.heappop(heap)
                 if isinstance(item, _ChunkEntry):
-                    for i, record in enumerate(self._chunk_records(stream, item)):
+                    for i, record in enumerate(self._chunk_records(buf, item)):
                         if isinstance(record, Message):
                             heapq.heappush(heap, (record.log_time, item.offset, i, record))
                         else:
@@ -274,21 +275,39 @@ class Bag:
                 channel = self._channels.get(item.channel_id)
                 if channel is None:
                     unknown += 1
-                    continue
-                if wanted is not None and channel.topic not in wanted:
-                    continue
-                yield channel.topic, self.type_name(channel), item.log_time, item.data
+                elif (wanted is None or channel.topic in wanted) and (start_ns is None or item.log_time >= start_ns):
+                    yield channel.topic, self.type_name(channel), item.log_time, item.data
         if unknown:
-            self.warnings.append(f"skipped {unknown} messages of undeclared channels")
+            self.warn(f"skipped {unknown} messages of undeclared channels")
 
-    def _chunk_records(self, stream, entry: _ChunkEntry) -> list:
+    def _chunk_records(self, buf, entry: _ChunkEntry) -> list:
+        """The Schema, Channel and Message records of a chunk, up to the first one cut short; [] if the chunk
+        is unreadable. Each problem is a warning."""
         try:
-            stream.seek(entry.offset + RECORD_HEADER)
-            return breakup_chunk(Chunk.read(ReadDataStream(stream)))
-        except Exception as exc:
-            self.warnings.append(f"skipped an unreadable chunk at byte {entry.offset}: "
-                                 f"{type(exc).__name__}: {exc}")
+            op, body, stop = _record_at(buf, entry.offset, self.size)
+            if op != OP_CHUNK:
+                raise MalformedData("no chunk record there")
+            compression, records_at, records_length, size, _crc = chunk_fields(buf, body, stop)
+            raw = decompress(compression, buf[records_at:records_at + records_length], size)
+        except (MalformedData, UnsupportedFormat, struct.error, IndexError) as exc:
+            self.warn(f"{self.path}: skipped an unreadable chunk ({exc})")
             return []
+        out, reached = [], 0
+        for op, body, stop in walk(raw, 0, len(raw)):
+            reached = stop
+            try:
+                if op == OP_MESSAGE:
+                    out.append(_message(raw, body, stop))
+                elif op == OP_SCHEMA:
+                    out.append(Schema.read(_record_stream(raw, body, stop)))
+                elif op == OP_CHANNEL:
+                    out.append(Channel.read(_record_stream(raw, body, stop)))
+            except Exception as exc:
+                self.warn(f"{self.path}: skipped a malformed record (opcode {op:#x}) in a chunk: "
+                          f"{type(exc).__name__}: {exc}")
+        if reached != len(raw):
+            self.warn(f"{self.path}: a chunk ends in the middle of a record; played the records before it")
+        return out
 
     def _learn(self, record) -> None:
         if isinstance(record, Schema):
@@ -298,6 +317,24 @@ class Bag:
                 self._channels[record.id] = record
                 self.types.setdefault(record.topic, self.type_name(record))
                 self.message_counts.setdefault(record.topic, 0)
+
+
+def _record_stream(buf, body: int, stop: int) -> ReadDataStream:
+    """An mcap record parser's input: one record's body, copied, so that no field it declares reads past it."""
+    return ReadDataStream(io.BytesIO(bytes(buf[body:stop])))
+
+
+def _record_at(buf, offset: int, size: int) -> tuple[int | None, int, int]:
+    """``(opcode, body, stop)`` of the record at *offset* (an index's word for it), None if none fits there."""
+    if offset < len(MAGIC):
+        return None, 0, 0
+    return next(walk(buf, offset, size), (None, 0, 0))
+
+
+def _message(buf, body: int, stop: int) -> Message:
+    channel_id, sequence, log_time, publish_time, data = parse_message(buf, body, stop)
+    return Message(channel_id=channel_id, sequence=sequence, log_time=log_time, publish_time=publish_time,
+                   data=data)
 
 
 def open_bag(path: str, count: bool = True) -> Bag:
@@ -311,106 +348,125 @@ def open_bag(path: str, count: bool = True) -> Bag:
         size = os.path.getsize(path)
         with open(path, "rb") as stream:
             head = stream.read(len(MAGIC))
+            if size == 0:
+                raise BagError(f"{path}: empty file, not an MCAP recording")
+            if head != MAGIC:
+                raise BagError(f"{path}: not an MCAP file (bad magic bytes)")
+            with mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ) as buf:
+                bag = Bag(path=path, size=size, complete=False)
+                try:
+                    if _read_summary(bag, buf):
+                        return bag
+                except Exception:
+                    bag = Bag(path=path, size=size, complete=False)
+                _scan(bag, buf)
     except OSError as exc:
         raise BagError(f"{path}: cannot open ({exc.strerror or exc})") from None
-    if size == 0:
-        raise BagError(f"{path}: empty file, not an MCAP recording")
-    if head != MAGIC:
-        raise BagError(f"{path}: not an MCAP file (bad magic bytes)")
-    bag = Bag(path=path, size=size, complete=False)
-    try:
-        if _read_summary(bag):
-            return bag
-    except Exception:
-        bag = Bag(path=path, size=size, complete=False)
-    _scan(bag)
     if count:
         _count_scanned(bag)
     if not bag._channels and not bag._chunks and not bag._loose:
+        why = f"; {bag.warnings[0].removeprefix(path + ': ')}" if bag.warnings else ""
         raise BagError(f"{path}: no readable data (MCAP header present but no complete "
-                       f"chunk, channel or message record)")
+                       f"chunk, channel or message record{why})")
     return bag
 
 
-def _read_summary(bag: Bag) -> bool:
+def _read_summary(bag: Bag, buf) -> bool:
     """Fill *bag* from the summary section; False if the file has no usable summary."""
-    with open(bag.path, "rb") as stream:
-        reader = SeekingReader(stream)
-        summary = reader.get_summary()
-        if summary is None or summary.statistics is None:
-            return False
-        if summary.statistics.message_count and not summary.chunk_indexes:
-            return False     # unchunked messages without index: let the scan order them
-        stats = summary.statistics
-        bag._schemas = dict(summary.schemas)
-        bag._channels = dict(summary.channels)
-        for cid, channel in sorted(summary.channels.items()):
-            bag.types.setdefault(channel.topic, bag.type_name(channel))
-            bag.message_counts[channel.topic] = (bag.message_counts.get(channel.topic, 0)
-                                                 + stats.channel_message_counts.get(cid, 0))
-        if stats.message_count:
-            bag.start_ns, bag.end_ns = stats.message_start_time, stats.message_end_time
+    span = summary_span(buf, bag.size)
+    if span is None:
+        return False
+    stats, chunk_indexes, metadata_indexes = None, [], []
+    for op, body, stop in walk(buf, *span):
+        if op == OP_SCHEMA:
+            schema = Schema.read(_record_stream(buf, body, stop))
+            bag._schemas.setdefault(schema.id, schema)
+        elif op == OP_CHANNEL:
+            channel = Channel.read(_record_stream(buf, body, stop))
+            bag._channels.setdefault(channel.id, channel)
+        elif op == OP_STATISTICS:
+            stats = Statistics.read(_record_stream(buf, body, stop))
+        elif op == OP_CHUNK_INDEX:
+            chunk_indexes.append(ChunkIndex.read(_record_stream(buf, body, stop)))
+        elif op == OP_METADATA_INDEX:
+            metadata_indexes.append(MetadataIndex.read(_record_stream(buf, body, stop)))
+    if stats is None or (stats.message_count and not chunk_indexes):
+        return False     # unchunked messages without index: let the scan order them
+    for cid, channel in sorted(bag._channels.items()):
+        bag.types.setdefault(channel.topic, bag.type_name(channel))
+        bag.message_counts[channel.topic] = (bag.message_counts.get(channel.topic, 0)
+                                             + stats.channel_message_counts.get(cid, 0))
+    if stats.message_count:
+        bag.start_ns, bag.end_ns = stats.message_start_time, stats.message_end_time
+    for index in chunk_indexes:
+        if _checked_chunk(bag, buf, index.chunk_start_offset):
+            bag._chunks.append(_ChunkEntry(index.chunk_start_offset, index.message_start_time,
+                                           index.message_end_time))
+    for index in metadata_indexes:
+        op, body, stop = _record_at(buf, index.offset, bag.size)
         try:
-            for record in reader.iter_metadata():
-                bag.metadata[record.name] = dict(record.metadata)
-        except (McapError, OSError, ValueError, struct.error):
-            bag.warnings.append(f"{bag.path}: metadata records unreadable")
+            if op != OP_METADATA:
+                raise MalformedData("no metadata record there")
+            record = Metadata.read(_record_stream(buf, body, stop))
+            bag.metadata[record.name] = dict(record.metadata)
+        except Exception as exc:
+            bag.warn(f"{bag.path}: skipped an unreadable metadata record at byte {index.offset}: {exc}")
     bag.complete = True
     return True
 
 
-def _scan(bag: Bag) -> None:
+def _checked_chunk(bag: Bag, buf, offset: int) -> bool:
+    """Whether the chunk record at *offset* is whole and declares bounded sizes (its header only is read, so
+    a damaged compressed payload shows when it is played); a warning if not."""
+    try:
+        op, body, stop = _record_at(buf, offset, bag.size)
+        if op != OP_CHUNK:
+            raise MalformedData("no whole chunk record there")
+        chunk_fields(buf, body, stop)
+        return True
+    except (MalformedData, UnsupportedFormat, struct.error, IndexError) as exc:
+        bag.warn(f"{bag.path}: skipped an unreadable chunk ({exc})")
+        return False
+
+
+def _scan(bag: Bag, buf) -> None:
     """Walk the records from the start; keep chunk positions and loose records."""
-    size = bag.size
-    with open(bag.path, "rb") as stream:
-        p = len(MAGIC)
-        finished = False
-        while p + RECORD_HEADER <= size:
-            stream.seek(p)
-            header = stream.read(RECORD_HEADER)
-            op, length = header[0], U64.unpack_from(header, 1)[0]
-            body = p + RECORD_HEADER
-            if length > size - body:
-                bag.warnings.append(f"{bag.path}: file is incomplete (truncated at byte {p} "
-                                    f"of {size}), e.g. the recorder was killed; read every "
-                                    f"complete chunk")
-                break
-            try:
-                if op == OP_CHUNK:
-                    data = stream.read(16)
-                    start, end = struct.unpack("<QQ", data)
+    reached, finished = len(MAGIC), False
+    for op, body, stop in walk(buf, len(MAGIC), bag.size):
+        p, reached = body - RECORD_HEADER, stop
+        try:
+            if op == OP_CHUNK:
+                if _checked_chunk(bag, buf, p):
+                    start, end = struct.unpack_from("<QQ", buf, body)
                     bag._chunks.append(_ChunkEntry(p, start, end))
-                elif op in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_METADATA):
-                    data = stream.read(length)
-                    record_stream = ReadDataStream(io.BytesIO(data))
-                    if op == OP_SCHEMA:
-                        bag._learn(Schema.read(record_stream))
-                    elif op == OP_CHANNEL:
-                        bag._learn(Channel.read(record_stream))
-                    elif op == OP_MESSAGE:
-                        bag._loose.append((p, 0, Message.read(record_stream, length)))
-                    else:   # metadata
-                        record = Metadata.read(record_stream)
-                        bag.metadata[record.name] = dict(record.metadata)
-                elif op in (OP_DATA_END, OP_FOOTER):
-                    finished = True
-                    break
-            except Exception as exc:
-                bag.warnings.append(f"skipped a malformed record (opcode {op:#x}) at byte {p}: "
-                                    f"{type(exc).__name__}: {exc}")
-            p = body + length
-        if finished and not bag.warnings:
-            bag.warnings.append(f"{bag.path}: the summary section is missing or unreadable; "
-                                f"read the data section instead")
-        elif not bag.warnings:
-            bag.warnings.append(f"{bag.path}: file is incomplete (no summary/footer), e.g. the "
-                                f"recorder was killed; read every complete chunk")
+            elif op == OP_SCHEMA:
+                bag._learn(Schema.read(_record_stream(buf, body, stop)))
+            elif op == OP_CHANNEL:
+                bag._learn(Channel.read(_record_stream(buf, body, stop)))
+            elif op == OP_MESSAGE:
+                bag._loose.append((p, 0, _message(buf, body, stop)))
+            elif op == OP_METADATA:
+                record = Metadata.read(_record_stream(buf, body, stop))
+                bag.metadata[record.name] = dict(record.metadata)
+            elif op in (OP_DATA_END, OP_FOOTER):
+                finished = True
+                break
+        except Exception as exc:
+            bag.warn(f"skipped a malformed record (opcode {op:#x}) at byte {p}: {type(exc).__name__}: {exc}")
+    if not finished and reached + RECORD_HEADER <= bag.size:
+        bag.warn(f"{bag.path}: file is incomplete (truncated at byte {reached} of {bag.size}), e.g. the "
+                 f"recorder was killed; read every complete chunk")
+    elif finished and not bag.warnings:
+        bag.warn(f"{bag.path}: the summary section is missing or unreadable; read the data section instead")
+    elif not bag.warnings:
+        bag.warn(f"{bag.path}: file is incomplete (no summary/footer), e.g. the recorder was killed; read "
+                 f"every complete chunk")
 
 
 def _count_scanned(bag: Bag) -> None:
     counts: dict[str, int] = dict(bag.message_counts)
     start = end = None
-    for topic, _type, log_time, _data in bag._scanned_messages(None):
+    for topic, _type, log_time, _data in bag.messages():
         counts[topic] = counts.get(topic, 0) + 1
         start = log_time if start is None else min(start, log_time)
         end = log_time if end is None else max(end, log_time)

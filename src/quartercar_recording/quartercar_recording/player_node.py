@@ -80,6 +80,10 @@ def qos_profile(policies: dict, depth: int = contract.LOOP_DEPTH) -> QoSProfile:
     return QoSProfile(**kwargs)
 
 
+def _say_warning(text: str) -> None:
+    print(f"{NAME}: warning: {text}", file=sys.stderr, flush=True)
+
+
 def _number(value, name: str, low: float, what: str, integer: bool = False):
     if isinstance(value, bool) or not isinstance(value, int if integer else (int, float)) or not value >= low:
         raise ValueError(f"parameter '{name}' must be {what}, got {value!r}")
@@ -125,7 +129,8 @@ class PlayerNode(Node):
         overrides = self._load_overrides(overrides_path) if overrides_path else {}
         self.bag = open_bag(recording)      # BagError (a ValueError): one line, exit 2
         for warning in self.bag.warnings:
-            print(f"{NAME}: warning: {warning}", file=sys.stderr, flush=True)
+            _say_warning(warning)
+        self.bag.on_warning = _say_warning   # a damaged chunk found while playing is skipped with a warning
         self.window = playback_window(self.bag.start_ns or 0, round(start_offset * 1e9),
                                       round(duration * 1e9) if duration >= 0 else None,
                                       until_ns if until_ns >= 0 else None)
@@ -274,7 +279,11 @@ class PlayerNode(Node):
             if (clock_all and log_time != state["last_clock"]) or topic in clock_topics:
                 self.publish_clock(log_time)
                 state["last_clock"] = log_time
-            publishers[topic].publish(data)
+            try:
+                publishers[topic].publish(data)
+            except Exception as exc:  # rclpy's RCLError: a recorded message the middleware refuses
+                self.bag.warn(f"{topic}: skipped a message that cannot be published ({str(exc).splitlines()[0]})")
+                continue
             counts[topic] += 1
         return True
 

@@ -92,6 +92,8 @@ class Recording:
     # Per topic: messages decoded by the vectorized path ('fast'), by the
     # per-message walker ('slow') and skipped as malformed ('skipped').
     decode_stats: dict[str, dict[str, int]] = field(default_factory=dict)
+    # Topics whose messages could not be decoded (their columns are only log_time_ns and publish_time_ns).
+    undecoded: set[str] = field(default_factory=set)
 
     @property
     def total_messages(self) -> int:
@@ -231,7 +233,8 @@ class _Reader:
                     else:
                         seen_data_end |= self.toplevel_record(op, buf, body, stop)
                 except (MalformedData, UnsupportedFormat, struct.error, ValueError) as exc:
-                    self.warn(f"skipped a malformed record (opcode {op:#x}) at byte {body - RECORD_HEADER}: {exc}")
+                    self.warn(f"skipped an unreadable chunk ({exc})" if op == OP_CHUNK else
+                              f"skipped a malformed record (opcode {op:#x}) at byte {body - RECORD_HEADER}: {exc}")
                 p = stop
                 if seen_footer:
                     break
@@ -351,6 +354,8 @@ class _Reader:
             rec.topics[topic] = cols
             rec.types[topic] = ch.type
             rec.message_counts[topic] = total
+            if ch.mode == "times":
+                rec.undecoded.add(topic)
             rec.decode_stats[topic] = {"fast": total - ch.slow_messages if ch.mode == "fast" else 0,
                                        "slow": ch.slow_messages, "skipped": ch.bad_messages}
             if ch.bad_messages:
@@ -362,9 +367,10 @@ class _Reader:
         if self.unknown_channel_messages:
             self.warn(f"skipped {self.unknown_channel_messages} messages of undeclared channels")
         if not self.anything and not rec.topics and not rec.metadata:
+            why = f"; {rec.warnings[0].removeprefix(self.path + ': ')}" if rec.warnings else ""
             raise RecordingError(
                 f"{self.path}: no readable data (MCAP header present but no complete chunk, "
-                f"channel or metadata record)")
+                f"channel or metadata record{why})")
         return rec
 
 

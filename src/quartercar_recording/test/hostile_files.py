@@ -1,7 +1,11 @@
 """Hostile MCAP files made from a small valid recording by patching bytes (tests of the readers' bounds)."""
+import contextlib
 import struct
+import types
 
-from quartercar_recording import synthetic
+import zstandard
+
+from quartercar_recording import mcap_chunks, synthetic
 
 OP_CHUNK, OP_SCHEMA, OP_MESSAGE = 0x06, 0x03, 0x05
 _HEADER = struct.Struct("<BQ")
@@ -29,8 +33,25 @@ def _records_field(data: bytes, chunk: int) -> int:
     return body + 32 + n
 
 
-def write_valid(path: str, compression: str = "zstd", steps: int = 400) -> bytes:
-    synthetic.write_synthetic_recording(path, steps, chunk_size_bytes=16 * 1024, compression=compression)
+@contextlib.contextmanager
+def _zstd_frames_without_content_size():
+    """The writer's zstd frames without their content size, as a streaming compressor writes them: a reader
+    that trusts the chunk's declared size then allocates all of it."""
+    saved = mcap_chunks.zstandard
+    compressor = zstandard.ZstdCompressor(write_content_size=False)
+    mcap_chunks.zstandard = types.SimpleNamespace(compress=compressor.compress)
+    try:
+        yield
+    finally:
+        mcap_chunks.zstandard = saved
+
+
+def write_valid(path: str, compression: str = "zstd", steps: int = 400, close: bool = True,
+                content_size: bool = True) -> bytes:
+    """A small valid recording (steps of the synthetic run in 16 KiB chunks), and its bytes."""
+    with contextlib.nullcontext() if content_size else _zstd_frames_without_content_size():
+        synthetic.write_synthetic_recording(path, steps, chunk_size_bytes=16 * 1024, compression=compression,
+                                            close=close)
     with open(path, "rb") as f:
         return f.read()
 
@@ -61,8 +82,9 @@ def huge_uncompressed_size(data: bytes, size: int = 2 << 30) -> bytes:
     return bytes(out)
 
 
-def huge_message_length(data: bytes) -> bytes:
-    """In an uncompressed recording: the first message record of the first chunk declares 2^40 bytes."""
+def huge_message_length(data: bytes, which: int = 1) -> bytes:
+    """In an uncompressed recording: message record *which* of the first chunk declares 2^40 bytes (the
+    synthetic run's second message is the first /plant/joint_states)."""
     out = bytearray(data)
     field = _records_field(out, _first_chunk(out))
     rlen = struct.unpack_from("<Q", out, field)[0]
@@ -70,8 +92,10 @@ def huge_message_length(data: bytes) -> bytes:
     while p < stop:
         op, length = _HEADER.unpack_from(out, p)
         if op == OP_MESSAGE:
-            struct.pack_into("<Q", out, p + 1, 1 << 40)
-            return bytes(out)
+            if which == 0:
+                struct.pack_into("<Q", out, p + 1, 1 << 40)
+                return bytes(out)
+            which -= 1
         p += 9 + length
     raise AssertionError("no message record in the first chunk")
 

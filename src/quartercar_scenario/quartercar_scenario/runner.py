@@ -665,7 +665,11 @@ def provenance(scenario: Scenario, parameters: dict[str, dict], domain_id: int, 
     if scenario.road_from:
         # Step metrics need the source road's shape (height, start): carry its parameters over.
         from quartercar_recording.reader import read_recording
-        source = read_recording(scenario.road_from).metadata.get("quartercar.parameters.road", {})
+        road_from = read_recording(scenario.road_from)
+        for warning in road_from.warnings:  # the replayed road comes from a damaged or incomplete file
+            print(f"quartercar: warning: --road-from {scenario.road_from}: "
+                  f"{warning.removeprefix(scenario.road_from + ': ')}", file=sys.stderr)
+        source = road_from.metadata.get("quartercar.parameters.road", {})
         metadata["quartercar.road_source"] = {**source, "recording": json.dumps(os.path.abspath(
             scenario.road_from))}
     for name, record in (extra or {}).items():

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 from quartercar_analysis.compare import metric_differences, plot_overlay
 from quartercar_analysis.recording_metrics import load_run
@@ -18,6 +19,9 @@ def run(args) -> int:
     if len(args.recordings) < 2:
         raise ValueError("compare needs at least two recordings")
     runs = [load_run(path) for path in args.recordings]
+    for run in runs:  # a damaged or incomplete file is compared, and said so
+        for warning in run.warnings:
+            print(f"quartercar: warning: {run.path}: {warning.removeprefix(run.path + ': ')}", file=sys.stderr)
     labels, table = metric_differences(runs)
     plot = plot_overlay(runs, args.plot)
     if args.json:
