@@ -92,6 +92,8 @@ def load(path: str) -> Run:
     from quartercar_analysis.recording_metrics import load_run, metrics_of
 
     data = load_run(path)
+    for line in data.warnings:  # a damaged or incomplete file loads, and says so
+        warnings.warn(f"{path}: {line.removeprefix(path + ': ')}", stacklevel=2)
     final = next((e for e in data.events if e.get("event") in ("diverged", "road_lost")), None)
     metrics = {**metrics_of(data), "status": final["event"] if final else "finished",
                "recording": os.path.abspath(path)}

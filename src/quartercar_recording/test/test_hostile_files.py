@@ -56,6 +56,11 @@ def road_from(path):
     return [sys.executable, "-c", code, path]
 
 
+def load(path):
+    """quartercar.load in Python, its warnings on stderr."""
+    return [sys.executable, "-c", "import sys, quartercar; quartercar.load(sys.argv[1])", path]
+
+
 def warnings(result) -> str:
     return "\n".join(line for line in result.stderr.splitlines() if "warning" in line.lower())
 
@@ -90,11 +95,13 @@ def test_the_valid_file_passes_under_the_memory_cap(files):
 
 
 def test_a_corrupt_zstd_chunk_is_skipped_with_a_warning(files):
-    played, measured = run_all(play(files["corrupt_zstd"]), metrics(files["corrupt_zstd"]))
+    played, measured, loaded = run_all(play(files["corrupt_zstd"]), metrics(files["corrupt_zstd"]),
+                                       load(files["corrupt_zstd"]))
     # The first of 19 chunks is lost: 20 steps of 400 fewer for the player (5 topics, /clock is not replayed).
     assert played.returncode == 0 and "published 1948 messages" in played.stdout, played.stderr
     assert "skipped an unreadable chunk (chunk does not decompress" in warnings(played)
     assert measured.returncode == 0 and "skipped an unreadable chunk" in warnings(measured)
+    assert loaded.returncode == 0 and "skipped an unreadable chunk" in warnings(loaded)
 
 
 def test_a_records_length_of_2_40_is_refused_with_a_warning(files):
