@@ -622,6 +622,27 @@ def adapted_offer(offered_qos_profiles_yaml: str) -> tuple[dict | None, str | No
     return {k: v for k, v in first.items() if k not in ("history", "depth")}, None
 
 
+def adapted_request(offers: Iterable[tuple[str, str]]) -> tuple[str, str, str | None]:
+    """``(reliability, durability, warning)`` a recorder requests of a topic whose publishers offer
+    *offers* (``(reliability, durability)`` short names each), as rosbag2's recorder adapts its request
+    (Rosbag2QoS::adapt_request_to_offers): reliable, and transient_local (a latched topic's history is then
+    recorded), when every publisher offers it; else best_effort and volatile, which match every publisher,
+    with a warning when only some offer the stronger policy."""
+    offers = list(offers)
+    reliable = sum(reliability == "reliable" for reliability, _ in offers)
+    latched = sum(durability == "transient_local" for _, durability in offers)
+    notes = []
+    if 0 < reliable < len(offers):
+        notes.append("some, not all, publishers offer reliable: falling back to best_effort, which connects "
+                     "to all of them; some messages of the reliable ones may be dropped")
+    if 0 < latched < len(offers):
+        notes.append("some, not all, publishers offer transient_local: falling back to volatile, which connects "
+                     "to all of them; previously published latched messages are not retrieved")
+    return ("reliable" if offers and reliable == len(offers) else "best_effort",
+            "transient_local" if offers and latched == len(offers) else "volatile",
+            "; ".join(notes) or None)
+
+
 def load_qos_overrides(mapping) -> dict[str, dict]:
     """``--qos-profile-overrides-path``'s YAML ({topic: profile}) checked and converted (qos_policies); the
     profile must give history and/or depth (rclpy's QoSProfile needs one). ValueError with ros2bag's text."""

@@ -27,6 +27,7 @@ from quartercar_common.node_support import drive_sim_clock, run_node, shutdown
 from quartercar_common.polling import take_queued
 
 from .loss import COUNTS_RECORD, SequenceGaps, counts_record
+from .player import adapted_request
 from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError, qos_profiles_yaml
 
 # Contract topics of the project and their types.
@@ -106,6 +107,8 @@ class RecorderNode(Node):
         self.declare_parameter("chunk_size_bytes", DEFAULT_CHUNK_SIZE_BYTES)
         self.declare_parameter("max_chunk_duration_s", 1.0)
         self.declare_parameter("metadata_json", "")
+        # ros2 bag record's: each topic subscribed once it has publishers, with the QoS they offer (rosbag2's)
+        self.qos_from_publishers = bool(self.declare_parameter("qos_from_publishers", False).value)
         output = self.get_parameter("output").value
         if not output:
             raise ValueError("parameter 'output' (path of the .mcap file) is required")
@@ -179,6 +182,25 @@ class RecorderNode(Node):
                 parts.append(qos_profiles_yaml())
         return "\n".join(parts)
 
+    def _subscription_qos(self, topic: str) -> QoSProfile | None:
+        """RECORD_QOS; with qos_from_publishers, rosbag2's request adapted to the publishers' offers (a latched
+        topic's history is recorded), None while the topic has no publisher."""
+        if not self.qos_from_publishers:
+            return RECORD_QOS
+        try:
+            infos = self.get_publishers_info_by_topic(topic)
+        except Exception:
+            infos = []
+        if not infos:
+            return None
+        reliability, durability, warning = adapted_request(
+            (_policy_name(info.qos_profile.reliability), _policy_name(info.qos_profile.durability)) for info in infos)
+        if warning:
+            self.get_logger().warning(f"{topic}: {warning}")
+        return QoSProfile(reliability=ReliabilityPolicy[reliability.upper()],
+                          durability=DurabilityPolicy[durability.upper()],
+                          history=HistoryPolicy.KEEP_LAST, depth=contract.LOOP_DEPTH)
+
     def poll_graph(self) -> None:
         if not self._pending:
             return
@@ -188,7 +210,8 @@ class RecorderNode(Node):
             type_name = CONTRACT_TOPICS.get(topic)
             if type_name is None and graph.get(topic):
                 type_name = graph[topic][0]
-            if type_name is None:
+            qos = self._subscription_qos(topic) if type_name is not None else None
+            if qos is None:
                 still.append(topic)
                 continue
             try:
@@ -221,7 +244,7 @@ class RecorderNode(Node):
                 # Only a recorder on the loop's clock can say how far it has got: a lockstep plant waits on it.
                 self.progress_pub = self.create_publisher(TimeReference, contract.RECORDER_PROGRESS,
                                                           contract.progress_qos())
-            sub = self.create_subscription(msg_class, topic, callback, RECORD_QOS, raw=True)
+            sub = self.create_subscription(msg_class, topic, callback, qos, raw=True)
             # /clock first in every drain, so what is drained with it is logged at the newest sim time.
             self._subs.insert(0 if topic == contract.CLOCK else len(self._subs), (sub, callback))
         self._pending = still

@@ -219,3 +219,15 @@ def test_adapted_offer_is_rosbag2s():
         load_qos_overrides({"/a": {"depth": 1, "speed": 2}})
     with pytest.raises(ValueError, match="History and/or depth"):
         load_qos_overrides({"/a": {"reliability": "reliable"}})
+
+
+def test_adapted_request_is_rosbag2s():
+    from quartercar_recording.player import adapted_request
+    latched = ("reliable", "transient_local")
+    assert adapted_request([latched, latched]) == ("reliable", "transient_local", None)
+    assert adapted_request([("reliable", "volatile")]) == ("reliable", "volatile", None)
+    assert adapted_request([("best_effort", "volatile")] * 2) == ("best_effort", "volatile", None)
+    reliability, durability, warning = adapted_request([latched, ("best_effort", "volatile")])
+    assert (reliability, durability) == ("best_effort", "volatile")
+    assert "best_effort" in warning and "latched messages are not retrieved" in warning
+    assert adapted_request([])[:2] == ("best_effort", "volatile")

@@ -221,6 +221,48 @@ def test_ros2_bag_record_then_sigint_gives_a_complete_bag(tmp_path, ros):
 
 
 # ---------------------------------------------------------------------------
+def test_ros2_bag_record_records_latched_topics_published_before_it_started(tmp_path, ros):
+    """rosbag2 requests transient_local of a topic whose publishers all offer it: the messages they latched
+    before the recording started are in the bag (/robot_description and /plant/events as a run publishes
+    them, with contract.latched_qos()); a volatile topic next to them is still recorded live."""
+    from std_msgs.msg import Float64, String
+
+    from quartercar_common import contract
+    from quartercar_recording.reader import read_recording
+    output = str(tmp_path / "latched.mcap")
+    urdf = '<robot name="quarter_car"/>'
+    description = ros.node.create_publisher(String, contract.ROBOT_DESCRIPTION, contract.latched_qos())
+    events = ros.node.create_publisher(String, contract.PLANT_EVENTS, contract.latched_qos())
+    force = ros.node.create_publisher(Float64, contract.ACTUATOR_FORCE, contract.loop_qos())
+    description.publish(String(data=urdf))
+    for k in range(3):
+        events.publish(String(data=json.dumps({"event": "started" if k == 0 else "step", "k": k})))
+    status = ros.subscribe(String, "/recorder/status", qos=contract.latched_qos())
+    process = start("ros2", "bag", "record", "-o", output, contract.ROBOT_DESCRIPTION, contract.PLANT_EVENTS,
+                    contract.ACTUATOR_FORCE)
+    try:
+        assert ros.spin_until(lambda: force.get_subscription_count() > 0, 30), "no recorder"
+        force.publish(Float64(data=1.5))
+
+        def counts() -> dict:
+            return json.loads(status[-1][1].data)["message_counts"] if status else {}
+        wanted = {contract.ROBOT_DESCRIPTION: 1, contract.PLANT_EVENTS: 3, contract.ACTUATOR_FORCE: 1}
+        assert ros.spin_until(lambda: all(counts().get(t, 0) >= n for t, n in wanted.items()), 15), counts()
+    finally:
+        process.send_signal(signal.SIGINT)  # passed on to the recorder, which would outlive a SIGKILL of ros2
+        try:
+            _out, err = process.communicate(timeout=10)
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.communicate()
+    assert process.returncode == 0, err
+    rec = read_recording(output)
+    assert rec.message_counts == wanted
+    assert list(rec.topics[contract.ROBOT_DESCRIPTION]["data"]) == [urdf]
+    assert [json.loads(e)["k"] for e in rec.topics[contract.PLANT_EVENTS]["data"]] == [0, 1, 2]
+
+
 def test_quartercar_play_publishes_the_recorded_messages_at_rate(recording, ros):
     from sensor_msgs.msg import Imu, JointState
 

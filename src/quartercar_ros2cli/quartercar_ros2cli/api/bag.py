@@ -261,8 +261,10 @@ def output_path(uri: str | None) -> tuple[str, str | None]:
 
 
 def recorder_argv(output: str, topics: list[str], use_sim_time: bool) -> list[str]:
+    """The recorder as rosbag2's: each topic is subscribed once it has publishers, on the QoS they offer
+    (so a latched topic's last messages are recorded, and best-effort publishers are matched)."""
     argv = [executable(*RECORDER), "--ros-args", "-p", f"output:={_yaml(output)}",
-            "-p", f"topics:={_yaml(topics)}"]
+            "-p", f"topics:={_yaml(topics)}", "-p", "qos_from_publishers:=true"]
     if use_sim_time:
         argv += ["-p", "use_sim_time:=true"]
     return argv
