@@ -28,7 +28,14 @@ from quartercar_common.polling import take_queued
 
 from .loss import COUNTS_RECORD, SequenceGaps, counts_record
 from .player import adapted_request
-from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError, qos_profiles_yaml
+from .writer import (
+    DEFAULT_CHUNK_SIZE_BYTES,
+    DISK_FULL_EXIT_CODE,
+    DiskFullError,
+    Ros2McapWriter,
+    WriterError,
+    qos_profiles_yaml,
+)
 
 # Contract topics of the project and their types.
 # Types of every loop topic (quarter, half and full car); the default topic list is the quarter car's.
@@ -404,17 +411,40 @@ def spin_recorder(node: RecorderNode) -> None:
                 node.poll_graph()
         # Told to stop: take what is still queued first (samples published just before the signal).
         node.drain_until_quiet()
+    except DiskFullError as error:
+        node.exit_code = _said_disk_full(error)
     finally:
-        try:
-            print(node.finish(), flush=True)
-        except Exception as exc:
-            print(f"recorder: could not finalize {node.output}: {exc}", file=sys.stderr)
-            node.exit_code = 1
+        if getattr(node, "exit_code", 0) != DISK_FULL_EXIT_CODE:
+            try:
+                print(node.finish(), flush=True)
+            except DiskFullError as error:
+                node.exit_code = _said_disk_full(error)
+            except Exception as exc:
+                print(f"recorder: could not finalize {node.output}: {exc}", file=sys.stderr)
+                node.exit_code = 1
+
+
+def _said_disk_full(error: DiskFullError) -> int:
+    """The exit code of a recorder whose disk is full. The file keeps its complete chunks (it reads as
+    unfinished); the line said here may well be lost, the log being on the full disk too: the code is what
+    tells the runner."""
+    try:
+        print(f"recorder: error: {error}", file=sys.stderr, flush=True)
+    except OSError:
+        pass
+    return DISK_FULL_EXIT_CODE
+
+
+def _recorder(**node_options) -> RecorderNode:
+    try:
+        return RecorderNode(**node_options)
+    except DiskFullError as error:   # no room for the file's first records
+        raise SystemExit(_said_disk_full(error)) from None
 
 
 def main(args=None) -> int:
     # Params files checked, one-line errors (exit 2), SIGINT and SIGTERM set shutdown.requested: run_node's.
-    return run_node(RecorderNode, args, spin=spin_recorder)
+    return run_node(_recorder, args, spin=spin_recorder)
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ the GIL, and in a composed realtime run that thread also steps the plant.
 No rclpy import here.
 """
 
+import errno
 import os
 import platform
 from collections.abc import Iterable
@@ -54,6 +55,19 @@ _COMPRESSION = {"zstd": "zstd", "lz4": "lz4", "none": "", "": "", None: ""}  # o
 
 class WriterError(ValueError):
     """Invalid use of :class:`Ros2McapWriter` (bad argument, closed file...)."""
+
+
+# A recorder that finds its disk full exits with this code (ENOSPC's number): its log is on that disk too, so
+# the code is what tells the one who started it.
+DISK_FULL_EXIT_CODE = errno.ENOSPC
+
+
+class DiskFullError(WriterError):
+    """The recording's file system is full: "no space left on PATH"."""
+
+
+def _disk_full(path: str, error: OSError) -> Exception:
+    return DiskFullError(f"no space left on {path}") if error.errno == errno.ENOSPC else error
 
 
 def qos_profiles_yaml(reliability: str = "reliable", durability: str = "volatile",
@@ -114,7 +128,11 @@ class _OsFile:
     """
 
     def __init__(self, path: str, fsync: bool = False):
-        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self.path = path
+        try:
+            self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        except OSError as error:
+            raise _disk_full(path, error) from None
         self._pos = 0
         self._fsync = fsync
         self.bytes_written = 0
@@ -122,9 +140,12 @@ class _OsFile:
     def write(self, data) -> int:
         view = memoryview(data)
         total = len(view)
-        while view:
-            written = os.write(self._fd, view)
-            view = view[written:]
+        try:
+            while view:
+                written = os.write(self._fd, view)
+                view = view[written:]
+        except OSError as error:
+            raise _disk_full(self.path, error) from None
         self._pos += total
         self.bytes_written = self._pos
         return total
@@ -134,7 +155,10 @@ class _OsFile:
 
     def flush(self) -> None:
         if self._fsync:
-            os.fsync(self._fd)
+            try:
+                os.fsync(self._fd)
+            except OSError as error:
+                raise _disk_full(self.path, error) from None
 
     def close(self) -> None:
         if self._fd >= 0:

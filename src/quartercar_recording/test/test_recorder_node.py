@@ -181,6 +181,19 @@ def test_missing_output_parameter_fails_cleanly():
     assert "Traceback" not in proc.stderr
 
 
+def test_a_full_disk_is_exit_code_28_with_the_path(tmp_path):
+    """ENOSPC's number: the exit code tells the runner, whose log of the recorder is on the full disk too."""
+    from quartercar_recording.writer import DISK_FULL_EXIT_CODE
+    output = tmp_path / "run.mcap"
+    output.symlink_to("/dev/full")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONPATH=PKG_DIR + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run([sys.executable, "-m", "quartercar_recording.recorder_node", "--ros-args", "-p",
+                           f"output:={output}"], env=env, capture_output=True, text=True, timeout=20)
+    assert proc.returncode == DISK_FULL_EXIT_CODE == 28
+    assert proc.stderr.strip() == f"recorder: error: no space left on {output}"
+
+
 def test_on_sim_time_the_recorded_clock_is_the_only_clock_reader_and_sets_log_times(node, tmp_path):
     from rosgraph_msgs.msg import Clock
     out = str(tmp_path / "sim.mcap")

@@ -1,3 +1,4 @@
+import pytest
 import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -152,3 +153,11 @@ def test_background_chunks_make_the_same_file_byte_for_byte(tmp_path):
     with open(tmp_path / "bg" / "run.mcap", "rb") as fh:
         summary = make_reader(fh).get_summary()
     assert summary.statistics.message_count == 6000 and len(summary.chunk_indexes) > 100
+
+
+def test_a_full_disk_says_no_space_left_on_the_recording(tmp_path):
+    from quartercar_recording.writer import DiskFullError
+    path = tmp_path / "run.mcap"
+    path.symlink_to("/dev/full")   # every write: ENOSPC
+    with pytest.raises(DiskFullError, match=f"^no space left on {path}$"):
+        Ros2McapWriter(str(path))

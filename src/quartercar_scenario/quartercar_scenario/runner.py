@@ -117,6 +117,9 @@ class NodeProcess:
     announced: bool = False  # its exit was published on contract.NODE_EXITED
 
     def last_error(self) -> str:
+        from quartercar_recording.writer import DISK_FULL_EXIT_CODE
+        if self.process.returncode == DISK_FULL_EXIT_CODE and "output" in self.spec.parameters:
+            return f"no space left on {self.spec.parameters['output']}"  # the recorder's log is on that disk too
         try:
             with open(self.log_path, encoding="utf-8", errors="replace") as stream:
                 lines = [line.strip() for line in stream if line.strip()]
