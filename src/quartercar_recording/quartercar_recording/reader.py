@@ -171,12 +171,7 @@ class _Reader:
             return
         for op, body, stop in walk(buf, *span):
             try:
-                if op == OP_SCHEMA:
-                    self.handle_schema(buf, body, stop)
-                elif op == OP_CHANNEL:
-                    self.handle_channel(buf, body, stop)
-                elif op == OP_STATISTICS:
-                    self.stats_counts = parse_statistics(buf, body, stop)
+                self.toplevel_record(op, buf, body, stop)
             except (MalformedData, struct.error):
                 pass
 
