@@ -30,7 +30,15 @@ from quartercar_common.node_support import drive_sim_clock, run_node, shutdown
 from quartercar_common.polling import take_queued
 
 from .loss import COUNTS_RECORD, SequenceGaps, counts_record
-from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError, qos_profiles_yaml
+from .player import adapted_request
+from .writer import (
+    DEFAULT_CHUNK_SIZE_BYTES,
+    DISK_FULL_EXIT_CODE,
+    DiskFullError,
+    Ros2McapWriter,
+    WriterError,
+    qos_profiles_yaml,
+)
 
 # Contract topics of the project and their types.
 # Types of every loop topic (quarter, half and full car); the default topic list is the quarter car's.
@@ -116,6 +124,8 @@ class RecorderNode(Node):
         self.stop_after_run = bool(self.declare_parameter("stop_after_run", True).value)
         self.run_finished: dict | None = None  # the plant's `finished` event, once recorded
         self._run_finished_at = 0.0
+        # ros2 bag record's: each topic subscribed once it has publishers, with the QoS they offer (rosbag2's)
+        self.qos_from_publishers = bool(self.declare_parameter("qos_from_publishers", False).value)
         output = self.get_parameter("output").value
         if not output:
             raise ValueError("parameter 'output' (path of the .mcap file) is required")
@@ -189,6 +199,25 @@ class RecorderNode(Node):
                 parts.append(qos_profiles_yaml())
         return "\n".join(parts)
 
+    def _subscription_qos(self, topic: str) -> QoSProfile | None:
+        """RECORD_QOS; with qos_from_publishers, rosbag2's request adapted to the publishers' offers (a latched
+        topic's history is recorded), None while the topic has no publisher."""
+        if not self.qos_from_publishers:
+            return RECORD_QOS
+        try:
+            infos = self.get_publishers_info_by_topic(topic)
+        except Exception:
+            infos = []
+        if not infos:
+            return None
+        reliability, durability, warning = adapted_request(
+            (_policy_name(info.qos_profile.reliability), _policy_name(info.qos_profile.durability)) for info in infos)
+        if warning:
+            self.get_logger().warning(f"{topic}: {warning}")
+        return QoSProfile(reliability=ReliabilityPolicy[reliability.upper()],
+                          durability=DurabilityPolicy[durability.upper()],
+                          history=HistoryPolicy.KEEP_LAST, depth=contract.LOOP_DEPTH)
+
     def poll_graph(self) -> None:
         if not self._pending:
             return
@@ -198,7 +227,8 @@ class RecorderNode(Node):
             type_name = CONTRACT_TOPICS.get(topic)
             if type_name is None and graph.get(topic):
                 type_name = graph[topic][0]
-            if type_name is None:
+            qos = self._subscription_qos(topic) if type_name is not None else None
+            if qos is None:
                 still.append(topic)
                 continue
             try:
@@ -233,7 +263,7 @@ class RecorderNode(Node):
                                                           contract.progress_qos())
             if topic == contract.PLANT_EVENTS and self.stop_after_run:
                 callback = self._watch_run_end(callback)
-            sub = self.create_subscription(msg_class, topic, callback, RECORD_QOS, raw=True)
+            sub = self.create_subscription(msg_class, topic, callback, qos, raw=True)
             # /clock first in every drain, so what is drained with it is logged at the newest sim time.
             self._subs.insert(0 if topic == contract.CLOCK else len(self._subs), (sub, callback))
         self._pending = still
@@ -422,17 +452,40 @@ def spin_recorder(node: RecorderNode) -> None:
         if node.run_finished is not None and not shutdown.requested:
             node.get_logger().info(f"the plant's run finished ({node.run_finished.get('steps')} steps): closing "
                                    f"{node.output}")
+    except DiskFullError as error:
+        node.exit_code = _said_disk_full(error)
     finally:
-        try:
-            print(node.finish(), flush=True)
-        except Exception as exc:
-            print(f"recorder: could not finalize {node.output}: {exc}", file=sys.stderr)
-            node.exit_code = 1
+        if getattr(node, "exit_code", 0) != DISK_FULL_EXIT_CODE:
+            try:
+                print(node.finish(), flush=True)
+            except DiskFullError as error:
+                node.exit_code = _said_disk_full(error)
+            except Exception as exc:
+                print(f"recorder: could not finalize {node.output}: {exc}", file=sys.stderr)
+                node.exit_code = 1
+
+
+def _said_disk_full(error: DiskFullError) -> int:
+    """The exit code of a recorder whose disk is full. The file keeps its complete chunks (it reads as
+    unfinished); the line said here may well be lost, the log being on the full disk too: the code is what
+    tells the runner."""
+    try:
+        print(f"recorder: error: {error}", file=sys.stderr, flush=True)
+    except OSError:
+        pass
+    return DISK_FULL_EXIT_CODE
+
+
+def _recorder(**node_options) -> RecorderNode:
+    try:
+        return RecorderNode(**node_options)
+    except DiskFullError as error:   # no room for the file's first records
+        raise SystemExit(_said_disk_full(error)) from None
 
 
 def main(args=None) -> int:
     # Params files checked, one-line errors (exit 2), SIGINT and SIGTERM set shutdown.requested: run_node's.
-    return run_node(RecorderNode, args, spin=spin_recorder)
+    return run_node(_recorder, args, spin=spin_recorder)
 
 
 if __name__ == "__main__":

@@ -143,6 +143,9 @@ class NodeProcess:
     announced: bool = False  # its exit was published on contract.NODE_EXITED
 
     def last_error(self) -> str:
+        from quartercar_recording.writer import DISK_FULL_EXIT_CODE
+        if self.process.returncode == DISK_FULL_EXIT_CODE and "output" in self.spec.parameters:
+            return f"no space left on {self.spec.parameters['output']}"  # the recorder's log is on that disk too
         try:
             with open(self.log_path, encoding="utf-8", errors="replace") as stream:
                 lines = [line.strip() for line in stream if line.strip()]
@@ -716,7 +719,11 @@ def provenance(scenario: Scenario, parameters: dict[str, dict], domain_id: int, 
     if scenario.road_from:
         # Step metrics need the source road's shape (height, start): carry its parameters over.
         from quartercar_recording.reader import read_recording
-        source = read_recording(scenario.road_from).metadata.get("quartercar.parameters.road", {})
+        road_from = read_recording(scenario.road_from)
+        for warning in road_from.warnings:  # the replayed road comes from a damaged or incomplete file
+            print(f"quartercar: warning: --road-from {scenario.road_from}: "
+                  f"{warning.removeprefix(scenario.road_from + ': ')}", file=sys.stderr)
+        source = road_from.metadata.get("quartercar.parameters.road", {})
         metadata["quartercar.road_source"] = {**source, "recording": json.dumps(os.path.abspath(
             scenario.road_from))}
     for name, record in (extra or {}).items():

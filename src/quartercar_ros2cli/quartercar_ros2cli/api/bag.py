@@ -260,9 +260,11 @@ def output_path(uri: str | None) -> tuple[str, str | None]:
 
 
 def recorder_argv(output: str, topics: list[str], use_sim_time: bool) -> list[str]:
-    # Until Ctrl-C, as rosbag2: not ended by a plant's run (the recorder node's stop_after_run).
+    """The recorder as rosbag2's: each topic is subscribed once it has publishers, on the QoS they offer
+    (so a latched topic's last messages are recorded, and best-effort publishers are matched)."""
     argv = [executable(*RECORDER), "--ros-args", "-p", f"output:={_yaml(output)}",
-            "-p", f"topics:={_yaml(topics)}", "-p", "stop_after_run:=false"]
+            "-p", f"topics:={_yaml(topics)}", "-p", "qos_from_publishers:=true",
+            "-p", "stop_after_run:=false"]  # until Ctrl-C, as rosbag2: not ended by a plant's run
     if use_sim_time:
         argv += ["-p", "use_sim_time:=true"]
     return argv
