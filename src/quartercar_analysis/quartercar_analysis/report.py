@@ -4,7 +4,9 @@ from __future__ import annotations
 import base64
 import csv
 import html
+import itertools
 import json
+import math
 import os
 import re
 
@@ -12,81 +14,193 @@ import matplotlib
 
 matplotlib.use("Agg")  # files only; no display on CI
 import matplotlib.pyplot as plt
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 
 from quartercar_analysis.recording_metrics import RunData
 
+# One colour per controller, no two alike (tab10's cyan reads as a second blue next to PI: the LQR is black).
 CONTROLLER_STYLE = {
-    "passive": ("passive (0 N)", "tab:purple", "-"),
+    "passive": ("passive (0 N)", "tab:gray", "-"),
     "passive 1500 N": ("passive, 1500 N", "tab:brown", ":"),
     "p": ("P 2044", "tab:orange", "-"),
     "pi": ("PI 2044/29116", "tab:blue", "-"),
     "pid": ("PID 2044/29116/500", "tab:green", "-"),
+    "report_pid": ("report's PID, on x1 − x2", "tab:pink", "-"),
     "skyhook": ("skyhook 4000 N s/m", "tab:red", "-"),
-    "groundhook": ("groundhook 2000 N s/m", "tab:gray", "-"),
-    "hybrid": ("hybrid 0.5 sky + 0.5 ground", "tab:olive", "-"),
-    "lqr": ("LQR", "tab:cyan", "-"),
+    "groundhook": ("groundhook 2000 N s/m", "tab:olive", "-"),
+    "hybrid": ("hybrid 0.5 sky + 0.5 ground", "tab:purple", "-"),
+    "lqr": ("LQR", "black", "-"),
 }
+SPARE_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
+                "tab:cyan", "black")
+# Every plot is as wide as the page's column (FIGURE_WIDTH_IN * FIGURE_DPI pixels), so the page shows it at its
+# own size and its text at the size it was drawn.
+FIGURE_WIDTH_IN = 10.0
+FIGURE_DPI = 110
+PAGE_COLUMN_PX = round(FIGURE_WIDTH_IN * FIGURE_DPI)
+PANEL_COLUMNS = 3
+REFERENCE_STYLE = {"color": "0.55", "lw": 2.4, "alpha": 0.55}
+ROAD_STYLE = {"color": "black", "lw": 1.0, "ls": "--", "alpha": 0.6}
 
 
-def _style(name: str):
-    return CONTROLLER_STYLE.get(name, (name, None, "-"))
+def line_styles(names) -> dict[str, tuple[str, str, str]]:
+    """(label, colour, line style) per run name: a controller's own style, else a colour no other line has."""
+    names = list(dict.fromkeys(names))
+    known = {name: CONTROLLER_STYLE[name] for name in names if name in CONTROLLER_STYLE}
+    taken = {style[1] for style in known.values()}
+    spare = itertools.cycle([c for c in SPARE_COLORS if c not in taken] or SPARE_COLORS)
+    return {name: known.get(name) or (name, next(spare), "-") for name in names}
 
 
-def plot_road(road: str, runs: dict[str, RunData], directory: str) -> list[str]:
-    """Body displacement per controller on one chart, then actuator force and suspension travel."""
-    paths = []
-    fig, ax = plt.subplots(figsize=(9, 4.8))
-    first = next(iter(runs.values())).trajectory
-    ax.plot(first.time_s, first.road_m * 1e3, color="black", lw=1.0, ls="--", alpha=0.6, label="road x3")
-    for name, run in runs.items():
-        label, color, style = _style(name)
-        t = run.trajectory
-        ax.plot(t.time_s, t.body_displacement_m * 1e3, color=color, ls=style, label=label)
-    ax.set(title=f"Body displacement x1 on the {road} road", xlabel="time [s]", ylabel="displacement [mm]")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=9)
-    paths.append(_save(fig, directory, f"body_{road}.png"))
+def plot_road(road: str, runs: dict[str, RunData], directory: str, reference: str = "passive") -> list[str]:
+    """Small multiples, one panel per run: its body displacement over the reference run's and the road; then its
+    actuator force, and its suspension travel over the reference run's. The reference is the first run if it is
+    not in runs."""
+    styles = line_styles(runs)
+    reference = reference if reference in runs else next(iter(runs))
+    return [_plot_body_panels(road, runs, styles, reference, directory),
+            _plot_force_travel(road, runs, styles, reference, directory)]
 
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6.4), sharex=True)
-    for name, run in runs.items():
-        label, color, style = _style(name)
-        t = run.trajectory
-        top.plot(t.time_s, t.force_n, color=color, ls=style, label=label)
-        bottom.plot(t.time_s, (t.body_displacement_m - t.wheel_displacement_m) * 1e3, color=color, ls=style,
-                    label=label)
-    top.set(title=f"Actuator force and suspension travel on the {road} road", ylabel="force F [N]")
-    bottom.set(xlabel="time [s]", ylabel="travel x1 − x2 [mm]")
-    for ax in (top, bottom):
+
+def _rows(count: int) -> int:
+    return math.ceil(count / PANEL_COLUMNS)
+
+
+def _panels(container, count: int, **options):
+    """A grid of PANEL_COLUMNS columns with `count` panels on container (a figure or subfigure), time along x."""
+    axes = container.subplots(_rows(count), PANEL_COLUMNS, squeeze=False, sharex=True, sharey=True, **options)
+    for index, ax in enumerate(axes.flat):
+        if index >= count:
+            ax.set_visible(False)
+        elif index + PANEL_COLUMNS >= count:  # the lowest panel of its column: its time axis is the one read
+            ax.set_xlabel("time [s]")
+            ax.xaxis.set_tick_params(labelbottom=True)
         ax.grid(alpha=0.3)
-    top.legend(loc="best", fontsize=9)
-    paths.append(_save(fig, directory, f"force_travel_{road}.png"))
-    return paths
+    return axes
+
+
+def _draw_panels(axes, runs, styles, reference, value, road=False) -> None:
+    """Each run's value(trajectory) in its own panel, over the reference run's (and the road's)."""
+    base = runs[reference].trajectory
+    for ax, (name, run) in zip(axes.flat, runs.items()):
+        label, color, style = styles[name]
+        t = run.trajectory
+        if road:
+            ax.plot(t.time_s, t.road_m * 1e3, **ROAD_STYLE)
+        if name != reference:
+            ax.plot(base.time_s, value(base), **REFERENCE_STYLE)
+        ax.plot(t.time_s, value(t), color=color, ls=style, lw=1.5)
+        ax.set_title(label, fontsize=9.5, color=color)
+
+
+def _legend(fig, reference_label: str, road: bool) -> None:
+    handles = [*([Line2D([], [], **ROAD_STYLE, label="road x3")] if road else []),
+               Line2D([], [], **REFERENCE_STYLE, label=reference_label),
+               Line2D([], [], color="0.25", lw=1.5, label="the run its panel names")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=9, frameon=False)
+
+
+def _plot_body_panels(road, runs, styles, reference, directory) -> str:
+    fig = plt.figure(figsize=(FIGURE_WIDTH_IN, 1.1 + 2.2 * _rows(len(runs))), layout="constrained")
+    axes = _panels(fig, len(runs))
+    _draw_panels(axes, runs, styles, reference, lambda t: t.body_displacement_m * 1e3, road=True)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("x1 [mm]")
+    _legend(fig, styles[reference][0], road=True)
+    fig.suptitle(f"Body displacement x1 on the {road} road")
+    return _save(fig, directory, f"body_{road}.png")
+
+
+def _plot_force_travel(road, runs, styles, reference, directory) -> str:
+    rows = _rows(len(runs))
+    fig = plt.figure(figsize=(FIGURE_WIDTH_IN, 1.6 + 2 * 1.75 * rows), layout="constrained")
+    force, travel = fig.subfigures(2, 1)
+    for sub, title, unit, value in ((force, "Actuator force F", "F [N]", lambda t: t.force_n),
+                                    (travel, "Suspension travel x1 − x2", "x1 − x2 [mm]",
+                                     lambda t: (t.body_displacement_m - t.wheel_displacement_m) * 1e3)):
+        axes = _panels(sub, len(runs))
+        _draw_panels(axes, runs, styles, reference, value)
+        for ax in axes[:, 0]:
+            ax.set_ylabel(unit)
+        sub.suptitle(f"{title} on the {road} road")
+    _legend(fig, styles[reference][0], road=False)
+    return _save(fig, directory, f"force_travel_{road}.png")
 
 
 def plot_parameter_study(groups: dict[str, dict[str, RunData]], directory: str, notes: dict[str, str]) -> str:
-    """One panel per parameter set (old / each reading of §4.5), controllers overlaid."""
+    """One full-width panel per parameter set (old / each reading of §4.5), controllers overlaid."""
     # Own y scale per panel: a diverging run would flatten the stable ones.
-    fig, axes = plt.subplots(1, len(groups), figsize=(5.2 * len(groups), 4.6), squeeze=False)
-    for ax, (title, runs) in zip(axes[0], groups.items()):
+    fig, axes = plt.subplots(len(groups), 1, figsize=(FIGURE_WIDTH_IN, 1.0 + 2.8 * len(groups)), sharex=True,
+                             layout="constrained", squeeze=False)
+    styles = line_styles(name for runs in groups.values() for name in runs)
+    for ax, (title, runs) in zip(axes[:, 0], groups.items()):
         for name, run in runs.items():
-            label, color, style = _style(name)
+            label, color, style = styles[name]
             t = run.trajectory
-            ax.plot(t.time_s, t.body_displacement_m * 1e3, color=color, ls=style, label=label)
-        if title in notes:
-            ax.text(0.02, 0.02, notes[title], transform=ax.transAxes, fontsize=8, va="bottom", color="tab:red")
-        ax.set(title=title, xlabel="time [s]")
+            ax.plot(t.time_s, t.body_displacement_m * 1e3, color=color, ls=style, lw=1.5,
+                    label=label if ax is axes[0, 0] else None)
+        if title in notes:  # lower right: a diverging run grows from the left
+            ax.text(0.99, 0.04, notes[title], transform=ax.transAxes, fontsize=8.5, ha="right", va="bottom",
+                    color="tab:red", bbox={"facecolor": "white", "alpha": 0.9, "edgecolor": "tab:red"})
+        ax.set_title(title, fontsize=10)
+        ax.set_ylabel("x1 [mm]")
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("body displacement x1 [mm]")
-    axes[0][0].legend(loc="upper right", fontsize=8)
-    fig.suptitle("Report §4.5: ramp-step-ramp road, old vs new parameters")
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.legend(loc="outside lower center", ncol=len(styles), fontsize=9, frameon=False)
+    fig.suptitle("Report §4.5: body displacement on the ramp-step-ramp road, old vs new parameters")
     return _save(fig, directory, "parameter_change.png")
+
+
+def plot_change_bars(rows: list[dict], metric: str, names: list[str], roads: list[str], path: str, title: str,
+                     reference: str = "passive", emphasis=(), flag: str = "", flag_label: str = "") -> str:
+    """One panel per road of horizontal bars: each named run's `metric` as a % change from the reference run on
+    that road (left of 0 is less). Names in `emphasis` are set in bold; runs with `flag` true are hatched."""
+    styles = line_styles(names)
+    fig, axes = plt.subplots(1, len(roads), figsize=(FIGURE_WIDTH_IN, 1.3 + 0.36 * len(names)), sharey=True,
+                             layout="constrained", squeeze=False)
+    for ax, road in zip(axes[0], roads):
+        changes = percent_changes(rows, metric, road, reference)
+        flagged = {r["controller"] for r in rows if r["road"] == road and flag and r.get(flag)}
+        for y, name in enumerate(names):  # a run missing on this road leaves its row empty
+            if name not in changes:
+                continue
+            change = changes[name]
+            ax.barh(y, change, color=styles[name][1], hatch="///" if name in flagged else None,
+                    edgecolor="tab:red" if name in flagged else "none")
+            ax.annotate(f"{change:+.0f} %".replace("-", "−"), (change, y), xytext=(3 if change >= 0 else -3, 0),
+                        textcoords="offset points", ha="left" if change >= 0 else "right", va="center", fontsize=8)
+        ax.axvline(0.0, color="black", lw=0.8)
+        ax.set_yticks(range(len(names)), [styles[n][0] for n in names])
+        for tick, name in zip(ax.get_yticklabels(), names):
+            tick.set_fontweight("bold" if name in emphasis else "normal")
+        ax.margins(x=0.32)
+        ax.set(title=f"{road} road", xlabel=f"% change from {CONTROLLER_STYLE.get(reference, (reference,))[0]}")
+        ax.grid(axis="x", alpha=0.3)
+    axes[0, 0].invert_yaxis()
+    if flag:
+        fig.legend(handles=[Patch(facecolor="white", hatch="///", edgecolor="tab:red", label=flag_label)],
+                   loc="outside lower center", fontsize=9, frameon=False)
+    fig.suptitle(title)
+    return _save(fig, os.path.dirname(path) or ".", os.path.basename(path))
+
+
+def percent_changes(rows: list[dict], metric: str, road: str, reference: str = "passive") -> dict[str, float]:
+    """{controller: 100 (metric / reference's metric - 1)} on one road; runs without the metric are left out."""
+    on_road = {r["controller"]: r.get(metric) for r in rows if r["road"] == road}
+    base = on_road.get(reference)
+    if not base:
+        return {}
+    return {name: 100.0 * (value / base - 1.0) for name, value in on_road.items()
+            if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)}
 
 
 def _save(fig, directory: str, name: str) -> str:
     os.makedirs(directory, exist_ok=True)
     path = os.path.join(directory, name)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
+    fig.savefig(path, dpi=FIGURE_DPI)
     plt.close(fig)
     return path
 
@@ -101,16 +215,27 @@ def write_tables(rows: list[dict], columns: list[str], directory: str, stem: str
         writer.writerows([{k: ("" if row.get(k) is None else row.get(k)) for k in columns} for row in rows])
 
 
-PAGE_STYLE = """body{font-family:system-ui,sans-serif;max-width:75em;margin:2em auto;padding:0 1em;line-height:1.4}
-table{border-collapse:collapse;font-size:90%;margin:1em 0}
-th,td{border:1px solid #ccc;padding:.2em .5em;text-align:right}
-th:first-child,td:first-child{text-align:left}tr:nth-child(even){background:#f6f6f6}img{max-width:100%}
-code{background:#f2f2f2;padding:0 .2em}"""
+# The body's content box is PAGE_COLUMN_PX wide (its max-width less 16 px padding a side): plots show 1:1.
+PAGE_STYLE = """*{box-sizing:border-box}
+body{font-family:system-ui,sans-serif;max-width:{body_width}px;margin:0 auto;padding:1em 16px 3em;line-height:1.45}
+h1{font-size:1.7em;line-height:1.2}h2{margin-top:1.8em;border-bottom:1px solid #ddd}
+section:first-of-type h2{border-bottom:3px solid #1f77b4}
+img{display:block;max-width:100%;height:auto;margin:1em 0}
+.table-scroll{overflow-x:auto;max-width:100%;margin:.5em 0 1.5em}
+table{border-collapse:collapse;font-size:.85em;font-variant-numeric:tabular-nums}
+th,td{border:1px solid #ddd;padding:.25em .5em;text-align:right}td{white-space:nowrap}
+th{background:#eef1f5;vertical-align:bottom;min-width:4.5em}
+th:first-child,td:first-child{text-align:left;position:sticky;left:0;min-width:7em}
+td:first-child{background:#fff;white-space:normal}tr:nth-child(even) td{background:#f6f6f6}
+code{background:#f2f2f2;padding:0 .2em}
+@media (max-width:600px){body{padding:.5em 10px 2em}h1{font-size:1.35em}}"""
+PAGE_STYLE = PAGE_STYLE.replace("{body_width}", str(PAGE_COLUMN_PX + 2 * 16))
 
 
 def html_page(markdown_text: str, base_dir: str) -> str:
-    """A Markdown report as one self-contained HTML page: its tables as HTML and its images (paths relative to
-    base_dir) inlined as data URIs, so the one file opens anywhere, from a mail or another machine.
+    """A Markdown report as one self-contained HTML page: each h2 and what follows it a <section>, each table in
+    a box of its own that scrolls sideways, and its images (paths relative to base_dir) inlined as data URIs,
+    so the one file opens anywhere, from a mail or another machine.
 
     Raises
     ------
@@ -130,6 +255,20 @@ def html_page(markdown_text: str, base_dir: str) -> str:
         return f"data:image/{kind};base64,{data}"
 
     body = re.sub(r'(<img\b[^>]*?\bsrc=)"([^"]+)"', lambda m: f'{m.group(1)}"{inline(m.group(2))}"', body)
+    body = re.sub(r"<table>.*?</table>", lambda m: f'<div class="table-scroll">{m.group(0)}</div>', body,
+                  flags=re.S)
     title = next((line[2:].strip() for line in markdown_text.splitlines() if line.startswith("# ")), "report")
-    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
-            f"<style>{PAGE_STYLE}</style></head>\n<body>\n{body}\n</body></html>\n")
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+            f'<meta name="viewport" content="width=device-width, initial-scale=1"><title>{html.escape(title)}</title>'
+            f"<style>{PAGE_STYLE}</style></head>\n<body>\n{_sections(body)}\n</body></html>\n")
+
+
+def _sections(body: str) -> str:
+    """Each h2 with what follows it, up to the next h2, as a <section> whose id is the heading's words."""
+    head, *parts = re.split(r"(?=<h2>)", body)
+    out = [head]
+    for part in parts:
+        heading = html.unescape(re.sub(r"<[^>]+>", "", re.match(r"<h2>(.*?)</h2>", part, re.S).group(1)))
+        slug = re.sub(r"[^a-z0-9]+", "-", heading.lower()).strip("-")
+        out.append(f'<section id="{slug}">\n{part.strip()}\n</section>\n')
+    return "".join(out)

@@ -12,7 +12,15 @@ import os
 from dataclasses import dataclass
 
 from quartercar_analysis.recording_metrics import RunData, load_run, metrics_of
-from quartercar_analysis.report import html_page, plot_parameter_study, plot_road, write_tables
+from quartercar_analysis.report import (
+    html_page,
+    percent_changes,
+    plot_change_bars,
+    plot_parameter_study,
+    plot_road,
+    write_tables,
+)
+from quartercar_plant.model import QuarterCarParameters
 from quartercar_scenario.loop import report_comparison
 from quartercar_scenario.scenario import Scenario
 from quartercar_scenario.tables import markdown_table, text_table
@@ -56,9 +64,41 @@ RUN_COLUMNS = ["road", "controller", "status", "rise_time_s", "settling_time_s",
 RUN_HEADERS = ["road", "controller", "status", "rise s", "settle s", "OS %", "ss err m", "x1/x3", "peak x1 m",
                "rms acc m/s2", "Wk rms m/s2", "VDV m/s1.75", "travel m", "rms travel m", "tire unload N",
                "rms tire F N", "rms tire load %", "rms F N", "peak F N", "steps", "sim s", "wall s", "ISO 2631 comfort"]
+# The page's road tables: two per road that fit a screen's width (a column no run has a value in is left out).
+PAGE_HEADERS = {**dict(zip(RUN_COLUMNS, RUN_HEADERS)), "wheel_lift_off": "wheel lifts off"}
+PAGE_TABLES = {
+    "Body response and comfort": ["controller", "status", "rise_time_s", "settling_time_s", "overshoot_pct",
+                                  "steady_state_error_m", "steady_amplitude_ratio", "peak_body_displacement_m",
+                                  "rms_body_accel_mps2", "weighted_rms_body_accel_mps2", "vdv_body_accel_mps1_75",
+                                  "comfort_reaction"],
+    "Suspension, tire and actuator": ["controller", "max_suspension_travel_m", "rms_suspension_travel_m",
+                                      "peak_tire_unloading_n", "wheel_lift_off", "rms_dynamic_tire_force_n",
+                                      "rms_dynamic_tire_load_pct", "rms_force_n", "peak_force_n"],
+}
 LOOP_COLUMNS = ["loop", "controller", "kp", "ki", "kd", "rise_time_s", "report_rise_time_s", "settling_time_s",
                 "report_settling_time_s", "overshoot_pct", "report_overshoot_pct", "gain_margin_db",
                 "phase_margin_deg", "bandwidth_hz"]
+LOOP_HEADERS = ["loop", "controller", "kp", "ki", "kd", "rise s", "report: rise s", "settle s", "report: settle s",
+                "OS %", "report: OS %", "gain margin dB", "phase margin deg", "bandwidth Hz"]
+SECTION_45_TEXT = [
+    "Reading taken: the text's (tire change: Mu 90 kg, kt 170000 N/m, ct 900 N s/m, ks kept at",
+    "18000 N/m). The table's ks = 1800 N/m makes the PI and PID loops unstable; those runs stop",
+    "with a divergence message. Neither reading reproduces the report's §4.5 table",
+    f"(report: {SECTION_45_REPORT})."]
+REALISM_TEXT = [
+    "Each option alone, then all together (all are off in the other runs): the actuator as the",
+    "MathWorks example's lag 1/(s/60 + 1) with a 100 kN/s rate limit; sensors 2 steps late with",
+    "seeded Gaussian noise (0.5 mm, 5 mm/s, 0.05 m/s^2); the controller at 200 Hz holding its force",
+    "between updates (its LQR designed at 5 ms). Metrics are on the true state",
+    "(/plant/true_joint_states). Plots: realism/."]
+
+# The headline: the report's question, and our answer computed from the study's runs.
+QUESTION = ("**The report's question.** Does an active suspension under P, PI or PID control ride better than the "
+            "passive one, on a ramp-step-ramp, a sine and a step road? It concludes that “active suspension "
+            "performs much better than conventional passive suspension” and that the PID “has the most "
+            "controlled response with no percentage overshoot”.")
+REPORT_FAMILY = ("p", "pi", "pid", "report_pid")  # its P, PI and PID, and its PID as it describes it (on x1 - x2)
+COMFORT = "weighted_rms_body_accel_mps2"  # ISO 2631-1 Wk: what the report's "ride comfortability" would be
 
 
 @dataclass
@@ -123,10 +163,24 @@ def write_report(done: list[tuple], report_dir: str) -> str:
                  "parameter_change")
     realism = realism_rows(rows)
     write_tables(realism, REALISM_COLUMNS, report_dir, "realism")
-    plots = []
+    plots = write_plots(done, study_rows, report_dir)
+    markdown = summary_markdown(rows, loop_rows, plots, report_dir, realism)
+    with open(os.path.join(report_dir, "summary.md"), "w", encoding="utf-8") as stream:
+        stream.write(markdown)
+    with open(os.path.join(report_dir, "summary.html"), "w", encoding="utf-8") as stream:
+        stream.write(html_page(markdown, report_dir))  # the same report as one page, its plots inside
+    return text_table(study_rows, RUN_COLUMNS, RUN_HEADERS)
+
+
+def write_plots(done: list[tuple], study_rows: list[dict], report_dir: str) -> dict[str, list[str]]:
+    """{"headline" | road | "section 4.5" | "realism": its plots' paths}."""
+    plots = {"headline": [plot_change_bars(
+        study_rows, COMFORT, [c for c in CONTROLLERS if c != "passive"], list(ROADS),
+        os.path.join(report_dir, "headline.png"), "Weighted rms body acceleration (ISO 2631-1 Wk): change from passive",
+        emphasis=REPORT_FAMILY, flag="wheel_lift_off", flag_label="the wheel leaves the road")]}
     for road in ROADS:
-        plots += plot_road(road, {item.controller: data for item, _, data in done
-                                  if item.group == "study" and item.road == road}, report_dir)
+        plots[road] = plot_road(road, {item.controller: data for item, _, data in done
+                                       if item.group == "study" and item.road == road}, report_dir)
     groups = {"old (Table 1)": {i.controller: d for i, _, d in done if i.group == "study"
                                 and i.road == "ramp-step-ramp" and i.controller in REPORT_CONTROLLERS}}
     notes = {}
@@ -136,19 +190,14 @@ def write_report(done: list[tuple], report_dir: str) -> str:
                     if i.group == group and r.status == "diverged"]
         if diverged:
             notes[group] = "stopped, diverged:\n" + "\n".join(diverged)
-    plots.append(plot_parameter_study(groups, report_dir, notes))
+    plots["section 4.5"] = [plot_parameter_study(groups, report_dir, notes)]
     ideal = {f"{REALISM_CONTROLLER}, ideal": d for i, _, d in done
              if i.group == "study" and i.road == REALISM_ROAD and i.controller == REALISM_CONTROLLER}
     realism_runs = {**ideal, **{f"{REALISM_CONTROLLER}, {i.controller}": d for i, _, d in done
                                 if i.group == "realism"}}
-    if realism_runs:
-        plots += plot_road(REALISM_ROAD, realism_runs, os.path.join(report_dir, "realism"))
-    markdown = summary_markdown(rows, loop_rows, plots, report_dir, realism)
-    with open(os.path.join(report_dir, "summary.md"), "w", encoding="utf-8") as stream:
-        stream.write(markdown)
-    with open(os.path.join(report_dir, "summary.html"), "w", encoding="utf-8") as stream:
-        stream.write(html_page(markdown, report_dir))  # the same report as one page, its plots inside
-    return text_table(study_rows, RUN_COLUMNS, RUN_HEADERS)
+    plots["realism"] = plot_road(REALISM_ROAD, realism_runs, os.path.join(report_dir, "realism"),
+                                 reference=f"{REALISM_CONTROLLER}, ideal") if realism_runs else []
+    return plots
 
 
 def realism_rows(rows: list[dict]) -> list[dict]:
@@ -159,31 +208,137 @@ def realism_rows(rows: list[dict]) -> list[dict]:
 
 
 def summary_markdown(rows, loop_rows, plots, report_dir, realism=()) -> str:
+    """The report: the headline (the report's question, our answer, one plot), then the plots, then the tables."""
     study = [r for r in rows if r["group"] == "study"]
-    change = [r for r in rows if r["group"] in SECTION_45]
+
+    def image(path: str) -> str:
+        return f"![{os.path.basename(path)}]({os.path.relpath(path, report_dir)})"
+
     lines = ["# quartercar: the report's study, re-run through the ROS 2 nodes", "",
-             "Every row is a lockstep run of separate road, plant, controller and recorder processes;",
+             "Every run is a lockstep run of separate road, plant, controller and recorder processes;",
              "its recording is in the `recording` column of summary.csv. Metric definitions: docs/metrics.md.", "",
-             "## Road responses (Table 1 plant)", "", markdown_table(study, RUN_COLUMNS, RUN_HEADERS), "",
-             "## Loop characteristics vs the report's tables", "",
-             "The report's rise/settling/overshoot are PID Tuner readouts of T = CG/(1+CG), not road",
-             "responses, which is why they repeat across roads. Its own loop has +F on both masses and",
-             "G = (X1 - X2)/F (`report`); ours is the physical plant with G = X1/F (`physical`).", "",
-             markdown_table(loop_rows, LOOP_COLUMNS), "",
-             "## §4.5 parameter change (ramp-step-ramp road)", "",
-             "Reading taken: the text's (tire change: Mu 90 kg, kt 170000 N/m, ct 900 N s/m, ks kept at",
-             "18000 N/m). The table's ks = 1800 N/m makes the PI and PID loops unstable; those runs stop",
-             "with a divergence message. Neither reading reproduces the report's §4.5 table",
-             f"(report: {SECTION_45_REPORT}).", "",
-             markdown_table(change, ["group", "controller", "status", "rise_time_s", "settling_time_s",
-                                     "overshoot_pct", "peak_body_displacement_m", "steps"]), "",
-             f"## Hardware realism ({REALISM_CONTROLLER.upper()} on the {REALISM_ROAD} road)", "",
-             "Each option alone, then all together (all are off in the runs above): the actuator as the",
-             "MathWorks example's lag 1/(s/60 + 1) with a 100 kN/s rate limit; sensors 2 steps late with",
-             "seeded Gaussian noise (0.5 mm, 5 mm/s, 0.05 m/s^2); the controller at 200 Hz holding its force",
-             "between updates (its LQR designed at 5 ms). Metrics are on the true state",
-             "(/plant/true_joint_states). Plots: realism/.", "",
-             markdown_table(list(realism), REALISM_COLUMNS, REALISM_HEADERS), "",
-             "## Plots", ""]
-    lines += [f"![{os.path.basename(p)}]({os.path.relpath(p, report_dir)})" for p in plots]
-    return "\n".join(lines) + "\n"
+             "## The report's question and our answer", "", QUESTION, "",
+             "**Our answer**, read off the runs below:", "",
+             *(f"- {sentence}" for sentence in headline_answer(study)), "",
+             *map(image, plots["headline"]), "",
+             "Bold: the report's controllers (its PID both on x1 and, as it describes it, on x1 − x2). "
+             "The tables below have every metric.", "", "## Plots", ""]
+    for road in ROADS:
+        lines += [f"### The {road} road", "", *map(image, plots[road]), ""]
+    lines += ["### §4.5 parameter change (ramp-step-ramp road)", "", *SECTION_45_TEXT, "",
+              *map(image, plots["section 4.5"]), "",
+              f"### Hardware realism ({REALISM_CONTROLLER.upper()} on the {REALISM_ROAD} road)", "", *REALISM_TEXT, "",
+              *map(image, plots["realism"]), ""]
+    return "\n".join(lines + table_markdown(rows, study, loop_rows, realism)) + "\n"
+
+
+def table_markdown(rows, study, loop_rows, realism) -> list[str]:
+    lines = ["## Tables", "",
+             "Every metric of every run, its steps and wall time are in summary.csv and summary.json.", ""]
+    for road in ROADS:
+        on_road = [r for r in study if r["road"] == road]
+        lines += [f"### The {road} road (Table 1 plant)", ""]
+        for caption, columns in PAGE_TABLES.items():
+            shown = [c for c in columns if c in ("controller", "status") or any(r.get(c) is not None for r in on_road)]
+            lines += [f"**{caption}**", "", markdown_table(on_road, shown, [PAGE_HEADERS[c] for c in shown]), ""]
+    return lines + [
+        "### Loop characteristics vs the report's tables", "",
+        "The report's rise/settling/overshoot are PID Tuner readouts of T = CG/(1+CG), not road",
+        "responses, which is why they repeat across roads. Its own loop has +F on both masses and",
+        "G = (X1 - X2)/F (`report`); ours is the physical plant with G = X1/F (`physical`).", "",
+        markdown_table(loop_rows, LOOP_COLUMNS, LOOP_HEADERS), "",
+        "### §4.5 parameter change (ramp-step-ramp road)", "",
+        markdown_table([r for r in rows if r["group"] in SECTION_45],
+                       ["group", "controller", "status", "rise_time_s", "settling_time_s", "overshoot_pct",
+                        "peak_body_displacement_m", "steps"],
+                       ["parameters", "controller", "status", "rise s", "settle s", "OS %", "peak x1 m", "steps"]), "",
+        f"### Hardware realism ({REALISM_CONTROLLER.upper()} on the {REALISM_ROAD} road)", "",
+        markdown_table(list(realism), REALISM_COLUMNS, REALISM_HEADERS), ""]
+
+
+def headline_answer(study_rows: list[dict]) -> list[str]:
+    """Our answer to the report's question, in sentences whose every figure and verdict is read off the runs:
+    the PID's overshoot on the step, the comfort of the report's controllers against passive, the smoothest
+    ride and whether its wheel stays on the road. A sentence whose runs are missing is left out."""
+    cell = {(r["road"], r["controller"]): r for r in study_rows}
+    changes = {road: percent_changes(study_rows, COMFORT, road) for road in ROADS}
+    sentences = [_overshoot_sentence(cell), _family_sentence(changes), *_smoothest_sentences(cell, changes)]
+    return [s for s in sentences if s]
+
+
+PROSE_NAMES = {"p": "P", "pi": "PI", "pid": "PID", "report_pid": "the report's PID on x1 − x2", "lqr": "LQR"}
+
+
+def _prose(name: str) -> str:
+    return PROSE_NAMES.get(name, name)
+
+
+def _overshoot_sentence(cell: dict) -> str:
+    passive, pid = cell.get(("step", "passive"), {}), cell.get(("step", "pid"), {})
+    before, after, force = passive.get("overshoot_pct"), pid.get("overshoot_pct"), pid.get("rms_force_n")
+    if None in (before, after, force):
+        return ""
+    verb = "cuts" if after < before else "raises" if after > before else "keeps"
+    return (f"On the step road the PID {verb} the body's overshoot from {_unsigned(before)} % (passive) to "
+            f"{_unsigned(after)} %, with {force:.0f} N rms of actuator force.")
+
+
+def _family_sentence(changes: dict) -> str:
+    family = [(change, road, name) for road in ROADS for name, change in changes[road].items()
+              if name in REPORT_FAMILY]
+    if not family:
+        return ""
+    (low, low_road, low_name), (high, high_road, high_name) = min(family), max(family)
+    if high < 0:
+        lead, verdict = "ride better", "smoother on every road"
+    elif low > 0:
+        lead, verdict = "ride worse", "rougher on every road"
+    else:
+        lead, verdict = "do not ride better", "smoother on some roads and rougher on others"
+    return (f"{'And' if high < 0 else 'But'} the report's controllers {lead}: against passive, its P, PI and PID "
+            f"(on x1, and its PID on x1 − x2) change the weighted rms body acceleration (ISO 2631-1 Wk, what a "
+            f"passenger feels) by {_signed(low)} ({_prose(low_name)} on the {low_road} road) to {_signed(high)} "
+            f"({_prose(high_name)} on the {high_road} road): {verdict}.")
+
+
+def _smoothest_sentences(cell: dict, changes: dict) -> list[str]:
+    changes = {road: {n: c for n, c in by_name.items() if n != "passive"} for road, by_name in changes.items()}
+    best = {road: min(changes[road], key=changes[road].get) for road in ROADS if changes[road]}
+    if len(best) < len(ROADS):
+        return []
+    if len(set(best.values())) == 1:
+        name = best[ROADS[0]]
+        text = (f"The smoothest ride on all three roads is the {_prose(name)}'s "
+                f"({_listed([_signed(changes[r][name]) for r in ROADS])} on the {_listed(ROADS)} roads)")
+    else:
+        text = "The smoothest rides are " + _listed([f"the {_prose(n)}'s on the {r} road ({_signed(changes[r][n])})"
+                                                     for r, n in best.items()])
+    static = QuarterCarParameters().static_tire_load_n  # the study's runs are on the Table 1 plant
+    lifted = [(r, n) for r, n in best.items() if cell[(r, n)].get("wheel_lift_off")]
+    text += "".join(f"; but on the {r} road the {_prose(n)}'s wheel leaves the road (its tyre unloads by "
+                    f"{cell[(r, n)]['peak_tire_unloading_n']:.0f} N, more than the {static:.0f} N static load)"
+                    for r, n in lifted) + "."
+    grounded = [n for n in changes[ROADS[0]] if all(n in changes[r] for r in ROADS)
+                and not any(cell[(r, n)].get("wheel_lift_off") for r in ROADS)]
+    if not (lifted and grounded):
+        return [text]
+    pick = min(grounded, key=lambda n: sum(changes[r][n] for r in ROADS))
+    step = cell.get(("step", pick), {})
+    known = step.get("overshoot_pct") is not None and step.get("rms_force_n") is not None
+    extra = (f", with {_unsigned(step['overshoot_pct'])} % overshoot and {step['rms_force_n']:.0f} N rms of force "
+             f"on the step road") if known else ""
+    return [text, f"Of the controllers whose wheel stays on the road, {_prose(pick)} rides smoothest: "
+                  f"{_listed([_signed(changes[r][pick]) for r in ROADS])} on the three roads{extra}."]
+
+
+def _signed(percent: float) -> str:
+    return f"{percent:+.0f} %".replace("-", "−")
+
+
+def _unsigned(percent: float) -> str:
+    return f"{round(percent, 1) + 0.0:.1f}".replace("-", "−")  # + 0.0: no "-0.0" for a zero overshoot
+
+
+def _listed(items) -> str:
+    items = list(items)
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
