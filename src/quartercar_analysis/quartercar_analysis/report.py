@@ -9,6 +9,7 @@ import json
 import math
 import os
 import re
+import textwrap
 
 import matplotlib
 
@@ -39,6 +40,8 @@ SPARE_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", 
 FIGURE_WIDTH_IN = 10.0
 FIGURE_DPI = 110
 PAGE_COLUMN_PX = round(FIGURE_WIDTH_IN * FIGURE_DPI)
+NARROW_WIDTH_IN = 4.4  # a figure's narrow version NAME.narrow.png, which html_page shows on a phone
+PHONE_MAX_PX = 600
 PANEL_COLUMNS = 3
 REFERENCE_STYLE = {"color": "0.55", "lw": 2.4, "alpha": 0.55}
 ROAD_STYLE = {"color": "black", "lw": 1.0, "ls": "--", "alpha": 0.6}
@@ -153,13 +156,17 @@ def plot_parameter_study(groups: dict[str, dict[str, RunData]], directory: str, 
 
 
 def plot_change_bars(rows: list[dict], metric: str, names: list[str], roads: list[str], path: str, title: str,
-                     reference: str = "passive", emphasis=(), flag: str = "", flag_label: str = "") -> str:
+                     reference: str = "passive", emphasis=(), flag: str = "", flag_label: str = "",
+                     narrow: bool = False) -> str:
     """One panel per road of horizontal bars: each named run's `metric` as a % change from the reference run on
-    that road (left of 0 is less). Names in `emphasis` are set in bold; runs with `flag` true are hatched."""
+    that road (left of 0 is less). Names in `emphasis` are set in bold; runs with `flag` true are hatched.
+    Side by side, as wide as the page's column; narrow: one above the other, NARROW_WIDTH_IN wide (a phone's)."""
     styles = line_styles(names)
-    fig, axes = plt.subplots(1, len(roads), figsize=(FIGURE_WIDTH_IN, 1.3 + 0.36 * len(names)), sharey=True,
-                             layout="constrained", squeeze=False)
-    for ax, road in zip(axes[0], roads):
+    height = 0.75 + 0.3 * len(names)
+    fig, axes = plt.subplots(len(roads) if narrow else 1, 1 if narrow else len(roads), sharey=True,
+                             figsize=(NARROW_WIDTH_IN, 1.0 + height * len(roads)) if narrow else
+                             (FIGURE_WIDTH_IN, 0.55 + height), layout="constrained", squeeze=False)
+    for ax, road in zip(axes.flat, roads):
         changes = percent_changes(rows, metric, road, reference)
         flagged = {r["controller"] for r in rows if r["road"] == road and flag and r.get(flag)}
         for y, name in enumerate(names):  # a run missing on this road leaves its row empty
@@ -181,7 +188,7 @@ def plot_change_bars(rows: list[dict], metric: str, names: list[str], roads: lis
     if flag:
         fig.legend(handles=[Patch(facecolor="white", hatch="///", edgecolor="tab:red", label=flag_label)],
                    loc="outside lower center", fontsize=9, frameon=False)
-    fig.suptitle(title)
+    fig.suptitle(textwrap.fill(title, 42) if narrow else title)
     return _save(fig, os.path.dirname(path) or ".", os.path.basename(path))
 
 
@@ -228,14 +235,15 @@ th{background:#eef1f5;vertical-align:bottom;min-width:4.5em}
 th:first-child,td:first-child{text-align:left;position:sticky;left:0;min-width:7em}
 td:first-child{background:#fff;white-space:normal}tr:nth-child(even) td{background:#f6f6f6}
 code{background:#f2f2f2;padding:0 .2em}
-@media (max-width:600px){body{padding:.5em 10px 2em}h1{font-size:1.35em}}"""
-PAGE_STYLE = PAGE_STYLE.replace("{body_width}", str(PAGE_COLUMN_PX + 2 * 16))
+@media (max-width:{phone}px){body{padding:.5em 10px 2em}h1{font-size:1.35em}}"""
+PAGE_STYLE = PAGE_STYLE.replace("{body_width}", str(PAGE_COLUMN_PX + 2 * 16)).replace("{phone}", str(PHONE_MAX_PX))
 
 
 def html_page(markdown_text: str, base_dir: str) -> str:
     """A Markdown report as one self-contained HTML page: each h2 and what follows it a <section>, each table in
     a box of its own that scrolls sideways, and its images (paths relative to base_dir) inlined as data URIs,
-    so the one file opens anywhere, from a mail or another machine.
+    so the one file opens anywhere, from a mail or another machine. An image NAME.png with a NAME.narrow.png
+    beside it shows the narrow one on a screen up to PHONE_MAX_PX wide.
 
     Raises
     ------
@@ -254,6 +262,16 @@ def html_page(markdown_text: str, base_dir: str) -> str:
         kind = "svg+xml" if source.endswith(".svg") else os.path.splitext(source)[1].lstrip(".").lower()
         return f"data:image/{kind};base64,{data}"
 
+    def picture(match) -> str:  # the narrow version of an image, if there is one, on a phone
+        source = html.unescape(match.group(1))
+        stem, extension = os.path.splitext(source)
+        narrow = f"{stem}.narrow{extension}"
+        if source.startswith("data:") or not os.path.isfile(os.path.join(base_dir, narrow)):
+            return match.group(0)
+        return (f'<picture><source media="(max-width: {PHONE_MAX_PX}px)" srcset="{inline(narrow)}">'
+                f"{match.group(0)}</picture>")
+
+    body = re.sub(r'<img\b[^>]*?\bsrc="([^"]+)"[^>]*>', picture, body)
     body = re.sub(r'(<img\b[^>]*?\bsrc=)"([^"]+)"', lambda m: f'{m.group(1)}"{inline(m.group(2))}"', body)
     body = re.sub(r"<table>.*?</table>", lambda m: f'<div class="table-scroll">{m.group(0)}</div>', body,
                   flags=re.S)

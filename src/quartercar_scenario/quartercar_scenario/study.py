@@ -174,10 +174,12 @@ def write_report(done: list[tuple], report_dir: str) -> str:
 
 def write_plots(done: list[tuple], study_rows: list[dict], report_dir: str) -> dict[str, list[str]]:
     """{"headline" | road | "section 4.5" | "realism": its plots' paths}."""
-    plots = {"headline": [plot_change_bars(
-        study_rows, COMFORT, [c for c in CONTROLLERS if c != "passive"], list(ROADS),
-        os.path.join(report_dir, "headline.png"), "Weighted rms body acceleration (ISO 2631-1 Wk): change from passive",
-        emphasis=REPORT_FAMILY, flag="wheel_lift_off", flag_label="the wheel leaves the road")]}
+    headline = [plot_change_bars(study_rows, COMFORT, [c for c in CONTROLLERS if c != "passive"], list(ROADS),
+                                 os.path.join(report_dir, f"headline{suffix}.png"),
+                                 "Weighted rms body acceleration (ISO 2631-1 Wk): change from passive",
+                                 emphasis=REPORT_FAMILY, flag="wheel_lift_off", flag_label="the wheel leaves the road",
+                                 narrow=bool(suffix)) for suffix in ("", ".narrow")]
+    plots = {"headline": headline[:1]}  # the page shows headline.narrow.png on a phone
     for road in ROADS:
         plots[road] = plot_road(road, {item.controller: data for item, _, data in done
                                        if item.group == "study" and item.road == road}, report_dir)

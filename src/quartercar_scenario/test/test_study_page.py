@@ -60,6 +60,9 @@ def written(tmp_path_factory):
         close(fig)
 
 
+VOID = ("img", "meta", "br", "hr", "source")
+
+
 class Page(HTMLParser):
     """The page's sections (id, images, tables) in order, and each table's enclosing element."""
 
@@ -71,7 +74,9 @@ class Page(HTMLParser):
     def handle_starttag(self, tag, attrs):
         attrs = dict(attrs)
         if tag == "section":
-            self.sections.append({"id": attrs.get("id"), "images": [], "tables": 0, "items": []})
+            self.sections.append({"id": attrs.get("id"), "images": [], "tables": 0, "items": [], "sources": []})
+        if tag == "source" and self.sections:
+            self.sections[-1]["sources"].append(attrs)
         if tag == "li" and self.sections:
             self.sections[-1]["items"].append("")
         if tag == "img" and self.sections:
@@ -81,11 +86,11 @@ class Page(HTMLParser):
             if self.sections:
                 self.sections[-1]["tables"] += 1
         self._in_style = tag == "style"
-        if tag not in ("img", "meta", "br", "hr"):
+        if tag not in VOID:
             self.open.append((tag, attrs.get("class")))
 
     def handle_endtag(self, tag):
-        if tag not in ("img", "meta", "br", "hr"):
+        if tag not in VOID:
             self.open.pop()
         self._in_style = False
 
@@ -107,6 +112,13 @@ def test_the_page_opens_with_the_headline_then_plots_then_tables_each_table_in_a
     kind, data = headline["images"][0].split(",", 1)
     assert kind == "data:image/png;base64"
     assert base64.b64decode(data) == (directory / "headline.png").read_bytes()
+    # On a phone, its narrow version: the roads' panels one above the other.
+    [source] = headline["sources"]
+    assert source["media"] == f"(max-width: {report.PHONE_MAX_PX}px)"
+    narrow = base64.b64decode(source["srcset"].split(",", 1)[1])
+    assert narrow == (directory / "headline.narrow.png").read_bytes()
+    height, width = matplotlib.image.imread(io.BytesIO(narrow), format="png").shape[:2]
+    assert width <= report.PHONE_MAX_PX and height > width
     assert len(plots["images"]) == 3 * 2 + 1 + 2 and plots["tables"] == 0
     assert tables["tables"] == 3 * 2 + 3 and not tables["images"]
     # Each table in a box of its own that scrolls sideways, so a wide table never runs off the page.
@@ -147,7 +159,7 @@ def test_the_runs_of_a_plot_have_colours_apart_and_no_legend_sits_on_the_data(wr
             panels = {ax.get_title(): ax.get_lines()[-1].get_color() for ax in fig.axes if ax.get_visible()}
             assert len(panels) >= 5, name
             colours = list(panels.values())
-        elif name == "headline.png":
+        elif name.startswith("headline"):
             colours = [bar.get_facecolor() for bar in fig.axes[0].patches]
         else:
             colours = [line.get_color() for ax in fig.axes for line in ax.get_lines()
