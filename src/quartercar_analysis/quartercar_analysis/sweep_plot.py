@@ -15,7 +15,7 @@ import matplotlib
 matplotlib.use("Agg")  # files only; no display on CI
 import matplotlib.pyplot as plt
 
-from quartercar_analysis.report import CONTROLLER_STYLE
+from quartercar_analysis.report import FIGURE_DPI, line_styles
 
 
 def _number(value) -> float | None:
@@ -45,9 +45,10 @@ def plot_sweep(rows: list[dict], x: str, metric: str, path: str, title: str = ""
     x_values = list(dict.fromkeys(row[x] for row in rows))
     numeric = all(_number(v) is not None for v in x_values)
     position = (lambda v: float(v)) if numeric else {v: i for i, v in enumerate(x_values)}.__getitem__
-    fig, ax = plt.subplots(figsize=(8, 4.8))
+    fig, ax = plt.subplots(figsize=(8, 4.8), layout="constrained")
+    styles = line_styles(lines)
     for name, points in lines.items():
-        label, color, style = CONTROLLER_STYLE.get(name, (name, None, "-"))
+        label, color, style = styles[name]
         points = sorted(points, key=lambda p: position(p[0]))
         xs = [position(p[0]) for p in points]
         ax.plot(xs, [p[1] for p in points], color=color, ls=style, marker="o", label=label)
@@ -60,7 +61,7 @@ def plot_sweep(rows: list[dict], x: str, metric: str, path: str, title: str = ""
             if str(row[line]) not in names:
                 names.append(str(row[line]))
     for xv, names in diverged.items():
-        ax.annotate("diverged:\n" + ", ".join(CONTROLLER_STYLE.get(n, (n,))[0].split()[0] for n in names),
+        ax.annotate("diverged:\n" + ", ".join(line_styles(names)[n][0].split()[0] for n in names),
                     (position(xv), 0.02), xycoords=("data", "axes fraction"), ha="center", va="bottom",
                     fontsize=8, color="tab:red")
     if not numeric:
@@ -69,10 +70,9 @@ def plot_sweep(rows: list[dict], x: str, metric: str, path: str, title: str = ""
     note = f" (mean, band min..max over {', '.join(spread_over)})" if spread_over else ""
     ax.set(title=(title or f"{metric} against {x}") + note, xlabel=x, ylabel=metric)
     ax.grid(alpha=0.3)
-    if lines:
-        ax.legend(loc="best", fontsize=9)
+    if lines:  # off the data
+        fig.legend(loc="outside right upper", fontsize=9, frameon=False)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=FIGURE_DPI)
     plt.close(fig)
     return path
