@@ -232,7 +232,7 @@ img{display:block;max-width:100%;height:auto;margin:1em 0}
 table{border-collapse:collapse;font-size:.85em;font-variant-numeric:tabular-nums}
 th,td{border:1px solid #ddd;padding:.25em .5em;text-align:right}td{white-space:nowrap}
 th{background:#eef1f5;vertical-align:bottom;min-width:4.5em}
-th:first-child,td:first-child{text-align:left;position:sticky;left:0;min-width:7em}
+th:first-child,td:first-child{text-align:left;position:sticky;left:0;min-width:7em;box-shadow:inset -1px 0 0 #bbb}
 td:first-child{background:#fff;white-space:normal}tr:nth-child(even) td{background:#f6f6f6}
 code{background:#f2f2f2;padding:0 .2em}
 @media (max-width:{phone}px){body{padding:.5em 10px 2em}h1{font-size:1.35em}}"""
