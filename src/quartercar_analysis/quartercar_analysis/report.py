@@ -229,8 +229,9 @@ h1{font-size:1.7em;line-height:1.2}h2{margin-top:1.8em;border-bottom:1px solid #
 section:first-of-type h2{border-bottom:3px solid #1f77b4}
 img{display:block;max-width:100%;height:auto;margin:1em 0}
 .table-scroll{overflow-x:auto;max-width:100%;margin:.5em 0 1.5em}
-table{border-collapse:collapse;font-size:.85em;font-variant-numeric:tabular-nums}
-th,td{border:1px solid #ddd;padding:.25em .5em;text-align:right}td{white-space:nowrap}
+table{border-collapse:separate;border-spacing:0;border:solid #ddd;border-width:1px 0 0 1px;font-size:.85em;
+font-variant-numeric:tabular-nums}
+th,td{border:solid #ddd;border-width:0 1px 1px 0;padding:.25em .5em;text-align:right}td{white-space:nowrap}
 th{background:#eef1f5;vertical-align:bottom;min-width:4.5em}
 th:first-child,td:first-child{text-align:left;position:sticky;left:0;min-width:7em;box-shadow:inset -1px 0 0 #bbb}
 td:first-child{background:#fff;white-space:normal}tr:nth-child(even) td{background:#f6f6f6}
