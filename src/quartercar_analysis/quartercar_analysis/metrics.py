@@ -139,7 +139,7 @@ def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters
 
 LOOP_HEALTH = ("late_steps", "late_steps_pct", "jitter_p99_us", "latency_p50_us", "latency_p99_us", "drift_s",
                "controller_timeouts", "controller_switches", "duplicate_answers", "late_answers", "rejected_forces",
-               "clamped_forces",
+               "clamped_forces", "foreign_messages",
                "steps_per_s")
 
 

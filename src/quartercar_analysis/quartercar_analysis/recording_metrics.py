@@ -17,7 +17,7 @@ from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.sensors import publishes_true_state
 from quartercar_plant.stepping import LoopSettings
 from quartercar_plant.vehicles import BODY_COORDINATES, CORNERS, VehicleParameters, body_acceleration, corner_layout
-from quartercar_recording.loss import COUNTS_RECORD, recorded_fractions
+from quartercar_recording.loss import COUNTS_RECORD, FOREIGN_RECORD, recorded_fractions
 from quartercar_recording.reader import read_recording
 from road_profile.profiles import RoadSettings
 
@@ -169,12 +169,23 @@ def metrics_of(run: RunData) -> dict:
                    run.scenario.get("time_step", 1e-3)),
                wall_time_s=finished.get("wall_time_s"))
     out.update(loop_health(finished))
+    out["foreign_messages"] = foreign_messages(run)
     out["recorded_fraction"] = recorded_fraction(run)
     diverged = next((e for e in run.events if e.get("event") == "diverged"), None)
     out["diverged"] = diverged is not None
     if diverged:  # response figures of an unstable loop mean nothing: say so instead
         out.update(dict.fromkeys((*STEP_METRICS, "steady_amplitude_ratio")), divergence=diverged.get("message"))
     return out
+
+
+def foreign_messages(run: RunData) -> int | None:
+    """Messages from publishers not of the run, dropped by the plant (its answers) and the recorder (every
+    recorded topic and its metadata); None for a recording made before they were counted."""
+    plant = run.finished.get("foreign_messages")
+    recorder = run.metadata.get(FOREIGN_RECORD, {})
+    if plant is None and not recorder:
+        return None
+    return int(plant or 0) + sum(int(n) for n in recorder.values())
 
 
 def recorded_fraction(run: RunData) -> dict[str, float | None]:

@@ -40,11 +40,12 @@ def _decode_clock(data: bytes) -> int:
 
 
 def create_joint_state_subscription(node, topic: str, callback: Callable[[JointStateFields], None], qos,
-                                    raw: bool):
-    """callback(JointStateFields) for every JointState on topic; raw: decode the CDR ourselves."""
+                                    raw: bool, callback_group=None):
+    """callback(JointStateFields) for every JointState on topic; raw: decode the CDR ourselves (callback_group:
+    a raw subscription's, polling.SelfTakenGroup for one the node takes itself)."""
     if raw:
         return node.create_subscription(JointState, topic, lambda data: callback(_decode_joint_state(data)),
-                                        qos, raw=True)
+                                        qos, raw=True, callback_group=callback_group)
     if intra_process.active():
         return intra_process.create_subscription(node, JointState, topic, callback, qos, values=True)
     return node.create_subscription(JointState, topic, lambda msg: callback(joint_state_fields(msg)), qos)

@@ -23,10 +23,12 @@ from __future__ import annotations
 import os
 import time
 
+from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from quartercar_common import intra_process
+from quartercar_common.sample_origin import take_with_origin
 
 InvalidHandle = _rclpy.InvalidHandle
 
@@ -34,29 +36,73 @@ POLL_WINDOW_S = 0.002   # a lockstep peer answers well within this; after it, sl
 SERVICE_SPIN_S = 0.1    # services and parameter changes are served this often while polling
 
 
-def take_queued(subscription, limit: int):
+def take_queued(subscription, limit: int, origin: bool = False):
     """Yield (CDR bytes, message info) of up to `limit` samples waiting in a raw subscription's reader, oldest
-    first, without an executor: a node that drains its readers in bulk (the recorder, the Foxglove bridge)."""
+    first, without an executor: a node that drains its readers in bulk (the recorder, the Foxglove bridge).
+    origin: the info also has the sample's publisher_gid (sample_origin.py)."""
     handle = subscription.handle
     for _ in range(limit):
-        with handle:
-            got = handle.take_message(subscription.msg_type, True)
+        if origin:
+            got = take_with_origin(subscription)
+        else:
+            with handle:
+                got = handle.take_message(subscription.msg_type, True)
         if got is None:
             return
         yield got
 
 
+class SelfTakenGroup(CallbackGroup):
+    """The callback group of subscriptions a node takes itself (Poller, take_queued) once `taken` is set: an
+    executor then neither waits on them nor takes from them, so every sample passes the node's check of who
+    published it (run_endpoints.py), which a sample taken by the executor would bypass."""
+
+    def __init__(self, taken: bool = False):
+        super().__init__()
+        self.taken = taken
+
+    def can_execute(self, entity) -> bool:
+        return not self.taken
+
+    def beginning_execution(self, entity) -> bool:
+        return not self.taken
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+class ReaderWait:
+    """Block until one of the subscriptions' readers has a sample, without taking it."""
+
+    def __init__(self, subscriptions, context):
+        self._handles = [s.handle for s in subscriptions]
+        self._wait_set = _rclpy.WaitSet(len(self._handles), 0, 0, 0, 0, 0, context.handle) if self._handles else None
+
+    def wait(self, seconds: float) -> None:
+        if self._wait_set is None:  # no readers: nothing can arrive
+            time.sleep(seconds)
+            return
+        self._wait_set.clear_entities()
+        for handle in self._handles:
+            self._wait_set.add_subscription(handle)
+        self._wait_set.wait(int(seconds * 1e9))
+
+
 class Poller:
     """Takes what is waiting in the given subscriptions' readers and runs their callbacks (a raw
-    subscription's callback gets the CDR bytes, as from an executor: loop_subscriptions.py)."""
+    subscription's callback gets the CDR bytes, as from an executor: loop_subscriptions.py).
 
-    def __init__(self, subscriptions, context=None):
+    admits(topic, publisher_gid) -> bool, if given, sees every raw sample first: one it refuses is dropped
+    (run_endpoints.RunEndpoints.accepts)."""
+
+    def __init__(self, subscriptions, context=None, admits=None):
         # In the node's order: rclpy's TimeSource reader comes first, so a callback that reads the node's
         # clock sees the step's /clock whenever it has arrived (serving it last measured no faster).
-        self._readers = [(s.handle, s.msg_type, s.raw, s.callback) for s in subscriptions
+        self._readers = [(s.handle, s.msg_type, s.raw, s.callback, s) for s in subscriptions
                          if s._callback_type == s.CallbackType.MessageOnly]
-        self._wait_set = (_rclpy.WaitSet(len(self._readers), 0, 0, 0, 0, 0, context.handle)
-                          if context is not None and self._readers else None)
+        self._admits = admits
+        self._context = context
+        self._waiter = ReaderWait([r[4] for r in self._readers], context) if context is not None else None
 
     @property
     def empty(self) -> bool:
@@ -64,13 +110,21 @@ class Poller:
 
     def take_ready(self) -> int:
         """Run the callback of the first reader (in the node's order) that has a message: 1, or 0."""
+        admits = self._admits
         for reader in self._readers:
-            handle, msg_type, raw, callback = reader
+            handle, msg_type, raw, callback, subscription = reader
             try:
-                with handle:
-                    got = handle.take_message(msg_type, raw)
+                if raw and admits is not None:
+                    got = take_with_origin(subscription)
+                    if got is not None and not admits(subscription.topic_name, got[1]["publisher_gid"]):
+                        return 1  # taken and dropped
+                else:
+                    with handle:
+                        got = handle.take_message(msg_type, raw)
             except InvalidHandle:  # destroyed meanwhile (use_sim_time switched off drops the TimeSource's)
                 self._readers.remove(reader)
+                if self._context is not None:
+                    self._waiter = ReaderWait([r[4] for r in self._readers], self._context)
                 return 0
             if got is not None:
                 callback(got[0])
@@ -80,14 +134,10 @@ class Poller:
     def wait(self, seconds: float) -> None:
         """Block until one of the readers has a message or `seconds` have passed, then take all that is waiting
         (the Poller needs the node's context for this)."""
-        wait_set = self._wait_set
-        if wait_set is None:  # no readers: nothing can arrive
+        if self._waiter is None:  # no context: nothing to wait on
             time.sleep(seconds)
             return
-        wait_set.clear_entities()
-        for reader in self._readers:
-            wait_set.add_subscription(reader[0])
-        wait_set.wait(int(seconds * 1e9))
+        self._waiter.wait(seconds)
         while self.take_ready():
             pass
 

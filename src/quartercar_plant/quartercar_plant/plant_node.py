@@ -31,13 +31,14 @@ from quartercar_common.node_support import (
     settings_guard,
     shutdown,
 )
-from quartercar_common.polling import POLL_WINDOW_S, SERVICE_SPIN_S, Poller
+from quartercar_common.polling import POLL_WINDOW_S, SERVICE_SPIN_S, Poller, SelfTakenGroup
+from quartercar_common.run_endpoints import RunEndpoints, graph_publishers
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.description import robot_description
 from quartercar_plant.engine import PlantEngine, RoadSilentError, StepMessages
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
-from quartercar_plant.stepping import AnswerBuffer, CornerChannel, LoopSettings
+from quartercar_plant.stepping import AnswerBuffer, CornerChannel, LoopSettings, corner_node_name
 from quartercar_plant.vehicles import ModelSettings, QuarterCarPlant, VehicleParameters, VehiclePlant
 
 MATCH_SETTLE_S = 0.25       # peers seen this long before the start: their side of the match is done too
@@ -89,17 +90,22 @@ class PlantNode(Node):
         # lockstep, from a wait set in real time (polling.py).
         self.takes_answers = not intra_process.active()
         raw = self.takes_answers
+        # From the start the answers are the run's own publishers' alone (run_endpoints.py), and only the
+        # Poller takes them: the executor would hand over a stranger's sample unchecked.
+        self.endpoints = RunEndpoints(self.get_logger().warning)
+        self._answers_group = SelfTakenGroup()
         self.loop_subscriptions = []
         for channel in self.engine.channels:
             self.loop_subscriptions += [
                 create_joint_state_subscription(self, contract.actuator_force_stamped_topic(channel.corner),
-                                                self._force_stamped_callback(channel), qos, raw),
+                                                self._force_stamped_callback(channel), qos, raw,
+                                                self._answers_group),
                 intra_process.create_subscription(self, Float64, contract.actuator_force_topic(channel.corner),
                                                   self._force_plain_callback(channel), qos)]
         for track, buffer in zip(car.tracks, self.engine.roads):
             self.loop_subscriptions += [
                 create_joint_state_subscription(self, contract.road_sample_topic(track),
-                                                self._road_sample_callback(buffer), qos, raw),
+                                                self._road_sample_callback(buffer), qos, raw, self._answers_group),
                 intra_process.create_subscription(self, Float64, contract.road_displacement_topic(track),
                                                   self._road_plain_callback(buffer), qos)]
         self.start_requested = loop.autostart
@@ -158,7 +164,15 @@ class PlantNode(Node):
         if "divergence_limit" in changes:  # the URDF's joint limits
             self._publish_description()
         if target is not None:
+            self._admit_controller(target.lstrip("/"))
             self.engine.select(target)  # takes effect at the next step boundary
+
+    def _admit_controller(self, node: str) -> None:
+        """A controller the run is told to switch to is one of its own, also if it started after the run."""
+        for channel in self.engine.channels:
+            topics = [s.topic_name for s in self.loop_subscriptions if s.topic_name in (
+                contract.actuator_force_stamped_topic(channel.corner), contract.actuator_force_topic(channel.corner))]
+            self.endpoints.admit(graph_publishers(self, topics, corner_node_name(node, channel.corner)))
 
     def _change_model(self, changes: dict) -> None:
         raise ValueError("model and vehicle_speed are fixed once the plant runs")
@@ -237,9 +251,19 @@ class PlantNode(Node):
         self.clock_pub.publish(time_ns)
 
     def wait(self, answered, timeout: float) -> bool:
-        # Across processes the answers are busy-polled for a moment before the executor waits (polling.py).
-        return ((self._poller is not None and self._poller.poll(answered, POLL_WINDOW_S))
-                or self.wait_for(lambda: answered() or bool(self._road_exit), timeout) and answered())
+        # Across processes the answers are busy-polled for a moment before the Poller waits (polling.py).
+        if self._poller is None:
+            return self.wait_for(lambda: answered() or bool(self._road_exit), timeout) and answered()
+        if self._poller.poll(answered, POLL_WINDOW_S):
+            return True
+        deadline = time.monotonic() + timeout
+        while not (answered() or self._road_exit):
+            left = deadline - time.monotonic()
+            if shutdown.requested or left < 0:
+                return False
+            self._poller.wait(min(0.05, left))
+            self.executor_.spin_once(timeout_sec=0.0)  # an exited node's note, the recorders' progress
+        return answered()
 
     def silence_reason(self) -> str:
         return self._road_exit
@@ -301,6 +325,8 @@ class PlantNode(Node):
         return self.get_clock().now().nanoseconds
 
     def event(self, name: str, **fields) -> None:
+        if name == "finished":
+            fields["foreign_messages"] = self.endpoints.total
         self.events_pub.publish(String(data=json.dumps({"event": name, "run_id": self.loop.run_id, **fields})))
 
     def destroy_node(self):
@@ -372,7 +398,12 @@ class PlantNode(Node):
 
     def run(self) -> None:
         self.wait_for_peers()
-        self._poller = Poller(self.loop_subscriptions, self.context) if self.takes_answers else None
+        self._poller = None
+        if self.takes_answers:
+            # The run's own publishers are the ones matched now: a stranger joining later is dropped and counted.
+            self.endpoints.close(graph_publishers(self, [s.topic_name for s in self.loop_subscriptions]))
+            self._answers_group.taken = True
+            self._poller = Poller(self.loop_subscriptions, self.context, self.endpoints.accepts)
         self._next_service_spin = time.monotonic()
         self._busy_tail = self.loop.busy_wait
         if self.loop.mode == "realtime":

@@ -9,6 +9,8 @@ from __future__ import annotations
 import json
 
 COUNTS_RECORD = "quartercar_recorder_counts"  # metadata: topic -> JSON {"received": n, "lost": m or null}
+# metadata: topic -> messages the recorder dropped because a publisher not of the run sent them (run_endpoints.py)
+FOREIGN_RECORD = "quartercar_recorder_foreign"
 
 
 class SequenceGaps:

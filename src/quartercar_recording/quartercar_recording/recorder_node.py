@@ -13,10 +13,11 @@ import sys
 import time
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, TimeReference
 from std_msgs.msg import Float64, String
@@ -24,9 +25,10 @@ from std_msgs.msg import Float64, String
 from quartercar_common import contract, intra_process
 from quartercar_common.cdr import read_clock
 from quartercar_common.node_support import drive_sim_clock, run_node, shutdown
-from quartercar_common.polling import take_queued
+from quartercar_common.polling import ReaderWait, SelfTakenGroup, take_queued
+from quartercar_common.run_endpoints import RunEndpoints, graph_publishers
 
-from .loss import COUNTS_RECORD, SequenceGaps, counts_record
+from .loss import COUNTS_RECORD, FOREIGN_RECORD, SequenceGaps, counts_record
 from .writer import DEFAULT_CHUNK_SIZE_BYTES, Ros2McapWriter, WriterError, qos_profiles_yaml
 
 # Contract topics of the project and their types.
@@ -40,6 +42,9 @@ _MSG_CLASSES = {
 STATUS_TOPIC = "/recorder/status"
 # Provenance arriving after start (an orchestrator asks the nodes for their parameters first).
 METADATA_TOPIC = "/recorder/metadata"
+# The recorder takes its metadata and every message only from the publishers matched when the plant's first
+# message of the run comes (run_endpoints.py); what others send is dropped and counted (FOREIGN_RECORD).
+RUN_START_TOPICS = (contract.CLOCK, contract.PLANT_JOINT_STATES)
 STATUS_PERIOD_S = 0.1
 PROGRESS_PERIOD_S = 0.02  # on sim time: /recorder/progress at most this often (a lockstep plant waits on it)
 GRAPH_POLL_S = 0.2
@@ -101,11 +106,13 @@ def parse_metadata_json(text: str) -> dict[str, dict[str, str]]:
 class RecorderNode(Node):
     def __init__(self, **node_options):
         super().__init__("recorder", **node_options)
-        self.declare_parameter("output", "")
-        self.declare_parameter("topics", list(contract.TOPIC_TYPES))
-        self.declare_parameter("chunk_size_bytes", DEFAULT_CHUNK_SIZE_BYTES)
-        self.declare_parameter("max_chunk_duration_s", 1.0)
-        self.declare_parameter("metadata_json", "")
+        # Read once, at the start: a later `ros2 param set` is refused (read-only) rather than ignored.
+        fixed = ParameterDescriptor(read_only=True)
+        self.declare_parameter("output", "", fixed)
+        self.declare_parameter("topics", list(contract.TOPIC_TYPES), fixed)
+        self.declare_parameter("chunk_size_bytes", DEFAULT_CHUNK_SIZE_BYTES, fixed)
+        self.declare_parameter("max_chunk_duration_s", 1.0, fixed)
+        self.declare_parameter("metadata_json", "", fixed)
         output = self.get_parameter("output").value
         if not output:
             raise ValueError("parameter 'output' (path of the .mcap file) is required")
@@ -131,6 +138,7 @@ class RecorderNode(Node):
         self._channels: dict[str, int] = {}
         self._gaps: dict[str, SequenceGaps] = {}  # per topic received through DDS
         self._subs = []
+        self._waiter = None  # a ReaderWait of the drained subscriptions, rebuilt when they change
         self._open_since: float | None = None
         clock = self.get_clock()
         self._sim_time_ns = 0
@@ -142,7 +150,15 @@ class RecorderNode(Node):
         self._recorded_through_ns = -1  # sim time before which every queued message has been taken
         self._progress_sent_ns = -1
         self.metadata_records = 0
-        self.create_subscription(String, METADATA_TOPIC, self._on_metadata, contract.latched_qos())
+        self.endpoints = RunEndpoints(self.get_logger().warning)
+        # Every subscription of a recorder in its own process is drained by it (drain), never by the executor.
+        self._drained = SelfTakenGroup(taken=True)
+        if intra_process.active():  # composed: the orchestrator calls add_metadata
+            self.create_subscription(String, METADATA_TOPIC, self._on_metadata, contract.latched_qos())
+        else:
+            metadata = self.create_subscription(String, METADATA_TOPIC, lambda _data: None, contract.latched_qos(),
+                                                raw=True, callback_group=self._drained)
+            self._subs.append((metadata, lambda data, _info: self._on_metadata(deserialize_message(data, String))))
         self.poll_graph()
 
     def _on_metadata(self, msg: String) -> None:
@@ -221,10 +237,12 @@ class RecorderNode(Node):
                 # Only a recorder on the loop's clock can say how far it has got: a lockstep plant waits on it.
                 self.progress_pub = self.create_publisher(TimeReference, contract.RECORDER_PROGRESS,
                                                           contract.progress_qos())
-            sub = self.create_subscription(msg_class, topic, callback, RECORD_QOS, raw=True)
+            sub = self.create_subscription(msg_class, topic, callback, RECORD_QOS, raw=True,
+                                           callback_group=self._drained)
             # /clock first in every drain, so what is drained with it is logged at the newest sim time.
             self._subs.insert(0 if topic == contract.CLOCK else len(self._subs), (sub, callback))
         self._pending = still
+        self._waiter = None
 
     def drain(self, max_per_topic: int = 2000) -> int:
         """Take every queued sample of every subscription right now.
@@ -241,13 +259,18 @@ class RecorderNode(Node):
             if callback is None:
                 continue  # in-process: written on delivery
             count = 0
-            for got in take_queued(sub, max_per_topic):
+            topic = sub.topic_name
+            for got in take_queued(sub, max_per_topic, origin=True):
+                count += 1
+                if not self.endpoints.closed and topic in RUN_START_TOPICS:
+                    self._close_endpoints()
+                if not self.endpoints.accepts(topic, got[1]["publisher_gid"]):
+                    continue
                 try:
                     callback(*got)
                 except WriterError as exc:  # one unrecordable message must not end the recording
                     self.get_logger().error(f"{sub.topic_name}: message not recorded: {exc}",
                                             throttle_duration_sec=5.0)
-                count += 1
             taken += count
             emptied = emptied and count < max_per_topic  # at the limit, more may be waiting
         if emptied:
@@ -256,6 +279,17 @@ class RecorderNode(Node):
             # been published (a plain twin sent after its stamped answer at most a step later), and are recorded.
             self._recorded_through_ns = clock_before
         return taken
+
+    def _close_endpoints(self) -> None:
+        """The plant's first message of the run: the publishers matched now are the run's (run_endpoints.py)."""
+        self.endpoints.close(graph_publishers(self, [sub.topic_name for sub, callback in self._subs
+                                                     if callback is not None]))
+
+    def wait_for_messages(self, seconds: float) -> None:
+        """Sleep until a subscription has a message, or seconds have passed."""
+        if self._waiter is None:
+            self._waiter = ReaderWait([sub for sub, callback in self._subs if callback is not None], self.context)
+        self._waiter.wait(seconds)
 
     def drain_until_quiet(self, quiet_s: float = 0.05, limit_s: float = 2.0) -> None:
         """Drain until nothing has arrived for quiet_s (at most limit_s): the last samples of a run may
@@ -312,7 +346,7 @@ class RecorderNode(Node):
                 "bytes": self.writer.bytes_written + self.writer.open_chunk_bytes,
                 "pending_topics": list(self._pending),
                 "publisher_counts": {sub.topic_name: sub.get_publisher_count() for sub, _ in self._subs},
-                "metadata_records": self.metadata_records}
+                "metadata_records": self.metadata_records, "foreign_messages": dict(self.endpoints.foreign)}
 
     def publish_status(self) -> None:
         self.status_pub.publish(String(data=json.dumps(self.status())))
@@ -342,6 +376,8 @@ class RecorderNode(Node):
     def finish(self) -> str:
         if self._gaps:
             self.writer.add_metadata(COUNTS_RECORD, counts_record(self.writer.message_counts, self._gaps))
+        if self.endpoints.foreign:
+            self.writer.add_metadata(FOREIGN_RECORD, {t: str(n) for t, n in self.endpoints.foreign.items()})
         self.writer.close()
         counts = self.writer.message_counts
         return (f"recorder: wrote {sum(counts.values())} messages to {self.output}: "
@@ -365,14 +401,14 @@ def spin_recorder(node: RecorderNode) -> None:
                 took += taken
                 if stop() or time.monotonic() >= min(next_status, next_progress):
                     break
-            if not took:  # idle: sleep in the executor until something arrives
-                executor.spin_once(timeout_sec=0.05)
+            if not took:  # idle: sleep until something arrives
+                node.wait_for_messages(0.05)
             now = time.monotonic()
             if now >= next_progress:
                 node.publish_progress()
                 next_progress = now + PROGRESS_PERIOD_S
             if now >= next_status:
-                executor.spin_once(timeout_sec=0.0)  # the metadata topic, while the loop keeps us busy
+                executor.spin_once(timeout_sec=0.0)  # services, parameters
                 next_status = now + STATUS_PERIOD_S
                 node.flush_if_stale()
                 node.publish_status()
