@@ -125,6 +125,33 @@ def _sequence(number: int) -> int | None:
     return None if number == UNSUPPORTED_SEQUENCE else number
 
 
+class _Gid(ctypes.Structure):  # rmw_gid_t
+    _fields_ = [("implementation_identifier", ctypes.c_char_p), ("data", ctypes.c_uint8 * GID_SIZE),
+                ("_spare", ctypes.c_uint8 * 16)]
+
+
+def publisher_gid(publisher) -> bytes | None:
+    """The GID of one of this process's publishers (an rclpy Publisher), as the graph shows it; None where rcl
+    is not reachable."""
+    if _load() is None:
+        return None
+    # The RMW rclpy loaded: rmw_implementation where it dispatches, or the one it links directly (the wheels').
+    path = next(filter(None, map(_library_path, ("librmw_implementation.so", "librmw_fastrtps_cpp.so"))), None)
+    if path is None:
+        return None
+    rmw, rcl = ctypes.CDLL(path), ctypes.CDLL(_library_path("librcl.so") or "librcl.so")
+    rcl.rcl_publisher_get_rmw_handle.argtypes = [ctypes.c_void_p]
+    rcl.rcl_publisher_get_rmw_handle.restype = ctypes.c_void_p
+    rmw.rmw_get_gid_for_publisher.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Gid)]
+    rmw.rmw_get_gid_for_publisher.restype = ctypes.c_int
+    gid = _Gid()
+    with publisher.handle:
+        handle = rcl.rcl_publisher_get_rmw_handle(publisher.handle.pointer)
+        if not handle or rmw.rmw_get_gid_for_publisher(handle, ctypes.byref(gid)) != RCL_RET_OK:
+            return None
+    return bytes(gid.data)
+
+
 def endpoint_gid(endpoint_info) -> bytes:
     """The GID of a graph endpoint (rclpy's TopicEndpointInfo), as take_with_origin gives a sample's."""
     return bytes(endpoint_info.endpoint_gid[:GID_SIZE])

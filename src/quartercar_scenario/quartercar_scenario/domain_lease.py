@@ -43,18 +43,26 @@ def private_directory(path: str) -> str:
     return path
 
 
-def domain_in_use(domain_id: int) -> bool:
-    """True if a DDS participant already holds this domain's first unicast discovery port.
+def domain_in_use(domain_id: int, participant: int = 0) -> bool:
+    """True if a DDS participant already holds this domain's unicast discovery port of that participant id.
 
-    RTPS well-known ports: 7400 + 250 domain + 10 + 2 participant (participant 0).
+    RTPS well-known ports: 7400 + 250 domain + 10 + 2 participant.
     """
-    port = 7400 + 250 * domain_id + 10
+    port = 7400 + 250 * domain_id + 10 + 2 * participant
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
         try:
             probe.bind(("", port))
         except OSError:
             return True
     return False
+
+
+PROBED_PARTICIPANTS = 16  # participant ids are handed out from 0; one that left can leave a gap
+
+
+def participants_on_host(domain_id: int) -> list[int]:
+    """The participant ids on this host whose discovery port is held on the domain."""
+    return [i for i in range(PROBED_PARTICIPANTS) if domain_in_use(domain_id, i)]
 
 
 class DomainLease:

@@ -26,6 +26,14 @@ from quartercar_common.discovery import discovery_defaults, udp_only_environment
 from quartercar_plant.sensors import publishes_true_state
 from quartercar_plant.stepping import corner_node_name
 from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
+from quartercar_scenario.domain_check import (
+    DomainTaken,
+    PlantEvents,
+    RunLock,
+    check_domain,
+    others_may_be_here,
+    own_gids,
+)
 from quartercar_scenario.domain_lease import DOMAINS, DomainLease, NoFreeDomain, domain_in_use  # noqa: F401
 from quartercar_scenario.executables import find_executable
 from quartercar_scenario.scenario import NodeSpec, Scenario
@@ -193,7 +201,7 @@ class Runner:
             self._node = rclpy.create_node("quartercar_simulate")
             self._events: list[dict] = []
             self._status: dict = {}
-            self._node.create_subscription(String, contract.PLANT_EVENTS, self._on_event, contract.latched_qos())
+            self._plant_events = PlantEvents(self._node, self._on_event, lambda line: self.log(f"warning: {line}"))
             self._run_id = ""
             self._output = ""  # the current run's recording: the recorder status that names it is this run's
             self._statuses: list[tuple[float, dict]] = []  # until the start: when each status came
@@ -201,6 +209,7 @@ class Runner:
             self._sim_time_s = 0.0
             self._Empty, self._String = Empty, String
             self._exit_pub = self._node.create_publisher(String, contract.NODE_EXITED, contract.latched_qos())
+            self._own_gids = own_gids([self._exit_pub])  # the domain check's exception
         return self._node
 
     def _on_status(self, msg) -> None:
@@ -231,6 +240,7 @@ class Runner:
 
     def _spin(self, seconds: float) -> None:
         self._rclpy.spin_once(self._node, timeout_sec=seconds)
+        self._plant_events.take()
 
     def node_parameters(self, name: str, timeout: float = 30.0, request_timeout: float = 1.0) -> dict:
         """All parameters of a running node, asked through its parameter services.
@@ -369,6 +379,23 @@ class Runner:
 
     def run(self, scenario: Scenario, output: str, log_dir: str | None = None,
             extra_metadata: dict | None = None, composed: bool | None = None) -> RunResult:
+        """Run one scenario, alone on the domain (domain_check.py): refused with a RunError otherwise."""
+        lock = RunLock(self.domain_id)
+        try:
+            lock.acquire()
+            others = self._node is None and others_may_be_here(self.domain_id, self.environ)
+            self._ros()
+            check_domain(self._node, self.domain_id, self._own_gids, others)
+        except DomainTaken as error:
+            lock.release()
+            raise RunError(str(error)) from None
+        try:
+            return self._run_alone(scenario, output, log_dir, extra_metadata, composed)
+        finally:
+            lock.release()
+
+    def _run_alone(self, scenario: Scenario, output: str, log_dir: str | None, extra_metadata: dict | None,
+                   composed: bool | None) -> RunResult:
         composed = self.composed if composed is None else composed
         started = time.monotonic()
         self._realtime = scenario.mode == "realtime"
@@ -446,6 +473,7 @@ class Runner:
             self._statuses = None
             while time.monotonic() < seen_at + WRITER_SIDE_SETTLE_S:
                 self._spin(min(0.05, seen_at + WRITER_SIDE_SETTLE_S - time.monotonic()))
+            self._plant_events.start()  # from now on only the plant's events count
             start_pub.publish(self._Empty())
             budget = max(120.0, 20 * scenario.duration)
             # Once stepping, the plant handles a dead road or controller itself (stop, hold or fall
