@@ -13,10 +13,11 @@ import sys
 import time
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, ParameterEvent
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, TimeReference
@@ -45,6 +46,11 @@ METADATA_TOPIC = "/recorder/metadata"
 # The recorder takes its metadata and every message only from the publishers matched when the plant's first
 # message of the run comes (run_endpoints.py); what others send is dropped and counted (FOREIGN_RECORD).
 RUN_START_TOPICS = (contract.CLOCK, contract.PLANT_JOINT_STATES)
+# A parameter changed live on a node of the run: one JSON line per change, {"event": "parameter_changed", "node",
+# "name", "value", "stamp_s"} (stamp_s: the node's clock at the change, sim time in lockstep), written by the
+# recorder from /parameter_events into this topic of the file (it is not published).
+PARAMETER_CHANGES = "/recorder/parameter_changes"
+PARAMETER_EVENTS = "/parameter_events"
 STATUS_PERIOD_S = 0.1
 PROGRESS_PERIOD_S = 0.02  # on sim time: /recorder/progress at most this often (a lockstep plant waits on it)
 GRAPH_POLL_S = 0.2
@@ -159,6 +165,10 @@ class RecorderNode(Node):
             metadata = self.create_subscription(String, METADATA_TOPIC, lambda _data: None, contract.latched_qos(),
                                                 raw=True, callback_group=self._drained)
             self._subs.append((metadata, lambda data, _info: self._on_metadata(deserialize_message(data, String))))
+            changes = self.create_subscription(ParameterEvent, PARAMETER_EVENTS, lambda _data: None,
+                                               qos_profile_parameter_events, raw=True, callback_group=self._drained)
+            self._subs.append((changes, self._on_parameter_event))
+        self._changes_channel: int | None = None
         self.poll_graph()
 
     def _on_metadata(self, msg: String) -> None:
@@ -168,6 +178,21 @@ class RecorderNode(Node):
             self.get_logger().error(f"ignored {METADATA_TOPIC}: {exc}")
             return
         self.add_metadata(records)
+
+    def _on_parameter_event(self, data: bytes, _info) -> None:
+        """Record each live change of a parameter (not the declarations at start-up) in PARAMETER_CHANGES."""
+        event = deserialize_message(data, ParameterEvent)
+        if not event.changed_parameters:
+            return
+        if self._changes_channel is None:
+            self._changes_channel = self.writer.add_topic(PARAMETER_CHANGES, "std_msgs/msg/String",
+                                                          qos_profiles_yaml())
+        now = self.log_time_ns()
+        for parameter in event.changed_parameters:
+            line = json.dumps({"event": "parameter_changed", "node": event.node, "name": parameter.name,
+                               "value": parameter_value_to_python(parameter.value),
+                               "stamp_s": contract.stamp_to_ns(event.stamp) * 1e-9})
+            self.writer.write(self._changes_channel, now, now, serialize_message(String(data=line)))
 
     def add_metadata(self, records: dict[str, dict[str, str]]) -> None:
         """Metadata records for the file (what /recorder/metadata carries; a composed run calls it directly)."""

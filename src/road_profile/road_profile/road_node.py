@@ -10,6 +10,8 @@ publishes on /road/<track>/sample and /road/<track>/displacement instead.
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -17,7 +19,7 @@ from rclpy.node import Node
 from quartercar_common import contract, polling
 from quartercar_common.loop_publishers import Float64Publisher, JointStatePublisher
 from quartercar_common.loop_subscriptions import create_clock_subscription, create_joint_state_subscription
-from quartercar_common.node_support import declare_settings, drive_sim_clock, run_node, settings_guard
+from quartercar_common.node_support import declare_settings, drive_sim_clock, run_node
 from quartercar_plant.stepping import LoopSettings
 from road_profile.profiles import RECORDED, RoadSettings, TabulatedRoad, road_height, surface
 from road_profile.sampling import BlockSampler
@@ -45,7 +47,8 @@ def load_recorded_road(path: str) -> TabulatedRoad:
 class RoadNode(Node):
     def __init__(self, **node_options):
         super().__init__("road", **node_options)
-        profile = self.declare_parameter("profile", "step", ParameterDescriptor(dynamic_typing=True)).value
+        profile = self.declare_parameter("profile", "step",
+                                         ParameterDescriptor(dynamic_typing=True, read_only=True)).value
         RoadSettings(profile=profile)  # names an unknown profile before anything else
         values = declare_settings(self, RoadSettings, {"amplitude": RoadSettings.DEFAULT_AMPLITUDE.get(profile, 0.0)},
                                   skip=("profile",))
@@ -62,7 +65,13 @@ class RoadNode(Node):
         self.mode = mode
         self.dt_ns = round(float(time_step) * 1e9)
         self.sampler = BlockSampler(self._heights, self.dt_ns)
-        settings_guard(self, RoadSettings.names(), self._change)
+        # The road's shape and timing are fixed once it runs: the recording's provenance and the metrics (a
+        # step's height and start) are what the node was started with, so `ros2 param set` is refused.
+        for name in (*RoadSettings.names(), "recording", "mode", "time_step", "track"):
+            descriptor = copy.copy(self.describe_parameter(name)) if self.has_parameter(name) else None
+            if descriptor is not None and not descriptor.read_only:
+                descriptor.read_only = True
+                self.set_descriptor(name, descriptor)
 
         qos = contract.loop_qos()
         self.sample_pub = JointStatePublisher(self, contract.road_sample_topic(track), qos,
@@ -81,12 +90,6 @@ class RoadNode(Node):
                                             lambda state: self.answer(state.stamp_ns),
                                             qos, raw)
         self.get_logger().info(f"{mode} road: {self.settings}")
-
-    def _change(self, changes: dict) -> None:
-        settings = RoadSettings(**{**self.settings.as_dict(), **changes})
-        surface(settings)  # refuses a bad road_file before it is used
-        self.settings = settings
-        self.sampler.reset()  # the next sample is evaluated with the new settings
 
     def answer(self, time_ns: int) -> None:
         if self.last_ns is not None and self.mode == "lockstep" and time_ns <= self.first_ns < self.last_ns:

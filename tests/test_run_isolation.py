@@ -1,0 +1,210 @@
+"""One run, one domain: a second run or a stranger is refused before the start; a stranger that joins during the
+run changes nothing in the recording and is counted; shape parameters are read-only; live changes are recorded."""
+import json
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from quartercar_common import contract
+from quartercar_scenario.runner import RunError
+from quartercar_scenario.scenario import Scenario
+
+# A process on the run's domain that only listens until sim time JOIN_AT_S, then forges what it can: answers with
+# the controller's name, plant states, finished events with the run's id, the provenance of a sine road.
+STRANGER = textwrap.dedent("""
+    import json, sys, time
+    import rclpy
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    from quartercar_common import contract
+
+    join_at_s = float(sys.argv[1])
+    rclpy.init()
+    node = rclpy.create_node("stranger")
+    seen = {"ns": -1, "run_id": ""}
+    node.create_subscription(Clock, contract.CLOCK, lambda m: seen.update(ns=contract.stamp_to_ns(m.clock)),
+                             contract.loop_qos())
+    node.create_subscription(String, contract.PLANT_EVENTS,
+                             lambda m: seen.update(run_id=json.loads(m.data).get("run_id", seen["run_id"])),
+                             contract.latched_qos())
+    while seen["ns"] < join_at_s * 1e9:
+        rclpy.spin_once(node, timeout_sec=0.01)
+    force = node.create_publisher(JointState, contract.ACTUATOR_FORCE_STAMPED, contract.loop_qos())
+    states = node.create_publisher(JointState, contract.PLANT_JOINT_STATES, contract.loop_qos())
+    events = node.create_publisher(String, contract.PLANT_EVENTS, contract.latched_qos())
+    metadata = node.create_publisher(String, "/recorder/metadata", contract.latched_qos())
+    metadata.publish(String(data=json.dumps({"quartercar.parameters.road": {"profile": '"sine"'}})))
+    print("joined", flush=True)
+    last, forged = -1, 0
+    while True:
+        rclpy.spin_once(node, timeout_sec=0.001)
+        if seen["ns"] == last:
+            continue
+        last = seen["ns"]
+        for stamp in (last, last + 1_000_000):
+            answer = JointState(name=["pid_controller"], effort=[3000.0])
+            contract.set_stamp(answer.header.stamp, stamp)
+            force.publish(answer)
+        state = JointState(name=["body", "wheel"], position=[1.0, 1.0], velocity=[0.0, 0.0], effort=[0.0, 0.0])
+        contract.set_stamp(state.header.stamp, last)
+        states.publish(state)
+        if forged < 50:
+            forged += 1
+            events.publish(String(data=json.dumps({"event": "finished", "run_id": seen["run_id"], "steps": 3,
+                                                   "mode": "lockstep", "wall_time_s": 0.0})))
+""")
+
+
+def _columns(rec, topic):
+    return {k: v for k, v in rec.topics[topic].items() if isinstance(v, np.ndarray) and v.dtype != object}
+
+
+def test_a_stranger_joining_a_lockstep_run_changes_nothing_and_is_counted(runner, tmp_path):
+    from quartercar_analysis.recording_metrics import recording_metrics
+    from quartercar_recording.reader import read_recording
+
+    def scenario():
+        return Scenario(profile="step", controller="pid", duration=1.0)
+
+    clean, dirty = tmp_path / "clean.mcap", tmp_path / "dirty.mcap"
+    runner.run(scenario(), str(clean))
+    script = tmp_path / "stranger.py"
+    script.write_text(STRANGER)
+    stranger = subprocess.Popen([sys.executable, str(script), "0.2"], stdout=subprocess.PIPE, text=True)
+    try:
+        runner.run(scenario(), str(dirty))
+    finally:
+        stranger.kill()
+        said, _ = stranger.communicate(timeout=10)
+    assert "joined" in said  # it did publish during the run
+    a, b = read_recording(str(clean)), read_recording(str(dirty))
+    for topic in (contract.PLANT_JOINT_STATES, contract.ACTUATOR_FORCE_STAMPED, contract.ROAD_SAMPLE,
+                  contract.PLANT_ROAD, contract.PLANT_IMU, contract.CLOCK):
+        assert a.message_counts[topic] == b.message_counts[topic], topic
+        for name, column in _columns(a, topic).items():
+            np.testing.assert_array_equal(column, _columns(b, topic)[name], err_msg=f"{topic} {name}")
+    assert b.metadata["quartercar.parameters.road"]["profile"] == '"step"'
+    events = [json.loads(e)["event"] for e in b.topics[contract.PLANT_EVENTS]["data"]]
+    assert events.count("finished") == 1
+    timing = {"wall_time_s", "steps_per_s", "answer_wait_p50_us", "answer_wait_p99_us", "foreign_messages"}
+    m_clean, m_dirty = recording_metrics(str(clean)), recording_metrics(str(dirty))
+    assert {k: v for k, v in m_dirty.items() if k not in timing} == {k: v for k, v in m_clean.items()
+                                                                     if k not in timing}
+    assert m_clean["foreign_messages"] == 0
+    assert m_dirty["foreign_messages"] > 50  # answers, states, events and the metadata, all dropped
+
+
+def test_a_stranger_publishing_on_the_loop_is_refused_before_the_start(runner, tmp_path):
+    import rclpy
+    from sensor_msgs.msg import JointState
+
+    runner._ros()  # rclpy initialised as the runner does it
+    node = rclpy.create_node("stranger")
+    node.create_publisher(JointState, contract.ACTUATOR_FORCE_STAMPED, contract.loop_qos())
+    try:
+        with pytest.raises(RunError, match="is in use: /stranger on /actuator/force_stamped"):
+            runner.run(Scenario(profile="step", controller="pid", duration=0.5), str(tmp_path / "no.mcap"))
+    finally:
+        node.destroy_node()
+    assert not (tmp_path / "no.logs").exists()  # refused before any node started
+
+
+def test_a_second_run_on_the_domain_refuses_to_start_with_one_line(module_domain, tmp_path):
+    first = subprocess.Popen(["quartercar", "simulate", "--duration", "600", "--output", str(tmp_path / "1.mcap")],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
+    try:
+        plant_log = tmp_path / "1.logs" / "plant.log"
+        deadline = time.monotonic() + 90
+        while not (plant_log.exists() and "steps of" in plant_log.read_text()):  # the first one is stepping
+            assert first.poll() is None and time.monotonic() < deadline, "the first run never started"
+            time.sleep(0.2)
+        second = subprocess.run(["quartercar", "simulate", "--duration", "1", "--output", str(tmp_path / "2.mcap")],
+                                capture_output=True, text=True, timeout=120, cwd=tmp_path)
+        assert second.returncode == 2
+        lines = second.stderr.strip().splitlines()
+        assert len(lines) == 1 and f"ROS domain {module_domain} is taken by another quartercar run" in lines[0]
+        assert not (tmp_path / "2.logs").exists()
+        assert first.poll() is None  # the first run goes on, undisturbed
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.wait(60)
+
+
+def _ros2(*args, timeout=30):
+    return subprocess.run(["ros2", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_the_roads_shape_and_the_recorders_output_are_read_only(module_domain, tmp_path):
+    nodes = [subprocess.Popen(["ros2", "run", "road_profile", "road_node"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL),
+             subprocess.Popen(["ros2", "run", "quartercar_recording", "recorder_node", "--ros-args", "-p",
+                               f"output:={tmp_path / 'r.mcap'}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        deadline = time.monotonic() + 60
+        while "/recorder" not in (listed := _ros2("node", "list").stdout) or "/road" not in listed:
+            assert time.monotonic() < deadline, listed
+            time.sleep(0.2)
+        for node, name, value in (("/road", "profile", "sine"), ("/road", "amplitude", "0.1"),
+                                  ("/road", "start_time", "0.0"), ("/recorder", "output", str(tmp_path / "x.mcap"))):
+            said = _ros2("param", "set", node, name, value)
+            assert f"Setting parameter failed: Trying to set a read-only parameter: {name}." in said.stdout + \
+                said.stderr, (node, name, said)
+        assert "String value is: step" in _ros2("param", "get", "/road", "profile").stdout
+    finally:
+        for process in nodes:
+            process.send_signal(signal.SIGINT)
+        for process in nodes:
+            process.wait(30)
+
+
+SET_GAIN = textwrap.dedent("""
+    import sys
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    from rosgraph_msgs.msg import Clock
+    from quartercar_common import contract
+
+    rclpy.init()
+    node = rclpy.create_node("tuner")
+    seen = {"ns": -1}
+    node.create_subscription(Clock, contract.CLOCK, lambda m: seen.update(ns=contract.stamp_to_ns(m.clock)),
+                             contract.loop_qos())
+    while seen["ns"] < float(sys.argv[1]) * 1e9:
+        rclpy.spin_once(node, timeout_sec=0.01)
+    client = AsyncParameterClient(node, "pid_controller")
+    client.wait_for_services(timeout_sec=30)
+    future = client.set_parameters([Parameter("kp", value=float(sys.argv[2]))])
+    rclpy.spin_until_future_complete(node, future, timeout_sec=30)
+    print(seen["ns"], future.result().results[0].successful, flush=True)
+""")
+
+
+def test_a_live_gain_change_is_recorded_with_its_time(runner, tmp_path):
+    from quartercar_recording.reader import read_recording
+    from quartercar_recording.recorder_node import PARAMETER_CHANGES
+
+    script = tmp_path / "tuner.py"
+    script.write_text(SET_GAIN)
+    tuner = subprocess.Popen([sys.executable, str(script), "0.3", "2500.0"], stdout=subprocess.PIPE, text=True)
+    try:
+        runner.run(Scenario(profile="step", controller="pid", duration=1.5), str(tmp_path / "tuned.mcap"))
+        said, _ = tuner.communicate(timeout=60)
+    finally:
+        if tuner.poll() is None:
+            tuner.kill()
+            tuner.wait()
+    clock_ns, successful = said.split()
+    assert successful == "True"
+    rec = read_recording(str(tmp_path / "tuned.mcap"))
+    changes = [json.loads(line) for line in rec.topics[PARAMETER_CHANGES]["data"]]
+    kp = [c for c in changes if c["name"] == "kp"]
+    assert len(kp) == 1 and kp[0]["node"] == "/pid_controller" and kp[0]["value"] == 2500.0
+    # Stamped on the controller's clock (sim time): after the tuner saw 0.3 s, before the run's end.
+    assert int(clock_ns) * 1e-9 <= kp[0]["stamp_s"] < 1.5
