@@ -14,8 +14,9 @@ from quartercar_common import contract
 from quartercar_scenario.runner import RunError
 from quartercar_scenario.scenario import Scenario
 
-# A process on the run's domain that only listens until sim time JOIN_AT_S, then forges what it can: answers with
-# the controller's name, plant states, finished events with the run's id, the provenance of a sine road.
+# A process on the run's domain that only listens until sim time JOIN_AT_S, then forges answers with the
+# controller's name, finished events with the run's id and the provenance of a sine road. (Not plant states: the
+# controller takes those from anyone, and would answer them from its own publisher.)
 STRANGER = textwrap.dedent("""
     import json, sys, time
     import rclpy
@@ -36,7 +37,6 @@ STRANGER = textwrap.dedent("""
     while seen["ns"] < join_at_s * 1e9:
         rclpy.spin_once(node, timeout_sec=0.01)
     force = node.create_publisher(JointState, contract.ACTUATOR_FORCE_STAMPED, contract.loop_qos())
-    states = node.create_publisher(JointState, contract.PLANT_JOINT_STATES, contract.loop_qos())
     events = node.create_publisher(String, contract.PLANT_EVENTS, contract.latched_qos())
     metadata = node.create_publisher(String, "/recorder/metadata", contract.latched_qos())
     metadata.publish(String(data=json.dumps({"quartercar.parameters.road": {"profile": '"sine"'}})))
@@ -51,9 +51,6 @@ STRANGER = textwrap.dedent("""
             answer = JointState(name=["pid_controller"], effort=[3000.0])
             contract.set_stamp(answer.header.stamp, stamp)
             force.publish(answer)
-        state = JointState(name=["body", "wheel"], position=[1.0, 1.0], velocity=[0.0, 0.0], effort=[0.0, 0.0])
-        contract.set_stamp(state.header.stamp, last)
-        states.publish(state)
         if forged < 50:
             forged += 1
             events.publish(String(data=json.dumps({"event": "finished", "run_id": seen["run_id"], "steps": 3,
@@ -62,7 +59,9 @@ STRANGER = textwrap.dedent("""
 
 
 def _columns(rec, topic):
-    return {k: v for k, v in rec.topics[topic].items() if isinstance(v, np.ndarray) and v.dtype != object}
+    """The message fields (not when the recorder took them: its log time is the newest /clock it had then)."""
+    return {k: v for k, v in rec.topics[topic].items() if isinstance(v, np.ndarray) and v.dtype != object
+            and not k.startswith(("log_time", "publish_time"))}
 
 
 def test_a_stranger_joining_a_lockstep_run_changes_nothing_and_is_counted(runner, tmp_path):
@@ -97,7 +96,7 @@ def test_a_stranger_joining_a_lockstep_run_changes_nothing_and_is_counted(runner
     assert {k: v for k, v in m_dirty.items() if k not in timing} == {k: v for k, v in m_clean.items()
                                                                      if k not in timing}
     assert m_clean["foreign_messages"] == 0
-    assert m_dirty["foreign_messages"] > 50  # answers, states, events and the metadata, all dropped
+    assert m_dirty["foreign_messages"] > 50  # answers, events and the metadata, all dropped
 
 
 def test_a_stranger_publishing_on_the_loop_is_refused_before_the_start(runner, tmp_path):
