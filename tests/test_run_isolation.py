@@ -79,8 +79,12 @@ def test_a_stranger_joining_a_lockstep_run_changes_nothing_and_is_counted(runner
     try:
         runner.run(scenario(), str(dirty))
     finally:
-        stranger.kill()
-        said, _ = stranger.communicate(timeout=10)
+        stranger.send_signal(signal.SIGINT)  # not SIGKILL: its endpoints would linger in discovery for a while
+        try:
+            said, _ = stranger.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            stranger.kill()
+            said, _ = stranger.communicate()
     assert "joined" in said  # it did publish during the run
     a, b = read_recording(str(clean)), read_recording(str(dirty))
     for topic in (contract.PLANT_JOINT_STATES, contract.ACTUATOR_FORCE_STAMPED, contract.ROAD_SAMPLE,
