@@ -191,7 +191,6 @@ SET_GAIN = textwrap.dedent("""
 
 def test_a_live_gain_change_is_recorded_with_its_time(runner, tmp_path):
     from quartercar_recording.reader import read_recording
-    from quartercar_recording.recorder_node import PARAMETER_CHANGES
 
     script = tmp_path / "tuner.py"
     script.write_text(SET_GAIN)
@@ -206,7 +205,7 @@ def test_a_live_gain_change_is_recorded_with_its_time(runner, tmp_path):
     clock_ns, successful = said.split()
     assert successful == "True"
     rec = read_recording(str(tmp_path / "tuned.mcap"))
-    changes = [json.loads(line) for line in rec.topics[PARAMETER_CHANGES]["data"]]
+    changes = [json.loads(line) for line in rec.topics["/recorder/parameter_changes"]["data"]]
     kp = [c for c in changes if c["name"] == "kp"]
     assert len(kp) == 1 and kp[0]["node"] == "/pid_controller" and kp[0]["value"] == 2500.0
     # Stamped on the controller's clock (sim time): after the tuner saw 0.3 s, before the run's end.
