@@ -72,6 +72,14 @@ def strangers(node, own_gids: set[bytes]) -> list[str]:
     return found
 
 
+def guarded_publishers(node) -> set[bytes]:
+    """The GIDs of every publisher on a guarded topic: at a run's start, the run's own. A Runner leaves them out
+    of its next check: a node of its last run that was SIGKILLed lingers in discovery for a while."""
+    from quartercar_common.sample_origin import endpoint_gid  # noqa: PLC0415 (rclpy)
+
+    return {endpoint_gid(info) for topic in GUARDED_TOPICS for info in node.get_publishers_info_by_topic(topic)}
+
+
 def check_domain(node, domain_id: int, own_gids: set[bytes], others_may_be_here: bool) -> None:
     """Raise DomainTaken if a stranger publishes on the domain's loop topics. others_may_be_here: another
     participant could exist (participants_on_host before ours, or discovery beyond this host), so the graph is
@@ -102,31 +110,31 @@ def own_gids(publishers) -> set[bytes]:
     return {gid for gid in map(publisher_gid, publishers) if gid is not None}
 
 
-class PlantEvents:
-    """The plant's events as the orchestrator takes them: every one before the run's start, then only those of
-    the publishers on /plant/events at the start (the plant's); a stranger's are dropped and counted
-    (run_endpoints.py). Taken by take(), never by the executor, which would not say who sent them."""
+class RunIntake:
+    """What the orchestrator takes from the run's nodes on one std_msgs/String topic (the plant's events, the
+    recorder's status): every message before the run's start, then only those of the publishers on the topic at
+    the start; a stranger's are dropped and counted (run_endpoints.py). Taken by take(), never by the executor,
+    which would not say who sent them."""
 
-    def __init__(self, node, on_event, warn):
+    def __init__(self, node, topic: str, on_message, warn):
         from std_msgs.msg import String  # noqa: PLC0415 (rclpy)
 
         from quartercar_common.polling import SelfTakenGroup  # noqa: PLC0415 (rclpy)
         from quartercar_common.run_endpoints import RunEndpoints  # noqa: PLC0415
 
-        self._node, self._on_event, self._warn = node, on_event, warn
-        self._subscription = node.create_subscription(String, contract.PLANT_EVENTS, lambda _data: None,
-                                                      contract.latched_qos(), raw=True,
-                                                      callback_group=SelfTakenGroup(taken=True))
+        self._node, self._topic, self._on_message = node, topic, on_message
+        self._subscription = node.create_subscription(String, topic, lambda _data: None, contract.latched_qos(),
+                                                      raw=True, callback_group=SelfTakenGroup(taken=True))
         self._new_endpoints = lambda: RunEndpoints(warn)
         self.endpoints = self._new_endpoints()
 
     def start(self) -> None:
-        """The run starts: its plant's publisher is the one on the topic now (none seen: every event counts)."""
+        """The run starts: its publisher is the one on the topic now (none seen: every message counts)."""
         from quartercar_common.run_endpoints import graph_publishers  # noqa: PLC0415
 
         self.endpoints = self._new_endpoints()
-        own = graph_publishers(self._node, [contract.PLANT_EVENTS])
-        if own[contract.PLANT_EVENTS]:
+        own = graph_publishers(self._node, [self._topic])
+        if own[self._topic]:
             self.endpoints.close(own)
 
     def take(self) -> None:
@@ -136,5 +144,5 @@ class PlantEvents:
         from quartercar_common.polling import take_queued  # noqa: PLC0415 (rclpy)
 
         for data, info in take_queued(self._subscription, 1000, origin=True):
-            if self.endpoints.accepts(contract.PLANT_EVENTS, info["publisher_gid"]):
-                self._on_event(deserialize_message(data, String))
+            if self.endpoints.accepts(self._topic, info["publisher_gid"]):
+                self._on_message(deserialize_message(data, String))

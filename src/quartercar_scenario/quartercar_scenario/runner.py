@@ -28,9 +28,10 @@ from quartercar_plant.stepping import corner_node_name
 from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
 from quartercar_scenario.domain_check import (
     DomainTaken,
-    PlantEvents,
+    RunIntake,
     RunLock,
     check_domain,
+    guarded_publishers,
     others_may_be_here,
     own_gids,
 )
@@ -201,11 +202,13 @@ class Runner:
             self._node = rclpy.create_node("quartercar_simulate")
             self._events: list[dict] = []
             self._status: dict = {}
-            self._plant_events = PlantEvents(self._node, self._on_event, lambda line: self.log(f"warning: {line}"))
+            warn = lambda line: self.log(f"warning: {line}")  # noqa: E731
+            # Only the run's plant's events and its recorder's status count once it starts (domain_check.py).
+            self._intakes = [RunIntake(self._node, contract.PLANT_EVENTS, self._on_event, warn),
+                             RunIntake(self._node, "/recorder/status", self._on_status, warn)]
             self._run_id = ""
             self._output = ""  # the current run's recording: the recorder status that names it is this run's
             self._statuses: list[tuple[float, dict]] = []  # until the start: when each status came
-            self._node.create_subscription(String, "/recorder/status", self._on_status, contract.latched_qos())
             self._sim_time_s = 0.0
             self._Empty, self._String = Empty, String
             self._exit_pub = self._node.create_publisher(String, contract.NODE_EXITED, contract.latched_qos())
@@ -240,7 +243,8 @@ class Runner:
 
     def _spin(self, seconds: float) -> None:
         self._rclpy.spin_once(self._node, timeout_sec=seconds)
-        self._plant_events.take()
+        for intake in self._intakes:
+            intake.take()
 
     def node_parameters(self, name: str, timeout: float = 30.0, request_timeout: float = 1.0) -> dict:
         """All parameters of a running node, asked through its parameter services.
@@ -473,7 +477,9 @@ class Runner:
             self._statuses = None
             while time.monotonic() < seen_at + WRITER_SIDE_SETTLE_S:
                 self._spin(min(0.05, seen_at + WRITER_SIDE_SETTLE_S - time.monotonic()))
-            self._plant_events.start()  # from now on only the plant's events count
+            for intake in self._intakes:
+                intake.start()
+            self._own_gids |= guarded_publishers(node)
             start_pub.publish(self._Empty())
             budget = max(120.0, 20 * scenario.duration)
             # Once stepping, the plant handles a dead road or controller itself (stop, hold or fall
