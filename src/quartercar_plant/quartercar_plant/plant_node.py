@@ -15,6 +15,7 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Empty, Float64, String
 
@@ -31,7 +32,7 @@ from quartercar_common.node_support import (
     settings_guard,
     shutdown,
 )
-from quartercar_common.polling import POLL_WINDOW_S, SERVICE_SPIN_S, Poller, SelfTakenGroup
+from quartercar_common.polling import POLL_WINDOW_S, SERVICE_SPIN_S, Poller, SelfTakenGroup, take_queued
 from quartercar_common.run_endpoints import RunEndpoints, graph_publishers
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.description import robot_description
@@ -85,7 +86,31 @@ class PlantNode(Node):
         self.truth_pub = (JointStatePublisher(self, contract.PLANT_TRUE_JOINT_STATES, qos, joints, *[len(joints)] * 3)
                           if self.engine.modelled else None)
 
-        # The engine's buffers take the answers: one per corner (force), one per road track.
+        self._subscribe_answers(car, qos)
+        self.start_requested = loop.autostart
+        self.create_subscription(Empty, "/plant/start", self._on_start, contract.latched_qos())
+        # Lockstep flow control: recorders on sim time say how far they have got (source -> time in ns).
+        self._recorded_ns: dict[str, int] = {}
+        self._slowest_recorded_ns: int | None = None  # min of _recorded_ns, kept for the per-step check
+        # read-only: the lag, in ns of sim time, at which the plant waits (None: never)
+        self._unrecorded_limit_ns = loop.max_unrecorded_steps * self.engine.dt_ns or None
+        self._published_ns = 0
+        self.progress_sub = self.create_subscription(TimeReference, contract.RECORDER_PROGRESS, self._on_progress,
+                                                     contract.progress_qos())
+        self._road_exit = ""  # an orchestrator said the road's process exited: why, for the road_lost event
+
+        # Taking answers needs an executor that does not queue an event per message (and one that serves raw
+        # subscriptions); composed runs use the EventsExecutor.
+        self.executor_ = SingleThreadedExecutor() if self.takes_answers else EventsExecutor()
+        # Composed runs answer by direct call and across processes the plant takes its answers itself: either
+        # way the executor is spun every SERVICE_SPIN_S during a run, for services and parameters.
+        self.executor_.add_node(self)
+        self._poller = None
+        self._next_service_spin = 0.0
+        self._busy_tail = loop.busy_wait
+
+    def _subscribe_answers(self, car, qos) -> None:
+        """The engine's buffers take the answers: one per corner (force), one per road track."""
         # Across processes the plant takes its answers from its readers and decodes them itself: busy-polled in
         # lockstep, from a wait set in real time (polling.py).
         self.takes_answers = not intra_process.active()
@@ -108,28 +133,12 @@ class PlantNode(Node):
                                                 self._road_sample_callback(buffer), qos, raw, self._answers_group),
                 intra_process.create_subscription(self, Float64, contract.road_displacement_topic(track),
                                                   self._road_plain_callback(buffer), qos)]
-        self.start_requested = loop.autostart
-        self.create_subscription(Empty, "/plant/start", self._on_start, contract.latched_qos())
-        # Lockstep flow control: recorders on sim time say how far they have got (source -> time in ns).
-        self._recorded_ns: dict[str, int] = {}
-        self._slowest_recorded_ns: int | None = None  # min of _recorded_ns, kept for the per-step check
-        # read-only: the lag, in ns of sim time, at which the plant waits (None: never)
-        self._unrecorded_limit_ns = loop.max_unrecorded_steps * self.engine.dt_ns or None
-        self._published_ns = 0
-        self.progress_sub = self.create_subscription(TimeReference, contract.RECORDER_PROGRESS, self._on_progress,
-                                                     contract.progress_qos())
-        self._road_exit = ""  # an orchestrator said the road's process exited: why, for the road_lost event
-        self.create_subscription(String, contract.NODE_EXITED, self._on_node_exited, contract.latched_qos())
-
-        # Taking answers needs an executor that does not queue an event per message (and one that serves raw
-        # subscriptions); composed runs use the EventsExecutor.
-        self.executor_ = SingleThreadedExecutor() if self.takes_answers else EventsExecutor()
-        # Composed runs answer by direct call and across processes the plant takes its answers itself: either
-        # way the executor is spun every SERVICE_SPIN_S during a run, for services and parameters.
-        self.executor_.add_node(self)
-        self._poller = None
-        self._next_service_spin = 0.0
-        self._busy_tail = loop.busy_wait
+        # Across processes raw, and from the start taken by _take_exit_notes alone: a stranger's note must not
+        # stop the run (composed, the EventsExecutor serves only typed subscriptions).
+        self._exit_notes = (self.create_subscription(
+            String, contract.NODE_EXITED, lambda data: self._on_node_exited(deserialize_message(data, String)),
+            contract.latched_qos(), raw=True, callback_group=self._answers_group) if self.takes_answers else
+            self.create_subscription(String, contract.NODE_EXITED, self._on_node_exited, contract.latched_qos()))
 
     @property
     def loop(self) -> LoopSettings:
@@ -262,8 +271,17 @@ class PlantNode(Node):
             if shutdown.requested or left < 0:
                 return False
             self._poller.wait(min(0.05, left))
-            self.executor_.spin_once(timeout_sec=0.0)  # an exited node's note, the recorders' progress
+            self.executor_.spin_once(timeout_sec=0.0)  # the recorders' progress, services
+            self._take_exit_notes()
         return answered()
+
+    def _take_exit_notes(self) -> None:
+        """An orchestrator's notes that a node exited, from the run's own orchestrator alone (run_endpoints.py)."""
+        if not self._answers_group.taken:
+            return
+        for data, info in take_queued(self._exit_notes, 10, origin=True):
+            if self.endpoints.accepts(contract.NODE_EXITED, info["publisher_gid"]):
+                self._on_node_exited(deserialize_message(data, String))
 
     def silence_reason(self) -> str:
         return self._road_exit
@@ -293,6 +311,7 @@ class PlantNode(Node):
     def _serve_services(self) -> None:
         if time.monotonic() >= self._next_service_spin:
             self.executor_.spin_once(timeout_sec=0.0)
+            self._take_exit_notes()
             self._next_service_spin = time.monotonic() + SERVICE_SPIN_S
 
     def between_steps(self) -> None:
@@ -401,7 +420,8 @@ class PlantNode(Node):
         self._poller = None
         if self.takes_answers:
             # The run's own publishers are the ones matched now: a stranger joining later is dropped and counted.
-            self.endpoints.close(graph_publishers(self, [s.topic_name for s in self.loop_subscriptions]))
+            self.endpoints.close(graph_publishers(self, [*(s.topic_name for s in self.loop_subscriptions),
+                                                         contract.NODE_EXITED]))
             self._answers_group.taken = True
             self._poller = Poller(self.loop_subscriptions, self.context, self.endpoints.accepts)
         self._next_service_spin = time.monotonic()

@@ -241,6 +241,14 @@ class Runner:
             self._lease.release()
             self._lease = None
 
+    def _start_plant(self, start_pub) -> None:
+        """The run starts: from now on only its plant's events and its recorder's status count, and its endpoints
+        are left out of this Runner's next domain check (domain_check.py)."""
+        for intake in self._intakes:
+            intake.start()
+        self._own_gids |= guarded_publishers(self._node)
+        start_pub.publish(self._Empty())
+
     def _spin(self, seconds: float) -> None:
         self._rclpy.spin_once(self._node, timeout_sec=seconds)
         for intake in self._intakes:
@@ -477,10 +485,7 @@ class Runner:
             self._statuses = None
             while time.monotonic() < seen_at + WRITER_SIDE_SETTLE_S:
                 self._spin(min(0.05, seen_at + WRITER_SIDE_SETTLE_S - time.monotonic()))
-            for intake in self._intakes:
-                intake.start()
-            self._own_gids |= guarded_publishers(node)
-            start_pub.publish(self._Empty())
+            self._start_plant(start_pub)
             budget = max(120.0, 20 * scenario.duration)
             # Once stepping, the plant handles a dead road or controller itself (stop, hold or fall
             # back, as an event in the recording): only the plant and the recorder must stay alive.
