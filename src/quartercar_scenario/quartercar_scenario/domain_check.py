@@ -128,11 +128,15 @@ class RunIntake:
         self._new_endpoints = lambda: RunEndpoints(warn)
         self.endpoints = self._new_endpoints()
 
+    def open(self) -> None:
+        """A new run: every message counts until its start."""
+        self.endpoints = self._new_endpoints()
+
     def start(self) -> None:
         """The run starts: its publisher is the one on the topic now (none seen: every message counts)."""
         from quartercar_common.run_endpoints import graph_publishers  # noqa: PLC0415
 
-        self.endpoints = self._new_endpoints()
+        self.open()
         own = graph_publishers(self._node, [self._topic])
         if own[self._topic]:
             self.endpoints.close(own)

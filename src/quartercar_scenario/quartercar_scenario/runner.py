@@ -398,6 +398,8 @@ class Runner:
             others = self._node is None and others_may_be_here(self.domain_id, self.environ)
             self._ros()
             check_domain(self._node, self.domain_id, self._own_gids, others)
+            for intake in self._intakes:
+                intake.open()
         except DomainTaken as error:
             lock.release()
             raise RunError(str(error)) from None
