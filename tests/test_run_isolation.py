@@ -208,5 +208,7 @@ def test_a_live_gain_change_is_recorded_with_its_time(runner, tmp_path):
     changes = [json.loads(line) for line in rec.topics["/recorder/parameter_changes"]["data"]]
     kp = [c for c in changes if c["name"] == "kp"]
     assert len(kp) == 1 and kp[0]["node"] == "/pid_controller" and kp[0]["value"] == 2500.0
-    # Stamped on the controller's clock (sim time): after the tuner saw 0.3 s, before the run's end.
-    assert int(clock_ns) * 1e-9 <= kp[0]["stamp_s"] < 1.5
+    # Stamped on the controller's clock (sim time: the last /clock it took, a step or two behind the one the tuner
+    # had seen when it asked), before the run's end.
+    assert int(clock_ns) * 1e-9 - 0.01 <= kp[0]["stamp_s"] < 1.5
+    assert kp[0]["stamp_s"] >= 0.29

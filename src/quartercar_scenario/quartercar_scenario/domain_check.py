@@ -18,9 +18,9 @@ import time
 from quartercar_common import contract
 from quartercar_scenario.domain_lease import LOCK_DIRECTORY, participants_on_host, private_directory
 
-# The orchestrator's own topics of the start protocol, besides the loop's.
-START_PROTOCOL_TOPICS = ("/plant/start", "/recorder/metadata", "/recorder/status", contract.NODE_EXITED,
-                         contract.RECORDER_PROGRESS)
+# The topics of a run's start protocol, besides the loop's. Not /quartercar/node_exited: an idle orchestrator
+# (a Runner between runs) keeps that publisher, and blocks nobody.
+START_PROTOCOL_TOPICS = ("/plant/start", "/recorder/metadata", "/recorder/status", contract.RECORDER_PROGRESS)
 GUARDED_TOPICS = (*contract.ALL_TOPIC_TYPES, *START_PROTOCOL_TOPICS)
 # With another participant on the domain, how long the graph is watched for its publishers before the run
 # starts: discovery on one host takes well under this even on a loaded machine.
