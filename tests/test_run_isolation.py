@@ -107,14 +107,16 @@ def test_a_stranger_publishing_on_the_loop_is_refused_before_the_start(runner, t
     import rclpy
     from sensor_msgs.msg import JointState
 
-    runner._ros()  # rclpy initialised as the runner does it
-    node = rclpy.create_node("stranger")
+    context = rclpy.Context()  # a participant of its own, as another process's would be
+    rclpy.init(context=context)
+    node = rclpy.create_node("stranger", context=context)
     node.create_publisher(JointState, contract.ACTUATOR_FORCE_STAMPED, contract.loop_qos())
     try:
         with pytest.raises(RunError, match="is in use: /stranger on /actuator/force_stamped"):
             runner.run(Scenario(profile="step", controller="pid", duration=0.5), str(tmp_path / "no.mcap"))
     finally:
         node.destroy_node()
+        rclpy.shutdown(context=context)
     assert not (tmp_path / "no.logs").exists()  # refused before any node started
 
 

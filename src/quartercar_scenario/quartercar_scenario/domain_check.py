@@ -25,6 +25,8 @@ GUARDED_TOPICS = (*contract.ALL_TOPIC_TYPES, *START_PROTOCOL_TOPICS)
 # With another participant on the domain, how long the graph is watched for its publishers before the run
 # starts: discovery on one host takes well under this even on a loaded machine.
 DISCOVERY_WAIT_S = 1.0
+NAME_WAIT_S = 0.5  # a stranger found: this long at most for the graph to name its node
+UNKNOWN_NAME = "_NODE_NAME_UNKNOWN_"  # rmw's node name of an endpoint whose node is not known yet
 
 
 class DomainTaken(RuntimeError):
@@ -68,7 +70,10 @@ def strangers(node, own_gids: set[bytes]) -> list[str]:
     for topic in GUARDED_TOPICS:
         for info in node.get_publishers_info_by_topic(topic):
             if endpoint_gid(info) not in own_gids:
-                found.append(f"{info.node_namespace.rstrip('/')}/{info.node_name} on {topic}")
+                # The endpoint can be discovered before the name of its node (rmw's discovery info) arrives.
+                name = (f"{info.node_namespace.rstrip('/')}/{info.node_name}" if info.node_name != UNKNOWN_NAME
+                        else "a node not named yet")
+                found.append(f"{name} on {topic}")
     return found
 
 
@@ -80,13 +85,19 @@ def guarded_publishers(node) -> set[bytes]:
     return {endpoint_gid(info) for topic in GUARDED_TOPICS for info in node.get_publishers_info_by_topic(topic)}
 
 
-def check_domain(node, domain_id: int, own_gids: set[bytes], others_may_be_here: bool) -> None:
-    """Raise DomainTaken if a stranger publishes on the domain's loop topics. others_may_be_here: another
-    participant could exist (participants_on_host before ours, or discovery beyond this host), so the graph is
-    watched for DISCOVERY_WAIT_S; otherwise it is read once."""
-    deadline = time.monotonic() + (DISCOVERY_WAIT_S if others_may_be_here else 0.0)
+def check_domain(node, domain_id: int, own_gids: set[bytes], others_may_be_here: bool, wait: bool) -> None:
+    """Raise DomainTaken if a stranger publishes on the domain's loop topics. others_may_be_here: a live
+    participant other than ours may exist (else nothing to check); wait: our participant is new, so the graph is
+    watched for DISCOVERY_WAIT_S."""
+    if not others_may_be_here:
+        return
+    deadline = time.monotonic() + (DISCOVERY_WAIT_S if wait else 0.0)
     while True:
         found = strangers(node, own_gids)
+        named_by = time.monotonic() + NAME_WAIT_S
+        while any("not named yet" in f for f in found) and time.monotonic() < named_by:
+            time.sleep(0.02)
+            found = strangers(node, own_gids) or found
         if found:
             more = f" and {len(found) - 1} more" if len(found) > 1 else ""
             raise DomainTaken(f"ROS domain {domain_id} is in use: {found[0]}{more}; stop it, or choose another "
@@ -96,11 +107,12 @@ def check_domain(node, domain_id: int, own_gids: set[bytes], others_may_be_here:
         time.sleep(0.02)
 
 
-def others_may_be_here(domain_id: int, environ) -> bool:
-    """Whether another DDS participant may be on the domain before ours exists: one on this host holds a
-    discovery port, or discovery reaches beyond this host."""
+def others_may_be_here(domain_id: int, environ, ours: int) -> bool:
+    """Whether a live DDS participant other than our `ours` (0 or 1) may be on the domain: discovery reaches
+    beyond this host, or more participants than ours hold a discovery port here. Otherwise what the graph shows
+    is the ghosts of SIGKILLed processes (their endpoints linger until their lease runs out), which run nothing."""
     reach = environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip().upper()
-    return reach not in ("LOCALHOST", "OFF") or bool(participants_on_host(domain_id))
+    return reach not in ("LOCALHOST", "OFF") or len(participants_on_host(domain_id)) > ours
 
 
 def own_gids(publishers) -> set[bytes]:

@@ -395,9 +395,10 @@ class Runner:
         lock = RunLock(self.domain_id)
         try:
             lock.acquire()
-            others = self._node is None and others_may_be_here(self.domain_id, self.environ)
+            new = self._node is None
+            others = others_may_be_here(self.domain_id, self.environ, ours=0 if new else 1)
             self._ros()
-            check_domain(self._node, self.domain_id, self._own_gids, others)
+            check_domain(self._node, self.domain_id, self._own_gids, others, wait=new)
             for intake in self._intakes:
                 intake.open()
         except DomainTaken as error:
