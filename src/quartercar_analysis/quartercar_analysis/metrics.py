@@ -144,8 +144,9 @@ LOOP_HEALTH = ("late_steps", "late_steps_pct", "jitter_p99_us", "latency_p50_us"
 
 
 def loop_health(finished_event: dict) -> dict:
-    """Timing figures the plant reported at the end of the run (realtime ones are None in lockstep)."""
-    return {k: finished_event.get(k) for k in LOOP_HEALTH}
+    """Timing figures the plant reported at the end of the run (realtime ones are None in lockstep). A run whose
+    plant counts no foreign messages (offline, composed, a recording from before the count) had none reach it."""
+    return {k: finished_event.get(k, 0 if k == "foreign_messages" else None) for k in LOOP_HEALTH}
 
 
 def trajectory_metrics(traj, params, road_settings) -> dict:

@@ -178,14 +178,11 @@ def metrics_of(run: RunData) -> dict:
     return out
 
 
-def foreign_messages(run: RunData) -> int | None:
+def foreign_messages(run: RunData) -> int:
     """Messages from publishers not of the run, dropped by the plant (its answers) and the recorder (every
-    recorded topic and its metadata); None for a recording made before they were counted."""
-    plant = run.finished.get("foreign_messages")
+    recorded topic and its metadata); 0 where nothing counted them (a recording from before the count)."""
     recorder = run.metadata.get(FOREIGN_RECORD, {})
-    if plant is None and not recorder:
-        return None
-    return int(plant or 0) + sum(int(n) for n in recorder.values())
+    return int(run.finished.get("foreign_messages") or 0) + sum(int(n) for n in recorder.values())
 
 
 def recorded_fraction(run: RunData) -> dict[str, float | None]:
