@@ -15,7 +15,8 @@ from quartercar_scenario.runner import RunError
 from quartercar_scenario.scenario import Scenario
 
 # A process on the run's domain that only listens until sim time JOIN_AT_S, then forges answers with the
-# controller's name, finished events with the run's id and the provenance of a sine road. (Not plant states: the
+# controller's name, finished events with the run's id, the provenance of a sine road and notes that the road and
+# the controller exited. (Not plant states: the
 # controller takes those from anyone, and would answer them from its own publisher.)
 STRANGER = textwrap.dedent("""
     import json, sys, time
@@ -40,6 +41,9 @@ STRANGER = textwrap.dedent("""
     events = node.create_publisher(String, contract.PLANT_EVENTS, contract.latched_qos())
     metadata = node.create_publisher(String, "/recorder/metadata", contract.latched_qos())
     metadata.publish(String(data=json.dumps({"quartercar.parameters.road": {"profile": '"sine"'}})))
+    exited = node.create_publisher(String, contract.NODE_EXITED, contract.latched_qos())
+    for victim in ("road", "pid_controller"):
+        exited.publish(String(data=json.dumps({"run_id": seen["run_id"], "node": victim, "code": -9})))
     print("joined", flush=True)
     last, forged = -1, 0
     while True:
