@@ -218,3 +218,63 @@ def test_a_live_gain_change_is_recorded_with_its_time(runner, tmp_path):
     # had seen when it asked), before the run's end.
     assert int(clock_ns) * 1e-9 - 0.01 <= kp[0]["stamp_s"] < 1.5
     assert kp[0]["stamp_s"] >= 0.29
+
+
+def test_a_stranger_on_the_plain_force_topic_of_a_manual_loop_is_dropped(module_domain, tmp_path):
+    """A loop started by hand with a user's plain Float64 controller (always 0 N); a stranger that joins at 0.1 s
+    answers every state with 10 kN on the same topic."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from quartercar_recording.reader import read_recording
+
+    output = tmp_path / "plain.mcap"
+    nodes = [subprocess.Popen(["ros2", "run", "road_profile", "road_node", "--ros-args", "-p", "use_sim_time:=true"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
+             subprocess.Popen(["ros2", "run", "quartercar_recording", "recorder_node", "--ros-args",
+                               "-p", f"output:={output}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    contexts, executors = [], []
+    for _ in range(2):  # the controller and the stranger, each a participant of its own
+        contexts.append(rclpy.Context())
+        rclpy.init(context=contexts[-1])
+        executors.append(SingleThreadedExecutor(context=contexts[-1]))
+    controller = rclpy.create_node("plain_controller", context=contexts[0])
+    answer = controller.create_publisher(Float64, contract.ACTUATOR_FORCE, contract.loop_qos())
+    controller.create_subscription(JointState, contract.PLANT_JOINT_STATES, lambda m: answer.publish(Float64(data=0.0)),
+                                   contract.loop_qos())
+    stranger = rclpy.create_node("stranger", context=contexts[1])
+    forged = {}
+
+    def on_state(msg):
+        if contract.stamp_to_ns(msg.header.stamp) >= 100_000_000:
+            forged.setdefault("pub", stranger.create_publisher(Float64, contract.ACTUATOR_FORCE, contract.loop_qos()))
+            forged["pub"].publish(Float64(data=10_000.0))
+    stranger.create_subscription(JointState, contract.PLANT_JOINT_STATES, on_state, contract.loop_qos())
+    executors[0].add_node(controller)
+    executors[1].add_node(stranger)
+    plant = subprocess.Popen(["ros2", "run", "quartercar_plant", "plant_node", "--ros-args", "-p", "duration:=0.5",
+                              "-p", "min_state_subscribers:=3", "-p", "answer_timeout:=10.0"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 90
+        while plant.poll() is None and time.monotonic() < deadline:
+            for executor in executors:
+                executor.spin_once(timeout_sec=0.001)
+        assert plant.returncode == 0
+        time.sleep(1.0)
+    finally:
+        for process in nodes:
+            process.send_signal(signal.SIGINT)
+        for process in nodes:
+            process.wait(15)
+        for executor, context in zip(executors, contexts):
+            executor.shutdown()
+            rclpy.shutdown(context=context)
+    assert "pub" in forged  # the stranger did answer during the run
+    rec = read_recording(str(output))
+    effort = rec.topics[contract.PLANT_JOINT_STATES]["effort"][:, 0]
+    assert effort.size == 500 and np.all(effort == 0.0)
+    finished = next(json.loads(s) for s in rec.topics[contract.PLANT_EVENTS]["data"] if '"finished"' in s)
+    assert finished["foreign_messages"] > 0
