@@ -249,14 +249,16 @@ def test_a_stranger_on_the_plain_force_topic_of_a_manual_loop_is_dropped(module_
 
     def on_state(msg):
         if contract.stamp_to_ns(msg.header.stamp) >= 100_000_000:
-            forged.setdefault("pub", stranger.create_publisher(Float64, contract.ACTUATOR_FORCE, contract.loop_qos()))
+            if "pub" not in forged:
+                forged["pub"] = stranger.create_publisher(Float64, contract.ACTUATOR_FORCE, contract.loop_qos())
+                forged["at_ns"] = contract.stamp_to_ns(msg.header.stamp)
             forged["pub"].publish(Float64(data=10_000.0))
     stranger.create_subscription(JointState, contract.PLANT_JOINT_STATES, on_state, contract.loop_qos())
     executors[0].add_node(controller)
     executors[1].add_node(stranger)
     plant = subprocess.Popen(["ros2", "run", "quartercar_plant", "plant_node", "--ros-args", "-p", "duration:=0.5",
                               "-p", "min_state_subscribers:=3", "-p", "answer_timeout:=10.0"],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             stdout=open(tmp_path / "plant.log", "w"), stderr=subprocess.STDOUT)
     try:
         deadline = time.monotonic() + 90
         while plant.poll() is None and time.monotonic() < deadline:
@@ -272,7 +274,8 @@ def test_a_stranger_on_the_plain_force_topic_of_a_manual_loop_is_dropped(module_
         for executor, context in zip(executors, contexts):
             executor.shutdown()
             rclpy.shutdown(context=context)
-    assert "pub" in forged  # the stranger did answer during the run
+    assert "pub" in forged, "the stranger never answered"
+    print("FORGED AT", forged["at_ns"])
     rec = read_recording(str(output))
     effort = rec.topics[contract.PLANT_JOINT_STATES]["effort"][:, 0]
     assert effort.size == 500 and np.all(effort == 0.0)

@@ -125,20 +125,27 @@ class PlantNode(Node):
                 create_joint_state_subscription(self, contract.actuator_force_stamped_topic(channel.corner),
                                                 self._force_stamped_callback(channel), qos, raw,
                                                 self._answers_group),
-                intra_process.create_subscription(self, Float64, contract.actuator_force_topic(channel.corner),
-                                                  self._force_plain_callback(channel), qos)]
+                self._plain_subscription(contract.actuator_force_topic(channel.corner),
+                                         self._force_plain_callback(channel), qos)]
         for track, buffer in zip(car.tracks, self.engine.roads):
             self.loop_subscriptions += [
                 create_joint_state_subscription(self, contract.road_sample_topic(track),
                                                 self._road_sample_callback(buffer), qos, raw, self._answers_group),
-                intra_process.create_subscription(self, Float64, contract.road_displacement_topic(track),
-                                                  self._road_plain_callback(buffer), qos)]
+                self._plain_subscription(contract.road_displacement_topic(track), self._road_plain_callback(buffer),
+                                         qos)]
         # Across processes raw, and from the start taken by _take_exit_notes alone: a stranger's note must not
         # stop the run (composed, the EventsExecutor serves only typed subscriptions).
         self._exit_notes = (self.create_subscription(
             String, contract.NODE_EXITED, lambda data: self._on_node_exited(deserialize_message(data, String)),
             contract.latched_qos(), raw=True, callback_group=self._answers_group) if self.takes_answers else
             self.create_subscription(String, contract.NODE_EXITED, self._on_node_exited, contract.latched_qos()))
+
+    def _plain_subscription(self, topic: str, callback, qos):
+        """A plain Float64 twin: across processes raw, so that the Poller checks who sent each one."""
+        if not self.takes_answers:
+            return intra_process.create_subscription(self, Float64, topic, callback, qos)
+        return self.create_subscription(Float64, topic, lambda data: callback(deserialize_message(data, Float64)),
+                                        qos, raw=True, callback_group=self._answers_group)
 
     @property
     def loop(self) -> LoopSettings:
