@@ -251,7 +251,6 @@ def test_a_stranger_on_the_plain_force_topic_of_a_manual_loop_is_dropped(module_
         if contract.stamp_to_ns(msg.header.stamp) >= 100_000_000:
             if "pub" not in forged:
                 forged["pub"] = stranger.create_publisher(Float64, contract.ACTUATOR_FORCE, contract.loop_qos())
-                forged["at_ns"] = contract.stamp_to_ns(msg.header.stamp)
             forged["pub"].publish(Float64(data=10_000.0))
     stranger.create_subscription(JointState, contract.PLANT_JOINT_STATES, on_state, contract.loop_qos())
     executors[0].add_node(controller)
@@ -275,7 +274,6 @@ def test_a_stranger_on_the_plain_force_topic_of_a_manual_loop_is_dropped(module_
             executor.shutdown()
             rclpy.shutdown(context=context)
     assert "pub" in forged, "the stranger never answered"
-    print("FORGED AT", forged["at_ns"])
     rec = read_recording(str(output))
     effort = rec.topics[contract.PLANT_JOINT_STATES]["effort"][:, 0]
     assert effort.size == 500 and np.all(effort == 0.0)

@@ -107,12 +107,25 @@ def check_domain(node, domain_id: int, own_gids: set[bytes], others_may_be_here:
         time.sleep(0.02)
 
 
-def others_may_be_here(domain_id: int, environ, ours: int) -> bool:
+def check_before_run(domain_id: int, environ, node, make_node, own_gids, last_ports: set[int] | None) -> set[int]:
+    """Raise DomainTaken if a live stranger publishes on the domain (check_domain); node: the orchestrator's, or
+    None until make_node() makes it. The graph is watched for DISCOVERY_WAIT_S when our node is new or the
+    participants on this host changed since last_ports (the set this returns): a newcomer's endpoints may not be
+    discovered yet."""
+    ports = set(participants_on_host(domain_id))
+    others = others_may_be_here(domain_id, environ, ours=0 if node is None else 1, ports=ports)
+    wait = node is None or ports != last_ports
+    node = node or make_node()
+    check_domain(node, domain_id, own_gids(), others, wait)
+    return set(participants_on_host(domain_id))
+
+
+def others_may_be_here(domain_id: int, environ, ours: int, ports=None) -> bool:
     """Whether a live DDS participant other than our `ours` (0 or 1) may be on the domain: discovery reaches
     beyond this host, or more participants than ours hold a discovery port here. Otherwise what the graph shows
     is the ghosts of SIGKILLed processes (their endpoints linger until their lease runs out), which run nothing."""
     reach = environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip().upper()
-    return reach not in ("LOCALHOST", "OFF") or len(participants_on_host(domain_id)) > ours
+    return reach not in ("LOCALHOST", "OFF") or len(participants_on_host(domain_id) if ports is None else ports) > ours
 
 
 def own_gids(publishers) -> set[bytes]:

@@ -30,9 +30,8 @@ from quartercar_scenario.domain_check import (
     DomainTaken,
     RunIntake,
     RunLock,
-    check_domain,
+    check_before_run,
     guarded_publishers,
-    others_may_be_here,
     own_gids,
 )
 from quartercar_scenario.domain_lease import DOMAINS, DomainLease, NoFreeDomain, domain_in_use  # noqa: F401
@@ -162,6 +161,7 @@ class Runner:
         self.environ = dict(os.environ if environ is None else environ)
         self._recorder_environ = self.environ  # per run: the recorder's own transport (run())
         self._lease = None
+        self._ports_seen: set[int] | None = None  # the participants on the domain at the last check (domain_check)
         if domain_id is None:
             domain_id, how, self._lease = choose_domain(self.environ)
         else:
@@ -395,10 +395,8 @@ class Runner:
         lock = RunLock(self.domain_id)
         try:
             lock.acquire()
-            new = self._node is None
-            others = others_may_be_here(self.domain_id, self.environ, ours=0 if new else 1)
-            self._ros()
-            check_domain(self._node, self.domain_id, self._own_gids, others, wait=new)
+            self._ports_seen = check_before_run(self.domain_id, self.environ, self._node, self._ros,
+                                                lambda: self._own_gids, self._ports_seen)
             for intake in self._intakes:
                 intake.open()
         except DomainTaken as error:
