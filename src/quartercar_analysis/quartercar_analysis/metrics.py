@@ -140,12 +140,13 @@ def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters
 LOOP_HEALTH = ("late_steps", "late_steps_pct", "jitter_p99_us", "latency_p50_us", "latency_p99_us", "drift_s",
                "controller_timeouts", "controller_switches", "fallback_spans", "fallback_time_s", "road_stale_spans",
                "road_stale_time_s", "duplicate_answers", "late_answers", "rejected_forces", "clamped_forces",
-               "steps_per_s")
+               "foreign_messages", "steps_per_s")
 
 
 def loop_health(finished_event: dict) -> dict:
-    """Timing figures the plant reported at the end of the run (realtime ones are None in lockstep)."""
-    return {k: finished_event.get(k) for k in LOOP_HEALTH}
+    """Timing figures the plant reported at the end of the run (realtime ones are None in lockstep). A run whose
+    plant counts no foreign messages (offline, composed, a recording from before the count) had none reach it."""
+    return {k: finished_event.get(k, 0 if k == "foreign_messages" else None) for k in LOOP_HEALTH}
 
 
 def trajectory_metrics(traj, params, road_settings) -> dict:

@@ -15,6 +15,7 @@ from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import TimeReference
 from std_msgs.msg import Empty, Float64, String
 
@@ -31,13 +32,14 @@ from quartercar_common.node_support import (
     settings_guard,
     shutdown,
 )
-from quartercar_common.polling import POLL_WINDOW_S, SERVICE_SPIN_S, Poller
+from quartercar_common.polling import POLL_WINDOW_S, SERVICE_SPIN_S, Poller, SelfTakenGroup, take_queued
+from quartercar_common.run_endpoints import RunEndpoints, graph_publishers
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.description import robot_description
 from quartercar_plant.engine import PlantEngine, RoadSilentError, StepMessages
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
-from quartercar_plant.stepping import AnswerBuffer, CornerChannel, LoopSettings
+from quartercar_plant.stepping import AnswerBuffer, CornerChannel, LoopSettings, corner_node_name
 from quartercar_plant.vehicles import ModelSettings, QuarterCarPlant, VehicleParameters, VehiclePlant
 
 MATCH_SETTLE_S = 0.25       # peers seen this long before the start: their side of the match is done too
@@ -84,24 +86,7 @@ class PlantNode(Node):
         self.truth_pub = (JointStatePublisher(self, contract.PLANT_TRUE_JOINT_STATES, qos, joints, *[len(joints)] * 3)
                           if self.engine.modelled else None)
 
-        # The engine's buffers take the answers: one per corner (force), one per road track.
-        # Across processes the plant takes its answers from its readers and decodes them itself: busy-polled in
-        # lockstep, from a wait set in real time (polling.py).
-        self.takes_answers = not intra_process.active()
-        raw = self.takes_answers
-        self.loop_subscriptions = []
-        for channel in self.engine.channels:
-            self.loop_subscriptions += [
-                create_joint_state_subscription(self, contract.actuator_force_stamped_topic(channel.corner),
-                                                self._force_stamped_callback(channel), qos, raw),
-                intra_process.create_subscription(self, Float64, contract.actuator_force_topic(channel.corner),
-                                                  self._force_plain_callback(channel), qos)]
-        for track, buffer in zip(car.tracks, self.engine.roads):
-            self.loop_subscriptions += [
-                create_joint_state_subscription(self, contract.road_sample_topic(track),
-                                                self._road_sample_callback(buffer), qos, raw),
-                intra_process.create_subscription(self, Float64, contract.road_displacement_topic(track),
-                                                  self._road_plain_callback(buffer), qos)]
+        self._subscribe_answers(car, qos)
         self.start_requested = loop.autostart
         self.create_subscription(Empty, "/plant/start", self._on_start, contract.latched_qos())
         # Lockstep flow control: recorders on sim time say how far they have got (source -> time in ns).
@@ -113,7 +98,6 @@ class PlantNode(Node):
         self.progress_sub = self.create_subscription(TimeReference, contract.RECORDER_PROGRESS, self._on_progress,
                                                      contract.progress_qos())
         self._road_exit = ""  # an orchestrator said the road's process exited: why, for the road_lost event
-        self.create_subscription(String, contract.NODE_EXITED, self._on_node_exited, contract.latched_qos())
 
         # Taking answers needs an executor that does not queue an event per message (and one that serves raw
         # subscriptions); composed runs use the EventsExecutor.
@@ -124,6 +108,44 @@ class PlantNode(Node):
         self._poller = None
         self._next_service_spin = 0.0
         self._busy_tail = loop.busy_wait
+
+    def _subscribe_answers(self, car, qos) -> None:
+        """The engine's buffers take the answers: one per corner (force), one per road track."""
+        # Across processes the plant takes its answers from its readers and decodes them itself: busy-polled in
+        # lockstep, from a wait set in real time (polling.py).
+        self.takes_answers = not intra_process.active()
+        raw = self.takes_answers
+        # From the start the answers are the run's own publishers' alone (run_endpoints.py), and only the
+        # Poller takes them: the executor would hand over a stranger's sample unchecked.
+        self.endpoints = RunEndpoints(self.get_logger().warning)
+        self._answers_group = SelfTakenGroup()
+        self.loop_subscriptions = []
+        for channel in self.engine.channels:
+            self.loop_subscriptions += [
+                create_joint_state_subscription(self, contract.actuator_force_stamped_topic(channel.corner),
+                                                self._force_stamped_callback(channel), qos, raw,
+                                                self._answers_group),
+                self._plain_subscription(contract.actuator_force_topic(channel.corner),
+                                         self._force_plain_callback(channel), qos)]
+        for track, buffer in zip(car.tracks, self.engine.roads):
+            self.loop_subscriptions += [
+                create_joint_state_subscription(self, contract.road_sample_topic(track),
+                                                self._road_sample_callback(buffer), qos, raw, self._answers_group),
+                self._plain_subscription(contract.road_displacement_topic(track), self._road_plain_callback(buffer),
+                                         qos)]
+        # Across processes raw, and from the start taken by _take_exit_notes alone: a stranger's note must not
+        # stop the run (composed, the EventsExecutor serves only typed subscriptions).
+        self._exit_notes = (self.create_subscription(
+            String, contract.NODE_EXITED, lambda data: self._on_node_exited(deserialize_message(data, String)),
+            contract.latched_qos(), raw=True, callback_group=self._answers_group) if self.takes_answers else
+            self.create_subscription(String, contract.NODE_EXITED, self._on_node_exited, contract.latched_qos()))
+
+    def _plain_subscription(self, topic: str, callback, qos):
+        """A plain Float64 twin: across processes raw, so that the Poller checks who sent each one."""
+        if not self.takes_answers:
+            return intra_process.create_subscription(self, Float64, topic, callback, qos)
+        return self.create_subscription(Float64, topic, lambda data: callback(deserialize_message(data, Float64)),
+                                        qos, raw=True, callback_group=self._answers_group)
 
     @property
     def loop(self) -> LoopSettings:
@@ -158,7 +180,15 @@ class PlantNode(Node):
         if "divergence_limit" in changes:  # the URDF's joint limits
             self._publish_description()
         if target is not None:
+            self._admit_controller(target.lstrip("/"))
             self.engine.select(target)  # takes effect at the next step boundary
+
+    def _admit_controller(self, node: str) -> None:
+        """A controller the run is told to switch to is one of its own, also if it started after the run."""
+        for channel in self.engine.channels:
+            topics = [s.topic_name for s in self.loop_subscriptions if s.topic_name in (
+                contract.actuator_force_stamped_topic(channel.corner), contract.actuator_force_topic(channel.corner))]
+            self.endpoints.admit(graph_publishers(self, topics, corner_node_name(node, channel.corner)))
 
     def _change_model(self, changes: dict) -> None:
         raise ValueError("model and vehicle_speed are fixed once the plant runs")
@@ -237,9 +267,28 @@ class PlantNode(Node):
         self.clock_pub.publish(time_ns)
 
     def wait(self, answered, timeout: float) -> bool:
-        # Across processes the answers are busy-polled for a moment before the executor waits (polling.py).
-        return ((self._poller is not None and self._poller.poll(answered, POLL_WINDOW_S))
-                or self.wait_for(lambda: answered() or bool(self._road_exit), timeout) and answered())
+        # Across processes the answers are busy-polled for a moment before the Poller waits (polling.py).
+        if self._poller is None:
+            return self.wait_for(lambda: answered() or bool(self._road_exit), timeout) and answered()
+        if self._poller.poll(answered, POLL_WINDOW_S):
+            return True
+        deadline = time.monotonic() + timeout
+        while not (answered() or self._road_exit):
+            left = deadline - time.monotonic()
+            if shutdown.requested or left < 0:
+                return False
+            self._poller.wait(min(0.05, left))
+            self.executor_.spin_once(timeout_sec=0.0)  # the recorders' progress, services
+            self._take_exit_notes()
+        return answered()
+
+    def _take_exit_notes(self) -> None:
+        """An orchestrator's notes that a node exited, from the run's own orchestrator alone (run_endpoints.py)."""
+        if not self._answers_group.taken:
+            return
+        for data, info in take_queued(self._exit_notes, 10, origin=True):
+            if self.endpoints.accepts(contract.NODE_EXITED, info["publisher_gid"]):
+                self._on_node_exited(deserialize_message(data, String))
 
     def silence_reason(self) -> str:
         return self._road_exit
@@ -269,6 +318,7 @@ class PlantNode(Node):
     def _serve_services(self) -> None:
         if time.monotonic() >= self._next_service_spin:
             self.executor_.spin_once(timeout_sec=0.0)
+            self._take_exit_notes()
             self._next_service_spin = time.monotonic() + SERVICE_SPIN_S
 
     def between_steps(self) -> None:
@@ -301,6 +351,8 @@ class PlantNode(Node):
         return self.get_clock().now().nanoseconds
 
     def event(self, name: str, **fields) -> None:
+        if name == "finished":
+            fields["foreign_messages"] = self.endpoints.total
         self.events_pub.publish(String(data=json.dumps({"event": name, "run_id": self.loop.run_id, **fields})))
 
     def destroy_node(self):
@@ -372,7 +424,13 @@ class PlantNode(Node):
 
     def run(self) -> None:
         self.wait_for_peers()
-        self._poller = Poller(self.loop_subscriptions, self.context) if self.takes_answers else None
+        self._poller = None
+        if self.takes_answers:
+            # The run's own publishers are the ones matched now: a stranger joining later is dropped and counted.
+            self.endpoints.close(graph_publishers(self, [*(s.topic_name for s in self.loop_subscriptions),
+                                                         contract.NODE_EXITED]))
+            self._answers_group.taken = True
+            self._poller = Poller(self.loop_subscriptions, self.context, self.endpoints.accepts)
         self._next_service_spin = time.monotonic()
         self._busy_tail = self.loop.busy_wait
         if self.loop.mode == "realtime":

@@ -16,9 +16,11 @@ import sys
 import time
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterEvent
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, TimeReference
@@ -27,9 +29,10 @@ from std_msgs.msg import Float64, String
 from quartercar_common import contract, intra_process
 from quartercar_common.cdr import read_clock
 from quartercar_common.node_support import drive_sim_clock, run_node, shutdown
-from quartercar_common.polling import take_queued
+from quartercar_common.polling import ReaderWait, SelfTakenGroup, take_queued
+from quartercar_common.run_endpoints import RunEndpoints, graph_publishers
 
-from .loss import COUNTS_RECORD, SequenceGaps, counts_record
+from .loss import COUNTS_RECORD, FOREIGN_RECORD, SequenceGaps, counts_record
 from .player import adapted_request
 from .writer import (
     DEFAULT_CHUNK_SIZE_BYTES,
@@ -51,6 +54,14 @@ _MSG_CLASSES = {
 STATUS_TOPIC = "/recorder/status"
 # Provenance arriving after start (an orchestrator asks the nodes for their parameters first).
 METADATA_TOPIC = "/recorder/metadata"
+# The recorder takes its metadata and every message only from the publishers matched when the plant's first
+# message of the run comes (run_endpoints.py); what others send is dropped and counted (FOREIGN_RECORD).
+RUN_START_TOPICS = (contract.CLOCK, contract.PLANT_JOINT_STATES)
+# A parameter changed live on a node of the run: one JSON line per change, {"event": "parameter_changed", "node",
+# "name", "value", "stamp_s"} (stamp_s: the node's clock at the change, sim time in lockstep), written by the
+# recorder from /parameter_events into this topic of the file (it is not published).
+PARAMETER_CHANGES = "/recorder/parameter_changes"
+PARAMETER_EVENTS = "/parameter_events"
 STATUS_PERIOD_S = 0.1
 PROGRESS_PERIOD_S = 0.02  # on sim time: /recorder/progress at most this often (a lockstep plant waits on it)
 GRAPH_POLL_S = 0.2
@@ -116,16 +127,18 @@ def parse_metadata_json(text: str) -> dict[str, dict[str, str]]:
 class RecorderNode(Node):
     def __init__(self, **node_options):
         super().__init__("recorder", **node_options)
-        self.declare_parameter("output", "")
-        self.declare_parameter("topics", list(contract.TOPIC_TYPES))
-        self.declare_parameter("chunk_size_bytes", DEFAULT_CHUNK_SIZE_BYTES)
-        self.declare_parameter("max_chunk_duration_s", 1.0)
-        self.declare_parameter("metadata_json", "")
-        self.stop_after_run = bool(self.declare_parameter("stop_after_run", True).value)
+        # Read once, at the start: a later `ros2 param set` is refused (read-only) rather than ignored.
+        fixed = ParameterDescriptor(read_only=True)
+        self.declare_parameter("output", "", fixed)
+        self.declare_parameter("topics", list(contract.TOPIC_TYPES), fixed)
+        self.declare_parameter("chunk_size_bytes", DEFAULT_CHUNK_SIZE_BYTES, fixed)
+        self.declare_parameter("max_chunk_duration_s", 1.0, fixed)
+        self.declare_parameter("metadata_json", "", fixed)
+        self.stop_after_run = bool(self.declare_parameter("stop_after_run", True, fixed).value)
         self.run_finished: dict | None = None  # the plant's `finished` event, once recorded
         self._run_finished_at = 0.0
         # ros2 bag record's: each topic subscribed once it has publishers, with the QoS they offer (rosbag2's)
-        self.qos_from_publishers = bool(self.declare_parameter("qos_from_publishers", False).value)
+        self.qos_from_publishers = bool(self.declare_parameter("qos_from_publishers", False, fixed).value)
         output = self.get_parameter("output").value
         if not output:
             raise ValueError("parameter 'output' (path of the .mcap file) is required")
@@ -151,6 +164,7 @@ class RecorderNode(Node):
         self._channels: dict[str, int] = {}
         self._gaps: dict[str, SequenceGaps] = {}  # per topic received through DDS
         self._subs = []
+        self._waiter = None  # a ReaderWait of the drained subscriptions, rebuilt when they change
         self._open_since: float | None = None
         clock = self.get_clock()
         self._sim_time_ns = 0
@@ -162,7 +176,19 @@ class RecorderNode(Node):
         self._recorded_through_ns = -1  # sim time before which every queued message has been taken
         self._progress_sent_ns = -1
         self.metadata_records = 0
-        self.create_subscription(String, METADATA_TOPIC, self._on_metadata, contract.latched_qos())
+        self.endpoints = RunEndpoints(self.get_logger().warning)
+        # Every subscription of a recorder in its own process is drained by it (drain), never by the executor.
+        self._drained = SelfTakenGroup(taken=True)
+        if intra_process.active():  # composed: the orchestrator calls add_metadata
+            self.create_subscription(String, METADATA_TOPIC, self._on_metadata, contract.latched_qos())
+        else:
+            metadata = self.create_subscription(String, METADATA_TOPIC, lambda _data: None, contract.latched_qos(),
+                                                raw=True, callback_group=self._drained)
+            self._subs.append((metadata, lambda data, _info: self._on_metadata(deserialize_message(data, String))))
+            changes = self.create_subscription(ParameterEvent, PARAMETER_EVENTS, lambda _data: None,
+                                               qos_profile_parameter_events, raw=True, callback_group=self._drained)
+            self._subs.append((changes, self._on_parameter_event))
+        self._changes_channel: int | None = None
         self.poll_graph()
 
     def _on_metadata(self, msg: String) -> None:
@@ -172,6 +198,21 @@ class RecorderNode(Node):
             self.get_logger().error(f"ignored {METADATA_TOPIC}: {exc}")
             return
         self.add_metadata(records)
+
+    def _on_parameter_event(self, data: bytes, _info) -> None:
+        """Record each live change of a parameter (not the declarations at start-up) in PARAMETER_CHANGES."""
+        event = deserialize_message(data, ParameterEvent)
+        if not event.changed_parameters:
+            return
+        if self._changes_channel is None:
+            self._changes_channel = self.writer.add_topic(PARAMETER_CHANGES, "std_msgs/msg/String",
+                                                          qos_profiles_yaml())
+        now = self.log_time_ns()
+        for parameter in event.changed_parameters:
+            line = json.dumps({"event": "parameter_changed", "node": event.node, "name": parameter.name,
+                               "value": parameter_value_to_python(parameter.value),
+                               "stamp_s": contract.stamp_to_ns(event.stamp) * 1e-9})
+            self.writer.write(self._changes_channel, now, now, serialize_message(String(data=line)))
 
     def add_metadata(self, records: dict[str, dict[str, str]]) -> None:
         """Metadata records for the file (what /recorder/metadata carries; a composed run calls it directly)."""
@@ -263,10 +304,11 @@ class RecorderNode(Node):
                                                           contract.progress_qos())
             if topic == contract.PLANT_EVENTS and self.stop_after_run:
                 callback = self._watch_run_end(callback)
-            sub = self.create_subscription(msg_class, topic, callback, qos, raw=True)
+            sub = self.create_subscription(msg_class, topic, callback, qos, raw=True, callback_group=self._drained)
             # /clock first in every drain, so what is drained with it is logged at the newest sim time.
             self._subs.insert(0 if topic == contract.CLOCK else len(self._subs), (sub, callback))
         self._pending = still
+        self._waiter = None
 
     def drain(self, max_per_topic: int = 2000) -> int:
         """Take every queued sample of every subscription right now.
@@ -283,13 +325,18 @@ class RecorderNode(Node):
             if callback is None:
                 continue  # in-process: written on delivery
             count = 0
-            for got in take_queued(sub, max_per_topic):
+            topic = sub.topic_name
+            for got in take_queued(sub, max_per_topic, origin=True):
+                count += 1
+                if not self.endpoints.closed and topic in RUN_START_TOPICS:
+                    self._close_endpoints()
+                if not self.endpoints.accepts(topic, got[1]["publisher_gid"]):
+                    continue
                 try:
                     callback(*got)
                 except WriterError as exc:  # one unrecordable message must not end the recording
                     self.get_logger().error(f"{sub.topic_name}: message not recorded: {exc}",
                                             throttle_duration_sec=5.0)
-                count += 1
             taken += count
             emptied = emptied and count < max_per_topic  # at the limit, more may be waiting
         if emptied:
@@ -298,6 +345,17 @@ class RecorderNode(Node):
             # been published (a plain twin sent after its stamped answer at most a step later), and are recorded.
             self._recorded_through_ns = clock_before
         return taken
+
+    def _close_endpoints(self) -> None:
+        """The plant's first message of the run: the publishers matched now are the run's (run_endpoints.py)."""
+        self.endpoints.close(graph_publishers(self, [sub.topic_name for sub, callback in self._subs
+                                                     if callback is not None]))
+
+    def wait_for_messages(self, seconds: float) -> None:
+        """Sleep until a subscription has a message, or seconds have passed."""
+        if self._waiter is None:
+            self._waiter = ReaderWait([sub for sub, callback in self._subs if callback is not None], self.context)
+        self._waiter.wait(seconds)
 
     def drain_until_quiet(self, quiet_s: float = 0.05, limit_s: float = 2.0) -> None:
         """Drain until nothing has arrived for quiet_s (at most limit_s): the last samples of a run may
@@ -379,7 +437,7 @@ class RecorderNode(Node):
                 "bytes": self.writer.bytes_written + self.writer.open_chunk_bytes,
                 "pending_topics": list(self._pending),
                 "publisher_counts": {sub.topic_name: sub.get_publisher_count() for sub, _ in self._subs},
-                "metadata_records": self.metadata_records}
+                "metadata_records": self.metadata_records, "foreign_messages": dict(self.endpoints.foreign)}
 
     def publish_status(self) -> None:
         self.status_pub.publish(String(data=json.dumps(self.status())))
@@ -409,6 +467,8 @@ class RecorderNode(Node):
     def finish(self) -> str:
         if self._gaps:
             self.writer.add_metadata(COUNTS_RECORD, counts_record(self.writer.message_counts, self._gaps))
+        if self.endpoints.foreign:
+            self.writer.add_metadata(FOREIGN_RECORD, {t: str(n) for t, n in self.endpoints.foreign.items()})
         self.writer.close()
         counts = self.writer.message_counts
         return (f"recorder: wrote {sum(counts.values())} messages to {self.output}: "
@@ -433,14 +493,14 @@ def spin_recorder(node: RecorderNode) -> None:
                 took += taken
                 if stop() or time.monotonic() >= min(next_status, next_progress):
                     break
-            if not took:  # idle: sleep in the executor until something arrives
-                executor.spin_once(timeout_sec=0.05)
+            if not took:  # idle: sleep until something arrives
+                node.wait_for_messages(0.05)
             now = time.monotonic()
             if now >= next_progress:
                 node.publish_progress()
                 next_progress = now + PROGRESS_PERIOD_S
             if now >= next_status:
-                executor.spin_once(timeout_sec=0.0)  # the metadata topic, while the loop keeps us busy
+                executor.spin_once(timeout_sec=0.0)  # services, parameters
                 next_status = now + STATUS_PERIOD_S
                 node.flush_if_stale()
                 node.publish_status()

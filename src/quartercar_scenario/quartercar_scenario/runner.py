@@ -26,6 +26,14 @@ from quartercar_common.discovery import discovery_defaults, udp_only_environment
 from quartercar_plant.sensors import publishes_true_state
 from quartercar_plant.stepping import corner_node_name
 from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
+from quartercar_scenario.domain_check import (
+    DomainTaken,
+    RunIntake,
+    RunLock,
+    check_before_run,
+    guarded_publishers,
+    own_gids,
+)
 from quartercar_scenario.domain_lease import DOMAINS, DomainLease, NoFreeDomain, domain_in_use  # noqa: F401
 from quartercar_scenario.executables import find_executable
 from quartercar_scenario.scenario import NodeSpec, Scenario
@@ -188,6 +196,7 @@ class Runner:
         self.environ = dict(os.environ if environ is None else environ)
         self._recorder_environ = self.environ  # per run: the recorder's own transport (run())
         self._lease = None
+        self._ports_seen: set[int] | None = None  # the participants on the domain at the last check (domain_check)
         if domain_id is None:
             domain_id, how, self._lease = choose_domain(self.environ)
         else:
@@ -228,14 +237,17 @@ class Runner:
             self._node = rclpy.create_node("quartercar_simulate")
             self._events: list[dict] = []
             self._status: dict = {}
-            self._node.create_subscription(String, contract.PLANT_EVENTS, self._on_event, contract.latched_qos())
+            warn = lambda line: self.log(f"warning: {line}")  # noqa: E731
+            # Only the run's plant's events and its recorder's status count once it starts (domain_check.py).
+            self._intakes = [RunIntake(self._node, contract.PLANT_EVENTS, self._on_event, warn),
+                             RunIntake(self._node, "/recorder/status", self._on_status, warn)]
             self._run_id = ""
             self._output = ""  # the current run's recording: the recorder status that names it is this run's
             self._statuses: list[tuple[float, dict]] = []  # until the start: when each status came
-            self._node.create_subscription(String, "/recorder/status", self._on_status, contract.latched_qos())
             self._sim_time_s = 0.0
             self._Empty, self._String = Empty, String
             self._exit_pub = self._node.create_publisher(String, contract.NODE_EXITED, contract.latched_qos())
+            self._own_gids = own_gids([self._exit_pub])  # the domain check's exception
         return self._node
 
     def _on_status(self, msg) -> None:
@@ -264,8 +276,18 @@ class Runner:
             self._lease.release()
             self._lease = None
 
+    def _start_plant(self, start_pub) -> None:
+        """The run starts: from now on only its plant's events and its recorder's status count, and its endpoints
+        are left out of this Runner's next domain check (domain_check.py)."""
+        for intake in self._intakes:
+            intake.start()
+        self._own_gids |= guarded_publishers(self._node)
+        start_pub.publish(self._Empty())
+
     def _spin(self, seconds: float) -> None:
         self._rclpy.spin_once(self._node, timeout_sec=seconds)
+        for intake in self._intakes:
+            intake.take()
 
     def node_parameters(self, name: str, timeout: float = 30.0, request_timeout: float = 1.0,
                         check_alive=lambda: None) -> dict:
@@ -407,6 +429,24 @@ class Runner:
 
     def run(self, scenario: Scenario, output: str, log_dir: str | None = None,
             extra_metadata: dict | None = None, composed: bool | None = None) -> RunResult:
+        """Run one scenario, alone on the domain (domain_check.py): refused with a RunError otherwise."""
+        lock = RunLock(self.domain_id)
+        try:
+            lock.acquire()
+            self._ports_seen = check_before_run(self.domain_id, self.environ, self._node, self._ros,
+                                                lambda: self._own_gids, self._ports_seen)
+            for intake in self._intakes:
+                intake.open()
+        except DomainTaken as error:
+            lock.release()
+            raise RunError(str(error)) from None
+        try:
+            return self._run_alone(scenario, output, log_dir, extra_metadata, composed)
+        finally:
+            lock.release()
+
+    def _run_alone(self, scenario: Scenario, output: str, log_dir: str | None, extra_metadata: dict | None,
+                   composed: bool | None) -> RunResult:
         composed = self.composed if composed is None else composed
         started = time.monotonic()
         self._realtime = scenario.mode == "realtime"
@@ -484,7 +524,7 @@ class Runner:
             self._statuses = None
             while time.monotonic() < seen_at + WRITER_SIDE_SETTLE_S:
                 self._spin(min(0.05, seen_at + WRITER_SIDE_SETTLE_S - time.monotonic()))
-            start_pub.publish(self._Empty())
+            self._start_plant(start_pub)
             budget = max(120.0, 20 * scenario.duration)
             # Once stepping, the plant handles a dead road or controller itself (stop, hold or fall
             # back, as an event in the recording): only the plant and the recorder must stay alive.
