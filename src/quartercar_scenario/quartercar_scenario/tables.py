@@ -35,7 +35,8 @@ HEADLINE = ("rise_time_s", "settling_time_s", "overshoot_pct", "peak_body_displa
 # Shown by default too, but only when a figure is not its healthy value: what went wrong is never hidden.
 HEALTHY = {"wheel_lift_off": False, "travel_beyond_limit": False, "linear_model_valid": True, "diverged": False,
            "controller_timeouts": 0, "controller_switches": 0, "fallback_spans": 0, "fallback_time_s": 0.0,
-           "road_stale_spans": 0, "road_stale_time_s": 0.0, "duplicate_answers": 0, "late_answers": 0,
+           "road_stale_spans": 0, "road_stale_time_s": 0.0, "foreign_messages": 0, "duplicate_answers": 0,
+           "late_answers": 0,
            "rejected_forces": 0, "clamped_forces": 0}
 
 
