@@ -18,6 +18,7 @@ and the unloading peak is the wheel's rebound, a smooth extremum.
 Ride figures: RMS and peak body acceleration, its ISO 2631-1 Wk-weighted RMS, VDV and
 comfort reaction (comfort.py), RMS suspension travel, RMS dynamic tire force, and the peak and
 RMS of the dynamic tire force relative to the static tire load (Mb + Mu) g.
+kt, Mb and Mu are those in force at each sample: a run's plant parameters may change during it.
 Validity: the linear tire model holds only while the tire stays compressed:
 a dynamic tire force below -static load means wheel lift-off; suspension travel
 beyond SUSPENSION_TRAVEL_LIMIT_M would hit the bump stops. Either flag means the
@@ -99,8 +100,13 @@ def steady_amplitude_ratio(time_s, x1, x3, frequency, settle_periods: int = 3) -
     return None if road_span == 0 else float(np.ptp(x1[mask]) / road_span)
 
 
-def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters, road_settings=None) -> dict:
-    """The foundation's metric keys for one run (steps/sim_time/wall_time are added by the caller)."""
+def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters, road_settings=None,
+                tire_stiffness=None, static_tire_load_n=None) -> dict:
+    """The foundation's metric keys for one run (steps/sim_time/wall_time are added by the caller).
+
+    tire_stiffness (N/m), static_tire_load_n (N): the values in force at each sample, for a run whose plant
+    parameters changed during it; by default params' own, for every sample.
+    """
     x1, x2, accel, force, road = (np.asarray(a, dtype=float) for a in (x1, x2, accel, force, road))
     out = dict.fromkeys(STEP_METRICS)
     out["steady_amplitude_ratio"] = None
@@ -112,8 +118,10 @@ def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters
         out["steady_amplitude_ratio"] = steady_amplitude_ratio(time_s, x1, road, road_settings.frequency)
     empty = x1.size == 0
     travel = x1 - x2
-    tire_force = params.tire_stiffness * (road - x2)  # spring part, compression positive
-    static = params.static_tire_load_n
+    kt = params.tire_stiffness if tire_stiffness is None else np.asarray(tire_stiffness, dtype=float)
+    static = params.static_tire_load_n if static_tire_load_n is None else np.asarray(static_tire_load_n, dtype=float)
+    tire_force = kt * (road - x2)  # spring part, compression positive
+    tire_load = tire_force / static  # relative to the static load in force at each sample
     rms = (lambda a: None if empty else float(np.sqrt(np.mean(a ** 2))))
     peak = (lambda a: None if empty else float(np.max(np.abs(a))))
     out.update(
@@ -126,11 +134,11 @@ def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters
         max_dynamic_tire_force_n=peak(tire_force),
         rms_dynamic_tire_force_n=rms(tire_force),
         peak_tire_unloading_n=None if empty else max(0.0, -float(np.min(tire_force))),
-        max_dynamic_tire_load_pct=None if empty else 100.0 * peak(tire_force) / static,
-        rms_dynamic_tire_load_pct=None if empty else 100.0 * rms(tire_force) / static,
+        max_dynamic_tire_load_pct=None if empty else 100.0 * peak(tire_load),
+        rms_dynamic_tire_load_pct=None if empty else 100.0 * rms(tire_load),
         rms_force_n=rms(force),
         peak_force_n=peak(force),
-        wheel_lift_off=None if empty else bool(np.min(tire_force) < -static),
+        wheel_lift_off=None if empty else bool(np.min(tire_load) < -1.0),
         travel_beyond_limit=None if empty else bool(peak(travel) > SUSPENSION_TRAVEL_LIMIT_M),
     )
     out["linear_model_valid"] = None if empty else not (out["wheel_lift_off"] or out["travel_beyond_limit"])

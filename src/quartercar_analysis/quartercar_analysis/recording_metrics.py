@@ -10,6 +10,13 @@ import numpy as np
 
 from quartercar_analysis.metrics import STEP_METRICS, loop_health, run_metrics
 from quartercar_analysis.offline import Trajectory
+from quartercar_analysis.parameters_in_force import (
+    PARAMETER_CHANGES,
+    first_sample_in_force,
+    node_changes,
+    parameter_timeline,
+    per_sample,
+)
 from quartercar_analysis.vehicle_metrics import vehicle_metrics
 from quartercar_analysis.vehicle_offline import VehicleTrajectory
 from quartercar_common import contract
@@ -41,6 +48,9 @@ class RunData:
     # A half or full car: the whole run; `trajectory` is then its first corner seen as a quarter car.
     vehicle: VehicleTrajectory | None = None
     vehicle_params: VehicleParameters | None = None
+    # A quarter car whose plant parameters changed during the run: [(first sample, parameters in force from it)];
+    # empty: `params` throughout.
+    params_in_force: list = field(default_factory=list)
 
     @property
     def finished(self) -> dict:
@@ -99,6 +109,33 @@ def _events(rec) -> tuple[list[dict], float | None]:
     return events, started_s
 
 
+def _plant_timeline(path: str, rec, start, states: dict, n: int) -> tuple[list, list[str]]:
+    """The plant's parameters in force at each of the first n samples (parameters_in_force.py) from `start` and
+    the recorded live changes of the plant's `start`-class parameters, and a warning per change not placed."""
+    changes = [c for c in node_changes(rec.topics.get(PARAMETER_CHANGES, {}).get("data", []))
+               if c.name in type(start).names()]
+    if not changes:
+        return [(0, start)], []
+    # Read only for a run with changes to place: one more message a step.
+    clock = read_recording(path, topics=(contract.CLOCK,)).topics.get(contract.CLOCK, {})
+    publish_s = states["publish_time_ns"][:n] * 1e-9 if "publish_time_ns" in states else np.zeros(0)
+    clock_publish_s = clock["publish_time_ns"] * 1e-9 if "publish_time_ns" in clock else np.zeros(0)
+    placed, warnings = [], []
+    for change in changes:
+        index = first_sample_in_force(change.stamp_s, states["stamp_s"][:n], publish_s, clock.get("clock_s", ()),
+                                      clock_publish_s)
+        if index is None:
+            warnings.append(f"{path}: the plant's {change.name} changed to {change.value!r} at {change.stamp_s:.6f} s "
+                            f"on a clock the samples are not on: its metrics use the value before it")
+        else:
+            placed.append((index, change.name, change.value))
+    try:
+        return parameter_timeline(start, placed), warnings
+    except ValueError as error:
+        return [(0, start)], [*warnings, f"{path}: a recorded change of the plant's parameters is refused ({error}): "
+                                         f"its metrics use the parameters at the start"]
+
+
 def _vehicle_trajectory(path: str, model: str, params: VehicleParameters, states: dict, imu: dict,
                         road: dict, time_s: np.ndarray) -> VehicleTrajectory:
     """Columns by joint name; pitch and roll accelerations from the plant's own equations."""
@@ -128,7 +165,8 @@ def _vehicle_trajectory(path: str, model: str, params: VehicleParameters, states
 
 
 def load_run(path: str) -> RunData:
-    rec = read_recording(path, topics=(STATES, TRUE_STATES, IMU, ROAD, EVENTS))  # what metrics use: ~2x faster
+    # only what metrics use: ~2x faster
+    rec = read_recording(path, topics=(STATES, TRUE_STATES, IMU, ROAD, EVENTS, PARAMETER_CHANGES))
     for topic in rec.undecoded:  # only their times were read: as if absent (a warning says why)
         rec.topics.pop(topic)
     states = rec.topics.get(STATES)
@@ -160,16 +198,20 @@ def load_run(path: str) -> RunData:
         command = np.append(states["effort"][1:n, 0], np.nan)
         states, accel, x3 = truth, None, x3[:n]
     position, velocity, effort = states["position"][:n], states["velocity"][:n], states["effort"][:n]
+    timeline, warnings = _plant_timeline(path, rec, params, states, n)
     if accel is None:
-        accel = (-params.suspension_stiffness * (position[:, 0] - position[:, 1])
-                 - params.suspension_damping * (velocity[:, 0] - velocity[:, 1]) + effort[:, 0]) / params.sprung_mass
+        ks, cs, mb = (per_sample(timeline, n, name) for name in ("suspension_stiffness", "suspension_damping",
+                                                                   "sprung_mass"))
+        accel = (-ks * (position[:, 0] - position[:, 1]) - cs * (velocity[:, 0] - velocity[:, 1])
+                 + effort[:, 0]) / mb
     time_s = _run_time_s(states["stamp_s"][:n], events, plant_values, started_s)
     trajectory = Trajectory(time_s, position[:, 0], position[:, 1], velocity[:, 0], velocity[:, 1],
                             accel, effort[:, 0], command, x3)
     road_settings = _road_settings(meta)
     scenario = _decoded(meta.get("quartercar.scenario", {}))
-    return RunData(path, trajectory, params, road_settings, scenario, events, rec.complete, list(rec.warnings),
-                   dict(rec.message_counts), meta)
+    return RunData(path, trajectory, params, road_settings, scenario, events, rec.complete,
+                   [*rec.warnings, *warnings], dict(rec.message_counts), meta,
+                   params_in_force=timeline if len(timeline) > 1 else [])
 
 
 def _road_settings(meta: dict, node: str = "road") -> RoadSettings | None:
@@ -196,8 +238,13 @@ def _load_vehicle_run(path: str, rec, model: str, plant_values: dict, events: li
     # The road settings (for step metrics) of the one road, or of the left track of a full car.
     road_settings = _road_settings(meta, "road" if "quartercar.parameters.road" in meta else "road_left")
     scenario = _decoded(meta.get("quartercar.scenario", {}))
+    changed = sorted({c.name for c in node_changes(rec.topics.get(PARAMETER_CHANGES, {}).get("data", []))
+                      if c.name in VehicleParameters.names()})
+    # Not yet followed for a half or full car: say so rather than give figures for parameters no longer in force.
+    warnings = [f"{path}: the plant's {', '.join(changed)} changed during the run: the {model} car's metrics use "
+                f"the values at its start"] if changed else []
     return RunData(path, vehicle.corner(first), vehicle_params.quarter_car(first.split("_")[0]), road_settings,
-                   scenario, events, rec.complete, list(rec.warnings), dict(rec.message_counts), meta,
+                   scenario, events, rec.complete, [*rec.warnings, *warnings], dict(rec.message_counts), meta,
                    vehicle=vehicle, vehicle_params=vehicle_params)
 
 
@@ -207,7 +254,7 @@ def metrics_of(run: RunData) -> dict:
         out = {"model": run.vehicle.model, **vehicle_metrics(run.vehicle, run.vehicle_params, run.road)}
     else:
         out = run_metrics(t.time_s, t.body_displacement_m, t.wheel_displacement_m, t.body_acceleration_mps2,
-                          t.force_n, t.road_m, run.params, run.road)
+                          t.force_n, t.road_m, run.params, run.road, **_tire_in_force(run))
     finished = run.finished
     out.update(steps=int(t.time_s.size),
                sim_time_s=float(finished.get("steps", t.time_s.size)) * float(
@@ -221,6 +268,14 @@ def metrics_of(run: RunData) -> dict:
     if diverged:  # response figures of an unstable loop mean nothing: say so instead
         out.update(dict.fromkeys((*STEP_METRICS, "steady_amplitude_ratio")), divergence=diverged.get("message"))
     return out
+
+
+def _tire_in_force(run: RunData) -> dict:
+    """run_metrics' per-sample tire stiffness and static tire load, for a run whose plant parameters changed."""
+    if not run.params_in_force:
+        return {}
+    n = run.trajectory.time_s.size
+    return {name: per_sample(run.params_in_force, n, name) for name in ("tire_stiffness", "static_tire_load_n")}
 
 
 def foreign_messages(run: RunData) -> int:
