@@ -20,8 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# Written by the recorder node (quartercar_recording.recorder_node.PARAMETER_CHANGES, a module that needs rclpy).
-PARAMETER_CHANGES = "/recorder/parameter_changes"
+from quartercar_common import contract
+
+PARAMETER_CHANGES = contract.PARAMETER_CHANGES
 PLANT_NODE = "plant"
 # A change at most this long before the first sample or after the last is still placed on the run (made while
 # the nodes were being started, or as the run ended); it is then in force from the first sample, or from none.

@@ -22,6 +22,10 @@ TF = "/tf"
 # Lockstep flow control: a recorder on sim time says up to which time it has taken every message
 # (time_ref; source: its output file), and the plant never runs more than max_unrecorded_steps past it.
 RECORDER_PROGRESS = "/recorder/progress"  # sensor_msgs/TimeReference
+# Not published: a topic of the recording, written by the recorder from /parameter_events. A parameter changed
+# live on a node of the run, one JSON line per change: {"event": "parameter_changed", "node", "name", "value",
+# "stamp_s"}, stamp_s on the changing node's clock (sim time on use_sim_time; the plant's is the wall clock).
+PARAMETER_CHANGES = "/recorder/parameter_changes"  # std_msgs/String
 # An orchestrator (quartercar simulate) says a node process of its run exited (JSON: run_id, node, code),
 # so a lockstep plant stops waiting for that node's answers at once instead of after answer_timeout.
 NODE_EXITED = "/quartercar/node_exited"   # std_msgs/String

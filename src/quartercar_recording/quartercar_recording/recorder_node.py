@@ -57,10 +57,7 @@ METADATA_TOPIC = "/recorder/metadata"
 # The recorder takes its metadata and every message only from the publishers matched when the plant's first
 # message of the run comes (run_endpoints.py); what others send is dropped and counted (FOREIGN_RECORD).
 RUN_START_TOPICS = (contract.CLOCK, contract.PLANT_JOINT_STATES)
-# A parameter changed live on a node of the run: one JSON line per change, {"event": "parameter_changed", "node",
-# "name", "value", "stamp_s"} (stamp_s: the node's clock at the change, sim time in lockstep), written by the
-# recorder from /parameter_events into this topic of the file (it is not published).
-PARAMETER_CHANGES = "/recorder/parameter_changes"
+PARAMETER_CHANGES = contract.PARAMETER_CHANGES
 PARAMETER_EVENTS = "/parameter_events"
 STATUS_PERIOD_S = 0.1
 PROGRESS_PERIOD_S = 0.02  # on sim time: /recorder/progress at most this often (a lockstep plant waits on it)
