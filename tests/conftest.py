@@ -14,7 +14,9 @@ def pytest_configure(config):
 @pytest.fixture(scope="module")
 def runner(module_domain):
     from quartercar_scenario.runner import Runner
-    r = Runner(log=lambda *_: None)
+    # Normal scheduling in realtime too: a run at SCHED_FIFO starves the start of the other worker's nodes (its
+    # import of rclpy then outlasts the 30 s wait for them). The scheduling tests make a Runner of their own.
+    r = Runner(log=lambda *_: None, rt_priority=0)
     yield r
     r.close()
 

@@ -15,6 +15,10 @@ from quartercar_common import contract
 STARTED_LIMIT_S = 90.0
 
 
+# Normal scheduling: a run at SCHED_FIFO starves the start of the other test worker's nodes.
+REALTIME = ["--mode", "realtime", "--rt-priority", "0"]
+
+
 def descendants(pid: int) -> list[int]:
     out = []
     try:
@@ -103,7 +107,7 @@ def test_in_realtime_a_controller_stopped_and_continued_is_taken_back_and_the_ru
     beyond max_fallback_pct (1 %): exit 3 with one line, and the metrics count the span."""
     from quartercar_analysis.recording_metrics import load_run
 
-    run = simulate_and_act(events_listener, tmp_path, ["--mode", "realtime", "--profile", "sine", "--controller",
+    run = simulate_and_act(events_listener, tmp_path, [*REALTIME, "--profile", "sine", "--controller",
                                                        "pid", "--duration", "6"], "pid_controller", 1.0,
                            stop_for(1.5))
     assert run["code"] == 3, run["stderr"]
@@ -128,7 +132,7 @@ def test_in_realtime_a_controller_stopped_and_continued_is_taken_back_and_the_ru
 @pytest.mark.parametrize("allow", [False, True])
 def test_in_realtime_a_dead_road_fails_the_run_unless_allowed(events_listener, tmp_path, allow):
     """SIGKILL of the road 1 s into 5 s: the road is held at its last height for the rest: degraded."""
-    run = simulate_and_act(events_listener, tmp_path, ["--mode", "realtime", "--profile", "sine", "--duration", "5",
+    run = simulate_and_act(events_listener, tmp_path, [*REALTIME, "--profile", "sine", "--duration", "5",
                                                        *(["--allow-degraded"] if allow else [])], "road", 1.0,
                            lambda pid: os.kill(pid, signal.SIGKILL))
     metrics = json.loads(run["stdout"])

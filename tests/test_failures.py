@@ -267,7 +267,8 @@ SIGTERM_NODES = [
     ("road_profile", "road_node", []),
     ("quartercar_controller", "pid_controller", []),
     ("quartercar_controller", "passive_controller", []),
-    ("quartercar_recording", "recorder_node", ["-p", "output:={tmp}/term.mcap"]),
+    # It would close its file and exit once the plant's SIGTERM ends the run: kept running for its own SIGTERM.
+    ("quartercar_recording", "recorder_node", ["-p", "output:={tmp}/term.mcap", "-p", "stop_after_run:=false"]),
 ]
 
 

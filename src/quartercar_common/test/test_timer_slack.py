@@ -9,12 +9,14 @@ pytest.importorskip("rclpy")
 
 from quartercar_common.node_support import REALTIME_TIMER_SLACK_NS, set_timer_slack
 
-PR_GET_TIMERSLACK = 30
+PR_SET_TIMERSLACK, PR_GET_TIMERSLACK = 29, 30
+OWN_SLACK_NS = 50_000  # the kernel's default: what this thread keeps, whatever an earlier test of the worker set
 
 
 def test_the_slack_is_the_calling_threads_own():
     libc = ctypes.CDLL(None)
     before = libc.prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0)
+    assert libc.prctl(PR_SET_TIMERSLACK, OWN_SLACK_NS, 0, 0, 0) == 0
     seen = {}
 
     def in_a_thread():
@@ -24,4 +26,7 @@ def test_the_slack_is_the_calling_threads_own():
     thread.start()
     thread.join()
     assert seen == {"set": True, "slack": 1000}
-    assert libc.prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0) == before != 1000  # this thread kept its own
+    try:
+        assert libc.prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0) == OWN_SLACK_NS  # this thread kept its own
+    finally:
+        libc.prctl(PR_SET_TIMERSLACK, before, 0, 0, 0)
