@@ -1,12 +1,10 @@
 """The quarter-car metrics use the plant parameters in force at each sample: the run's start values, then each
 live change the recorder wrote, from the first sample the plant published after it."""
 import json
-import subprocess
-import sys
-import textwrap
 
 import numpy as np
 import pytest
+from live_tuner import tuned_run
 
 from quartercar_analysis.metrics import run_metrics
 from quartercar_analysis.parameters_in_force import (
@@ -175,50 +173,6 @@ def test_run_metrics_takes_per_sample_tire_stiffness_and_static_load():
         assert got[name] == pytest.approx(value, rel=1e-12), name
 
 
-SET_PLANT = textwrap.dedent("""
-    import sys
-    import rclpy
-    from rclpy.parameter import Parameter
-    from rclpy.parameter_client import AsyncParameterClient
-    from rosgraph_msgs.msg import Clock
-    from quartercar_common import contract
-
-    rclpy.init()
-    node = rclpy.create_node("tuner")
-    seen = {"ns": -1}
-    node.create_subscription(Clock, contract.CLOCK, lambda m: seen.update(ns=contract.stamp_to_ns(m.clock)),
-                             contract.loop_qos())
-    while seen["ns"] < float(sys.argv[1]) * 1e9:
-        rclpy.spin_once(node, timeout_sec=0.01)
-    client = AsyncParameterClient(node, "plant")
-    client.wait_for_services(timeout_sec=30)
-    asked_ns = seen["ns"]  # the newest clock when it asks (spinning for the answer takes newer ones)
-    future = client.set_parameters([Parameter(sys.argv[2], value=float(sys.argv[3]))])
-    rclpy.spin_until_future_complete(node, future, timeout_sec=30)
-    print(asked_ns, future.result().results[0].successful, flush=True)
-""")
-
-
-def _tuned_run(runner, tmp_path, scenario, name, value):
-    """Run `scenario` while a tuner sets the plant's `name` to `value` once sim time reaches 0.3 s; the file and
-    the newest sim time (ns) the tuner had seen when it asked."""
-    script = tmp_path / "tuner.py"
-    script.write_text(SET_PLANT)
-    tuner = subprocess.Popen([sys.executable, str(script), "0.3", name, str(value)], stdout=subprocess.PIPE,
-                             text=True)
-    output = str(tmp_path / "tuned.mcap")
-    try:
-        runner.run(scenario, output)
-        said, _ = tuner.communicate(timeout=60)
-    finally:
-        if tuner.poll() is None:
-            tuner.kill()
-            tuner.wait()
-    seen_ns, successful = said.split()
-    assert successful == "True"
-    return output, int(seen_ns)
-
-
 def _one_step_error(params, states, roads, k):
     """|x2 at k+1 as recorded - as the plant's exact discretization with `params` gives it from the state at k|."""
     (x1, x2), (v1, v2), x3 = states["position"][k], states["velocity"][k], roads["position"][:, 0]
@@ -233,9 +187,8 @@ def _one_step_error(params, states, roads, k):
 def test_a_lockstep_run_with_a_live_tire_stiffness_change_has_metrics_of_the_stiffness_in_force(runner, tmp_path):
     from quartercar_recording.reader import read_recording
 
-    output, seen_ns = _tuned_run(runner, tmp_path, Scenario(profile="sine", controller="pid", duration=1.0,
-                                                                    sets={"start_time": 0.1}),
-                                 "tire_stiffness", 90000.0)
+    scenario = Scenario(profile="sine", controller="pid", duration=1.0, sets={"start_time": 0.1})
+    output, seen_ns = tuned_run(runner, tmp_path, scenario, "plant", "tire_stiffness", 90000.0)
     rec = read_recording(output)
     change = rec.topics[PARAMETER_CHANGES]
     # The plant took the change at the sim time of the last clock it had sent: not before the one the tuner had
@@ -264,7 +217,7 @@ def test_a_lockstep_run_with_a_live_tire_stiffness_change_has_metrics_of_the_sti
 
 
 def test_a_half_car_run_whose_plant_changed_live_says_its_metrics_use_the_start_values(runner, tmp_path):
-    output, _ = _tuned_run(runner, tmp_path, Scenario(profile="bump", controller="passive", duration=1.0,
-                                                      sets={"model": "half"}), "body_mass", 250.0)
+    scenario = Scenario(profile="bump", controller="passive", duration=1.0, sets={"model": "half"})
+    output, _ = tuned_run(runner, tmp_path, scenario, "plant", "body_mass", 250.0)
     assert any("body_mass changed during the run" in w and "half car's metrics use the values at its start" in w
                for w in load_run(output).warnings)

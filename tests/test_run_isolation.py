@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+from live_tuner import tuned_run
 
 from quartercar_common import contract
 from quartercar_scenario.runner import RunError
@@ -172,51 +173,18 @@ def test_the_roads_shape_and_the_recorders_output_are_read_only(module_domain, t
             process.wait(30)
 
 
-SET_GAIN = textwrap.dedent("""
-    import sys
-    import rclpy
-    from rclpy.parameter import Parameter
-    from rclpy.parameter_client import AsyncParameterClient
-    from rosgraph_msgs.msg import Clock
-    from quartercar_common import contract
-
-    rclpy.init()
-    node = rclpy.create_node("tuner")
-    seen = {"ns": -1}
-    node.create_subscription(Clock, contract.CLOCK, lambda m: seen.update(ns=contract.stamp_to_ns(m.clock)),
-                             contract.loop_qos())
-    while seen["ns"] < float(sys.argv[1]) * 1e9:
-        rclpy.spin_once(node, timeout_sec=0.01)
-    client = AsyncParameterClient(node, "pid_controller")
-    client.wait_for_services(timeout_sec=30)
-    future = client.set_parameters([Parameter("kp", value=float(sys.argv[2]))])
-    rclpy.spin_until_future_complete(node, future, timeout_sec=30)
-    print(seen["ns"], future.result().results[0].successful, flush=True)
-""")
-
-
 def test_a_live_gain_change_is_recorded_with_its_time(runner, tmp_path):
     from quartercar_recording.reader import read_recording
 
-    script = tmp_path / "tuner.py"
-    script.write_text(SET_GAIN)
-    tuner = subprocess.Popen([sys.executable, str(script), "0.3", "2500.0"], stdout=subprocess.PIPE, text=True)
-    try:
-        runner.run(Scenario(profile="step", controller="pid", duration=1.5), str(tmp_path / "tuned.mcap"))
-        said, _ = tuner.communicate(timeout=60)
-    finally:
-        if tuner.poll() is None:
-            tuner.kill()
-            tuner.wait()
-    clock_ns, successful = said.split()
-    assert successful == "True"
-    rec = read_recording(str(tmp_path / "tuned.mcap"))
+    output, clock_ns = tuned_run(runner, tmp_path, Scenario(profile="step", controller="pid", duration=1.5),
+                                 "pid_controller", "kp", 2500.0)
+    rec = read_recording(output)
     changes = [json.loads(line) for line in rec.topics["/recorder/parameter_changes"]["data"]]
     kp = [c for c in changes if c["name"] == "kp"]
     assert len(kp) == 1 and kp[0]["node"] == "/pid_controller" and kp[0]["value"] == 2500.0
     # Stamped on the controller's clock (sim time: the last /clock it took, a step or two behind the one the tuner
     # had seen when it asked), before the run's end.
-    assert int(clock_ns) * 1e-9 - 0.01 <= kp[0]["stamp_s"] < 1.5
+    assert clock_ns * 1e-9 - 0.01 <= kp[0]["stamp_s"] < 1.5
     assert kp[0]["stamp_s"] >= 0.29
 
 
