@@ -135,9 +135,15 @@ def test_in_realtime_a_dead_road_fails_the_run_unless_allowed(events_listener, t
     run = simulate_and_act(events_listener, tmp_path, [*REALTIME, "--profile", "sine", "--duration", "5",
                                                        *(["--allow-degraded"] if allow else [])], "road", 1.0,
                            lambda pid: os.kill(pid, signal.SIGKILL))
+    from quartercar_analysis.recording_metrics import load_run
+
     metrics = json.loads(run["stdout"])
-    assert metrics["status"] == "degraded" and metrics["road_stale_spans"] == 1
+    # At normal scheduling a late road answer can also make a span of a few ms (counted too): the kill's is the
+    # last, from after 1 s to the end.
+    assert metrics["status"] == "degraded" and metrics["road_stale_spans"] >= 1
     assert 3.0 < metrics["road_stale_time_s"] < 4.1
+    road = [e for e in load_run(run["output"]).events if e["event"] in ("road_stale", "road_back")]
+    assert road[-1]["event"] == "road_stale" and 1000 <= road[-1]["step"] < 2000, road
     assert "the road was frozen at its last height for " in metrics["message"]
     if allow:
         assert run["code"] == 0 and errors(run["stderr"]) == []
