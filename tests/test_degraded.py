@@ -145,13 +145,16 @@ def test_in_realtime_a_dead_road_fails_the_run_unless_allowed(events_listener, t
     road = [e for e in load_run(run["output"]).events if e["event"] in ("road_stale", "road_back")]
     assert road[-1]["event"] == "road_stale" and 1000 <= road[-1]["step"] < 2000, road
     assert "the road was frozen at its last height for " in metrics["message"]
+    # (On a loaded machine the controller may miss its watchdog too: the line then names both.)
     if allow:
         assert run["code"] == 0 and errors(run["stderr"]) == []
-        assert "quartercar: warning: degraded run: the road was frozen" in run["stderr"]
+        warning, = [line for line in run["stderr"].splitlines() if line.startswith("quartercar: warning: degraded")]
+        assert "the road was frozen at its last height for " in warning
     else:
         assert run["code"] == 3
         line, = errors(run["stderr"])
-        assert line.startswith("quartercar: error: degraded run: the road was frozen at its last height for ")
+        assert line.startswith("quartercar: error: degraded run: ")
+        assert "the road was frozen at its last height for " in line
         assert "> max_road_stale_pct=1 %" in line and line.endswith("--allow-degraded accepts such a run")
 
 
