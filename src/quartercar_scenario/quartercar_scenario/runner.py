@@ -152,8 +152,9 @@ class NodeProcess:
 
     def last_error(self) -> str:
         from quartercar_recording.writer import DISK_FULL_EXIT_CODE
-        if self.process.returncode == DISK_FULL_EXIT_CODE and "output" in self.spec.parameters:
-            return f"no space left on {self.spec.parameters['output']}"  # the recorder's log is on that disk too
+        output = self.spec.parameters.get("output")
+        if output and (self.process.returncode == DISK_FULL_EXIT_CODE or _no_space_left(output)):
+            return f"no space left on {output}"  # the recorder's log is on that disk too
         try:
             with open(self.log_path, encoding="utf-8", errors="replace") as stream:
                 lines = [line.strip() for line in stream if line.strip()]
@@ -161,6 +162,16 @@ class NodeProcess:
             return ""
         errors = [line for line in lines if "error" in line.lower()]
         return (errors or lines or [""])[-1]
+
+
+def _no_space_left(path: str, below_bytes: int = 1 << 20) -> bool:
+    """The file system of path has (next to) no room left: a recorder that ended there ran out of it, whatever its
+    exit code says (a SIGINT from the runner can end it before it says so)."""
+    try:
+        stats = os.statvfs(os.path.dirname(os.path.abspath(path)))
+    except OSError:
+        return False
+    return stats.f_bavail * stats.f_frsize < below_bytes
 
 
 @dataclass
