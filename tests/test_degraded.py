@@ -141,9 +141,10 @@ def test_in_realtime_a_dead_road_fails_the_run_unless_allowed(events_listener, t
     # At normal scheduling a late road answer can also make a span of a few ms (counted too): the kill's is the
     # last, from after 1 s to the end.
     assert metrics["status"] == "degraded" and metrics["road_stale_spans"] >= 1
-    assert 3.0 < metrics["road_stale_time_s"] < 4.1
     road = [e for e in load_run(run["output"]).events if e["event"] in ("road_stale", "road_back")]
     assert road[-1]["event"] == "road_stale" and 1000 <= road[-1]["step"] < 2000, road
+    killed_s = (metrics["steps"] - road[-1]["step"]) * 1e-3  # from the kill's span to the end
+    assert 3.0 < killed_s <= metrics["road_stale_time_s"] < killed_s + 1.0
     assert "the road was frozen at its last height for " in metrics["message"]
     # (On a loaded machine the controller may miss its watchdog too: the line then names both.)
     if allow:
