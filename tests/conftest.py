@@ -14,9 +14,7 @@ def pytest_configure(config):
 @pytest.fixture(scope="module")
 def runner(module_domain):
     from quartercar_scenario.runner import Runner
-    # Normal scheduling in realtime too: a run at SCHED_FIFO starves the start of the other worker's nodes (its
-    # import of rclpy then outlasts the 30 s wait for them). The scheduling tests make a Runner of their own.
-    r = Runner(log=lambda *_: None, rt_priority=0)
+    r = Runner(log=lambda *_: None)
     yield r
     r.close()
 
@@ -28,3 +26,30 @@ def inprocess_runner(module_domain):
     r = InProcessRunner(domain_id=module_domain, log=lambda *_: None, node_log_level="warn")
     yield r
     r.close()
+
+
+def _realtime_lock(tmp_path_factory):
+    """One realtime run at a time across the test workers: two at SCHED_FIFO at once starve each other's node
+    start-up past the runner's 30 s wait. A file lock beside the workers' common temporary directory."""
+    import contextlib
+    import fcntl
+
+    @contextlib.contextmanager
+    def held():
+        with open(tmp_path_factory.getbasetemp().parent / "quartercar-realtime.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            yield
+    return held()
+
+
+@pytest.fixture
+def realtime_slot(tmp_path_factory):
+    with _realtime_lock(tmp_path_factory):
+        yield
+
+
+@pytest.fixture(scope="module")
+def realtime_module_slot(tmp_path_factory):
+    with _realtime_lock(tmp_path_factory):
+        yield
+

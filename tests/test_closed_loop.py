@@ -99,7 +99,8 @@ def test_metrics_of_a_pid_step(inprocess_runner, tmp_path):
     assert metrics["rms_force_n"] == pytest.approx(np.sqrt(np.mean(ref.force_n ** 2)), abs=1e-6)
 
 
-def test_short_realtime_run_reports_its_lateness_and_runs_on_where_sched_fifo_is_refused(module_domain, tmp_path,
+def test_short_realtime_run_reports_its_lateness_and_runs_on_where_sched_fifo_is_refused(realtime_slot, module_domain,
+                                                                                        tmp_path,
                                                                                          monkeypatch):
     def refuse(*_args):
         raise PermissionError(1, "Operation not permitted")

@@ -15,8 +15,7 @@ from quartercar_common import contract
 STARTED_LIMIT_S = 90.0
 
 
-# Normal scheduling: a run at SCHED_FIFO starves the start of the other test worker's nodes.
-REALTIME = ["--mode", "realtime", "--rt-priority", "0"]
+REALTIME = ["--mode", "realtime"]
 
 
 def descendants(pid: int) -> list[int]:
@@ -101,7 +100,8 @@ def stop_for(seconds: float):
     return action
 
 
-def test_in_realtime_a_controller_stopped_and_continued_is_taken_back_and_the_run_fails_loudly(events_listener,
+def test_in_realtime_a_controller_stopped_and_continued_is_taken_back_and_the_run_fails_loudly(realtime_slot,
+                                                                                             events_listener,
                                                                                              tmp_path):
     """SIGSTOP of the controller for 1.5 s: lost, then taken back once it answers again; 1.5 s of 6 s at 0 N is
     beyond max_fallback_pct (1 %): exit 3 with one line, and the metrics count the span."""
@@ -130,7 +130,7 @@ def test_in_realtime_a_controller_stopped_and_continued_is_taken_back_and_the_ru
 
 
 @pytest.mark.parametrize("allow", [False, True])
-def test_in_realtime_a_dead_road_fails_the_run_unless_allowed(events_listener, tmp_path, allow):
+def test_in_realtime_a_dead_road_fails_the_run_unless_allowed(realtime_slot, events_listener, tmp_path, allow):
     """SIGKILL of the road 1 s into 5 s: the road is held at its last height for the rest: degraded."""
     run = simulate_and_act(events_listener, tmp_path, [*REALTIME, "--profile", "sine", "--duration", "5",
                                                        *(["--allow-degraded"] if allow else [])], "road", 1.0,

@@ -40,7 +40,7 @@ def connect(url: str, process, timeout: float = 30.0) -> Probe:
 
 
 @pytest.fixture(scope="module")
-def live(tmp_path_factory):
+def live(tmp_path_factory, realtime_module_slot):
     """A 6 s realtime run served on a free port (the bridge is listening before the first step; a lockstep run
     could be over before a client has subscribed), a client subscribed to what the layout shows, and what it
     received. Sim time (lockstep's Time capability) is test_bridge_node's."""

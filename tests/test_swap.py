@@ -122,7 +122,7 @@ def test_a_controller_started_later_can_be_selected(live_loop, tmp_path):
             rclpy.try_shutdown()
 
 
-def test_realtime_watchdog_notices_a_killed_controller(runner, tmp_path):
+def test_realtime_watchdog_notices_a_killed_controller(realtime_slot, runner, tmp_path):
     # 0.1 s instead of the default 20 ms: a loaded test machine must not trip it before the kill.
     scenario = Scenario(profile="step", controller="pid", duration=2.0, mode="realtime", kill_controller_at=0.5,
                         sets={"watchdog_timeout": 0.1})
