@@ -3,6 +3,19 @@ from glob import glob
 from setuptools import find_packages, setup
 
 package_name = "quartercar_controller"
+NODE_MAIN = "quartercar_controller.controller_node:main"
+# The built-in controllers, each declared here once: its executable and its label follow from this line.
+CONTROLLERS = [
+    "passive = quartercar_controller.passive:PassiveController",
+    "p = quartercar_controller.pid:PController",
+    "pi = quartercar_controller.pid:PiController",
+    "pid = quartercar_controller.pid:PidController",
+    "report_pid = quartercar_controller.pid:ReportPidController",
+    "skyhook = quartercar_controller.skyhook:SkyhookController",
+    "groundhook = quartercar_controller.skyhook:GroundhookController",
+    "hybrid = quartercar_controller.skyhook:HybridController",
+    "lqr = quartercar_controller.lqr:Lqr",
+]
 
 setup(
     name=package_name,
@@ -19,20 +32,9 @@ setup(
     description="Suspension controllers (PID, passive, skyhook, groundhook, hybrid, LQR), their registry and node.",
     license="Apache-2.0",
     entry_points={
-        # One node hosts any registered controller; the executables preselect a built-in one.
-        "console_scripts": [f"{name}_controller = quartercar_controller.controller_node:{name}_controller"
-                            for name in ("passive", "p", "pi", "pid", "skyhook", "groundhook", "hybrid", "lqr")]
-        + ["controller_node = quartercar_controller.controller_node:main"],
-        "quartercar.controllers": [
-            "passive = quartercar_controller.passive:PassiveController",
-            "p = quartercar_controller.pid:PController",
-            "pi = quartercar_controller.pid:PiController",
-            "pid = quartercar_controller.pid:PidController",
-            "report_pid = quartercar_controller.pid:ReportPidController",
-            "skyhook = quartercar_controller.skyhook:SkyhookController",
-            "groundhook = quartercar_controller.skyhook:GroundhookController",
-            "hybrid = quartercar_controller.skyhook:HybridController",
-            "lqr = quartercar_controller.lqr:Lqr",
-        ],
+        "quartercar.controllers": CONTROLLERS,
+        # One node hosts any registered controller; NAME_controller preselects NAME by its own name (built_in.py).
+        "console_scripts": [f"{entry.partition('=')[0].strip()}_controller = {NODE_MAIN}" for entry in CONTROLLERS]
+        + [f"controller_node = {NODE_MAIN}"],
     },
 )

@@ -19,20 +19,38 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from quartercar_analysis.recording_metrics import RunData
+from quartercar_controller import built_in
 
-# One colour per controller, no two alike (tab10's cyan reads as a second blue next to PI: the LQR is black).
-CONTROLLER_STYLE = {
-    "passive": ("passive (0 N)", "tab:gray", "-"),
-    "passive 1500 N": ("passive, 1500 N", "tab:brown", ":"),
-    "p": ("P 2044", "tab:orange", "-"),
-    "pi": ("PI 2044/29116", "tab:blue", "-"),
-    "pid": ("PID 2044/29116/500", "tab:green", "-"),
-    "report_pid": ("report's PID, on x1 − x2", "tab:pink", "-"),
-    "skyhook": ("skyhook 4000 N s/m", "tab:red", "-"),
-    "groundhook": ("groundhook 2000 N s/m", "tab:olive", "-"),
-    "hybrid": ("hybrid 0.5 sky + 0.5 ground", "tab:purple", "-"),
-    "lqr": ("LQR", "black", "-"),
+# One colour per built-in controller, no two alike (tab10's cyan reads as a second blue next to PI: the LQR is
+# black), in the order the study shows them. A controller not listed comes after them, with a colour of its own.
+CONTROLLER_COLORS = {
+    "passive": ("tab:gray", "-"),
+    "p": ("tab:orange", "-"),
+    "pi": ("tab:blue", "-"),
+    "pid": ("tab:green", "-"),
+    "report_pid": ("tab:pink", "-"),
+    "skyhook": ("tab:red", "-"),
+    "groundhook": ("tab:olive", "-"),
+    "hybrid": ("tab:purple", "-"),
+    "lqr": ("black", "-"),
 }
+RUN_STYLES = {"passive 1500 N": ("passive, 1500 N", "tab:brown", ":")}  # study runs named other than a controller
+
+
+def built_in_controllers() -> tuple[str, ...]:
+    """Every built-in controller (its entry point), in CONTROLLER_COLORS' order, then any other by name."""
+    order = list(CONTROLLER_COLORS)
+    return tuple(sorted(built_in.names(), key=lambda name: (order.index(name) if name in order else len(order), name)))
+
+
+def controller_styles() -> dict[str, tuple[str, str, str]]:
+    """(label, colour, line style) of every built-in controller, its label from its Parameters' defaults; a
+    controller without a listed colour gets none here (line_styles gives it one no other line has)."""
+    return {**{name: (built_in.label(name), *CONTROLLER_COLORS.get(name, (None, "-")))
+               for name in built_in_controllers()}, **RUN_STYLES}
+
+
+CONTROLLER_STYLE = controller_styles()
 SPARE_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
                 "tab:cyan", "black")
 # Every plot is as wide as the page's column (FIGURE_WIDTH_IN * FIGURE_DPI pixels), so the page shows it at its
@@ -53,7 +71,11 @@ def line_styles(names) -> dict[str, tuple[str, str, str]]:
     known = {name: CONTROLLER_STYLE[name] for name in names if name in CONTROLLER_STYLE}
     taken = {style[1] for style in known.values()}
     spare = itertools.cycle([c for c in SPARE_COLORS if c not in taken] or SPARE_COLORS)
-    return {name: known.get(name) or (name, next(spare), "-") for name in names}
+    styles = {}
+    for name in names:
+        label, color, style = known.get(name) or (name, None, "-")
+        styles[name] = (label, color or next(spare), style)
+    return styles
 
 
 def plot_road(road: str, runs: dict[str, RunData], directory: str, reference: str = "passive") -> list[str]:

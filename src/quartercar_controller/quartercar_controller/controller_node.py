@@ -31,7 +31,6 @@ import re
 import signal
 import sys
 from collections import deque
-from functools import partial
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -49,6 +48,7 @@ from quartercar_common.node_support import (
     shutdown,
 )
 from quartercar_common.settings import SettingSpec
+from quartercar_controller import built_in
 from quartercar_controller.interface import (
     ControllerNotFound,
     Hosted,
@@ -238,22 +238,12 @@ class SpecList:
         return self.items
 
 
-def main(args=None, controller: str | None = None):
-    """Run the node; `-p controller:=NAME` among the arguments wins over the executable's preselection."""
+def main(args=None):
+    """Run the node: every executable is this one. `pid_controller`, `lqr_controller`, ... preselect their
+    controller by their name (built_in.py); `-p controller:=NAME` among the arguments wins over it."""
     args = sys.argv if args is None else args
-    chosen = requested_controller(args) or controller
+    chosen = requested_controller(args) or (built_in.controller_of_executable(args[0]) if args else None)
     raise SystemExit(run_node(lambda: ControllerNode(chosen), args))
-
-
-# The executables of the built-in controllers: this node with the controller preselected.
-passive_controller = partial(main, controller="passive")
-p_controller = partial(main, controller="p")
-pi_controller = partial(main, controller="pi")
-pid_controller = partial(main, controller="pid")
-skyhook_controller = partial(main, controller="skyhook")
-groundhook_controller = partial(main, controller="groundhook")
-hybrid_controller = partial(main, controller="hybrid")
-lqr_controller = partial(main, controller="lqr")
 
 
 if __name__ == "__main__":

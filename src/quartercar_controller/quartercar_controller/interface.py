@@ -19,7 +19,8 @@ Optional members, each with a default here: ``needs_road`` (False: ``state.x3`` 
 pairs every state with the road height the plant used), ``set_control_period(seconds)`` (called before the
 first command with the period the controller runs at), ``standby(state, applied_force)`` (an answer while
 another controller drives; default ``command``), ``set_parameters(parameters)`` (a live change; default: a
-new instance). No ROS imports.
+new instance), a static ``label(parameters) -> str`` (what plots call it; default: its name, built_in.py).
+No ROS imports.
 """
 from __future__ import annotations
 

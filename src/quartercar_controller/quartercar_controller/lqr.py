@@ -148,6 +148,10 @@ class Lqr:
     Parameters = LqrParameters
     needs_road = True  # the tire deflection x2 - x3 needs the road height under the tire
 
+    @staticmethod
+    def label(_parameters: LqrParameters) -> str:
+        return "LQR"  # its gain follows from ten weights and the model: no short form names it
+
     def __init__(self, parameters: LqrParameters | None = None, time_step: float = 1e-3):
         self.parameters = parameters or LqrParameters()
         self.design(time_step)

@@ -21,6 +21,10 @@ class PassiveController:
 
     Parameters = PassiveSettings
 
+    @staticmethod
+    def label(parameters: PassiveSettings) -> str:
+        return f"passive ({parameters.constant_force:g} N)"
+
     def __init__(self, parameters: PassiveSettings | None = None):
         self.parameters = parameters or PassiveSettings()
 

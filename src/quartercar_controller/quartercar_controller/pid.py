@@ -14,6 +14,7 @@ from quartercar_common.settings import POSITIVE, SettingError, Settings, Setting
 from quartercar_controller.interface import State
 
 MEASUREMENTS = ("body_displacement", "suspension_deflection")
+MEASURED_SYMBOL = {"body_displacement": "x1", "suspension_deflection": "x1 − x2"}  # in labels
 CONTROL_TIME_STEP = SettingSpec("time_step", float, 1e-3, "s", "the period the controller runs at", **POSITIVE)
 ANTI_WINDUP_MODES = ("clamping", "back_calculation", "none")
 
@@ -54,6 +55,15 @@ class PidController:
     interface's name for it)."""
 
     Parameters = PidSettings
+
+    @staticmethod
+    def label(settings: PidSettings) -> str:
+        """The terms it has and their gains, 'PID 2044/29116/500' (and the measurement unless x1)."""
+        gains = [(term, gain) for term, gain in (("P", settings.kp), ("I", settings.ki), ("D", settings.kd)) if gain]
+        text = f"{''.join(term for term, _ in gains) or 'PID'} {'/'.join(f'{gain:g}' for _, gain in gains) or '0'}"
+        if settings.measurement != "body_displacement":
+            text += f", on {MEASURED_SYMBOL[settings.measurement]}"
+        return text
 
     def __init__(self, settings: PidSettings | None = None, time_step: float = 1e-3):
         self.settings = settings or self.Parameters()
@@ -145,3 +155,7 @@ class ReportPidController(PidController):
     follows the road."""
 
     Parameters = ReportPidSettings
+
+    @staticmethod
+    def label(settings: ReportPidSettings) -> str:
+        return f"report's PID, on {MEASURED_SYMBOL[settings.measurement]}"

@@ -67,6 +67,10 @@ class HybridController:
 
     Parameters = HybridSettings
 
+    @staticmethod
+    def label(settings: HybridSettings) -> str:
+        return f"hybrid {settings.blend:g} sky + {1.0 - settings.blend:g} ground"
+
     def __init__(self, settings: HybridSettings | None = None):
         self.settings = settings or HybridSettings()
 
@@ -88,6 +92,10 @@ class SkyhookController(HybridController):
 
     Parameters = SkyhookSettings
 
+    @staticmethod
+    def label(settings: SkyhookSettings) -> str:
+        return f"skyhook {settings.sky_damping:g} N s/m"
+
     def __init__(self, settings: SkyhookSettings | None = None):
         super().__init__(settings or SkyhookSettings())
 
@@ -99,6 +107,10 @@ class GroundhookController(HybridController):
     """F = +c_ground x2' (semi-active: only while it opposes x1' - x2')."""
 
     Parameters = GroundhookSettings
+
+    @staticmethod
+    def label(settings: GroundhookSettings) -> str:
+        return f"groundhook {settings.ground_damping:g} N s/m"
 
     def __init__(self, settings: GroundhookSettings | None = None):
         super().__init__(settings or GroundhookSettings())

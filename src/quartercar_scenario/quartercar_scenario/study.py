@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from quartercar_analysis.recording_metrics import RunData, load_run, metrics_of
 from quartercar_analysis.report import (
+    built_in_controllers,
     html_page,
     percent_changes,
     plot_change_bars,
@@ -26,7 +27,7 @@ from quartercar_scenario.scenario import Scenario
 from quartercar_scenario.tables import markdown_table, text_table
 
 ROADS = ("ramp-step-ramp", "sine", "step")
-CONTROLLERS = ("passive", "p", "pi", "pid", "report_pid", "skyhook", "groundhook", "hybrid", "lqr")
+CONTROLLERS = built_in_controllers()  # every controller setup.py registers, in the report's order
 REPORT_CONTROLLERS = ("p", "pi", "pid")  # the report's own, which §4.5 re-tunes nothing for
 # Hardware realism, each option alone and all together, on the controller that measures the most (LQR).
 REALISM_ROAD, REALISM_CONTROLLER = "step", "lqr"
