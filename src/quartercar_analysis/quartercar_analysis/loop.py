@@ -421,53 +421,63 @@ def loop_characteristics(
     # z-polynomials with roots clustered near z = 1 lose digits, the
     # state-space series/feedback does not.
     cl = _closed_loop_ss(plant, kp, ki, kd, sample_time=sample_time, **ctrl)
+    poles, stable = _sorted_poles(cl, sample_time)
 
+    result: dict = {key: None for key in STEP_KEYS + MARGIN_KEYS + ("bandwidth_hz",)}
+    result["closed_loop_stable"] = stable
+    result["closed_loop_poles"] = [[float(p.real), float(p.imag)] for p in poles]
+    result["controller"] = _controller_description(kp, ki, kd, form, N, derivative_filter_hz, sample_time,
+                                                   integrator_method, filter_method)
+    result.update(_margins(loop))
+    if not stable:
+        return result
+    result.update(_step_characteristics(cl, poles, sample_time, t_final, settling_threshold, rise_limits))
+    bw = _bandwidth_rad_s(cl_tf)
+    result["bandwidth_hz"] = None if bw is None else bw / (2.0 * math.pi)
+    return result
+
+
+STEP_KEYS = ("rise_time_s", "settling_time_s", "overshoot_pct", "peak", "peak_time_s", "steady_state_value")
+MARGIN_KEYS = ("gain_margin_db", "phase_margin_deg", "gain_crossover_rad_s", "phase_crossover_rad_s")
+
+
+def _sorted_poles(cl, sample_time: float | None) -> tuple[np.ndarray, bool]:
+    """The closed loop's poles by real then imaginary part, and whether all are stable (s- or z-plane)."""
     poles = np.asarray(ct.poles(cl), complex)
     poles = poles[np.lexsort((np.imag(poles), np.real(poles)))]
     if sample_time is None:
-        stable = bool(np.all(np.real(poles) < 0.0))
-    else:
-        stable = bool(np.all(np.abs(poles) < 1.0))
+        return poles, bool(np.all(np.real(poles) < 0.0))
+    return poles, bool(np.all(np.abs(poles) < 1.0))
 
-    result: dict = {
-        "rise_time_s": None,
-        "settling_time_s": None,
-        "overshoot_pct": None,
-        "peak": None,
-        "peak_time_s": None,
-        "steady_state_value": None,
-        "gain_margin_db": None,
-        "phase_margin_deg": None,
-        "gain_crossover_rad_s": None,
-        "phase_crossover_rad_s": None,
-        "bandwidth_hz": None,
-        "closed_loop_stable": stable,
-        "closed_loop_poles": [[float(p.real), float(p.imag)] for p in poles],
-        "controller": {
-            "kp": float(kp), "ki": float(ki), "kd": float(kd),
-            "form": form,
-            "N": _resolve_filter(N, derivative_filter_hz),
-            "sample_time_s": None if sample_time is None else float(sample_time),
-        },
+
+def _controller_description(kp, ki, kd, form, N, derivative_filter_hz, sample_time, integrator_method,
+                            filter_method) -> dict:
+    description = {
+        "kp": float(kp), "ki": float(ki), "kd": float(kd),
+        "form": form,
+        "N": _resolve_filter(N, derivative_filter_hz),
+        "sample_time_s": None if sample_time is None else float(sample_time),
     }
     if sample_time is not None:
-        result["controller"]["integrator_method"] = integrator_method
-        result["controller"]["filter_method"] = filter_method
+        description["integrator_method"] = integrator_method
+        description["filter_method"] = filter_method
+    return description
 
-    # --- margins of the open loop -----------------------------------------
+
+def _margins(loop) -> dict:
+    """Gain and phase margins of the open loop and their crossover frequencies (None where undefined)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         gm, pm, _sm, wpc, wgc, _wms = ct.stability_margins(loop)
     gm = _float_or_none(gm)
-    result["gain_margin_db"] = None if gm is None or gm <= 0 else 20.0 * math.log10(gm)
-    result["phase_margin_deg"] = _float_or_none(pm)
-    result["gain_crossover_rad_s"] = _float_or_none(wgc)
-    result["phase_crossover_rad_s"] = _float_or_none(wpc)
+    return {"gain_margin_db": None if gm is None or gm <= 0 else 20.0 * math.log10(gm),
+            "phase_margin_deg": _float_or_none(pm),
+            "gain_crossover_rad_s": _float_or_none(wgc),
+            "phase_crossover_rad_s": _float_or_none(wpc)}
 
-    if not stable:
-        return result
 
-    # --- step response (stepinfo definitions) -----------------------------
+def _step_characteristics(cl, poles, sample_time, t_final, settling_threshold, rise_limits) -> dict:
+    """The stable closed loop's step response figures, by stepinfo's definitions."""
     t = _step_time_vector(poles, sample_time, t_final)
     yfinal = float(np.real(ct.dcgain(cl)))
     y = _step_outputs(cl, t)
@@ -476,13 +486,9 @@ def loop_characteristics(
         info = ct.step_info(y, t, final_output=yfinal,
                             SettlingTimeThreshold=settling_threshold,
                             RiseTimeLimits=tuple(rise_limits))
-    result["rise_time_s"] = _float_or_none(info["RiseTime"])
-    result["settling_time_s"] = _float_or_none(info["SettlingTime"])
-    result["overshoot_pct"] = _float_or_none(info["Overshoot"])
-    result["peak"] = _float_or_none(info["Peak"])
-    result["peak_time_s"] = _float_or_none(info["PeakTime"])
-    result["steady_state_value"] = _float_or_none(yfinal)
-
-    bw = _bandwidth_rad_s(cl_tf)
-    result["bandwidth_hz"] = None if bw is None else bw / (2.0 * math.pi)
-    return result
+    return {"rise_time_s": _float_or_none(info["RiseTime"]),
+            "settling_time_s": _float_or_none(info["SettlingTime"]),
+            "overshoot_pct": _float_or_none(info["Overshoot"]),
+            "peak": _float_or_none(info["Peak"]),
+            "peak_time_s": _float_or_none(info["PeakTime"]),
+            "steady_state_value": _float_or_none(yfinal)}

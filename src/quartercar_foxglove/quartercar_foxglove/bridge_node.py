@@ -66,7 +66,7 @@ IDLE_WAIT_S = 0.05       # nothing subscribed: the executor waits this long (a s
 TIME_PERIOD_S = 0.01     # the Time capability: at most 100 time updates a second (a lockstep /clock runs faster)
 NODE_CLOCK_UPDATE_NS = 10_000_000
 DRAIN_LIMIT = 1000       # per subscription and drain: samples beyond it wait for the next one
-LATCHED_DEPTH = 100      # as contract.latched_qos: what a latched topic's late subscriber gets
+LATCHED_DEPTH = contract.latched_qos().depth  # what a latched topic's late subscriber gets (its replay cache)
 TF_RATE_HZ = 60.0        # /tf: at most this many messages a wall second (the plant steps at up to 1 kHz)
 TF_JOINT_TOPICS = (contract.PLANT_JOINT_STATES, contract.PLANT_ROAD)  # the joint positions /tf is made of
 TF_INPUTS = (*TF_JOINT_TOPICS, contract.ROBOT_DESCRIPTION)
@@ -86,12 +86,6 @@ def stream_qos(depth: int) -> QoSProfile:
     """A subscription that never holds a writer back: best effort, volatile, the newest `depth` samples."""
     return QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE,
                       history=HistoryPolicy.KEEP_LAST, depth=depth)
-
-
-def latched_qos() -> QoSProfile:
-    """A latched topic's history, as robot_state_publisher's subscribers ask for it."""
-    return QoSProfile(reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                      history=HistoryPolicy.KEEP_LAST, depth=LATCHED_DEPTH)
 
 
 def hint_of(parameter_type) -> str | None:
@@ -292,8 +286,8 @@ class FoxgloveBridge(Node):
             if entry.cache is not None:
                 entry.cache.append((data, log_time))
         entry.forward = forward
-        entry.subscription = self.create_subscription(entry.msg_type, topic, forward,
-                                                      latched_qos() if latched else stream_qos(self.depth), raw=True)
+        qos = contract.latched_qos() if latched else stream_qos(self.depth)
+        entry.subscription = self.create_subscription(entry.msg_type, topic, forward, qos, raw=True)
 
     def _unsubscribe_ros(self, entry: _Topic) -> None:
         if entry.subscription is not None:

@@ -213,8 +213,3 @@ class QuarterCar:
         p = self.params
         return (-p.suspension_stiffness * (x1 - x2) - p.suspension_damping * (v1 - v2)
                 + self._force) / p.sprung_mass
-
-    def tire_spring_force(self) -> float:
-        """Dynamic tire force, spring part kt (x3 - x2) (compression positive), in N."""
-        x2 = self._xi[2]
-        return self.params.tire_stiffness * (self._road - x2)

@@ -293,16 +293,9 @@ class CornerVehicle:
         return body_acceleration(self.layout, self.corner_displacement, self.corner_velocity,
                                  self.wheel_displacement, self.wheel_velocity, self._force)
 
-    def corner_acceleration(self) -> np.ndarray:
-        return self.layout.geometry @ self.body_acceleration()
-
     def generalized_forces(self) -> np.ndarray:
         """The actuators' resultant on the body coordinates: G^T F (N, N m, N m)."""
         return self.layout.geometry.T @ self._force
-
-    def tire_spring_forces(self) -> np.ndarray:
-        """Dynamic tire forces, spring part kt (r - zw) (compression positive), N."""
-        return self.layout.tire_stiffness * (self._road - self.wheel_displacement)
 
 
 class WheelbaseDelay:
