@@ -357,7 +357,7 @@ def _step_outputs(cl, t: np.ndarray) -> np.ndarray:
 
     A continuous loop with distinct modes is evaluated from its modes, at every time at once:
     y(t) = D + sum_i (C v_i)(w_i B) (exp(lambda_i t) - 1) / lambda_i. python-control's step_response steps
-    200,000 points or more in a Python loop (about 1.2 s a loop here, 6 s of the study's report). A discrete
+    200,000 points or more in a Python loop, which was most of the study report's time. A discrete
     loop, or one whose modes are nearly dependent, goes to step_response.
     """
     if ct.isctime(cl, strict=True):

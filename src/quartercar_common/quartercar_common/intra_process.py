@@ -1,19 +1,20 @@
 """In-process delivery of the loop topics for composed runs (all nodes in one process).
 
 Why: rclpy has no intra-process communication. Through DDS every publish and
-take costs ~25 µs here, even inside one participant, which caps a composed
-run at ~3,800 steps/s. Like rclcpp's intra-process manager, a publish here
+take pays serialization and a transport hand-over, even inside one participant,
+which caps a composed run far below the offline loop (docs/performance.md).
+Like rclcpp's intra-process manager, a publish here
 calls the in-process subscribers' callbacks directly with the message object
 (no serialization, no executor wake-up). DDS still gets the message when a
 subscriber outside the process is matched (`ros2 topic echo`, an external
 recorder), so the run stays observable.
 
 A raw in-process subscription (a composed recorder) gets the message's CDR bytes instead:
-the loop publishers hand over the bytes their packer makes (cdr.py, ~1-2 us) when such a
+the loop publishers hand over the bytes their packer makes (cdr.py) when such a
 reader or an outside one is there, which is much cheaper than rclpy's serialize_message.
 A values subscription (the loop's own readers: loop_subscriptions.py) gets the numbers the
 publisher was given, e.g. a cdr.JointStateFields, and no message at all: filling a rosidl
-message runs a Python setter per field, ~6 us a JointState hop here. A loop publisher builds
+message runs a Python setter per field on every hop. A loop publisher builds
 each form only while some reader wants it.
 
 Limits, by design: in-process subscriptions do not receive messages from
@@ -53,7 +54,7 @@ class IntraPublisher:
         self._external = 0
         self._next_check = 0.0
         # Which forms of a message someone wants: the loop publishers build only those for publish().
-        # Attributes, not properties: they are read on every publish of a 20,000 steps/s loop.
+        # Attributes, not properties: they are read on every publish of the fastest loop there is (composed).
         self.needs_cdr = False      # a raw in-process reader, or one outside the process
         self.needs_message = False  # a typed in-process reader
         self.needs_values = False   # a values reader

@@ -3,8 +3,8 @@
 Through DDS (one node per process) each message goes out pre-serialized: a precompiled
 ``struct.pack`` of its numbers (:mod:`quartercar_common.cdr`), published with rclpy's raw
 ``Publisher.publish(bytes)``. Why: a typed publish validates every field in Python setters and
-converts the message to C before serializing it, ~10-30 us a JointState here, on the
-lockstep round trip's critical path. Readers see the same bytes either way.
+converts the message to C before serializing it, several times the cost of the packing, on the
+lockstep round trip's critical path (docs/performance.md). Readers see the same bytes either way.
 
 In a composed run (intra_process active) the loop's own readers get the numbers as given
 (values: a cdr.JointStateFields, a time, a float), other in-process readers a reused message

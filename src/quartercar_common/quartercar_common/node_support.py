@@ -152,7 +152,7 @@ def drive_sim_clock(node, every_ns: int = 0) -> Callable[[int], None] | None:
     clock from the node's own reader instead (None on wall time). With every_ns, the clock is set
     only once that much sim time has passed since the last setting (a Time object per call costs).
 
-    Why: every /clock reader costs the plant's publish of every step (about 20 us each here), and a
+    Why: every /clock reader adds to the plant's publish of every step, on the lockstep round trip, and a
     second reader in the same node only repeats the first. Uses the TimeSource's private parts of
     rclpy 7.1 (pinned in requirements.txt).
     """
@@ -196,7 +196,7 @@ shutdown = _Shutdown()
 def spin_events(node) -> None:
     """Spin in slices, so that a signal is seen within 0.1 s: on sim time (lockstep), busy-polling
     between messages; otherwise blocking until a message comes (polling.py). In one process with
-    others (intra-process), with the EventsExecutor (about 10x the message rate of the default one)."""
+    others (intra-process), with the EventsExecutor (it hands over messages far faster than the default one)."""
     if polling.polls(node):
         polling.spin_polling(node, lambda: shutdown.requested)
         return
@@ -210,9 +210,9 @@ def spin_events(node) -> None:
 
 
 def freeze_startup_objects() -> None:
-    """Exempt what start-up built (rclpy, numpy, scipy, the node: ~80k objects) from the garbage collector.
-    They live for the whole run, and a full collection that scans them pauses the process ~20-50 ms here,
-    tens of late steps in a 1 kHz loop; after the freeze it scans only what came since (~0.2 ms)."""
+    """Exempt what start-up built (rclpy, numpy, scipy, the node) from the garbage collector.
+    They live for the whole run, and a full collection that scans them pauses the process for many steps
+    of a 1 kHz loop; after the freeze it scans only what came since (docs/performance.md)."""
     gc.collect()
     gc.freeze()
 

@@ -9,8 +9,7 @@ period anyway. So nodes poll only on sim time (``use_sim_time``, which simulate 
 lockstep), only for ``POLL_WINDOW_S`` after their last message (an idle node sleeps in
 its executor), and they yield the core on every empty poll. A node opts out with
 ``polls_in_lockstep = False``: the per-corner controllers and per-track roads of a half or
-full car do, because seven pollers on two cores cost more than they save (full car: 368
-steps/s with every node polling, 420 with none, 478-507 with the plant alone).
+full car do, because seven pollers on two cores cost more than they save (docs/performance.md).
 
 A polling node runs on rclpy's SingleThreadedExecutor, not the EventsExecutor: the events
 one queues an event for every message that arrives, and a message taken here would leave it

@@ -172,8 +172,8 @@ class QuarterCar:
     def step(self, force: float, road_next: float) -> None:
         """Advance from t_k to t_k+1 with force held and the road linear to road_next."""
         # phi xi + gamma_force F + gamma_road0 x3[k] + gamma_road1 x3[k+1] in Python floats: for four states,
-        # numpy's per-call cost was most of the step (5.3 us a step against 1.9 us here). It rounds differently from
-        # numpy's matrix product: 5 s of PID over an ISO 8608 road differ by 1e-14 relative, no more.
+        # numpy's per-call overhead would be most of the step (docs/performance.md). It rounds differently from
+        # numpy's matrix product, in the last digits only.
         x1, v1, x2, p = self._xi
         force, road, road_next = float(force), self._road, float(road_next)
         self._xi = tuple(r[0] * x1 + r[1] * v1 + r[2] * x2 + r[3] * p + r[4] * force + r[5] * road + r[6] * road_next

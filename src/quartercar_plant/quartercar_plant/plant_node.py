@@ -459,7 +459,7 @@ class PlantNode(Node):
         """Wait until every reader (the orchestrator, the recorder) has acknowledged the writers' samples:
         the latched event dies with this process, or a starved reader under SCHED_FIFO peers never learns
         the run ended, and a sample the transport dropped at the end is resent only at the writer's next
-        heartbeat (up to ~3 s here), never once the process is gone. The wait is in slices and a signal
+        heartbeat (seconds later), never once the process is gone. The wait is in slices and a signal
         ends it: simulate sends one once it and the recorder have everything. A SIGKILLed reader never
         acknowledges, so a run that lost one waits out EVENTS_ACK_LIMIT_S unless signalled."""
         deadline = time.monotonic() + EVENTS_ACK_LIMIT_S

@@ -256,14 +256,14 @@ class DurationHistogram:
     BINS = 100_000
 
     def __init__(self):
-        # array.array, not numpy: one element's increment, on every step, 210 ns here against numpy's 375.
+        # array.array, not numpy: one element's increment, on every step, costs less (docs/performance.md).
         self.counts = array.array("q", bytes(8 * (self.BINS + 1)))
         self.count = 0
         self.max_s: float | None = None
         self.last_s: float | None = None
 
     def add(self, seconds: float) -> None:
-        # Comparisons, not min()/max(): this runs on every step (240 ns here against 560).
+        # Comparisons, not min()/max(): this runs on every step, and two calls cost more than two comparisons.
         index = int(seconds / self.BIN_S)
         if index > self.BINS:
             index = self.BINS

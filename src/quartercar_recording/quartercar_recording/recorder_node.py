@@ -483,7 +483,7 @@ def spin_recorder(node: RecorderNode) -> None:
         next_status = next_poll = next_progress = 0.0
         while not stop():
             # Let messages pile up a little: one drain per 5 ms instead of a wait-set rebuild per
-            # message cuts the recorder's CPU from ~70 % to ~25 % of a core (the loop needs it).
+            # message leaves most of the core the recorder would take to the loop (docs/performance.md).
             time.sleep(0.005)
             took = 0
             while (taken := node.drain()):
