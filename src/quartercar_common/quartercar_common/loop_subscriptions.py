@@ -3,9 +3,10 @@
 Across processes every loop node takes its messages from its readers itself (polling.py: busy-polled
 in lockstep, from a wait set otherwise), so it subscribes raw and decodes the CDR with ``struct``
 (cdr.read_joint_state: a fraction of what rclpy takes to build the Python message, docs/performance.md).
-In a composed run the loop publisher hands the fields over as it was given them, with no message in between (intra_process.py). A typed subscription (raw False outside a composed run, for
-an executor that cannot serve raw ones, as rclpy's EventsExecutor) gets the same fields. Bytes in
-another encoding (a big-endian publisher) fall back to rclpy's deserializer.
+In a composed run the loop publisher hands the fields over as it was given them, with no message in
+between (intra_process.py). A typed subscription (raw False outside a composed run, for an executor that
+cannot serve raw ones, as rclpy's EventsExecutor) gets the same fields. Bytes in another encoding (a
+big-endian publisher) fall back to rclpy's deserializer.
 """
 from __future__ import annotations
 
