@@ -1,6 +1,9 @@
 """Rules of the source tree: one definition of each shared helper (the others import it), no code nothing calls,
 no function over 80 lines."""
 import ast
+import io
+import re
+import tokenize
 from pathlib import Path
 
 import pytest
@@ -12,6 +15,10 @@ SRC = Path(__file__).resolve().parents[2]
 SHORT_FUNCTION_PACKAGES = ("quartercar_analysis", "quartercar_common", "quartercar_controller", "quartercar_foxglove",
                            "quartercar_plant", "quartercar_ros2cli")
 MAX_FUNCTION_LINES = 80
+# Files of these packages another change rewrites (issue 36): left to it.
+OTHER_CHANGES_FILES = ("contract.py", "registry.py", "study.py", "sweep.py", "study_file.py", "tune.py", "frequency.py",
+                       "metrics.py", "recording_metrics.py", "comfort.py", "offline.py", "parameters_in_force.py",
+                       "vehicle_metrics.py", "vehicle_offline.py")
 
 
 def modules(packages=("*",)):
@@ -51,3 +58,24 @@ def test_no_function_over_80_lines():
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
             and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES]
     assert long == []
+
+
+# A figure measured on some machine, in a comment or docstring: "~25 µs here", "about 20 us each", "368 steps/s".
+MEASUREMENT = re.compile(r"((~|≈|\babout )\s?\d[\d,.]*\s?(µs|us|ns|ms|s|%|x)(?![\w/])"
+                         r"|\d[\d,.]*\s?(µs|us|ns|ms)\b[^\n]*\b(here|against)\b|\d[\d,.]*\s?steps/s)")
+
+
+def comments_and_docstrings(tree_source: str):
+    """(line, text) of every comment and every triple-quoted string of a module."""
+    for token in tokenize.generate_tokens(io.StringIO(tree_source).readline):
+        if token.type == tokenize.COMMENT or (token.type == tokenize.STRING and token.string.endswith(('"""', "'''"))):
+            for offset, line in enumerate(token.string.splitlines()):
+                yield token.start[0] + offset, line
+
+
+def test_no_measurements_in_comments():
+    found = [f"{path.relative_to(SRC)}:{line}: {text.strip()}"
+             for package in SHORT_FUNCTION_PACKAGES for path in sorted(SRC.glob(f"{package}/*/**/*.py"))
+             if "test" not in path.relative_to(SRC).parts[1:] and path.name not in OTHER_CHANGES_FILES
+             for line, text in comments_and_docstrings(path.read_text(encoding="utf-8")) if MEASUREMENT.search(text)]
+    assert found == []
