@@ -3,6 +3,7 @@ no function over 80 lines."""
 import ast
 import io
 import re
+import subprocess
 import tokenize
 from pathlib import Path
 
@@ -79,3 +80,12 @@ def test_no_measurements_in_comments():
              if "test" not in path.relative_to(SRC).parts[1:] and path.name not in OTHER_CHANGES_FILES
              for line, text in comments_and_docstrings(path.read_text(encoding="utf-8")) if MEASUREMENT.search(text)]
     assert found == []
+
+
+@pytest.mark.parametrize("path", ["log/latest_build", "src/log/latest_build", "ros2_ws/log/latest"])
+def test_colcon_logs_are_ignored(path):
+    """colcon writes log/ where it runs: at the root, in src/ (colcon build from there) and in the workspace."""
+    root = SRC.parent
+    if not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    assert subprocess.run(["git", "-C", str(root), "check-ignore", "-q", path]).returncode == 0
