@@ -14,7 +14,7 @@ import struct
 import numpy as np
 
 from .cdr_walker import parse_definitions, short_name, walk_cdr
-from .mcap_records import (
+from .mcap_file import (
     CDR_BODY_AT,
     CDR_HEADER_AT,
     LOG_TIME_AT,
@@ -24,6 +24,7 @@ from .mcap_records import (
     RECORD_HEADER,
     U64,
     MalformedData,
+    SchemaRecord,
     UnsupportedFormat,
 )
 
@@ -243,10 +244,10 @@ class ChannelDecoder:
     (log and publish times only: a schema or encoding the walker cannot read).
     """
 
-    def __init__(self, cid: int, topic: str, encoding: str, schema: tuple | None):
+    def __init__(self, cid: int, topic: str, encoding: str, schema: SchemaRecord | None):
         self.id = cid
         self.topic = topic
-        self.type = schema[0] if schema else ""
+        self.type = schema.name if schema else ""
         self.type_key = short_name(self.type) if self.type else ""
         self.registry = None
         self.mode = "times"
@@ -255,11 +256,11 @@ class ChannelDecoder:
             self.reason = "no schema"
         elif encoding != "cdr":
             self.reason = f"message encoding {encoding!r} is not cdr"
-        elif schema[1] != "ros2msg":
-            self.reason = f"schema encoding {schema[1]!r} is not ros2msg"
+        elif schema.encoding != "ros2msg":
+            self.reason = f"schema encoding {schema.encoding!r} is not ros2msg"
         else:
             try:
-                self.registry = parse_definitions(self.type, schema[2].decode("utf-8"))
+                self.registry = parse_definitions(self.type, schema.data.decode("utf-8"))
                 if self.type_key not in self.registry:
                     raise UnsupportedFormat(f"schema text has no definition of {self.type}")
                 self.mode = "fast"

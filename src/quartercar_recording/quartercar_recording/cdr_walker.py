@@ -8,7 +8,7 @@ it decodes the messages that match no template.
 import re
 import struct
 
-from .mcap_records import U32, MalformedData, UnsupportedFormat
+from .mcap_file import U32, MalformedData, UnsupportedFormat
 
 _PRIM = {
     "bool": ("u1", 1), "byte": ("u1", 1), "char": ("u1", 1), "uint8": ("u1", 1),

@@ -4,9 +4,9 @@
   A complete file is read through its summary (the chunk index). A file
   without a usable summary, such as a recorder that was killed, is read by a
   streaming scan that recovers every complete chunk (and loose message record)
-  up to the first truncated or corrupt record. Either way the records are
-  walked and the chunks decompressed by :mod:`.mcap_records`, which bounds
-  every size the file declares; a damaged chunk is skipped with a warning.
+  up to the first truncated or corrupt record. Either way the file is read by
+  :mod:`.mcap_file`, the package's one MCAP reader, which bounds every size the
+  file declares; a damaged chunk is skipped with a warning.
 * :meth:`Bag.messages` yields ``(topic, type_name, log_time_ns, data)`` in log-time
   order, where ``data`` is the serialized CDR payload as recorded.
 * :func:`inspect_bag` gives what ``ros2 bag info`` prints: files, size, per-topic
@@ -20,41 +20,28 @@ Problems that leave nothing readable raise :class:`BagError`, a
 from __future__ import annotations
 
 import heapq
-import io
-import mmap
 import os
-import struct
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
-
-from mcap.data_stream import ReadDataStream
-from mcap.records import Channel, ChunkIndex, Message, Metadata, MetadataIndex, Schema, Statistics
 
 from quartercar_common import contract
 from quartercar_common.yaml_file import load_yaml_text
 
-from .mcap_records import (
-    MAGIC,
-    OP_CHANNEL,
-    OP_CHUNK,
-    OP_CHUNK_INDEX,
-    OP_DATA_END,
-    OP_FOOTER,
-    OP_MESSAGE,
-    OP_METADATA,
-    OP_METADATA_INDEX,
-    OP_SCHEMA,
-    OP_STATISTICS,
-    RECORD_HEADER,
+from .mcap_file import (
+    MESSAGE_HEADER,
+    RECORD_ERRORS,
+    ChannelRecord,
+    ChunkRecord,
     MalformedData,
+    McapFile,
+    MessageRecord,
+    MetadataRecord,
+    RecordingError,
+    SchemaRecord,
     UnsupportedFormat,
-    chunk_fields,
-    decompress,
-    parse_message,
-    summary_span,
-    walk,
+    Warnings,
+    chunk_data,
 )
-from .reader import RecordingError
 
 CLOCK_TOPIC = contract.CLOCK
 
@@ -202,6 +189,17 @@ class _ChunkEntry:
     end_ns: int
 
 
+@dataclass(frozen=True)
+class _Message:
+    channel_id: int
+    log_time: int
+    data: bytes
+
+
+def _played(buf, record: MessageRecord) -> _Message:
+    return _Message(record.channel_id, record.log_time, bytes(buf[record.offset + MESSAGE_HEADER:record.stop]))
+
+
 @dataclass
 class Bag:
     """An opened recording. Iterate :meth:`messages`; see the module doc."""
@@ -215,10 +213,10 @@ class Bag:
     warnings: list[str] = field(default_factory=list)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     # internal
-    _channels: dict[int, Channel] = field(default_factory=dict, repr=False)
-    _schemas: dict[int, Schema] = field(default_factory=dict, repr=False)
+    _channels: dict[int, ChannelRecord] = field(default_factory=dict, repr=False)
+    _schemas: dict[int, SchemaRecord] = field(default_factory=dict, repr=False)
     _chunks: list[_ChunkEntry] = field(default_factory=list, repr=False)
-    _loose: list[tuple[int, int, Message]] = field(default_factory=list, repr=False)
+    _loose: list[tuple[int, int, _Message]] = field(default_factory=list, repr=False)
     on_warning: object = field(default=None, repr=False)
 
     @property
@@ -229,7 +227,7 @@ class Bag:
     def ros_distro(self) -> str:
         return self.metadata.get("rosbag2", {}).get("ROS_DISTRO", "") or "unknown"
 
-    def type_name(self, channel: Channel) -> str:
+    def type_name(self, channel: ChannelRecord) -> str:
         schema = self._schemas.get(channel.schema_id)
         return schema.name if schema is not None else ""
 
@@ -237,7 +235,7 @@ class Bag:
         """The topic's recorded ``offered_qos_profiles`` (rosbag2's channel metadata, YAML), '' if none."""
         for channel in self._channels.values():
             if channel.topic == topic:
-                return (channel.metadata or {}).get("offered_qos_profiles", "")
+                return channel.metadata.get("offered_qos_profiles", "")
         return ""
 
     def warn(self, text: str) -> None:
@@ -262,12 +260,12 @@ class Bag:
         for offset, index, message in self._loose:
             heapq.heappush(heap, (message.log_time, offset, index, message))
         unknown = 0
-        with open(self.path, "rb") as stream, mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ) as buf:
+        with McapFile(self.path, self.warn) as mcap:
             while heap:
                 _, offset, index, item = heapq.heappop(heap)
                 if isinstance(item, _ChunkEntry):
-                    for i, record in enumerate(self._chunk_records(buf, item)):
-                        if isinstance(record, Message):
+                    for i, record in enumerate(self._chunk_records(mcap, item)):
+                        if isinstance(record, _Message):
                             heapq.heappush(heap, (record.log_time, item.offset, i, record))
                         else:
                             self._learn(record)
@@ -277,64 +275,28 @@ class Bag:
                     unknown += 1
                 elif (wanted is None or channel.topic in wanted) and (start_ns is None or item.log_time >= start_ns):
                     yield channel.topic, self.type_name(channel), item.log_time, item.data
-        if unknown:
-            self.warn(f"skipped {unknown} messages of undeclared channels")
+            mcap.warnings.undeclared(unknown)
 
-    def _chunk_records(self, buf, entry: _ChunkEntry) -> list:
+    @staticmethod
+    def _chunk_records(mcap: McapFile, entry: _ChunkEntry) -> list:
         """The Schema, Channel and Message records of a chunk, up to the first one cut short; [] if the chunk
         is unreadable. Each problem is a warning."""
         try:
-            op, body, stop = _record_at(buf, entry.offset, self.size)
-            if op != OP_CHUNK:
-                raise MalformedData("no chunk record there")
-            compression, records_at, records_length, size, _crc = chunk_fields(buf, body, stop)
-            raw = decompress(compression, buf[records_at:records_at + records_length], size)
-        except (MalformedData, UnsupportedFormat, struct.error, IndexError) as exc:
-            self.warn(f"{self.path}: skipped an unreadable chunk ({exc})")
+            raw = chunk_data(mcap.chunk_at(entry.offset))
+        except (MalformedData, UnsupportedFormat, *RECORD_ERRORS) as exc:
+            mcap.warnings.unreadable_chunk(exc)
             return []
-        out, reached = [], 0
-        for op, body, stop in walk(raw, 0, len(raw)):
-            reached = stop
-            try:
-                if op == OP_MESSAGE:
-                    out.append(_message(raw, body, stop))
-                elif op == OP_SCHEMA:
-                    out.append(Schema.read(_record_stream(raw, body, stop)))
-                elif op == OP_CHANNEL:
-                    out.append(Channel.read(_record_stream(raw, body, stop)))
-            except Exception as exc:
-                self.warn(f"{self.path}: skipped a malformed record (opcode {op:#x}) in a chunk: "
-                          f"{type(exc).__name__}: {exc}")
-        if reached != len(raw):
-            self.warn(f"{self.path}: a chunk ends in the middle of a record; played the records before it")
-        return out
+        return [_played(raw, record) if isinstance(record, MessageRecord) else record
+                for record in mcap.chunk_records(raw)]
 
-    def _learn(self, record) -> None:
-        if isinstance(record, Schema):
+    def _learn(self, record: SchemaRecord | ChannelRecord) -> None:
+        if isinstance(record, SchemaRecord):
             self._schemas.setdefault(record.id, record)
-        elif isinstance(record, Channel):
+        elif isinstance(record, ChannelRecord):
             if record.id not in self._channels:
                 self._channels[record.id] = record
                 self.types.setdefault(record.topic, self.type_name(record))
                 self.message_counts.setdefault(record.topic, 0)
-
-
-def _record_stream(buf, body: int, stop: int) -> ReadDataStream:
-    """An mcap record parser's input: one record's body, copied, so that no field it declares reads past it."""
-    return ReadDataStream(io.BytesIO(bytes(buf[body:stop])))
-
-
-def _record_at(buf, offset: int, size: int) -> tuple[int | None, int, int]:
-    """``(opcode, body, stop)`` of the record at *offset* (an index's word for it), None if none fits there."""
-    if offset < len(MAGIC):
-        return None, 0, 0
-    return next(walk(buf, offset, size), (None, 0, 0))
-
-
-def _message(buf, body: int, stop: int) -> Message:
-    channel_id, sequence, log_time, publish_time, data = parse_message(buf, body, stop)
-    return Message(channel_id=channel_id, sequence=sequence, log_time=log_time, publish_time=publish_time,
-                   data=data)
 
 
 def open_bag(path: str, count: bool = True) -> Bag:
@@ -344,53 +306,40 @@ def open_bag(path: str, count: bool = True) -> Bag:
     the messages per topic (and to learn the channels declared inside chunks).
     """
     path = resolve_bag_path(path)
+    bag = Bag(path=path, size=0, complete=False)
     try:
-        size = os.path.getsize(path)
-        with open(path, "rb") as stream:
-            head = stream.read(len(MAGIC))
-            if size == 0:
-                raise BagError(f"{path}: empty file, not an MCAP recording")
-            if head != MAGIC:
-                raise BagError(f"{path}: not an MCAP file (bad magic bytes)")
-            with mmap.mmap(stream.fileno(), 0, access=mmap.ACCESS_READ) as buf:
-                bag = Bag(path=path, size=size, complete=False)
-                try:
-                    if _read_summary(bag, buf):
-                        return bag
-                except Exception:
-                    bag = Bag(path=path, size=size, complete=False)
-                _scan(bag, buf)
+        with McapFile(path, lambda text: bag.warn(text)) as mcap:
+            bag.size = mcap.size
+            try:
+                if _read_summary(bag, mcap):
+                    return bag
+            except Exception:
+                bag = Bag(path=path, size=mcap.size, complete=False)
+            _scan(bag, mcap)
+    except BagError:
+        raise
+    except RecordingError as exc:
+        raise BagError(str(exc)) from None
     except OSError as exc:
         raise BagError(f"{path}: cannot open ({exc.strerror or exc})") from None
     if count:
         _count_scanned(bag)
     if not bag._channels and not bag._chunks and not bag._loose:
-        why = f"; {bag.warnings[0].removeprefix(path + ': ')}" if bag.warnings else ""
-        raise BagError(f"{path}: no readable data (MCAP header present but no complete "
-                       f"chunk, channel or message record{why})")
+        raise BagError(Warnings(path, bag.warn).nothing_readable(bag.warnings, "chunk, channel or message record"))
     return bag
 
 
-def _read_summary(bag: Bag, buf) -> bool:
+def _read_summary(bag: Bag, mcap: McapFile) -> bool:
     """Fill *bag* from the summary section; False if the file has no usable summary."""
-    span = summary_span(buf, bag.size)
-    if span is None:
+    summary = mcap.summary(strict=True)
+    if summary is None:
         return False
-    stats, chunk_indexes, metadata_indexes = None, [], []
-    for op, body, stop in walk(buf, *span):
-        if op == OP_SCHEMA:
-            schema = Schema.read(_record_stream(buf, body, stop))
-            bag._schemas.setdefault(schema.id, schema)
-        elif op == OP_CHANNEL:
-            channel = Channel.read(_record_stream(buf, body, stop))
-            bag._channels.setdefault(channel.id, channel)
-        elif op == OP_STATISTICS:
-            stats = Statistics.read(_record_stream(buf, body, stop))
-        elif op == OP_CHUNK_INDEX:
-            chunk_indexes.append(ChunkIndex.read(_record_stream(buf, body, stop)))
-        elif op == OP_METADATA_INDEX:
-            metadata_indexes.append(MetadataIndex.read(_record_stream(buf, body, stop)))
-    if stats is None or (stats.message_count and not chunk_indexes):
+    for schema in summary.schemas:
+        bag._schemas.setdefault(schema.id, schema)
+    for channel in summary.channels:
+        bag._channels.setdefault(channel.id, channel)
+    stats = summary.statistics
+    if stats is None or (stats.message_count and not summary.chunk_indexes):
         return False     # unchunked messages without index: let the scan order them
     for cid, channel in sorted(bag._channels.items()):
         bag.types.setdefault(channel.topic, bag.type_name(channel))
@@ -398,69 +347,44 @@ def _read_summary(bag: Bag, buf) -> bool:
                                              + stats.channel_message_counts.get(cid, 0))
     if stats.message_count:
         bag.start_ns, bag.end_ns = stats.message_start_time, stats.message_end_time
-    for index in chunk_indexes:
-        if _checked_chunk(bag, buf, index.chunk_start_offset):
+    for index in summary.chunk_indexes:
+        if _checked_chunk(mcap, index.chunk_start_offset):
             bag._chunks.append(_ChunkEntry(index.chunk_start_offset, index.message_start_time,
                                            index.message_end_time))
-    for index in metadata_indexes:
-        op, body, stop = _record_at(buf, index.offset, bag.size)
+    for index in summary.metadata_indexes:
         try:
-            if op != OP_METADATA:
-                raise MalformedData("no metadata record there")
-            record = Metadata.read(_record_stream(buf, body, stop))
-            bag.metadata[record.name] = dict(record.metadata)
-        except Exception as exc:
-            bag.warn(f"{bag.path}: skipped an unreadable metadata record at byte {index.offset}: {exc}")
+            record = mcap.metadata_at(index.offset)
+            bag.metadata[record.name] = dict(record.data)
+        except (MalformedData, *RECORD_ERRORS) as exc:
+            mcap.warnings.unreadable_metadata(index.offset, exc)
     bag.complete = True
     return True
 
 
-def _checked_chunk(bag: Bag, buf, offset: int) -> bool:
+def _checked_chunk(mcap: McapFile, offset: int) -> bool:
     """Whether the chunk record at *offset* is whole and declares bounded sizes (its header only is read, so
     a damaged compressed payload shows when it is played); a warning if not."""
     try:
-        op, body, stop = _record_at(buf, offset, bag.size)
-        if op != OP_CHUNK:
-            raise MalformedData("no whole chunk record there")
-        chunk_fields(buf, body, stop)
+        mcap.chunk_at(offset)
         return True
-    except (MalformedData, UnsupportedFormat, struct.error, IndexError) as exc:
-        bag.warn(f"{bag.path}: skipped an unreadable chunk ({exc})")
+    except (MalformedData, UnsupportedFormat, *RECORD_ERRORS) as exc:
+        mcap.warnings.unreadable_chunk(exc)
         return False
 
 
-def _scan(bag: Bag, buf) -> None:
-    """Walk the records from the start; keep chunk positions and loose records."""
-    reached, finished = len(MAGIC), False
-    for op, body, stop in walk(buf, len(MAGIC), bag.size):
-        p, reached = body - RECORD_HEADER, stop
-        try:
-            if op == OP_CHUNK:
-                if _checked_chunk(bag, buf, p):
-                    start, end = struct.unpack_from("<QQ", buf, body)
-                    bag._chunks.append(_ChunkEntry(p, start, end))
-            elif op == OP_SCHEMA:
-                bag._learn(Schema.read(_record_stream(buf, body, stop)))
-            elif op == OP_CHANNEL:
-                bag._learn(Channel.read(_record_stream(buf, body, stop)))
-            elif op == OP_MESSAGE:
-                bag._loose.append((p, 0, _message(buf, body, stop)))
-            elif op == OP_METADATA:
-                record = Metadata.read(_record_stream(buf, body, stop))
-                bag.metadata[record.name] = dict(record.metadata)
-            elif op in (OP_DATA_END, OP_FOOTER):
-                finished = True
-                break
-        except Exception as exc:
-            bag.warn(f"skipped a malformed record (opcode {op:#x}) at byte {p}: {type(exc).__name__}: {exc}")
-    if not finished and reached + RECORD_HEADER <= bag.size:
-        bag.warn(f"{bag.path}: file is incomplete (truncated at byte {reached} of {bag.size}), e.g. the "
-                 f"recorder was killed; read every complete chunk")
-    elif finished and not bag.warnings:
-        bag.warn(f"{bag.path}: the summary section is missing or unreadable; read the data section instead")
-    elif not bag.warnings:
-        bag.warn(f"{bag.path}: file is incomplete (no summary/footer), e.g. the recorder was killed; read "
-                 f"every complete chunk")
+def _scan(bag: Bag, mcap: McapFile) -> None:
+    """The recovery (:meth:`McapFile.scan`): chunk positions and loose records from the start."""
+    for record in mcap.scan():
+        if isinstance(record, ChunkRecord):
+            bag._chunks.append(_ChunkEntry(record.offset, record.start_ns, record.end_ns))
+        elif isinstance(record, (SchemaRecord, ChannelRecord)):
+            bag._learn(record)
+        elif isinstance(record, MessageRecord):
+            bag._loose.append((record.offset, 0, _played(mcap.buf, record)))
+        elif isinstance(record, MetadataRecord):
+            bag.metadata[record.name] = dict(record.data)
+    bag.complete = mcap.complete
+    mcap.say_if_incomplete()
 
 
 def _count_scanned(bag: Bag) -> None:

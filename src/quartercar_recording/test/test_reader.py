@@ -216,7 +216,7 @@ def test_compressions_and_mid_chunk_channel(tmp_path, compression):
 
 @pytest.mark.parametrize("compression", ["zstd", "lz4"])
 def test_a_chunk_never_decompresses_past_the_size_it_declares(compression):
-    from quartercar_recording.mcap_records import MAX_CHUNK_BYTES, MalformedData, decompress
+    from quartercar_recording.mcap_file import MAX_CHUNK_BYTES, MalformedData, decompress
 
     records = bytes(range(256)) * 4096  # 1 MiB
     packed = zstandard.compress(records) if compression == "zstd" else lz4.frame.compress(records)
