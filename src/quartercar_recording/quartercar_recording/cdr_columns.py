@@ -10,6 +10,8 @@ columns of each type.
 """
 
 import struct
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -117,104 +119,152 @@ def build_columns(type_key: str, leaves: dict[str, np.ndarray], n: int,
     return cols
 
 
+@dataclass
+class Segment:
+    """Decoded messages of one batch, or the filled rows of a channel's preallocated columns."""
+    log_time_ns: np.ndarray                   # (n,) int64
+    publish_time_ns: np.ndarray               # (n,) int64
+    leaves: dict[str, np.ndarray] = field(default_factory=dict)   # leaf path -> (n,) column
+    # (paths, (n, k) block) of which those leaves are the columns: no copy to build e.g. ``position``. Emptied
+    # once a leaf may have been replaced.
+    blocks: list[tuple[tuple[str, ...], np.ndarray]] = field(default_factory=list)
+
+    @property
+    def count(self) -> int:
+        return len(self.log_time_ns)
+
+    def rows(self, keep: np.ndarray) -> "Segment":
+        """The segment's rows where *keep* is true."""
+        return Segment(self.log_time_ns[keep], self.publish_time_ns[keep],
+                       {path: column[keep] for path, column in self.leaves.items()})
+
+    def add_block(self, paths: tuple[str, ...], block: np.ndarray) -> None:
+        for j, path in enumerate(paths):
+            self.leaves[path] = block[:, j]
+        self.blocks.append((paths, block))
+
+
+@dataclass
+class RawColumns:
+    """Where a template's fields go: the times as (n, 1) int64 and one (n, k) array per block of the template."""
+    log_time_ns: np.ndarray
+    publish_time_ns: np.ndarray
+    blocks: list[np.ndarray]
+
+    @classmethod
+    def allocate(cls, rows: int, template: "_Template") -> "RawColumns":
+        return cls(np.empty((rows, 1), np.int64), np.empty((rows, 1), np.int64),
+                   [np.empty((rows, block.count), block.dtype) for block in template.blocks])
+
+    def __len__(self) -> int:
+        return len(self.log_time_ns)
+
+    def rows(self, start: int, stop: int) -> "RawColumns":
+        return RawColumns(self.log_time_ns[start:stop], self.publish_time_ns[start:stop],
+                          [block[start:stop] for block in self.blocks])
+
+    def segment(self, rows: int, template: "_Template") -> Segment:
+        """The first *rows* as a segment, the leaves being column views of the blocks."""
+        segment = Segment(self.log_time_ns[:rows, 0], self.publish_time_ns[:rows, 0])
+        for spec, block in zip(template.blocks, self.blocks):
+            segment.add_block(spec.paths, block[:rows])
+        return segment
+
+
+class FieldBlock(NamedTuple):
+    """Numeric fields next to each other in a message, of one dtype: copied out as one (n, count) block."""
+    at: int                  # byte position in the record
+    dtype: str
+    count: int
+    paths: tuple[str, ...]
+
+
 class _Template:
     """One fixed layout of a channel's message records, taken from one message (the first, then odd ones)."""
 
     def __init__(self, row: bytes, leaves, spans, want):
-        self.R = len(row)
-        self.R8 = (self.R + 7) & ~7
-        padded = np.zeros(self.R8, dtype=np.uint8)
-        padded[:self.R] = np.frombuffer(row, dtype=np.uint8)
-        mask = np.zeros(self.R8, dtype=bool)
+        self.size = len(row)
+        self.padded_size = (self.size + 7) & ~7
+        padded = np.zeros(self.padded_size, dtype=np.uint8)
+        padded[:self.size] = np.frombuffer(row, dtype=np.uint8)
+        mask = np.zeros(self.padded_size, dtype=bool)
         mask[0:11] = True                        # opcode, record length, channel id
         mask[CDR_HEADER_AT:CDR_BODY_AT] = True   # CDR encapsulation header
         for off, length in spans:
             mask[CDR_BODY_AT + off:CDR_BODY_AT + off + length] = True
-        words_mask = np.where(mask, 0xFF, 0).astype(np.uint8).view("<u8")
+        mask_words = np.where(mask, 0xFF, 0).astype(np.uint8).view("<u8")
         words = padded.view("<u8")
-        nz = np.nonzero(words_mask)[0]
-        self.w0, self.w1 = int(nz[0]), int(nz[-1]) + 1
-        self.K = words_mask[self.w0:self.w1].copy()
-        self.E = (words[self.w0:self.w1] & self.K).copy()
+        checked = np.nonzero(mask_words)[0]
+        # The 8-byte words [first_word, end_word) hold every checked byte: (word & mask) must equal expected.
+        self.first_word, self.end_word = int(checked[0]), int(checked[-1]) + 1
+        self.mask_words = mask_words[self.first_word:self.end_word].copy()
+        self.expected_words = (words[self.first_word:self.end_word] & self.mask_words).copy()
         self.strings = {p: v for p, _, dt, v in leaves if dt == "str" and want(p, dt)}
-        self.blocks = []   # (column, dtype, count, paths)
-        numeric = sorted((off, p, dt) for p, off, dt, _ in leaves
-                         if dt != "str" and want(p, dt))
+        self.blocks: list[FieldBlock] = []
+        numeric = sorted((off, p, dt) for p, off, dt, _ in leaves if dt != "str" and want(p, dt))
         for off, p, dt in numeric:
             size = np.dtype(dt).itemsize
-            if self.blocks:
-                col, bdt, count, paths = self.blocks[-1]
-                if bdt == dt and col + count * size == CDR_BODY_AT + off:
-                    self.blocks[-1] = (col, bdt, count + 1, paths + [p])
-                    continue
-            self.blocks.append((CDR_BODY_AT + off, dt, 1, [p]))
+            last = self.blocks[-1] if self.blocks else None
+            if last and last.dtype == dt and last.at + last.count * size == CDR_BODY_AT + off:
+                self.blocks[-1] = last._replace(count=last.count + 1, paths=(*last.paths, p))
+            else:
+                self.blocks.append(FieldBlock(CDR_BODY_AT + off, dt, 1, (p,)))
 
-    def match(self, data, offs, ends, out=None):
+    def match(self, data, offs, ends, out: RawColumns | None = None) -> tuple[np.ndarray, Segment]:
         """Vectorized: which rows have this layout, and their field columns.
 
-        With *out* (slices of the channel's preallocated columns) the fields
-        are copied straight into them, without temporaries.
+        With *out* (rows of the channel's preallocated columns) the fields are copied straight into them,
+        without temporaries.
         """
         n = len(offs)
-        rows = np.ndarray((len(data) - self.R8 + 1, self.R8), dtype=np.uint8, buffer=data,
+        rows = np.ndarray((len(data) - self.padded_size + 1, self.padded_size), dtype=np.uint8, buffer=data,
                           strides=(1, 1))
-        in_range = offs + self.R <= ends
+        in_range = offs + self.size <= ends
         m = rows[offs] if in_range.all() else rows[np.where(in_range, offs, 0)]
-        diff = (m.view("<u8")[:, self.w0:self.w1] ^ self.E) & self.K
+        diff = (m.view("<u8")[:, self.first_word:self.end_word] ^ self.expected_words) & self.mask_words
         ok = ~(diff.any(axis=1) if diff.shape[1] > 1 else diff[:, 0] != 0)
         ok &= in_range
 
-        def field(col: int, dt: str, count: int, dst):
-            src = m[:, col:col + count * np.dtype(dt).itemsize].view(dt)
+        def copied(at: int, dt: str, count: int, dst):
+            src = m[:, at:at + count * np.dtype(dt).itemsize].view(dt)
             if dst is None:
                 return np.ascontiguousarray(src)
             np.copyto(dst, src)
             return dst
 
-        out_blocks = out["__blocks"] if out else [None] * len(self.blocks)
-        seg: dict[str, object] = {
-            "__log": field(LOG_TIME_AT, "<i8", 1, out["__log"] if out else None)[:, 0],
-            "__pub": field(PUBLISH_TIME_AT, "<i8", 1, out["__pub"] if out else None)[:, 0],
-        }
-        blocks = []
-        for (col, dt, count, paths), dst in zip(self.blocks, out_blocks):
-            block = field(col, dt, count, dst)
-            for j, path in enumerate(paths):
-                seg[path] = block[:, j]
-            blocks.append((tuple(paths), block))
-        seg["__blocks"] = blocks
+        segment = Segment(copied(LOG_TIME_AT, "<i8", 1, out.log_time_ns if out else None)[:, 0],
+                          copied(PUBLISH_TIME_AT, "<i8", 1, out.publish_time_ns if out else None)[:, 0])
+        for block, dst in zip(self.blocks, out.blocks if out else [None] * len(self.blocks)):
+            segment.add_block(block.paths, copied(block.at, block.dtype, block.count, dst))
         for path, value in self.strings.items():
-            arr = np.empty(n, dtype=object)
-            arr[:] = value
-            seg[path] = arr
-        seg["__n"] = n
-        return ok, seg
+            column = np.empty(n, dtype=object)
+            column[:] = value
+            segment.leaves[path] = column
+        return ok, segment
 
 
-def _scatter(seg, part, ok_g, rows, n) -> None:
-    """Write the matched rows of another template's columns into *seg*."""
-    seg["__blocks"] = []
-    seg["__log"][rows] = part["__log"][ok_g]
-    seg["__pub"][rows] = part["__pub"][ok_g]
-    paths = {k for k in seg if not k.startswith("__")} | {
-        k for k in part if not k.startswith("__")}
-    for path in paths:
-        arr = seg.get(path)
-        src = part.get(path)
-        if arr is None:
-            arr = (np.empty(n, dtype=object) if src.dtype == object
-                   else np.full(n, np.nan))
-        elif src is None or (src.dtype != arr.dtype and arr.dtype != object):
-            arr = arr.astype(np.float64)
+def _scatter(segment: Segment, part: Segment, matched: np.ndarray, rows: np.ndarray) -> None:
+    """Write the *matched* rows of another template's columns (*part*) into *segment*'s *rows*."""
+    n = segment.count
+    segment.blocks = []
+    segment.log_time_ns[rows] = part.log_time_ns[matched]
+    segment.publish_time_ns[rows] = part.publish_time_ns[matched]
+    for path in set(segment.leaves) | set(part.leaves):
+        column = segment.leaves.get(path)
+        src = part.leaves.get(path)
+        if column is None:
+            column = np.empty(n, dtype=object) if src.dtype == object else np.full(n, np.nan)
+        elif src is None or (src.dtype != column.dtype and column.dtype != object):
+            column = column.astype(np.float64)
         if src is None:
-            if arr.dtype != object:
-                arr[rows] = np.nan
+            if column.dtype != object:
+                column[rows] = np.nan
         else:
-            arr[rows] = src[ok_g]
-        seg[path] = arr
+            column[rows] = src[matched]
+        segment.leaves[path] = column
 
 
-def _concat_blocks(segments) -> dict[str, np.ndarray]:
+def _concat_blocks(segments: list[Segment]) -> dict[str, np.ndarray]:
     """Concatenate (n, k) field blocks shared by every segment.
 
     The leaves become column views of one 2-D array, so building e.g.
@@ -224,11 +274,11 @@ def _concat_blocks(segments) -> dict[str, np.ndarray]:
         return {}
     common = None
     for s in segments:
-        keys = {paths for paths, _ in s.get("__blocks", [])}
+        keys = {paths for paths, _ in s.blocks}
         common = keys if common is None else common & keys
     leaves = {}
     for paths in sorted(common or ()):
-        pieces = [next(b for p, b in s["__blocks"] if p == paths) for s in segments]
+        pieces = [next(b for p, b in s.blocks if p == paths) for s in segments]
         big = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
         for j, path in enumerate(paths):
             leaves[path] = big[:, j]
@@ -238,10 +288,13 @@ def _concat_blocks(segments) -> dict[str, np.ndarray]:
 class ChannelDecoder:
     """One channel's decoding state and the columns decoded so far.
 
-    The messages come in batches (:meth:`add_rows`); :meth:`columns` returns the
-    documented columns of the channel's type at the end. ``mode`` is 'fast'
-    (layout templates, vectorized), 'slow' (message by message) or 'times'
-    (log and publish times only: a schema or encoding the walker cannot read).
+    The messages come in batches (:meth:`add_rows`); :meth:`columns` returns the documented columns of the
+    channel's type at the end. ``mode`` is 'fast' (layout templates, vectorized), 'slow' (message by message)
+    or 'times' (log and publish times only: a schema or encoding the walker cannot read).
+
+    The decoded rows are kept in ``segments``, and, while every batch matches the first template and the
+    channel's message count is known, in ``preallocated`` instead: columns allocated once at their final size,
+    of which the first ``filled`` rows are decoded.
     """
 
     def __init__(self, cid: int, topic: str, encoding: str, schema: SchemaRecord | None):
@@ -268,10 +321,11 @@ class ChannelDecoder:
                 self.reason = f"schema not understood ({exc})"
         self.want = want_leaf(self.type_key)
         self.templates: list[_Template] = []
-        self.storage = None          # preallocated columns (dict), False = segments
+        self.preallocated: RawColumns | None = None
+        self.may_preallocate = True      # until the first fast batch decides, or a batch does not fit
         self.filled = 0
         self.first_strings: dict[str, str] | None = None
-        self.segments: list[dict[str, np.ndarray]] = []
+        self.segments: list[Segment] = []
         self.bad_messages = 0
         self.slow_messages = 0
 
@@ -295,8 +349,7 @@ class ChannelDecoder:
         channel's expected total of messages (for preallocated columns, 0 if
         unknown); *warn* takes a warning text.
         """
-        n = len(offs)
-        if n == 0:
+        if len(offs) == 0:
             return
         if self.mode == "fast" and not self.templates:
             try:
@@ -325,13 +378,12 @@ class ChannelDecoder:
                           buffer=data, strides=(1, 1))
         valid = offs + MESSAGE_HEADER <= ends
         m = rows[np.where(valid, offs, 0)]
-        seg = {"__log": np.ascontiguousarray(m[:, LOG_TIME_AT:LOG_TIME_AT + 8]).view("<i8")[:, 0],
-               "__pub": np.ascontiguousarray(m[:, PUBLISH_TIME_AT:PUBLISH_TIME_AT + 8]).view("<i8")[:, 0]}
+        segment = Segment(np.ascontiguousarray(m[:, LOG_TIME_AT:LOG_TIME_AT + 8]).view("<i8")[:, 0],
+                          np.ascontiguousarray(m[:, PUBLISH_TIME_AT:PUBLISH_TIME_AT + 8]).view("<i8")[:, 0])
         if not valid.all():
-            seg = {k: v[valid] for k, v in seg.items()}
+            segment = segment.rows(valid)
             self.bad_messages += int((~valid).sum())
-        seg["__n"] = len(seg["__log"])
-        self.segments.append(seg)
+        self.segments.append(segment)
 
     def fast_rows(self, data, offs, ends, capacity: int) -> None:
         """Rows matching a layout template are sliced out; the rest re-decoded.
@@ -341,87 +393,69 @@ class ChannelDecoder:
         stays on the vectorized path.
         """
         n = len(offs)
-        out = self.storage_slices(n, capacity)
-        ok, seg = self.templates[0].match(data, offs, ends, out)
-        # The column views into the preallocated storage; any later replacement
+        out = self.preallocated_rows(n, capacity)
+        ok, segment = self.templates[0].match(data, offs, ends, out)
+        # The column views into the preallocated columns; any later replacement
         # (NaN promotion, dropped rows, new paths) means "no longer in place".
-        views = {k: v for k, v in seg.items() if not k.startswith("__")}
+        views = dict(segment.leaves)
         remaining = np.nonzero(~ok)[0]
-        ti = 1
+        template_index = 1
         while len(remaining):
-            if ti == len(self.templates):
+            if template_index == len(self.templates):
                 if len(self.templates) >= _MAX_TEMPLATES or len(remaining) < max(16, n // 8):
                     break
-                r0 = int(remaining[0])
+                first = int(remaining[0])
                 try:
-                    self.add_template(data, int(offs[r0]), int(ends[r0]), first=False)
+                    self.add_template(data, int(offs[first]), int(ends[first]), first=False)
                 except _DECODE_ERRORS:
                     break
-            ok_g, part = self.templates[ti].match(data, offs[remaining], ends[remaining])
-            ti += 1
-            if not ok_g.any():
+            matched, part = self.templates[template_index].match(data, offs[remaining], ends[remaining])
+            template_index += 1
+            if not matched.any():
                 continue
-            rows = remaining[ok_g]
-            _scatter(seg, part, ok_g, rows, n)
-            remaining = remaining[~ok_g]
+            _scatter(segment, part, matched, remaining[matched])
+            remaining = remaining[~matched]
         if len(remaining):
-            seg = self.patch_rows(data, offs, ends, seg, remaining)
+            segment = self.patch_rows(data, offs, ends, segment, remaining)
         if out is not None:
-            intact = (set(k for k in seg if not k.startswith("__")) == set(views)
-                      and all(seg[k] is views[k] for k in views)
-                      and seg["__n"] == n)
-            if intact:
+            if (segment.leaves.keys() == views.keys() and all(segment.leaves[k] is views[k] for k in views)
+                    and segment.count == n):
                 self.filled += n     # the rows are already in place
                 return
-            self.leave_storage()
-        self.segments.append(seg)
+            self.leave_preallocated()
+        self.segments.append(segment)
 
-    def storage_slices(self, n: int, capacity: int):
-        """Slices [filled:filled+n] of the channel's preallocated columns, or None."""
-        if self.storage is False:
+    def preallocated_rows(self, n: int, capacity: int) -> RawColumns | None:
+        """Rows [filled:filled+n] of the channel's preallocated columns, or None (then decoded into a segment)."""
+        if not self.may_preallocate:
             return None
-        t = self.templates[0]
-        if self.storage is None:
-            if t.strings or capacity < n:
-                self.storage = False
+        template = self.templates[0]
+        if self.preallocated is None:
+            if template.strings or capacity < n:
+                self.may_preallocate = False
                 return None
-            self.storage = {
-                "__log": np.empty((capacity, 1), np.int64), "__pub": np.empty((capacity, 1), np.int64),
-                "__blocks": [np.empty((capacity, count), dt) for _, dt, count, _ in t.blocks]}
+            self.preallocated = RawColumns.allocate(capacity, template)
             self.filled = 0
-        st_ = self.storage
-        a, b = self.filled, self.filled + n
-        if b > len(st_["__log"]):
-            self.leave_storage()
+        if self.filled + n > len(self.preallocated):
+            self.leave_preallocated()
             return None
-        return {"__log": st_["__log"][a:b], "__pub": st_["__pub"][a:b],
-                "__blocks": [blk[a:b] for blk in st_["__blocks"]]}
+        return self.preallocated.rows(self.filled, self.filled + n)
 
-    def leave_storage(self) -> None:
-        """Switch the channel from preallocated columns to a list of segments."""
-        st_ = self.storage
-        self.storage = False
-        if not st_ or not self.filled:
-            return
-        self.segments.append(self.storage_segment(st_, self.filled))
+    def leave_preallocated(self) -> None:
+        """Go on in segments: the preallocated columns' filled rows become the last segment."""
+        self.may_preallocate = False
+        if self.preallocated is not None and self.filled:
+            self.segments.append(self.preallocated.segment(self.filled, self.templates[0]))
+        self.preallocated = None
+        self.filled = 0
 
-    def storage_segment(self, st_, filled: int):
-        t = self.templates[0]
-        seg = {"__log": st_["__log"][:filled, 0], "__pub": st_["__pub"][:filled, 0],
-               "__n": filled, "__blocks": []}
-        for (_, _, _, paths), blk in zip(t.blocks, st_["__blocks"]):
-            block = blk[:filled]
-            for j, path in enumerate(paths):
-                seg[path] = block[:, j]
-            seg["__blocks"].append((tuple(paths), block))
-        return seg
-
-    def patch_rows(self, data, offs, ends, seg, bad_idx):
-        """Re-decode template-mismatching rows one by one (correct, slower)."""
-        n = seg["__n"]
+    def patch_rows(self, data, offs, ends, segment: Segment, bad_rows: np.ndarray) -> Segment:
+        """Re-decode template-mismatching rows one by one (correct, slower); rows that do not decode are
+        dropped."""
+        n = segment.count
         keep = np.ones(n, dtype=bool)
         decoded = {}
-        for i in bad_idx.tolist():
+        for i in bad_rows.tolist():
             off, end = int(offs[i]), int(ends[i])
             try:
                 leaves, _, _ = self.decode_one(data, off, end)
@@ -430,69 +464,39 @@ class ChannelDecoder:
                 self.bad_messages += 1
                 continue
             self.slow_messages += 1
-            log, pub = struct.unpack_from("<qq", data, off + LOG_TIME_AT)
-            seg["__log"][i] = log
-            seg["__pub"][i] = pub
+            segment.log_time_ns[i], segment.publish_time_ns[i] = struct.unpack_from("<qq", data, off + LOG_TIME_AT)
             decoded[i] = {p: v for p, _, dt, v in leaves if self.want(p, dt)}
-        paths = set(k for k in seg if not k.startswith("__"))
+        paths = set(segment.leaves)
         for values in decoded.values():
             paths.update(values)
         for path in paths:
-            arr = seg.get(path)
-            complete = arr is not None and all(path in v for v in decoded.values())
-            if not complete:
-                if arr is None:
-                    if any(isinstance(v.get(path), str) for v in decoded.values()):
-                        arr = np.empty(n, dtype=object)
-                    else:
-                        arr = np.full(n, np.nan)
-                elif arr.dtype != object:
-                    arr = arr.astype(np.float64)
-                seg[path] = arr
-            for i, values in decoded.items():
-                value = values.get(path)
-                if value is None:
-                    if arr.dtype != object:
-                        arr[i] = np.nan
-                else:
-                    arr[i] = value
-        seg["__blocks"] = []   # leaves may have been replaced: rebuild from leaves
-        if not keep.all():
-            seg = {k: (v[keep] if not k.startswith("__") else v) for k, v in seg.items()}
-            seg["__n"] = int(keep.sum())
-        return seg
+            _patch_column(segment, path, decoded, n)
+        segment.blocks = []   # leaves may have been replaced: rebuild from leaves
+        return segment if keep.all() else segment.rows(keep)
 
     def slow_rows(self, data, offs, ends) -> None:
         n = len(offs)
-        seg = {"__log": np.zeros(n, np.int64), "__pub": np.zeros(n, np.int64), "__n": n}
-        self.segments.append(self.patch_rows(data, offs, ends, seg, np.arange(n)))
+        segment = Segment(np.zeros(n, np.int64), np.zeros(n, np.int64))
+        self.segments.append(self.patch_rows(data, offs, ends, segment, np.arange(n)))
 
     @property
     def message_count(self) -> int:
         """Messages decoded so far (skipped ones not counted)."""
-        return sum(s["__n"] for s in self.segments) + (self.filled if self.storage else 0)
+        return sum(s.count for s in self.segments) + self.filled
 
     def columns(self, warn) -> dict[str, object]:
         """The channel's columns (see :func:`build_columns`), plus ``log_time_ns`` and ``publish_time_ns``."""
-        if self.storage:
-            self.segments.append(self.storage_segment(self.storage, self.filled))
-            self.storage = False
-        total = sum(s["__n"] for s in self.segments)
-        paths = []
-        for s in self.segments:
-            for k in s:
-                if not k.startswith("__") and k not in paths:
-                    paths.append(k)
+        if self.preallocated is not None:
+            self.segments.append(self.preallocated.segment(self.filled, self.templates[0]))
+            self.preallocated = None
+            self.filled = 0
+        total = sum(s.count for s in self.segments)
+        paths = list(dict.fromkeys(path for s in self.segments for path in s.leaves))
         leaves = _concat_blocks(self.segments)
         for path in paths:
             if path in leaves:
                 continue
-            pieces = []
-            for s in self.segments:
-                v = s.get(path)
-                if v is None:
-                    v = np.full(s["__n"], np.nan)
-                pieces.append(v)
+            pieces = [s.leaves.get(path) if path in s.leaves else np.full(s.count, np.nan) for s in self.segments]
             leaves[path] = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
         cols: dict[str, object] = {}
         if self.mode != "times":
@@ -500,8 +504,31 @@ class ChannelDecoder:
                 cols = build_columns(self.type_key, leaves, total, self.first_strings or {})
             except (ValueError, TypeError) as exc:
                 warn(f"{self.topic}: could not build columns ({exc})")
-        for key, name in (("__log", "log_time_ns"), ("__pub", "publish_time_ns")):
-            pieces = [s[key] for s in self.segments]
+        for name in ("log_time_ns", "publish_time_ns"):
+            pieces = [getattr(s, name) for s in self.segments]
             cols[name] = (np.concatenate(pieces) if pieces
                           else np.empty(0, np.int64)).astype(np.int64, copy=False)
         return cols
+
+
+def _patch_column(segment: Segment, path: str, decoded: dict[int, dict], n: int) -> None:
+    """Write the re-decoded rows' values of one leaf into *segment* (NaN where a row has none), promoting the
+    column to float64 (or creating it) when it cannot hold them."""
+    column = segment.leaves.get(path)
+    complete = column is not None and all(path in v for v in decoded.values())
+    if not complete:
+        if column is None:
+            if any(isinstance(v.get(path), str) for v in decoded.values()):
+                column = np.empty(n, dtype=object)
+            else:
+                column = np.full(n, np.nan)
+        elif column.dtype != object:
+            column = column.astype(np.float64)
+        segment.leaves[path] = column
+    for i, values in decoded.items():
+        value = values.get(path)
+        if value is None:
+            if column.dtype != object:
+                column[i] = np.nan
+        else:
+            column[i] = value

@@ -105,6 +105,25 @@ def test_variable_size_messages_fall_back_correctly(tmp_path):
     assert stats["slow"] + stats["fast"] == 400
 
 
+@pytest.mark.parametrize("bad", [50, 0])   # in a batch of the vectorized path; the first (message by message)
+def test_a_message_that_does_not_decode_is_dropped_from_every_column(tmp_path, bad):
+    """Its log and publish times too: every column of a topic holds one entry per message read."""
+    path = str(tmp_path / "cut_message.mcap")
+    with Ros2McapWriter(path, chunk_size_bytes=1 << 20) as w:
+        force = w.add_topic("/actuator/force", "std_msgs/msg/Float64")
+        for k in range(100):
+            data = serialize_message(Float64(data=float(k)))
+            w.write(force, k, 2 * k, data[:6] if k == bad else data)   # cut short: no room for the float64
+    rec = read_recording(path)
+    cols = rec.topics["/actuator/force"]
+    kept = [k for k in range(100) if k != bad]
+    assert rec.message_counts["/actuator/force"] == 99
+    assert cols["data"].tolist() == [float(k) for k in kept]
+    assert cols["log_time_ns"].tolist() == kept
+    assert cols["publish_time_ns"].tolist() == [2 * k for k in kept]
+    assert rec.warnings == ["/actuator/force: skipped 1 malformed messages"]
+
+
 def test_unfinished_file_reads_closed_chunks(tmp_path):
     path = str(tmp_path / "open.mcap")
     w = synthetic.write_synthetic_recording(path, 2500, chunk_size_bytes=64 * 1024, close=False)
