@@ -2,10 +2,9 @@
 
 Why not :class:`mcap.writer.Writer` alone: its ``add_message`` builds a ``Message``
 dataclass, packs it field by field into a ``BytesIO`` and updates its statistics in
-Python, 4.25 us a message on this machine. A lockstep recorder writes 8 messages a
-step, on the same two cores as the loop it records. Here a message is one
-``struct.pack`` and one ``bytearray`` append: 1.2 us, and 1.4 us through
-``Ros2McapWriter.write`` with its checks (a lockstep step's 8 messages: 44 -> 11 us).
+Python, and a lockstep recorder writes 8 messages a step, on the same two cores as the
+loop it records. Here a message is one ``struct.pack`` and one ``bytearray`` append
+(the figures: the package README, "Why our own chunk writer").
 
 Everything else is mcap's: every record except Message and MessageIndex (one
 ``struct.pack`` per chunk and channel, the index being a flat list) is written with

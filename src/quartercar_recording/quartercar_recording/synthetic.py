@@ -1,7 +1,7 @@
 """Write synthetic quarter-car recordings quickly (benchmarks and tests).
 
 Messages are CDR-encoded with :mod:`quartercar_common.cdr` (``struct``, no rclpy
-needed, and ~10x faster than ``rclpy.serialization``): the XCDR1 little-endian
+needed, and faster than ``rclpy.serialization``): the XCDR1 little-endian
 layout rclpy/Fast-DDS produce, padding bytes zero instead of uninitialised memory.
 Independent of :mod:`reader` on purpose: the reader is tested against files it did
 not write itself.

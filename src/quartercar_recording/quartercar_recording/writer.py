@@ -31,7 +31,6 @@ No rclpy import here.
 
 import errno
 import os
-import platform
 from collections.abc import Iterable
 from concurrent.futures import Future, ThreadPoolExecutor
 
@@ -313,12 +312,6 @@ class Ros2McapWriter:
         return self._writer.chunk_size if self._writer.chunk_messages else 0
 
     @property
-    def open_chunk_log_span_ns(self) -> int:
-        if not self._writer.chunk_messages:
-            return 0
-        return self._writer.chunk_end_time - self._writer.chunk_start_time
-
-    @property
     def closed(self) -> bool:
         return self._closed
 
@@ -391,8 +384,3 @@ class Ros2McapWriter:
     def _check_open(self) -> None:
         if self._closed:
             raise WriterError(f"{self.path}: writer is closed")
-
-
-def host_metadata() -> dict[str, str]:
-    """Small provenance record (host, python) a recorder may add."""
-    return {"hostname": platform.node(), "python": platform.python_version()}
