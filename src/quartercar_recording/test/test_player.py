@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import pytest
+from hostile_files import OP_CHUNK, top_level_records
 
 from quartercar_recording import synthetic
 from quartercar_recording.player import (
@@ -125,6 +126,20 @@ def test_truncated_files_never_raise_anything_but_bag_error(complete_file, tmp_p
         total = sum(1 for _ in bag.messages())
         assert total == bag.total_messages
         assert not bag.complete
+
+
+def test_a_cut_file_gets_one_warning_the_same_from_the_player_and_the_reader(complete_file, tmp_path):
+    data = open(complete_file, "rb").read()
+    third_chunk = [p for op, p, _ in top_level_records(data) if op == OP_CHUNK][2]
+    for size in (third_chunk + 20, len(data) - 30):   # in the data section; in the summary
+        path = str(tmp_path / f"cut_{size}.mcap")
+        with open(path, "wb") as f:
+            f.write(data[:size])
+        whole = max(p + 9 + n for _, p, n in top_level_records(data[:size]) if p + 9 + n <= size)
+        said = (f"{path}: file is incomplete (no summary/footer; truncated at byte {whole} "
+                f"of {size}), e.g. the recorder was killed; read every complete chunk")
+        assert open_bag(path).warnings == [said]
+        assert read_recording(path).warnings == [said]
 
 
 def test_corrupt_empty_and_missing_files_give_one_line_errors(tmp_path):
