@@ -16,6 +16,7 @@ import mmap
 import os
 import struct
 import zlib
+from collections import namedtuple
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
@@ -77,54 +78,15 @@ class RecordingError(ValueError):
 # ---------------------------------------------------------------------------
 # records
 # ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SchemaRecord:
-    id: int
-    name: str
-    encoding: str
-    data: bytes
-
-
-@dataclass(frozen=True)
-class ChannelRecord:
-    id: int
-    schema_id: int
-    topic: str
-    message_encoding: str
-    metadata: dict[str, str]
-
-
-@dataclass(frozen=True)
-class HeaderRecord:
-    profile: str
-    library: str
-
-
-@dataclass(frozen=True)
-class MetadataRecord:
-    name: str
-    data: dict[str, str]
-
-
-@dataclass(frozen=True)
-class StatisticsRecord:
-    message_count: int
-    message_start_time: int
-    message_end_time: int
-    channel_message_counts: dict[int, int]
-
-
-@dataclass(frozen=True)
-class ChunkIndexRecord:
-    message_start_time: int
-    message_end_time: int
-    chunk_start_offset: int
-
-
-@dataclass(frozen=True)
-class MetadataIndexRecord:
-    offset: int
-    name: str
+# The records as read: the fields a reader of this package uses (times in ns, ids int, metadata dict[str, str]).
+SchemaRecord = namedtuple("SchemaRecord", "id name encoding data")   # data: bytes, the schema text
+ChannelRecord = namedtuple("ChannelRecord", "id schema_id topic message_encoding metadata")
+HeaderRecord = namedtuple("HeaderRecord", "profile library")
+MetadataRecord = namedtuple("MetadataRecord", "name data")
+StatisticsRecord = namedtuple("StatisticsRecord",
+                              "message_count message_start_time message_end_time channel_message_counts")
+ChunkIndexRecord = namedtuple("ChunkIndexRecord", "message_start_time message_end_time chunk_start_offset")
+MetadataIndexRecord = namedtuple("MetadataIndexRecord", "offset name")
 
 
 @dataclass(frozen=True)
