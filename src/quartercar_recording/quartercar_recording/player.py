@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import heapq
 import os
+from collections import namedtuple
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
@@ -189,11 +190,7 @@ class _ChunkEntry:
     end_ns: int
 
 
-@dataclass(frozen=True)
-class _Message:
-    channel_id: int
-    log_time: int
-    data: bytes
+_Message = namedtuple("_Message", "channel_id log_time data")   # a message to play; data: its CDR bytes
 
 
 def _played(buf, record: MessageRecord) -> _Message:
