@@ -345,7 +345,8 @@ def _why(exc: BaseException) -> str:
 
 
 class Warnings:
-    """A reader's warnings about one file, each said once: the texts both readers give."""
+    """What the readers say about a damaged or cut file: the one set of texts, passed to *say* (which keeps
+    each text once)."""
 
     def __init__(self, path: str, say: Callable[[str], None]):
         self.path = path

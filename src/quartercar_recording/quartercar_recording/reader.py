@@ -14,7 +14,7 @@ No rclpy import; numpy at the core.
 
 import os
 from collections.abc import Iterable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,15 +22,19 @@ import numpy as np
 from .cdr_columns import ChannelDecoder
 from .mcap_file import (
     BATCH_BYTES,
+    OP_MESSAGE,
+    RECORD_ERRORS,
     ChannelRecord,
     ChunkRecord,
     HeaderRecord,
+    MalformedData,
     McapFile,
     MessageRecord,
     MetadataRecord,
     RecordingError,
     SchemaRecord,
     StatisticsRecord,
+    UnsupportedFormat,
     decompress_batch,
     file_size,
 )
@@ -77,6 +81,9 @@ class _Reader:
         self.expected: dict[int, int] = {}
         self.unknown_channel_messages = 0
         self.anything = False
+        self.pending: list[ChunkRecord] = []   # chunks of the next batch, their uncompressed bytes
+        self.pending_bytes = 0
+        self.futures: list[Future] = []        # batches in the pool, in file order
 
     def warn(self, text: str) -> None:
         if text not in self.rec.warnings:
@@ -121,31 +128,36 @@ class _Reader:
 
     def read_data(self, mcap: McapFile, pool: ThreadPoolExecutor) -> None:
         """The records in file order: chunks decompressed in *pool*, a batch of them at a time."""
-        pending: list[ChunkRecord] = []
-        pending_bytes = 0
-        futures = []
         for record in mcap.scan():
-            if isinstance(record, ChunkRecord):
-                pending.append(record)
-                pending_bytes += record.uncompressed_size
-                if pending_bytes >= BATCH_BYTES:
-                    futures.append(pool.submit(decompress_batch, pending, self.verify_crc))
-                    pending, pending_bytes = [], 0
-                    while len(futures) > self.threads:
-                        self.process_batch(mcap, *futures.pop(0).result())
-            elif isinstance(record, MessageRecord):
-                # Keep file order: finish queued chunks first (unchunked files).
-                if pending:
-                    futures.append(pool.submit(decompress_batch, pending, self.verify_crc))
-                    pending, pending_bytes = [], 0
-                for future in futures:
-                    self.process_batch(mcap, *future.result())
-                futures = []
-                self.toplevel_message(mcap.buf, record)
-            else:
-                self.learn(record)
-        if pending:
-            futures.append(pool.submit(decompress_batch, pending, self.verify_crc))
+            try:
+                if isinstance(record, ChunkRecord):
+                    self.pending.append(record)
+                    self.pending_bytes += record.uncompressed_size
+                    if self.pending_bytes >= BATCH_BYTES:
+                        self.submit(pool)
+                        while len(self.futures) > self.threads:
+                            self.process_batch(mcap, *self.futures.pop(0).result())
+                elif isinstance(record, MessageRecord):
+                    self.submit(pool)   # keep file order: finish queued chunks first (unchunked files)
+                    self.process_batches(mcap)
+                    self.toplevel_message(mcap.buf, record)
+                else:
+                    self.learn(record)
+            except (MalformedData, UnsupportedFormat, *RECORD_ERRORS) as exc:
+                if isinstance(record, MessageRecord):
+                    mcap.warnings.malformed_record(OP_MESSAGE, record.offset, exc)
+                else:
+                    mcap.warnings.unreadable_chunk(exc)
+        self.submit(pool)
+        self.process_batches(mcap)
+
+    def submit(self, pool: ThreadPoolExecutor) -> None:
+        if self.pending:
+            self.futures.append(pool.submit(decompress_batch, self.pending, self.verify_crc))
+            self.pending, self.pending_bytes = [], 0
+
+    def process_batches(self, mcap: McapFile) -> None:
+        futures, self.futures = self.futures, []
         for future in futures:
             self.process_batch(mcap, *future.result())
 
