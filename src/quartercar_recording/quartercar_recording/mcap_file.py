@@ -59,8 +59,6 @@ U32 = struct.Struct("<I")
 U64 = struct.Struct("<Q")
 _MESSAGE_FIELDS = struct.Struct("<HIQQ")   # channel, sequence, log time, publish time
 _FOOTER_LENGTH = 20   # summary start(8) summary offset start(8) summary CRC(4)
-# What a record's fields can raise when they are damaged.
-RECORD_ERRORS = (struct.error, IndexError, ValueError)
 
 
 class MalformedData(Exception):
@@ -69,6 +67,10 @@ class MalformedData(Exception):
 
 class UnsupportedFormat(Exception):
     """A compression, schema or encoding the reader does not support."""
+
+
+# What reading a damaged record or chunk can raise.
+READ_ERRORS = (MalformedData, UnsupportedFormat, struct.error, IndexError, ValueError)
 
 
 class RecordingError(ValueError):
@@ -466,7 +468,7 @@ class McapFile:
             parser = _TOP_LEVEL_PARSERS.get(op)
             try:
                 record = parser and parser(self.buf, body, stop)
-            except (MalformedData, *RECORD_ERRORS):
+            except READ_ERRORS:
                 if strict:
                     raise
                 continue
@@ -528,7 +530,7 @@ class McapFile:
                 elif op == OP_FOOTER:
                     seen_footer = True
                     break
-            except (MalformedData, UnsupportedFormat, *RECORD_ERRORS) as exc:
+            except READ_ERRORS as exc:
                 if op == OP_CHUNK:
                     self.warnings.unreadable_chunk(exc)
                 else:
@@ -554,7 +556,7 @@ class McapFile:
                     yield MessageRecord(raw, body - RECORD_HEADER, stop)
                 elif op in (OP_SCHEMA, OP_CHANNEL):
                     yield _TOP_LEVEL_PARSERS[op](raw, body, stop)
-            except (MalformedData, *RECORD_ERRORS) as exc:
+            except READ_ERRORS as exc:
                 self.warnings.malformed_record(op, None, exc)
         if say_cut and self.chunk_reached != end:
             self.warnings.chunk_cut()

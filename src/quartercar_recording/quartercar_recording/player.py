@@ -30,16 +30,14 @@ from quartercar_common.yaml_file import load_yaml_text
 
 from .mcap_file import (
     MESSAGE_HEADER,
-    RECORD_ERRORS,
+    READ_ERRORS,
     ChannelRecord,
     ChunkRecord,
-    MalformedData,
     McapFile,
     MessageRecord,
     MetadataRecord,
     RecordingError,
     SchemaRecord,
-    UnsupportedFormat,
     Warnings,
     chunk_data,
 )
@@ -280,7 +278,7 @@ class Bag:
         is unreadable. Each problem is a warning."""
         try:
             raw = chunk_data(mcap.chunk_at(entry.offset))
-        except (MalformedData, UnsupportedFormat, *RECORD_ERRORS) as exc:
+        except READ_ERRORS as exc:
             mcap.warnings.unreadable_chunk(exc)
             return []
         return [_played(raw, record) if isinstance(record, MessageRecord) else record
@@ -352,7 +350,7 @@ def _read_summary(bag: Bag, mcap: McapFile) -> bool:
         try:
             record = mcap.metadata_at(index.offset)
             bag.metadata[record.name] = dict(record.data)
-        except (MalformedData, *RECORD_ERRORS) as exc:
+        except READ_ERRORS as exc:
             mcap.warnings.unreadable_metadata(index.offset, exc)
     bag.complete = True
     return True
@@ -364,7 +362,7 @@ def _checked_chunk(mcap: McapFile, offset: int) -> bool:
     try:
         mcap.chunk_at(offset)
         return True
-    except (MalformedData, UnsupportedFormat, *RECORD_ERRORS) as exc:
+    except READ_ERRORS as exc:
         mcap.warnings.unreadable_chunk(exc)
         return False
 

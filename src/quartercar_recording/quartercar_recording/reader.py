@@ -23,18 +23,16 @@ from .cdr_columns import ChannelDecoder
 from .mcap_file import (
     BATCH_BYTES,
     OP_MESSAGE,
-    RECORD_ERRORS,
+    READ_ERRORS,
     ChannelRecord,
     ChunkRecord,
     HeaderRecord,
-    MalformedData,
     McapFile,
     MessageRecord,
     MetadataRecord,
     RecordingError,
     SchemaRecord,
     StatisticsRecord,
-    UnsupportedFormat,
     decompress_batch,
     file_size,
 )
@@ -143,7 +141,7 @@ class _Reader:
                     self.toplevel_message(mcap.buf, record)
                 else:
                     self.learn(record)
-            except (MalformedData, UnsupportedFormat, *RECORD_ERRORS) as exc:
+            except READ_ERRORS as exc:
                 if isinstance(record, MessageRecord):
                     mcap.warnings.malformed_record(OP_MESSAGE, record.offset, exc)
                 else:
