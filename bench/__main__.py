@@ -238,12 +238,12 @@ def bench_offline(args, table: Table, results: dict, duration: float) -> None:
     from quartercar_controller.pid import PidController, PidSettings
     from quartercar_plant.model import QuarterCarParameters
     from quartercar_scenario.scenario import preset_gains
-    from road_profile.profiles import RoadSettings
+    from road_profile.roads import make_road
 
     log(f"[offline] run_offline {duration:g} s")
     controller = PidController(PidSettings(**preset_gains("pid")), 1e-3)
     t = time.perf_counter()
-    run_offline(QuarterCarParameters(), RoadSettings(profile="step"), controller, duration)
+    run_offline(QuarterCarParameters(), make_road("step"), controller, duration)
     rate = duration * 1000 / (time.perf_counter() - t)
     results["offline_rate"] = rate
     table.add("offline loop (run_offline, no ROS) steps/s (report)", rate)

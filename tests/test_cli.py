@@ -11,7 +11,7 @@ from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_recording.reader import read_recording
 from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 FOUNDATION_KEYS = {"rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error_m",
                    "peak_body_displacement_m", "rms_body_accel_mps2", "max_suspension_travel_m",
@@ -47,7 +47,7 @@ def test_simulate_prints_every_foundation_metric_and_metrics_reads_the_same_from
     assert FOUNDATION_KEYS <= set(live)
     # The printed figures against the offline loop (the plant's engine without ROS, as test_sweep.py uses),
     # each computed here with numpy from its trajectory.
-    ref = run_offline(QuarterCarParameters(), RoadSettings("step"), PidController(PidSettings()), 2.0)
+    ref = run_offline(QuarterCarParameters(), make_road("step"), PidController(PidSettings()), 2.0)
     x1, x2, force = ref.body_displacement_m, ref.wheel_displacement_m, ref.force_n
     assert live["steps"] == ref.time_s.size == 2000
     assert live["sim_time_s"] == pytest.approx(ref.time_s[-1] + (ref.time_s[1] - ref.time_s[0]), abs=1e-12)

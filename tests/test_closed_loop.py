@@ -14,14 +14,14 @@ from quartercar_plant.stepping import LATE_THRESHOLD_S
 from quartercar_recording.reader import read_recording
 from quartercar_scenario.runner import Runner
 from quartercar_scenario.scenario import Scenario
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 NON_TABLE1 = {"sprung_mass": 250.0, "unsprung_mass": 35.0, "suspension_stiffness": 25000.0,
               "suspension_damping": 1800.0, "tire_stiffness": 150000.0, "tire_damping": 300}
 
 
 def offline_reference(profile, controller, params, duration, gains=None):
-    road = RoadSettings(profile=profile)
+    road = make_road(profile)
     if controller == "passive":
         control = PassiveController()
     else:

@@ -14,7 +14,7 @@ from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
 from quartercar_scenario.scenario import Scenario
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 REALISM = {"actuator_time_constant": 1.0 / 60.0, "actuator_rate_limit": 1.0e5, "sensor_delay_steps": 2,
            "sensor_position_noise_std": 5e-4, "sensor_velocity_noise_std": 5e-3, "sensor_acceleration_noise_std": 0.05,
@@ -52,7 +52,7 @@ def test_node_run_equals_the_offline_loop(runner, inprocess_runner, tmp_path, ca
     run = load_run(result.output)
     params = pick(QuarterCarParameters, sets)
     assert run.params == params
-    ref = run_offline(params, RoadSettings(profile=profile), make(params), 2.0, control_period=period,
+    ref = run_offline(params, make_road(profile), make(params), 2.0, control_period=period,
                       actuator=pick(ActuatorSettings, sets), sensors=pick(SensorSettings, sets),
                       actuator_force_limit=LoopSettings().actuator_force_limit)
     t = run.trajectory

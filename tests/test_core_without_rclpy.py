@@ -35,9 +35,9 @@ for module in sys.argv[1:]:
 from quartercar_analysis.offline import run_offline
 from quartercar_controller.interface import host
 from quartercar_plant.model import QuarterCarParameters
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
-run = run_offline(QuarterCarParameters(), RoadSettings(profile="step"), host("pid", {}, 1e-3), 1.0)
+run = run_offline(QuarterCarParameters(), make_road("step"), host("pid", {}, 1e-3), 1.0)
 assert run.time_s.size == 1000 and run.body_displacement_m[-1] > 0.01, run.body_displacement_m[-1]
 print("ok", sorted(m for m in sys.modules if m.split(".")[0] in NoRos.BLOCKED))
 """

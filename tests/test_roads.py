@@ -8,7 +8,7 @@ import pytest
 
 from quartercar_analysis.recording_metrics import load_run
 from quartercar_recording.reader import read_recording
-from road_profile.profiles import RoadSettings, road_height
+from road_profile.roads import make_road, road_height
 
 
 def test_simulate_iso8608_records_the_offline_generators_road(tmp_path):
@@ -19,7 +19,7 @@ def test_simulate_iso8608_records_the_offline_generators_road(tmp_path):
     assert result.returncode == 0, result.stderr
     live = json.loads(result.stdout)
     assert live["steps"] == 2000
-    expected = RoadSettings(profile="iso8608", road_class="C", seed=3)
+    expected = make_road("iso8608", road_class="C", seed=3)
     run = load_run(str(output))
     assert run.road == expected                                  # provenance: class and seed were recorded
     road = read_recording(str(output)).topics["/plant/road"]

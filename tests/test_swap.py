@@ -12,7 +12,7 @@ from quartercar_analysis.recording_metrics import load_run
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_scenario.scenario import Scenario
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 
 def force_jump_at(run, time_s):
@@ -50,7 +50,7 @@ def test_killed_controller_falls_back_to_passive_until_another_is_selected(runne
     assert k_lost >= 1000                          # killed once the sim time reached 1.0 s
     assert "pid_controller exited with code -9" in lost[0]["message"]
     # The PID drove every step up to the one the plant was waiting for when simulate told it the process was gone.
-    reference = run_offline(QuarterCarParameters(), RoadSettings("step"), PidController(PidSettings()), 3.0)
+    reference = run_offline(QuarterCarParameters(), make_road("step"), PidController(PidSettings()), 3.0)
     assert np.max(np.abs(force[:k_lost + 1] - reference.force_n[:k_lost + 1])) < 1e-6
     assert np.all(force[k_lost + 1:2001] == 0.0)   # passive fallback, the plant kept integrating
     assert np.all(force[2001:] == 100.0)           # the selected passive controller took over

@@ -12,7 +12,7 @@ from quartercar_analysis.offline import run_offline
 from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 STUDY = """
 name: tiny
@@ -66,7 +66,7 @@ def test_sweep_on_two_dask_workers_matches_the_offline_loop_run_by_run(cluster, 
         assert row["status"] == "finished" and row["steps"] == 1000, row
         ks = row["suspension_stiffness"]
         control = PassiveController() if row["controller"] == "passive" else PidController(PidSettings())
-        reference = run_offline(QuarterCarParameters(suspension_stiffness=ks), RoadSettings("step"), control, 1.0)
+        reference = run_offline(QuarterCarParameters(suspension_stiffness=ks), make_road("step"), control, 1.0)
         # The swept value reached the plant: each run is the offline loop at its own ks.
         assert row["peak_body_displacement_m"] == pytest.approx(np.max(np.abs(reference.body_displacement_m)),
                                                                 abs=1e-9), row["run"]

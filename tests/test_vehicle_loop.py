@@ -8,7 +8,7 @@ from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.vehicles import CORNERS, VehicleParameters
 from quartercar_recording.reader import read_recording
 from quartercar_scenario.scenario import Scenario
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 
 def test_half_car_with_a_pid_per_corner_equals_the_offline_loop(runner, tmp_path):
@@ -17,7 +17,7 @@ def test_half_car_with_a_pid_per_corner_equals_the_offline_loop(runner, tmp_path
     result = runner.run(scenario, str(tmp_path / "half.mcap"))
     assert result.status == "finished"
     run = load_run(result.output)
-    ref = run_vehicle_offline("half", VehicleParameters(), [RoadSettings(profile="bump")],
+    ref = run_vehicle_offline("half", VehicleParameters(), [make_road("bump")],
                               [PidController(PidSettings()) for _ in CORNERS["half"]], 2.0)
     v = run.vehicle
     assert v.time_s.size == 2000
@@ -42,8 +42,8 @@ def test_full_car_with_a_left_only_bump_rolls(inprocess_runner, tmp_path):
     result = inprocess_runner.run(scenario, str(tmp_path / "full.mcap"))
     assert result.status == "finished"
     run = load_run(result.output)
-    ref = run_vehicle_offline("full", VehicleParameters(), [RoadSettings(profile="bump"),
-                                                             RoadSettings(profile="bump", amplitude=0.0)],
+    ref = run_vehicle_offline("full", VehicleParameters(), [make_road("bump"),
+                                                             make_road("bump", amplitude=0.0)],
                               [PidController(PidSettings(kp=0.0, ki=0.0, kd=0.0)) for _ in CORNERS["full"]], 2.0)
     v = run.vehicle
     assert v.time_s.size == 2000

@@ -18,5 +18,14 @@ setup(
     maintainer_email="maintainers@quartercar.dev",
     description="Metrics, loop characteristics and reports for quartercar runs (no ROS imports).",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [],
+        # The built-in metrics: a metric is its function and one line here (quartercar_analysis.run).
+        "quartercar.metrics": [
+            "motion = quartercar_analysis.recording_metrics:motion",
+            "run_length = quartercar_analysis.recording_metrics:run_length",
+            "timing = quartercar_analysis.recording_metrics:timing",
+            "topics = quartercar_analysis.recording_metrics:topics",
+        ],
+    },
 )

@@ -16,7 +16,21 @@ setup(
     zip_safe=True,
     maintainer="quartercar maintainers",
     maintainer_email="maintainers@quartercar.dev",
-    description="Road height profiles (step, sine, ramp-step-ramp, bump, ISO 8608, CSV file) and the road node.",
+    description="Roads (step, sine, ramp-step-ramp, bump, chirp, multisine, ISO 8608, CSV file), their registry "
+                "and the road node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["road_node = road_profile.road_node:main"]},
+    entry_points={
+        "console_scripts": ["road_node = road_profile.road_node:main"],
+        # The built-in roads: a road is its class and one line here (road_profile.roads).
+        "quartercar.roads": [
+            "step = road_profile.profiles:Step",
+            "sine = road_profile.profiles:Sine",
+            "ramp-step-ramp = road_profile.profiles:RampStepRamp",
+            "bump = road_profile.profiles:Bump",
+            "chirp = road_profile.chirp:Chirp",
+            "multisine = road_profile.chirp:Multisine",
+            "iso8608 = road_profile.iso8608:Iso8608",
+            "file = road_profile.road_file:FileRoad",
+        ],
+    },
 )

@@ -20,28 +20,13 @@ import shlex
 import tempfile
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
 
-import numpy as np
-
+from quartercar_analysis.run import Run
 from quartercar_common import __version__
 
 __all__ = ["ENGINES", "Run", "__version__", "load", "simulate"]
 
 ENGINES = ("offline", "composed", "processes")
-
-
-@dataclass
-class Run:
-    """One run: its metrics (the keys of `quartercar simulate --json`) and its signals as numpy arrays."""
-
-    metrics: dict
-    t: np.ndarray       # s, the step times t_k = k dt from the run's start, in every mode (docs/metrics.md)
-    body: np.ndarray    # m, body displacement x1(t_k)
-    wheel: np.ndarray   # m, wheel displacement x2(t_k)
-    road: np.ndarray    # m, road height x3(t_k)
-    force: np.ndarray   # N, the actuator force applied over the step that ended at t_k
-    recording: str | None = None  # the MCAP file, or None when none was asked for
 
 
 def simulate(profile: str = "step", controller: str | None = None, duration: float = 10.0, set: dict | None = None,
@@ -97,20 +82,21 @@ def simulate(profile: str = "step", controller: str | None = None, duration: flo
 
 
 def load(path: str) -> Run:
-    """The Run of a recording (any engine's, or a plain `quartercar simulate`'s)."""
-    from quartercar_analysis.recording_metrics import load_run, metrics_of
+    """The Run of a recording (any engine's, or a plain `quartercar simulate`'s): its signals, parameters,
+    events and every registered metric (quartercar_analysis.run)."""
+    from quartercar_analysis.recording_metrics import load_run
+    from quartercar_analysis.run import compute_metrics, run_of
 
     data = load_run(path)
     for line in data.warnings:  # a damaged or incomplete file loads, and says so
         warnings.warn(f"{path}: {line.removeprefix(path + ': ')}", stacklevel=2)
+    run = run_of(data, os.path.abspath(path))
     final = next((e for e in data.events if e.get("event") in ("diverged", "road_lost")), None)
-    metrics = {**metrics_of(data), "status": final["event"] if final else "finished",
-               "recording": os.path.abspath(path)}
+    run.metrics = {**compute_metrics(run), "status": final["event"] if final else "finished",
+                   "recording": run.recording}
     if final:
-        metrics["message"] = final.get("message", "")
-    trajectory = data.trajectory
-    return Run(metrics, trajectory.time_s, trajectory.body_displacement_m, trajectory.wheel_displacement_m,
-               trajectory.road_m, trajectory.force_n, os.path.abspath(path))
+        run.metrics["message"] = final.get("message", "")
+    return run
 
 
 def _run(scenario, engine: str, output: str, keep: bool, verbose: bool = False) -> Run:

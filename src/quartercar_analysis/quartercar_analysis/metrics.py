@@ -33,6 +33,7 @@ import numpy as np
 
 from quartercar_analysis.comfort import comfort_metrics
 from quartercar_plant.model import QuarterCarParameters
+from road_profile.roads import plateau, steady_frequency
 
 STEP_METRICS = ("rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error_m")
 # Stated bump-stop limit for the validity flag: +-0.15 m covers Baja-class travel (about 0.25-0.3 m total).
@@ -102,20 +103,23 @@ def steady_amplitude_ratio(time_s, x1, x3, frequency, settle_periods: int = 3) -
 
 def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters, road_settings=None,
                 tire_stiffness=None, static_tire_load_n=None) -> dict:
-    """The foundation's metric keys for one run (steps/sim_time/wall_time are added by the caller).
+    """The response metrics of one quarter car run: step, ride, travel, tire, force and validity.
 
+    road_settings: the run's road (road_profile.roads): step metrics on its plateau(), the steady amplitude
+    ratio at its steady_frequency(); None, or a road with neither: neither.
     tire_stiffness (N/m), static_tire_load_n (N): the values in force at each sample, for a run whose plant
     parameters changed during it; by default params' own, for every sample.
     """
     x1, x2, accel, force, road = (np.asarray(a, dtype=float) for a in (x1, x2, accel, force, road))
     out = dict.fromkeys(STEP_METRICS)
     out["steady_amplitude_ratio"] = None
-    if road_settings is not None and road_settings.is_step_like:
-        out.update(step_metrics(time_s, x1, road_settings.amplitude, road_settings.start_time,
-                                road_settings.plateau_end))
-    elif road_settings is not None and road_settings.profile == "sine":
+    step = None if road_settings is None else plateau(road_settings)
+    frequency = None if road_settings is None else steady_frequency(road_settings)
+    if step is not None:
+        out.update(step_metrics(time_s, x1, *step))
+    elif frequency is not None:
         out["steady_state_error_m"] = None
-        out["steady_amplitude_ratio"] = steady_amplitude_ratio(time_s, x1, road, road_settings.frequency)
+        out["steady_amplitude_ratio"] = steady_amplitude_ratio(time_s, x1, road, frequency)
     empty = x1.size == 0
     travel = x1 - x2
     kt = params.tire_stiffness if tire_stiffness is None else np.asarray(tire_stiffness, dtype=float)
@@ -155,11 +159,3 @@ def loop_health(finished_event: dict) -> dict:
     """Timing figures the plant reported at the end of the run (realtime ones are None in lockstep). A run whose
     plant counts no foreign messages (offline, composed, a recording from before the count) had none reach it."""
     return {k: finished_event.get(k, 0 if k == "foreign_messages" else None) for k in LOOP_HEALTH}
-
-
-def trajectory_metrics(traj, params, road_settings) -> dict:
-    out = run_metrics(traj.time_s, traj.body_displacement_m, traj.wheel_displacement_m,
-                      traj.body_acceleration_mps2, traj.force_n, traj.road_m, params, road_settings)
-    out.update(steps=int(traj.time_s.size), sim_time_s=float(traj.time_s.size * (traj.time_s[1] - traj.time_s[0])
-                                                              if traj.time_s.size > 1 else 0.0))
-    return out

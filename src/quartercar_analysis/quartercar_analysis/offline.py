@@ -23,7 +23,7 @@ from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
 from quartercar_plant.vehicles import QuarterCarPlant
-from road_profile.profiles import RoadSettings, road_height
+from road_profile.roads import road_height
 from road_profile.sampling import BlockSampler
 
 
@@ -54,7 +54,7 @@ class DirectTransport:
 
     logger = None  # the force guard counts, silently
 
-    def __init__(self, engine: PlantEngine, controllers: list, roads: list[RoadSettings], control_period: float,
+    def __init__(self, engine: PlantEngine, controllers: list, roads: list, control_period: float,
                  record: Callable[[int, list[float]], None]):
         car = engine.car
         joints, road_joints = car.joint_names(), car.road_names()
@@ -106,7 +106,7 @@ class DirectTransport:
         self.events.append((name, fields))
 
 
-def run_direct(car, controllers: list, roads: list[RoadSettings], steps: int, record, time_step: float,
+def run_direct(car, controllers: list, roads: list, steps: int, record, time_step: float,
                control_period: float = 0.0, actuator: ActuatorSettings | None = None,
                sensors: SensorSettings | None = None, actuator_force_limit: float = math.inf,
                transport_class=DirectTransport, stop_on_divergence: bool = False,
@@ -120,8 +120,8 @@ def run_direct(car, controllers: list, roads: list[RoadSettings], steps: int, re
     ----------
     controllers : list
         One per corner, each with command(State) -> force (the controller interface).
-    roads : list of RoadSettings
-        One per track.
+    roads : list
+        One road per track (road_profile.roads: an object with height(t)).
     record : callable
         record(time_ns, commands) for each state before it is integrated (see DirectTransport).
     loop : LoopSettings, optional
@@ -139,10 +139,11 @@ def run_direct(car, controllers: list, roads: list[RoadSettings], steps: int, re
     return engine
 
 
-def run_offline(params: QuarterCarParameters, road: RoadSettings, controller, duration: float,
+def run_offline(params: QuarterCarParameters, road, controller, duration: float,
                 time_step: float = 1e-3, control_period: float = 0.0, actuator: ActuatorSettings | None = None,
                 sensors: SensorSettings | None = None, actuator_force_limit: float = math.inf) -> Trajectory:
-    """controller: an object with command(State) -> force (the controller interface).
+    """road: a road (road_profile.roads, e.g. make_road("step")); controller: an object with command(State) ->
+    force (the controller interface).
     The options mirror the nodes' (all off by default):
     control_period > 0 updates the controller on that grid and holds its force in between (the
     controller node's rule), actuator and sensors are the plant's models, actuator_force_limit its

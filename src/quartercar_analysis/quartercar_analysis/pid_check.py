@@ -16,7 +16,7 @@ import numpy as np
 from quartercar_analysis.offline import run_offline
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 UNFILTERED = 1.0e9      # rad/s: N dt >= 1e4 at dt >= 0.01 ms, the backward difference to 1e-4
 FILTER_SHARE = 0.2      # a filter that moves the peak force by more than this share of it dominates
@@ -27,7 +27,7 @@ STEP_TIME_S = 0.1       # the road steps after the run has started at rest
 def peak_force_demand(plant: QuarterCarParameters, pid: PidSettings, time_step: float, step_height: float) -> float:
     """Peak |F| in N the PID commands, with no output limit, on a road step of step_height m."""
     unlimited = dataclasses.replace(pid, output_limit=np.finfo(float).max)
-    road = RoadSettings(profile="step", amplitude=step_height, start_time=STEP_TIME_S)
+    road = make_road("step", amplitude=step_height, start_time=STEP_TIME_S)
     run = run_offline(plant, road, PidController(unlimited, time_step), CHECK_DURATION_S, time_step)
     return float(np.max(np.abs(run.command_n)))
 

@@ -17,6 +17,7 @@ from quartercar_analysis.parameters_in_force import (
     parameter_timeline,
     per_sample,
 )
+from quartercar_analysis.run import Run, compute_metrics, run_of
 from quartercar_analysis.vehicle_metrics import vehicle_metrics
 from quartercar_analysis.vehicle_offline import VehicleTrajectory
 from quartercar_common import contract
@@ -26,7 +27,7 @@ from quartercar_plant.stepping import LoopSettings
 from quartercar_plant.vehicles import BODY_COORDINATES, CORNERS, VehicleParameters, body_acceleration, corner_layout
 from quartercar_recording.loss import COUNTS_RECORD, FOREIGN_RECORD, recorded_fractions
 from quartercar_recording.reader import read_recording
-from road_profile.profiles import RoadSettings
+from road_profile.roads import RECORDED, pick_road
 
 STATES, IMU, ROAD = contract.PLANT_JOINT_STATES, contract.PLANT_IMU, contract.PLANT_ROAD
 TRUE_STATES = contract.PLANT_TRUE_JOINT_STATES  # only from a plant with an actuator or sensor model
@@ -38,7 +39,7 @@ class RunData:
     path: str
     trajectory: Trajectory
     params: QuarterCarParameters
-    road: RoadSettings | None
+    road: object | None  # the road (road_profile.roads) as its node built it; None if it cannot be rebuilt
     scenario: dict
     events: list[dict] = field(default_factory=list)
     complete: bool = True
@@ -214,12 +215,19 @@ def load_run(path: str) -> RunData:
                    params_in_force=timeline if len(timeline) > 1 else [])
 
 
-def _road_settings(meta: dict, node: str = "road") -> RoadSettings | None:
+def _road_settings(meta: dict, node: str = "road"):
+    """The run's road from its node's recorded parameters; None without them, or for a road that cannot be
+    built again here (a road file since moved, a road whose distribution is not installed): no step metrics."""
     road_values = _decoded(meta.get(f"quartercar.parameters.{node}", {}))
-    if road_values.get("profile") == "recorded":  # a replayed road keeps its source's shape
+    if road_values.get("profile") == RECORDED:  # a replayed road keeps its source's shape
         road_values = _decoded(meta.get("quartercar.road_source", {})) or {}
         road_values.pop("recording", None)
-    return _settings(RoadSettings, road_values) if road_values else None
+    if not road_values:
+        return None
+    try:
+        return pick_road(road_values.get("profile", "step"), road_values)
+    except (ValueError, LookupError):
+        return None
 
 
 def _load_vehicle_run(path: str, rec, model: str, plant_values: dict, events: list[dict],
@@ -248,21 +256,21 @@ def _load_vehicle_run(path: str, rec, model: str, plant_values: dict, events: li
                    vehicle=vehicle, vehicle_params=vehicle_params)
 
 
-def metrics_of(run: RunData) -> dict:
-    t = run.trajectory
-    if run.vehicle is not None:
-        out = {"model": run.vehicle.model, **vehicle_metrics(run.vehicle, run.vehicle_params, run.road)}
+def metrics_of(data: RunData) -> dict:
+    """Every registered metric of the loaded run (quartercar_analysis.run)."""
+    return compute_metrics(run_of(data, data.path))
+
+
+# The built-in metrics (entry points quartercar.metrics in setup.py): each a function of a Run (run.py).
+def motion(run: Run) -> dict:
+    """The body's response, ride comfort, suspension travel, tire and actuator force, and the validity flags;
+    a half or full car's body motion and corners too. A diverged run's response figures are None."""
+    data, t = run.data, run.data.trajectory
+    if data.vehicle is not None:
+        out = {"model": data.vehicle.model, **vehicle_metrics(data.vehicle, data.vehicle_params, data.road)}
     else:
         out = run_metrics(t.time_s, t.body_displacement_m, t.wheel_displacement_m, t.body_acceleration_mps2,
-                          t.force_n, t.road_m, run.params, run.road, **_tire_in_force(run))
-    finished = run.finished
-    out.update(steps=int(t.time_s.size),
-               sim_time_s=float(finished.get("steps", t.time_s.size)) * float(
-                   run.scenario.get("time_step", 1e-3)),
-               wall_time_s=finished.get("wall_time_s"))
-    out.update(loop_health(finished))
-    out["foreign_messages"] = foreign_messages(run)
-    out["recorded_fraction"] = recorded_fraction(run)
+                          t.force_n, t.road_m, data.params, data.road, **_tire_in_force(data))
     diverged = next((e for e in run.events if e.get("event") == "diverged"), None)
     out["diverged"] = diverged is not None
     if diverged:  # response figures of an unstable loop mean nothing: say so instead
@@ -270,12 +278,37 @@ def metrics_of(run: RunData) -> dict:
     return out
 
 
-def _tire_in_force(run: RunData) -> dict:
+def run_length(run: Run) -> dict:
+    """steps (recorded), sim_time_s (the plant's steps times the time step) and wall_time_s."""
+    finished = run.data.finished
+    return {"steps": int(run.t.size),
+            "sim_time_s": float(finished.get("steps", run.t.size)) * float(run.data.scenario.get("time_step", 1e-3)),
+            "wall_time_s": finished.get("wall_time_s")}
+
+
+def timing(run: Run) -> dict:
+    """The loop's health as the plant reported it at the end (metrics.loop_health), and the foreign messages."""
+    return {**loop_health(run.data.finished), "foreign_messages": foreign_messages(run.data)}
+
+
+def topics(run: Run) -> dict:
+    """recorded_fraction: per topic, the share of its messages in the file."""
+    return {"recorded_fraction": recorded_fraction(run.data)}
+
+
+def at_rest(steps: int = 2, time_step: float = 1e-3) -> RunData:
+    """A quarter car run at rest on the step road, a few steps long: what metric_keys() reads the keys off."""
+    zeros = np.zeros(steps)
+    trajectory = Trajectory(np.arange(steps) * time_step, *(zeros,) * 8)
+    return RunData("", trajectory, QuarterCarParameters(), pick_road("step", {}), {"time_step": time_step})
+
+
+def _tire_in_force(data: RunData) -> dict:
     """run_metrics' per-sample tire stiffness and static tire load, for a run whose plant parameters changed."""
-    if not run.params_in_force:
+    if not data.params_in_force:
         return {}
-    n = run.trajectory.time_s.size
-    return {name: per_sample(run.params_in_force, n, name) for name in ("tire_stiffness", "static_tire_load_n")}
+    n = data.trajectory.time_s.size
+    return {name: per_sample(data.params_in_force, n, name) for name in ("tire_stiffness", "static_tire_load_n")}
 
 
 def foreign_messages(run: RunData) -> int:

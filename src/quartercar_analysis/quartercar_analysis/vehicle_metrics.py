@@ -13,6 +13,7 @@ import numpy as np
 from quartercar_analysis.metrics import STEP_METRICS, run_metrics, step_metrics
 from quartercar_analysis.vehicle_offline import VehicleTrajectory
 from quartercar_plant.vehicles import VehicleParameters
+from road_profile.roads import plateau
 
 # Per-corner figures kept in the flat metrics dict as <corner>_<name>.
 CORNER_METRICS = ("max_suspension_travel_m", "max_dynamic_tire_force_n", "rms_dynamic_tire_load_pct",
@@ -50,9 +51,9 @@ def vehicle_metrics(traj: VehicleTrajectory, params: VehicleParameters, road_set
     """The run's metrics (steps/sim_time/wall_time are added by the caller)."""
     out = dict.fromkeys(STEP_METRICS)
     heave = traj.body_position[:, traj.coordinate("body_heave")]
-    if road_settings is not None and road_settings.is_step_like:
-        out.update(step_metrics(traj.time_s, heave, road_settings.amplitude, road_settings.start_time,
-                                road_settings.plateau_end))
+    step = None if road_settings is None else plateau(road_settings)
+    if step is not None:
+        out.update(step_metrics(traj.time_s, heave, *step))
     out.update(body_metrics(traj))
     corners = {}
     for corner in traj.corners:

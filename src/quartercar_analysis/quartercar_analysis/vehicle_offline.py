@@ -13,7 +13,6 @@ import numpy as np
 
 from quartercar_analysis.offline import Trajectory, run_direct
 from quartercar_plant.vehicles import BODY_COORDINATES, CORNERS, VehicleParameters, VehiclePlant
-from road_profile.profiles import RoadSettings
 
 
 @dataclass
@@ -54,9 +53,9 @@ class VehicleTrajectory:
                           self.road_m[:, i])
 
 
-def run_vehicle_offline(model: str, params: VehicleParameters, roads: list[RoadSettings], controllers: list,
+def run_vehicle_offline(model: str, params: VehicleParameters, roads: list, controllers: list,
                         duration: float, time_step: float = 1e-3, vehicle_speed: float = 10.0) -> VehicleTrajectory:
-    """roads: one RoadSettings per track; controllers: one per corner, each with command(State) -> force on
+    """roads: one road (road_profile.roads) per track; controllers: one per corner, each with command(State) -> force on
     the corner's own state (the controller interface, as run_offline's)."""
     dt_ns = round(time_step * 1e9)
     steps = int(round(duration / time_step))

@@ -18,7 +18,7 @@ from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from road_profile import chirp
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 PLANT = QuarterCarParameters()
 FREQUENCIES = np.geomspace(0.1, 50.0, 60)
@@ -63,7 +63,7 @@ def test_closed_loop_body_curve_is_the_passive_one_over_one_plus_cg():
     ("pid", PidController(PidSettings(), 1e-3), LinearController(pid_controller_tf(2044.0, 29116.0, 500.0, N=100.0))),
 ])
 def test_multisine_estimate_of_an_offline_run_matches_the_model(name, controller, model):
-    road = RoadSettings(profile="multisine", start_time=0.0, amplitude=0.01, multisine_period=2.0,
+    road = make_road("multisine", start_time=0.0, amplitude=0.01, multisine_period=2.0,
                         multisine_min_frequency=0.5, multisine_max_frequency=25.0, multisine_tones=20)
     frequency, _, _ = chirp.multisine_tones(road)
     settle = settle_time(PLANT, model, 1e-4)
@@ -79,7 +79,7 @@ def test_multisine_estimate_of_an_offline_run_matches_the_model(name, controller
 
 
 def test_h1_estimate_of_an_offline_chirp_matches_the_model():
-    road = RoadSettings(profile="chirp", start_time=0.0, amplitude=0.01, chirp_start_frequency=0.5,
+    road = make_road("chirp", start_time=0.0, amplitude=0.01, chirp_start_frequency=0.5,
                         chirp_end_frequency=20.0, chirp_duration=20.0, chirp_method="logarithmic")
     run = run_offline(PLANT, road, PassiveController(), 26.0)
     frequency, measured, coherence = h1_estimate(run.time_s, run.body_displacement_m, run.wheel_displacement_m,

@@ -7,7 +7,7 @@ from quartercar_analysis.offline import run_offline
 from quartercar_controller.passive import PassiveController, PassiveSettings
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
-from road_profile.profiles import RoadSettings, road_height
+from road_profile.roads import make_road, road_height
 
 
 def test_step_metrics_of_a_known_second_order_response():
@@ -42,7 +42,7 @@ def test_undefined_metrics_are_none_not_nan():
 
 def test_pid_returns_the_body_to_zero_and_passive_follows_the_road():
     params = QuarterCarParameters()
-    road = RoadSettings(profile="step", amplitude=0.05, start_time=0.5)
+    road = make_road("step", amplitude=0.05, start_time=0.5)
     pid = run_offline(params, road, PidController(PidSettings()), duration=15.0)
     passive = run_offline(params, road, PassiveController(), duration=15.0)
     assert abs(pid.body_displacement_m[-1]) < 1e-4          # integral action: setpoint 0
@@ -53,7 +53,7 @@ def test_the_report_pid_holds_the_deflection_at_zero_so_the_body_follows_the_roa
     from quartercar_controller.pid import ReportPidController
 
     params = QuarterCarParameters()
-    road = RoadSettings(profile="step", amplitude=0.05, start_time=0.5)
+    road = make_road("step", amplitude=0.05, start_time=0.5)
     preset = ReportPidController().settings
     assert (preset.kp, preset.ki, preset.kd, preset.measurement) == (2044.0, 29116.0, 500.0, "suspension_deflection")
     run = run_offline(params, road, ReportPidController(), duration=15.0)
@@ -65,7 +65,7 @@ def test_the_report_pid_holds_the_deflection_at_zero_so_the_body_follows_the_roa
 def test_constant_force_passive_ends_offset_by_f_over_ks():
     # The report's "passive with 1500 N": the body settles 1500/ks above the road.
     params = QuarterCarParameters()
-    road = RoadSettings(profile="step", amplitude=0.05, start_time=0.5)
+    road = make_road("step", amplitude=0.05, start_time=0.5)
     run = run_offline(params, road, PassiveController(PassiveSettings(1500.0)), duration=20.0)
     assert run.body_displacement_m[-1] == pytest.approx(0.05 + 1500.0 / 18000.0, abs=1e-5)
 
@@ -92,10 +92,10 @@ def test_ride_figures_and_validity_flags_on_known_signals():
 
 def test_step_metrics_use_the_plateau_on_ramp_step_ramp():
     """One reference: every figure is read while the road is up, its last x1 the final value."""
-    road = RoadSettings(profile="ramp-step-ramp", amplitude=0.075, start_time=0.5, ramp_duration=0.5,
+    road = make_road("ramp-step-ramp", amplitude=0.075, start_time=0.5, ramp_duration=0.5,
                         hold_duration=2.0)
     assert road.plateau_end == pytest.approx(3.0)
-    assert RoadSettings(profile="step").plateau_end == float("inf")
+    assert make_road("step").plateau_end == float("inf")
     t = np.arange(0.0, 10.0, 1e-3)
     x3 = np.asarray([road_height(road, ti) for ti in t])
     # A body that follows the road exactly: on the plateau it ends at h, so its error is h and it does
@@ -141,7 +141,7 @@ def test_peak_tire_unloading_does_not_depend_on_dt_on_the_step(controller):
     from quartercar_controller.interface import host
 
     params = QuarterCarParameters()
-    road = RoadSettings(profile="step", amplitude=0.05, start_time=0.5)
+    road = make_road("step", amplitude=0.05, start_time=0.5)
     peaks, jumps = [], []
     for dt in (1e-3, 1e-4):
         run = run_offline(params, road, host(controller, {}, dt), duration=2.0, time_step=dt)

@@ -9,7 +9,7 @@ from hypothesis.extra.numpy import arrays
 from quartercar_analysis.comfort import COMFORT_REACTIONS
 from quartercar_analysis.metrics import run_metrics, step_metrics
 from quartercar_plant.model import QuarterCarParameters
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 signal = arrays(np.float64, st.integers(2, 400), elements=st.floats(-1.0, 1.0))
 
@@ -21,7 +21,7 @@ def test_metrics_are_numbers_or_none(x1, profile):
     t = np.arange(n) * 1e-3
     rng = np.random.default_rng(n)
     x2, accel, force, road = (rng.uniform(-1, 1, n) for _ in range(4))
-    m = run_metrics(t, x1, x2, accel, force, road, QuarterCarParameters(), RoadSettings(profile=profile))
+    m = run_metrics(t, x1, x2, accel, force, road, QuarterCarParameters(), make_road(profile))
     for key, value in m.items():
         if key == "comfort_reaction" and value is not None:  # the one label: ISO 2631-1 Annex C's words
             assert set(value.split(" / ")) <= {name for _, _, name in COMFORT_REACTIONS}, value

@@ -14,7 +14,7 @@ from quartercar_analysis.offline import run_offline
 from quartercar_analysis.pid_check import pid_warnings
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 BUS = QuarterCarParameters(sprung_mass=2500.0, unsprung_mass=320.0, suspension_stiffness=80000.0,
                            suspension_damping=350.0, tire_stiffness=500000.0, tire_damping=15020.0)
@@ -46,7 +46,7 @@ def test_ctms_continuous_reference_is_5_05_mm_at_0_056_s():
 
 
 def _peak_deflection(settings, time_step=1e-3):
-    road = RoadSettings(profile="step", amplitude=STEP, start_time=0.1)
+    road = make_road("step", amplitude=STEP, start_time=0.1)
     run = run_offline(BUS, road, PidController(settings, time_step), 1.0, time_step)
     return float(np.max(np.abs(run.body_displacement_m - run.wheel_displacement_m)))
 

@@ -10,11 +10,11 @@ from quartercar_analysis.vehicle_offline import run_vehicle_offline
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import STANDARD_GRAVITY
 from quartercar_plant.vehicles import VehicleParameters
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 BAJA = VehicleParameters()
 DECOUPLED = BAJA.replace(pitch_inertia=BAJA.body_mass * BAJA.front_axle_distance * BAJA.rear_axle_distance)
-STEP = RoadSettings(profile="step", amplitude=0.03)
+STEP = make_road("step", amplitude=0.03)
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +59,7 @@ def test_body_metrics_follow_their_definitions(decoupled_run):
 
 
 def test_full_car_reports_roll(decoupled_run):
-    traj = run_vehicle_offline("full", BAJA, [RoadSettings(profile="bump"), RoadSettings(profile="bump", amplitude=0)],
+    traj = run_vehicle_offline("full", BAJA, [make_road("bump"), make_road("bump", amplitude=0)],
                                [PidController(PidSettings(kp=0.0, ki=0.0, kd=0.0)) for _ in range(4)], 2.0)
     metrics = vehicle_metrics(traj, BAJA, None)
     assert metrics["peak_roll_rad"] == np.max(np.abs(traj.body_position[:, 2])) > 0.005

@@ -23,12 +23,10 @@ new instance). No ROS imports.
 """
 from __future__ import annotations
 
-import dataclasses
-import functools
-from importlib.metadata import EntryPoint, entry_points
+from importlib.metadata import EntryPoint
 from typing import NamedTuple
 
-from quartercar_common.settings import Settings, SettingSpec
+from quartercar_common import registry
 
 GROUP = "quartercar.controllers"
 
@@ -60,49 +58,27 @@ class State(NamedTuple):
         return self.x2 - self.x3
 
 
-class ControllerNotFound(LookupError):
+class ControllerNotFound(registry.NotRegistered):
     """No installed distribution registers a controller of that name."""
-
-
-@functools.cache
-def _registered_points() -> tuple[EntryPoint, ...]:
-    # importlib.metadata rereads every installed distribution's metadata on each call, and one simulate asks
-    # many times; what is installed does not change while a process runs.
-    return tuple(sorted(entry_points(group=GROUP), key=lambda p: p.name))
 
 
 def registered() -> dict[str, EntryPoint]:
     """Every controller registered in the entry-point group, by name (read once per process)."""
-    return {point.name: point for point in _registered_points()}
+    return registry.registered(GROUP)
 
 
 def controller_class(name: str) -> type:
     """The class registered as `name`; ControllerNotFound lists the names there are."""
     points = registered()
-    if name not in points:
-        raise ControllerNotFound(f"no controller {name!r} is registered (entry points {GROUP}); "
-                                 f"registered: {', '.join(points) or 'none'}")
-    cls = points[name].load()
+    cls = registry.load(GROUP, name, ControllerNotFound, "controller")
     if not isinstance(getattr(cls, "Parameters", None), type) or not callable(getattr(cls, "command", None)):
         raise TypeError(f"controller {name!r} ({points[name].value}) needs a Parameters dataclass and command(state)")
     return cls
 
 
-def parameter_specs(cls: type) -> tuple[SettingSpec, ...]:
-    """The specs of a controller's Parameters, also for a plain dataclass (metadata unit, description...)."""
-    parameters = cls.Parameters
-    if issubclass(parameters, Settings):
-        return parameters.specs()
-    return tuple(SettingSpec.of(f) for f in dataclasses.fields(parameters))
-
-
-def make_parameters(cls: type, values: dict):
-    """The controller's Parameters from the values that name its fields; a plain dataclass is checked here."""
-    names = {spec.name for spec in parameter_specs(cls)}
-    chosen = {k: v for k, v in values.items() if k in names}
-    if not issubclass(cls.Parameters, Settings):
-        chosen = {spec.name: spec.check(chosen.get(spec.name, spec.default)) for spec in parameter_specs(cls)}
-    return cls.Parameters(**chosen)
+# A controller's Parameters are read as every registered class's are.
+parameter_specs = registry.parameter_specs
+make_parameters = registry.make_parameters
 
 
 class Hosted:
@@ -147,7 +123,7 @@ def describe(name: str) -> dict:
     """Plain data for `quartercar controllers --json`: name, class, needs_road and the parameters."""
     point = registered()[name]
     cls = controller_class(name)
-    return {"name": name, "class": point.value, "distribution": point.dist.name if point.dist else "",
+    return {"name": name, "class": point.value, "distribution": registry.distribution(point),
             "needs_road": bool(getattr(cls, "needs_road", False)),
             "description": (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else "",
             "parameters": [spec.as_dict() for spec in parameter_specs(cls)]}

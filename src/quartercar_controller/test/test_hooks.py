@@ -15,7 +15,7 @@ from quartercar_controller.skyhook import (
     SkyhookSettings,
 )
 from quartercar_plant.model import QuarterCarParameters, physical_state_space
-from road_profile.profiles import RoadSettings, road_height
+from road_profile.roads import make_road, road_height
 
 
 @pytest.mark.parametrize("controller,feedback", [
@@ -28,7 +28,7 @@ def test_active_hooks_are_the_continuous_velocity_feedback(controller, feedback)
     """An active hook is linear velocity feedback: the 1 kHz loop must follow lsim of A + B_F k on a smooth bump
     (within 0.5 % of the peak: the force is held for one step). A wrong sign or gain is off by tens of %."""
     params = QuarterCarParameters()
-    road = RoadSettings(profile="bump")
+    road = make_road("bump")
     run = run_offline(params, road, controller, 3.0)
     a, b, _, _ = physical_state_space(params)
     t = run.time_s
@@ -42,7 +42,7 @@ def test_active_hooks_are_the_continuous_velocity_feedback(controller, feedback)
 
 
 def test_skyhook_damps_the_body_mode_on_the_bump():
-    params, road = QuarterCarParameters(), RoadSettings(profile="bump")
+    params, road = QuarterCarParameters(), make_road("bump")
     passive = run_offline(params, road, HybridController(HybridSettings(sky_damping=0.0, ground_damping=0.0)), 3.0)
     sky = run_offline(params, road, SkyhookController(), 3.0)
     # measured: peak x1 0.0602 m passive, 0.0297 m skyhook 4000 N s/m
@@ -71,7 +71,7 @@ def test_semi_active_force_is_bounded_by_the_maximum_damping():
 
 
 def test_a_semi_active_run_never_feeds_energy_in():
-    params, road = QuarterCarParameters(), RoadSettings(profile="sine")
+    params, road = QuarterCarParameters(), make_road("sine")
     run = run_offline(params, road, HybridController(HybridSettings(semi_active=True)), 4.0)
     power = run.command_n * (run.body_velocity_mps - run.wheel_velocity_mps)   # W into the suspension
     assert np.max(power) <= 0.0

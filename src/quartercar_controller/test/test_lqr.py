@@ -9,7 +9,7 @@ from quartercar_controller.lqr import LqrController, LqrSettings, design, stage_
 from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import GainError
 from quartercar_plant.model import QuarterCarParameters, physical_state_space
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 OTHER = QuarterCarParameters(sprung_mass=250.0, unsprung_mass=35.0, suspension_stiffness=25000.0,
                              suspension_damping=1800.0, tire_stiffness=150000.0, tire_damping=300.0)
@@ -66,7 +66,7 @@ def test_cost_from_an_initial_state_is_the_riccati_value_and_minimal():
 
 
 def test_lqr_lowers_the_cost_against_passive_on_the_step_road():
-    params, road = QuarterCarParameters(), RoadSettings(profile="step")
+    params, road = QuarterCarParameters(), make_road("step")
     costs = {}
     for name, controller in {"passive": PassiveController(), "lqr": LqrController(params)}.items():
         run = run_offline(params, road, controller, 10.0)

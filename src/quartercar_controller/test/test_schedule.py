@@ -8,7 +8,7 @@ from quartercar_controller.schedule import ControlSchedule
 from quartercar_controller.skyhook import SkyhookController, SkyhookSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 MS = 1_000_000  # ns
 
@@ -39,7 +39,7 @@ def test_bad_periods_are_refused(value):
 
 
 def test_offline_loop_holds_the_force_between_updates():
-    params, road = QuarterCarParameters(), RoadSettings(profile="sine")
+    params, road = QuarterCarParameters(), make_road("sine")
     run = run_offline(params, road, SkyhookController(), 1.0, control_period=0.005)
     blocks = run.command_n.reshape(-1, 5)
     assert np.all(blocks == blocks[:, :1])                                  # held for 5 steps
@@ -50,7 +50,7 @@ def test_offline_loop_holds_the_force_between_updates():
 def test_lqr_at_200_hz_matches_its_5_ms_design_model():
     """Sampled every 5th plant step on a constant road, the 1 kHz plant under the held force must obey the
     design's own z[j+1] = phi z[j] + gamma F[j] at 5 ms: the hold, the grid and the design agree."""
-    params, road = QuarterCarParameters(), RoadSettings(profile="step")
+    params, road = QuarterCarParameters(), make_road("step")
     lqr = LqrController(params, 0.005)
     run = run_offline(params, road, lqr, 3.0, control_period=0.005)
     z = np.c_[run.body_displacement_m - run.wheel_displacement_m, run.body_velocity_mps,
@@ -64,7 +64,7 @@ def test_lqr_at_200_hz_matches_its_5_ms_design_model():
 
 
 def test_offline_controller_sees_the_delayed_state():
-    params, road = QuarterCarParameters(), RoadSettings(profile="sine")
+    params, road = QuarterCarParameters(), make_road("sine")
     run = run_offline(params, road, SkyhookController(SkyhookSettings(sky_damping=3000.0)), 1.0,
                       sensors=SensorSettings(sensor_delay_steps=3))
     np.testing.assert_allclose(run.command_n[3:], -3000.0 * run.body_velocity_mps[:-3], rtol=0, atol=1e-12)

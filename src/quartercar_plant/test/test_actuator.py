@@ -9,7 +9,7 @@ from quartercar_analysis.offline import run_offline
 from quartercar_controller.passive import PassiveController, PassiveSettings
 from quartercar_plant.actuator import Actuator, ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters, physical_state_space
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 TAU = 1.0 / 60.0  # the MathWorks active-suspension example's 1/(s/60 + 1)
 
@@ -40,7 +40,7 @@ def test_plant_with_a_lagged_actuator_follows_the_continuous_augmented_model():
     """Body under a 1000 N command from t = 0 through the lag: the loop (mean force held per step, exact
     plant) against lsim of the continuous plant augmented with tau f' = u - f."""
     params = QuarterCarParameters()
-    run = run_offline(params, RoadSettings(profile="step", amplitude=0.0),
+    run = run_offline(params, make_road("step", amplitude=0.0),
                       PassiveController(PassiveSettings(1000.0)), 1.0,
                       actuator=ActuatorSettings(actuator_time_constant=TAU))
     a, b, _, _ = physical_state_space(params)

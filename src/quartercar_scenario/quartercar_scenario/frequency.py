@@ -32,8 +32,7 @@ from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_scenario.scenario import Scenario, ScenarioError, controller_names, node_parameters
-from road_profile import chirp
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road, parameter_specs
 
 EXCITATIONS = ("multisine", "chirp")
 SETTLE_TOLERANCE = 1e-4       # the slowest mode's remaining fraction when the analysed window starts
@@ -82,14 +81,16 @@ class FrequencyOptions:
             raise FrequencyError(f"--periods must be an integer >= 1, got {self.periods}")
         if self.max_frequency >= 0.5 / self.time_step:
             raise FrequencyError(f"--max-frequency must be below the Nyquist frequency {0.5 / self.time_step:g} Hz")
+        road_parameters = {spec.name for spec in parameter_specs(self.excitation)}
         for name in self.sets:
-            if name in RoadSettings.names():
+            if name in road_parameters:
                 raise FrequencyError(f"--set {name}: the road is set by the frequency options")
         self.road()  # the road node's own checks, before any process starts
 
-    def road(self) -> RoadSettings:
+    def road(self):
+        """The excitation road (road_profile.chirp's Chirp or Multisine)."""
         try:
-            return RoadSettings(**self.road_sets())
+            return make_road(self.excitation, **{k: v for k, v in self.road_sets().items() if k != "profile"})
         except ValueError as error:
             raise FrequencyError(str(error)) from None
 
@@ -198,7 +199,7 @@ def estimate(run: RunData, options: FrequencyOptions) -> tuple[np.ndarray, dict,
     t = run.trajectory
     signals = (t.time_s, t.body_displacement_m, t.wheel_displacement_m, t.wheel_velocity_mps, t.road_m, run.params)
     if options.excitation == "multisine":
-        frequency, _, _ = chirp.multisine_tones(run.road)
+        frequency, _, _ = run.road.tones()
         return frequency, multisine_estimate(*signals, frequency, options.period, options.periods), None
     frequency, responses, coherence = h1_estimate(*signals, segment_s=options.segment)
     band = (frequency >= options.min_frequency) & (frequency <= options.max_frequency)

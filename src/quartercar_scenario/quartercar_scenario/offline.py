@@ -13,7 +13,7 @@ from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
 from quartercar_scenario.scenario import Scenario, ScenarioError
-from road_profile.profiles import RoadSettings
+from road_profile.roads import pick_road
 
 
 def controller_for(name: str, sets: dict, time_step: float = 1e-3):
@@ -27,7 +27,7 @@ def run_scenario_offline(scenario: Scenario) -> Trajectory:
         raise ScenarioError("the offline loop runs one controller on a generated road (no --road-from, --swap, "
                             "--kill-controller-at)")
     sets = scenario.node_values()
-    road = RoadSettings.pick( {**sets, "profile": scenario.profile})
+    road = pick_road(scenario.profile, sets)
     return run_offline(QuarterCarParameters.pick(sets), road, controller_for(scenario.controller, sets,
                                                                                scenario.time_step),
                        scenario.duration, scenario.time_step, control_period=float(sets.get("control_period", 0.0)),

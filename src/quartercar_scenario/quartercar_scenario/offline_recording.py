@@ -28,7 +28,7 @@ from quartercar_recording.writer import Ros2McapWriter, qos_profiles_yaml
 from quartercar_scenario.offline import controller_for
 from quartercar_scenario.runner import RunResult, provenance
 from quartercar_scenario.scenario import Scenario, ScenarioError
-from road_profile.profiles import RoadSettings
+from road_profile.roads import parameter_values, pick_road
 
 
 class RecordingTransport(DirectTransport):
@@ -103,7 +103,7 @@ def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dic
                             "(no --road-from, --swap, --kill-controller-at or model=half|full)")
     sets = scenario.node_values()
     params = QuarterCarParameters.pick(sets)
-    road = RoadSettings.pick({**sets, "profile": scenario.profile})
+    road = pick_road(scenario.profile, sets)
     actuator, sensors = ActuatorSettings.pick(sets), SensorSettings.pick(sets)
     loop = LoopSettings.pick({**sets, "time_step": scenario.time_step, "duration": scenario.duration})
     controller = controller_for(scenario.controller, sets, scenario.time_step)
@@ -113,7 +113,8 @@ def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dic
         os.remove(output)
     node = Scenario.node_name(scenario.controller)
     parameters = {
-        "road": {**road.as_dict(), "mode": "lockstep", "time_step": scenario.time_step, "track": ""},
+        "road": {"profile": scenario.profile, **parameter_values(road), "mode": "lockstep",
+                 "time_step": scenario.time_step, "track": ""},
         node: {**dataclasses.asdict(interface.make_parameters(controller.cls, sets)), "controller": scenario.controller,
                "corner": "", "control_period": float(sets.get("control_period", 0.0)),
                "time_step": scenario.time_step},

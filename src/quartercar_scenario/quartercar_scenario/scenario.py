@@ -25,7 +25,7 @@ from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings, corner_node_name
 from quartercar_plant.vehicles import CORNERS, TRACKS, ModelSettings, VehicleParameters
-from road_profile.profiles import PROFILES, RECORDED, RoadSettings, surface
+from road_profile.roads import RECORDED, peak_height, pick_road, road_names, road_node_specs
 
 # Declared by the controller node for every controller, besides the controller's own Parameters.
 CONTROLLER_NODE_SPECS = (CONTROL_PERIOD, LoopSettings.spec("time_step"))
@@ -54,8 +54,7 @@ def node_specs() -> dict[str, dict[str, SettingSpec]]:
     plant = (QuarterCarParameters, LoopSettings, ActuatorSettings, SensorSettings, ModelSettings, VehicleParameters)
     out = {
         "plant": {spec.name: spec for cls in plant for spec in cls.specs()},
-        "road": {spec.name: spec for spec in (*RoadSettings.specs(), LoopSettings.spec("mode"),
-                                              LoopSettings.spec("time_step"))},
+        "road": {spec.name: spec for profile in road_names() for spec in road_node_specs(profile)},
     }
     for name in controller_names():
         specs = interface.parameter_specs(interface.controller_class(name))
@@ -195,8 +194,8 @@ class Scenario:
     controller_command: list[str] = field(default_factory=list)  # a user's executable as the controller node
 
     def __post_init__(self):
-        if self.profile not in PROFILES:
-            raise ScenarioError(f"--profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
+        if self.profile not in road_names():
+            raise ScenarioError(f"--profile must be one of {', '.join(road_names())}, got {self.profile!r}")
         if self.controller_command or self.controller == USER_CONTROLLER:
             self._check_command()
         elif self.controller not in controller_names():
@@ -323,18 +322,20 @@ class Scenario:
                                 f"not available for model={settings.model}")
         if self.right_road and settings.model != "full":
             raise ScenarioError("--right-road: only the full car (--set model=full) has a right track")
-        for name in self.right_road:
-            if name not in RoadSettings.names():
-                known = ", ".join(RoadSettings.names())
-                raise ScenarioError(f"--right-road {name}: not a road setting; known: {known}")
         if self.right_road:
+            right = {**self._road_settings(), **self.right_road}
+            known = {spec.name for spec in road_node_specs(right["profile"])} - set(SIMULATE_OPTIONS) | {"profile"}
+            for name in self.right_road:
+                if name not in known:
+                    raise ScenarioError(f"--right-road {name}: not a setting of the {right['profile']} road; "
+                                        f"known: {', '.join(sorted(known))}")
             try:
-                surface(RoadSettings(**{**self._road_settings(), **self.right_road}))
+                pick_road(right.pop("profile"), right)
             except ValueError as error:
                 raise ScenarioError(f"--right-road: {error}") from None
 
     def _road_settings(self) -> dict:
-        return {"profile": self.profile, **{k: v for k, v in self.sets.items() if k in RoadSettings.names()}}
+        return {"profile": self.profile, **self.sets}
 
     @property
     def model(self) -> str:
@@ -354,9 +355,8 @@ class Scenario:
 
     def _check_road(self) -> None:
         """The road's --set values and file, checked before any node starts so a bad one is one line."""
-        names = set(RoadSettings.names()) - {"profile"}
         try:
-            surface(RoadSettings(profile=self.profile, **{k: v for k, v in self.sets.items() if k in names}))
+            pick_road(self.profile, self.sets)
         except ValueError as error:
             raise ScenarioError(f"road: {error}") from None
 
@@ -444,9 +444,9 @@ class Scenario:
 
         values = self.node_values()
         plant = QuarterCarParameters(**{k: v for k, v in values.items() if k in QuarterCarParameters.names()})
-        road = RoadSettings(**self._road_settings())
+        road = pick_road(self.profile, self.sets)
         period = float(values.get("control_period") or self.time_step)
-        return pid_warnings(plant, interface.make_parameters(cls, values), period, road.amplitude)
+        return pid_warnings(plant, interface.make_parameters(cls, values), period, peak_height(road))
 
     def node_values(self) -> dict:
         """The values this run's nodes get: its --params files' sections for `/**` or for a node of the run, in

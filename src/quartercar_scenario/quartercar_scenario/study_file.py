@@ -39,7 +39,7 @@ from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
 from quartercar_scenario.scenario import SIMULATE_OPTIONS, Scenario, ScenarioError, controller_names, node_parameters
-from road_profile.profiles import PROFILES, RoadSettings, surface
+from road_profile.roads import parameter_specs, pick_road, road_names
 
 TOP_KEYS = ("name", "description", "profile", "controllers", "duration", "time_step", "mode", "set", "grid",
             "cases", "plot")
@@ -48,8 +48,9 @@ PLOT_KEYS = ("x", "metrics")
 CASE_AXIS = "case"          # plot.x: the cases, in file order
 PROFILE_AXIS = "profile"    # plot.x: the road profiles
 DEFAULT_METRICS = ("peak_body_displacement_m", "rms_body_accel_mps2")
-# Settings classes that validate a run's values before any process starts (the nodes validate the rest).
-SETTINGS = (QuarterCarParameters, LoopSettings, ActuatorSettings, SensorSettings, RoadSettings, PidSettings,
+# Settings classes that validate a run's values before any process starts (the nodes validate the rest; each
+# profile's road its own parameters).
+SETTINGS = (QuarterCarParameters, LoopSettings, ActuatorSettings, SensorSettings, PidSettings,
             SkyhookSettings, GroundhookSettings, HybridSettings, LqrSettings)
 # Keys the study file itself owns, or that the sweep sets per run.
 OWNED = {"profile": "use the top-level 'profile' key (a name or a list)", "duration": "use the top-level 'duration'",
@@ -232,7 +233,7 @@ def load_study(path: str) -> Study:
     if "description" in top:
         study.description = reader.scalar(("description",), "description", (str,)).strip()
     if "profile" in top:
-        study.profiles = reader.names(("profile",), "profile", PROFILES)
+        study.profiles = reader.names(("profile",), "profile", road_names())
     if "controllers" in top:
         study.controllers = reader.names(("controllers",), "controllers", controller_names())
     if "duration" in top:
@@ -281,21 +282,21 @@ def _check_values(reader: _Reader, study: Study, set_paths: dict, case_paths: li
         for combo in itertools.product(*(range(len(v)) for v in study.grid.values())):
             values = {**study.sets, **case_sets, **{n: study.grid[n][i] for n, i in zip(study.grid, combo)}}
             where = {**set_paths, **case_where, **{n: (grid_paths[n][i], "grid") for n, i in zip(study.grid, combo)}}
-            for settings in SETTINGS:
-                mine = {k: v for k, v in values.items() if k in settings.names()}
+            checks = [(settings.names(), settings) for settings in SETTINGS]
+            # Each profile's road, built: a road file must exist, a random road must build.
+            checks += [({spec.name for spec in parameter_specs(p)},
+                        lambda _profile=p, **mine: pick_road(_profile, mine)) for p in study.profiles]
+            for names, check in checks:
+                mine = {k: v for k, v in values.items() if k in names}
                 if not mine:
                     continue
-                roads = [{"profile": p} for p in study.profiles] if settings is RoadSettings else [{}]
-                for extra in roads:
-                    try:
-                        checked = settings(**mine, **extra)
-                        if settings is RoadSettings:
-                            surface(checked)  # a road file must exist, a random road must build
-                    except (ValueError, TypeError) as error:
-                        named = [k for k in mine if k in str(error)]
-                        culprit = max(named, key=len) if named else next(iter(mine))
-                        path, what = where[culprit]
-                        reader.fail(path, f"{what}.{culprit}: {error}")
+                try:
+                    check(**mine)
+                except (ValueError, TypeError) as error:
+                    named = [k for k in mine if k in str(error)]
+                    culprit = max(named, key=len) if named else next(iter(mine))
+                    path, what = where[culprit]
+                    reader.fail(path, f"{what}.{culprit}: {error}")
 
 
 def _read_cases(reader: _Reader, study: Study) -> list[dict]:

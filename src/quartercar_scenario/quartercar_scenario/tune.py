@@ -37,13 +37,13 @@ import yaml
 
 from quartercar_analysis.frequency_response import LinearController, analytic_transmissibility
 from quartercar_analysis.loop import force_to_body_tf, open_loop_tf, pid_controller_tf
-from quartercar_analysis.metrics import trajectory_metrics
+from quartercar_analysis.metrics import run_metrics
 from quartercar_controller.pid import PidSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_scenario.loop import characteristics
 from quartercar_scenario.offline import run_scenario_offline
 from quartercar_scenario.scenario import Scenario
-from road_profile.profiles import RoadSettings
+from road_profile.roads import pick_road
 
 OBJECTIVES = ("margin", "itae", "ride")
 FORMS = ("p", "pi", "pid")
@@ -374,11 +374,14 @@ def road_run(plant: QuarterCarParameters, settings: PidSettings, duration: float
     """The step road with these gains on the offline engine (simulate's default duration unless given)."""
     duration = Scenario().duration if duration is None else duration
     changed = {k: v for k, v in plant.as_dict().items() if v != getattr(QuarterCarParameters(), k)}
-    road = RoadSettings.pick({"profile": "step"})
     scenario = Scenario(profile="step", controller="pid", duration=duration,
                         sets={**changed, **settings.as_dict()})
-    metrics = trajectory_metrics(run_scenario_offline(scenario), plant, road)
-    description = (f"the step road ({road.amplitude:g} m at {road.start_time:g} s, {duration:g} s, offline engine) "
+    road = pick_road(scenario.profile, scenario.sets)
+    t = run_scenario_offline(scenario)
+    metrics = run_metrics(t.time_s, t.body_displacement_m, t.wheel_displacement_m, t.body_acceleration_mps2,
+                          t.force_n, t.road_m, plant, road)
+    height, start = road.plateau()[:2]
+    description = (f"the step road ({height:g} m at {start:g} s, {duration:g} s, offline engine) "
                    "with these gains: x1 against the road's step height h, a disturbance the PID returns to 0, so "
                    "overshoot_pct is (peak x1 / h - 1) x 100 and rise_time_s is none while x1 stays below 90 % of h")
     return RoadRun(description, {k: metrics[k] for k in ROAD_FIGURES}, changed)

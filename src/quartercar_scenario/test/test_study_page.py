@@ -19,7 +19,7 @@ from quartercar_analysis.offline import Trajectory
 from quartercar_analysis.recording_metrics import RunData
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_scenario import study
-from road_profile.profiles import RoadSettings
+from road_profile.roads import make_road
 
 
 def synthetic_run(label: str, index: int, profile: str) -> RunData:
@@ -32,7 +32,7 @@ def synthetic_run(label: str, index: int, profile: str) -> RunData:
     force = 100.0 * index * np.sin(3.0 * t)
     zero = np.zeros_like(t)
     trajectory = Trajectory(t, body, wheel, zero, zero, accel, force, force, road)
-    return RunData(label, trajectory, QuarterCarParameters(), RoadSettings(profile=profile), {"time_step": 0.01})
+    return RunData(label, trajectory, QuarterCarParameters(), make_road(profile), {"time_step": 0.01})
 
 
 @pytest.fixture(scope="module")

@@ -41,14 +41,14 @@ def offline_done(duration):
     from quartercar_analysis.recording_metrics import RunData
     from quartercar_plant.model import QuarterCarParameters
     from quartercar_scenario.offline import run_scenario_offline
-    from road_profile.profiles import RoadSettings
+    from road_profile.roads import make_road
 
     done = []
     for item in study_runs(duration):
         s = item.scenario
         s.duration = duration  # also the 20 s section 4.5 runs: the report's shape is what is tested here
         params = QuarterCarParameters(**{k: v for k, v in s.sets.items() if k in QuarterCarParameters.names()})
-        data = RunData(s.label, run_scenario_offline(s), params, RoadSettings(profile=s.profile),
+        data = RunData(s.label, run_scenario_offline(s), params, make_road(s.profile),
                        {"time_step": s.time_step})
         done.append((item, SimpleNamespace(status="finished", message="", output=s.label), data))
     return done

@@ -1,1 +1,1 @@
-"""Road height profiles (step, sine, ramp-step-ramp, bump) and the road node."""
+"""Roads: the interface and registry (roads.py), the built-in roads and the road node."""

@@ -16,39 +16,79 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-# scipy.signal and scipy.optimize are imported where they are used: together they take ~0.7 s to
-# import, which every road node (a step road too) would otherwise pay at start-up.
+from quartercar_common.settings import POSITIVE, Settings, setting
+from road_profile.profiles import Shaped, amplitude, start_time
+from road_profile.roads import ProfileError
 
-SWEEP_PROFILES = ("chirp", "multisine")
+# scipy.signal and scipy.optimize are imported where they are used: their import is slow, and every road
+# node (a step road too) would otherwise pay for it at start-up.
+
 CHIRP_METHODS = ("linear", "logarithmic")
-DEFAULT_AMPLITUDE = {"chirp": 0.01, "multisine": 0.01}
 # A frequency given in multisine_frequencies may be this far (relative) from a harmonic of 1/period.
 HARMONIC_TOLERANCE = 1e-6
 
 
-def check(settings) -> None:
-    """Raise ValueError naming the first bad chirp/multisine setting (any profile: they are plain numbers)."""
-    for name in ("chirp_start_frequency", "chirp_end_frequency", "chirp_duration", "multisine_period",
-                 "multisine_min_frequency", "multisine_max_frequency"):
-        value = getattr(settings, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-            raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        object.__setattr__(settings, name, float(value))
-    if settings.chirp_method not in CHIRP_METHODS:
-        raise ValueError(f"chirp_method must be one of {', '.join(CHIRP_METHODS)}, got {settings.chirp_method!r}")
-    tones = settings.multisine_tones
-    if isinstance(tones, bool) or not isinstance(tones, int) or tones < 1:
-        raise ValueError(f"multisine_tones must be an integer >= 1, got {tones!r}")
-    if not isinstance(settings.multisine_frequencies, str):
-        raise ValueError(f"multisine_frequencies must be a comma-separated string, got "
-                         f"{settings.multisine_frequencies!r}")
-    if settings.profile == "multisine":
-        multisine_harmonics(settings.multisine_period, settings.multisine_min_frequency,
-                            settings.multisine_max_frequency, settings.multisine_tones,
-                            settings.multisine_frequencies)
+@dataclass(frozen=True)
+class ChirpParameters(Settings):
+    error = ProfileError
+    amplitude: float = amplitude(0.01, "the sweep's peak")
+    start_time: float = start_time()
+    chirp_start_frequency: float = setting(0.5, "Hz", "first frequency", **POSITIVE)
+    chirp_end_frequency: float = setting(20.0, "Hz", "last frequency", **POSITIVE)
+    chirp_duration: float = setting(20.0, "s", "the sweep's length; 0 after it", **POSITIVE)
+    chirp_method: str = setting("linear", "", "how the frequency sweeps (scipy.signal.chirp)", choices=CHIRP_METHODS)
+
+
+class Chirp(Shaped):
+    """A swept sine, amplitude sin(theta(t)), from chirp_start_frequency to chirp_end_frequency."""
+
+    Parameters = ChirpParameters
+
+    def shape(self, t):
+        p = self.parameters
+        return chirp_height(t, p.amplitude, p.chirp_start_frequency, p.chirp_end_frequency, p.chirp_duration,
+                            p.chirp_method)
+
+
+@dataclass(frozen=True)
+class MultisineParameters(Settings):
+    error = ProfileError
+    amplitude: float = amplitude(0.01, "the sum's peak")
+    start_time: float = start_time()
+    multisine_period: float = setting(4.0, "s", "every tone is a whole multiple of 1/period", **POSITIVE)
+    multisine_min_frequency: float = setting(0.25, "Hz", "lowest tone", **POSITIVE)
+    multisine_max_frequency: float = setting(25.0, "Hz", "highest tone", **POSITIVE)
+    multisine_tones: int = setting(30, "", "log-spaced tones between min and max (fewer once rounded to "
+                                   "harmonics)", minimum=1)
+    multisine_frequencies: str = setting("", "Hz", "comma-separated; overrides min/max/tones when set")
+
+    def __post_init__(self):
+        super().__post_init__()
+        try:
+            self.harmonics()
+        except ValueError as error:
+            raise ProfileError(str(error)) from None
+
+    def harmonics(self) -> tuple[int, ...]:
+        return multisine_harmonics(self.multisine_period, self.multisine_min_frequency, self.multisine_max_frequency,
+                                   self.multisine_tones, self.multisine_frequencies)
+
+
+class Multisine(Shaped):
+    """Equal sines at harmonics of 1/multisine_period with Schroeder's phases, scaled to peak at amplitude."""
+
+    Parameters = MultisineParameters
+
+    def shape(self, t):
+        return multisine_height(t, self.parameters)
+
+    def tones(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(frequencies Hz, amplitudes m, phases rad): height = sum a sin(2 pi f (t - start_time) + phi)."""
+        return multisine_tones(self.parameters)
 
 
 def chirp_height(t: np.ndarray, amplitude: float, start_frequency: float, end_frequency: float,
@@ -123,24 +163,13 @@ def _unit_multisine(period: float, harmonics: tuple[int, ...]) -> tuple[np.ndarr
     return frequencies, phases, 1.0 / peak
 
 
-def multisine_tones(settings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def multisine_tones(parameters: MultisineParameters) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(frequencies Hz, amplitudes m, phases rad) of a multisine road: height = sum a sin(2 pi f t + phi)."""
-    harmonics = multisine_harmonics(settings.multisine_period, settings.multisine_min_frequency,
-                                    settings.multisine_max_frequency, settings.multisine_tones,
-                                    settings.multisine_frequencies)
-    frequencies, phases, unit = _unit_multisine(settings.multisine_period, harmonics)
-    return frequencies.copy(), np.full(frequencies.size, settings.amplitude * unit), phases.copy()
+    frequencies, phases, unit = _unit_multisine(parameters.multisine_period, parameters.harmonics())
+    return frequencies.copy(), np.full(frequencies.size, parameters.amplitude * unit), phases.copy()
 
 
-def multisine_height(t: np.ndarray, settings) -> np.ndarray:
-    frequencies, amplitudes, phases = multisine_tones(settings)
+def multisine_height(t: np.ndarray, parameters: MultisineParameters) -> np.ndarray:
+    frequencies, amplitudes, phases = multisine_tones(parameters)
     wave = np.sin(2.0 * math.pi * np.multiply.outer(t, frequencies) + phases) @ amplitudes
     return np.where(t >= 0.0, wave, 0.0)
-
-
-def sweep_height(settings, t: np.ndarray) -> np.ndarray:
-    """Height of a chirp or multisine road at t seconds after its start."""
-    if settings.profile == "chirp":
-        return chirp_height(t, settings.amplitude, settings.chirp_start_frequency, settings.chirp_end_frequency,
-                            settings.chirp_duration, settings.chirp_method)
-    return multisine_height(t, settings)

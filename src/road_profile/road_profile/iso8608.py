@@ -16,16 +16,19 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-ISO8608 = "iso8608"
+from quartercar_common.settings import POSITIVE, Settings, setting
+from road_profile.roads import ProfileError
+
 CLASSES = "ABCDEFGH"
 REFERENCE_SPATIAL_FREQUENCY = 0.1      # n0, cycles/m
 WAVINESS = 2.0                         # w
 CLASS_A_GD_N0 = 16e-6                  # m^3, Gd(n0) of class A; x4 per class
 BAND = (0.011, 2.83)                   # cycles/m, ISO 8608's spatial frequency range
-COMPONENTS = 1000                      # cosines: about 10 us per sample, 415 per decade
+COMPONENTS = 1000                      # cosines, log-spaced over BAND
 _CHUNK = 2048                          # samples evaluated at once (bounds the temporary matrix)
 
 
@@ -97,5 +100,44 @@ class Iso8608Road:
 
 @functools.lru_cache(maxsize=16)
 def iso8608_road(road_class: str, seed: int) -> Iso8608Road:
-    """The realization for (class, seed), built once per process (about 1 ms)."""
+    """The realization for (class, seed), built once per process."""
     return Iso8608Road(road_class, seed)
+
+
+def vehicle_speed():
+    """The speed a road along a distance is driven at: distance = vehicle_speed (t - start_time)."""
+    return setting(10.0, "m/s", "the speed the road is driven at: distance = vehicle_speed (t - start_time)",
+                   **POSITIVE)
+
+
+@dataclass(frozen=True)
+class Iso8608Parameters(Settings):
+    error = ProfileError
+    start_time: float = setting(0.5, "s", "when the road starts (at 0 m, no step)", minimum=0.0)
+    vehicle_speed: float = vehicle_speed()
+    road_class: str = setting("C", "", "ISO 8608 class A..H")
+    seed: int = setting(0, "", "the random phases' seed", minimum=0)
+
+    def __post_init__(self):
+        super().__post_init__()
+        try:
+            object.__setattr__(self, "road_class", CLASSES[class_index(self.road_class)])
+        except ValueError as error:
+            raise ProfileError(str(error)) from None
+
+
+class Iso8608:
+    """A random road of an ISO 8608 class, the same for the same (class, seed), driven at vehicle_speed."""
+
+    Parameters = Iso8608Parameters
+
+    def __init__(self, parameters: Iso8608Parameters):
+        self.parameters = parameters
+        self.surface = iso8608_road(parameters.road_class, parameters.seed)
+
+    def height(self, t):
+        """0 before start_time, then the realization along vehicle_speed (t - start_time), shifted to start at 0."""
+        t = np.asarray(t, dtype=float) - self.parameters.start_time
+        along = np.maximum(t, 0.0)
+        heights = self.surface.height(self.parameters.vehicle_speed * along) - self.surface.height_at_start_m
+        return np.where(t >= 0.0, heights, 0.0)

@@ -14,16 +14,20 @@ import functools
 import math
 import os
 from array import array
+from dataclasses import dataclass
 
 import numpy as np
 
-FILE = "file"
+from quartercar_common.settings import Settings, setting
+from road_profile.iso8608 import vehicle_speed
+from road_profile.roads import ProfileError
+
 AXES = ("time", "distance")
 MAX_BYTES = 64 * 2**20
 MAX_ROWS = 1_000_000
 
 
-class RoadFileError(ValueError):
+class RoadFileError(ProfileError):
     """A road file cannot be used; the message is `path[:line]: what is wrong`."""
 
 
@@ -109,3 +113,30 @@ def road_file(path: str) -> RoadFile:
     except OSError as error:
         raise RoadFileError(f"{path}: cannot read road file: {error.strerror}") from None
     return _cached(path, status.st_mtime_ns, status.st_size)
+
+
+@dataclass(frozen=True)
+class FileRoadParameters(Settings):
+    error = ProfileError
+    road_file: str = setting("", "", "CSV of (time or distance, height) rows")
+    road_file_axis: str = setting("time", "", "the first column is time (s) or distance (m)", choices=AXES)
+    start_time: float = setting(0.5, "s", "when the file's first row is reached (0 before it)", minimum=0.0)
+    vehicle_speed: float = vehicle_speed()
+
+
+class FileRoad:
+    """A road read from a CSV file, linear between rows, held after the last."""
+
+    Parameters = FileRoadParameters
+
+    def __init__(self, parameters: FileRoadParameters):
+        self.parameters = parameters
+        self.surface = road_file(parameters.road_file)  # read now: a bad file fails at start-up
+
+    def height(self, t):
+        """0 before start_time, then the file along time or distance (vehicle_speed (t - start_time))."""
+        p = self.parameters
+        t = np.asarray(t, dtype=float) - p.start_time
+        along = np.maximum(t, 0.0)
+        heights = self.surface.height(along if p.road_file_axis == "time" else p.vehicle_speed * along)
+        return np.where(t >= 0.0, heights, 0.0)

@@ -11,63 +11,47 @@ publishes on /road/<track>/sample and /road/<track>/displacement instead.
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 
-import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from quartercar_common import contract, polling
 from quartercar_common.loop_publishers import Float64Publisher, JointStatePublisher
 from quartercar_common.loop_subscriptions import create_clock_subscription, create_joint_state_subscription
 from quartercar_common.node_support import declare_settings, drive_sim_clock, run_node
-from quartercar_plant.stepping import LoopSettings
-from road_profile.profiles import RECORDED, RoadSettings, TabulatedRoad, road_height, surface
+from quartercar_common.settings import SettingSpec
+from road_profile.roads import ProfileError, pick_road, road_height, road_node_specs
 from road_profile.sampling import BlockSampler
 
 
-def load_recorded_road(path: str) -> TabulatedRoad:
-    """The road an earlier run drove over: its stamped road samples (or, failing those, what the plant used)."""
-    from quartercar_recording.reader import read_recording  # noqa: PLC0415 - only this profile needs it
+@dataclass(frozen=True)
+class DeclaredSpecs:
+    """declare_settings' view of road_node_specs (what the node declares)."""
 
-    if not path:
-        raise ValueError("profile 'recorded' needs the parameter recording:=RUN.mcap")
-    try:
-        rec = read_recording(path)
-    except (OSError, ValueError) as error:
-        raise ValueError(f"cannot read the road of {path}: {error}") from None
-    for topic in (contract.ROAD_SAMPLE, contract.PLANT_ROAD):
-        columns = rec.topics.get(topic)
-        if columns is not None and len(columns["stamp_s"]):
-            # Each time once: the road answers a repeated first clock with its first two samples again.
-            stamps, first = np.unique(columns["stamp_s"], return_index=True)
-            return TabulatedRoad(stamps - stamps[0], columns["position"][first, 0])  # realtime stamps: wall time
-    raise ValueError(f"{path} has no {contract.ROAD_SAMPLE} or {contract.PLANT_ROAD} messages")
+    items: tuple[SettingSpec, ...]
+    error = ProfileError
+
+    def specs(self) -> tuple[SettingSpec, ...]:
+        return self.items
 
 
 class RoadNode(Node):
     def __init__(self, **node_options):
         super().__init__("road", **node_options)
-        profile = self.declare_parameter("profile", "step",
-                                         ParameterDescriptor(dynamic_typing=True, read_only=True)).value
-        RoadSettings(profile=profile)  # names an unknown profile before anything else
-        values = declare_settings(self, RoadSettings, {"amplitude": RoadSettings.DEFAULT_AMPLITUDE.get(profile, 0.0)},
-                                  skip=("profile",))
-        self.settings = RoadSettings(profile=profile, **values)
-        surface(self.settings)  # iso8608, file: build the road or read the file now, so a bad one fails at start-up
-        recording = self.declare_parameter("recording", "").value
-        self.table = load_recorded_road(recording) if profile == RECORDED else None
-        timing = LoopSettings.pick(declare_settings(self, LoopSettings, only=("mode", "time_step")))
-        mode, time_step = timing.mode, timing.time_step
-        track = self.declare_parameter("track", "").value
+        # The profile first (an unknown one is named before anything else), then what it declares.
+        profile = declare_settings(self, DeclaredSpecs(road_node_specs("step")[:1]))["profile"]
+        specs = road_node_specs(profile)
+        values = declare_settings(self, DeclaredSpecs(specs[1:]))
+        # The road is built now (an iso8608 realization, a file read), so a bad one fails at start-up.
+        self.road = pick_road(profile, values)
+        mode, time_step, track = values["mode"], values["time_step"], values["track"]
         self.polls_in_lockstep = not track  # one road per track (full car): too many pollers (polling.py)
-        if track not in ("", "left", "right"):
-            raise ValueError(f"track must be '', left or right, got {track!r}")
         self.mode = mode
         self.dt_ns = round(float(time_step) * 1e9)
         self.sampler = BlockSampler(self._heights, self.dt_ns)
         # The road's shape and timing are fixed once it runs: the recording's provenance and the metrics (a
         # step's height and start) are what the node was started with, so `ros2 param set` is refused.
-        for name in (*RoadSettings.names(), "recording", "mode", "time_step", "track"):
+        for name in (spec.name for spec in specs):
             descriptor = copy.copy(self.describe_parameter(name)) if self.has_parameter(name) else None
             if descriptor is not None and not descriptor.read_only:
                 descriptor.read_only = True
@@ -89,7 +73,7 @@ class RoadNode(Node):
             create_joint_state_subscription(self, contract.PLANT_JOINT_STATES,
                                             lambda state: self.answer(state.stamp_ns),
                                             qos, raw)
-        self.get_logger().info(f"{mode} road: {self.settings}")
+        self.get_logger().info(f"{mode} {profile} road: {getattr(self.road, 'parameters', values)}")
 
     def answer(self, time_ns: int) -> None:
         if self.last_ns is not None and self.mode == "lockstep" and time_ns <= self.first_ns < self.last_ns:
@@ -113,7 +97,7 @@ class RoadNode(Node):
             self._set_sim_time(time_ns)
 
     def _heights(self, time_s):
-        return self.table.height(time_s) if self.table is not None else road_height(self.settings, time_s)
+        return road_height(self.road, time_s)
 
     def height(self, time_ns: int) -> float:
         """The road at time_ns: lockstep steps from the block sampler (sampling.py), other times one by one."""

@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from road_profile.profiles import ProfileError, RoadSettings, road_height
+from road_profile.roads import ProfileError, make_road, road_height
 
 
 def test_linear_chirp_follows_its_phase_law_and_stops_after_its_duration():
-    road = RoadSettings(profile="chirp", amplitude=0.02, start_time=1.0, chirp_start_frequency=1.0,
+    road = make_road("chirp", amplitude=0.02, start_time=1.0, chirp_start_frequency=1.0,
                         chirp_end_frequency=11.0, chirp_duration=5.0)
     t = np.linspace(0.0, 5.0, 2001)
     # theta = 2 pi (f0 t + (f1 - f0) t^2 / (2 T)): instantaneous frequency f0 + (f1 - f0) t / T
@@ -19,7 +19,7 @@ def test_linear_chirp_follows_its_phase_law_and_stops_after_its_duration():
 
 
 def test_logarithmic_chirp_follows_its_phase_law():
-    road = RoadSettings(profile="chirp", amplitude=0.01, start_time=0.0, chirp_start_frequency=0.5,
+    road = make_road("chirp", amplitude=0.01, start_time=0.0, chirp_start_frequency=0.5,
                         chirp_end_frequency=20.0, chirp_duration=8.0, chirp_method="logarithmic")
     t = np.linspace(0.0, 8.0, 4001)
     rate = math.log(20.0 / 0.5) / 8.0  # f(t) = f0 exp(rate t)
@@ -28,7 +28,7 @@ def test_logarithmic_chirp_follows_its_phase_law():
 
 
 def test_multisine_has_equal_tones_in_their_own_bins_and_its_peak_is_the_amplitude():
-    road = RoadSettings(profile="multisine", amplitude=0.01, start_time=0.0, multisine_period=2.0,
+    road = make_road("multisine", amplitude=0.01, start_time=0.0, multisine_period=2.0,
                         multisine_min_frequency=0.5, multisine_max_frequency=20.0, multisine_tones=12)
     samples = 2000
     t = np.arange(samples) * (2.0 / samples)
@@ -52,7 +52,7 @@ def test_multisine_has_equal_tones_in_their_own_bins_and_its_peak_is_the_amplitu
 
 
 def test_multisine_is_periodic_and_explicit_frequencies_are_used():
-    road = RoadSettings(profile="multisine", start_time=0.5, multisine_period=1.0,
+    road = make_road("multisine", start_time=0.5, multisine_period=1.0,
                         multisine_frequencies="3, 1, 7")
     t = np.linspace(0.5, 1.5, 101)
     np.testing.assert_allclose(road_height(road, t), road_height(road, t + 3.0), atol=1e-12)
@@ -75,4 +75,4 @@ def test_multisine_is_periodic_and_explicit_frequencies_are_used():
 ])
 def test_bad_sweep_settings_are_refused_in_one_line(kwargs, message):
     with pytest.raises(ProfileError, match=message):
-        RoadSettings(**kwargs)
+        make_road(**kwargs)

@@ -4,7 +4,7 @@ import pytest
 from scipy.signal import welch
 
 from road_profile.iso8608 import BAND, Iso8608Road, band_variance, class_gd_n0, class_limits, classify, displacement_psd
-from road_profile.profiles import ProfileError, RoadSettings, road_height
+from road_profile.roads import ProfileError, make_road, road_height
 
 # ISO 8608 Table (degree of roughness, Gd(n0) in 1e-6 m^3 at n0 = 0.1 cycles/m): lower limit, geometric mean,
 # upper limit. A has no lower limit, H no upper one.
@@ -82,7 +82,7 @@ def test_a_seed_is_reproducible_and_seeds_differ():
 
 
 def test_the_road_in_time_is_the_road_in_space_at_the_vehicle_speed():
-    settings = RoadSettings(profile="iso8608", road_class="E", seed=5, vehicle_speed=20.0, start_time=0.5)
+    settings = make_road("iso8608", road_class="E", seed=5, vehicle_speed=20.0, start_time=0.5)
     road = Iso8608Road("E", 5)
     t = np.arange(0.0, 3.0, 1e-3)
     expected = np.where(t >= 0.5, road.height(20.0 * np.maximum(t - 0.5, 0.0)) - road.height(0.0), 0.0)
@@ -100,8 +100,8 @@ def test_the_road_in_time_is_the_road_in_space_at_the_vehicle_speed():
 ])
 def test_bad_iso8608_settings_are_refused(kwargs, message):
     with pytest.raises(ProfileError, match=message):
-        RoadSettings(profile="iso8608", **kwargs)
+        make_road("iso8608", **kwargs)
 
 
 def test_lower_case_class_is_accepted():
-    assert RoadSettings(profile="iso8608", road_class="d").road_class == "D"
+    assert make_road("iso8608", road_class="d").road_class == "D"

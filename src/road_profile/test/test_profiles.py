@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from road_profile.profiles import PROFILES, ProfileError, RoadSettings, road_height
+from road_profile.profiles import PROFILES
+from road_profile.roads import ProfileError, make_road, road_height
 
 
 def test_every_profile_is_zero_before_its_start():
@@ -9,23 +10,23 @@ def test_every_profile_is_zero_before_its_start():
     for profile in PROFILES:
         if profile == "file":
             continue  # needs a file: test_road_file.py
-        assert np.all(road_height(RoadSettings(profile=profile, start_time=0.5), t) == 0.0)
+        assert np.all(road_height(make_road(profile, start_time=0.5), t) == 0.0)
 
 
 def test_report_defaults():
-    assert RoadSettings(profile="sine").amplitude == 0.05          # report §4.1
-    assert RoadSettings(profile="ramp-step-ramp").amplitude == 0.075  # report §4.1: 7.5 cm
+    assert make_road("sine").amplitude == 0.05          # report §4.1
+    assert make_road("ramp-step-ramp").amplitude == 0.075  # report §4.1: 7.5 cm
 
 
 def test_step_and_sine_values():
-    step = RoadSettings(profile="step", amplitude=0.05, start_time=1.0)
+    step = make_road("step", amplitude=0.05, start_time=1.0)
     assert road_height(step, 1.0) == 0.05 and road_height(step, 0.999) == 0.0
-    sine = RoadSettings(profile="sine", amplitude=0.05, frequency=2.0, start_time=0.0)
+    sine = make_road("sine", amplitude=0.05, frequency=2.0, start_time=0.0)
     assert road_height(sine, 0.125) == pytest.approx(0.05)
 
 
 def test_ramp_step_ramp_is_a_trapezoid_with_the_mean_height_on_its_plateau():
-    road = RoadSettings(profile="ramp-step-ramp", start_time=0.0, ramp_duration=0.5, hold_duration=2.0)
+    road = make_road("ramp-step-ramp", start_time=0.0, ramp_duration=0.5, hold_duration=2.0)
     assert road_height(road, 0.25) == pytest.approx(0.0375)
     assert road_height(road, 1.5) == pytest.approx(0.075)
     assert road_height(road, 2.75) == pytest.approx(0.0375)
@@ -34,7 +35,7 @@ def test_ramp_step_ramp_is_a_trapezoid_with_the_mean_height_on_its_plateau():
 
 @pytest.mark.parametrize("shape,quarter", [("one_minus_cos", 0.5), ("half_sine", np.sqrt(0.5))])
 def test_bump_shapes(shape, quarter):
-    road = RoadSettings(profile="bump", amplitude=0.1, start_time=0.0, bump_length=1.0, bump_shape=shape)
+    road = make_road("bump", amplitude=0.1, start_time=0.0, bump_length=1.0, bump_shape=shape)
     assert road_height(road, 0.5) == pytest.approx(0.1)
     assert road_height(road, 0.25) == pytest.approx(0.1 * quarter)
     assert road_height(road, 1.5) == 0.0
@@ -48,4 +49,4 @@ def test_bump_shapes(shape, quarter):
 ])
 def test_bad_settings_are_refused(kwargs, message):
     with pytest.raises(ProfileError, match=message):
-        RoadSettings(**kwargs)
+        make_road(**kwargs)

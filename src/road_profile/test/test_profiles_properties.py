@@ -3,7 +3,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from road_profile.profiles import SHAPED, ProfileError, RoadSettings, TabulatedRoad, road_height
+from road_profile.profiles import SHAPED, TabulatedRoad
+from road_profile.roads import ProfileError, make_road, road_height
 
 finite = st.floats(min_value=-1.0, max_value=1.0, allow_nan=False, allow_subnormal=False)  # settings refuse them
 duration = st.floats(0, 5, allow_subnormal=False)
@@ -14,7 +15,7 @@ positive = st.floats(min_value=1e-3, max_value=20.0)
 @given(profile=st.sampled_from(SHAPED), amplitude=finite, frequency=positive, start=duration,
        ramp=positive, hold=duration, length=positive, times=st.lists(st.floats(-10, 60), min_size=1))
 def test_heights_are_finite_and_bounded(profile, amplitude, frequency, start, ramp, hold, length, times):
-    road = RoadSettings(profile=profile, amplitude=amplitude, frequency=frequency, start_time=start,
+    road = make_road(profile, amplitude=amplitude, frequency=frequency, start_time=start,
                         ramp_duration=ramp, hold_duration=hold, bump_length=length)
     heights = np.asarray(road_height(road, np.array(times)))
     assert np.all(np.isfinite(heights))
@@ -26,7 +27,7 @@ def test_heights_are_finite_and_bounded(profile, amplitude, frequency, start, ra
                  st.text(max_size=3), st.booleans()))
 def test_non_finite_or_non_numeric_amplitudes_are_refused(value):
     try:
-        RoadSettings(profile="sine", amplitude=value)
+        make_road("sine", amplitude=value)
     except ProfileError as error:
         assert "amplitude" in str(error)
     else:

@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-from road_profile.profiles import RoadSettings, road_height, surface
+from road_profile.profiles import surface
 from road_profile.road_file import RoadFileError, read_road_file
+from road_profile.roads import make_road, road_height
 
 
 def write(tmp_path, text, name="road.csv"):
@@ -14,7 +15,7 @@ def write(tmp_path, text, name="road.csv"):
 
 def test_time_axis_is_interpolated_linearly_from_start_time(tmp_path):
     path = write(tmp_path, "time,height\n# a comment\n0.0, 0.0\n1.0, 0.02\n\n3.0, -0.02  # dip\n")
-    road = RoadSettings(profile="file", road_file=path, start_time=0.5)
+    road = make_road("file", road_file=path, start_time=0.5)
     assert road_height(road, 0.4) == 0.0                              # 0 before start_time
     assert road_height(road, 1.0) == pytest.approx(0.01)              # file t = 0.5: half way to 0.02
     assert road_height(road, 2.5) == pytest.approx(0.0)               # file t = 2.0: between 0.02 and -0.02
@@ -24,7 +25,7 @@ def test_time_axis_is_interpolated_linearly_from_start_time(tmp_path):
 
 def test_distance_axis_is_driven_at_the_vehicle_speed_and_counted_from_the_first_row(tmp_path):
     path = write(tmp_path, "100.0,0.0\n110.0,0.05\n120.0,0.0\n")   # a 20 m long bump starting at 100 m
-    road = RoadSettings(profile="file", road_file=path, road_file_axis="distance", vehicle_speed=5.0,
+    road = make_road("file", road_file=path, road_file_axis="distance", vehicle_speed=5.0,
                         start_time=0.0)
     assert road_height(road, 1.0) == pytest.approx(0.025)   # 5 m in
     assert road_height(road, 2.0) == pytest.approx(0.05)    # 10 m in: the crest
@@ -33,7 +34,7 @@ def test_distance_axis_is_driven_at_the_vehicle_speed_and_counted_from_the_first
 
 def test_an_edited_file_is_read_again(tmp_path):
     path = write(tmp_path, "0,0\n1,0.01\n")
-    road = RoadSettings(profile="file", road_file=path, start_time=0.0)
+    road = make_road("file", road_file=path, start_time=0.0)
     assert road_height(road, 1.0) == pytest.approx(0.01)
     write(tmp_path, "0,0\n1,0.03\n2,0.03\n")
     assert road_height(road, 1.0) == pytest.approx(0.03)
@@ -58,14 +59,14 @@ def test_a_malformed_file_is_one_line_naming_file_and_line(tmp_path, text, where
 def test_a_missing_file_or_none_given_is_refused_when_the_road_is_built(tmp_path):
     missing = str(tmp_path / "nope.csv")
     with pytest.raises(RoadFileError, match=f"^{missing}: cannot read road file: No such file or directory$"):
-        surface(RoadSettings(profile="file", road_file=missing))
+        surface(make_road("file", road_file=missing))
     with pytest.raises(RoadFileError, match="profile 'file' needs the parameter road_file:=ROAD.csv"):
-        surface(RoadSettings(profile="file"))
+        surface(make_road("file"))
 
 
 def test_bad_axis_is_refused():
     with pytest.raises(ValueError, match="road_file_axis must be one of time, distance, got 'space'"):
-        RoadSettings(profile="file", road_file_axis="space")
+        make_road("file", road_file_axis="space")
 
 
 def test_a_file_with_more_rows_than_the_cap_is_refused_at_the_first_row_over(tmp_path, monkeypatch):

@@ -21,7 +21,7 @@ from quartercar_scenario.scenario import (
 )
 from quartercar_scenario.scenario_file import load_scenario
 from quartercar_scenario.tables import fmt, metric_lines, summary_lines
-from road_profile.profiles import PROFILES
+from road_profile.roads import road_names
 
 ENGINES = ("processes", "composed", "offline")
 LATE_WARNING_PCT = 0.1  # a realtime run with more late steps than this warns
@@ -30,7 +30,7 @@ LATE_WARNING_PCT = 0.1  # a realtime run with more late steps than this warns
 def add_arguments(parser) -> None:
     parser.add_argument("--scenario", metavar="FILE.yaml",
                         help="read the scenario (profile, controller, duration, set, swaps, ...) from a YAML file")
-    parser.add_argument("--profile", default="step", choices=PROFILES, help="road profile (default: step)")
+    parser.add_argument("--profile", default="step", choices=road_names(), help="road profile (default: step)")
     parser.add_argument("--controller", choices=controller_names(),
                         help="controller: passive, p/pi/pid with the report's gains, skyhook, groundhook, hybrid, lqr "
                              "(default: pid)")

@@ -1,0 +1,111 @@
+"""A run as Python sees it (`quartercar.load`, `quartercar.simulate`), and the registry of metrics
+(entry-point group ``quartercar.metrics``). No ROS imports.
+
+A metric is a function of a Run that returns its figures by name::
+
+    def bump_energy(run) -> dict[str, float]:
+        return {"body_energy_j": float(0.5 * run.parameters["plant"]["sprung_mass"] * np.sum(...))}
+
+registered in its distribution's entry points::
+
+    entry_points={"quartercar.metrics": ["bump_energy = my_metrics:bump_energy"]}
+
+Its keys appear in Run.metrics, `quartercar metrics FILE --json`, the study's CSV and sweeps' rows. Every
+metric runs in the order of `metric_functions()` (ours first, then the others' by name) and a later metric's
+key replaces an earlier one's value. A figure that is undefined for a run is None (JSON null), never NaN; a
+metric gives all its keys even for a short run (the study and sweeps take their columns from one).
+"""
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quartercar_common import registry
+
+GROUP = "quartercar.metrics"
+BUILT_IN = "quartercar_analysis"  # the distribution of the built-in metrics (its setup.py)
+
+
+class MetricError(ValueError):
+    """A registered metric failed or gave something other than a mapping of names to values."""
+
+
+@dataclass
+class Run:
+    """One run: its metrics and its signals as numpy arrays, index k = step k at t_k."""
+
+    metrics: dict
+    t: np.ndarray       # s, the step times t_k = k dt from the run's start, in every mode (docs/metrics.md)
+    body: np.ndarray    # m, body displacement x1(t_k)
+    wheel: np.ndarray   # m, wheel displacement x2(t_k)
+    road: np.ndarray    # m, road height x3(t_k)
+    force: np.ndarray   # N, the actuator force applied over the step that ended at t_k
+    recording: str | None = None  # the MCAP file, or None when none was asked for
+    body_acceleration: np.ndarray | None = None  # m/s^2, x1'' without gravity (the IMU's, or the plant's formula)
+    command: np.ndarray | None = None  # N, the force commanded in answer to x_k (NaN where not recorded)
+    events: list[dict] = field(default_factory=list)  # the plant's events: started, finished, diverged, ...
+    # Every node's parameters at its start, by node name ("plant", "road", "pid_controller", ...) then name.
+    parameters: dict[str, dict] = field(default_factory=dict)
+    # What the recording holds beyond the signals (quartercar_analysis.recording_metrics.RunData): the plant's
+    # parameters in force, the road as an object, a half or full car's whole trajectory, the recorder's counts.
+    data: object = field(default=None, repr=False)
+
+
+def run_of(data, recording: str | None = None) -> Run:
+    """The Run of a loaded recording (recording_metrics.RunData), its metrics not yet computed."""
+    trajectory = data.trajectory
+    parameters = {key.removeprefix(PARAMETERS): _decoded(values) for key, values in data.metadata.items()
+                  if key.startswith(PARAMETERS)}
+    return Run({}, trajectory.time_s, trajectory.body_displacement_m, trajectory.wheel_displacement_m,
+               trajectory.road_m, trajectory.force_n, recording, trajectory.body_acceleration_mps2,
+               trajectory.command_n, list(data.events), parameters, data)
+
+
+PARAMETERS = "quartercar.parameters."  # the recorder's metadata record of each node's parameters
+
+
+def _decoded(record: Mapping) -> dict:
+    return {k: json.loads(v) if isinstance(v, str) else v for k, v in record.items()}
+
+
+def metric_functions() -> dict[str, tuple[Callable, str]]:
+    """Every registered metric by name: (function, distribution); ours first, in name order, then the others'."""
+    points = registry.registered(GROUP)
+    ordered = sorted(points.values(), key=lambda p: (registry.distribution(p) != BUILT_IN, p.name))
+    return {p.name: (p.load(), registry.distribution(p)) for p in ordered}
+
+
+def compute_metrics(run: Run) -> dict:
+    """Every registered metric of `run`, merged in order (a later key replaces an earlier one's value)."""
+    out = {}
+    for name, (function, _) in metric_functions().items():
+        out.update(_evaluated(name, function, run))
+    return out
+
+
+def _evaluated(name: str, function: Callable, run: Run) -> Mapping:
+    try:
+        values = function(run)
+    except Exception as error:  # a user's metric: say which one failed, in one line
+        raise MetricError(f"metric {name!r} failed: {type(error).__name__}: {error}") from error
+    if not isinstance(values, Mapping) or not all(isinstance(k, str) for k in values):
+        raise MetricError(f"metric {name!r} must return a dict of names to values, got {type(values).__name__}")
+    return values
+
+
+def metric_keys() -> dict[str, tuple[str, ...]]:
+    """The keys each registered metric gives, by metric, read off a short run at rest (see the module's note)."""
+    from quartercar_analysis.recording_metrics import at_rest  # noqa: PLC0415 - it imports this module
+
+    run = run_of(at_rest())
+    return {name: tuple(_evaluated(name, function, run)) for name, (function, _) in metric_functions().items()}
+
+
+def added_metric_keys() -> list[str]:
+    """The keys of the metrics other distributions register: the study's and sweeps' extra columns."""
+    distributions = {name: dist for name, (_, dist) in metric_functions().items()}
+    return list(dict.fromkeys(k for name, keys in metric_keys().items() if distributions[name] != BUILT_IN
+                              for k in keys))
