@@ -17,7 +17,6 @@ from quartercar_analysis.offline import run_offline
 from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController, PidSettings
 from quartercar_plant.model import QuarterCarParameters
-from road_profile import chirp
 from road_profile.roads import make_road
 
 PLANT = QuarterCarParameters()
@@ -65,7 +64,7 @@ def test_closed_loop_body_curve_is_the_passive_one_over_one_plus_cg():
 def test_multisine_estimate_of_an_offline_run_matches_the_model(name, controller, model):
     road = make_road("multisine", start_time=0.0, amplitude=0.01, multisine_period=2.0,
                         multisine_min_frequency=0.5, multisine_max_frequency=25.0, multisine_tones=20)
-    frequency, _, _ = chirp.multisine_tones(road)
+    frequency, _, _ = road.tones()
     settle = settle_time(PLANT, model, 1e-4)
     duration = (math.ceil(settle / 2.0) + 1) * 2.0
     run = run_offline(PLANT, road, controller, duration)

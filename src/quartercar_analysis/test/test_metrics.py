@@ -92,15 +92,15 @@ def test_ride_figures_and_validity_flags_on_known_signals():
 
 def test_step_metrics_use_the_plateau_on_ramp_step_ramp():
     """One reference: every figure is read while the road is up, its last x1 the final value."""
-    road = make_road("ramp-step-ramp", amplitude=0.075, start_time=0.5, ramp_duration=0.5,
-                        hold_duration=2.0)
-    assert road.plateau_end == pytest.approx(3.0)
-    assert make_road("step").plateau_end == float("inf")
+    road = make_road("ramp-step-ramp", amplitude=0.075, start_time=0.5, ramp_duration=0.5, hold_duration=2.0)
+    plateau_end = road.plateau().end_s
+    assert plateau_end == pytest.approx(3.0)
+    assert make_road("step").plateau().end_s == float("inf")
     t = np.arange(0.0, 10.0, 1e-3)
     x3 = np.asarray([road_height(road, ti) for ti in t])
     # A body that follows the road exactly: on the plateau it ends at h, so its error is h and it does
     # not overshoot; the road coming down afterwards does not enter any figure.
-    follower = step_metrics(t, x3, 0.075, 0.5, road.plateau_end)
+    follower = step_metrics(t, x3, 0.075, 0.5, plateau_end)
     assert follower["steady_state_error_m"] == pytest.approx(0.075, rel=1e-12)
     assert follower["overshoot_pct"] == pytest.approx(0.0, abs=1e-9)
     assert follower["settling_time_s"] == pytest.approx(0.5 - 0.5 * 0.02, abs=1.1e-3)  # band entered on the ramp
@@ -108,14 +108,14 @@ def test_step_metrics_use_the_plateau_on_ramp_step_ramp():
     # within 2 % h of its final value from about 1 + 0.2 ln 50 = 1.78 s, well before the plateau ends.
     tau = 0.2
     x1 = np.where(t < 1.0, x3, 0.075 * np.exp(-(t - 1.0) / tau))
-    decaying = step_metrics(t, x1, 0.075, 0.5, road.plateau_end)
+    decaying = step_metrics(t, x1, 0.075, 0.5, plateau_end)
     assert abs(decaying["steady_state_error_m"]) < 0.075 * np.exp(-2.0 / tau) * 1.01
     final = 0.075 * np.exp(-2.0 / tau)          # x1 as the plateau ends, at 3.0 s
     settled = 1.0 + tau * np.log(0.075 / (0.02 * 0.075 + final))
     assert decaying["settling_time_s"] == pytest.approx(settled - 0.5, abs=1.1e-3)
     # The same decay, 20 times slower, is still moving when the road leaves the plateau: not settled.
     slow = np.where(t < 1.0, x3, 0.075 * np.exp(-(t - 1.0) / (20 * tau)))
-    assert step_metrics(t, slow, 0.075, 0.5, road.plateau_end)["settling_time_s"] is None
+    assert step_metrics(t, slow, 0.075, 0.5, plateau_end)["settling_time_s"] is None
 
 
 def _continuous_passive_tire_unloading(p: QuarterCarParameters, h: float) -> float:

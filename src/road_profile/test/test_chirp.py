@@ -62,8 +62,8 @@ def test_multisine_is_periodic_and_explicit_frequencies_are_used():
 
 @pytest.mark.parametrize("kwargs,message", [
     ({"profile": "chirp", "chirp_method": "quadratic"}, "chirp_method must be one of linear, logarithmic"),
-    ({"profile": "chirp", "chirp_duration": 0.0}, "chirp_duration must be a finite number > 0"),
-    ({"profile": "chirp", "chirp_end_frequency": float("inf")}, "chirp_end_frequency must be a finite number"),
+    ({"profile": "chirp", "chirp_duration": 0.0}, "chirp_duration must be > 0, got 0.0"),
+    ({"profile": "chirp", "chirp_end_frequency": float("inf")}, "chirp_end_frequency must be finite, got inf"),
     ({"profile": "multisine", "multisine_period": 2.0, "multisine_min_frequency": 0.2},
      r"multisine_min_frequency must be >= 1/multisine_period = 0.5 Hz"),
     ({"profile": "multisine", "multisine_min_frequency": 5.0, "multisine_max_frequency": 1.0},

@@ -104,4 +104,4 @@ def test_bad_iso8608_settings_are_refused(kwargs, message):
 
 
 def test_lower_case_class_is_accepted():
-    assert make_road("iso8608", road_class="d").road_class == "D"
+    assert make_road("iso8608", road_class="d").parameters.road_class == "D"

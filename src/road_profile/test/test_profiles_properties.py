@@ -3,8 +3,10 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from road_profile.profiles import SHAPED, TabulatedRoad
-from road_profile.roads import ProfileError, make_road, road_height
+from road_profile.recorded import TabulatedRoad
+from road_profile.roads import ProfileError, make_road, pick_road, road_height
+
+SHAPED = ("step", "sine", "ramp-step-ramp", "bump", "chirp", "multisine")  # heights within +-amplitude
 
 finite = st.floats(min_value=-1.0, max_value=1.0, allow_nan=False, allow_subnormal=False)  # settings refuse them
 duration = st.floats(0, 5, allow_subnormal=False)
@@ -15,8 +17,8 @@ positive = st.floats(min_value=1e-3, max_value=20.0)
 @given(profile=st.sampled_from(SHAPED), amplitude=finite, frequency=positive, start=duration,
        ramp=positive, hold=duration, length=positive, times=st.lists(st.floats(-10, 60), min_size=1))
 def test_heights_are_finite_and_bounded(profile, amplitude, frequency, start, ramp, hold, length, times):
-    road = make_road(profile, amplitude=amplitude, frequency=frequency, start_time=start,
-                        ramp_duration=ramp, hold_duration=hold, bump_length=length)
+    road = pick_road(profile, {"amplitude": amplitude, "frequency": frequency, "start_time": start,
+                               "ramp_duration": ramp, "hold_duration": hold, "bump_length": length})
     heights = np.asarray(road_height(road, np.array(times)))
     assert np.all(np.isfinite(heights))
     assert np.all(np.abs(heights) <= abs(amplitude) + 1e-12)

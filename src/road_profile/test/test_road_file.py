@@ -2,7 +2,6 @@
 import numpy as np
 import pytest
 
-from road_profile.profiles import surface
 from road_profile.road_file import RoadFileError, read_road_file
 from road_profile.roads import make_road, road_height
 
@@ -32,12 +31,13 @@ def test_distance_axis_is_driven_at_the_vehicle_speed_and_counted_from_the_first
     assert road_height(road, 3.0) == pytest.approx(0.025)
 
 
-def test_an_edited_file_is_read_again(tmp_path):
+def test_an_edited_file_is_read_again_by_the_next_road_and_a_built_road_keeps_its_own(tmp_path):
     path = write(tmp_path, "0,0\n1,0.01\n")
     road = make_road("file", road_file=path, start_time=0.0)
     assert road_height(road, 1.0) == pytest.approx(0.01)
     write(tmp_path, "0,0\n1,0.03\n2,0.03\n")
-    assert road_height(road, 1.0) == pytest.approx(0.03)
+    assert road_height(make_road("file", road_file=path, start_time=0.0), 1.0) == pytest.approx(0.03)
+    assert road_height(road, 1.0) == pytest.approx(0.01)  # read when it was built, as a node reads it at start-up
 
 
 @pytest.mark.parametrize("text,where,message", [
@@ -59,9 +59,9 @@ def test_a_malformed_file_is_one_line_naming_file_and_line(tmp_path, text, where
 def test_a_missing_file_or_none_given_is_refused_when_the_road_is_built(tmp_path):
     missing = str(tmp_path / "nope.csv")
     with pytest.raises(RoadFileError, match=f"^{missing}: cannot read road file: No such file or directory$"):
-        surface(make_road("file", road_file=missing))
+        make_road("file", road_file=missing)
     with pytest.raises(RoadFileError, match="profile 'file' needs the parameter road_file:=ROAD.csv"):
-        surface(make_road("file"))
+        make_road("file")
 
 
 def test_bad_axis_is_refused():
