@@ -27,7 +27,7 @@ from quartercar_plant.stepping import LoopSettings
 from quartercar_plant.vehicles import BODY_COORDINATES, CORNERS, VehicleParameters, body_acceleration, corner_layout
 from quartercar_recording.loss import COUNTS_RECORD, FOREIGN_RECORD, recorded_fractions
 from quartercar_recording.reader import read_recording
-from road_profile.roads import RECORDED, pick_road
+from road_profile.roads import RECORDED, parameter_values, pick_road
 
 STATES, IMU, ROAD = contract.PLANT_JOINT_STATES, contract.PLANT_IMU, contract.PLANT_ROAD
 TRUE_STATES = contract.PLANT_TRUE_JOINT_STATES  # only from a plant with an actuator or sensor model
@@ -300,7 +300,12 @@ def at_rest(steps: int = 2, time_step: float = 1e-3) -> RunData:
     """A quarter car run at rest on the step road, a few steps long: what metric_keys() reads the keys off."""
     zeros = np.zeros(steps)
     trajectory = Trajectory(np.arange(steps) * time_step, *(zeros,) * 8)
-    return RunData("", trajectory, QuarterCarParameters(), pick_road("step", {}), {"time_step": time_step})
+    plant, road = QuarterCarParameters(), pick_road("step", {})
+    parameters = {"plant": {**plant.as_dict(), **LoopSettings(time_step=time_step).as_dict()},
+                  "road": {"profile": "step", **parameter_values(road), "mode": "lockstep", "time_step": time_step}}
+    metadata = {f"quartercar.parameters.{node}": {k: json.dumps(v) for k, v in values.items()}
+                for node, values in parameters.items()}
+    return RunData("", trajectory, plant, road, {"time_step": time_step}, metadata=metadata)
 
 
 def _tire_in_force(data: RunData) -> dict:

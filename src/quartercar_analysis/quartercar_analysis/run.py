@@ -17,6 +17,7 @@ metric gives all its keys even for a short run (the study and sweeps take their 
 """
 from __future__ import annotations
 
+import functools
 import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -96,12 +97,17 @@ def _evaluated(name: str, function: Callable, run: Run) -> Mapping:
     return values
 
 
+@functools.cache
 def metric_keys() -> dict[str, tuple[str, ...]]:
-    """The keys each registered metric gives, by metric, read off a short run at rest (see the module's note)."""
+    """The keys of the figures each registered metric gives (not those whose value is a mapping, such as
+    recorded_fraction's per topic), by metric, read off a short run at rest (see the module's note)."""
     from quartercar_analysis.recording_metrics import at_rest  # noqa: PLC0415 - it imports this module
 
     run = run_of(at_rest())
-    return {name: tuple(_evaluated(name, function, run)) for name, (function, _) in metric_functions().items()}
+    out = {}
+    for name, (function, _) in metric_functions().items():
+        out[name] = tuple(k for k, v in _evaluated(name, function, run).items() if not isinstance(v, Mapping))
+    return out
 
 
 def added_metric_keys() -> list[str]:

@@ -19,6 +19,7 @@ VERBS = {
     "frequency": "road transmissibility per controller, measured through the nodes vs the model",
     "tune": "choose PID gains for a crossover and phase margin, or a minimum cost (like pidtune)",
     "controllers": "the registered controllers (entry points quartercar.controllers) and their parameters",
+    "roads": "the registered roads (entry points quartercar.roads) and their parameters",
     "urdf": "the plant's URDF (/robot_description), from parameters or the running plant",
 }
 

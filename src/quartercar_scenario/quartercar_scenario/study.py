@@ -20,6 +20,7 @@ from quartercar_analysis.report import (
     plot_road,
     write_tables,
 )
+from quartercar_analysis.run import added_metric_keys
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_scenario.loop import report_comparison
 from quartercar_scenario.scenario import Scenario
@@ -40,11 +41,12 @@ REALISM = {
     "control at 200 Hz": CONTROL_200HZ,
     "all three": {**ACTUATOR, **SENSORS, **CONTROL_200HZ},
 }
-REALISM_COLUMNS = ["setting", "status", "peak_body_displacement_m", "overshoot_pct", "settling_time_s",
-                   "rms_body_accel_mps2", "max_suspension_travel_m", "peak_tire_unloading_n",
-                   "rms_dynamic_tire_force_n", "rms_force_n", "peak_force_n"]
-REALISM_HEADERS = ["setting", "status", "peak x1 m", "OS %", "settle s", "rms acc m/s2", "travel m",
-                   "tire unload N", "rms tire F N", "rms F N", "peak F N"]
+# Each table's columns and their headers, in order; a metric another distribution registers adds a column of its
+# own to the run tables (quartercar_analysis.run.added_metric_keys).
+REALISM_TABLE = {"setting": "setting", "status": "status", "peak_body_displacement_m": "peak x1 m",
+                 "overshoot_pct": "OS %", "settling_time_s": "settle s", "rms_body_accel_mps2": "rms acc m/s2",
+                 "max_suspension_travel_m": "travel m", "peak_tire_unloading_n": "tire unload N",
+                 "rms_dynamic_tire_force_n": "rms tire F N", "rms_force_n": "rms F N", "peak_force_n": "peak F N"}
 # §4.5: its text says the tire changed (Mu +40 kg, kt -10000 N/m, ct +100 N s/m); its table also
 # prints ks = 1800 N/m. We run both readings and take the text's (ks unchanged) as the physical one.
 SECTION_45 = {
@@ -55,17 +57,17 @@ SECTION_45 = {
 }
 SECTION_45_REPORT = {"p": (0.135, 2.21, 53.7), "pi": (1.07, 2.83, 1.71), "pid": (1.24, 2.25, 0.998)}
 
-RUN_COLUMNS = ["road", "controller", "status", "rise_time_s", "settling_time_s", "overshoot_pct",
-               "steady_state_error_m", "steady_amplitude_ratio", "peak_body_displacement_m", "rms_body_accel_mps2",
-               "weighted_rms_body_accel_mps2", "vdv_body_accel_mps1_75", "max_suspension_travel_m",
-               "rms_suspension_travel_m", "peak_tire_unloading_n", "rms_dynamic_tire_force_n",
-               "rms_dynamic_tire_load_pct", "rms_force_n", "peak_force_n", "steps", "sim_time_s", "wall_time_s",
-               "comfort_reaction"]
-RUN_HEADERS = ["road", "controller", "status", "rise s", "settle s", "OS %", "ss err m", "x1/x3", "peak x1 m",
-               "rms acc m/s2", "Wk rms m/s2", "VDV m/s1.75", "travel m", "rms travel m", "tire unload N",
-               "rms tire F N", "rms tire load %", "rms F N", "peak F N", "steps", "sim s", "wall s", "ISO 2631 comfort"]
+RUN_TABLE = {"road": "road", "controller": "controller", "status": "status", "rise_time_s": "rise s",
+             "settling_time_s": "settle s", "overshoot_pct": "OS %", "steady_state_error_m": "ss err m",
+             "steady_amplitude_ratio": "x1/x3", "peak_body_displacement_m": "peak x1 m",
+             "rms_body_accel_mps2": "rms acc m/s2", "weighted_rms_body_accel_mps2": "Wk rms m/s2",
+             "vdv_body_accel_mps1_75": "VDV m/s1.75", "max_suspension_travel_m": "travel m",
+             "rms_suspension_travel_m": "rms travel m", "peak_tire_unloading_n": "tire unload N",
+             "rms_dynamic_tire_force_n": "rms tire F N", "rms_dynamic_tire_load_pct": "rms tire load %",
+             "rms_force_n": "rms F N", "peak_force_n": "peak F N", "steps": "steps", "sim_time_s": "sim s",
+             "wall_time_s": "wall s", "comfort_reaction": "ISO 2631 comfort"}
 # The page's road tables: two per road that fit a screen's width (a column no run has a value in is left out).
-PAGE_HEADERS = {**dict(zip(RUN_COLUMNS, RUN_HEADERS)), "wheel_lift_off": "wheel lifts off"}
+PAGE_HEADERS = {**RUN_TABLE, "wheel_lift_off": "wheel lifts off"}
 PAGE_TABLES = {
     "Body response and comfort": ["controller", "status", "rise_time_s", "settling_time_s", "overshoot_pct",
                                   "steady_state_error_m", "steady_amplitude_ratio", "peak_body_displacement_m",
@@ -75,11 +77,11 @@ PAGE_TABLES = {
                                       "peak_tire_unloading_n", "wheel_lift_off", "rms_dynamic_tire_force_n",
                                       "rms_dynamic_tire_load_pct", "rms_force_n", "peak_force_n"],
 }
-LOOP_COLUMNS = ["loop", "controller", "kp", "ki", "kd", "rise_time_s", "report_rise_time_s", "settling_time_s",
-                "report_settling_time_s", "overshoot_pct", "report_overshoot_pct", "gain_margin_db",
-                "phase_margin_deg", "bandwidth_hz"]
-LOOP_HEADERS = ["loop", "controller", "kp", "ki", "kd", "rise s", "report: rise s", "settle s", "report: settle s",
-                "OS %", "report: OS %", "gain margin dB", "phase margin deg", "bandwidth Hz"]
+LOOP_TABLE = {"loop": "loop", "controller": "controller", "kp": "kp", "ki": "ki", "kd": "kd",
+              "rise_time_s": "rise s", "report_rise_time_s": "report: rise s", "settling_time_s": "settle s",
+              "report_settling_time_s": "report: settle s", "overshoot_pct": "OS %",
+              "report_overshoot_pct": "report: OS %", "gain_margin_db": "gain margin dB",
+              "phase_margin_deg": "phase margin deg", "bandwidth_hz": "bandwidth Hz"}
 SECTION_45_TEXT = [
     "Reading taken: the text's (tire change: Mu 90 kg, kt 170000 N/m, ct 900 N s/m, ks kept at",
     "18000 N/m). The table's ks = 1800 N/m makes the PI and PID loops unstable; those runs stop",
@@ -153,23 +155,29 @@ def run_row(item: StudyRun, result, data: RunData) -> dict:
             "message": result.message, **metrics_of(data), "recording": result.output}
 
 
+def with_added_metrics(table: dict[str, str]) -> dict[str, str]:
+    """A run table's columns and headers, and a column for each key of a metric another distribution registers."""
+    return {**table, **{key: key for key in added_metric_keys() if key not in table}}
+
+
 def write_report(done: list[tuple], report_dir: str) -> str:
     rows = [run_row(item, result, data) for item, result, data in done]
     study_rows = [r for r in rows if r["group"] == "study"]
     loop_rows = report_comparison()
-    write_tables(study_rows, RUN_COLUMNS, report_dir, "summary")
-    write_tables(loop_rows, LOOP_COLUMNS, report_dir, "loop")
-    write_tables([r for r in rows if r["group"] in SECTION_45], ["group", *RUN_COLUMNS], report_dir,
+    run_columns, realism_columns = list(with_added_metrics(RUN_TABLE)), list(with_added_metrics(REALISM_TABLE))
+    write_tables(study_rows, run_columns, report_dir, "summary")
+    write_tables(loop_rows, list(LOOP_TABLE), report_dir, "loop")
+    write_tables([r for r in rows if r["group"] in SECTION_45], ["group", *run_columns], report_dir,
                  "parameter_change")
     realism = realism_rows(rows)
-    write_tables(realism, REALISM_COLUMNS, report_dir, "realism")
+    write_tables(realism, realism_columns, report_dir, "realism")
     plots = write_plots(done, study_rows, report_dir)
     markdown = summary_markdown(rows, loop_rows, plots, report_dir, realism)
     with open(os.path.join(report_dir, "summary.md"), "w", encoding="utf-8") as stream:
         stream.write(markdown)
     with open(os.path.join(report_dir, "summary.html"), "w", encoding="utf-8") as stream:
         stream.write(html_page(markdown, report_dir))  # the same report as one page, its plots inside
-    return text_table(study_rows, RUN_COLUMNS, RUN_HEADERS)
+    return text_table(study_rows, list(RUN_TABLE), list(RUN_TABLE.values()))
 
 
 def write_plots(done: list[tuple], study_rows: list[dict], report_dir: str) -> dict[str, list[str]]:
@@ -248,14 +256,14 @@ def table_markdown(rows, study, loop_rows, realism) -> list[str]:
         "The report's rise/settling/overshoot are PID Tuner readouts of T = CG/(1+CG), not road",
         "responses, which is why they repeat across roads. Its own loop has +F on both masses and",
         "G = (X1 - X2)/F (`report`); ours is the physical plant with G = X1/F (`physical`).", "",
-        markdown_table(loop_rows, LOOP_COLUMNS, LOOP_HEADERS), "",
+        markdown_table(loop_rows, list(LOOP_TABLE), list(LOOP_TABLE.values())), "",
         "### §4.5 parameter change (ramp-step-ramp road)", "",
         markdown_table([r for r in rows if r["group"] in SECTION_45],
                        ["group", "controller", "status", "rise_time_s", "settling_time_s", "overshoot_pct",
                         "peak_body_displacement_m", "steps"],
                        ["parameters", "controller", "status", "rise s", "settle s", "OS %", "peak x1 m", "steps"]), "",
         f"### Hardware realism ({REALISM_CONTROLLER.upper()} on the {REALISM_ROAD} road)", "",
-        markdown_table(list(realism), REALISM_COLUMNS, REALISM_HEADERS), ""]
+        markdown_table(list(realism), list(REALISM_TABLE), list(REALISM_TABLE.values())), ""]
 
 
 def headline_answer(study_rows: list[dict]) -> list[str]:

@@ -27,9 +27,7 @@ import os
 import re
 from dataclasses import dataclass, field
 
-import numpy as np
-
-from quartercar_analysis.metrics import LOOP_HEALTH, run_metrics
+from quartercar_analysis.run import metric_keys
 from quartercar_common.yaml_file import YamlFile, YamlFileError, read_yaml
 from quartercar_controller.lqr import LqrSettings
 from quartercar_controller.pid import PidSettings
@@ -64,10 +62,8 @@ class StudyError(YamlFileError):
 
 
 def known_metrics() -> tuple[str, ...]:
-    """Every number a run reports, taken from the metric functions themselves (no copy to drift)."""
-    zeros = np.zeros(2)
-    names = run_metrics(np.array([0.0, 1e-3]), zeros, zeros, zeros, zeros, zeros, QuarterCarParameters())
-    return (*names, *LOOP_HEALTH, "steps", "sim_time_s", "wall_time_s")
+    """Every figure a run reports, taken from the registered metrics themselves (no copy to drift)."""
+    return tuple(dict.fromkeys(key for keys in metric_keys().values() for key in keys))
 
 
 @dataclass(frozen=True)

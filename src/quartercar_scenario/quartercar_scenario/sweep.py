@@ -15,13 +15,15 @@ import time
 from dataclasses import dataclass
 
 from quartercar_analysis.report import write_tables
+from quartercar_analysis.run import added_metric_keys
 from quartercar_analysis.sweep_plot import plot_sweep
 from quartercar_scenario.study_file import PROFILE_AXIS, Study, StudyRun
 from quartercar_scenario.sweep_task import run_budget_s, run_task, simulate_arguments
 from quartercar_scenario.tables import markdown_table, text_table
 
 STUDIES_SHARE = "studies"  # share/quartercar_scenario/studies/*.yaml: the shipped examples
-# Besides the study's own metrics, the table always has these (the json has every metric).
+# Besides the study's own metrics, the table always has these, and the keys of the metrics other distributions
+# register (the json has every metric).
 # A diverged run is a result (an unstable loop, §4.5); a lost road, a timeout or an error is not.
 RESULT_STATUSES = ("finished", "diverged")
 TABLE_METRICS = ("rise_time_s", "settling_time_s", "overshoot_pct", "peak_body_displacement_m",
@@ -177,7 +179,7 @@ def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, ret
 
 def table_columns(study: Study) -> list[str]:
     keys = ["run", *(["case"] if study.cases else []), "profile", "controller", *study.grid]
-    metrics = list(dict.fromkeys([*study.metrics, *TABLE_METRICS]))
+    metrics = list(dict.fromkeys([*study.metrics, *TABLE_METRICS, *added_metric_keys()]))
     return [*keys, "status", *metrics, "run_wall_s", "attempts", "domain_id", "host", "recording"]
 
 

@@ -18,9 +18,16 @@ def run(args) -> int:
     for controller in controllers:
         road = ", needs the road height" if controller["needs_road"] else ""
         print(f"{controller['name']}: {controller['description']} ({controller['class']}{road})")
-        for p in controller["parameters"]:
-            unit = f" {p['unit']}" if p["unit"] else ""
-            rule = f", {p['range']}" if p["range"] else ""
-            fixed = ", read-only" if p["read_only"] else ""
-            print(f"  {p['name']} ({p['type']}{rule}{fixed}) = {p['default']!r}{unit}: {p['description']}")
+        print("\n".join(parameter_lines(controller["parameters"])))
     return 0
+
+
+def parameter_lines(parameters: list[dict]) -> list[str]:
+    """One indented line per parameter (SettingSpec.as_dict): name, type, range, default, unit, description."""
+    lines = []
+    for p in parameters:
+        unit = f" {p['unit']}" if p["unit"] else ""
+        rule = f", {p['range']}" if p["range"] else ""
+        fixed = ", read-only" if p["read_only"] else ""
+        lines.append(f"  {p['name']} ({p['type']}{rule}{fixed}) = {p['default']!r}{unit}: {p['description']}")
+    return lines
