@@ -21,7 +21,7 @@ def test_simulate_iso8608_records_the_offline_generators_road(tmp_path):
     assert live["steps"] == 2000
     expected = make_road("iso8608", road_class="C", seed=3)
     run = load_run(str(output))
-    assert run.road == expected                                  # provenance: class and seed were recorded
+    assert run.road.parameters == expected.parameters            # provenance: class and seed were recorded
     road = read_recording(str(output)).topics["/plant/road"]
     recorded = road["position"][:, 0]
     offline = road_height(expected, road["stamp_s"])
@@ -85,7 +85,7 @@ def test_a_recording_whose_first_clock_was_repeated_replays_its_road(tmp_path):
     from sensor_msgs.msg import JointState
 
     from quartercar_recording.writer import Ros2McapWriter
-    from road_profile.road_node import load_recorded_road
+    from road_profile.recorded import load_recorded_road
 
     path = str(tmp_path / "repeated.mcap")
     with Ros2McapWriter(path) as writer:
