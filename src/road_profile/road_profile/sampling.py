@@ -1,8 +1,8 @@
 """Road heights on a fixed step grid, evaluated in blocks (no ROS).
 
-Why: one numpy call per step costs 2-16 us here; one call per block of BLOCK_STEPS steps costs 0.02-10 us a
-sample (ISO 8608's 1000 cosines are the 10). The blocks are fixed, aligned to the step index, so a sample
-does not depend on when its block was first asked for.
+Why: a numpy call has a fixed cost that a call per step pays every step; one call per block of BLOCK_STEPS steps
+shares it between them (the figures: bench/). The blocks are fixed, aligned to the step index, so a sample does
+not depend on when its block was first asked for.
 """
 from __future__ import annotations
 
