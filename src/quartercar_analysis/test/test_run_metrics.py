@@ -57,8 +57,8 @@ def test_a_failing_or_malformed_metric_is_named(monkeypatch, metric, message):
 def test_a_run_carries_its_parameters_signals_and_events(tmp_path):
     import quartercar
 
-    run = quartercar.simulate(profile="sine", controller="passive", duration=1.0, set={"frequency": 2.0, "start_time": 0.1},
-                              output=str(tmp_path / "sine.mcap"))
+    run = quartercar.simulate(profile="sine", controller="passive", duration=1.0,
+                              set={"frequency": 2.0, "start_time": 0.1}, output=str(tmp_path / "sine.mcap"))
     again = quartercar.load(run.recording)
     assert isinstance(again, quartercar.Run) and again.recording == run.recording
     assert again.parameters["road"]["profile"] == "sine" and again.parameters["road"]["frequency"] == 2.0
