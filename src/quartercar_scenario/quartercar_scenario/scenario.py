@@ -324,7 +324,10 @@ class Scenario:
             raise ScenarioError("--right-road: only the full car (--set model=full) has a right track")
         if self.right_road:
             right = {**self._road_settings(), **self.right_road}
-            known = {spec.name for spec in road_node_specs(right["profile"])} - set(SIMULATE_OPTIONS) | {"profile"}
+            try:
+                known = {spec.name for spec in road_node_specs(right["profile"])} - set(SIMULATE_OPTIONS) | {"profile"}
+            except ValueError as error:  # an unknown profile
+                raise ScenarioError(f"--right-road: {error}") from None
             for name in self.right_road:
                 if name not in known:
                     raise ScenarioError(f"--right-road {name}: not a setting of the {right['profile']} road; "

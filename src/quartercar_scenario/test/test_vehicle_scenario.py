@@ -48,6 +48,7 @@ def test_full_car_gets_a_road_per_track_with_the_right_track_overrides():
     ({"sets": {"model": "full"}, "right_road": {"bumpiness": 1.0}},
      "--right-road bumpiness: not a setting of the step road; known: amplitude, profile, start_time"),
     ({"sets": {"model": "full"}, "right_road": {"profile": "sine", "frequency": -1.0}}, "frequency must be > 0"),
+    ({"sets": {"model": "full"}, "right_road": {"profile": "gravel"}}, "--right-road: profile must be one of bump, "),
     ({"sets": {"corner": "front"}}, "--set corner: simulate starts one controller per corner"),
     ({"sets": {"model": "full", "sensor_position_noise_std": 0.001}}, "the sensor model is the quarter car's"),
 ])
