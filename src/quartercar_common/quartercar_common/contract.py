@@ -33,6 +33,24 @@ NODE_EXITED = "/quartercar/node_exited"   # std_msgs/String
 # report and its effort the accepted command): the exact state and the applied force, for the record.
 PLANT_TRUE_JOINT_STATES = "/plant/true_joint_states"  # sensor_msgs/JointState, like /plant/joint_states
 
+# The run's start/stop protocol between an orchestrator (quartercar simulate), the plant and the recorder:
+# the plant (autostart off) steps once it gets PLANT_START; the orchestrator sends the run's provenance on
+# RECORDER_METADATA and reads the recorder's RECORDER_STATUS until it has every message.
+PLANT_START = "/plant/start"              # std_msgs/Empty, latched
+RECORDER_METADATA = "/recorder/metadata"  # std_msgs/String, JSON {record name: {key: value}}, latched
+RECORDER_STATUS = "/recorder/status"      # std_msgs/String, JSON with the STATUS_* keys below
+STATUS_OUTPUT = "output"                  # the file it writes
+STATUS_MESSAGE_COUNTS = "message_counts"  # {topic: messages written}
+STATUS_LOST_MESSAGES = "lost_messages"    # {topic: messages missing in gaps of the sequence}
+STATUS_BYTES = "bytes"                    # bytes written so far
+STATUS_PENDING_TOPICS = "pending_topics"  # topics not yet subscribed
+STATUS_PUBLISHER_COUNTS = "publisher_counts"  # {topic: publishers seen}
+STATUS_METADATA_RECORDS = "metadata_records"  # metadata records received
+STATUS_FOREIGN_MESSAGES = "foreign_messages"  # {topic: messages dropped from publishers not of the run}
+# The plant's events (JSON on PLANT_EVENTS, key "event") that end its run; "finished" carries the summary.
+FINISHED, DIVERGED, ROAD_LOST = "finished", "diverged", "road_lost"
+FINAL_EVENTS = (FINISHED, DIVERGED, ROAD_LOST)
+
 # Step-tied answers in lockstep (also published in realtime, for the record)
 ACTUATOR_FORCE_STAMPED = "/actuator/force_stamped"  # sensor_msgs/JointState, effort [F], stamp = t_k answered
 ROAD_SAMPLE = "/road/sample"              # sensor_msgs/JointState, position [x3], stamp = time of the sample

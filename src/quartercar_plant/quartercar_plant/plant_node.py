@@ -88,7 +88,7 @@ class PlantNode(Node):
 
         self._subscribe_answers(car, qos)
         self.start_requested = loop.autostart
-        self.create_subscription(Empty, "/plant/start", self._on_start, contract.latched_qos())
+        self.create_subscription(Empty, contract.PLANT_START, self._on_start, contract.latched_qos())
         # Lockstep flow control: recorders on sim time say how far they have got (source -> time in ns).
         self._recorded_ns: dict[str, int] = {}
         self._slowest_recorded_ns: int | None = None  # min of _recorded_ns, kept for the per-step check

@@ -51,9 +51,9 @@ _MSG_CLASSES = {
     "sensor_msgs/msg/Imu": Imu, "std_msgs/msg/Float64": Float64,
     "std_msgs/msg/String": String,
 }
-STATUS_TOPIC = "/recorder/status"
+STATUS_TOPIC = contract.RECORDER_STATUS
 # Provenance arriving after start (an orchestrator asks the nodes for their parameters first).
-METADATA_TOPIC = "/recorder/metadata"
+METADATA_TOPIC = contract.RECORDER_METADATA
 # The recorder takes its metadata and every message only from the publishers matched when the plant's first
 # message of the run comes (run_endpoints.py); what others send is dropped and counted (FOREIGN_RECORD).
 RUN_START_TOPICS = (contract.CLOCK, contract.PLANT_JOINT_STATES)
@@ -411,7 +411,7 @@ class RecorderNode(Node):
             except Exception:  # not JSON: recorded, and ends nothing
                 return
             # A `finished` latched by a plant whose run this recorder did not see ends nothing either.
-            if (isinstance(event, dict) and event.get("event") == "finished" and self.run_finished is None
+            if (isinstance(event, dict) and event.get("event") == contract.FINISHED and self.run_finished is None
                     and self.writer.message_counts.get(contract.PLANT_JOINT_STATES, 0)):
                 self.run_finished, self._run_finished_at = event, time.monotonic()
         return on_event
@@ -429,12 +429,13 @@ class RecorderNode(Node):
 
     # -- housekeeping ------------------------------------------------------------
     def status(self) -> dict:
-        return {"output": self.output, "message_counts": self.writer.message_counts,
-                "lost_messages": {topic: gaps.count() for topic, gaps in self._gaps.items()},
-                "bytes": self.writer.bytes_written + self.writer.open_chunk_bytes,
-                "pending_topics": list(self._pending),
-                "publisher_counts": {sub.topic_name: sub.get_publisher_count() for sub, _ in self._subs},
-                "metadata_records": self.metadata_records, "foreign_messages": dict(self.endpoints.foreign)}
+        return {contract.STATUS_OUTPUT: self.output, contract.STATUS_MESSAGE_COUNTS: self.writer.message_counts,
+                contract.STATUS_LOST_MESSAGES: {topic: gaps.count() for topic, gaps in self._gaps.items()},
+                contract.STATUS_BYTES: self.writer.bytes_written + self.writer.open_chunk_bytes,
+                contract.STATUS_PENDING_TOPICS: list(self._pending),
+                contract.STATUS_PUBLISHER_COUNTS: {sub.topic_name: sub.get_publisher_count() for sub, _ in self._subs},
+                contract.STATUS_METADATA_RECORDS: self.metadata_records,
+                contract.STATUS_FOREIGN_MESSAGES: dict(self.endpoints.foreign)}
 
     def publish_status(self) -> None:
         self.status_pub.publish(String(data=json.dumps(self.status())))

@@ -20,7 +20,8 @@ from quartercar_scenario.domain_lease import LOCK_DIRECTORY, participants_on_hos
 
 # The topics of a run's start protocol, besides the loop's. Not /quartercar/node_exited: an idle orchestrator
 # (a Runner between runs) keeps that publisher, and blocks nobody.
-START_PROTOCOL_TOPICS = ("/plant/start", "/recorder/metadata", "/recorder/status", contract.RECORDER_PROGRESS)
+START_PROTOCOL_TOPICS = (contract.PLANT_START, contract.RECORDER_METADATA, contract.RECORDER_STATUS,
+                         contract.RECORDER_PROGRESS)
 GUARDED_TOPICS = (*contract.ALL_TOPIC_TYPES, *START_PROTOCOL_TOPICS)
 # With another participant on the domain, how long the graph is watched for its publishers before the run
 # starts: discovery on one host takes well under this even on a loaded machine.
