@@ -65,7 +65,7 @@ def machine_info() -> dict:
     except Exception:
         rmw = os.environ.get("RMW_IMPLEMENTATION", "default")
     import quartercar_plant
-    from quartercar_scenario.runner import git_commit
+    from quartercar_scenario.provenance import git_commit
     src_root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(quartercar_plant.__file__))))
     return {"git_commit": git_commit(ROOT), "nodes_git_commit": git_commit(src_root),
             "nproc": os.cpu_count(), "cpu_model": model, "kernel": platform.release(),
@@ -506,7 +506,7 @@ def main(argv=None) -> int:
         if s not in SECTIONS + LONG_RUNS:
             parser.error(f"--only: unknown section {s!r}")
     if not os.environ.get("ROS_DOMAIN_ID", "").strip():
-        from quartercar_scenario.runner import choose_domain
+        from quartercar_scenario.domain_lease import choose_domain
         domain, _, _lease = choose_domain()  # leased until the bench exits
         os.environ["ROS_DOMAIN_ID"] = str(domain)
     try:

@@ -7,10 +7,11 @@
     again = quartercar.load("runs/lqr.mcap")
     mine = quartercar.simulate(profile="step", controller_command=["python3", "my_controller.py"])  # a user's node
 
-The three engines run the same step sequence (quartercar_plant.engine) and record the same messages:
-"offline" with no ROS at all, "composed" with every node in this process, "processes" with every node
-in its own process, as users `ros2 run` them. A script that uses "composed" or "processes" is a ROS
-participant on a ROS domain of its own (leased, or $ROS_DOMAIN_ID).
+The engines run the same step sequence (quartercar_plant.engine) and record the same messages, through the
+dispatch `quartercar simulate --engine` uses (quartercar_scenario.engines): "offline" with no ROS at all,
+"inprocess" with every node in this process, "composed" with every node in one container process,
+"processes" with every node in its own process, as users `ros2 run` them. A script that uses any but
+"offline" is a ROS participant on a ROS domain of its own (leased, or $ROS_DOMAIN_ID).
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from quartercar_common import __version__
 
 __all__ = ["ENGINES", "Run", "__version__", "load", "simulate"]
 
-ENGINES = ("offline", "composed", "processes")
+ENGINES = ("offline", "inprocess", "composed", "processes")  # quartercar_scenario.engines.ENGINES' names
 
 
 @dataclass
@@ -57,18 +58,21 @@ def simulate(profile: str = "step", controller: str | None = None, duration: flo
         Simulated seconds, and the plant's step in s.
     set : dict, optional
         Any parameter any node declares, by name (`--set NAME=VALUE` of `quartercar simulate`).
-    engine : {"offline", "composed", "processes"}, optional
+    engine : {"offline", "inprocess", "composed", "processes"}, optional
         How the loop runs; every engine gives the same numbers. None: "offline", or "processes" with a
         controller_command.
     output : str, optional
         Where the MCAP recording goes; None: a temporary file, removed once read (Run.recording is None).
     controller_command : sequence of str, or str, optional
         A user's executable and its arguments (a str is split like a shell line), run as the controller node
-        instead of a registered controller (`quartercar simulate --controller-command`); needs engine "processes".
+        instead of a registered controller (`quartercar simulate --controller-command`); engine "processes" or
+        "composed".
     verbose : bool
-        Also the nodes' info lines on stderr ("composed"; the "processes" nodes' go to the files beside the
-        recording either way); by default a clean run writes nothing to stdout or stderr.
+        Also the nodes' info lines on stderr ("inprocess"; the "composed" and "processes" nodes' go to the files
+        beside the recording either way) and the engine's own lines; by default a clean run writes nothing to
+        stdout or stderr.
     """
+    from quartercar_scenario import engines
     from quartercar_scenario.scenario import USER_CONTROLLER, Scenario
 
     for name, value in (("duration", duration), ("time_step", time_step)):
@@ -81,19 +85,17 @@ def simulate(profile: str = "step", controller: str | None = None, duration: flo
     if controller_command and controller is not None:
         raise ValueError(f"controller_command runs the controller; drop controller={controller!r}")
     engine = engine or ("processes" if controller_command else "offline")
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
-    if controller_command and engine != "processes":
-        raise ValueError(f"a controller_command runs in a process of its own: engine 'processes', not {engine!r}")
     scenario = Scenario(profile=profile, controller=USER_CONTROLLER if controller_command else controller or "pid",
                         controller_command=list(controller_command or ()), duration=float(duration),
                         time_step=float(time_step), sets=dict(set or {}))
-    for line in [*scenario.unused_set_warnings(), *scenario.pid_warnings()]:
+    options = engines.RunOptions(verbose=verbose, log=print if verbose else lambda *_: None)
+    chosen = engines.checked(scenario, engine, options)  # before any file or process
+    for line in scenario.warnings():
         warnings.warn(line, stacklevel=2)
     if output is not None:
-        return _run(scenario, engine, os.path.abspath(output), keep=True, verbose=verbose)
+        return _run(scenario, chosen, os.path.abspath(output), options, keep=True)
     with tempfile.TemporaryDirectory(prefix="quartercar-") as scratch:
-        return _run(scenario, engine, os.path.join(scratch, f"{scenario.label}.mcap"), keep=False, verbose=verbose)
+        return _run(scenario, chosen, os.path.join(scratch, f"{scenario.label}.mcap"), options, keep=False)
 
 
 def load(path: str) -> Run:
@@ -113,24 +115,8 @@ def load(path: str) -> Run:
                trajectory.road_m, trajectory.force_n, os.path.abspath(path))
 
 
-def _run(scenario, engine: str, output: str, keep: bool, verbose: bool = False) -> Run:
-    if engine == "offline":
-        from quartercar_scenario.offline_recording import record_scenario_offline
-
-        record_scenario_offline(scenario, output)
-    else:
-        if engine == "composed":
-            from quartercar_scenario.inprocess import InProcessRunner
-
-            runner = InProcessRunner(log=lambda *_: None, node_log_level="info" if verbose else "warn")
-        else:
-            from quartercar_scenario.runner import Runner
-
-            runner = Runner(log=print if verbose else lambda *_: None)
-        try:
-            runner.run(scenario, output)
-        finally:
-            runner.close()
+def _run(scenario, engine, output: str, options, keep: bool) -> Run:
+    engine.run(scenario, output, options)
     run = load(output)
     if not keep:
         run.recording = None

@@ -24,7 +24,7 @@ def quartercar_run(monkeypatch):
     in one test share its domain, one after another.
     """
     import quartercar
-    from quartercar_scenario.runner import choose_domain
+    from quartercar_scenario.domain_lease import choose_domain
 
     domain, _, lease = choose_domain({k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"})
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))

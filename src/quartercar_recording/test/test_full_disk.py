@@ -35,7 +35,7 @@ def test_a_run_on_a_full_disk_says_no_space_left_on_the_recording(small_disk):
 
 def test_a_full_file_system_is_told_from_free_space_whatever_the_exit_code(small_disk, tmp_path):
     """A recorder ended by the runner's SIGINT while it was failing exits -2, not 28: the free space still tells."""
-    from quartercar_scenario.runner import _no_space_left
+    from quartercar_scenario.processes import _no_space_left
 
     filler = small_disk / "filler"
     with open(filler, "wb") as stream:

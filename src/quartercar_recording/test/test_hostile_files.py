@@ -50,7 +50,7 @@ def bag_info(path):
 
 def road_from(path):
     """What `quartercar simulate --road-from PATH` reads of the file before the run: its provenance record."""
-    code = ("import sys; from quartercar_scenario.runner import provenance; "
+    code = ("import sys; from quartercar_scenario.provenance import provenance; "
             "from quartercar_scenario.scenario import Scenario; "
             "provenance(Scenario(road_from=sys.argv[1]), {}, 0)")
     return [sys.executable, "-c", code, path]

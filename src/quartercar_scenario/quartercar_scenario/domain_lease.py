@@ -132,3 +132,25 @@ class DomainLease:
 
     def __exit__(self, *exc) -> None:
         self.release()
+
+
+MAX_DOMAIN_ID = 232  # the highest ROS_DOMAIN_ID whose Fast DDS ports fit in 16 bits (ROS 2's domain ID guide)
+
+
+def choose_domain(environ=os.environ, exclude=()) -> tuple[int, str, DomainLease | None]:
+    """$ROS_DOMAIN_ID when set, else a free domain in 1..101 (0 is everyone's default), leased.
+
+    The lease is held until released, so two runs that start together on this host, from any session, never
+    take the same domain."""
+    from quartercar_scenario.run_result import RunError  # noqa: PLC0415 - the error of a run that cannot start
+
+    if environ.get("ROS_DOMAIN_ID", "").strip():
+        text = environ["ROS_DOMAIN_ID"].strip()
+        if not text.isdigit() or int(text) > MAX_DOMAIN_ID:
+            raise RunError(f"ROS_DOMAIN_ID must be an integer 0..{MAX_DOMAIN_ID}, got {environ['ROS_DOMAIN_ID']!r}")
+        return int(text), "from $ROS_DOMAIN_ID", None
+    lease = DomainLease([d for d in DOMAINS if d not in exclude])
+    try:
+        return lease.acquire(), "free domain", lease
+    except NoFreeDomain as error:
+        raise RunError(f"{error}; set ROS_DOMAIN_ID") from None

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import os
 import time
-import uuid
 
 from quartercar_common import contract
-from quartercar_scenario.runner import RunError, RunResult, choose_domain, provenance
-from quartercar_scenario.scenario import NodeSpec, Scenario
-
-FINAL_EVENTS = ("finished", "diverged", "road_lost")
+from quartercar_scenario.domain_lease import choose_domain
+from quartercar_scenario.provenance import provenance
+from quartercar_scenario.run_protocol import PlantEvents, new_run_id, prepare
+from quartercar_scenario.run_result import RunError, RunResult
+from quartercar_scenario.scenario import Scenario
 
 
 class InProcessRunner:
@@ -66,66 +66,57 @@ class InProcessRunner:
         node processes' do), and those at node_log_level or above to this process's stderr too."""
         from quartercar_scenario import node_logs
 
-        output = os.path.abspath(output)
-        log_dir = log_dir or os.path.splitext(output)[0] + ".logs"
-        os.makedirs(log_dir, exist_ok=True)
+        output, log_dir = prepare(output, log_dir)
         with node_logs.routed(os.path.join(log_dir, "nodes.log"), int(self.node_log_level)):
             return self._run(scenario, output, extra_metadata)
 
-    def _run(self, scenario: Scenario, output: str, extra_metadata: dict | None) -> RunResult:
-        from quartercar_common import intra_process
+    def _compose(self, scenario: Scenario, output: str, events: PlantEvents):
+        """The run's nodes, composed: (their specs, plant, recorder, every node made). The plant starts itself
+        (nobody else will start it); each of its events is also heard here, as a separate orchestrator hears them."""
         from quartercar_common.node_support import StartupError, check_params_files
         from quartercar_scenario.container import compose
 
-        if scenario.kill_controller_at is not None:
-            raise RunError("--kill-controller-at needs the nodes in separate processes (not --composed)")
-        if scenario.controller_command:
-            raise RunError("a --controller-command runs in a process of its own: use the Runner (engine processes)")
-        started = time.monotonic()
-        output = os.path.abspath(output)
-        os.makedirs(os.path.dirname(output), exist_ok=True)
-        if os.path.exists(output):
-            os.remove(output)
-        specs = scenario.nodes()
-        run_id = uuid.uuid4().hex
-        for spec in specs:
-            if spec.name == "plant":
-                spec.parameters.update(run_id=run_id, autostart=True)  # nobody else will start it
-        loop_topics = contract.loop_topic_types(scenario.corners, scenario.tracks)
-        recorder_spec = NodeSpec("quartercar_recording", "recorder_node", "recorder",
-                                 {"output": output,
-                                  **({} if scenario.model == "quarter" else {"topics": list(loop_topics)})})
+        specs = scenario.nodes(run_id=events.run_id, autostart=True)
         nodes = [{"package": s.package, "executable": s.executable, "name": s.name, "ros_args": s.ros_args()}
-                 for s in [recorder_spec, *specs]]
+                 for s in [scenario.recorder(output, sim_clock=False), *specs]]
         # By logger name, before the nodes exist (a node's own `--log-level` is read only at rclpy.init, which this
         # process did once, or its user did): info at least, for the log file; node_logs shows what was asked.
         for spec in nodes:
             self._rclpy.logging.set_logger_level(spec["name"], min(self.node_log_level, self._info))
+        try:
+            for spec in nodes:
+                check_params_files([spec["name"], *spec["ros_args"]])
+            plant, recorder, created = compose(nodes)
+        except (StartupError, ValueError) as error:
+            raise RunError(str(error)) from None
+        publish_event = plant.event
+
+        def event(name: str, **fields) -> None:  # what a separate orchestrator hears on contract.PLANT_EVENTS
+            events.add(name, **fields)
+            publish_event(name, **fields)
+        plant.event = event
+        return specs, plant, recorder, created
+
+    def _run(self, scenario: Scenario, output: str, extra_metadata: dict | None) -> RunResult:
+        from quartercar_common import intra_process
+        from quartercar_common.node_support import StartupError
+
+        started = time.monotonic()
         result = RunResult(scenario, output, self.domain_id)
-        events: list[dict] = []
+        events = PlantEvents(new_run_id())
         created = []
         intra_process.disable()  # a fresh bus: nothing of the last run's nodes is left on it
         try:
-            try:
-                for spec in nodes:
-                    check_params_files([spec["name"], *spec["ros_args"]])
-                plant, recorder, created = compose(nodes)
-            except (StartupError, ValueError) as error:
-                raise RunError(str(error)) from None
+            specs, plant, recorder, created = self._compose(scenario, output, events)
             result.phase_s["nodes_visible"] = time.monotonic() - started
             by_name = {node.get_name(): node for node in created}
             parameters = {spec.name: _parameters(by_name[spec.name]) for spec in specs}
             recorder.add_metadata(provenance(scenario, parameters, self.domain_id, extra_metadata))
             result.phase_s["recorder_ready"] = time.monotonic() - started
-            publish_event = plant.event
-
-            def event(name: str, **fields) -> None:  # what a separate simulate hears on /plant/events
-                events.append({"event": name, **fields})
-                publish_event(name, **fields)
-            plant.event = event
             # The events go through DDS even here (they are latched, not loop topics): the recorder's reader
             # must be matched before the run, or a short run ends before it ever is.
-            _wait(plant, lambda: plant.events_pub.get_subscription_count() > 0, "the recorder to match /plant/events")
+            _wait(plant, lambda: plant.events_pub.get_subscription_count() > 0,
+                  f"the recorder to match {contract.PLANT_EVENTS}")
             try:
                 plant.run()
             except StartupError as error:
@@ -134,14 +125,10 @@ class InProcessRunner:
 
             def every_event_recorded() -> bool:
                 recorder.drain()
-                return _recorded(recorder, contract.PLANT_EVENTS) >= len(events)
+                return recorder.writer.message_counts.get(contract.PLANT_EVENTS, 0) >= len(events.events)
             _wait(plant, every_event_recorded, "the recorder to receive every event")
             recorder.drain_until_quiet()
-            final = next((e for e in events if e["event"] in FINAL_EVENTS), None)
-            if final is None:
-                raise RunError("the plant ended without a final event")
-            result.status, result.message = final["event"], final.get("message", "")
-            result.plant_summary = next(e for e in reversed(events) if e["event"] == "finished")
+            events.finish(result)
             result.recorder_counts = dict(recorder.writer.message_counts)
             recorder.finish()
         finally:
@@ -159,10 +146,6 @@ def _wait(plant, predicate, what: str, timeout: float = 10.0) -> None:
         if time.monotonic() > deadline:
             raise RunError(f"timed out after {timeout:g} s waiting for {what}")
         plant.executor_.spin_once(timeout_sec=0.01)
-
-
-def _recorded(recorder, topic: str) -> int:
-    return int(recorder.writer.message_counts.get(topic, 0))
 
 
 def _parameters(node) -> dict:

@@ -22,7 +22,7 @@ import os
 
 from quartercar_common import contract
 from quartercar_plant.description import plant_robot_description
-from quartercar_scenario.runner import provenance
+from quartercar_scenario.provenance import provenance
 from quartercar_scenario.scenario import NodeSpec, Scenario, ScenarioError, default_output
 
 # name: (default, description), for the launch file's DeclareLaunchArgument.

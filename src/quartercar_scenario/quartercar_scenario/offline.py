@@ -2,7 +2,7 @@
 no processes (sweeps, quick comparisons, and the study report's tests). Lockstep node runs match it to 1e-9.
 
 Covers what the offline loop models: the road profiles, every controller preset, the plant's physical,
-actuator and sensor parameters and control_period; not --road-from, swaps or killed controllers.
+actuator and sensor parameters and control_period; not road_from, swaps or killed controllers (check_offline).
 """
 from __future__ import annotations
 
@@ -22,10 +22,24 @@ def controller_for(name: str, sets: dict, time_step: float = 1e-3):
     return host(name, sets, period)
 
 
+def check_offline(scenario: Scenario) -> None:
+    """What the offline loop cannot run, refused naming the setting: a user's controller (it has no ROS), a
+    replayed road, swaps, a killed controller, the half and full car, realtime."""
+    if scenario.controller_command:
+        raise ScenarioError("controller_command: the offline engine has no ROS; run it on engine processes",
+                            "controller_command")
+    for setting, given in (("road_from", scenario.road_from), ("swaps", scenario.swaps),
+                           ("kill_controller_at", scenario.kill_controller_at is not None)):
+        if given:
+            raise ScenarioError(f"{setting}: the offline engine runs one controller on a generated road", setting)
+    if scenario.model != "quarter":
+        raise ScenarioError("model: the offline engine runs the quarter car", "sets", "model")
+    if scenario.mode != "lockstep":
+        raise ScenarioError("mode: the offline engine runs lockstep", "mode")
+
+
 def run_scenario_offline(scenario: Scenario) -> Trajectory:
-    if scenario.road_from or scenario.swaps or scenario.kill_controller_at is not None:
-        raise ScenarioError("the offline loop runs one controller on a generated road (no --road-from, --swap, "
-                            "--kill-controller-at)")
+    check_offline(scenario)
     sets = scenario.node_values()
     road = RoadSettings.pick( {**sets, "profile": scenario.profile})
     return run_offline(QuarterCarParameters.pick(sets), road, controller_for(scenario.controller, sets,

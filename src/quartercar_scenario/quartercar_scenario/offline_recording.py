@@ -13,7 +13,6 @@ import dataclasses
 import functools
 import json
 import os
-import uuid
 
 from quartercar_analysis.offline import DirectTransport, run_direct
 from quartercar_common import cdr, contract
@@ -25,9 +24,11 @@ from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
 from quartercar_plant.vehicles import ModelSettings, QuarterCarPlant
 from quartercar_recording.writer import Ros2McapWriter, qos_profiles_yaml
-from quartercar_scenario.offline import controller_for
-from quartercar_scenario.runner import RunResult, provenance
-from quartercar_scenario.scenario import Scenario, ScenarioError
+from quartercar_scenario.offline import check_offline, controller_for
+from quartercar_scenario.provenance import provenance
+from quartercar_scenario.run_protocol import PlantEvents, new_run_id
+from quartercar_scenario.run_result import RunResult
+from quartercar_scenario.scenario import Scenario
 from road_profile.profiles import RoadSettings
 
 
@@ -96,11 +97,7 @@ class RecordingTransport(DirectTransport):
 
 def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dict | None = None) -> RunResult:
     """Run `scenario` on the offline engine (a quarter car, one controller, a generated road) into `output`."""
-    if scenario.controller_command:
-        raise ScenarioError("the offline engine has no ROS: a --controller-command needs --engine processes")
-    if scenario.road_from or scenario.swaps or scenario.kill_controller_at is not None or scenario.model != "quarter":
-        raise ScenarioError("the offline engine runs a quarter car with one controller on a generated road "
-                            "(no --road-from, --swap, --kill-controller-at or model=half|full)")
+    check_offline(scenario)
     sets = scenario.node_values()
     params = QuarterCarParameters.pick(sets)
     road = RoadSettings.pick({**sets, "profile": scenario.profile})
@@ -110,7 +107,7 @@ def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dic
     output = os.path.abspath(output)
     os.makedirs(os.path.dirname(output), exist_ok=True)
     if os.path.exists(output):
-        os.remove(output)
+        os.remove(output)  # as run_protocol.prepare, with no log directory: no node writes one
     node = Scenario.node_name(scenario.controller)
     parameters = {
         "road": {**road.as_dict(), "mode": "lockstep", "time_step": scenario.time_step, "track": ""},
@@ -120,22 +117,20 @@ def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dic
         "plant": {**params.as_dict(), **loop.as_dict(), **actuator.as_dict(), **sensors.as_dict(),
                   **ModelSettings().as_dict()},
     }
-    run_id = uuid.uuid4().hex
+    events = PlantEvents(new_run_id())
     result = RunResult(scenario, output, domain_id=-1)
     with Ros2McapWriter(output) as writer:
         writer.add_metadata("quartercar.engine", {"engine": "offline"})
         for name, record in provenance(scenario, parameters, -1, extra_metadata).items():
             writer.add_metadata(name, record)
-        transport = functools.partial(RecordingTransport, writer=writer, run_id=run_id, controller_node=node)
+        transport = functools.partial(RecordingTransport, writer=writer, run_id=events.run_id, controller_node=node)
         engine = run_direct(QuarterCarPlant(params, scenario.time_step), [controller], [road],
                             loop.step_count(), lambda _time_ns, _commands: None, scenario.time_step,
                             control_period=float(sets.get("control_period", 0.0)), actuator=actuator,
                             sensors=sensors, actuator_force_limit=loop.actuator_force_limit,
                             transport_class=transport, stop_on_divergence=True, loop=loop)
-        events = engine.transport.events
-        final = next(fields | {"event": name} for name, fields in events if name in ("finished", "diverged",
-                                                                                          "road_lost"))
-        result.status, result.message = final["event"], final.get("message", "")
-        result.plant_summary = next(fields for name, fields in reversed(events) if name == "finished")
+        for name, fields in engine.transport.events:
+            events.add(name, **fields)
+        events.finish(result)
         result.recorder_counts = dict(writer.message_counts)
     return result

@@ -12,7 +12,7 @@ import os
 from collections.abc import Callable
 from concurrent.futures import CancelledError, Future, ProcessPoolExecutor, as_completed
 
-from quartercar_scenario.runner import RunError, RunResult
+from quartercar_scenario.run_result import RunError, RunResult
 from quartercar_scenario.scenario import Scenario
 
 _runner = None  # the worker's InProcessRunner

@@ -1,7 +1,9 @@
 """A scenario: which nodes run with which parameters. Pure data, no processes, no ROS.
 
-`--set name=value` reaches every node that declares `name`; the names each
-node declares come from the same settings classes the nodes use.
+A Scenario is immutable: an engine builds its node specs (nodes(), recorder()) with what belongs to one run
+(its run_id) passed in. Its errors (ScenarioError) name the setting (`profile must be one of ...`, `kp: no node
+declares 'kp'`); the command line maps settings to its flags. `sets` reaches every node that declares the
+name; the names each node declares come from the settings classes the nodes declare them from (node_specs).
 """
 from __future__ import annotations
 
@@ -75,19 +77,34 @@ def preset_gains(preset: str) -> dict[str, float]:
     return {"kp": defaults.kp, "ki": defaults.ki, "kd": defaults.kd}
 
 
-# Parameters simulate owns; --set must not fight them.
-SIMULATE_OPTIONS = {
-    "mode": "use --mode", "duration": "use --duration", "time_step": "use --time-step",
-    "profile": "use --profile", "autostart": "simulate starts the plant itself",
-    "min_state_subscribers": "simulate sets it", "use_sim_time": "simulate sets it from --mode",
-    "switch_schedule": "use --swap TIME:CONTROLLER", "active_controller": "use --controller",
-    "run_id": "simulate sets it",
-    "corner": "simulate starts one controller per corner of the model", "track": "use --right-road NAME=VALUE",
+# Node parameters a run sets itself, so `sets` must not fight them: the Scenario setting that gives each
+# (mode, swaps, ...), or "" where the engine sets it (the plant's start, the run's id).
+OWNED_PARAMETERS = {
+    "mode": "mode", "duration": "duration", "time_step": "time_step", "profile": "profile",
+    "use_sim_time": "mode", "switch_schedule": "swaps", "active_controller": "controller", "track": "right_road",
+    "corner": "", "autostart": "", "min_state_subscribers": "", "run_id": "",
 }
 
 
 class ScenarioError(ValueError):
-    """A bad scenario option; the message names it."""
+    """A bad scenario setting. setting: the Scenario field it is about ("profile", "sets", ...); name: the node
+    parameter within sets or right_road, if any; instead: the setting to use instead. The message starts with
+    the name, else with the setting, so a front end can put its own words for them (the CLI: its flags)."""
+
+    def __init__(self, message: str, setting: str = "", name: str = "", instead: str = ""):
+        super().__init__(message)
+        self.setting, self.name, self.instead = setting, name, instead
+
+
+def check_set_name(name: str) -> None:
+    """A node parameter `sets` may give: declared by some node, and not one the run sets itself."""
+    if name in OWNED_PARAMETERS:
+        owner = OWNED_PARAMETERS[name]
+        raise ScenarioError(f"{name}: {f'the setting {owner} gives it' if owner else 'the engine sets it'}",
+                            "sets", name, owner)
+    known = set().union(*node_parameters().values())
+    if name not in known:
+        raise ScenarioError(f"{name}: no node declares '{name}'; known: {', '.join(sorted(known))}", "sets", name)
 
 
 DEFAULT_DURATION = 10.0  # s, unless --road-from gives the recording's
@@ -108,7 +125,8 @@ def max_run_bytes() -> int:
     except ValueError:
         value = 0
     if value <= 0:
-        raise ScenarioError(f"{MAX_RUN_BYTES_VARIABLE} must be a number of bytes > 0, got {text!r}")
+        raise ScenarioError(f"{MAX_RUN_BYTES_VARIABLE} must be a number of bytes > 0, got {text!r}",
+                            MAX_RUN_BYTES_VARIABLE)
     return value
 
 
@@ -119,12 +137,13 @@ def recording_duration(path: str) -> float:
     try:
         recording = read_recording(path, topics=(contract.ROAD_SAMPLE, contract.PLANT_ROAD))
     except (OSError, ValueError) as error:
-        raise ScenarioError(f"--road-from {path}: {error}") from None
+        raise ScenarioError(f"road_from {path}: {error}", "road_from") from None
     for topic in (contract.ROAD_SAMPLE, contract.PLANT_ROAD):
         stamps = recording.topics.get(topic, {}).get("stamp_s")
         if stamps is not None and len(stamps) > 1:
             return float(stamps.max() - stamps.min())
-    raise ScenarioError(f"--road-from {path}: no {contract.ROAD_SAMPLE} or {contract.PLANT_ROAD} messages to replay")
+    raise ScenarioError(f"road_from {path}: no {contract.ROAD_SAMPLE} or {contract.PLANT_ROAD} messages to replay",
+                        "road_from")
 
 
 def parse_value(text: str):
@@ -178,7 +197,7 @@ def format_value(value) -> str:
     return str(value)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Scenario:
     profile: str = "step"
     controller: str = "pid"
@@ -186,63 +205,70 @@ class Scenario:
     duration: float | None = None   # None: DEFAULT_DURATION, or the length of the road_from recording
     time_step: float = 1e-3
     sets: dict = field(default_factory=dict)
-    params_files: list[str] = field(default_factory=list)
+    params_files: tuple[str, ...] = ()
     label: str = ""
     road_from: str = ""     # an earlier recording whose road this run replays
-    swaps: list = field(default_factory=list)   # [(sim time s, preset)]: scripted controller switches
+    swaps: tuple[tuple[float, str], ...] = ()   # (sim time s, preset): scripted controller switches
     kill_controller_at: float | None = None      # sim time s: SIGKILL the active controller (watchdog demo)
     right_road: dict = field(default_factory=dict)  # full car: the right track's road settings that differ
-    controller_command: list[str] = field(default_factory=list)  # a user's executable as the controller node
+    controller_command: tuple[str, ...] = ()  # a user's executable as the controller node
 
     def __post_init__(self):
+        # Frozen: the normalised values are set once, here, on copies of what was given.
+        for name, value in (("sets", dict(self.sets)), ("right_road", dict(self.right_road)),
+                            ("params_files", tuple(self.params_files)),
+                            ("swaps", tuple((when, preset) for when, preset in self.swaps)),
+                            ("controller_command", tuple(str(part) for part in self.controller_command))):
+            object.__setattr__(self, name, value)
         if self.profile not in PROFILES:
-            raise ScenarioError(f"--profile must be one of {', '.join(PROFILES)}, got {self.profile!r}")
+            raise ScenarioError(f"profile must be one of {', '.join(PROFILES)}, got {self.profile!r}", "profile")
         if self.controller_command or self.controller == USER_CONTROLLER:
             self._check_command()
         elif self.controller not in controller_names():
-            raise ScenarioError(f"--controller must be one of {', '.join(controller_names())}, got {self.controller!r}")
+            raise ScenarioError(f"controller must be one of {', '.join(controller_names())}, got "
+                                f"{self.controller!r}", "controller")
         if self.mode not in ("lockstep", "realtime"):
-            raise ScenarioError(f"--mode must be lockstep or realtime, got {self.mode!r}")
+            raise ScenarioError(f"mode must be lockstep or realtime, got {self.mode!r}", "mode")
         if self.road_from and not os.path.isfile(self.road_from):
-            raise ScenarioError(f"--road-from {self.road_from}: no such file")
+            raise ScenarioError(f"road_from {self.road_from}: no such file", "road_from")
         if self.duration is None:
-            self.duration = recording_duration(self.road_from) if self.road_from else DEFAULT_DURATION
+            object.__setattr__(self, "duration",
+                               recording_duration(self.road_from) if self.road_from else DEFAULT_DURATION)
         self._check_steps()
-        known = set().union(*node_parameters().values())
         for name in self.sets:
-            if name in SIMULATE_OPTIONS:
-                raise ScenarioError(f"--set {name}: {SIMULATE_OPTIONS[name]}")
-            if name not in known:
-                raise ScenarioError(f"--set {name}: no node declares '{name}'; known: {', '.join(sorted(known))}")
+            check_set_name(name)
         self._check_set_values()
         self._check_params_values()
         for when, preset in self.swaps:
             if preset not in controller_names() or not (0 <= when < self.duration):
-                raise ScenarioError(f"--swap {when}:{preset}: TIME must be in [0, duration) and CONTROLLER one of "
-                                    f"{', '.join(controller_names())}")
+                raise ScenarioError(f"swaps {when}:{preset}: TIME must be in [0, duration) and CONTROLLER one of "
+                                    f"{', '.join(controller_names())}", "swaps")
         if self.kill_controller_at is not None and not (0 <= self.kill_controller_at < self.duration):
-            raise ScenarioError(f"--kill-controller-at {self.kill_controller_at}: must be in [0, duration)")
+            raise ScenarioError(f"kill_controller_at {self.kill_controller_at}: must be in [0, duration)",
+                                "kill_controller_at")
         if not self.road_from:
             self._check_road()
         self._check_model()
         vehicle = "" if self.model == "quarter" else f"-{self.model}"
-        self.label = self.label or f"{'replay' if self.road_from else self.profile}-{self.controller}{vehicle}"
+        object.__setattr__(self, "label", self.label or
+                           f"{'replay' if self.road_from else self.profile}-{self.controller}{vehicle}")
 
     def _check_steps(self) -> None:
         """duration and time_step, each by its rule, and the memory their steps would take, before any node starts."""
         if isinstance(self.duration, bool) or not isinstance(self.duration, (int, float)) or not (
                 self.duration > 0 and math.isfinite(self.duration)):  # the plant's 0 ("until stopped") is not a run's
-            raise ScenarioError(f"--duration must be a finite number > 0 s, got {self.duration!r}")
+            raise ScenarioError(f"duration must be a finite number > 0 s, got {self.duration!r}", "duration")
         try:
             LoopSettings.spec("time_step").check(self.time_step)  # the plant's own rule, before any node starts
         except ValueError as error:
-            raise ScenarioError(f"--time-step: {error}") from None
+            raise ScenarioError(str(error), "time_step") from None
         steps = self.duration / self.time_step
         need, cap = steps * BYTES_PER_STEP, max_run_bytes()
         if need > cap:
-            raise ScenarioError(f"--duration {self.duration:g} s at --time-step {self.time_step:g} s is {steps:.3g} "
+            raise ScenarioError(f"duration {self.duration:g} s at time_step {self.time_step:g} s is {steps:.3g} "
                                 f"steps, about {need / 2**30:.3g} GiB at {BYTES_PER_STEP} B a step: over the "
-                                f"{cap / 2**30:.3g} GiB a run may take (${MAX_RUN_BYTES_VARIABLE} raises it)")
+                                f"{cap / 2**30:.3g} GiB a run may take (${MAX_RUN_BYTES_VARIABLE} raises it)",
+                                "duration")
 
     def _check_set_values(self) -> None:
         """Each --set value by the rule of every node that declares it, the rule the node applies at start-up."""
@@ -252,7 +278,7 @@ class Scenario:
                     try:
                         specs[name].check(value)
                     except ValueError as error:  # "NAME must be ...": the node's own words
-                        raise ScenarioError(f"--set {error}") from None
+                        raise ScenarioError(str(error), "sets", name) from None
 
     def _check_params_values(self) -> None:
         """Each value of a --params file for a node of this run (by name, or /** for all) by that node's rule:
@@ -264,7 +290,7 @@ class Scenario:
             try:
                 document = read_params_document(path)
             except ParamsFileError as error:
-                raise ScenarioError(str(error)) from None
+                raise ScenarioError(str(error), "params_files") from None
             for section, values in document.data.items():
                 nodes = self.run_nodes() if str(section).strip("/") in ("**", "*") else [str(section).strip("/")]
                 for name, value in values["ros__parameters"].items():
@@ -273,7 +299,7 @@ class Scenario:
                             specs[node][name].check(value)
                         except ValueError as error:
                             raise ScenarioError(f"{document.where((section, 'ros__parameters', name))}: "
-                                                f"{error}") from None
+                                                f"{error}", "params_files") from None
 
     def run_nodes(self) -> list[str]:
         """The names (node_specs' keys) of the kinds of node this run starts: road, plant and its controllers."""
@@ -287,51 +313,55 @@ class Scenario:
         for name in self.sets:
             declared = [node for node, names in node_parameters().items() if name in names]
             if declared and not set(declared) & set(run):
-                lines.append(f"--set {name} is ignored: no node of this run declares it (declared by "
+                lines.append(f"{name} is ignored: no node of this run declares it (declared by "
                              f"{', '.join(declared)}; this run has {', '.join(run)})")
         return lines
 
     def _check_command(self) -> None:
         """A user's controller executable: one quarter-car controller node, the only one of the run."""
-        command = [str(part) for part in self.controller_command]
-        if not command:
-            raise ScenarioError(f"--controller {USER_CONTROLLER} is a --controller-command's; give the command")
+        if not self.controller_command:
+            raise ScenarioError(f"controller {USER_CONTROLLER} is a controller_command's; give the command",
+                                "controller")
         if self.controller != USER_CONTROLLER:
-            raise ScenarioError(f"--controller-command runs the controller; drop --controller {self.controller}")
-        if shutil.which(command[0]) is None:
-            raise ScenarioError(f"--controller-command: {command[0]}: not found, or not an executable file")
+            raise ScenarioError(f"controller_command runs the controller; drop controller {self.controller}",
+                                "controller_command")
+        if shutil.which(self.controller_command[0]) is None:
+            raise ScenarioError(f"controller_command: {self.controller_command[0]}: not found, or not an executable "
+                                "file", "controller_command")
         if self.swaps or self.kill_controller_at is not None:
-            raise ScenarioError("--controller-command: --swap and --kill-controller-at need registered controllers")
+            raise ScenarioError("controller_command: swaps and kill_controller_at need registered controllers",
+                                "controller_command")
         if self.sets.get("model", "quarter") != "quarter":
-            raise ScenarioError("--controller-command: a user's controller drives the quarter car (one corner)")
-        self.controller_command = command
+            raise ScenarioError("controller_command: a user's controller drives the quarter car (one corner)",
+                                "controller_command")
 
     def _check_model(self) -> None:
         try:
             settings = ModelSettings(**{k: v for k, v in self.sets.items() if k in ModelSettings.names()})
         except ValueError as error:
-            raise ScenarioError(f"--set {error}") from None
+            raise ScenarioError(str(error), "sets", "model") from None
         quarter = settings.model == "quarter"
         # vehicle_speed is also the road's (distance-based roads), so it is not refused for the quarter car.
         wrong = set(VehicleParameters.names() if quarter else QuarterCarParameters.names()) & set(self.sets)
         if wrong:
-            which = "the half and full car (--set model=half|full)" if quarter else "the quarter car"
-            raise ScenarioError(f"--set {sorted(wrong)[0]}: a parameter of {which}, not of model={settings.model}")
+            which = "the half and full car (model=half|full)" if quarter else "the quarter car"
+            raise ScenarioError(f"{sorted(wrong)[0]}: a parameter of {which}, not of model={settings.model}",
+                                "sets", sorted(wrong)[0])
         sensors = {k: v for k, v in self.sets.items() if k in SensorSettings.names()}
         if not quarter and sensors and SensorSettings(**sensors).active:
-            raise ScenarioError(f"--set {sorted(sensors)[0]}: the sensor model is the quarter car's, "
-                                f"not available for model={settings.model}")
+            raise ScenarioError(f"{sorted(sensors)[0]}: the sensor model is the quarter car's, "
+                                f"not available for model={settings.model}", "sets", sorted(sensors)[0])
         if self.right_road and settings.model != "full":
-            raise ScenarioError("--right-road: only the full car (--set model=full) has a right track")
+            raise ScenarioError("right_road: only the full car (model=full) has a right track", "right_road")
         for name in self.right_road:
             if name not in RoadSettings.names():
                 known = ", ".join(RoadSettings.names())
-                raise ScenarioError(f"--right-road {name}: not a road setting; known: {known}")
+                raise ScenarioError(f"right_road {name}: not a road setting; known: {known}", "right_road")
         if self.right_road:
             try:
                 surface(RoadSettings(**{**self._road_settings(), **self.right_road}))
             except ValueError as error:
-                raise ScenarioError(f"--right-road: {error}") from None
+                raise ScenarioError(f"right_road: {error}", "right_road") from None
 
     def _road_settings(self) -> dict:
         return {"profile": self.profile, **{k: v for k, v in self.sets.items() if k in RoadSettings.names()}}
@@ -348,17 +378,13 @@ class Scenario:
     def tracks(self) -> tuple[str, ...]:
         return TRACKS[self.model]
 
-    def controller_nodes(self, preset: str) -> list[str]:
-        """The nodes of one preset: one per corner of the model (the quarter car's one keeps its name)."""
-        return [corner_node_name(self.node_name(preset), corner) for corner in self.corners]
-
     def _check_road(self) -> None:
         """The road's --set values and file, checked before any node starts so a bad one is one line."""
         names = set(RoadSettings.names()) - {"profile"}
         try:
             surface(RoadSettings(profile=self.profile, **{k: v for k, v in self.sets.items() if k in names}))
         except ValueError as error:
-            raise ScenarioError(f"road: {error}") from None
+            raise ScenarioError(f"road: {error}", "sets") from None
 
     @staticmethod
     def node_name(preset: str) -> str:
@@ -391,10 +417,12 @@ class Scenario:
                         {**sim_time, "controller": preset, **where, "time_step": self.time_step,
                          **self._routed(name)}, list(self.params_files))
 
-    def nodes(self, lockstep_peers: int = 2) -> list[NodeSpec]:
-        """Road, the controllers (the initial one and every swap target) and the plant, with their parameters.
+    def nodes(self, lockstep_peers: int = 2, run_id: str = "", autostart: bool = False) -> list[NodeSpec]:
+        """Road, the controllers (the initial one and every swap target) and the plant, with their parameters:
+        new specs each call. run_id: the plant's (its events carry it); autostart: the plant steps as soon as its
+        peers are there instead of on contract.PLANT_START (a run nobody else starts).
 
-        The recorder is added by the runner."""
+        The recorder is recorder()'s."""
         sim_time = {"use_sim_time": self.mode == "lockstep"}
         replay = {"profile": RECORDED, "recording": os.path.abspath(self.road_from)} if self.road_from else {}
         road_sets = self._routed("road")
@@ -416,21 +444,30 @@ class Scenario:
         schedule = ",".join(f"{when!r}:{self.node_name(preset)}" for when, preset in sorted(self.swaps))
         plant = NodeSpec("quartercar_plant", "plant_node", "plant",
                          {"mode": self.mode, "time_step": self.time_step, "duration": self.duration,
-                          "autostart": False, "startup_timeout": 60.0,
+                          "autostart": autostart, "startup_timeout": 60.0,
                           "min_state_subscribers": len(controllers) + lockstep_peers - 1,
                           "active_controller": self.controller_node, "switch_schedule": schedule,
-                          **self._routed("plant")},
+                          **self._routed("plant"), **({"run_id": run_id} if run_id else {})},
                          list(self.params_files))
         return [*roads, *controllers, plant]
 
-    def recorder(self, output: str, metadata_json: str = "") -> NodeSpec:
+    def recorder(self, output: str, metadata_json: str = "", stopped_by_engine: bool = False,
+                 sim_clock: bool = True) -> NodeSpec:
         """The recorder of this scenario's run, writing `output`: the half and full car's topics too.
-        metadata_json: MCAP metadata records to write at its start (simulate sends them on /recorder/metadata)."""
+        metadata_json: MCAP metadata records to write at its start (an engine may send them on
+        contract.RECORDER_METADATA instead); stopped_by_engine: it does not end with the plant's run by itself,
+        the engine stops it once its counts say it has every message; sim_clock: its clock follows the run's
+        mode (use_sim_time), else the node's default."""
         topics = {} if self.model == "quarter" else {"topics": list(contract.loop_topic_types(self.corners,
                                                                                               self.tracks))}
         return NodeSpec("quartercar_recording", "recorder_node", "recorder",
-                        {"use_sim_time": self.mode == "lockstep", "output": output, **topics,
-                         **({"metadata_json": metadata_json} if metadata_json else {})})
+                        {**({"use_sim_time": self.mode == "lockstep"} if sim_clock else {}), "output": output,
+                         **topics, **({"metadata_json": metadata_json} if metadata_json else {}),
+                         **({"stop_after_run": False} if stopped_by_engine else {})})
+
+    def warnings(self) -> list[str]:
+        """What a front end says before the run: sets no node of the run declares, a PID part that dominates."""
+        return [*self.unused_set_warnings(), *self.pid_warnings()]
 
     def pid_warnings(self) -> list[str]:
         """The start-up check of a PID preset on this scenario's quarter car and road
@@ -463,6 +500,7 @@ class Scenario:
         return values
 
     def describe(self) -> dict:
+        """The settings as plain data: the run's provenance record."""
         return dataclasses.asdict(self)
 
 

@@ -38,7 +38,7 @@ from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
-from quartercar_scenario.scenario import SIMULATE_OPTIONS, Scenario, ScenarioError, controller_names, node_parameters
+from quartercar_scenario.scenario import OWNED_PARAMETERS, Scenario, ScenarioError, controller_names, node_parameters
 from road_profile.profiles import PROFILES, RoadSettings, surface
 
 TOP_KEYS = ("name", "description", "profile", "controllers", "duration", "time_step", "mode", "set", "grid",
@@ -183,7 +183,7 @@ class _Reader:
         known = set().union(*node_parameters().values())
         if name in OWNED:
             self.fail(key_path, f"{what}: '{name}': {OWNED[name]}", at_key=True)
-        if name in SIMULATE_OPTIONS:
+        if name in OWNED_PARAMETERS:
             self.fail(key_path, f"{what}: '{name}' is set by the sweep for every run", at_key=True)
         if name not in known:
             self.fail(key_path, f"{what}: unknown parameter '{name}' (no node declares it); "

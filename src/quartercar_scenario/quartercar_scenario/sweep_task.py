@@ -111,7 +111,7 @@ def _run_composed(task: dict, outcome: dict) -> dict:
     global _runner
     from quartercar_analysis.recording_metrics import recording_metrics
     from quartercar_scenario.inprocess import InProcessRunner
-    from quartercar_scenario.runner import RunError
+    from quartercar_scenario.run_result import RunError
 
     try:
         if _runner is None:

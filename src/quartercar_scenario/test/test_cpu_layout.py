@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
-from quartercar_scenario.runner import _child_setup
+from quartercar_scenario.processes import _child_setup
 
 QUARTER = ["recorder", "road", "pid_controller", "plant"]
 

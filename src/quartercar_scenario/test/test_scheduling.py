@@ -3,7 +3,7 @@ import subprocess
 
 import pytest
 
-from quartercar_scenario.runner import PLANT_SLICE_S, _request_slice
+from quartercar_scenario.processes import PLANT_SLICE_S, _request_slice
 
 
 def slice_ns(pid: int) -> int | None:

@@ -23,7 +23,7 @@ def run(args) -> int:
     options = bridge_options(args)
     try:
         if options:
-            from quartercar_scenario.runner import start_foxglove_bridge
+            from quartercar_scenario.processes import start_foxglove_bridge
             start_foxglove_bridge(options, use_sim_time=args.clock is not None,
                                   extra_args=("--log-level", "warn"))  # its errors only: the line below says where
             print(connect_line(*args.foxglove), flush=True)

@@ -1,6 +1,7 @@
-"""quartercar simulate: one scenario as separate node processes; prints its metrics."""
+"""quartercar simulate: one scenario on an engine (quartercar_scenario.engines); prints its metrics."""
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import json
 import os
@@ -10,7 +11,9 @@ import threading
 
 from quartercar_common.node_support import StartupError, check_params_file
 from quartercar_foxglove.bridge_core import add_bridge_arguments, bridge_options, connect_line
-from quartercar_scenario.runner import RunInterrupted, Runner, recording_state
+from quartercar_scenario import engines
+from quartercar_scenario.engines import RunOptions
+from quartercar_scenario.run_result import RunInterrupted, recording_state
 from quartercar_scenario.scenario import (
     USER_CONTROLLER,
     Scenario,
@@ -23,7 +26,13 @@ from quartercar_scenario.scenario_file import load_scenario
 from quartercar_scenario.tables import fmt, metric_lines, summary_lines
 from road_profile.profiles import PROFILES
 
-ENGINES = ("processes", "composed", "offline")
+ENGINES = ("processes", "composed", "inprocess", "offline")  # every name of engines.ENGINES, the default first
+# The flag of each Scenario setting and run option: the library's errors name settings, this verb its flags.
+FLAGS = {"profile": "--profile", "controller": "--controller", "controller_command": "--controller-command",
+         "mode": "--mode", "duration": "--duration", "time_step": "--time-step", "sets": "--set",
+         "params_files": "--params", "road_from": "--road-from", "swaps": "--swap",
+         "kill_controller_at": "--kill-controller-at", "right_road": "--right-road", "rt_priority": "--rt-priority",
+         "pin_cpus": "--pin-cpus", "foxglove": "--foxglove", "engine": "--engine"}
 LATE_WARNING_PCT = 0.1  # a realtime run with more late steps than this warns
 
 
@@ -64,10 +73,12 @@ def add_arguments(parser) -> None:
                              "controllers and roads take the others")
     parser.add_argument("--engine", choices=ENGINES, default=None,
                         help="processes: every node its own process (default, the ROS 2 system as users ros2 run "
-                             "it); composed: every node in one process; offline: the same engine with no ROS "
-                             "(quarter car, one controller, a generated road), still recorded to --output")
+                             "it); composed: every node in one container process; inprocess: every node in this "
+                             "process; offline: the same engine with no ROS (quarter car, one controller, a "
+                             "generated road), still recorded to --output")
     parser.add_argument("--composed", action="store_true",
-                        help="all nodes in one process and executor, loop topics in-process (fastest lockstep)")
+                        help="--engine composed: all nodes in one process and executor, loop topics in-process "
+                             "(fastest lockstep)")
     parser.add_argument("--output", help="MCAP file to write (default: runs/<time>-<profile>-<controller>.mcap, "
                                          "-2, -3... for runs started in the same second)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --output file")
@@ -95,16 +106,16 @@ def scenario_from(args) -> Scenario:
         if given:
             raise ScenarioError(f"--scenario {args.scenario} sets the scenario; drop {', '.join(given)}")
         scenario = load_scenario(args.scenario)
-        scenario.kill_controller_at = args.kill_controller_at
-        return Scenario(**{**scenario.__dict__})  # validated again with the kill time
+        return dataclasses.replace(scenario, kill_controller_at=args.kill_controller_at)  # validated again
     for path in args.params:
         try:
             check_params_file(path)
         except StartupError as error:
-            raise ScenarioError(str(error)) from None
+            raise ScenarioError(str(error), "params_files") from None
     command = shlex.split(args.controller_command) if args.controller_command is not None else []
     if args.controller_command is not None and args.controller:
-        raise ScenarioError(f"--controller-command runs the controller; drop --controller {args.controller}")
+        raise ScenarioError(f"controller_command runs the controller; drop controller {args.controller}",
+                            "controller_command")
     controller = USER_CONTROLLER if args.controller_command is not None else args.controller or "pid"
     return Scenario(profile=args.profile, controller=controller, controller_command=command, mode=args.mode,
                     duration=args.duration,
@@ -119,7 +130,7 @@ def parse_swap(item: str) -> tuple[float, str]:
     try:
         return float(when), preset if sep else ""
     except ValueError:
-        raise ScenarioError(f"--swap expects TIME:CONTROLLER, got {item!r}") from None
+        raise ScenarioError(f"swaps expects TIME:CONTROLLER, got {item!r}", "swaps") from None
 
 
 def _preload(module: str) -> None:
@@ -136,31 +147,49 @@ def engine_of(args) -> str:
     return args.engine or ("composed" if args.composed else "processes")
 
 
+def in_flags(error: ScenarioError) -> str:
+    """A library error in this verb's words: the setting it starts with as its flag (`--set NAME` for a node
+    parameter), `use FLAG` for a parameter a setting gives."""
+    text, setting, name = str(error), getattr(error, "setting", ""), getattr(error, "name", "")
+    prefix = name or setting
+    if not prefix or setting not in FLAGS or not text.startswith(prefix):
+        return text
+    flag = f"{FLAGS[setting]} {name}" if name else FLAGS[setting]
+    instead = getattr(error, "instead", "")
+    if instead in FLAGS:
+        return f"{flag}: use {FLAGS[instead]}"
+    return flag + text[len(prefix):]
+
+
 def run(args) -> int:
-    scenario = scenario_from(args)
-    engine = engine_of(args)
-    if args.output and os.path.exists(args.output) and not args.overwrite:
-        raise ScenarioError(f"--output {args.output} exists; choose another file or pass --overwrite")
-    log = (lambda *_: None) if args.json else print
-    if args.rt_priority is not None:
-        if not 0 <= args.rt_priority <= 99:
-            raise ScenarioError(f"--rt-priority must be 0..99, got {args.rt_priority}")
-        if scenario.mode != "realtime":
-            raise ScenarioError("--rt-priority sets the scheduling of a --mode realtime run; lockstep runs at "
-                                "normal priority")
-    for line in [*scenario.unused_set_warnings(), *scenario.pid_warnings()]:
+    try:
+        scenario, engine, options = checked_run(args)
+    except ScenarioError as error:
+        raise ScenarioError(in_flags(error)) from None
+    for line in [*(f"--set {line}" for line in scenario.unused_set_warnings()), *scenario.pid_warnings()]:
         print(f"quartercar: warning: {line}", file=sys.stderr)
-    if engine == "offline" and (scenario.mode != "lockstep" or args.rt_priority is not None or args.pin_cpus
-                                or args.foxglove):
-        raise ScenarioError("--engine offline runs lockstep with no processes: drop --mode realtime, "
-                            "--rt-priority, --pin-cpus and --foxglove")
     output = args.output or default_output(scenario)
     try:
-        result = record(scenario, engine, output, args, log)
+        result = record(scenario, engine, output, args, options)
     except BaseException:
         if not args.output and os.path.isfile(output) and os.path.getsize(output) == 0:
             os.remove(output)  # the name reserved for a run that never wrote to it
         raise
+    return report(scenario, result, args)
+
+
+def checked_run(args):
+    """(scenario, engine, options), checked by the engine before any file is reserved or process started."""
+    scenario = scenario_from(args)
+    if args.output and os.path.exists(args.output) and not args.overwrite:
+        raise ScenarioError(f"--output {args.output} exists; choose another file or pass --overwrite")
+    options = RunOptions(rt_priority=args.rt_priority, pin_cpus=args.pin_cpus, foxglove=bridge_options(args),
+                         log=(lambda *_: None) if args.json else print)
+    return scenario, engines.checked(scenario, engine_of(args), options), options
+
+
+def report(scenario: Scenario, result, args) -> int:
+    """The run's metrics on stdout, its problems on stderr; the exit code (3 failed or degraded, 4 lossy)."""
     from quartercar_analysis.recording_metrics import recording_metrics
     metrics = recording_metrics(result.output)
     degraded = result.status == "finished" and result.degraded
@@ -190,39 +219,21 @@ def run(args) -> int:
     return 0
 
 
-def record(scenario: Scenario, engine: str, output: str, args, log):
+def record(scenario: Scenario, engine, output: str, args, options: RunOptions):
     """The run, recorded to output: its RunResult. Ctrl-C: RunInterrupted, once the nodes have stopped (the
     recorder closes its file on SIGINT), saying what the recording holds."""
-    try:
-        return _record(scenario, engine, output, args, log)
-    except KeyboardInterrupt:
-        raise RunInterrupted(recording_state(os.path.abspath(output), scenario)) from None
-
-
-def announce_recording(output: str, args) -> None:
-    """Where the recording goes, before the run (also where to look if it is cut short); --json: stdout is the
-    metrics alone."""
-    if not args.json:
-        print(f"recording: {os.path.abspath(output)}", flush=True)
-
-
-def _record(scenario: Scenario, engine: str, output: str, args, log):
-    if engine == "offline":
-        from quartercar_scenario.offline_recording import record_scenario_offline
-        announce_recording(output, args)
-        return record_scenario_offline(scenario, output)
-    runner = Runner(log=log, rt_priority=args.rt_priority, composed=engine == "composed", pin_cpus=args.pin_cpus,
-                    foxglove=bridge_options(args))
     if args.foxglove:  # on stderr beside --json, whose stdout is the metrics alone
         print(connect_line(*args.foxglove), file=sys.stderr if args.json else sys.stdout, flush=True)
-    announce_recording(output, args)
-    # The metrics' imports (scipy.signal, ~2 s of CPU here) load while the nodes start and discover each
-    # other, instead of before the first node is started.
-    threading.Thread(target=_preload, args=("quartercar_analysis.recording_metrics",), daemon=True).start()
+    if not args.json:  # where the recording goes, before the run (also where to look if it is cut short)
+        print(f"recording: {os.path.abspath(output)}", flush=True)
+    if engine.name != "offline":
+        # The metrics' imports (scipy.signal) load while the nodes start and discover each other, instead of
+        # before the first node is started.
+        threading.Thread(target=_preload, args=("quartercar_analysis.recording_metrics",), daemon=True).start()
     try:
-        return runner.run(scenario, output)
-    finally:
-        runner.close()
+        return engine.run(scenario, output, options)
+    except KeyboardInterrupt:
+        raise RunInterrupted(recording_state(os.path.abspath(output), scenario)) from None
 
 
 def print_timing(metrics: dict) -> None:
