@@ -78,11 +78,12 @@ def preset_gains(preset: str) -> dict[str, float]:
 
 
 # Node parameters a run sets itself, so `sets` must not fight them: the Scenario setting that gives each
-# (mode, swaps, ...), or "" where the engine sets it (the plant's start, the run's id).
+# (mode, swaps, ...; model: one controller per corner), or "" where the engine sets it (the plant's start, the
+# run's id).
 OWNED_PARAMETERS = {
     "mode": "mode", "duration": "duration", "time_step": "time_step", "profile": "profile",
     "use_sim_time": "mode", "switch_schedule": "swaps", "active_controller": "controller", "track": "right_road",
-    "corner": "", "autostart": "", "min_state_subscribers": "", "run_id": "",
+    "corner": "model", "autostart": "", "min_state_subscribers": "", "run_id": "",
 }
 
 

@@ -17,20 +17,19 @@ Every error names the file and the line: `FILE:LINE: what is wrong`.
 from __future__ import annotations
 
 import os
-import re
 import shlex
 
 from quartercar_common.params_file import ParamsFileError, check_params_file
 from quartercar_common.yaml_file import read_yaml
 from quartercar_scenario.scenario import USER_CONTROLLER, Scenario, ScenarioError
 
-# key -> (the simulate flag its Scenario error names, the Python types it takes)
+# key -> (the Scenario setting it gives, the Python types it takes)
 KEYS = {
-    "profile": ("--profile", (str,)), "controller": ("--controller", (str,)), "mode": ("--mode", (str,)),
-    "duration": ("--duration", (int, float)), "time_step": ("--time-step", (int, float)),
-    "set": ("--set", (dict,)), "swaps": ("--swap", (list,)), "params": ("--params", (list,)),
-    "road_from": ("--road-from", (str,)), "label": ("--label", (str,)),
-    "controller_command": ("--controller-command", (str, list)),
+    "profile": ("profile", (str,)), "controller": ("controller", (str,)), "mode": ("mode", (str,)),
+    "duration": ("duration", (int, float)), "time_step": ("time_step", (int, float)),
+    "set": ("sets", (dict,)), "swaps": ("swaps", (list,)), "params": ("params_files", (list,)),
+    "road_from": ("road_from", (str,)), "label": ("label", (str,)),
+    "controller_command": ("controller_command", (str, list)),
 }
 
 
@@ -85,13 +84,16 @@ def load_scenario(path: str) -> Scenario:
     try:
         return Scenario(**fields, sets=dict(sets), swaps=swaps, params_files=params)
     except ScenarioError as error:
-        message = str(error)
-        key = max((k for k, (flag, _) in KEYS.items() if message.startswith(flag)), key=lambda k: len(KEYS[k][0]),
-                  default=None)  # the longest flag: --controller-command, not --controller
-        if key is None:
-            document.fail((), message)
-        detail = message[len(KEYS[key][0]):]
-        where = (key,)
-        if key == "set":  # "--set kp: ...", "--set kp must be ...", "--set kp=... is ..." -> the line of set.kp
-            where = ("set", re.match(r"\s*([^\s:=]*)", detail).group(1))
-        document.fail(where, key + detail, at_key=True)
+        fail_at_setting(document, error)
+
+
+def fail_at_setting(document, error: ScenarioError) -> None:
+    """A Scenario's error at the line of the key that gives its setting (set.NAME for a node parameter)."""
+    message = str(error)
+    key = next((k for k, (setting, _) in KEYS.items() if setting == error.setting), None)
+    prefix = error.name or error.setting
+    if key is None or not message.startswith(prefix):
+        document.fail((), message)
+    if key == "set" and error.name:
+        document.fail(("set", error.name), f"set {error.name}{message[len(prefix):]}", at_key=True)
+    document.fail((key,), key + message[len(prefix):], at_key=True)

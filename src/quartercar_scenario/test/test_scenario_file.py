@@ -17,8 +17,8 @@ def test_a_scenario_file_gives_the_scenario_with_paths_relative_to_it(tmp_path):
                            "swaps:\n  - [1.0, passive]\nparams: [gains.yaml]\n")
     scenario = load_scenario(path)
     assert (scenario.profile, scenario.controller, scenario.duration) == ("sine", "p", 2.0)
-    assert scenario.sets == {"sprung_mass": 300} and scenario.swaps == [(1.0, "passive")]
-    assert scenario.params_files == [str(tmp_path / "gains.yaml")]
+    assert scenario.sets == {"sprung_mass": 300} and scenario.swaps == ((1.0, "passive"),)
+    assert scenario.params_files == (str(tmp_path / "gains.yaml"),)
 
 
 @pytest.mark.parametrize("text,line,message", [
@@ -34,7 +34,7 @@ def test_a_scenario_file_gives_the_scenario_with_paths_relative_to_it(tmp_path):
     ("params: [missing.yaml]\n", 1, "missing.yaml"),
     ("duration: 1\ncontroller_command: no-such-controller-xyz --flag\n", 2, "no-such-controller-xyz: not found"),
     ("controller_command: [python3, {a: 1}]\n", 1, "controller_command lists the command's words"),
-    ("controller: pid\ncontroller_command: python3 c.py\n", 2, "drop --controller pid"),
+    ("controller: pid\ncontroller_command: python3 c.py\n", 2, "drop controller pid"),
 ])
 def test_every_error_names_the_file_and_line(tmp_path, text, line, message):
     path = write(tmp_path, text)
@@ -53,5 +53,5 @@ def test_a_missing_file_is_named(tmp_path):
 def test_a_controller_command_is_split_like_a_shell_line_or_taken_as_a_list(tmp_path):
     as_text = load_scenario(write(tmp_path, "controller_command: python3 'my controller.py' -x\n"))
     as_list = load_scenario(write(tmp_path, "controller_command: [python3, my controller.py, -x]\n", "b.yaml"))
-    assert as_text.controller_command == as_list.controller_command == ["python3", "my controller.py", "-x"]
+    assert as_text.controller_command == as_list.controller_command == ("python3", "my controller.py", "-x")
     assert as_text.controller_node == "user_controller"

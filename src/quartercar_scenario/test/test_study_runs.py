@@ -1,4 +1,6 @@
 """The study's run list and realism table, without running anything (the study itself is `make demo`)."""
+import dataclasses
+
 from quartercar_scenario.scenario import controller_names, node_parameters
 from quartercar_scenario.study import CONTROLLERS, REALISM, ROADS, realism_rows, study_runs
 
@@ -45,8 +47,8 @@ def offline_done(duration):
 
     done = []
     for item in study_runs(duration):
-        s = item.scenario
-        s.duration = duration  # also the 20 s section 4.5 runs: the report's shape is what is tested here
+        s = dataclasses.replace(item.scenario, duration=duration)  # also the 20 s section 4.5 runs: the report's
+        # shape is what is tested here
         params = QuarterCarParameters(**{k: v for k, v in s.sets.items() if k in QuarterCarParameters.names()})
         data = RunData(s.label, run_scenario_offline(s), params, RoadSettings(profile=s.profile),
                        {"time_step": s.time_step})
@@ -109,5 +111,5 @@ def test_offline_scenarios_build_the_nodes_controllers():
     assert lqr.core.settings.force_weight == 1e-5
     assert controller_for("hybrid", {"blend": 0.2}).controller.settings.blend == 0.2
     assert controller_for("passive", {"constant_force": 1500.0}).command(State(0.0, 0.1, 0.0)) == 1500.0
-    with pytest.raises(ScenarioError, match="no --road-from, --swap"):
+    with pytest.raises(ScenarioError, match="^swaps: the offline engine runs one controller"):
         run_scenario_offline(Scenario(controller="pid", duration=1.0, swaps=[(0.5, "pi")]))

@@ -41,13 +41,13 @@ def test_full_car_gets_a_road_per_track_with_the_right_track_overrides():
 
 
 @pytest.mark.parametrize("kwargs,message", [
-    ({"sets": {"model": "half", "sprung_mass": 100.0}}, "--set sprung_mass: a parameter of the quarter car"),
-    ({"sets": {"pitch_inertia": 100.0}}, "--set pitch_inertia: a parameter of the half and full car"),
+    ({"sets": {"model": "half", "sprung_mass": 100.0}}, "^sprung_mass: a parameter of the quarter car"),
+    ({"sets": {"pitch_inertia": 100.0}}, "^pitch_inertia: a parameter of the half and full car"),
     ({"sets": {"model": "tricycle"}}, "model must be one of quarter, half, full"),
     ({"sets": {"model": "half"}, "right_road": {"amplitude": 0.0}}, "only the full car"),
-    ({"sets": {"model": "full"}, "right_road": {"bumpiness": 1.0}}, "--right-road bumpiness: not a road setting"),
+    ({"sets": {"model": "full"}, "right_road": {"bumpiness": 1.0}}, "^right_road bumpiness: not a road setting"),
     ({"sets": {"model": "full"}, "right_road": {"frequency": -1.0}}, "frequency must be > 0"),
-    ({"sets": {"corner": "front"}}, "--set corner: simulate starts one controller per corner"),
+    ({"sets": {"corner": "front"}}, "^corner: the setting model gives it"),
     ({"sets": {"model": "full", "sensor_position_noise_std": 0.001}}, "the sensor model is the quarter car's"),
 ])
 def test_bad_vehicle_scenarios_are_refused(kwargs, message):
