@@ -77,18 +77,14 @@ class MonitoredRunner(Runner):
         self._stop_sampling = threading.Event()
         self._sampler: threading.Thread | None = None
 
-    def _start(self, spec, log_dir, command=None, **options):
-        node_process = super()._start(spec, log_dir, command, **options)
-        self.nodes[spec.name] = node_process.process.pid
-        return node_process
-
     def _sample_loop(self) -> None:
         while not self._stop_sampling.is_set():
             now = time.monotonic()
+            self.nodes.update({p.spec.name: p.process.pid for p in list(self.current)})  # started meanwhile
             self.samples.append((now, {n: (proc_cpu_s(p), proc_rss_kb(p), proc_involuntary_switches(p))
-                                       for n, p in list(self.nodes.items())}))  # _start adds to it meanwhile
+                                       for n, p in list(self.nodes.items())}))
             self.machine.append((now, machine_counters()))
-            events = getattr(self, "_events", [])
+            events = self.current_run.events.events if self.current_run is not None else []
             if self.window[0] is None and any(e.get("event") == "started" for e in events):
                 self.window[0] = now
             if self.window[1] is None and any(e.get("event") in ("finished", "diverged", "road_lost")
@@ -109,7 +105,7 @@ class MonitoredRunner(Runner):
             result = self.run(scenario, output)
         except RunError as error:  # a failed long run still tells its memory and what the recorder got
             return {"summary": {}, "status": "failed", "error": str(error), "nodes": self.node_usage(),
-                    "recorder_counts": dict(self._status.get("message_counts", {})),
+                    "recorder_counts": dict(self.current_run.status.counts if self.current_run else {}),
                     "total_wall_s": time.monotonic() - t0, "scheduling": self.scheduling}
         finally:
             self._stop_sampling.set()

@@ -62,21 +62,22 @@ def reference(runner, tmp_path_factory):
 
 def stop_while_stepping(runner, monkeypatch, name: str, after_s: float, stop_s: float) -> dict:
     """SIGSTOP node `name` after_s after the plant started stepping, for stop_s, then SIGCONT."""
-    original, done = runner._wait, {}
+    from quartercar_scenario.runner import ProcessRun
 
-    def wait_and_stop(predicate, timeout, what, processes):
+    original, done = ProcessRun.wait, {}
+
+    def wait_and_stop(run, predicate, timeout, what, processes):
         if what == "the plant to finish" and not done:
-            original(lambda: any(e["event"] == "started" for e in runner._events) or predicate(), timeout,
-                     "the plant to start", processes)
+            original(run, lambda: run.events.started() or predicate(), timeout, "the plant to start", processes)
             done.update(after_s=after_s, stop_s=stop_s)
             time.sleep(done["after_s"])
             victim = next(p for p in runner.current if p.spec.name == name).process
             victim.send_signal(signal.SIGSTOP)
             time.sleep(done["stop_s"])
             victim.send_signal(signal.SIGCONT)
-        return original(predicate, timeout, what, processes)
+        return original(run, predicate, timeout, what, processes)
 
-    monkeypatch.setattr(runner, "_wait", wait_and_stop)
+    monkeypatch.setattr(ProcessRun, "wait", wait_and_stop)
     return done
 
 

@@ -8,7 +8,6 @@ import pytest
 
 from quartercar_analysis.recording_metrics import load_run
 from quartercar_recording.reader import read_recording
-from quartercar_scenario.runner import RunError
 from quartercar_scenario.scenario import Scenario
 
 LOOP_TOPICS = ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force", "/actuator/force_stamped",
@@ -49,9 +48,13 @@ def test_a_composed_run_serves_parameters_and_reports_divergence(runner, tmp_pat
     assert json.loads(recording.metadata["quartercar.parameters.pi_controller"]["ki"]) > 0
 
 
-def test_killing_a_controller_needs_separate_processes(runner, tmp_path):
-    with pytest.raises(RunError, match="separate processes"):
-        runner.run(Scenario(duration=1.0, kill_controller_at=0.5), str(tmp_path / "x.mcap"), composed=True)
+def test_killing_a_controller_needs_separate_processes():
+    from quartercar_scenario import engines
+    from quartercar_scenario.scenario import ScenarioError
+
+    for engine in ("composed", "inprocess"):
+        with pytest.raises(ScenarioError, match="^kill_controller_at needs the nodes in separate processes"):
+            engines.checked(Scenario(duration=1.0, kill_controller_at=0.5), engine, engines.RunOptions())
 
 
 @pytest.mark.parametrize("content,message", [

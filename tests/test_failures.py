@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from quartercar_scenario.runner import RunError, Runner
+from quartercar_scenario.runner import ProcessRun, RunError, Runner
 from quartercar_scenario.scenario import Scenario
 
 
@@ -32,19 +32,19 @@ def alive(pid):
 
 def test_dead_plant_is_reported_and_the_other_nodes_stop(runner, tmp_path, monkeypatch):
     """SIGKILL the plant mid-run: simulate raises a one-line error and no node is left behind."""
-    original = runner._wait
+    original = ProcessRun.wait
     state = {"killed": False}
 
-    def wait_and_kill(predicate, timeout, what, processes):
+    def wait_and_kill(run, predicate, timeout, what, processes):
         if what == "the plant to finish" and not state["killed"]:
             plant = next(p for p in runner.current if p.spec.name == "plant")
             time.sleep(0.5)
             plant.process.kill()
             state["killed"] = True
             state["others"] = [p.process for p in runner.current if p.spec.name != "plant"]
-        return original(predicate, timeout, what, processes)
+        return original(run, predicate, timeout, what, processes)
 
-    monkeypatch.setattr(runner, "_wait", wait_and_kill)
+    monkeypatch.setattr(ProcessRun, "wait", wait_and_kill)
     with pytest.raises(RunError, match=r"plant exited with code -9"):
         runner.run(Scenario(profile="step", controller="pid", duration=30.0), str(tmp_path / "dead.mcap"))
     for process in state["others"]:
@@ -104,17 +104,16 @@ def while_stepping(runner, monkeypatch, after_s: float, action) -> None:
     Not from /plant/start: on a loaded machine the plant can take longer than `after_s` to see the
     road, and a road killed before that leaves the plant waiting out its startup_timeout instead.
     """
-    original = runner._wait
+    original = ProcessRun.wait
 
-    def wait_and_act(predicate, timeout, what, processes):
+    def wait_and_act(run, predicate, timeout, what, processes):
         if what == "the plant to finish":
-            original(lambda: any(e["event"] == "started" for e in runner._events) or predicate(), timeout,
-                     "the plant to start", processes)
+            original(run, lambda: run.events.started() or predicate(), timeout, "the plant to start", processes)
             time.sleep(after_s)
             action(runner.current)
-        return original(predicate, timeout, what, processes)
+        return original(run, predicate, timeout, what, processes)
 
-    monkeypatch.setattr(runner, "_wait", wait_and_act)
+    monkeypatch.setattr(ProcessRun, "wait", wait_and_act)
 
 
 def kill_while_stepping(runner, monkeypatch, name: str, after_s: float) -> None:

@@ -1,4 +1,4 @@
-"""`import quartercar`: the three engines give the same numbers, a recording loads back to the same Run, and the
+"""`import quartercar`: the engines give the same numbers, a recording loads back to the same Run, and the
 examples run."""
 import json
 import os
@@ -28,13 +28,14 @@ def same_numbers(a: quartercar.Run, b: quartercar.Run) -> None:
 @pytest.mark.parametrize("controller,sets", [("pid", {}), ("lqr", {"actuator_time_constant": 0.01,
                                                                   "sensor_delay_steps": 1, "sensor_seed": 3,
                                                                   "sensor_position_noise_std": 1e-4})])
-def test_the_three_engines_give_the_same_numbers(controller, sets):
+def test_every_engine_gives_the_same_numbers(controller, sets):
     runs = {engine: quartercar.simulate(profile="bump", controller=controller, duration=1.5, set=sets, engine=engine)
             for engine in quartercar.ENGINES}
     offline = runs["offline"]
     assert offline.metrics["status"] == "finished" and offline.metrics["steps"] == 1500
     assert offline.recording is None and offline.metrics["recording"] is None
     assert offline.body.shape == (1500,) and abs(offline.body).max() > 0.01  # the bump moved the body
+    same_numbers(offline, runs["inprocess"])
     same_numbers(offline, runs["composed"])
     same_numbers(offline, runs["processes"])
 
@@ -51,9 +52,9 @@ def test_a_recording_loads_back_to_the_same_run_and_the_cli_reads_it(tmp_path):
 
 
 def test_bad_engines_and_what_offline_cannot_run_are_refused():
-    with pytest.raises(ValueError, match="engine must be one of offline, composed, processes, got 'gazebo'"):
+    with pytest.raises(ValueError, match="engine must be one of offline, inprocess, composed, processes, got 'gazebo'"):
         quartercar.simulate(engine="gazebo")
-    with pytest.raises(ValueError, match="the offline engine runs a quarter car"):
+    with pytest.raises(ValueError, match="^model: the offline engine runs the quarter car"):
         quartercar.simulate(set={"model": "half"}, duration=0.1)
 
 

@@ -138,7 +138,8 @@ class ComposedEngine(ProcessesEngine):
 
     def check(self, scenario: Scenario, options: RunOptions) -> None:
         _refuse_kill(scenario, self.name)
-        _refuse(options, ("pin_cpus",), "places separate node processes; a composed run is one process")
+        if options.pin_cpus:
+            raise OptionError("pin_cpus places separate node processes; a composed run is one process", "pin_cpus")
         super().check(scenario, options)
 
 
