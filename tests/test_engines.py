@@ -49,14 +49,14 @@ def test_the_cli_and_the_api_run_through_the_one_dispatch(monkeypatch, tmp_path,
 def test_every_engine_gives_the_same_result_type_and_metrics(tmp_path):
     from quartercar_analysis.recording_metrics import recording_metrics
 
-    scenario = Scenario(profile="bump", controller="pid", duration=0.5)
+    scenario = Scenario(profile="step", controller="pid", duration=0.5, sets={"start_time": 0.1})
     results = {name: engines.run(scenario, name, str(tmp_path / f"{name}.mcap")) for name in engines.ENGINES}
     assert set(results) == {"offline", "inprocess", "composed", "processes"}
     for name, result in results.items():
         assert type(result) is RunResult, name
         assert result.status == "finished" and result.plant_summary["steps"] == 500, name
     offline = recording_metrics(results["offline"].output)
-    assert offline["steps"] == 500 and offline["peak_body_displacement_m"] > 0.001  # the bump moved the body
+    assert offline["steps"] == 500 and offline["peak_body_displacement_m"] > 0.01  # the step moved the body
     for name in ("inprocess", "composed", "processes"):
         metrics = recording_metrics(results[name].output)
         assert set(metrics) == set(offline), name
