@@ -1,4 +1,4 @@
-"""What a person sees: a composed run from Python writes nothing unless asked (verbose=True), and a sweep's
+"""What a person sees: an inprocess run from Python writes nothing unless asked (verbose=True), and a sweep's
 progress bar is not mixed with the nodes' info lines."""
 import os
 import subprocess
@@ -7,9 +7,9 @@ import sys
 SCRIPT = """
 import sys
 import quartercar
-quartercar.simulate(engine="composed", duration=0.2, output=sys.argv[1])
+quartercar.simulate(engine="inprocess", duration=0.2, output=sys.argv[1])
 sys.stderr.write("--- verbose\\n")
-quartercar.simulate(engine="composed", duration=0.2, verbose=True)
+quartercar.simulate(engine="inprocess", duration=0.2, verbose=True)
 """
 
 STUDY = """

@@ -45,7 +45,7 @@ def test_simulate_runs_the_command_as_the_controller_with_its_own_arguments(tmp_
     (["--controller-command", "no-such-controller-xyz"], "no-such-controller-xyz: not found"),
     (["--controller-command", COMMAND, "--controller", "pid"], "drop --controller pid"),
     (["--controller-command", COMMAND, "--engine", "offline"], "offline engine has no ROS"),
-    (["--controller-command", COMMAND, "--swap", "0.5:passive"], "--swap and --kill-controller-at"),
+    (["--controller-command", COMMAND, "--swap", "0.5:passive"], "swaps and kill_controller_at need registered"),
     (["--controller-command", COMMAND, "--set", "model=half"], "drives the quarter car"),
     (["--controller-command", ""], "give the command"),
 ])
@@ -57,8 +57,8 @@ def test_a_bad_controller_command_is_one_line(args, message):
 
 
 def test_the_api_refuses_a_command_on_an_engine_without_processes():
-    with pytest.raises(ValueError, match="engine 'processes', not 'composed'"):
-        quartercar.simulate(controller_command=COMMAND, engine="composed")
+    with pytest.raises(ValueError, match="^controller_command runs in a process of its own"):
+        quartercar.simulate(controller_command=COMMAND, engine="inprocess")
     with pytest.raises(ValueError, match="drop controller='p'"):
         quartercar.simulate(controller="p", controller_command=COMMAND)
 
@@ -73,5 +73,5 @@ def test_the_fixture_gives_the_test_a_leased_domain_of_its_own(quartercar_run, m
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     finally:
         os.close(fd)
-    run = quartercar_run(controller="pid", profile="step", duration=0.5, engine="composed")  # on that domain
+    run = quartercar_run(controller="pid", profile="step", duration=0.5, engine="inprocess")  # on that domain
     assert run.metrics["steps"] == 500

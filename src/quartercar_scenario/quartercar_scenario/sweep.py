@@ -48,9 +48,9 @@ def find_study(name_or_path: str) -> str:
     raise FileNotFoundError(f"no study file {name_or_path!r}; shipped studies: {', '.join(shipped) or 'none'}")
 
 
-def run_tasks(study: Study, runs_dir: str, engine: str = "composed", verbose: bool = False
+def run_tasks(study: Study, runs_dir: str, engine: str = "inprocess", verbose: bool = False
               ) -> list[tuple[StudyRun, dict]]:
-    """One task per run: composed in the Dask worker itself, or ("processes") a simulate child per run.
+    """One task per run: composed in the Dask worker itself ("inprocess"), or ("processes") a simulate child per run.
     verbose: a composed run's node info lines on the worker's stderr too (else its warnings and errors only)."""
     out = []
     for run in study.runs():
@@ -140,7 +140,7 @@ class SweepOutcome:
 
 
 def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, retries: int = 0,
-            engine: str = "composed", verbose: bool = False) -> SweepOutcome:
+            engine: str = "inprocess", verbose: bool = False) -> SweepOutcome:
     """Every run of the study as one task; rows in the study's order, whatever order they finish in.
 
     retries: how often a run that gave no result (lost road, timeout, error: a starved machine's

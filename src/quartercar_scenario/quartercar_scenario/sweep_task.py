@@ -1,6 +1,7 @@
 """One run of a sweep: what a Dask task executes on a worker.
 
-By default (`"engine": "composed"`) the run is composed in the worker process itself, on the worker's
+By default (`"engine": "inprocess"`, quartercar_scenario.engines' name) the run is composed in the worker process
+itself, on the worker's
 InProcessRunner: rclpy, the imports and a ROS domain of its own are set up once per worker and serve
 every run it is given, as the study's pool does. With `"engine": "processes"` (`quartercar sweep
 --processes`) the run is a `quartercar simulate` child in a process group of its own, on a ROS domain
@@ -53,11 +54,11 @@ _runner = None  # this worker's InProcessRunner, made by its first composed run
 
 
 def run_task(task: dict) -> dict:
-    """task: {"label", "scenario", "output", "engine" (composed or processes), "arguments" (simulate's),
-    "timeout_s", "node_log_level" (composed)}. Never raises: a failed run is a row too."""
+    """task: {"label", "scenario", "output", "engine" (inprocess or processes), "arguments" (simulate's),
+    "timeout_s", "node_log_level" (inprocess)}. Never raises: a failed run is a row too."""
     outcome = {"label": task["label"], "host": socket.gethostname(), "worker_pid": os.getpid(),
                "domain_id": None, "status": "error", "message": "", "metrics": {}}
-    if task.get("engine", "composed") == "composed":
+    if task.get("engine", "inprocess") == "inprocess":
         return _run_composed(task, outcome)
     lease = DomainLease()
     try:

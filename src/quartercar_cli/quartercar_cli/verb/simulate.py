@@ -114,8 +114,7 @@ def scenario_from(args) -> Scenario:
             raise ScenarioError(str(error), "params_files") from None
     command = shlex.split(args.controller_command) if args.controller_command is not None else []
     if args.controller_command is not None and args.controller:
-        raise ScenarioError(f"controller_command runs the controller; drop controller {args.controller}",
-                            "controller_command")
+        raise ScenarioError(f"--controller-command runs the controller; drop --controller {args.controller}")
     controller = USER_CONTROLLER if args.controller_command is not None else args.controller or "pid"
     return Scenario(profile=args.profile, controller=controller, controller_command=command, mode=args.mode,
                     duration=args.duration,

@@ -86,7 +86,7 @@ def run(args) -> int:
                 if row["status"] not in RESULT_STATUSES:
                     tqdm.write(f"{row['run']}: {row['status']}: {row['message']}")
             outcome = execute(study, client, runs_dir, on_result, retries=args.retries,
-                              engine="processes" if args.processes else "composed", verbose=args.verbose)
+                              engine="processes" if args.processes else "inprocess", verbose=args.verbose)
     report = write_report(study, outcome, report_dir)
     print(report["text"])
     print(f"\n{len(outcome.rows)} runs in {outcome.batch_wall_s:.1f} s on {outcome.workers} worker(s): "
