@@ -1,12 +1,12 @@
-"""Composed runs in this process, one after another: the fast path of studies and sweeps.
+"""The `inprocess` engine: composed runs in this process, one after another, the fast path of studies and sweeps.
 
-A `quartercar simulate --composed` run starts one container process per run, so each run pays the
+A `composed` run (`quartercar simulate --composed`) starts one container process per run, so each run pays the
 imports, rclpy's initialisation and DDS discovery again. InProcessRunner pays them once: rclpy is
 initialised once in this process, on a ROS domain of its own (leased, like the Runner's), and each run
 composes the same nodes the container composes (quartercar_scenario.container.compose) on a fresh
 in-process bus, runs the plant to its end, writes the recording and destroys the nodes. The messages
 and the recording are the composed run's, bit for bit; the provenance is read from the nodes
-themselves instead of through their parameter services.
+themselves instead of through their parameter services. The start/stop protocol's parts are run_protocol's.
 """
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""A pool of long-lived worker processes, each running scenarios composed in-process (InProcessRunner).
+"""A pool of long-lived worker processes, each running scenarios composed in-process (InProcessRunner, the
+`inprocess` engine).
 
 Each worker pays the imports, rclpy's initialisation and its domain lease once and then runs many
 scenarios; the runs are independent (one domain per worker), so N workers run N scenarios at a time.
@@ -65,7 +66,12 @@ class RunPool:
                 extra_metadata: dict | None = None) -> list[RunResult]:
         """Run every (scenario, output) job; done(index, result) is called as each one finishes.
 
-        A run that fails raises its RunError here, after the runs already under way have ended."""
+        A run that fails raises its RunError here, after the runs already under way have ended; a scenario the
+        inprocess engine cannot run is refused (ScenarioError) before any is submitted."""
+        from quartercar_scenario.engines import ENGINES, RunOptions
+
+        for scenario, _ in jobs:
+            ENGINES["inprocess"].check(scenario, RunOptions())
         futures: dict[Future, int] = {self._executor.submit(_run, scenario, output, extra_metadata): index
                                       for index, (scenario, output) in enumerate(jobs)}
         results: list[RunResult | None] = [None] * len(jobs)
