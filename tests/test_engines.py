@@ -161,3 +161,21 @@ def test_the_python_api_raises_the_settings_name():
         quartercar.simulate(profile="bumpy")
     with pytest.raises(ScenarioError, match="^tire_lift_off: no node declares"):
         quartercar.simulate(set={"tire_lift_off": 1.0})
+
+
+def test_the_start_protocols_names_live_in_the_contract():
+    """contract.py names every topic of the start/stop protocol and the recorder's status keys; no other module
+    of src/ spells them."""
+    import pathlib
+    import re
+
+    from quartercar_common import contract
+
+    root = pathlib.Path(__file__).resolve().parents[1] / "src"
+    names = [contract.PLANT_START, contract.RECORDER_STATUS, contract.RECORDER_METADATA,
+             contract.STATUS_MESSAGE_COUNTS, contract.STATUS_PUBLISHER_COUNTS, contract.STATUS_METADATA_RECORDS,
+             contract.STATUS_LOST_MESSAGES]
+    spelled = [f"{path.relative_to(root)}: {name}" for path in root.rglob("*.py")
+               if "/test/" not in str(path) and path.name != "contract.py"
+               for name in names if re.search(f"[\"']{re.escape(name)}[\"']", path.read_text())]
+    assert spelled == []

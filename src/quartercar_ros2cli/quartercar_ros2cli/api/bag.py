@@ -16,6 +16,7 @@ import subprocess
 import sys
 import time
 
+from quartercar_common import contract
 from quartercar_common.yaml_file import load_yaml_text
 from quartercar_ros2cli.api import CliError
 from quartercar_ros2cli.api.arguments import nonnegative_int
@@ -23,7 +24,7 @@ from quartercar_ros2cli.api.arguments import nonnegative_int
 STORAGE_ID = "mcap"
 RECORDER = ("quartercar_recording", "recorder_node")
 PLAYER = ("quartercar_recording", "player_node")
-RECORDER_OWN_TOPICS = ("/recorder/status", "/recorder/metadata")
+RECORDER_OWN_TOPICS = (contract.RECORDER_STATUS, contract.RECORDER_METADATA)
 INDENT = 19  # rosbag2 info: the value column
 
 
