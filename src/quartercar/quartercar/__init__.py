@@ -18,6 +18,7 @@ from __future__ import annotations
 import numbers
 import os
 import shlex
+import sys
 import tempfile
 import warnings
 from collections.abc import Sequence
@@ -69,8 +70,8 @@ def simulate(profile: str = "step", controller: str | None = None, duration: flo
         "composed".
     verbose : bool
         Also the nodes' info lines on stderr ("inprocess"; the "composed" and "processes" nodes' go to the files
-        beside the recording either way) and the engine's own lines; by default a clean run writes nothing to
-        stdout or stderr.
+        beside the recording either way) and the engine's own lines (its ROS domain), on stderr; by default a
+        clean run writes nothing to stdout or stderr.
     """
     from quartercar_scenario import engines
     from quartercar_scenario.scenario import USER_CONTROLLER, Scenario
@@ -88,7 +89,7 @@ def simulate(profile: str = "step", controller: str | None = None, duration: flo
     scenario = Scenario(profile=profile, controller=USER_CONTROLLER if controller_command else controller or "pid",
                         controller_command=list(controller_command or ()), duration=float(duration),
                         time_step=float(time_step), sets=dict(set or {}))
-    options = engines.RunOptions(verbose=verbose, log=print if verbose else lambda *_: None)
+    options = engines.RunOptions(verbose=verbose, log=_stderr_line if verbose else lambda *_: None)
     chosen = engines.checked(scenario, engine, options)  # before any file or process
     for line in scenario.warnings():
         warnings.warn(line, stacklevel=2)
@@ -113,6 +114,10 @@ def load(path: str) -> Run:
     trajectory = data.trajectory
     return Run(metrics, trajectory.time_s, trajectory.body_displacement_m, trajectory.wheel_displacement_m,
                trajectory.road_m, trajectory.force_n, os.path.abspath(path))
+
+
+def _stderr_line(line: str) -> None:
+    print(line, file=sys.stderr)
 
 
 def _run(scenario, engine, output: str, options, keep: bool) -> Run:
