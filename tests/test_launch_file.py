@@ -138,5 +138,5 @@ def test_the_nodes_are_scenario_nodes_plus_recorder_and_state_publishers(launch_
 
 
 def test_a_bad_argument_is_refused_by_the_scenarios_own_check(launch_file, tmp_path):
-    with pytest.raises(ValueError, match="--controller must be one of"):
+    with pytest.raises(ValueError, match="^controller must be one of"):
         launched(launch_file, output=str(tmp_path / "x.mcap"), controller="nope")
