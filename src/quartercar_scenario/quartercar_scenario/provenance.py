@@ -42,7 +42,7 @@ def provenance(scenario: Scenario, parameters: dict[str, dict], domain_id: int, 
         from quartercar_recording.reader import read_recording
         road_from = read_recording(scenario.road_from)
         for warning in road_from.warnings:  # the replayed road comes from a damaged or incomplete file
-            print(f"quartercar: warning: road_from {scenario.road_from}: "
+            print(f"quartercar: warning: --road-from {scenario.road_from}: "
                   f"{warning.removeprefix(scenario.road_from + ': ')}", file=sys.stderr)
         source = road_from.metadata.get("quartercar.parameters.road", {})
         metadata["quartercar.road_source"] = {**source, "recording": json.dumps(os.path.abspath(
