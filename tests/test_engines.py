@@ -134,7 +134,7 @@ def test_a_scenario_is_immutable_and_its_specs_are_built_per_run():
 
 
 @pytest.mark.parametrize("settings,message,setting,name,flags", [
-    ({"profile": "bumpy"}, "profile must be one of step,", "profile", "", "--profile must be one of step,"),
+    ({"profile": "bumpy"}, "profile must be one of bump,", "profile", "", "--profile must be one of bump,"),
     ({"controller": "mpc"}, "controller must be one of", "controller", "", "--controller must be one of"),
     ({"sets": {"tire_lift_off": 1}}, "tire_lift_off: no node declares 'tire_lift_off'", "sets", "tire_lift_off",
      "--set tire_lift_off: no node declares 'tire_lift_off'"),
@@ -192,3 +192,11 @@ def test_each_run_keeps_its_state_on_its_own_object(runner, tmp_path):
     per_run = {"_events", "_status", "_statuses", "_run_id", "_output", "_fifo_priority", "_realtime", "_cpus",
                "_recorder_environ", "_plant_slice", "current"}
     assert not per_run & set(vars(runner))  # the long-lived Runner keeps none of it
+
+
+def test_the_api_and_the_cli_offer_every_engine_by_its_one_name():
+    """quartercar.ENGINES is spelled out (import quartercar stays light); it must stay the dispatch's names."""
+    import quartercar
+    from quartercar_cli.verb import simulate
+
+    assert set(quartercar.ENGINES) == set(engines.ENGINES) == set(simulate.ENGINES)

@@ -26,7 +26,8 @@ from quartercar_scenario.scenario_file import load_scenario
 from quartercar_scenario.tables import fmt, metric_lines, summary_lines
 from road_profile.roads import road_names
 
-ENGINES = ("processes", "composed", "inprocess", "offline")  # every name of engines.ENGINES, the default first
+DEFAULT_ENGINE = "processes"
+ENGINES = (DEFAULT_ENGINE, *(name for name in engines.ENGINES if name != DEFAULT_ENGINE))  # the default first
 # The flag of each Scenario setting and run option: the library's errors name settings, this verb its flags.
 FLAGS = {"profile": "--profile", "controller": "--controller", "controller_command": "--controller-command",
          "mode": "--mode", "duration": "--duration", "time_step": "--time-step", "sets": "--set",
@@ -143,7 +144,7 @@ def _preload(module: str) -> None:
 def engine_of(args) -> str:
     if args.composed and args.engine not in (None, "composed"):
         raise ScenarioError(f"--composed is --engine composed; drop one of --composed and --engine {args.engine}")
-    return args.engine or ("composed" if args.composed else "processes")
+    return args.engine or ("composed" if args.composed else DEFAULT_ENGINE)
 
 
 def in_flags(error: ScenarioError) -> str:
