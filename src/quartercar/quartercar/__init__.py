@@ -1,7 +1,7 @@
 """quartercar from Python: run a scenario on any engine, open a recording.
 
     import quartercar
-    run = quartercar.simulate(profile="step", controller="pid", duration=3.0)     # offline: no ROS, ~0.2 s
+    run = quartercar.simulate(profile="step", controller="pid", duration=3.0)     # offline: no ROS, no processes
     run.metrics["overshoot_pct"], run.t, run.body                                   # the --json keys, numpy arrays
     run = quartercar.simulate(profile="sine", controller="lqr", engine="processes", output="runs/lqr.mcap")
     again = quartercar.load("runs/lqr.mcap")

@@ -166,7 +166,7 @@ def _vehicle_trajectory(path: str, model: str, params: VehicleParameters, states
 
 
 def load_run(path: str) -> RunData:
-    # only what metrics use: ~2x faster
+    # only what metrics use: decoding the other topics would be most of the time
     rec = read_recording(path, topics=(STATES, TRUE_STATES, IMU, ROAD, EVENTS, PARAMETER_CHANGES))
     for topic in rec.undecoded:  # only their times were read: as if absent (a warning says why)
         rec.topics.pop(topic)

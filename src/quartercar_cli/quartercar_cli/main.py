@@ -50,7 +50,7 @@ def requested_verb(argv: list[str]) -> str | None:
 
 def build_parser(verb_to_load: str | None = None) -> argparse.ArgumentParser:
     """Every verb is listed, but only verb_to_load's module is imported for its options.
-    Why: all of them together import scipy.signal, scipy.stats and matplotlib, ~3 s of CPU here
+    Why: all of them together import scipy.signal, scipy.stats and matplotlib, seconds of CPU
     before `quartercar switch` could act or `quartercar simulate` could start a node."""
     from quartercar_common import __version__
 

@@ -12,14 +12,7 @@ import pytest
 SRC = Path(__file__).resolve().parents[2]
 
 
-# The packages whose functions are held to 80 lines here; the scenario runner's split is another change's.
-SHORT_FUNCTION_PACKAGES = ("quartercar_analysis", "quartercar_common", "quartercar_controller", "quartercar_foxglove",
-                           "quartercar_plant", "quartercar_ros2cli")
 MAX_FUNCTION_LINES = 80
-# Files of these packages another change rewrites (issue 36): left to it.
-OTHER_CHANGES_FILES = ("contract.py", "registry.py", "study.py", "sweep.py", "study_file.py", "tune.py", "frequency.py",
-                       "metrics.py", "recording_metrics.py", "comfort.py", "offline.py", "parameters_in_force.py",
-                       "vehicle_metrics.py", "vehicle_offline.py")
 
 
 def modules(packages=("*",)):
@@ -55,7 +48,7 @@ def test_no_dead_code(name):
 
 def test_no_function_over_80_lines():
     long = [f"{path.relative_to(SRC)}:{node.lineno} {node.name}, {node.end_lineno - node.lineno + 1} lines"
-            for path, tree in modules(SHORT_FUNCTION_PACKAGES) for node in ast.walk(tree)
+            for path, tree in modules() for node in ast.walk(tree)
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
             and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES]
     assert long == []
@@ -76,8 +69,7 @@ def comments_and_docstrings(tree_source: str):
 
 def test_no_measurements_in_comments():
     found = [f"{path.relative_to(SRC)}:{line}: {text.strip()}"
-             for package in SHORT_FUNCTION_PACKAGES for path in sorted(SRC.glob(f"{package}/*/**/*.py"))
-             if "test" not in path.relative_to(SRC).parts[1:] and path.name not in OTHER_CHANGES_FILES
+             for path in sorted(SRC.glob("*/*/**/*.py")) if "test" not in path.relative_to(SRC).parts[1:]
              for line, text in comments_and_docstrings(path.read_text(encoding="utf-8")) if MEASUREMENT.search(text)]
     assert found == []
 

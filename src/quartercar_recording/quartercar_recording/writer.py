@@ -20,7 +20,7 @@ Sizing of the default chunk (why 512 KiB): one 1 kHz step of this project is
 each, road/actuator JointStates 90-105 B; record = 31 B header + CDR), i.e.
 ~0.9 MB/s of data.  512 KiB therefore closes a chunk about every 0.55 s of a
 full-rate run; the 1 s time bound covers slower/lighter runs.  Loss after a
-SIGKILL is thus <= 1 s of log time of data (typically ~0.5 s).
+SIGKILL is thus at most 1 s of log time of data, typically half of that.
 
 With ``background=True`` (the recorder node's choice) a closed chunk is compressed and written on a worker
 thread, one chunk in flight at a time and in order, so the recording thread goes on meanwhile: zstd releases

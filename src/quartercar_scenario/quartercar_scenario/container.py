@@ -4,7 +4,7 @@ rclpy's counterpart of rclcpp_components' component_container, for this
 project's nodes. Each node keeps its name, parameters and services, all on the
 plant's EventsExecutor; the loop topics go through
 quartercar_common.intra_process (direct calls, no DDS), which is what makes a
-composed run ~10x faster than separate processes.
+composed run many times faster than separate processes (docs/performance.md).
 
     python -m quartercar_scenario.container COMPOSITION.json
 

@@ -122,7 +122,7 @@ def study_runs(duration: float) -> list[StudyRun]:
         if not sets:
             continue  # the old parameters are the study's ramp-step-ramp runs
         for c in REPORT_CONTROLLERS:
-            # 20 s at least: the slowest unstable loop (PID, ks 1800) needs ~10 s to reach the divergence limit.
+            # 20 s at least: the slowest unstable loop (PID, ks 1800) needs half of that to reach the divergence limit.
             runs.append(StudyRun(group, "ramp-step-ramp", c,
                                  Scenario(profile="ramp-step-ramp", controller=c, duration=max(duration, 20.0),
                                           sets=sets,
