@@ -35,7 +35,7 @@ def simulate(tree: str, engine: str, duration: float, output: str) -> float | No
     if not os.path.isdir(venv_bin):
         venv_bin = os.path.dirname(sys.executable)
     command = ["quartercar", "simulate", "--profile", "sine", "--controller", "pid", "--duration", f"{duration:g}",
-               "--json", "--output", output, *ENGINES[engine]]
+               "--json", "--output", output, "--overwrite", *ENGINES[engine]]
     script = f". {shlex.quote(os.path.join(tree, 'ros2_ws', 'install', 'setup.sh'))} && exec {shlex.join(command)}"
     environ = {**os.environ, "PATH": venv_bin + os.pathsep + os.environ.get("PATH", "")}
     environ.pop("AMENT_PREFIX_PATH", None)  # the tree's setup.sh sets its own overlay
