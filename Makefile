@@ -33,11 +33,12 @@ demo: build
 	$(ENV) sh -c '$(SOURCE) && quartercar study'
 
 # One style, checked first: ruff (configured in pyproject.toml). Then the tests on TEST_WORKERS pytest-xdist
-# workers, a module per worker at a time (each module leases its own ROS domain: conftest.py).
+# workers, a module per worker at a time (each module leases its own ROS domain: conftest.py), the slowest
+# modules first (conftest.py's SLOWEST_FIRST, in collection order).
 TEST_WORKERS ?= 2
 test: build
 	$(VENV)/bin/ruff check --no-cache .
-	$(ENV) sh -c '$(SOURCE) && python -m pytest -q -n $(TEST_WORKERS) --dist loadfile'
+	$(ENV) sh -c '$(SOURCE) && python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder'
 
 bench: build
 	$(ENV) sh -c '$(SOURCE) && python -m bench'

@@ -6,6 +6,26 @@ import subprocess
 
 import pytest
 
+# The slowest modules, slowest first (from a `--durations` run of `make test`). `make test` hands out whole modules
+# (--dist loadfile) in collection order (--no-loadscope-reorder): started first, they do not end the run on one
+# worker while the other has nothing left to do.
+SLOWEST_FIRST = (
+    "tests/test_cli.py",
+    "tests/test_degraded.py",
+    "tests/test_swap.py",
+    "tests/test_failures.py",
+    "src/quartercar_ros2cli/test/test_ros2_cli.py",
+    "src/quartercar_ros2cli/test/test_ros2cli_behaviour.py",
+    "tests/test_chaos.py",
+    "tests/test_run_isolation.py",
+    "tests/test_python_api.py",
+    "tests/test_controller_registry.py",
+    "tests/test_study_pool.py",
+    "src/quartercar_scenario/test/test_study_runs.py",
+    "tests/test_vehicle_loop.py",
+    "tests/test_sweep.py",
+)
+
 _session_lease = None  # held for the whole session: no other session on this host takes its domain
 _used_domains: set[int] = set()
 
@@ -37,6 +57,12 @@ def pytest_configure(config):
     if fastdds:
         subprocess.run([fastdds, "shm", "clean"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                        timeout=60, check=False)
+
+
+def pytest_collection_modifyitems(config, items):
+    """SLOWEST_FIRST's modules first; the order of the others, and of the tests in each module, unchanged."""
+    rank = {path: i for i, path in enumerate(SLOWEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))
 
 
 @pytest.fixture(scope="module", autouse=True)
