@@ -24,6 +24,19 @@ SLOWEST_FIRST = (
     "src/quartercar_scenario/test/test_study_runs.py",
     "tests/test_vehicle_loop.py",
     "tests/test_sweep.py",
+    "src/quartercar_scenario/test/test_study_page.py",
+    "src/quartercar_recording/test/test_full_disk.py",
+    "tests/test_quiet_output.py",
+    "tests/test_interrupt.py",
+    "src/quartercar_scenario/test/test_offline_params.py",
+    "examples/user_controller/test_body_spring_controller.py",
+    "tests/test_roads.py",
+    "tests/test_isolation.py",
+    "tests/test_manual_run.py",
+    "tests/test_closed_loop.py",
+    "src/quartercar_ros2cli/test/test_ros2_bag.py",
+    "tests/test_user_inputs.py",
+    "tests/test_core_without_rclpy.py",
 )
 
 _session_lease = None  # held for the whole session: no other session on this host takes its domain
