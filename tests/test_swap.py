@@ -40,21 +40,22 @@ def test_switch_from_pid_to_pi_is_bumpless(inprocess_runner, tmp_path):
 
 
 def test_killed_controller_falls_back_to_passive_until_another_is_selected(runner, tmp_path):
-    scenario = Scenario(profile="step", controller="pid", duration=3.0, swaps=[(2.0, "passive")],
-                        sets={"constant_force": 100.0}, kill_controller_at=1.0)
+    # The PID killed 0.25 s into its answer to the step (at 0.5 s), passive selected 0.5 s later.
+    scenario = Scenario(profile="step", controller="pid", duration=1.75, swaps=[(1.25, "passive")],
+                        sets={"constant_force": 100.0}, kill_controller_at=0.75)
     run = load_run(runner.run(scenario, str(tmp_path / "kill.mcap")).output)
     lost = [e for e in run.events if e["event"] == "controller_lost"]
     assert len(lost) == 1 and lost[0]["controller"] == "pid_controller"
     k_lost = lost[0]["step"]
     force = run.trajectory.force_n
-    assert k_lost >= 1000                          # killed once the sim time reached 1.0 s
+    assert k_lost >= 750                           # killed once the sim time reached 0.75 s
     assert "pid_controller exited with code -9" in lost[0]["message"]
     # The PID drove every step up to the one the plant was waiting for when simulate told it the process was gone.
-    reference = run_offline(QuarterCarParameters(), RoadSettings("step"), PidController(PidSettings()), 3.0)
+    reference = run_offline(QuarterCarParameters(), RoadSettings("step"), PidController(PidSettings()), 1.75)
     assert np.max(np.abs(force[:k_lost + 1] - reference.force_n[:k_lost + 1])) < 1e-6
-    assert np.all(force[k_lost + 1:2001] == 0.0)   # passive fallback, the plant kept integrating
-    assert np.all(force[2001:] == 100.0)           # the selected passive controller took over
-    assert run.trajectory.time_s.size == 3000
+    assert np.all(force[k_lost + 1:1251] == 0.0)   # passive fallback, the plant kept integrating
+    assert np.all(force[1251:] == 100.0)           # the selected passive controller took over
+    assert run.trajectory.time_s.size == 1750
     assert run.finished["controller_timeouts"] == 0   # no wait for answer_timeout
 
 
