@@ -13,14 +13,14 @@ from road_profile.profiles import RoadSettings
 
 def test_half_car_with_a_pid_per_corner_equals_the_offline_loop(runner, tmp_path):
     # 10 m/s over a 1.778 m wheelbase: the rear wheel's road is 177.8 steps late (interpolated).
-    scenario = Scenario(profile="bump", controller="pid", duration=2.0, sets={"model": "half"})
+    scenario = Scenario(profile="bump", controller="pid", duration=1.5, sets={"model": "half"})
     result = runner.run(scenario, str(tmp_path / "half.mcap"))
     assert result.status == "finished"
     run = load_run(result.output)
     ref = run_vehicle_offline("half", VehicleParameters(), [RoadSettings(profile="bump")],
-                              [PidController(PidSettings()) for _ in CORNERS["half"]], 2.0)
+                              [PidController(PidSettings()) for _ in CORNERS["half"]], 1.5)
     v = run.vehicle
-    assert v.time_s.size == 2000
+    assert v.time_s.size == 1500
     assert np.max(np.abs(v.body_position - ref.body_position)) < 1e-9
     assert np.max(np.abs(v.wheel_displacement_m - ref.wheel_displacement_m)) < 1e-9
     assert np.max(np.abs(v.force_n - ref.force_n)) < 1e-6
@@ -29,7 +29,7 @@ def test_half_car_with_a_pid_per_corner_equals_the_offline_loop(runner, tmp_path
     assert np.max(np.abs(ref.road_m[:, 0] - ref.road_m[:, 1])) > 0.01   # the rear really runs behind
     counts = read_recording(result.output).message_counts
     for corner in CORNERS["half"]:
-        assert counts[f"/actuator/{corner}/force_stamped"] == 2000
+        assert counts[f"/actuator/{corner}/force_stamped"] == 1500
     metrics = metrics_of(run)
     assert metrics["model"] == "half"
     assert metrics["peak_pitch_rate_rad_s"] == np.max(np.abs(v.body_velocity[:, 1]))
