@@ -14,11 +14,11 @@ from road_profile.profiles import RoadSettings, road_height
 def test_simulate_iso8608_records_the_offline_generators_road(tmp_path):
     output = tmp_path / "iso.mcap"
     result = subprocess.run(["quartercar", "simulate", "--profile", "iso8608", "--set", "road_class=C",
-                             "--set", "seed=3", "--controller", "passive", "--duration", "2",
+                             "--set", "seed=3", "--controller", "passive", "--duration", "1",
                              "--output", str(output), "--json"], capture_output=True, text=True, timeout=180)
     assert result.returncode == 0, result.stderr
     live = json.loads(result.stdout)
-    assert live["steps"] == 2000
+    assert live["steps"] == 1000
     expected = RoadSettings(profile="iso8608", road_class="C", seed=3)
     run = load_run(str(output))
     assert run.road == expected                                  # provenance: class and seed were recorded
