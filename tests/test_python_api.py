@@ -41,7 +41,7 @@ def test_the_three_engines_give_the_same_numbers(controller, sets):
 
 def test_a_recording_loads_back_to_the_same_run_and_the_cli_reads_it(tmp_path):
     path = str(tmp_path / "run.mcap")
-    run = quartercar.simulate(profile="sine", controller="skyhook", duration=2.0, output=path)
+    run = quartercar.simulate(profile="sine", controller="skyhook", duration=1.0, output=path)
     assert run.recording == path and os.path.getsize(path) > 10_000
     same_numbers(run, quartercar.load(path))
     printed = subprocess.run(["quartercar", "metrics", path, "--json"], capture_output=True, text=True, timeout=120)
