@@ -22,6 +22,18 @@ def quartercar(*args, timeout=180):
     return subprocess.run(["quartercar", *args], capture_output=True, text=True, timeout=timeout)
 
 
+def in_process(capsys, *args):
+    """`quartercar ARGS` through the command's main() in this process, as the command would print it: for the verbs
+    that start no process (loop, metrics, compare), without an interpreter's start-up and imports each time.
+    The command's own start-up is covered by the simulate runs and the bad-input tests here."""
+    from quartercar_cli.main import main
+
+    capsys.readouterr()
+    code = main(list(args))
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(["quartercar", *args], code, out, err)
+
+
 @pytest.fixture(scope="module")
 def step_run(tmp_path_factory):
     path = tmp_path_factory.mktemp("runs") / "step-pid.mcap"
@@ -42,7 +54,7 @@ def pi_replay(step_run, tmp_path_factory):
     return path, json.loads(result.stdout)
 
 
-def test_simulate_prints_every_foundation_metric_and_metrics_reads_the_same_from_the_file(step_run):
+def test_simulate_prints_every_foundation_metric_and_metrics_reads_the_same_from_the_file(step_run, capsys):
     path, live = step_run
     assert FOUNDATION_KEYS <= set(live)
     # The printed figures against the offline loop (the plant's engine without ROS, as test_sweep.py uses),
@@ -56,7 +68,7 @@ def test_simulate_prints_every_foundation_metric_and_metrics_reads_the_same_from
     assert live["max_suspension_travel_m"] == pytest.approx(np.max(np.abs(x1 - x2)), abs=1e-9)
     assert live["rms_force_n"] == pytest.approx(np.sqrt(np.mean(force ** 2)), abs=1e-6)
     assert live["peak_force_n"] == pytest.approx(np.max(np.abs(force)), abs=1e-6)
-    again = quartercar("metrics", str(path), "--json")
+    again = in_process(capsys, "metrics", str(path), "--json")
     assert again.returncode == 0, again.stderr
     from_file = json.loads(again.stdout)
     for key in FOUNDATION_KEYS:
@@ -90,10 +102,10 @@ def test_a_run_pinned_to_cpus_records_the_same_data(step_run, tmp_path):
     assert np.max(np.abs(b.topics["/plant/joint_states"]["position"][:, 0])) > 0.01  # the body moved
 
 
-def test_compare_prints_side_by_side_with_differences(step_run, pi_replay, tmp_path):
+def test_compare_prints_side_by_side_with_differences(step_run, pi_replay, tmp_path, capsys):
     (source, _), (replay, _) = step_run, pi_replay
     plot = tmp_path / "cmp.png"
-    result = quartercar("compare", str(source), str(replay), "--plot", str(plot))
+    result = in_process(capsys, "compare", str(source), str(replay), "--plot", str(plot))
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert lines[0].split() == ["metric", "step-pid.mcap", "replay-pi.mcap", "replay-pi.mcap", "-", "step-pid.mcap"]
@@ -113,10 +125,10 @@ def test_compare_prints_side_by_side_with_differences(step_run, pi_replay, tmp_p
     assert plot.stat().st_size > 10_000
 
 
-def test_loop_reproduces_the_report_pi_row():
+def test_loop_reproduces_the_report_pi_row(capsys):
     import control
 
-    result = quartercar("loop", "--controller", "pi", "--json")
+    result = in_process(capsys, "loop", "--controller", "pi", "--json")
     assert result.returncode == 0, result.stderr
     loop = json.loads(result.stdout)
     # The same loop built here from the plant's equations of motion (Table 1; +F on the body, -F on the wheel,
@@ -138,9 +150,9 @@ def test_loop_reproduces_the_report_pi_row():
     assert abs(loop["overshoot_pct"] - 0.944) < 0.4
 
 
-def test_loop_report_plant_form_on_the_deflection_is_the_report_p_row():
-    physical = json.loads(quartercar("loop", "--controller", "p", "--json").stdout)
-    result = quartercar("loop", "--controller", "p", "--plant-form", "report", "--set",
+def test_loop_report_plant_form_on_the_deflection_is_the_report_p_row(capsys):
+    physical = json.loads(in_process(capsys, "loop", "--controller", "p", "--json").stdout)
+    result = in_process(capsys, "loop", "--controller", "p", "--plant-form", "report", "--set",
                         "measurement=suspension_deflection", "--json")
     assert result.returncode == 0, result.stderr
     loop = json.loads(result.stdout)
