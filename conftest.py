@@ -6,6 +6,39 @@ import subprocess
 
 import pytest
 
+# The slowest modules, slowest first (from a `--durations` run of `make test`). `make test` hands out whole modules
+# (--dist loadfile) in collection order (--no-loadscope-reorder): started first, they do not end the run on one
+# worker while the other has nothing left to do.
+SLOWEST_FIRST = (
+    "tests/test_cli.py",
+    "tests/test_degraded.py",
+    "tests/test_swap.py",
+    "tests/test_failures.py",
+    "src/quartercar_ros2cli/test/test_ros2_cli.py",
+    "src/quartercar_ros2cli/test/test_ros2cli_behaviour.py",
+    "tests/test_chaos.py",
+    "tests/test_run_isolation.py",
+    "tests/test_python_api.py",
+    "tests/test_controller_registry.py",
+    "tests/test_study_pool.py",
+    "src/quartercar_scenario/test/test_study_runs.py",
+    "tests/test_vehicle_loop.py",
+    "tests/test_sweep.py",
+    "src/quartercar_scenario/test/test_study_page.py",
+    "src/quartercar_recording/test/test_full_disk.py",
+    "tests/test_quiet_output.py",
+    "tests/test_interrupt.py",
+    "src/quartercar_scenario/test/test_offline_params.py",
+    "examples/user_controller/test_body_spring_controller.py",
+    "tests/test_roads.py",
+    "tests/test_isolation.py",
+    "tests/test_manual_run.py",
+    "tests/test_closed_loop.py",
+    "src/quartercar_ros2cli/test/test_ros2_bag.py",
+    "tests/test_user_inputs.py",
+    "tests/test_core_without_rclpy.py",
+)
+
 _session_lease = None  # held for the whole session: no other session on this host takes its domain
 _used_domains: set[int] = set()
 
@@ -37,6 +70,12 @@ def pytest_configure(config):
     if fastdds:
         subprocess.run([fastdds, "shm", "clean"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                        timeout=60, check=False)
+
+
+def pytest_collection_modifyitems(config, items):
+    """SLOWEST_FIRST's modules first; the order of the others, and of the tests in each module, unchanged."""
+    rank = {path: i for i, path in enumerate(SLOWEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))
 
 
 @pytest.fixture(scope="module", autouse=True)
