@@ -33,7 +33,7 @@ def test_composed_simulate_writes_nothing_and_verbose_shows_the_nodes_info_lines
     assert "[INFO]" in verbose and "[plant]: lockstep: 200 steps of 1 ms" in verbose
     # The quiet run's lines are in its log folder, as a run of node processes keeps them.
     logged = (tmp_path / "quiet.logs" / "nodes.log").read_text()
-    assert "[plant]: lockstep: 200 steps of 1 ms" in logged and "[road]: lockstep road:" in logged
+    assert "[plant]: lockstep: 200 steps of 1 ms" in logged and "[road]: lockstep step road:" in logged
 
 
 def test_a_sweep_shows_no_node_info_lines(tmp_path):

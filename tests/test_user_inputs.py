@@ -144,7 +144,7 @@ def test_a_params_file_value_is_checked_up_front_by_the_same_rule(tmp_path):
 
 def test_a_run_whose_steps_would_not_fit_the_memory_cap_is_refused_up_front():
     code, out, err, seconds = run("quartercar", "simulate", "--time-step", "1e-9")
-    assert (code, error_line(err)) == (2, "quartercar: error: --duration 10 s at --time-step 1e-09 s is 1e+10 steps, "
+    assert (code, error_line(err)) == (2, "quartercar: error: --duration 10 s is 1e+10 steps of 1e-09 s, "
                                           "about 9.31e+03 GiB at 1000 B a step: over the 4 GiB a run may take "
                                           "($QUARTERCAR_MAX_RUN_BYTES raises it)")
     assert "ROS domain" not in out and seconds < 20
@@ -168,7 +168,7 @@ def test_a_set_that_no_node_of_the_run_declares_is_warned_about(tmp_path):
     assert err.strip().splitlines() == [
         "quartercar: warning: --set sky_damping is ignored: no node of this run declares it (declared by "
         "hybrid_controller, skyhook_controller; this run has road, plant, pid_controller)"]
-    with pytest.warns(UserWarning, match="--set sky_damping is ignored"):
+    with pytest.warns(UserWarning, match="^sky_damping is ignored"):
         quartercar.simulate(controller="pid", duration=0.05, set={"sky_damping": 100})
 
 
@@ -192,7 +192,7 @@ def test_the_python_api_names_the_argument_of_the_wrong_type(arguments, message)
 
 
 def test_the_python_api_refuses_a_bad_set_value_by_the_nodes_rule():
-    with pytest.raises(ValueError, match=r"^--set kp must be a finite number >= 0 N/m, got -1.0$"):
+    with pytest.raises(ValueError, match=r"^kp must be a finite number >= 0 N/m, got -1.0$"):
         quartercar.simulate(duration=0.05, set={"kp": -1.0})
 
 

@@ -265,8 +265,8 @@ class Scenario:
         steps = self.duration / self.time_step
         need, cap = steps * BYTES_PER_STEP, max_run_bytes()
         if need > cap:
-            raise ScenarioError(f"duration {self.duration:g} s at time_step {self.time_step:g} s is {steps:.3g} "
-                                f"steps, about {need / 2**30:.3g} GiB at {BYTES_PER_STEP} B a step: over the "
+            raise ScenarioError(f"duration {self.duration:g} s is {steps:.3g} steps of {self.time_step:g} s, "
+                                f"about {need / 2**30:.3g} GiB at {BYTES_PER_STEP} B a step: over the "
                                 f"{cap / 2**30:.3g} GiB a run may take (${MAX_RUN_BYTES_VARIABLE} raises it)",
                                 "duration")
 
