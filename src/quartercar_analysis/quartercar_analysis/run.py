@@ -28,6 +28,9 @@ from quartercar_common import registry
 
 GROUP = "quartercar.metrics"
 BUILT_IN = "quartercar_analysis"  # the distribution of the built-in metrics (its setup.py)
+# The metrics whose keys the study's and sweeps' own tables choose from, in their own order and headers; any other
+# registered metric adds all its keys to them.
+TABLED_METRICS = ("motion", "run_length", "timing", "topics")
 
 
 class MetricError(ValueError):
@@ -111,7 +114,6 @@ def metric_keys() -> dict[str, tuple[str, ...]]:
 
 
 def added_metric_keys() -> list[str]:
-    """The keys of the metrics other distributions register: the study's and sweeps' extra columns."""
-    distributions = {name: dist for name, (_, dist) in metric_functions().items()}
-    return list(dict.fromkeys(k for name, keys in metric_keys().items() if distributions[name] != BUILT_IN
-                              for k in keys))
+    """The keys of every registered metric but the tabled ones (ours or another distribution's, added later):
+    the study's and sweeps' extra columns."""
+    return list(dict.fromkeys(k for name, keys in metric_keys().items() if name not in TABLED_METRICS for k in keys))

@@ -42,6 +42,13 @@ def test_a_later_metric_replaces_an_earlier_key_and_adds_its_own(monkeypatch):
     assert runs.added_metric_keys() == ["mean_road_m"]
 
 
+def test_a_new_built_in_metric_is_a_column_with_no_table_edited(monkeypatch):
+    """Only the metrics the tables choose from are left to them: one more of ours, like anyone's, adds its keys."""
+    monkeypatch.setattr(runs, "metric_keys", lambda: {"motion": ("overshoot_pct",), "timing": ("late_steps",),
+                                                      "landing": ("peak_tire_force_n",), "zz_user": ("mean_road_m",)})
+    assert runs.added_metric_keys() == ["peak_tire_force_n", "mean_road_m"]
+
+
 @pytest.mark.parametrize("metric,message", [
     (lambda run: 1 / 0, "metric 'broken' failed: ZeroDivisionError: division by zero"),
     (lambda run: [1.0], "metric 'broken' must return a dict of names to values, got list"),

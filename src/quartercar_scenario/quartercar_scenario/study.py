@@ -42,8 +42,8 @@ REALISM = {
     "control at 200 Hz": CONTROL_200HZ,
     "all three": {**ACTUATOR, **SENSORS, **CONTROL_200HZ},
 }
-# Each table's columns and their headers, in order; a metric another distribution registers adds a column of its
-# own to the run tables (quartercar_analysis.run.added_metric_keys).
+# Each table's columns and their headers, in order; every other registered metric adds a column for each of its
+# keys to the run tables (quartercar_analysis.run.added_metric_keys).
 REALISM_TABLE = {"setting": "setting", "status": "status", "peak_body_displacement_m": "peak x1 m",
                  "overshoot_pct": "OS %", "settling_time_s": "settle s", "rms_body_accel_mps2": "rms acc m/s2",
                  "max_suspension_travel_m": "travel m", "peak_tire_unloading_n": "tire unload N",
@@ -157,7 +157,7 @@ def run_row(item: StudyRun, result, data: RunData) -> dict:
 
 
 def with_added_metrics(table: dict[str, str]) -> dict[str, str]:
-    """A run table's columns and headers, and a column for each key of a metric another distribution registers."""
+    """A run table's columns and headers, and a column for each key of every other registered metric."""
     return {**table, **{key: key for key in added_metric_keys() if key not in table}}
 
 

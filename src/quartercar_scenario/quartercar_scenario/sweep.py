@@ -22,8 +22,8 @@ from quartercar_scenario.sweep_task import run_budget_s, run_task, simulate_argu
 from quartercar_scenario.tables import markdown_table, text_table
 
 STUDIES_SHARE = "studies"  # share/quartercar_scenario/studies/*.yaml: the shipped examples
-# Besides the study's own metrics, the table always has these, and the keys of the metrics other distributions
-# register (the json has every metric).
+# Besides the study's own metrics, the table always has these, and the keys of every other registered metric
+# (quartercar_analysis.run.added_metric_keys; the json has every metric).
 # A diverged run is a result (an unstable loop, §4.5); a lost road, a timeout or an error is not.
 RESULT_STATUSES = ("finished", "diverged")
 TABLE_METRICS = ("rise_time_s", "settling_time_s", "overshoot_pct", "peak_body_displacement_m",
