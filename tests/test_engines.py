@@ -3,6 +3,7 @@ RunResult with the same metrics, options are checked before anything starts, and
 library object whose errors name its settings (the CLI's flags are the verb's)."""
 import dataclasses
 import os
+import pickle
 import subprocess
 
 import pytest
@@ -122,6 +123,12 @@ def test_a_scenario_is_immutable_and_its_specs_are_built_per_run():
         scenario.duration = 2.0
     sets["kp"] = 1.0  # the caller's dict is not the scenario's
     assert scenario.sets == {"kp": 1000.0} and scenario.swaps == ((0.5, "pi"),)
+    for change in (lambda: scenario.sets.__setitem__("tire_lift_off", 1), lambda: scenario.sets.update(kp=-1.0),
+                   lambda: scenario.sets.pop("kp"), lambda: scenario.right_road.setdefault("amplitude", 0.0)):
+        with pytest.raises(TypeError, match="a Scenario is immutable"):
+            change()  # past its checks, a value set here would reach the nodes unchecked
+    assert scenario.sets == {"kp": 1000.0} and pickle.loads(pickle.dumps(scenario)) == scenario  # the pool's way
+    assert dataclasses.replace(scenario, sets={**scenario.sets, "kp": 900.0}).sets == {"kp": 900.0}
     first = {spec.name: spec for spec in scenario.nodes(run_id="abc")}
     assert first["plant"].parameters["run_id"] == "abc" and first["plant"].parameters["autostart"] is False
     first["plant"].parameters["mode"] = "realtime"  # an engine's copy: the next run's specs are new

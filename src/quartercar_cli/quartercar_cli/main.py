@@ -93,6 +93,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return args.func(args)
+    except BrokenPipeError:  # `quartercar roads --json | head`: the reader has all it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error when Python flushes
+        return 141  # 128 + SIGPIPE, what a shell pipeline's writer reports
     except KeyboardInterrupt as interrupt:  # a verb's may say what it left behind (simulate: the recording)
         print(f"quartercar: interrupted{f': {interrupt}' if str(interrupt) else ''}", file=sys.stderr)
         return 130

@@ -88,3 +88,12 @@ def test_shell_completion_offers_verbs_and_the_verbs_own_options():
     assert completions("quartercar sim") == ["simulate"]
     assert "--profile" in completions("quartercar simulate --pro")     # the verb's options, loaded for it
     assert completions("ros2 topic i") == ["info"]
+
+
+def test_a_reader_that_stops_early_ends_the_listing_quietly():
+    """`quartercar controllers --json | head -1`: the pipe is closed before the verb writes; no error line, 141."""
+    process = subprocess.Popen([sys.executable, "-m", "quartercar_cli.main", "controllers", "--json"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process.stdout.close()  # long before the verb has its first line ready (imports, entry points)
+    err = process.stderr.read()
+    assert (process.wait(timeout=60), err) == (141, "")

@@ -17,7 +17,6 @@ import time
 
 from quartercar_common import contract
 from quartercar_common.discovery import discovery_defaults, udp_only_environment
-from quartercar_scenario import processes as launching
 from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
 from quartercar_scenario.domain_check import (
     DomainTaken,
@@ -36,6 +35,9 @@ from quartercar_scenario.processes import (
     FOXGLOVE_NICE,
     NodeProcess,
     Scheduling,
+    foxglove_spec,
+    launch,
+    stop,
 )
 from quartercar_scenario.provenance import provenance
 from quartercar_scenario.run_protocol import PlantEvents, RecorderStatus, new_run_id, prepare
@@ -252,7 +254,7 @@ class ProcessRun:
             self.until_recorded(provenance_records)
             self.stop_plant()
         finally:
-            launching.stop(list(reversed(self.processes)))
+            stop(list(reversed(self.processes)))
             node.destroy_publisher(start_pub)
             node.destroy_publisher(metadata_pub)
         recorder = self.processes[0] if self.processes else None
@@ -267,7 +269,7 @@ class ProcessRun:
     def start(self, spec: NodeSpec, command: list[str] | None = None, nice: int = 0) -> NodeProcess:
         """A node process; nice > 0: an observer at that nice, left out of the realtime scheduling."""
         environ = self.recorder_environ if spec.name == "recorder" else self.runner.environ
-        process = launching.launch(spec, self.log_dir, environ, command, self.cpus.get(spec.name), nice)
+        process = launch(spec, self.log_dir, environ, command, self.cpus.get(spec.name), nice)
         if self.scheduling is not None and not nice:
             self.scheduling.schedule(process.process, spec)
         self.processes.append(process)
@@ -292,7 +294,7 @@ class ProcessRun:
                 self.start(spec)
         foxglove = self.runner.foxglove
         if foxglove:
-            self.start(launching.foxglove_spec(foxglove, self.scenario.mode == "lockstep"), nice=FOXGLOVE_NICE)
+            self.start(foxglove_spec(foxglove, self.scenario.mode == "lockstep"), nice=FOXGLOVE_NICE)
         if self.scheduling is not None:
             self.runner.log(f"realtime: the nodes run at {self.scheduling.line(self.composed)}")
         # The bridge too: its server listens once its node is up, so a client can be there from the first step.

@@ -197,6 +197,19 @@ def format_value(value) -> str:
     return str(value)
 
 
+class FrozenDict(dict):
+    """A dict that refuses changes: a Scenario's sets and right_road, so that nothing changes a scenario after
+    its checks. It pickles (the study's pool sends scenarios to its workers) and serialises as a plain dict."""
+
+    def _refuse(self, *_args, **_kwargs):
+        raise TypeError("a Scenario is immutable: make a new one (dataclasses.replace) instead of changing it")
+
+    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = __ior__ = _refuse
+
+    def __reduce__(self):
+        return (type(self), (dict(self),))
+
+
 @dataclass(frozen=True)
 class Scenario:
     profile: str = "step"
@@ -215,7 +228,7 @@ class Scenario:
 
     def __post_init__(self):
         # Frozen: the normalised values are set once, here, on copies of what was given.
-        for name, value in (("sets", dict(self.sets)), ("right_road", dict(self.right_road)),
+        for name, value in (("sets", FrozenDict(self.sets)), ("right_road", FrozenDict(self.right_road)),
                             ("params_files", tuple(self.params_files)),
                             ("swaps", tuple((when, preset) for when, preset in self.swaps)),
                             ("controller_command", tuple(str(part) for part in self.controller_command))):
