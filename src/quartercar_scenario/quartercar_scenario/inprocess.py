@@ -14,6 +14,7 @@ import os
 import time
 
 from quartercar_common import contract
+from quartercar_scenario import run_protocol
 from quartercar_scenario.domain_lease import choose_domain
 from quartercar_scenario.provenance import provenance
 from quartercar_scenario.run_protocol import PlantEvents, new_run_id, prepare
@@ -48,7 +49,6 @@ class InProcessRunner:
             raise ValueError(f"node_log_level must be debug, info, warn, error or fatal, got {node_log_level!r}") \
                 from None
         self._rclpy = rclpy
-        self._info = rclpy.logging.LoggingSeverity.INFO
         self._owns_rclpy = not rclpy.ok()  # the nodes are made in the default context, as the container's
         if self._owns_rclpy:
             rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -70,73 +70,98 @@ class InProcessRunner:
         with node_logs.routed(os.path.join(log_dir, "nodes.log"), int(self.node_log_level)):
             return self._run(scenario, output, extra_metadata)
 
-    def _compose(self, scenario: Scenario, output: str, events: PlantEvents):
-        """The run's nodes, composed: (their specs, plant, recorder, every node made). The plant starts itself
-        (nobody else will start it); each of its events is also heard here, as a separate orchestrator hears them."""
+    def _run(self, scenario: Scenario, output: str, extra_metadata: dict | None) -> RunResult:
+        run = InProcessRun(self, scenario, output, extra_metadata)
+        run_protocol.execute(run, run.phase)
+        return run.result
+
+
+class InProcessRun:
+    """One composed run in this process: the run protocol's steps (run_protocol.RunSteps) by direct calls."""
+
+    def __init__(self, runner: InProcessRunner, scenario: Scenario, output: str, extra_metadata: dict | None):
+        self.runner, self.scenario, self.output, self.extra_metadata = runner, scenario, output, extra_metadata
+        self.started = time.monotonic()
+        self.result = RunResult(scenario, output, runner.domain_id)
+        self.events = PlantEvents(new_run_id())
+        self.created = []
+
+    def phase(self, name: str) -> None:
+        self.result.phase_s[name] = time.monotonic() - self.started
+
+    def start_nodes(self) -> None:
+        """The run's nodes, composed; the plant starts itself (nobody else will start it), and each of its events
+        is also heard here, as a separate orchestrator hears them."""
+        import rclpy.logging
+
+        from quartercar_common import intra_process
         from quartercar_common.node_support import StartupError, check_params_files
         from quartercar_scenario.container import compose
 
-        specs = scenario.nodes(run_id=events.run_id, autostart=True)
+        intra_process.disable()  # a fresh bus: nothing of the last run's nodes is left on it
+        self.specs = self.scenario.nodes(run_id=self.events.run_id, autostart=True)
         nodes = [{"package": s.package, "executable": s.executable, "name": s.name, "ros_args": s.ros_args()}
-                 for s in [scenario.recorder(output, sim_clock=False), *specs]]
+                 for s in [self.scenario.recorder(self.output, sim_clock=False), *self.specs]]
         # By logger name, before the nodes exist (a node's own `--log-level` is read only at rclpy.init, which this
         # process did once, or its user did): info at least, for the log file; node_logs shows what was asked.
+        level = min(self.runner.node_log_level, rclpy.logging.LoggingSeverity.INFO)
         for spec in nodes:
-            self._rclpy.logging.set_logger_level(spec["name"], min(self.node_log_level, self._info))
+            rclpy.logging.set_logger_level(spec["name"], level)
         try:
             for spec in nodes:
                 check_params_files([spec["name"], *spec["ros_args"]])
-            plant, recorder, created = compose(nodes)
+            self.plant, self.recorder, self.created = compose(nodes)
         except (StartupError, ValueError) as error:
             raise RunError(str(error)) from None
-        publish_event = plant.event
+        publish_event, events = self.plant.event, self.events
 
         def event(name: str, **fields) -> None:  # what a separate orchestrator hears on contract.PLANT_EVENTS
             events.add(name, **fields)
             publish_event(name, **fields)
-        plant.event = event
-        return specs, plant, recorder, created
+        self.plant.event = event
 
-    def _run(self, scenario: Scenario, output: str, extra_metadata: dict | None) -> RunResult:
-        from quartercar_common import intra_process
+    def send_provenance(self) -> dict:
+        """The provenance, with every node's parameters read from the node itself, handed to the recorder."""
+        by_name = {node.get_name(): node for node in self.created}
+        parameters = {spec.name: _parameters(by_name[spec.name]) for spec in self.specs}
+        records = provenance(self.scenario, parameters, self.runner.domain_id, self.extra_metadata)
+        self.recorder.add_metadata(records)
+        return records
+
+    def until_recorder_ready(self, records: dict) -> None:
+        # The loop topics are direct calls here; the events go through DDS even so (they are latched, not loop
+        # topics): the recorder's reader must be matched before the run, or a short run ends before it ever is.
+        _wait(self.plant, lambda: self.plant.events_pub.get_subscription_count() > 0,
+              f"the recorder to match {contract.PLANT_EVENTS}")
+
+    def run_plant(self) -> None:
         from quartercar_common.node_support import StartupError
 
-        started = time.monotonic()
-        result = RunResult(scenario, output, self.domain_id)
-        events = PlantEvents(new_run_id())
-        created = []
-        intra_process.disable()  # a fresh bus: nothing of the last run's nodes is left on it
         try:
-            specs, plant, recorder, created = self._compose(scenario, output, events)
-            result.phase_s["nodes_visible"] = time.monotonic() - started
-            by_name = {node.get_name(): node for node in created}
-            parameters = {spec.name: _parameters(by_name[spec.name]) for spec in specs}
-            recorder.add_metadata(provenance(scenario, parameters, self.domain_id, extra_metadata))
-            result.phase_s["recorder_ready"] = time.monotonic() - started
-            # The events go through DDS even here (they are latched, not loop topics): the recorder's reader
-            # must be matched before the run, or a short run ends before it ever is.
-            _wait(plant, lambda: plant.events_pub.get_subscription_count() > 0,
-                  f"the recorder to match {contract.PLANT_EVENTS}")
-            try:
-                plant.run()
-            except StartupError as error:
-                raise RunError(f"plant: {error}") from None
-            result.phase_s["plant_done"] = time.monotonic() - started
+            self.plant.run()
+        except StartupError as error:
+            raise RunError(f"plant: {error}") from None
+        self.events.finish(self.result)
 
-            def every_event_recorded() -> bool:
-                recorder.drain()
-                return recorder.writer.message_counts.get(contract.PLANT_EVENTS, 0) >= len(events.events)
-            _wait(plant, every_event_recorded, "the recorder to receive every event")
-            recorder.drain_until_quiet()
-            events.finish(result)
-            result.recorder_counts = dict(recorder.writer.message_counts)
-            recorder.finish()
-        finally:
-            for node in reversed(created):
-                node.destroy_node()
-            intra_process.disable()
-        result.phase_s["stopped"] = time.monotonic() - started
-        return result
+    def until_recorded(self, records: dict) -> None:
+        recorder, events = self.recorder, self.events
+
+        def every_event_recorded() -> bool:
+            recorder.drain()
+            return recorder.writer.message_counts.get(contract.PLANT_EVENTS, 0) >= len(events.events)
+        _wait(self.plant, every_event_recorded, "the recorder to receive every event")
+        recorder.drain_until_quiet()
+
+    def end_run(self) -> None:
+        self.result.recorder_counts = dict(self.recorder.writer.message_counts)
+        self.recorder.finish()
+
+    def stop(self) -> None:
+        from quartercar_common import intra_process
+
+        for node in reversed(self.created):
+            node.destroy_node()
+        intra_process.disable()
 
 
 def _wait(plant, predicate, what: str, timeout: float = 10.0) -> None:

@@ -8,6 +8,9 @@
 4. The plant's events are collected (PlantEvents) until its final one, the recorder's counts until they hold
    every message of the run (RecorderStatus.received_all).
 5. PlantEvents.finish(): the RunResult's status, message and summary from the plant's events.
+
+`execute` holds the order of these steps, once: each engine that runs nodes gives it a RunSteps, its way of
+doing each step (runner.ProcessRun over DDS, inprocess.InProcessRun by direct calls).
 """
 from __future__ import annotations
 
@@ -15,6 +18,8 @@ import json
 import os
 import time
 import uuid
+from collections.abc import Callable
+from typing import Protocol
 
 from quartercar_common import contract
 from quartercar_plant.sensors import publishes_true_state
@@ -36,6 +41,48 @@ def prepare(output: str, log_dir: str | None = None) -> tuple[str, str]:
 
 def new_run_id() -> str:
     return uuid.uuid4().hex
+
+
+class RunSteps(Protocol):
+    """One run's steps of the protocol, as an engine carries them out."""
+
+    def start_nodes(self) -> None:
+        """Every node of the run, the recorder first, until all are up."""
+
+    def send_provenance(self) -> dict:
+        """The run's provenance records to the recorder; returned."""
+
+    def until_recorder_ready(self, records: dict) -> None:
+        """Until the recorder has the records and would record the first message of every loop topic."""
+
+    def run_plant(self) -> None:
+        """Start the plant and take its events until its final one; the result's status from them."""
+
+    def until_recorded(self, records: dict) -> None:
+        """Until the recorder holds every message of the run (or, realtime, has stopped receiving)."""
+
+    def end_run(self) -> None:
+        """What follows a run that went to its end: the plant let go, the recorder's counts."""
+
+    def stop(self) -> None:
+        """Every node stopped, whether or not the run went to its end."""
+
+
+def execute(steps: RunSteps, phase: Callable[[str], None]) -> None:
+    """The protocol's steps in their one order, each phase timed by phase(name); stop() whatever happens."""
+    try:
+        steps.start_nodes()
+        phase("nodes_visible")
+        records = steps.send_provenance()
+        steps.until_recorder_ready(records)
+        phase("recorder_ready")
+        steps.run_plant()
+        phase("plant_done")
+        steps.until_recorded(records)
+        steps.end_run()
+    finally:
+        steps.stop()
+    phase("stopped")
 
 
 class PlantEvents:

@@ -17,6 +17,7 @@ import time
 
 from quartercar_common import contract
 from quartercar_common.discovery import discovery_defaults, udp_only_environment
+from quartercar_scenario import run_protocol
 from quartercar_scenario.cpu_layout import available_cpus, cpu_layout, describe
 from quartercar_scenario.domain_check import (
     DomainTaken,
@@ -37,8 +38,8 @@ from quartercar_scenario.processes import (
     Scheduling,
     foxglove_spec,
     launch,
-    stop,
 )
+from quartercar_scenario.processes import stop as stop_processes
 from quartercar_scenario.provenance import provenance
 from quartercar_scenario.run_protocol import PlantEvents, RecorderStatus, new_run_id, prepare
 from quartercar_scenario.run_result import RunError, RunResult
@@ -240,30 +241,28 @@ class ProcessRun:
 
         node = self.runner.node
         # Latched, so per run: a later run's plant must not see this run's start.
-        start_pub = node.create_publisher(Empty, contract.PLANT_START, contract.latched_qos())
-        metadata_pub = node.create_publisher(String, contract.RECORDER_METADATA, contract.latched_qos())
+        self.start_pub = node.create_publisher(Empty, contract.PLANT_START, contract.latched_qos())
+        self.metadata_pub = node.create_publisher(String, contract.RECORDER_METADATA, contract.latched_qos())
         if self.runner.pin_cpus:
             self.cpus = cpu_layout([s.name for s in [self.recorder, *self.specs]], available_cpus())
             self.runner.log(f"CPUs: {describe(self.cpus)}")
         try:
-            self.start_nodes()
-            provenance_records = self.until_recorder_ready(lambda text: metadata_pub.publish(String(data=text)))
-            self.runner.start_intakes()
-            start_pub.publish(Empty())
-            self.until_plant_done()
-            self.until_recorded(provenance_records)
-            self.stop_plant()
+            run_protocol.execute(self, self.phase)
         finally:
-            stop(list(reversed(self.processes)))
-            node.destroy_publisher(start_pub)
-            node.destroy_publisher(metadata_pub)
+            node.destroy_publisher(self.start_pub)
+            node.destroy_publisher(self.metadata_pub)
         recorder = self.processes[0] if self.processes else None
         if recorder is not None and recorder.process.returncode not in (0, None):
             raise RunError(f"{recorder.spec.name} exited with code {recorder.process.returncode}: "
                            f"{recorder.last_error()}")
-        self.result.recorder_counts = dict(self.status.counts)
-        self.phase("stopped")
         return self.result
+
+    def end_run(self) -> None:
+        self.stop_plant()
+        self.result.recorder_counts = dict(self.status.counts)
+
+    def stop(self) -> None:
+        stop_processes(list(reversed(self.processes)))
 
     # processes -------------------------------------------------------------------
     def start(self, spec: NodeSpec, command: list[str] | None = None, nice: int = 0) -> NodeProcess:
@@ -302,7 +301,6 @@ class ProcessRun:
         node = self.runner.node
         self.wait(lambda: all(n in node.get_node_names() for n in names), 30,
                   lambda: f"the nodes to start ({self.nodes_missing()})", self.processes)
-        self.phase("nodes_visible")
 
     def nodes_missing(self) -> str:
         missing = [s for s in self.specs if s.name not in self.runner.node.get_node_names()]
@@ -319,28 +317,36 @@ class ProcessRun:
         return next((p for p in self.processes if p.spec.name == "plant"), None)
 
     # the protocol with the recorder ------------------------------------------------
-    def until_recorder_ready(self, send_metadata) -> dict:
-        """The run's provenance to the recorder, then until it sees every topic and the writers' side of those
-        matches has had its moment too (discovery is asymmetric: a topic's first samples could miss the
-        recording). The moment counts from when the recorder first saw them all: the parameter reads since then
-        count. The provenance records, returned."""
+    def send_provenance(self) -> dict:
+        """The provenance, with every node's parameters as its parameter services give them, to the recorder."""
+        from std_msgs.msg import String
+
         check = lambda: self.check_alive(self.processes)  # noqa: E731
         records = provenance(self.scenario, {spec.name: self.runner.node_parameters(spec.name, check_alive=check)
                                              for spec in self.specs}, self.runner.domain_id, self.extra_metadata)
-        send_metadata(json.dumps(records))
+        self.metadata_pub.publish(String(data=json.dumps(records)))
+        return records
+
+    def until_recorder_ready(self, records: dict) -> None:
+        """Until the recorder sees every topic and the writers' side of those matches has had its moment too
+        (discovery is asymmetric: a topic's first samples could miss the recording). The moment counts from
+        when the recorder first saw them all: the parameter reads since then count."""
         topics = self.loop_topics
         self.wait(lambda: not self.status.missing(records, topics), 30,
                   lambda: f"the recorder to see every topic ({self.status.missing(records, topics)})", self.processes)
-        self.phase("recorder_ready")
         if self.scheduling is not None and not self.composed:
             self.scheduling.schedule_recorder_threads(self.processes[0])
         seen_at = self.status.all_seen_at(records, topics)
         while time.monotonic() < seen_at + WRITER_SIDE_SETTLE_S:
             self.runner.spin(min(0.05, seen_at + WRITER_SIDE_SETTLE_S - time.monotonic()))
-        return records
 
-    def until_plant_done(self) -> None:
-        """Until the plant's final event (a fault injected on the way, if asked); the result's status from it."""
+    def run_plant(self) -> None:
+        """The plant started, until its final event (a fault injected on the way, if asked); the result's status
+        from it."""
+        from std_msgs.msg import Empty
+
+        self.runner.start_intakes()
+        self.start_pub.publish(Empty())
         budget = max(120.0, 20 * self.scenario.duration)
         if self.scenario.kill_controller_at is not None:
             kill_active_controller_at(self, budget)
@@ -348,7 +354,6 @@ class ProcessRun:
         if not self.events.final():
             raise RunError("the plant exited without its end of run reaching simulate (see its log: "
                            f"{next(p.log_path for p in self.processes if p.spec.name in ('plant', CONTAINER))})")
-        self.phase("plant_done")
         # The plant's run is over (a diverged plant exits non-zero on purpose); a container serves on.
         if self.events.summary() is None:
             self.wait(lambda: self.events.summary() is not None, 10, "the plant's summary", self.alive_after_plant())
