@@ -47,8 +47,9 @@ STATUS_PENDING_TOPICS = "pending_topics"  # topics not yet subscribed
 STATUS_PUBLISHER_COUNTS = "publisher_counts"  # {topic: publishers seen}
 STATUS_METADATA_RECORDS = "metadata_records"  # metadata records received
 STATUS_FOREIGN_MESSAGES = "foreign_messages"  # {topic: messages dropped from publishers not of the run}
-# The plant's events (JSON on PLANT_EVENTS, key "event") that end its run; "finished" carries the summary.
-FINISHED, DIVERGED, ROAD_LOST = "finished", "diverged", "road_lost"
+# The plant's events (JSON on PLANT_EVENTS, key "event"): the first of a run, and those that end it ("finished"
+# carries the summary).
+STARTED, FINISHED, DIVERGED, ROAD_LOST = "started", "finished", "diverged", "road_lost"
 FINAL_EVENTS = (FINISHED, DIVERGED, ROAD_LOST)
 
 # Step-tied answers in lockstep (also published in realtime, for the record)

@@ -57,20 +57,10 @@ from quartercar_controller.interface import (
     make_parameters,
     parameter_specs,
 )
-from quartercar_controller.schedule import CONTROL_PERIOD, ControlSchedule
+from quartercar_controller.schedule import DEFAULT_CONTROLLER, HOST_PARAMETERS, ControlSchedule
 
 PAIRING_DEPTH = 1000  # states or road samples kept while their partner is on its way
 CORNER_NAME = re.compile(r"|[a-z]+(_[a-z]+)?")
-DEFAULT_CONTROLLER = "pid"
-CONTROLLER = SettingSpec("controller", str, DEFAULT_CONTROLLER, "", "registered controller this node runs "
-                         "(quartercar controllers lists them)", read_only=True)
-CORNER = SettingSpec("corner", str, "", "", "corner of a half or full car to control; '' for the quarter car",
-                     read_only=True)
-TIME_STEP = SettingSpec("time_step", float, 1e-3, "s", "the plant's time step: the control period unless "
-                        "control_period is set", minimum=0.0, exclusive_minimum=True, read_only=True)
-
-
-HOST_PARAMETERS = (CONTROLLER, CORNER, CONTROL_PERIOD, TIME_STEP)  # declared for every controller
 
 
 def requested_controller(cli_args: list[str] | None) -> str | None:

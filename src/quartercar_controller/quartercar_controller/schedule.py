@@ -29,3 +29,15 @@ class ControlSchedule:
         while self._next_ns <= time_ns:
             self._next_ns += self.period_ns
         return True
+
+
+DEFAULT_CONTROLLER = "pid"
+CONTROLLER = SettingSpec("controller", str, DEFAULT_CONTROLLER, "", "registered controller this node runs "
+                         "(quartercar controllers lists them)", read_only=True)
+CORNER = SettingSpec("corner", str, "", "", "corner of a half or full car to control; '' for the quarter car",
+                     read_only=True)
+TIME_STEP = SettingSpec("time_step", float, 1e-3, "s", "the plant's time step: the control period unless "
+                        "control_period is set", minimum=0.0, exclusive_minimum=True, read_only=True)
+# Declared by the controller node for every controller, besides the controller's own Parameters (one source:
+# the node declares them, a Scenario routes --set by them).
+HOST_PARAMETERS = (CONTROLLER, CORNER, CONTROL_PERIOD, TIME_STEP)

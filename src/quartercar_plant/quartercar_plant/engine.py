@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable
 from typing import Protocol
 
+from quartercar_common import contract
 from quartercar_plant.actuator import Actuator, ActuatorSettings
 from quartercar_plant.sensors import Sensors, SensorSettings
 from quartercar_plant.stepping import (
@@ -179,7 +180,7 @@ class PlantEngine:
         self._log("info", f"{loop.mode}: {'unlimited' if steps is None else steps} steps of "
                           f"{loop.time_step * 1e3:g} ms")
         vehicle = {} if car.model == "quarter" else {"model": car.model, "vehicle_speed": car.settings.vehicle_speed}
-        self.transport.event("started", mode=loop.mode, time_step=loop.time_step, steps=steps,
+        self.transport.event(contract.STARTED, mode=loop.mode, time_step=loop.time_step, steps=steps,
                              parameters=car.params.as_dict(),
                              forces_stamped=all(c.forces.use_stamped for c in self.channels),
                              roads_stamped=all(b.use_stamped for b in self.roads), **vehicle)
@@ -191,7 +192,7 @@ class PlantEngine:
         finally:
             self._end_spans(self.stats.steps)
             summary = self.summary()
-            self.transport.event("finished", **summary)
+            self.transport.event(contract.FINISHED, **summary)
             self._log("info", "finished: " + json.dumps(summary))
         return summary
 
@@ -238,7 +239,7 @@ class PlantEngine:
                 why = transport.silence_reason() or f"no answer within answer_timeout={timeout} s"
                 message = f"the road did not answer step {k} ({why}); stopping"
                 self._log("error", message)
-                transport.event("road_lost", step=k, message=message)
+                transport.event(contract.ROAD_LOST, step=k, message=message)
                 self.exit_code = EXIT_ROAD_LOST
                 break
             if not ok:
@@ -506,7 +507,7 @@ class PlantEngine:
         message = (f"state diverged at t={k * self.loop.time_step:.3f} s: body {body:.3g} m, "
                    f"wheel {wheel:.3g} m from the road{where}, beyond divergence_limit={limit} m (unstable gains?)")
         self._log("error", message)
-        self.transport.event("diverged", step=k, message=message)
+        self.transport.event(contract.DIVERGED, step=k, message=message)
         self.exit_code = EXIT_DIVERGED
         return True
 

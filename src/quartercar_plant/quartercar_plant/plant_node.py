@@ -37,10 +37,11 @@ from quartercar_common.run_endpoints import RunEndpoints, graph_publishers
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.description import robot_description
 from quartercar_plant.engine import PlantEngine, RoadSilentError, StepMessages
-from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
+from quartercar_plant.model import STANDARD_GRAVITY
+from quartercar_plant.node_settings import PHYSICAL_PARAMETERS
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import AnswerBuffer, CornerChannel, LoopSettings, corner_node_name
-from quartercar_plant.vehicles import ModelSettings, QuarterCarPlant, VehicleParameters, VehiclePlant
+from quartercar_plant.vehicles import ModelSettings, QuarterCarPlant, VehiclePlant
 
 MATCH_SETTLE_S = 0.25       # peers seen this long before the start: their side of the match is done too
 EVENTS_ACK_LIMIT_S = 5.0    # at the end: at most this long for the readers to acknowledge the last samples
@@ -53,7 +54,7 @@ class PlantNode(Node):
         super().__init__("plant", **node_options)
         self.model = ModelSettings(**declare_settings(self, ModelSettings))
         # Only the chosen model's parameters are declared: a quarter car has no pitch inertia.
-        self.params_class = QuarterCarParameters if self.model.model == "quarter" else VehicleParameters
+        self.params_class = PHYSICAL_PARAMETERS[self.model.model]
         physical = declare_settings(self, self.params_class)
         loop = LoopSettings(**declare_settings(self, LoopSettings))
         self.params = self.params_class(**physical)
@@ -351,7 +352,7 @@ class PlantNode(Node):
         return self.get_clock().now().nanoseconds
 
     def event(self, name: str, **fields) -> None:
-        if name == "finished":
+        if name == contract.FINISHED:
             fields["foreign_messages"] = self.endpoints.total
         self.events_pub.publish(String(data=json.dumps({"event": name, "run_id": self.loop.run_id, **fields})))
 

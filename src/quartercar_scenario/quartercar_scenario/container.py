@@ -59,11 +59,11 @@ def load_composition(path: str) -> list[dict]:
 
 def node_class(package: str, executable: str):
     if package == CONTROLLER_PACKAGE:
+        from quartercar_controller.built_in import controller_of_executable
         from quartercar_controller.controller_node import ControllerNode
 
         # pid_controller, lqr_controller, ...: the node with that controller; controller_node: -p controller:=
-        preset = None if executable == CONTROLLER_NODE else executable.removesuffix("_controller")
-        return functools.partial(ControllerNode, preset)
+        return functools.partial(ControllerNode, controller_of_executable(executable))
     module, _, name = NODE_CLASSES[(package, executable)].partition(":")
     return getattr(importlib.import_module(module), name)
 

@@ -102,7 +102,7 @@ class PlantEvents:
         self.events.append({"event": name, **fields})
 
     def started(self) -> bool:
-        return any(e["event"] == "started" for e in self.events)
+        return any(e["event"] == contract.STARTED for e in self.events)
 
     def final(self) -> dict | None:
         """The event that ended the plant's run, if it came."""

@@ -21,17 +21,14 @@ from quartercar_common.settings import SettingSpec
 from quartercar_common.yaml_file import YamlFileError, load_yaml_text
 from quartercar_controller import interface
 from quartercar_controller.pid import PidController
-from quartercar_controller.schedule import CONTROL_PERIOD
-from quartercar_plant.actuator import ActuatorSettings
+from quartercar_controller.schedule import HOST_PARAMETERS
 from quartercar_plant.model import QuarterCarParameters
+from quartercar_plant.node_settings import declared_settings
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings, corner_node_name
 from quartercar_plant.vehicles import CORNERS, TRACKS, ModelSettings, VehicleParameters
 from road_profile.roads import RECORDED, peak_height, pick_road, road_names, road_node_specs
 
-# Declared by the controller node for every controller, besides the controller's own Parameters.
-CONTROLLER_NODE_SPECS = (CONTROL_PERIOD, LoopSettings.spec("time_step"))
-CONTROLLER_NODE_PARAMETERS = {spec.name for spec in CONTROLLER_NODE_SPECS}
 # The controller of a run whose controller is a user's executable (--controller-command): its node is
 # user_controller, whatever the executable calls it (remapped with __node:=, as ros2 launch's name= does).
 USER_CONTROLLER = "user"
@@ -53,14 +50,13 @@ def pid_presets() -> tuple[str, ...]:
 def node_specs() -> dict[str, dict[str, SettingSpec]]:
     """The specs of the parameters each node declares, by node name (a controller's: <name>_controller):
     the settings classes the nodes declare their parameters from, so a value is checked by the node's rule."""
-    plant = (QuarterCarParameters, LoopSettings, ActuatorSettings, SensorSettings, ModelSettings, VehicleParameters)
     out = {
-        "plant": {spec.name: spec for cls in plant for spec in cls.specs()},
+        "plant": {spec.name: spec for cls in declared_settings() for spec in cls.specs()},
         "road": {spec.name: spec for profile in road_names() for spec in road_node_specs(profile)},
     }
     for name in controller_names():
         specs = interface.parameter_specs(interface.controller_class(name))
-        out[Scenario.node_name(name)] = {spec.name: spec for spec in (*specs, *CONTROLLER_NODE_SPECS)}
+        out[Scenario.node_name(name)] = {spec.name: spec for spec in (*specs, *HOST_PARAMETERS)}
     return out
 
 
@@ -82,7 +78,7 @@ def preset_gains(preset: str) -> dict[str, float]:
 OWNED_PARAMETERS = {
     "mode": "mode", "duration": "duration", "time_step": "time_step", "profile": "profile",
     "use_sim_time": "mode", "switch_schedule": "swaps", "active_controller": "controller", "track": "right_road",
-    "corner": "model", "autostart": "", "min_state_subscribers": "", "run_id": "",
+    "corner": "model", "controller": "controller", "autostart": "", "min_state_subscribers": "", "run_id": "",
 }
 
 

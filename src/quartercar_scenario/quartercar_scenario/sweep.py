@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from quartercar_analysis.report import write_tables
 from quartercar_analysis.run import added_metric_keys
 from quartercar_analysis.sweep_plot import plot_sweep
+from quartercar_common import contract
 from quartercar_scenario.study_file import PROFILE_AXIS, Study, StudyRun
 from quartercar_scenario.sweep_task import run_budget_s, run_task, simulate_arguments
 from quartercar_scenario.tables import markdown_table, text_table
@@ -25,7 +26,7 @@ STUDIES_SHARE = "studies"  # share/quartercar_scenario/studies/*.yaml: the shipp
 # Besides the study's own metrics, the table always has these, and the keys of every other registered metric
 # (quartercar_analysis.run.added_metric_keys; the json has every metric).
 # A diverged run is a result (an unstable loop, §4.5); a lost road, a timeout or an error is not.
-RESULT_STATUSES = ("finished", "diverged")
+RESULT_STATUSES = (contract.FINISHED, contract.DIVERGED)
 TABLE_METRICS = ("rise_time_s", "settling_time_s", "overshoot_pct", "peak_body_displacement_m",
                  "rms_body_accel_mps2", "max_suspension_travel_m", "max_dynamic_tire_force_n", "rms_force_n")
 
