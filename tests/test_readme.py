@@ -9,7 +9,8 @@ COMMAND = "quartercar simulate --profile step --controller pid --duration 5"
 
 
 def _metric_lines(text: str) -> list[str]:
-    lines = text[text.index("recording: "):].splitlines()[1:]
+    """The indented metric lines after `recording:` (a processes run also says its ROS domain among them)."""
+    lines = [line for line in text[text.index("recording: "):].splitlines()[1:] if line.startswith("  ")]
     shown = lines[:next(i for i, line in enumerate(lines) if line.startswith("  (")) + 1]
     return [re.sub(r"^(  wall_time_s +).*", r"\1-", line) for line in shown]
 
