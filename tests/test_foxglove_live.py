@@ -66,10 +66,12 @@ def live(tmp_path_factory, realtime_module_slot):
     # The latched URDF comes once, at the subscription: take it before the parameter calls, during which the
     # client keeps only its newest 10,000 frames (3 loop topics at 1 kHz).
     got["urdf"] = client.message(ids[contract.ROBOT_DESCRIPTION], timeout=30)
-    got["kp"] = client.parameters({"op": "getParameters", "parameterNames": ["/pid_controller.kp"]})
+    # The bridge runs at nice 10 beside SCHED_FIFO nodes: on a loaded machine its answers can take seconds.
+    got["kp"] = client.parameters({"op": "getParameters", "parameterNames": ["/pid_controller.kp"]}, timeout=30)
     got["set"] = client.parameters({"op": "setParameters",
-                                    "parameters": [{"name": "/pid_controller.kp", "value": 2100}]})
-    got["kp_after"] = client.parameters({"op": "getParameters", "parameterNames": ["/pid_controller.kp"]})
+                                    "parameters": [{"name": "/pid_controller.kp", "value": 2100}]}, timeout=30)
+    got["kp_after"] = client.parameters({"op": "getParameters", "parameterNames": ["/pid_controller.kp"]},
+                                        timeout=30)
     got["joint"] = client.message(ids[contract.PLANT_JOINT_STATES], timeout=60)
     got["force"] = client.message(ids[contract.ACTUATOR_FORCE], timeout=30)
     # /tf until the body is drawn somewhere else than in its first message: the road steps up at 0.5 s.
