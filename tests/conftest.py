@@ -11,6 +11,18 @@ def pytest_configure(config):
         raise pytest.UsageError("source ros2_ws/install/setup.sh first (make test does)")
 
 
+@pytest.fixture
+def rclpy_initialised():
+    """rclpy initialised in this process for the test, and shut down after, unless it already was."""
+    import rclpy
+    own = not rclpy.ok()
+    if own:
+        rclpy.init()
+    yield
+    if own:
+        rclpy.shutdown()
+
+
 @pytest.fixture(scope="module")
 def runner(module_domain):
     from quartercar_scenario.runner import Runner

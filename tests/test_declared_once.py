@@ -2,7 +2,6 @@
 declares exactly the specs of node_settings.declared_settings(model), a controller node its controller's
 Parameters and schedule.HOST_PARAMETERS, the road node road_node_specs(profile)."""
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 
 from quartercar_controller.controller_node import ControllerNode
@@ -15,14 +14,9 @@ from road_profile.roads import road_node_specs
 IMPLICIT = {"use_sim_time", "start_type_description_service"}  # rclpy's own
 
 
-@pytest.fixture(scope="module", autouse=True)
-def ros():
-    own = not rclpy.ok()
-    if own:
-        rclpy.init()
-    yield
-    if own:
-        rclpy.shutdown()
+@pytest.fixture(autouse=True)
+def ros(rclpy_initialised):
+    return rclpy_initialised
 
 
 def declared(node) -> set[str]:

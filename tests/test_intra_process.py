@@ -19,17 +19,12 @@ from quartercar_common.loop_subscriptions import (
 
 
 @pytest.fixture
-def node():
-    own = not rclpy.ok()
-    if own:
-        rclpy.init()
+def node(rclpy_initialised):
     intra_process.enable()
     n = rclpy.create_node("intra_process_test")
     yield n
     intra_process.disable()
     n.destroy_node()
-    if own:
-        rclpy.shutdown()
 
 
 def subscribe(node, msg_type, topic, raw):

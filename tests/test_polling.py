@@ -16,13 +16,8 @@ from quartercar_common.node_support import drive_sim_clock  # noqa: E402
 
 
 @pytest.fixture
-def context():
-    own = not rclpy.ok()
-    if own:
-        rclpy.init()
-    yield
-    if own:
-        rclpy.shutdown()
+def context(rclpy_initialised):
+    return rclpy_initialised
 
 
 def make_node(name, sim_time: bool):

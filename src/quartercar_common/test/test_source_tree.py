@@ -54,7 +54,7 @@ def test_no_function_over_80_lines():
     assert long == []
 
 
-# A figure measured on some machine, in a comment or docstring: "~25 µs here", "about 20 us each", "368 steps/s".
+# A figure measured on some machine, in a comment or docstring: "~N µs here", "about N us each", "N steps/s".
 MEASUREMENT = re.compile(r"((~|≈|\babout )\s?\d[\d,.]*\s?(µs|us|ns|ms|s|%|x)(?![\w/])"
                          r"|\d[\d,.]*\s?(µs|us|ns|ms)\b[^\n]*\b(here|against)\b|\d[\d,.]*\s?steps/s)")
 
