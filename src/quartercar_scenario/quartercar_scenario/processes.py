@@ -101,15 +101,17 @@ def launch(spec: NodeSpec, log_dir: str, environ: dict, command: list[str] | Non
     return NodeProcess(spec, process, log_path)
 
 
-def stop(processes: list[NodeProcess], timeout: float = 10.0) -> None:
-    """SIGINT each one still running, then wait; SIGKILL those that have not exited within timeout."""
+def stop(processes: list[NodeProcess], timeout: float = 10.0, each_at_least: float = 5.0) -> None:
+    """SIGINT each one still running, then wait; SIGKILL those that have not exited within timeout, each given at
+    least each_at_least s of its own (the recorder, waited last, closes its file: a slow exit of the others on a
+    loaded machine must not leave it no time)."""
     for p in processes:
         if p.process.poll() is None:
             p.process.send_signal(signal.SIGINT)
     deadline = time.monotonic() + timeout
     for p in processes:
         try:
-            p.process.wait(max(0.1, deadline - time.monotonic()))
+            p.process.wait(max(each_at_least, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
             p.process.kill()
             p.process.wait()
