@@ -14,6 +14,7 @@ to p = Mu x2' - ct x3, which absorbs ct x3' so that the only road input is x3.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +23,8 @@ import scipy.linalg
 from quartercar_common.settings import POSITIVE, SettingError, Settings, SettingSpec, setting
 
 STANDARD_GRAVITY = 9.80665  # m/s^2
+# A stop's clearance: >= 0 m, inf (the default) for no stop; ROS parameters and params files carry .inf.
+CLEARANCE = {"minimum": 0.0, "finite": False}
 
 
 class ParameterError(SettingError):
@@ -46,10 +49,40 @@ class QuarterCarParameters(Settings):
     suspension_damping: float = setting(1200.0, "N s/m", "cs, damper between body and wheel", **POSITIVE)
     tire_stiffness: float = setting(180000.0, "N/m", "kt, tire between wheel and road", **POSITIVE)
     tire_damping: float = setting(800.0, "N s/m", "ct, tire damping", **POSITIVE)
+    # The nonlinear corner (corner.py), every feature off by default: the linear model above, bit for bit.
+    tire_lift_off: bool = setting(False, "", "the tire only pushes: the wheel leaves the road where its total force "
+                                  "(Mb + Mu) g + kt (x3 - x2) + ct (x3' - x2') would pull")
+    bump_stop_clearance: float = setting(math.inf, "m", "compression x2 - x1 from static at which the bump stop "
+                                         "engages; inf: no stop", **CLEARANCE)
+    bump_stop_stiffness: float = setting(200000.0, "N/m", "the bump stop's force per m of penetration", **POSITIVE)
+    rebound_stop_clearance: float = setting(math.inf, "m", "extension x1 - x2 from static at which the rebound "
+                                            "stop engages; inf: no stop", **CLEARANCE)
+    rebound_stop_stiffness: float = setting(100000.0, "N/m", "the rebound stop's force per m of penetration",
+                                            **POSITIVE)
+    suspension_damping_rebound: float = setting(0.0, "N s/m", "damping while the suspension extends (x1' - x2' > 0); "
+                                                "0: suspension_damping", minimum=0.0)
 
     @property
     def static_tire_load_n(self) -> float:
         return (self.sprung_mass + self.unsprung_mass) * STANDARD_GRAVITY
+
+    @property
+    def rebound_damping(self) -> float:
+        """The damping in force while the suspension extends (N s/m)."""
+        return self.suspension_damping_rebound or self.suspension_damping
+
+    @property
+    def nonlinear(self) -> bool:
+        """Whether any feature of the nonlinear corner is on (then corner.py integrates it)."""
+        return nonlinear_corner(self.tire_lift_off, self.bump_stop_clearance, self.rebound_stop_clearance,
+                                self.suspension_damping, self.rebound_damping)
+
+
+def nonlinear_corner(tire_lift_off: bool, bump_stop_clearance: float, rebound_stop_clearance: float,
+                     suspension_damping: float, rebound_damping: float) -> bool:
+    """True if a corner with these settings leaves the linear model: the one rule of every model."""
+    return (tire_lift_off or math.isfinite(bump_stop_clearance) or math.isfinite(rebound_stop_clearance)
+            or rebound_damping != suspension_damping)
 
 
 def continuous_state_space(params: QuarterCarParameters) -> tuple[np.ndarray, np.ndarray]:
@@ -168,6 +201,17 @@ class QuarterCar:
         self._load(discretize(params, self.time_step))
         self._xi = (x1, v1, x2, params.unsprung_mass * v2 - params.tire_damping * self._road)
         self._update_physical()
+
+    def set_state(self, physical, road: float, force: float) -> None:
+        """Take over a physical state [x1, v1, x2, v2], the road under it and the force held (another integrator's)."""
+        x1, v1, x2, v2 = (float(v) for v in physical)
+        self._road, self._force = float(road), float(force)
+        self._xi = (x1, v1, x2, self.params.unsprung_mass * v2 - self.params.tire_damping * self._road)
+        self._update_physical()
+
+    def carry_over(self, other) -> None:
+        """The state of another quarter-car integrator (a parameter change that switches integrators)."""
+        self.set_state(other.physical_state, other.road_height, other.applied_force)
 
     def step(self, force: float, road_next: float) -> None:
         """Advance from t_k to t_k+1 with force held and the road linear to road_next."""

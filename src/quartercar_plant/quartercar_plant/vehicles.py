@@ -31,11 +31,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from quartercar_common.settings import POSITIVE, Settings, setting
+from quartercar_plant.corner import NonlinearQuarterCar, PiecewiseLinearCorners, suspension_forces
 from quartercar_plant.model import (
+    CLEARANCE,
     ParameterError,
     QuarterCar,
     QuarterCarParameters,
     hold_discretization,
+    nonlinear_corner,
     require_positive_finite,
 )
 
@@ -47,6 +50,11 @@ CORNERS = {"quarter": ("",), "half": ("front", "rear"),
 TRACKS = {"quarter": ("",), "half": ("",), "full": ("left", "right")}
 BODY_COORDINATES = {"quarter": ("body",), "half": ("body_heave", "body_pitch"),
                     "full": ("body_heave", "body_pitch", "body_roll")}
+
+
+# The nonlinear corner's per-axle settings: VehicleParameters' <axle>_<name> is QuarterCarParameters' <name>.
+CORNER_FEATURES = ("tire_lift_off", "bump_stop_clearance", "bump_stop_stiffness", "rebound_stop_clearance",
+                   "rebound_stop_stiffness", "suspension_damping_rebound")
 
 
 @dataclass(frozen=True)
@@ -76,6 +84,24 @@ class VehicleParameters(Settings):
     rear_tire_stiffness: float = setting(50000.0, "N/m", "per tire", **POSITIVE)
     front_tire_damping: float = setting(100.0, "N s/m", "per tire", **POSITIVE)
     rear_tire_damping: float = setting(100.0, "N s/m", "per tire", **POSITIVE)
+    # The nonlinear corner (corner.py) on every wheel, off by default; the stops and rebound damping per axle.
+    front_tire_lift_off: bool = setting(False, "", "per tire: it only pushes, the wheel leaves the road where its "
+                                        "total force would pull")
+    rear_tire_lift_off: bool = setting(False, "", "per tire")
+    front_bump_stop_clearance: float = setting(math.inf, "m", "per wheel: compression from static at which the "
+                                               "bump stop engages; inf: no stop", **CLEARANCE)
+    rear_bump_stop_clearance: float = setting(math.inf, "m", "per wheel; inf: no stop", **CLEARANCE)
+    front_bump_stop_stiffness: float = setting(50000.0, "N/m", "per wheel: force per m of penetration", **POSITIVE)
+    rear_bump_stop_stiffness: float = setting(50000.0, "N/m", "per wheel", **POSITIVE)
+    front_rebound_stop_clearance: float = setting(math.inf, "m", "per wheel: extension from static at which the "
+                                                  "rebound stop engages; inf: no stop", **CLEARANCE)
+    rear_rebound_stop_clearance: float = setting(math.inf, "m", "per wheel; inf: no stop", **CLEARANCE)
+    front_rebound_stop_stiffness: float = setting(50000.0, "N/m", "per wheel", **POSITIVE)
+    rear_rebound_stop_stiffness: float = setting(50000.0, "N/m", "per wheel", **POSITIVE)
+    front_suspension_damping_rebound: float = setting(0.0, "N s/m", "per wheel, while the suspension extends; 0: "
+                                                      "front_suspension_damping", minimum=0.0)
+    rear_suspension_damping_rebound: float = setting(0.0, "N s/m", "per wheel, while the suspension extends; 0: "
+                                                     "rear_suspension_damping", minimum=0.0)
 
     @property
     def wheelbase(self) -> float:
@@ -94,7 +120,8 @@ class VehicleParameters(Settings):
             suspension_stiffness=getattr(self, f"{axle}_suspension_stiffness"),
             suspension_damping=getattr(self, f"{axle}_suspension_damping"),
             tire_stiffness=getattr(self, f"{axle}_tire_stiffness"),
-            tire_damping=getattr(self, f"{axle}_tire_damping"))
+            tire_damping=getattr(self, f"{axle}_tire_damping"),
+            **{name: getattr(self, f"{axle}_{name}") for name in CORNER_FEATURES})
 
 
 @dataclass(frozen=True)
@@ -124,6 +151,31 @@ class CornerLayout:
     suspension_damping: np.ndarray
     tire_stiffness: np.ndarray
     tire_damping: np.ndarray
+    # The nonlinear corner (corner.py), per corner; the defaults are the linear model.
+    tire_lift_off: np.ndarray | None = None          # bool per corner
+    static_tire_load: np.ndarray | None = None       # N, the tire's static load (W of the lift-off rule)
+    rebound_damping: np.ndarray | None = None        # N s/m while the suspension extends (None: suspension_damping)
+    bump_stop_clearance: np.ndarray | None = None    # m, inf: no stop
+    bump_stop_stiffness: np.ndarray | None = None
+    rebound_stop_clearance: np.ndarray | None = None
+    rebound_stop_stiffness: np.ndarray | None = None
+
+    @property
+    def nonlinear(self) -> bool:
+        """Whether any corner leaves the linear model (model.nonlinear_corner's rule)."""
+        return self.static_tire_load is not None and any(
+            nonlinear_corner(*values) for values in zip(
+                self.tire_lift_off, self.bump_stop_clearance, self.rebound_stop_clearance, self.suspension_damping,
+                self.rebound_damping))
+
+
+def _nonlinear_fields(quarter_cars: list[QuarterCarParameters]) -> dict:
+    """CornerLayout's nonlinear fields from each corner's quarter car."""
+    return {"tire_lift_off": np.array([q.tire_lift_off for q in quarter_cars]),
+            "static_tire_load": np.array([q.static_tire_load_n for q in quarter_cars]),
+            "rebound_damping": np.array([q.rebound_damping for q in quarter_cars]),
+            **{name: np.array([getattr(q, name) for q in quarter_cars]) for name in (
+                "bump_stop_clearance", "bump_stop_stiffness", "rebound_stop_clearance", "rebound_stop_stiffness")}}
 
 
 def _axle(corner: str) -> str:
@@ -146,7 +198,8 @@ def corner_layout(model: str, params: VehicleParameters) -> CornerLayout:
     per_corner = {name: np.array([getattr(params, f"{_axle(c)}_{name}") for c in corners])
                   for name in ("unsprung_mass", "suspension_stiffness", "suspension_damping", "tire_stiffness",
                                "tire_damping")}
-    return CornerLayout(corners, BODY_COORDINATES[model], inertia, geometry, **per_corner)
+    nonlinear = _nonlinear_fields([params.quarter_car(_axle(c)) for c in corners])
+    return CornerLayout(corners, BODY_COORDINATES[model], inertia, geometry, **per_corner, **nonlinear)
 
 
 def quarter_layout(params: QuarterCarParameters) -> CornerLayout:
@@ -154,7 +207,7 @@ def quarter_layout(params: QuarterCarParameters) -> CornerLayout:
     return CornerLayout(("",), BODY_COORDINATES["quarter"], np.array([params.sprung_mass]), np.eye(1),
                         np.array([params.unsprung_mass]), np.array([params.suspension_stiffness]),
                         np.array([params.suspension_damping]), np.array([params.tire_stiffness]),
-                        np.array([params.tire_damping]))
+                        np.array([params.tire_damping]), **_nonlinear_fields([params]))
 
 
 def continuous_state_space(layout: CornerLayout) -> tuple[np.ndarray, np.ndarray]:
@@ -197,8 +250,8 @@ def body_acceleration(layout: CornerLayout, corner_displacement, corner_velocity
                       wheel_velocity, forces) -> np.ndarray:
     """q'' = M^-1 G^T f from the corners' state and forces; works on one sample (n_c,) or a run (n, n_c),
     so that a recording's pitch and roll accelerations are the plant's own."""
-    f = (-layout.suspension_stiffness * (np.asarray(corner_displacement) - wheel_displacement)
-         - layout.suspension_damping * (np.asarray(corner_velocity) - wheel_velocity) + forces)
+    f = suspension_forces(layout, np.asarray(corner_displacement) - wheel_displacement,
+                          np.asarray(corner_velocity) - wheel_velocity, forces)
     return (f @ layout.geometry) / layout.body_inertia
 
 
@@ -242,6 +295,13 @@ class CornerVehicle:
         q, v, zw, dzw = self.body_position, self.body_velocity, self.wheel_displacement, self.wheel_velocity
         self._set_layout(layout)
         self._xi = np.concatenate([q, v, zw, layout.unsprung_mass * dzw - layout.tire_damping * self._road])
+
+    def carry_over(self, other) -> None:
+        """The state of another integrator of the same car (a parameter change that switches integrators)."""
+        self._road, self._force = other.road_heights, other.applied_forces
+        self._xi = np.concatenate([other.body_position, other.body_velocity, other.wheel_displacement,
+                                   self.layout.unsprung_mass * other.wheel_velocity
+                                   - self.layout.tire_damping * self._road])
 
     def step(self, forces, roads_next) -> None:
         """Advance from t_k to t_k+1 with the forces held and each corner's road linear to roads_next."""
@@ -296,6 +356,16 @@ class CornerVehicle:
     def generalized_forces(self) -> np.ndarray:
         """The actuators' resultant on the body coordinates: G^T F (N, N m, N m)."""
         return self.layout.geometry.T @ self._force
+
+
+def corner_vehicle(layout: CornerLayout, time_step: float):
+    """The half or full car's integrator: the linear one, unless a corner is nonlinear (corner.py)."""
+    return (PiecewiseLinearCorners if layout.nonlinear else CornerVehicle)(layout, time_step)
+
+
+def quarter_car(params: QuarterCarParameters, time_step: float):
+    """The quarter car's integrator: the linear one (model.py), unless its corner is nonlinear (corner.py)."""
+    return (NonlinearQuarterCar if params.nonlinear else QuarterCar)(params, time_step)
 
 
 class WheelbaseDelay:
@@ -363,7 +433,7 @@ class VehiclePlant:
         self.model, self.params, self.settings = model, params, settings
         self.time_step = require_positive_finite("time_step", time_step)
         self.corners, self.tracks = CORNERS[model], TRACKS[model]
-        self.car = CornerVehicle(corner_layout(model, params), self.time_step)
+        self.car = corner_vehicle(corner_layout(model, params), self.time_step)
         self.delay = WheelbaseDelay(self.corners, self.tracks, settings.wheelbase_delay(params), self.time_step)
         self.reset([0.0] * len(self.tracks))
 
@@ -377,7 +447,13 @@ class VehiclePlant:
         if self.settings.wheelbase_delay(params) != self.settings.wheelbase_delay(self.params):
             raise ParameterError("the axle distances set the wheelbase delay: fixed once the plant runs")
         self.params = params
-        self.car.set_layout(corner_layout(self.model, params))
+        layout = corner_layout(self.model, params)
+        if layout.nonlinear == isinstance(self.car, PiecewiseLinearCorners):
+            self.car.set_layout(layout)
+            return
+        car = corner_vehicle(layout, self.time_step)  # the state carries over to the other integrator
+        car.carry_over(self.car)
+        self.car = car
 
     # the node's view -------------------------------------------------------
     def joint_names(self) -> list[str]:
@@ -430,7 +506,7 @@ class QuarterCarPlant:
 
     def __init__(self, params: QuarterCarParameters, time_step: float = 1e-3):
         self.params = params
-        self.car = QuarterCar(params, time_step)
+        self.car = quarter_car(params, time_step)
 
     def reset(self, track_heights) -> None:
         self.car.reset(track_heights[0])
@@ -440,7 +516,12 @@ class QuarterCarPlant:
 
     def set_parameters(self, params: QuarterCarParameters) -> None:
         self.params = params
-        self.car.set_parameters(params)
+        if params.nonlinear == isinstance(self.car, NonlinearQuarterCar):
+            self.car.set_parameters(params)
+            return
+        car = quarter_car(params, self.car.time_step)  # the state carries over to the other integrator
+        car.carry_over(self.car)
+        self.car = car
 
     def joint_names(self) -> list[str]:
         return ["body", "wheel"]

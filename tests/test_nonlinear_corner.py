@@ -1,0 +1,110 @@
+"""The nonlinear corner (quartercar_plant.corner) against an independent reference (nonlinear_reference.py:
+solve_ivp at rtol 1e-11 on the physical equations, with events), on the issue's run and on other cars and roads."""
+import math
+
+import numpy as np
+import pytest
+from nonlinear_reference import quarter, reference
+
+import quartercar
+from quartercar_analysis.offline import run_offline
+from quartercar_plant.corner import NonlinearQuarterCar
+from quartercar_plant.model import QuarterCar, QuarterCarParameters
+from quartercar_plant.vehicles import QuarterCarPlant
+from quartercar_scenario.offline import controller_for
+from road_profile.roads import make_road
+
+ISSUE_SETS = {"amplitude": 0.15, "tire_lift_off": True, "bump_stop_clearance": 0.05, "bump_stop_stiffness": 2e5,
+              "rebound_stop_clearance": 0.06, "rebound_stop_stiffness": 1e5, "suspension_damping_rebound": 2400.0}
+ISSUE_CAR = {"cb": 0.05, "kb": 2e5, "cr_clearance": 0.06, "kr": 1e5, "c_rebound": 2400.0}
+
+
+def held_forces(force_n: np.ndarray) -> np.ndarray:
+    """The force over the step from each sample: a trajectory's force_n[k] is the one that ended at t_k."""
+    return np.append(force_n[1:], 0.0)[:, None]
+
+
+@pytest.fixture(scope="module")
+def issue_run():
+    return quartercar.simulate(profile="step", controller="passive", duration=2.0, engine="offline", set=ISSUE_SETS)
+
+
+@pytest.fixture(scope="module")
+def issue_reference(issue_run):
+    return reference(quarter(**ISSUE_CAR), issue_run.road[:, None], held_forces(issue_run.force), 1e-3)
+
+
+def test_the_issue_run_uses_its_settings(issue_run):
+    plant = issue_run.parameters["plant"]
+    assert {k: plant[k] for k in ISSUE_SETS if k != "amplitude"} == {k: v for k, v in ISSUE_SETS.items()
+                                                                    if k != "amplitude"}
+    assert issue_run.parameters["road"]["amplitude"] == 0.15
+    linear = quartercar.simulate(profile="step", controller="passive", duration=2.0, engine="offline",
+                                 set={"amplitude": 0.15})
+    assert np.max(np.abs(linear.wheel - issue_run.wheel)) > 0.05  # the wheel flies: far from the linear one
+
+
+def test_the_issue_run_matches_the_reference(issue_run, issue_reference):
+    states, airborne, _ = issue_reference
+    assert airborne[0] > 0.1   # it does leave the road, and hit the stops (below)
+    assert np.max(np.abs(states[:, 0] - issue_run.body)) < 1e-7
+    assert np.max(np.abs(states[:, 2] - issue_run.wheel)) < 1e-7
+    assert np.max(np.abs(states[:, 3] - issue_run.data.trajectory.wheel_velocity_mps)) < 1e-6
+    travel = issue_run.body - issue_run.wheel
+    assert travel.min() < -0.05 and travel.max() > 0.06  # both stops engaged
+
+
+@pytest.mark.parametrize("case", ["other car, sine at wheel hop, skyhook", "10 ms steps"])
+def test_other_cars_and_roads_match_the_reference(case):
+    if case.startswith("other"):
+        params = QuarterCarParameters(sprung_mass=250.0, unsprung_mass=40.0, suspension_stiffness=25000.0,
+                                      suspension_damping=1500.0, tire_stiffness=200000.0, tire_damping=500.0,
+                                      tire_lift_off=True, bump_stop_clearance=0.03, bump_stop_stiffness=3e5,
+                                      suspension_damping_rebound=3000.0)
+        car = quarter(250.0, 40.0, 25000.0, 1500.0, 200000.0, 500.0, cb=0.03, kb=3e5, c_rebound=3000.0)
+        road, controller, time_step = make_road("sine", amplitude=0.04, frequency=11.0), \
+            controller_for("skyhook", {}), 1e-3
+    else:
+        params = QuarterCarParameters(**{k: v for k, v in ISSUE_SETS.items() if k != "amplitude"})
+        car = quarter(**ISSUE_CAR)
+        road, controller, time_step = make_road("step", amplitude=0.15), controller_for("passive", {}, 1e-2), 1e-2
+    trajectory = run_offline(params, road, controller, 1.0 if case.startswith("other") else 2.0, time_step)
+    states, airborne, _ = reference(car, trajectory.road_m[:, None], held_forces(trajectory.force_n), time_step)
+    assert np.max(np.abs(states[:, 0] - trajectory.body_displacement_m)) < 1e-7
+    assert np.max(np.abs(states[:, 2] - trajectory.wheel_displacement_m)) < 1e-7
+    lift_offs = np.count_nonzero(np.diff((trajectory.wheel_displacement_m - trajectory.road_m) > 0.0) == 1)
+    assert airborne[0] > 0 and lift_offs >= (3 if case.startswith("other") else 1)
+
+
+def test_several_events_in_one_step():
+    """50 ms steps over the issue's step: steps with two and three mode changes, each located and crossed."""
+    params = QuarterCarParameters(**{k: v for k, v in ISSUE_SETS.items() if k != "amplitude"})
+    time_step, samples = 5e-2, 22
+    roads = np.where(np.arange(samples) >= 10, 0.15, 0.0)
+    car = NonlinearQuarterCar(params, time_step)
+    states, events = [car.physical_state], []
+    for road in roads[1:]:
+        car.step(0.0, road)
+        states.append(car.physical_state)
+        events.append(len(car.last_events))
+    expected, _, _ = reference(quarter(**ISSUE_CAR), roads[:, None], np.zeros((samples, 1)), time_step)
+    assert np.max(np.abs(expected - np.array(states))) < 1e-7
+    assert max(events) >= 3 and events.count(2) >= 1
+
+
+def test_off_by_default_the_linear_model_bit_for_bit():
+    assert isinstance(QuarterCarPlant(QuarterCarParameters(), 1e-3).car, QuarterCar)
+    assert isinstance(QuarterCarPlant(QuarterCarParameters(tire_lift_off=True), 1e-3).car, NonlinearQuarterCar)
+    assert not QuarterCarParameters(suspension_damping_rebound=1200.0).nonlinear  # the same damping both ways
+    assert QuarterCarParameters().bump_stop_clearance == math.inf
+
+
+def test_in_contact_and_off_the_stops_it_is_the_linear_model():
+    linear, corner = QuarterCar(QuarterCarParameters()), NonlinearQuarterCar(QuarterCarParameters(
+        tire_lift_off=True, bump_stop_clearance=0.2, rebound_stop_clearance=0.2))
+    for k in range(3000):
+        road = 0.01 * math.sin(2 * math.pi * 1.5 * k * 1e-3)
+        linear.step(100.0, road)
+        corner.step(100.0, road)
+    assert np.max(np.abs(np.array(linear.physical_state) - corner.physical_state)) < 1e-12
+    assert corner.last_events == []
