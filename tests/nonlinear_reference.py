@@ -100,10 +100,17 @@ def _rhs(car: Corners, forces, road0, slope, t0):
     return rhs
 
 
-def reference(car: Corners, roads: np.ndarray, forces: np.ndarray, time_step: float):
-    """The state at every sample, from rest on roads[0], with roads (n, n_c) at the samples and forces (n, n_c)
-    held over the step from each sample; and the total time (s) each corner's tire carried no load, and the
-    total time at least one did."""
+@dataclass
+class Reference:
+    states: np.ndarray       # (n, 2 n_b + 2 n_c): [q, q', z, z'] at each sample
+    airborne_s: np.ndarray   # (n_c,): time each tire carried no load
+    any_airborne_s: float    # time at least one did
+    contacts: dict           # {"bump_stop": engagements of every corner's, "rebound_stop": ...}
+
+
+def reference(car: Corners, roads: np.ndarray, forces: np.ndarray, time_step: float) -> Reference:
+    """From rest on roads[0], with roads (n, n_c) at the samples and forces (n, n_c) held over the step from
+    each sample."""
     nb, nc = car.geometry.shape[1], car.geometry.shape[0]
     n = roads.shape[0]
     x = np.concatenate([np.zeros(nb), np.zeros(nb), roads[0], np.zeros(nc)])
@@ -115,6 +122,8 @@ def reference(car: Corners, roads: np.ndarray, forces: np.ndarray, time_step: fl
     out[0] = x
     airborne = np.zeros(nc)
     any_airborne = 0.0
+    contacts = {"bump_stop": int(np.count_nonzero(_guards(car, x, roads[0], 0.0)[nc:2 * nc] > 0)),
+                "rebound_stop": int(np.count_nonzero(_guards(car, x, roads[0], 0.0)[2 * nc:3 * nc] > 0))}
     for k in range(n - 1):
         t0, t1 = k * time_step, (k + 1) * time_step
         slope = (roads[k + 1] - roads[k]) / time_step
@@ -132,11 +141,14 @@ def reference(car: Corners, roads: np.ndarray, forces: np.ndarray, time_step: fl
             any_airborne += (t_end - t) * off.any()
             # The guard that stopped the integration starts the next piece at 0, heading to its other side.
             held = {i: -sides[i] for i, times in enumerate(sol.t_events) if len(times)}
+            for i, side in held.items():
+                if side > 0 and nc <= i < 3 * nc:
+                    contacts["bump_stop" if i < 2 * nc else "rebound_stop"] += 1
             if t_end <= t:
                 raise RuntimeError(f"the reference makes no progress at t={t}")
             x, t = sol.y[:, -1], t_end
         out[k + 1] = x
-    return out, airborne, any_airborne
+    return Reference(out, airborne, any_airborne, contacts)
 
 
 def _event(car: Corners, index: int, side, start: float, road0, slope, t0):

@@ -45,13 +45,31 @@ def test_the_issue_run_uses_its_settings(issue_run):
 
 
 def test_the_issue_run_matches_the_reference(issue_run, issue_reference):
-    states, airborne, _ = issue_reference
+    states, airborne = issue_reference.states, issue_reference.airborne_s
     assert airborne[0] > 0.1   # it does leave the road, and hit the stops (below)
     assert np.max(np.abs(states[:, 0] - issue_run.body)) < 1e-7
     assert np.max(np.abs(states[:, 2] - issue_run.wheel)) < 1e-7
     assert np.max(np.abs(states[:, 3] - issue_run.data.trajectory.wheel_velocity_mps)) < 1e-6
     travel = issue_run.body - issue_run.wheel
     assert travel.min() < -0.05 and travel.max() > 0.06  # both stops engaged
+
+
+def test_the_issue_run_metrics_match_the_reference(issue_run, issue_reference):
+    metrics = issue_run.metrics
+    assert abs(metrics["airborne_time_s"] - issue_reference.airborne_s[0]) < 1e-6  # the issue asks 2 ms
+    assert metrics["bump_stop_contacts"] == issue_reference.contacts["bump_stop"] >= 1
+    assert metrics["rebound_stop_contacts"] == issue_reference.contacts["rebound_stop"] >= 1
+    travel = issue_reference.states[:, 0] - issue_reference.states[:, 2]
+    assert metrics["peak_bump_stop_force_n"] == pytest.approx(2e5 * (-travel.min() - 0.05), rel=1e-6)
+    assert metrics["peak_rebound_stop_force_n"] == pytest.approx(1e5 * (travel.max() - 0.06), rel=1e-6)
+    # The largest total tire force: the road's one-step ramp of 0.15 m at t = 0.5 s (ct h / dt) in it.
+    wheel, rate = issue_reference.states[:, 2], issue_reference.states[:, 3]
+    k = 500
+    assert metrics["peak_tire_force_n"] == pytest.approx(350 * 9.80665 + 180000 * (0.15 - wheel[k])
+                                                         + 800 * (150.0 - rate[k]), rel=1e-9)
+    linear = quartercar.simulate(profile="step", controller="passive", duration=0.1, engine="offline")
+    assert linear.metrics["airborne_time_s"] is None and linear.metrics["bump_stop_contacts"] is None
+    assert linear.metrics["peak_tire_force_n"] == pytest.approx(350 * 9.80665, rel=1e-12)
 
 
 @pytest.mark.parametrize("case", ["other car, sine at wheel hop, skyhook", "10 ms steps"])
@@ -69,7 +87,8 @@ def test_other_cars_and_roads_match_the_reference(case):
         car = quarter(**ISSUE_CAR)
         road, controller, time_step = make_road("step", amplitude=0.15), controller_for("passive", {}, 1e-2), 1e-2
     trajectory = run_offline(params, road, controller, 1.0 if case.startswith("other") else 2.0, time_step)
-    states, airborne, _ = reference(car, trajectory.road_m[:, None], held_forces(trajectory.force_n), time_step)
+    expected = reference(car, trajectory.road_m[:, None], held_forces(trajectory.force_n), time_step)
+    states, airborne = expected.states, expected.airborne_s
     assert np.max(np.abs(states[:, 0] - trajectory.body_displacement_m)) < 1e-7
     assert np.max(np.abs(states[:, 2] - trajectory.wheel_displacement_m)) < 1e-7
     lift_offs = np.count_nonzero(np.diff((trajectory.wheel_displacement_m - trajectory.road_m) > 0.0) == 1)
@@ -87,7 +106,7 @@ def test_several_events_in_one_step():
         car.step(0.0, road)
         states.append(car.physical_state)
         events.append(len(car.last_events))
-    expected, _, _ = reference(quarter(**ISSUE_CAR), roads[:, None], np.zeros((samples, 1)), time_step)
+    expected = reference(quarter(**ISSUE_CAR), roads[:, None], np.zeros((samples, 1)), time_step).states
     assert np.max(np.abs(expected - np.array(states))) < 1e-7
     assert max(events) >= 3 and events.count(2) >= 1
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from quartercar_analysis.corner_metrics import corner_metrics
 from quartercar_analysis.metrics import STEP_METRICS, loop_health, run_metrics
 from quartercar_analysis.offline import Trajectory
 from quartercar_analysis.parameters_in_force import (
@@ -24,7 +25,14 @@ from quartercar_common import contract
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.sensors import publishes_true_state
 from quartercar_plant.stepping import LoopSettings
-from quartercar_plant.vehicles import BODY_COORDINATES, CORNERS, VehicleParameters, body_acceleration, corner_layout
+from quartercar_plant.vehicles import (
+    BODY_COORDINATES,
+    CORNERS,
+    VehicleParameters,
+    body_acceleration,
+    corner_layout,
+    quarter_layout,
+)
 from quartercar_recording.loss import COUNTS_RECORD, FOREIGN_RECORD, recorded_fractions
 from quartercar_recording.reader import read_recording
 from road_profile.roads import RECORDED, parameter_values, pick_road
@@ -271,11 +279,27 @@ def motion(run: Run) -> dict:
     else:
         out = run_metrics(t.time_s, t.body_displacement_m, t.wheel_displacement_m, t.body_acceleration_mps2,
                           t.force_n, t.road_m, data.params, data.road, **_tire_in_force(data))
+    out.update(nonlinear_corner(data))
     diverged = next((e for e in run.events if e.get("event") == "diverged"), None)
     out["diverged"] = diverged is not None
     if diverged:  # response figures of an unstable loop mean nothing: say so instead
         out.update(dict.fromkeys((*STEP_METRICS, "steady_amplitude_ratio")), divergence=diverged.get("message"))
     return out
+
+
+def nonlinear_corner(data: RunData) -> dict:
+    """The nonlinear corner's figures (corner_metrics.py): airborne time, tire and stop forces, stop contacts."""
+    started = next((e for e in data.events if e.get("event") == "started"), {})
+    time_step = float(started.get("time_step", data.scenario.get("time_step", 1e-3)))
+    vehicle = data.vehicle
+    if vehicle is not None:
+        return corner_metrics(corner_layout(vehicle.model, data.vehicle_params), np.hstack([
+            vehicle.body_position, vehicle.body_velocity, vehicle.wheel_displacement_m, vehicle.wheel_velocity_mps]),
+            vehicle.force_n, vehicle.road_m, time_step)
+    t = data.trajectory
+    return corner_metrics(quarter_layout(data.params), np.column_stack([
+        t.body_displacement_m, t.body_velocity_mps, t.wheel_displacement_m, t.wheel_velocity_mps]),
+        t.force_n[:, None], t.road_m[:, None], time_step)
 
 
 def run_length(run: Run) -> dict:

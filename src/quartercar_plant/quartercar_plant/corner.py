@@ -45,9 +45,15 @@ def suspension_forces(layout, deflection, deflection_rate, forces):
     if not layout.nonlinear:
         return -layout.suspension_stiffness * d - layout.suspension_damping * rate + forces
     damping = np.where(rate > 0, layout.rebound_damping, layout.suspension_damping)
-    f = -layout.suspension_stiffness * d - damping * rate + forces
-    return (f + layout.bump_stop_stiffness * np.maximum(0.0, -d - layout.bump_stop_clearance)
-            - layout.rebound_stop_stiffness * np.maximum(0.0, d - layout.rebound_stop_clearance))
+    bump, rebound = stop_forces(layout, d)
+    return -layout.suspension_stiffness * d - damping * rate + forces + bump - rebound
+
+
+def stop_forces(layout, deflection) -> tuple[np.ndarray, np.ndarray]:
+    """The bump stop's and the rebound stop's force magnitudes (N) at suspension extension `deflection`."""
+    d = np.asarray(deflection, dtype=float)
+    return (layout.bump_stop_stiffness * np.maximum(0.0, -d - layout.bump_stop_clearance),
+            layout.rebound_stop_stiffness * np.maximum(0.0, d - layout.rebound_stop_clearance))
 
 
 def tire_forces(layout, road, road_rate, wheel, wheel_rate):
@@ -175,6 +181,16 @@ class PiecewiseLinearCorners:
         self._x = np.concatenate([other.body_position, other.body_velocity, other.wheel_displacement,
                                   other.wheel_velocity])
         self._flags = self._sides(self._augmented(self._x, self._force, self._road, np.zeros(self._nc)), None)
+
+    def guard_values(self, z: np.ndarray) -> np.ndarray:
+        """Every guard (GUARDS order, corner by corner within each) at augmented states z (..., size):
+        > 0 on the contact, engaged or rebound side. The tire's is its total force."""
+        return np.asarray(z) @ self._guards.T
+
+    @property
+    def enabled_guards(self) -> np.ndarray:
+        """Which guards the layout's settings switch on (the others keep their linear side)."""
+        return self._enabled.copy()
 
     @staticmethod
     def _augmented(x, forces, roads, slopes) -> np.ndarray:
