@@ -96,9 +96,10 @@ def test_other_cars_and_roads_match_the_reference(case):
 
 
 def test_several_events_in_one_step():
-    """50 ms steps over the issue's step: steps with two and three mode changes, each located and crossed."""
+    """50 ms steps over the issue's step: steps with two and three mode changes, each located and crossed, and
+    one (into t = 1.1 s) whose damping goes into compression and back to rebound between its ends."""
     params = QuarterCarParameters(**{k: v for k, v in ISSUE_SETS.items() if k != "amplitude"})
-    time_step, samples = 5e-2, 22
+    time_step, samples = 5e-2, 40
     roads = np.where(np.arange(samples) >= 10, 0.15, 0.0)
     car = NonlinearQuarterCar(params, time_step)
     states, events = [car.physical_state], []

@@ -24,6 +24,8 @@ An excursion that leaves and re-enters a mode within one step (both ends on the 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.linalg
 import scipy.optimize
@@ -139,18 +141,13 @@ class PiecewiseLinearCorners:
         m[ir, i_s] = 1.0
         return m
 
-    def _mode(self, mode: tuple) -> tuple[np.ndarray, np.ndarray]:
-        """(M, the rows of e^{M dt} that give x) of a mode, computed once."""
+    def _mode(self, mode: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, the rows of e^{M dt} that give x, the guards' rates G M) of a mode, computed once."""
         cached = self._modes.get(mode)
         if cached is None:
             m = self.mode_matrix(mode)
-            cached = self._modes[mode] = (m, scipy.linalg.expm(m * self.time_step)[:self._n])
+            cached = self._modes[mode] = (m, scipy.linalg.expm(m * self.time_step)[:self._n], self._guards @ m)
         return cached
-
-    def _propagator(self, mode: tuple, seconds: float) -> np.ndarray:
-        if seconds == self.time_step:
-            return self._mode(mode)[1]
-        return scipy.linalg.expm(self._mode(mode)[0] * seconds)[:self._n]
 
     # state -------------------------------------------------------------------------
     def reset(self, roads) -> None:
@@ -223,55 +220,30 @@ class PiecewiseLinearCorners:
         mode = self._sides(z, carried) if self._enabled[:self._nc].any() else carried
         for index in np.flatnonzero(np.array(mode) != np.array(carried)):
             events.append((0.0, int(index), mode[index]))
-        elapsed, dt, n = 0.0, self.time_step, self._n
-        enabled, guard_inputs = self._enabled, self._guard_inputs
-        end_inputs = np.concatenate([z[n:n + self._nc], roads_next, z[n + 2 * self._nc:]])
-        while True:
-            x_end = self._propagator(mode, dt - elapsed) @ z
-            g = self._guard_state @ x_end + guard_inputs @ end_inputs
-            wrong = enabled & ((g > 0) != np.array(mode))
-            if not wrong.any() or len(events) >= MAX_EVENTS_PER_STEP:
-                self.unresolved_steps += wrong.any()
+        n, nc, dt = self._n, self._nc, self.time_step
+        _, propagator, rates = self._mode(mode)
+        z_end = np.concatenate([propagator @ z, z[n:n + nc], roads_next, z[n + 2 * nc:]])
+        g = self._guards @ z_end
+        if not events and not (self._enabled & ((g > 0) != np.array(mode))).any() and not may_leave(
+                mode, self._enabled, self._guards @ z, rates @ z, g, rates @ z_end, dt).any():
+            self.last_events = events
+            return z_end[:n], mode
+        elapsed = 0.0
+        while len(events) < MAX_EVENTS_PER_STEP:
+            flow = Flow(self._mode(mode)[0], z, dt - elapsed, self._guards)
+            found = flow.first_crossing(mode, self._enabled, events[-1][1] if events else -1)
+            if found is None:
                 self.last_events = events
-                return x_end, mode
-            when, index = self._earliest(z, mode, np.flatnonzero(wrong), dt - elapsed,
-                                         events[-1][1] if events else -1)
-            x_event = self._propagator(mode, when) @ z if when > 0 else z[:n]
-            z = z.copy()
-            z[:n] = x_event
-            z[n + self._nc:n + 2 * self._nc] += when * z[n + 2 * self._nc:n + 3 * self._nc]
+                return flow.at(dt - elapsed)[:n], mode
+            when, index = found
+            z = flow.at(when)
             elapsed += when
             mode = tuple(not v if i == index else v for i, v in enumerate(mode))
             events.append((elapsed, int(index), mode[index]))
+        self.unresolved_steps += 1
+        self.last_events = events
+        return Flow(self._mode(mode)[0], z, dt - elapsed, self._guards).at(dt - elapsed)[:n], mode
 
-    def _earliest(self, z: np.ndarray, mode: tuple, guards, span: float, switched: int) -> tuple[float, int]:
-        """The first crossing among `guards` within `span` s of z, propagated in `mode`: (s from z, guard).
-        `switched`: the guard whose event z is at (it starts at 0: its next crossing is looked for after it)."""
-        n, nc = self._n, self._nc
-        m = self._mode(mode)[0]
-        sign = np.where(mode, 1.0, -1.0)
-
-        def values(seconds: float) -> np.ndarray:
-            zz = z.copy()
-            if seconds > 0:
-                zz[:n] = scipy.linalg.expm(m * seconds)[:n] @ z
-                zz[n + nc:n + 2 * nc] += seconds * z[n + 2 * nc:n + 3 * nc]
-            return sign * (self._guards @ zz)  # > 0: on the mode's side
-        start, end = values(0.0), values(span)
-        best = (span, int(guards[0]))
-        for index in guards:
-            low = 0.0
-            if index == switched and start[index] <= 0:
-                low = next((t for t in span * np.logspace(-9, -1, 5) if values(t)[index] > 0), None)
-                if low is None:
-                    continue  # it stays at 0 (grazing): the end's side is taken at the step's end
-            elif start[index] <= 0:
-                return 0.0, int(index)
-            if end[index] > 0:
-                continue
-            when = scipy.optimize.brentq(lambda t, i=index: values(t)[i], low, span, xtol=EVENT_TOLERANCE_S)
-            best = min(best, (when, int(index)))
-        return best
 
     # physical state ----------------------------------------------------------------
     @property
@@ -327,6 +299,86 @@ class PiecewiseLinearCorners:
         return self.layout.geometry.T @ self._force
 
 
+def may_leave(mode, enabled, start, start_rate, end, end_rate, span: float) -> np.ndarray:
+    """Guards on the mode's side at both ends of a span that may have left it in between: heading for 0 at
+    the start, away at the end, and nearer to 0 than a span at their rate (a parabola through those slopes
+    dips at most half that below its ends)."""
+    sign = np.where(mode, 1.0, -1.0)
+    d0, d1 = sign * start_rate, sign * end_rate
+    return (enabled & (d0 < 0) & (d1 > 0)
+            & (np.minimum(sign * start, sign * end) < span * np.maximum(-d0, d1)))
+
+
+SERIES_TOLERANCE = 1e-17  # a Taylor term this small relative to the state ends the series
+MAX_TERMS = 60
+GRID = 16  # points per span at which a flow's guards are looked at: a mode left and re-entered between two is not seen
+
+
+class Flow:
+    """One mode's exact flow from z over [0, span]: z(t) = e^{M t} z as its Taylor series in t/span (summed to
+    rounding; e^{M t} itself where the series would need more than MAX_TERMS), and its guards on the way."""
+
+    def __init__(self, m: np.ndarray, z: np.ndarray, span: float, guards: np.ndarray):
+        self.m, self.z, self.span, self.guards = m, z, span, guards
+        self.terms = _taylor_terms(m * span, z)
+        self.guard_terms = None if self.terms is None else self.terms @ guards.T
+
+    def at(self, t: float) -> np.ndarray:
+        """z(t), the augmented state t s into the span."""
+        if t <= 0:
+            return self.z.copy()
+        if self.terms is None:
+            return scipy.linalg.expm(self.m * t) @ self.z
+        return np.polynomial.polynomial.polyval(t / self.span, self.terms)
+
+    def guard_values(self, t: float) -> np.ndarray:
+        if self.guard_terms is None:
+            return self.guards @ self.at(t)
+        return np.polynomial.polynomial.polyval(t / self.span, self.guard_terms) if t > 0 else self.guards @ self.z
+
+    def first_crossing(self, mode: tuple, enabled: np.ndarray, switched: int) -> tuple[float, int] | None:
+        """(t, guard) of the first enabled guard to leave the mode's side, None if none does (at GRID points and
+        the end). `switched`: the guard whose event z is at: it starts at 0, its next crossing is looked for."""
+        sign = np.where(mode, 1.0, -1.0)
+
+        def side(t: float) -> np.ndarray:  # > 0: on the mode's side
+            return sign * self.guard_values(t)
+        previous = 0.0
+        for t in self.span * np.arange(1, GRID + 1) / GRID:
+            values = side(t)
+            wrong = np.flatnonzero(enabled & ~(np.where(mode, values > 0, values >= 0)))
+            if not wrong.size:
+                previous = t
+                continue
+            best = None
+            for index in wrong:
+                low = previous
+                if side(low)[index] <= 0:
+                    if index != switched or low > 0:
+                        return low, int(index)
+                    low = next((u for u in t * np.logspace(-9, -1, 5) if side(u)[index] > 0), None)
+                    if low is None:
+                        continue  # it stays at 0 (grazing): taken at its side at the span's end
+                when = scipy.optimize.brentq(lambda u, i=index: side(u)[i], low, t, xtol=EVENT_TOLERANCE_S)
+                best = (when, int(index)) if best is None or when < best[0] else best
+            if best is not None:
+                return best
+            previous = t
+        return None
+
+
+def _taylor_terms(a: np.ndarray, z: np.ndarray) -> np.ndarray | None:
+    """a^j z / j! for j = 0, 1, ... while they matter (rows), None if more than MAX_TERMS would."""
+    terms, term, scale, small = [z], z, max(float(np.max(np.abs(z))), 1e-300), 0
+    for j in range(1, MAX_TERMS):
+        term = (a @ term) / j
+        terms.append(term)
+        small = small + 1 if float(np.max(np.abs(term))) <= SERIES_TOLERANCE * scale else 0
+        if small == 2:
+            return np.array(terms)
+    return None
+
+
 class NonlinearQuarterCar(PiecewiseLinearCorners):
     """The quarter car's one corner behind QuarterCar's interface (model.py), stepped in Python floats
     away from events (numpy's per-call overhead would be most of a step of four states)."""
@@ -342,6 +394,10 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
         p = self.params
         self._constants = (p.static_tire_load_n, p.tire_stiffness, p.tire_damping, p.bump_stop_clearance,
                            p.rebound_stop_clearance, 1.0 / self.time_step, p.tire_lift_off, bool(self._enabled[3]))
+        self._leave = (p.suspension_stiffness, p.suspension_damping, p.rebound_damping, p.bump_stop_stiffness,
+                       p.rebound_stop_stiffness, 1.0 / p.sprung_mass, 1.0 / p.unsprung_mass, p.static_tire_load_n,
+                       p.tire_stiffness, p.tire_damping, p.bump_stop_clearance, p.rebound_stop_clearance,
+                       self.time_step, p.tire_lift_off, bool(self._enabled[3]))
         self._suspension = (p.suspension_stiffness, p.suspension_damping, p.rebound_damping, p.bump_stop_stiffness,
                             p.bump_stop_clearance, p.rebound_stop_stiffness, p.rebound_stop_clearance,
                             p.sprung_mass)
@@ -384,9 +440,10 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
         if mode is not None:
             a, b, c, d = (r[0] * x1 + r[1] * v1 + r[2] * x2 + r[3] * v2 + r[4] * force + r[5] * road
                           + r[6] * slope + r[7] for r in self._rows_of(mode))
-            if ((lift_off and (w + kt * (road_next - c) + ct * (slope - d) > 0) != mode[0])
-                    or (c - a - bump > 0) != mode[1] or (a - c - rebound > 0) != mode[2]
-                    or (rebound_damping and (b - d > 0) != mode[3])):
+            tire = w + kt * (road_next - c) + ct * (slope - d)
+            if ((lift_off and (tire > 0) != mode[0]) or (c - a - bump > 0) != mode[1]
+                    or (a - c - rebound > 0) != mode[2] or (rebound_damping and (b - d > 0) != mode[3])
+                    or self._may_leave(mode, force, slope, x1, v1, x2, v2, road, a, b, c, d, tire)):
                 mode = None
             elif self.last_events:
                 self.last_events = []
@@ -396,6 +453,27 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
             a, b, c, d = x.tolist()
         self._physical = (a, b, c, d)
         self._road_f, self._force_f = road_next, force
+
+    def _may_leave(self, mode, force, slope, x1, v1, x2, v2, road, a, b, c, d, tire_end) -> bool:
+        """may_leave for the quarter car in floats: the guards' rates from the accelerations of this mode."""
+        ks, cs, cr, kb, kr, inv_mb, inv_mu, w, kt, ct, bump, rebound, dt, lift_off, damping_on = self._leave
+        damping = cr if mode[3] else cs
+        travel0, travel1, rate0, rate1 = x1 - x2, a - c, v1 - v2, b - d
+        if (bump < math.inf and _leaves(mode[1], -travel0 - bump, -rate0, -travel1 - bump, -rate1, dt)) or (
+                rebound < math.inf and _leaves(mode[2], travel0 - rebound, rate0, travel1 - rebound, rate1, dt)):
+            return True
+        if not (lift_off or damping_on):
+            return False
+        stop0 = (kb * (-travel0 - bump) if mode[1] else 0.0) - (kr * (travel0 - rebound) if mode[2] else 0.0)
+        stop1 = (kb * (-travel1 - bump) if mode[1] else 0.0) - (kr * (travel1 - rebound) if mode[2] else 0.0)
+        f0 = -ks * travel0 - damping * rate0 + force + stop0
+        f1 = -ks * travel1 - damping * rate1 + force + stop1
+        tire_start = w + kt * (road - x2) + ct * (slope - v2)
+        wheel0 = ((tire_start - w if mode[0] else -w) - f0) * inv_mu
+        wheel1 = ((tire_end - w if mode[0] else -w) - f1) * inv_mu
+        return ((damping_on and _leaves(mode[3], rate0, f0 * inv_mb - wheel0, rate1, f1 * inv_mb - wheel1, dt))
+                or (lift_off and _leaves(mode[0], tire_start, kt * (slope - v2) - ct * wheel0, tire_end,
+                                         kt * (slope - d) - ct * wheel1, dt)))
 
     @property
     def road_height(self) -> float:
@@ -422,6 +500,13 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
         # max(0, -d - inf) is 0: a stop that is off adds nothing
         return (-ks * d - (cr if rate > 0 else cs) * rate + self._force_f + kb * max(0.0, -d - bump)
                 - kr * max(0.0, d - rebound)) / mb
+
+
+def _leaves(side: bool, start: float, start_rate: float, end: float, end_rate: float, span: float) -> bool:
+    """may_leave for one guard in floats."""
+    if not side:
+        start, start_rate, end, end_rate = -start, -start_rate, -end, -end_rate
+    return start_rate < 0 < end_rate and min(start, end) < span * max(-start_rate, end_rate)
 
 
 def quarter_layout_of(params):
