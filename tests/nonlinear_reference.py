@@ -128,7 +128,7 @@ def reference(car: Corners, roads: np.ndarray, forces: np.ndarray, time_step: fl
         t0, t1 = k * time_step, (k + 1) * time_step
         slope = (roads[k + 1] - roads[k]) / time_step
         rhs = _rhs(car, forces[k], roads[k], slope, t0)
-        t, held = t0, {}
+        t, held, stalls = t0, {}, 0
         while t < t1:
             events = [_event(car, i, held.get(i), t, roads[k], slope, t0) for i in range(4 * nc)]
             sol = solve_ivp(rhs, (t, t1), x, method="DOP853", rtol=1e-11, atol=1e-13, events=events,
@@ -144,7 +144,8 @@ def reference(car: Corners, roads: np.ndarray, forces: np.ndarray, time_step: fl
             for i, side in held.items():
                 if side > 0 and nc <= i < 3 * nc:
                     contacts["bump_stop" if i < 2 * nc else "rebound_stop"] += 1
-            if t_end <= t:
+            stalls = stalls + 1 if t_end <= t else 0  # a guard leaving 0 at the piece's start: held from now on
+            if stalls > 4 * nc:
                 raise RuntimeError(f"the reference makes no progress at t={t}")
             x, t = sol.y[:, -1], t_end
         out[k + 1] = x

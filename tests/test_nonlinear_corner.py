@@ -4,13 +4,14 @@ import math
 
 import numpy as np
 import pytest
-from nonlinear_reference import quarter, reference
+from nonlinear_reference import full, half, quarter, reference
 
 import quartercar
 from quartercar_analysis.offline import run_offline
+from quartercar_analysis.vehicle_offline import run_vehicle_offline
 from quartercar_plant.corner import NonlinearQuarterCar
 from quartercar_plant.model import QuarterCar, QuarterCarParameters
-from quartercar_plant.vehicles import QuarterCarPlant
+from quartercar_plant.vehicles import QuarterCarPlant, VehicleParameters
 from quartercar_scenario.offline import controller_for
 from road_profile.roads import make_road
 
@@ -93,6 +94,30 @@ def test_other_cars_and_roads_match_the_reference(case):
     assert np.max(np.abs(states[:, 2] - trajectory.wheel_displacement_m)) < 1e-7
     lift_offs = np.count_nonzero(np.diff((trajectory.wheel_displacement_m - trajectory.road_m) > 0.0) == 1)
     assert airborne[0] > 0 and lift_offs >= (3 if case.startswith("other") else 1)
+
+
+@pytest.mark.parametrize("model", ["half", "full"])
+def test_the_half_and_full_car_match_the_reference(model):
+    """Every corner nonlinear, the rear wheels on the road 0.178 s later, different tracks on the full car."""
+    params = VehicleParameters(front_tire_lift_off=True, rear_tire_lift_off=True, front_bump_stop_clearance=0.04,
+                               rear_bump_stop_clearance=0.05, front_rebound_stop_clearance=0.05,
+                               rear_rebound_stop_clearance=0.06, front_suspension_damping_rebound=700.0,
+                               rear_suspension_damping_rebound=800.0)
+    stops = {"cb": np.array([0.04, 0.05]), "cr_clearance": np.array([0.05, 0.06]), "c_rebound": (700.0, 800.0)}
+    if model == "half":
+        roads, car = [make_road("step", amplitude=0.15)], half(**stops)
+        controllers = [controller_for("skyhook", {}) for _ in range(2)]
+    else:
+        roads = [make_road("step", amplitude=0.15), make_road("step", amplitude=0.08, start_time=0.6)]
+        car = full(**{**stops, "cb": stops["cb"][[0, 0, 1, 1]], "cr_clearance": stops["cr_clearance"][[0, 0, 1, 1]]})
+        controllers = [controller_for("passive", {}) for _ in range(4)]
+    trajectory = run_vehicle_offline(model, params, roads, controllers, 1.0)
+    forces = np.vstack([trajectory.force_n[1:], np.zeros((1, trajectory.force_n.shape[1]))])
+    expected = reference(car, trajectory.road_m, forces, 1e-3)
+    nb = trajectory.body_position.shape[1]
+    assert np.max(np.abs(expected.states[:, :nb] - trajectory.body_position)) < 1e-7
+    assert np.max(np.abs(expected.states[:, 2 * nb:2 * nb + car.mu.size] - trajectory.wheel_displacement_m)) < 1e-7
+    assert expected.airborne_s.min() > 0 and expected.contacts["bump_stop"] >= 2  # every wheel flies
 
 
 def test_several_events_in_one_step():
