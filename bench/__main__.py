@@ -8,7 +8,8 @@ and writes runs/bench/results.json (plus a timestamped copy).
   python -m bench --quick         short versions (~7 min)
   python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
   python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
-  python -m bench --only realtime,lockstep,floors,composed,offline,study,analysis,startup,stalls,chaos,foxglove,fallback
+  python -m bench --only realtime,lockstep,floors,composed,offline,corner,study,analysis,startup,stalls,chaos,foxglove,
+                               fallback
   python -m bench --only soak --soak 1800   just the soak
   python -m bench --src DIR       run the nodes from DIR/src/* instead of the overlay (A/B of a src change)
 
@@ -31,7 +32,7 @@ from quartercar_common import contract
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_DIR = os.path.join(ROOT, "runs", "bench")
-SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "study", "analysis", "startup",
+SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "corner", "study", "analysis", "startup",
             "stalls", "chaos", "foxglove", "fallback")
 LONG_RUNS = ("soak", "recorder_check")  # run only with their own flag (--soak S, --recorder-minutes M)
 
@@ -250,6 +251,16 @@ def bench_offline(args, table: Table, results: dict, duration: float) -> None:
     for key, label in (("lockstep_rate", "lockstep"), ("composed_rate", "composed")):
         if results.get(key):
             table.add(f"ratio {label} / offline (report)", results[key] / rate, fmt="{:.3f}")
+
+
+def bench_corner(args, table: Table, results: dict, duration: float, rounds: int) -> None:
+    """The nonlinear corner's step against the linear one in the offline loop, interleaved (bench/corner.py)."""
+    from bench import corner
+
+    log(f"[corner] run_offline {duration:g} s: linear / nonlinear, {rounds} rounds")
+    result = results["corner"] = corner.measure(duration, rounds)
+    for what, measured, ok in corner.verdicts(result):
+        table.add(what, measured, ok, fmt="{:.3f}")
 
 
 def bench_fallback(args, table: Table, results: dict, duration: float) -> None:
@@ -547,6 +558,8 @@ def main(argv=None) -> int:
             section("composed", bench_composed, args, table, results, comp_s)
         if "offline" in sections:
             section("offline", bench_offline, args, table, results, off_s)
+        if "corner" in sections:
+            section("corner", bench_corner, args, table, results, 3.0 if args.quick else 10.0, 3 if args.quick else 5)
         if "study" in sections:
             section("study", bench_study, args, table, results, 2.0 if args.quick else 10.0)
         if "analysis" in sections:

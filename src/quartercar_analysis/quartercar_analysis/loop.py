@@ -66,7 +66,7 @@ import control as ct
 import numpy as np
 from scipy.optimize import brentq
 
-from quartercar_plant.model import QuarterCarParameters
+from quartercar_plant.model import LINEAR_PARAMETERS, QuarterCarParameters
 
 __all__ = [
     "PLANT_KEYS",
@@ -84,10 +84,10 @@ __all__ = [
 ]
 
 #: Names (SI units) of the plant parameters: the plant model's own.
-PLANT_KEYS = QuarterCarParameters.names()
+PLANT_KEYS = LINEAR_PARAMETERS  # the nonlinear corner's settings have no transfer function
 
 #: The report's Table 1 defaults (the plant model's defaults).
-TABLE1_PLANT = QuarterCarParameters().as_dict()
+TABLE1_PLANT = {k: v for k, v in QuarterCarParameters().as_dict().items() if k in PLANT_KEYS}
 
 #: How the actuator force enters the plant: between the masses, or +F on both as in the report's eqs. 8-13.
 PLANT_FORMS = ("physical", "report")

@@ -30,7 +30,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from quartercar_plant.model import require_positive_finite
+from quartercar_plant.model import QuarterCarView, require_positive_finite
 
 GUARDS = ("tire", "bump_stop", "rebound_stop", "rebound_damping")  # per corner; True: contact, engaged, rebound
 # A guard's sign at a step's start is trusted over the mode carried from the last step only beyond this: an
@@ -65,7 +65,48 @@ def tire_forces(layout, road, road_rate, wheel, wheel_rate):
     return np.where(layout.tire_lift_off, np.maximum(0.0, total), total)
 
 
-class PiecewiseLinearCorners:
+class CornerStates:
+    """The physical state of a corner layout's integrator (here and vehicles.CornerVehicle): its state vector
+    _xi starts with [q, q', z], its _roads and _forces are the corners' road and held force; wheel_velocity is
+    each integrator's own."""
+
+    @property
+    def body_position(self) -> np.ndarray:
+        return self._xi[:self._nb].copy()
+
+    @property
+    def body_velocity(self) -> np.ndarray:
+        return self._xi[self._nb:2 * self._nb].copy()
+
+    @property
+    def wheel_displacement(self) -> np.ndarray:
+        return self._xi[2 * self._nb:2 * self._nb + self.corner_count].copy()
+
+    @property
+    def corner_displacement(self) -> np.ndarray:
+        return self.layout.geometry @ self._xi[:self._nb]
+
+    @property
+    def corner_velocity(self) -> np.ndarray:
+        return self.layout.geometry @ self._xi[self._nb:2 * self._nb]
+
+    @property
+    def corner_count(self) -> int:
+        return len(self.layout.corners)
+
+    def generalized_forces(self) -> np.ndarray:
+        return self.layout.geometry.T @ self._forces
+
+    @property
+    def road_heights(self) -> np.ndarray:
+        return self._roads.copy()
+
+    @property
+    def applied_forces(self) -> np.ndarray:
+        return self._forces.copy()
+
+
+class PiecewiseLinearCorners(CornerStates):
     """The discrete nonlinear plant of a CornerLayout (vehicles.py): holds the physical state
     x = [q, q', z, z'], the road and the mode, and advances them one step at a time, events included.
 
@@ -157,27 +198,27 @@ class PiecewiseLinearCorners:
         if np.all(roads == roads[0]):
             q = np.zeros(nb)
             q[0] = roads[0]
-            self._x = np.concatenate([q, np.zeros(nb), roads, np.zeros(nc)])
+            self._xi = np.concatenate([q, np.zeros(nb), roads, np.zeros(nc)])
         else:  # uneven ground: the linear model's rest (x' = 0 in the contact mode)
             m = self.mode_matrix((True,) * nc + (False,) * 3 * nc)[:self._n]
             rest = m[:, self._n + nc:self._n + 2 * nc] @ roads
-            self._x = -np.linalg.lstsq(m[:, :self._n], rest, rcond=None)[0]
-        self._road = roads.copy()
-        self._force = np.zeros(nc)
-        self._flags = self._sides(self._augmented(self._x, self._force, roads, np.zeros(nc)), None)
+            self._xi = -np.linalg.lstsq(m[:, :self._n], rest, rcond=None)[0]
+        self._roads = roads.copy()
+        self._forces = np.zeros(nc)
+        self._flags = self._sides(self._augmented(self._xi, self._forces, roads, np.zeros(nc)), None)
         self.last_events = []
 
     def set_layout(self, layout) -> None:
         """New parameters from the next step on; the physical state carries over, the mode is re-read."""
         self._set_layout(layout)
-        self._flags = self._sides(self._augmented(self._x, self._force, self._road, np.zeros(self._nc)), None)
+        self._flags = self._sides(self._augmented(self._xi, self._forces, self._roads, np.zeros(self._nc)), None)
 
     def carry_over(self, other) -> None:
         """The state of another integrator of the same car (a parameter change that switches integrators)."""
-        self._road, self._force = other.road_heights, other.applied_forces
-        self._x = np.concatenate([other.body_position, other.body_velocity, other.wheel_displacement,
+        self._roads, self._forces = other.road_heights, other.applied_forces
+        self._xi = np.concatenate([other.body_position, other.body_velocity, other.wheel_displacement,
                                   other.wheel_velocity])
-        self._flags = self._sides(self._augmented(self._x, self._force, self._road, np.zeros(self._nc)), None)
+        self._flags = self._sides(self._augmented(self._xi, self._forces, self._roads, np.zeros(self._nc)), None)
 
     def guard_values(self, z: np.ndarray) -> np.ndarray:
         """Every guard (GUARDS order, corner by corner within each) at augmented states z (..., size):
@@ -207,11 +248,11 @@ class PiecewiseLinearCorners:
         """Advance from t_k to t_k+1 with the forces held and each corner's road linear to roads_next."""
         forces = np.array(forces, dtype=float).reshape(self._nc)
         roads_next = np.array(roads_next, dtype=float).reshape(self._nc)
-        slopes = (roads_next - self._road) / self.time_step
-        z = self._augmented(self._x, forces, self._road, slopes)
-        self._x, self._flags = self.advance(z, self._flags, roads_next)
-        self._road = roads_next
-        self._force = forces
+        slopes = (roads_next - self._roads) / self.time_step
+        z = self._augmented(self._xi, forces, self._roads, slopes)
+        self._xi, self._flags = self.advance(z, self._flags, roads_next)
+        self._roads = roads_next
+        self._forces = forces
 
     def advance(self, z: np.ndarray, carried: tuple, roads_next: np.ndarray) -> tuple[np.ndarray, tuple]:
         """x at the step's end and the mode there, from z = [x, F, r, s, 1] at its start; the events in
@@ -245,58 +286,22 @@ class PiecewiseLinearCorners:
         return Flow(self._mode(mode)[0], z, dt - elapsed, self._guards).at(dt - elapsed)[:n], mode
 
 
-    # physical state ----------------------------------------------------------------
-    @property
-    def body_position(self) -> np.ndarray:
-        return self._x[:self._nb].copy()
-
-    @property
-    def body_velocity(self) -> np.ndarray:
-        return self._x[self._nb:2 * self._nb].copy()
-
-    @property
-    def wheel_displacement(self) -> np.ndarray:
-        return self._x[2 * self._nb:2 * self._nb + self._nc].copy()
-
     @property
     def wheel_velocity(self) -> np.ndarray:
-        return self._x[2 * self._nb + self._nc:].copy()
-
-    @property
-    def corner_displacement(self) -> np.ndarray:
-        return self.layout.geometry @ self._x[:self._nb]
-
-    @property
-    def corner_velocity(self) -> np.ndarray:
-        return self.layout.geometry @ self._x[self._nb:2 * self._nb]
-
-    @property
-    def road_heights(self) -> np.ndarray:
-        return self._road.copy()
-
-    @property
-    def applied_forces(self) -> np.ndarray:
-        return self._force.copy()
+        return self._xi[2 * self._nb + self._nc:].copy()
 
     @property
     def mode(self) -> tuple:
         """Each guard's side now (GUARDS order, corner by corner within each)."""
         return self._flags
 
-    @property
-    def corner_count(self) -> int:
-        return self._nc
-
     def suspension_forces(self) -> np.ndarray:
         return suspension_forces(self.layout, self.corner_displacement - self.wheel_displacement,
-                                 self.corner_velocity - self.wheel_velocity, self._force)
+                                 self.corner_velocity - self.wheel_velocity, self._forces)
 
     def body_acceleration(self) -> np.ndarray:
         """q'' at the end of the last step, the held forces still acting."""
         return (self.suspension_forces() @ self.layout.geometry) / self.layout.body_inertia
-
-    def generalized_forces(self) -> np.ndarray:
-        return self.layout.geometry.T @ self._force
 
 
 def may_leave(mode, enabled, start, start_rate, end, end_rate, span: float) -> np.ndarray:
@@ -379,7 +384,7 @@ def _taylor_terms(a: np.ndarray, z: np.ndarray) -> np.ndarray | None:
     return None
 
 
-class NonlinearQuarterCar(PiecewiseLinearCorners):
+class NonlinearQuarterCar(QuarterCarView, PiecewiseLinearCorners):
     """The quarter car's one corner behind QuarterCar's interface (model.py), stepped in Python floats
     away from events (numpy's per-call overhead would be most of a step of four states)."""
 
@@ -404,23 +409,23 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
 
     def set_parameters(self, params) -> None:
         """New parameters from the next step on; the physical state carries over."""
-        self._x, self._road, self._force = np.array(self._physical), np.array([self._road_f]), np.array([self._force_f])
+        self._xi, self._roads, self._forces = np.array(self._physical), np.array([self._road]), np.array([self._force])
         self.params = params
         self.set_layout(quarter_layout_of(params))
 
     def carry_over(self, other) -> None:
         """The state of another quarter-car integrator (a parameter change that switches integrators)."""
-        self._x, self._road_f, self._force_f = np.array(other.physical_state), other.road_height, other.applied_force
-        self._road, self._force = np.array([self._road_f]), np.array([self._force_f])
-        self._physical = tuple(float(v) for v in self._x)
-        self._flags = self._sides(self._augmented(self._x, self._force, self._road, np.zeros(1)), None)
+        self._xi, self._road, self._force = np.array(other.physical_state), other.road_height, other.applied_force
+        self._roads, self._forces = np.array([self._road]), np.array([self._force])
+        self._physical = tuple(float(v) for v in self._xi)
+        self._flags = self._sides(self._augmented(self._xi, self._forces, self._roads, np.zeros(1)), None)
 
     def reset(self, road_height=0.0) -> None:
         """Static equilibrium over a road at height road_height (all springs at rest)."""
         road_height = float(np.asarray(road_height, dtype=float).reshape(-1)[0])
         super().reset(np.array([road_height]))
-        self._physical = tuple(float(v) for v in self._x)
-        self._road_f, self._force_f = road_height, 0.0
+        self._physical = tuple(float(v) for v in self._xi)
+        self._road, self._force = road_height, 0.0
 
     def _rows_of(self, mode: tuple) -> tuple:
         rows = self._rows.get(mode)
@@ -431,7 +436,7 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
     def step(self, force: float, road_next: float) -> None:
         """Advance from t_k to t_k+1 with force held and the road linear to road_next."""
         x1, v1, x2, v2 = self._physical
-        force, road, road_next = float(force), self._road_f, float(road_next)
+        force, road, road_next = float(force), self._road, float(road_next)
         w, kt, ct, bump, rebound, inv_dt, lift_off, rebound_damping = self._constants
         slope = (road_next - road) * inv_dt
         mode = self._flags
@@ -452,7 +457,7 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
             x, self._flags = self.advance(z, self._flags, np.array([road_next]))
             a, b, c, d = x.tolist()
         self._physical = (a, b, c, d)
-        self._road_f, self._force_f = road_next, force
+        self._road, self._force = road_next, force
 
     def _may_leave(self, mode, force, slope, x1, v1, x2, v2, road, a, b, c, d, tire_end) -> bool:
         """may_leave for the quarter car in floats: the guards' rates from the accelerations of this mode."""
@@ -475,30 +480,13 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
                 or (lift_off and _leaves(mode[0], tire_start, kt * (slope - v2) - ct * wheel0, tire_end,
                                          kt * (slope - d) - ct * wheel1, dt)))
 
-    @property
-    def road_height(self) -> float:
-        return self._road_f
-
-    @property
-    def applied_force(self) -> float:
-        return self._force_f
-
-    @property
-    def state(self) -> np.ndarray:
-        """Physical state [x1, v1, x2, v2] (m, m/s) at the current time."""
-        return np.array(self._physical)
-
-    @property
-    def physical_state(self) -> tuple[float, float, float, float]:
-        return self._physical
-
     def body_acceleration(self, state=None) -> float:
         """x1'' at the end of the last step (the held force still acting), in m/s^2."""
         x1, v1, x2, v2 = self._physical if state is None else state
         ks, cs, cr, kb, bump, kr, rebound, mb = self._suspension
         d, rate = x1 - x2, v1 - v2
         # max(0, -d - inf) is 0: a stop that is off adds nothing
-        return (-ks * d - (cr if rate > 0 else cs) * rate + self._force_f + kb * max(0.0, -d - bump)
+        return (-ks * d - (cr if rate > 0 else cs) * rate + self._force + kb * max(0.0, -d - bump)
                 - kr * max(0.0, d - rebound)) / mb
 
 

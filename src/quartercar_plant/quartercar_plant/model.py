@@ -78,6 +78,11 @@ class QuarterCarParameters(Settings):
                                 self.suspension_damping, self.rebound_damping)
 
 
+# The linear model's parameters, the report's Table 1 (transfer functions and loop figures use these alone).
+LINEAR_PARAMETERS = ("sprung_mass", "unsprung_mass", "suspension_stiffness", "suspension_damping", "tire_stiffness",
+                     "tire_damping")
+
+
 def nonlinear_corner(tire_lift_off: bool, bump_stop_clearance: float, rebound_stop_clearance: float,
                      suspension_damping: float, rebound_damping: float) -> bool:
     """True if a corner with these settings leaves the linear model: the one rule of every model."""
@@ -170,7 +175,31 @@ def discretize(params: QuarterCarParameters, time_step: float) -> DiscreteMatric
     )
 
 
-class QuarterCar:
+class QuarterCarView:
+    """The quarter car's state as its integrators (here and corner.NonlinearQuarterCar) keep it: _physical
+    (x1, v1, x2, v2), _road and _force, floats."""
+
+    @property
+    def road_height(self) -> float:
+        return self._road
+
+    @property
+    def applied_force(self) -> float:
+        """The force held over the step that ended at the current time."""
+        return self._force
+
+    @property
+    def state(self) -> np.ndarray:
+        """Physical state [x1, v1, x2, v2] (m, m/s) at the current time."""
+        return np.array(self._physical)
+
+    @property
+    def physical_state(self) -> tuple[float, float, float, float]:
+        """The same as a tuple of floats (x1, v1, x2, v2)."""
+        return self._physical
+
+
+class QuarterCar(QuarterCarView):
     """The discrete plant: holds the state and advances it one time step at a time."""
 
     def __init__(self, params: QuarterCarParameters | None = None, time_step: float = 1e-3):
@@ -231,25 +260,6 @@ class QuarterCar:
         # check), and building a numpy array each time cost more than the step's matrix product.
         x1, v1, x2, p = self._xi
         self._physical = (x1, v1, x2, (p + self.params.tire_damping * self._road) / self.params.unsprung_mass)
-
-    @property
-    def road_height(self) -> float:
-        return self._road
-
-    @property
-    def applied_force(self) -> float:
-        """The force held over the step that ended at the current time."""
-        return self._force
-
-    @property
-    def state(self) -> np.ndarray:
-        """Physical state [x1, v1, x2, v2] (m, m/s) at the current time."""
-        return np.array(self._physical)
-
-    @property
-    def physical_state(self) -> tuple[float, float, float, float]:
-        """The same as a tuple of floats (x1, v1, x2, v2)."""
-        return self._physical
 
     def body_acceleration(self, state: np.ndarray | None = None) -> float:
         """x1'' at the end of the last step (the held force still acting), in m/s^2."""

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quartercar_common.settings import POSITIVE, Settings, setting
-from quartercar_plant.corner import NonlinearQuarterCar, PiecewiseLinearCorners, suspension_forces
+from quartercar_plant.corner import CornerStates, NonlinearQuarterCar, PiecewiseLinearCorners, suspension_forces
 from quartercar_plant.model import (
     CLEARANCE,
     ParameterError,
@@ -255,7 +255,7 @@ def body_acceleration(layout: CornerLayout, corner_displacement, corner_velocity
     return (f @ layout.geometry) / layout.body_inertia
 
 
-class CornerVehicle:
+class CornerVehicle(CornerStates):
     """The discrete multi-corner plant: holds the state, advances it one step at a time."""
 
     def __init__(self, layout: CornerLayout, time_step: float = 1e-3):
@@ -274,10 +274,6 @@ class CornerVehicle:
         self._gamma_road1 = g1[:, nc:].copy()
         self._nb = layout.geometry.shape[1]
 
-    @property
-    def corner_count(self) -> int:
-        return len(self.layout.corners)
-
     def reset(self, roads) -> None:
         """Static equilibrium over corner road heights `roads` (rigid when they are all equal)."""
         roads = np.asarray(roads, dtype=float).reshape(self.corner_count)
@@ -287,75 +283,42 @@ class CornerVehicle:
             self._xi = np.concatenate([q, np.zeros(self._nb), roads, -self.layout.tire_damping * roads])
         else:  # uneven ground: solve A xi + B_road r = 0
             self._xi = -np.linalg.solve(self._a, self._b[:, self.corner_count:] @ roads)
-        self._road = roads.copy()
-        self._force = np.zeros(self.corner_count)
+        self._roads = roads.copy()
+        self._forces = np.zeros(self.corner_count)
 
     def set_layout(self, layout: CornerLayout) -> None:
         """New parameters from the next step on; the physical state carries over."""
         q, v, zw, dzw = self.body_position, self.body_velocity, self.wheel_displacement, self.wheel_velocity
         self._set_layout(layout)
-        self._xi = np.concatenate([q, v, zw, layout.unsprung_mass * dzw - layout.tire_damping * self._road])
+        self._xi = np.concatenate([q, v, zw, layout.unsprung_mass * dzw - layout.tire_damping * self._roads])
 
     def carry_over(self, other) -> None:
         """The state of another integrator of the same car (a parameter change that switches integrators)."""
-        self._road, self._force = other.road_heights, other.applied_forces
+        self._roads, self._forces = other.road_heights, other.applied_forces
         self._xi = np.concatenate([other.body_position, other.body_velocity, other.wheel_displacement,
                                    self.layout.unsprung_mass * other.wheel_velocity
-                                   - self.layout.tire_damping * self._road])
+                                   - self.layout.tire_damping * self._roads])
 
     def step(self, forces, roads_next) -> None:
         """Advance from t_k to t_k+1 with the forces held and each corner's road linear to roads_next."""
         forces = np.asarray(forces, dtype=float)
         roads_next = np.asarray(roads_next, dtype=float)
         self._xi = (self._phi @ self._xi + self._gamma_force @ forces
-                    + self._gamma_road0 @ self._road + self._gamma_road1 @ roads_next)
-        self._road = roads_next.copy()
-        self._force = forces.copy()
+                    + self._gamma_road0 @ self._roads + self._gamma_road1 @ roads_next)
+        self._roads = roads_next.copy()
+        self._forces = forces.copy()
 
     # physical state --------------------------------------------------------
     @property
-    def body_position(self) -> np.ndarray:
-        return self._xi[:self._nb].copy()
-
-    @property
-    def body_velocity(self) -> np.ndarray:
-        return self._xi[self._nb:2 * self._nb].copy()
-
-    @property
-    def wheel_displacement(self) -> np.ndarray:
-        return self._xi[2 * self._nb:2 * self._nb + self.corner_count].copy()
-
-    @property
     def wheel_velocity(self) -> np.ndarray:
         p = self._xi[2 * self._nb + self.corner_count:]
-        return (p + self.layout.tire_damping * self._road) / self.layout.unsprung_mass
-
-    @property
-    def corner_displacement(self) -> np.ndarray:
-        """Body displacement over each corner (where the suspension is mounted), m."""
-        return self.layout.geometry @ self.body_position
-
-    @property
-    def corner_velocity(self) -> np.ndarray:
-        return self.layout.geometry @ self.body_velocity
-
-    @property
-    def road_heights(self) -> np.ndarray:
-        return self._road.copy()
-
-    @property
-    def applied_forces(self) -> np.ndarray:
-        """The forces held over the step that ended at the current time."""
-        return self._force.copy()
+        return (p + self.layout.tire_damping * self._roads) / self.layout.unsprung_mass
 
     def body_acceleration(self) -> np.ndarray:
         """q'' (m/s^2, rad/s^2, rad/s^2) at the end of the last step, the held forces still acting."""
         return body_acceleration(self.layout, self.corner_displacement, self.corner_velocity,
-                                 self.wheel_displacement, self.wheel_velocity, self._force)
+                                 self.wheel_displacement, self.wheel_velocity, self._forces)
 
-    def generalized_forces(self) -> np.ndarray:
-        """The actuators' resultant on the body coordinates: G^T F (N, N m, N m)."""
-        return self.layout.geometry.T @ self._force
 
 
 def corner_vehicle(layout: CornerLayout, time_step: float):
