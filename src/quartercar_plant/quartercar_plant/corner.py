@@ -314,7 +314,7 @@ def may_leave(mode, enabled, start, start_rate, end, end_rate, span: float) -> n
             & (np.minimum(sign * start, sign * end) < span * np.maximum(-d0, d1)))
 
 
-SERIES_TOLERANCE = 1e-17  # a Taylor term this small relative to the state ends the series
+SERIES_TOLERANCE = 1e-17  # the series ends where its terms' bound relative to the state is this small
 MAX_TERMS = 60
 GRID = 16  # points per span at which a flow's guards are looked at: a mode left and re-entered between two is not seen
 
@@ -327,6 +327,7 @@ class Flow:
         self.m, self.z, self.span, self.guards = m, z, span, guards
         self.terms = _taylor_terms(m * span, z)
         self.guard_terms = None if self.terms is None else self.terms @ guards.T
+        self.exponents = None if self.terms is None else np.arange(len(self.terms))
 
     def at(self, t: float) -> np.ndarray:
         """z(t), the augmented state t s into the span."""
@@ -334,12 +335,12 @@ class Flow:
             return self.z.copy()
         if self.terms is None:
             return scipy.linalg.expm(self.m * t) @ self.z
-        return np.polynomial.polynomial.polyval(t / self.span, self.terms)
+        return (t / self.span) ** self.exponents @ self.terms
 
     def guard_values(self, t: float) -> np.ndarray:
         if self.guard_terms is None:
             return self.guards @ self.at(t)
-        return np.polynomial.polynomial.polyval(t / self.span, self.guard_terms) if t > 0 else self.guards @ self.z
+        return (t / self.span) ** self.exponents @ self.guard_terms if t > 0 else self.guards @ self.z
 
     def first_crossing(self, mode: tuple, enabled: np.ndarray, switched: int) -> tuple[float, int] | None:
         """(t, guard) of the first enabled guard to leave the mode's side, None if none does (at GRID points and
@@ -348,13 +349,15 @@ class Flow:
 
         def side(t: float) -> np.ndarray:  # > 0: on the mode's side
             return sign * self.guard_values(t)
-        previous = 0.0
-        for t in self.span * np.arange(1, GRID + 1) / GRID:
-            values = side(t)
-            wrong = np.flatnonzero(enabled & ~(np.where(mode, values > 0, values >= 0)))
-            if not wrong.size:
-                previous = t
-                continue
+        points = np.arange(1, GRID + 1) / GRID
+        if self.guard_terms is None:
+            grid = np.array([side(u * self.span) for u in points])
+        else:  # every guard at every point at once
+            grid = sign * ((points[:, None] ** self.exponents) @ self.guard_terms)
+        off = enabled & ~np.where(mode, grid > 0, grid >= 0)
+        for row in np.flatnonzero(off.any(axis=1)):
+            previous, t = (points[row - 1] * self.span if row else 0.0), points[row] * self.span
+            wrong = np.flatnonzero(off[row])
             best = None
             for index in wrong:
                 low = previous
@@ -368,20 +371,23 @@ class Flow:
                 best = (when, int(index)) if best is None or when < best[0] else best
             if best is not None:
                 return best
-            previous = t
         return None
 
 
 def _taylor_terms(a: np.ndarray, z: np.ndarray) -> np.ndarray | None:
-    """a^j z / j! for j = 0, 1, ... while they matter (rows), None if more than MAX_TERMS would."""
-    terms, term, scale, small = [z], z, max(float(np.max(np.abs(z))), 1e-300), 0
-    for j in range(1, MAX_TERMS):
-        term = (a @ term) / j
-        terms.append(term)
-        small = small + 1 if float(np.max(np.abs(term))) <= SERIES_TOLERANCE * scale else 0
-        if small == 2:
-            return np.array(terms)
-    return None
+    """a^j z / j! for j = 0 .. J (rows), J the first with ||a||^J / J! below SERIES_TOLERANCE (the infinity
+    norm bounds every term's size relative to z's), None if that is more than MAX_TERMS."""
+    norm, bound, count = float(np.max(np.sum(np.abs(a), axis=1))), 1.0, 0
+    while bound > SERIES_TOLERANCE:
+        count += 1
+        bound *= norm / count
+        if count > MAX_TERMS:
+            return None
+    terms = np.empty((count + 1, z.size))
+    terms[0] = z
+    for j in range(1, count + 1):
+        terms[j] = (a @ terms[j - 1]) / j
+    return terms
 
 
 class NonlinearQuarterCar(QuarterCarView, PiecewiseLinearCorners):
