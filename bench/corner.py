@@ -5,7 +5,9 @@ scenario three times, one after the other: the linear model; the nonlinear corne
 both stops on, which the road never brings to an event (every step is away from events); and the same with
 rebound damping as well, whose guard the suspension crosses at each reversal (a few events a second). The
 ratios of each round's step times are the figures (the machine's speed drifts between rounds, not within
-one); the medians decide. The plant's bare step is timed the same way, for the record.
+one); the medians decide. Each run builds its plant, so the offline figures include computing the matrices of
+the modes the run meets. The plant's bare step is timed the same way, on a plant that has met its modes once,
+for the record.
 
   python -m bench.corner [--duration 10] [--rounds 5]     prints one JSON line
 """
@@ -44,6 +46,9 @@ def _plant_step_s(sets: dict, steps: int) -> tuple[float, int]:
 
     car = quarter_car(QuarterCarParameters(**sets), 1e-3)
     roads = [ROAD["amplitude"] * math.sin(2 * math.pi * ROAD["frequency"] * k * 1e-3) for k in range(1, steps + 1)]
+    for road in roads:  # once untimed: the modes' matrices are computed as they are met
+        car.step(0.0, road)
+    car.reset(0.0)
     events = 0
     start = time.perf_counter()
     for road in roads:
