@@ -73,6 +73,15 @@ def test_the_issue_run_metrics_match_the_reference(issue_run, issue_reference):
     assert linear.metrics["peak_tire_force_n"] == pytest.approx(350 * 9.80665, rel=1e-12)
 
 
+def test_with_a_sensor_model_the_metrics_use_the_true_state_and_the_stops(issue_run):
+    """The published state is then a measurement: the body acceleration is computed from the true state, with
+    the stops and the rebound damping in the suspension's force (the IMU's value otherwise)."""
+    measured = quartercar.simulate(profile="step", controller="passive", duration=2.0, engine="offline",
+                                   set={**ISSUE_SETS, "sensor_delay_steps": 1})
+    np.testing.assert_allclose(measured.body_acceleration, issue_run.body_acceleration, rtol=0, atol=1e-9)
+    assert measured.metrics["airborne_time_s"] == pytest.approx(issue_run.metrics["airborne_time_s"], abs=1e-12)
+
+
 @pytest.mark.parametrize("case", ["other car, sine at wheel hop, skyhook", "10 ms steps"])
 def test_other_cars_and_roads_match_the_reference(case):
     if case.startswith("other"):
@@ -142,6 +151,24 @@ def test_off_by_default_the_linear_model_bit_for_bit():
     assert isinstance(QuarterCarPlant(QuarterCarParameters(tire_lift_off=True), 1e-3).car, NonlinearQuarterCar)
     assert not QuarterCarParameters(suspension_damping_rebound=1200.0).nonlinear  # the same damping both ways
     assert QuarterCarParameters().bump_stop_clearance == math.inf
+
+
+def test_a_live_change_switches_the_integrator_and_carries_the_state():
+    plant = QuarterCarPlant(QuarterCarParameters(), 1e-3)
+    linear = QuarterCar(QuarterCarParameters())
+    for k in range(300):
+        road = 0.02 * math.sin(2 * math.pi * 2.0 * k * 1e-3)
+        plant.step([50.0], [road])
+        linear.step(50.0, road)
+        if k == 100:
+            plant.set_parameters(QuarterCarParameters(tire_lift_off=True, bump_stop_clearance=0.2))
+            assert isinstance(plant.car, NonlinearQuarterCar)
+        if k == 200:
+            plant.set_parameters(QuarterCarParameters())
+            assert isinstance(plant.car, QuarterCar)
+    # in contact and off the stops throughout: the linear model's trajectory, across both switches
+    assert np.max(np.abs(np.array(plant.car.physical_state) - linear.physical_state)) < 1e-12
+    assert plant.car.road_height == linear.road_height and plant.car.applied_force == 50.0
 
 
 def test_in_contact_and_off_the_stops_it_is_the_linear_model():

@@ -22,6 +22,7 @@ from quartercar_analysis.run import Run, compute_metrics, run_of
 from quartercar_analysis.vehicle_metrics import vehicle_metrics
 from quartercar_analysis.vehicle_offline import VehicleTrajectory
 from quartercar_common import contract
+from quartercar_plant.corner import suspension_forces
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.sensors import publishes_true_state
 from quartercar_plant.stepping import LoopSettings
@@ -213,6 +214,9 @@ def load_run(path: str) -> RunData:
                                                                    "sprung_mass"))
         accel = (-ks * (position[:, 0] - position[:, 1]) - cs * (velocity[:, 0] - velocity[:, 1])
                  + effort[:, 0]) / mb
+        if params.nonlinear:  # the stops and the rebound damping in the suspension's force (corner.py)
+            accel = suspension_forces(quarter_layout(params), position[:, 0] - position[:, 1],
+                                      velocity[:, 0] - velocity[:, 1], effort[:, 0]) / params.sprung_mass
     time_s = _run_time_s(states["stamp_s"][:n], events, plant_values, started_s)
     trajectory = Trajectory(time_s, position[:, 0], position[:, 1], velocity[:, 0], velocity[:, 1],
                             accel, effort[:, 0], command, x3)
