@@ -7,8 +7,9 @@ r_i linear between samples, each corner's force held over each step:
     f_i = -ks d - c(d') d' + F_i + kb max(0, -d - cb) - kr max(0, d - cr),   d = y_i - z_i
     M q'' = G^T f,   mu z_i'' = -f_i + max(0, W_i + kt (r_i - z_i) + ct (r_i' - z_i')) - W_i
 
-integrated step by step at rtol 1e-11, stopping at every guard crossing (terminal events) and starting again
-from it, so that no step of the integrator straddles a kink.
+integrated at rtol 1e-11 over each run of steps that hold the same force and road slope (one step where they
+change), stopping at every guard crossing (terminal events) and starting again from it, so that no step of the
+integrator straddles a kink.
 """
 from __future__ import annotations
 
@@ -124,9 +125,14 @@ def reference(car: Corners, roads: np.ndarray, forces: np.ndarray, time_step: fl
     any_airborne = 0.0
     contacts = {"bump_stop": int(np.count_nonzero(_guards(car, x, roads[0], 0.0)[nc:2 * nc] > 0)),
                 "rebound_stop": int(np.count_nonzero(_guards(car, x, roads[0], 0.0)[2 * nc:3 * nc] > 0))}
-    for k in range(n - 1):
-        t0, t1 = k * time_step, (k + 1) * time_step
-        slope = (roads[k + 1] - roads[k]) / time_step
+    k = 0
+    while k < n - 1:
+        # The steps from k that hold the same force and road slope are one piece of the same equations.
+        slope, m = (roads[k + 1] - roads[k]) / time_step, k + 1
+        while m < n - 1 and np.array_equal(forces[m], forces[k]) and np.array_equal(
+                (roads[m + 1] - roads[m]) / time_step, slope):
+            m += 1
+        t0, t1 = k * time_step, m * time_step
         rhs = _rhs(car, forces[k], roads[k], slope, t0)
         t, held, stalls = t0, {}, 0
         while t < t1:
@@ -147,8 +153,11 @@ def reference(car: Corners, roads: np.ndarray, forces: np.ndarray, time_step: fl
             stalls = stalls + 1 if t_end <= t else 0  # a guard leaving 0 at the piece's start: held from now on
             if stalls > 4 * nc:
                 raise RuntimeError(f"the reference makes no progress at t={t}")
+            for j in range(k + 1, m + 1):
+                if t < j * time_step <= t_end:
+                    out[j] = sol.y[:, -1] if j * time_step == t_end else sol.sol(j * time_step)
             x, t = sol.y[:, -1], t_end
-        out[k + 1] = x
+        k = m
     return Reference(out, airborne, any_airborne, contacts)
 
 

@@ -115,7 +115,7 @@ def test_the_half_and_full_car_match_the_reference(model):
     stops = {"cb": np.array([0.04, 0.05]), "cr_clearance": np.array([0.05, 0.06]), "c_rebound": (700.0, 800.0)}
     if model == "half":
         roads, car = [make_road("step", amplitude=0.15)], half(**stops)
-        controllers = [controller_for("skyhook", {}) for _ in range(2)]
+        controllers = [controller_for("passive", {}) for _ in range(2)]
     else:
         roads = [make_road("step", amplitude=0.15), make_road("step", amplitude=0.08, start_time=0.6)]
         car = full(**{**stops, "cb": stops["cb"][[0, 0, 1, 1]], "cr_clearance": stops["cr_clearance"][[0, 0, 1, 1]]})
