@@ -123,7 +123,7 @@ def test_a_scenario_is_immutable_and_its_specs_are_built_per_run():
         scenario.duration = 2.0
     sets["kp"] = 1.0  # the caller's dict is not the scenario's
     assert scenario.sets == {"kp": 1000.0} and scenario.swaps == ((0.5, "pi"),)
-    for change in (lambda: scenario.sets.__setitem__("tire_lift_off", 1), lambda: scenario.sets.update(kp=-1.0),
+    for change in (lambda: scenario.sets.__setitem__("aero_downforce", 1), lambda: scenario.sets.update(kp=-1.0),
                    lambda: scenario.sets.pop("kp"), lambda: scenario.right_road.setdefault("amplitude", 0.0)):
         with pytest.raises(TypeError, match="a Scenario is immutable"):
             change()  # past its checks, a value set here would reach the nodes unchecked
@@ -143,8 +143,8 @@ def test_a_scenario_is_immutable_and_its_specs_are_built_per_run():
 @pytest.mark.parametrize("settings,message,setting,name,flags", [
     ({"profile": "bumpy"}, "profile must be one of bump,", "profile", "", "--profile must be one of bump,"),
     ({"controller": "mpc"}, "controller must be one of", "controller", "", "--controller must be one of"),
-    ({"sets": {"tire_lift_off": 1}}, "tire_lift_off: no node declares 'tire_lift_off'", "sets", "tire_lift_off",
-     "--set tire_lift_off: no node declares 'tire_lift_off'"),
+    ({"sets": {"aero_downforce": 1}}, "aero_downforce: no node declares 'aero_downforce'", "sets", "aero_downforce",
+     "--set aero_downforce: no node declares 'aero_downforce'"),
     ({"sets": {"kp": -1.0}}, "kp must be", "sets", "kp", "--set kp must be"),
     ({"sets": {"mode": "realtime"}}, "mode: the setting mode gives it", "sets", "mode", "--set mode: use --mode"),
     ({"duration": -1.0}, "duration must be a finite number > 0 s", "duration", "", "--duration must be a finite"),
@@ -166,8 +166,8 @@ def test_scenario_errors_name_the_setting_and_the_cli_maps_it_to_its_flag(settin
 def test_the_python_api_raises_the_settings_name():
     with pytest.raises(ScenarioError, match="^profile must be one of"):
         quartercar.simulate(profile="bumpy")
-    with pytest.raises(ScenarioError, match="^tire_lift_off: no node declares"):
-        quartercar.simulate(set={"tire_lift_off": 1.0})
+    with pytest.raises(ScenarioError, match="^aero_downforce: no node declares"):
+        quartercar.simulate(set={"aero_downforce": 1.0})
 
 
 def test_the_start_protocols_names_live_in_the_contract():
