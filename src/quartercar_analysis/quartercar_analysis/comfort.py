@@ -17,6 +17,7 @@ for the seat's (the model has no seat).
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -64,6 +65,12 @@ def wk_analog_gain(frequency_hz):
 
 def wk_sos(sample_rate_hz: float) -> np.ndarray:
     """Wk as digital second-order sections at sample_rate_hz (bilinear, each section prewarped at its corner)."""
+    return _wk_sos(float(sample_rate_hz)).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _wk_sos(sample_rate_hz: float) -> np.ndarray:
+    # Designed once per rate: the design costs many times the filtering of a run (a batch computes thousands).
     if not sample_rate_hz > 4.0 * WK["f4"]:
         raise ValueError(f"the Wk weighting needs a sample rate above {4 * WK['f4']:g} Hz, got {sample_rate_hz}")
     rows = []
@@ -89,7 +96,8 @@ def rms(values) -> float:
 
 def vibration_dose_value(weighted_mps2, sample_rate_hz: float) -> float:
     """VDV in m/s^1.75: (sum a_w^4 dt)^(1/4)."""
-    return float((np.sum(np.asarray(weighted_mps2, dtype=float) ** 4) / sample_rate_hz) ** 0.25)
+    # square twice: numpy's general power (** 4) takes a hundred times as long
+    return float((np.sum(np.square(np.square(np.asarray(weighted_mps2, dtype=float)))) / sample_rate_hz) ** 0.25)
 
 
 def comfort_reactions(weighted_rms_mps2: float) -> tuple[str, ...]:

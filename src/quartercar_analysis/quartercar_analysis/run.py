@@ -77,6 +77,12 @@ def _decoded(record: Mapping) -> dict:
 
 def metric_functions() -> dict[str, tuple[Callable, str]]:
     """Every registered metric by name: (function, distribution); ours first, in name order, then the others'."""
+    return dict(_metric_functions())
+
+
+@functools.cache
+def _metric_functions() -> dict[str, tuple[Callable, str]]:
+    # Once per process, as the registry reads its entry points: a batch computes the metrics of thousands of runs.
     points = registry.registered(GROUP)
     ordered = sorted(points.values(), key=lambda p: (registry.distribution(p) != BUILT_IN, p.name))
     return {p.name: (p.load(), registry.distribution(p)) for p in ordered}

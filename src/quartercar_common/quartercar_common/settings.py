@@ -7,6 +7,8 @@ by ``quartercar controllers``. No ROS imports.
 """
 from __future__ import annotations
 
+import functools
+
 import math
 import sys
 from dataclasses import MISSING, asdict, dataclass, field, fields, make_dataclass
@@ -169,7 +171,7 @@ class Settings:
 
     @classmethod
     def specs(cls) -> tuple[SettingSpec, ...]:
-        return tuple(SettingSpec.of(f) for f in fields(cls))
+        return _specs(cls)
 
     @classmethod
     def spec(cls, name: str) -> SettingSpec:
@@ -187,6 +189,12 @@ class Settings:
     def replace(self, **changes):
         """A copy with `changes` applied, validated like a new instance."""
         return type(self)(**{**self.as_dict(), **changes})
+
+
+@functools.cache
+def _specs(cls: type) -> tuple[SettingSpec, ...]:
+    # Once per class: every instance validates by them, and a batch of designs makes thousands of instances.
+    return tuple(SettingSpec.of(f) for f in fields(cls))
 
 
 def with_defaults(cls: type, name: str, doc: str, **defaults) -> type:

@@ -6,6 +6,7 @@ starts (check(): a ScenarioError naming the setting), runs the scenario into an 
 RunResult, the same type for every engine. The names mean the same everywhere:
 
 - "offline": the plant's step sequence with no ROS at all, in this process (offline_recording.py).
+- "batched": the offline engine for many designs of one scenario, stepped together (batched.py, run_batch).
 - "inprocess": every node composed in this process (InProcessRunner, inprocess.py): rclpy and the domain
   are set up once per process, the fast path of studies, sweeps and notebooks.
 - "composed": every node in one container process (quartercar_scenario.container), started and stopped
@@ -85,6 +86,21 @@ class OfflineEngine:
         return record_scenario_offline(scenario, output, options.extra_metadata)
 
 
+class BatchedEngine(OfflineEngine):
+    """The offline engine for many designs at once (batched.py): run_batch steps them together. One scenario
+    run into a recording is the offline engine's run."""
+
+    name = "batched"
+
+    def run_batch(self, scenario: Scenario, designs: list[dict], trajectories: bool = False,
+                  on_design: Callable = lambda _result: None) -> list:
+        """Each design's batched.DesignResult (its settings over the scenario's, its metrics, its Run if asked)."""
+        from quartercar_scenario.batched import Batch
+
+        self.check(scenario, RunOptions())
+        return Batch(scenario, designs).run(trajectories, on_design)
+
+
 class InProcessEngine:
     name = "inprocess"
 
@@ -143,7 +159,7 @@ class ComposedEngine(ProcessesEngine):
         super().check(scenario, options)
 
 
-ENGINES: dict[str, Engine] = {engine.name: engine for engine in (OfflineEngine(), InProcessEngine(),
+ENGINES: dict[str, Engine] = {engine.name: engine for engine in (OfflineEngine(), BatchedEngine(), InProcessEngine(),
                                                                   ComposedEngine(), ProcessesEngine())}
 
 

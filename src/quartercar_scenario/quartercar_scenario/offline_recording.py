@@ -95,6 +95,19 @@ class RecordingTransport(DirectTransport):
         self._write(contract.PLANT_EVENTS, cdr.encode_string(text))
 
 
+def node_parameters(scenario: Scenario, sets: dict, road, controller, plant_settings: tuple) -> dict:
+    """Each node's parameters at its start, by node name, as the nodes of a node run would declare them: the road's,
+    the controller's (an interface.Hosted) and the plant's (plant_settings: its settings objects)."""
+    return {
+        "road": {"profile": scenario.profile, **parameter_values(road), "mode": "lockstep",
+                 "time_step": scenario.time_step, "track": ""},
+        Scenario.node_name(scenario.controller): {
+            **dataclasses.asdict(interface.make_parameters(controller.cls, sets)), "controller": scenario.controller,
+            "corner": "", "control_period": float(sets.get("control_period", 0.0)), "time_step": scenario.time_step},
+        "plant": {k: v for settings in (*plant_settings, ModelSettings()) for k, v in settings.as_dict().items()},
+    }
+
+
 def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dict | None = None) -> RunResult:
     """Run `scenario` on the offline engine (a quarter car, one controller, a generated road) into `output`."""
     check_offline(scenario)
@@ -109,15 +122,7 @@ def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dic
     if os.path.exists(output):
         os.remove(output)  # as run_protocol.prepare, with no log directory: no node writes one
     node = Scenario.node_name(scenario.controller)
-    parameters = {
-        "road": {"profile": scenario.profile, **parameter_values(road), "mode": "lockstep",
-                 "time_step": scenario.time_step, "track": ""},
-        node: {**dataclasses.asdict(interface.make_parameters(controller.cls, sets)), "controller": scenario.controller,
-               "corner": "", "control_period": float(sets.get("control_period", 0.0)),
-               "time_step": scenario.time_step},
-        "plant": {**params.as_dict(), **loop.as_dict(), **actuator.as_dict(), **sensors.as_dict(),
-                  **ModelSettings().as_dict()},
-    }
+    parameters = node_parameters(scenario, sets, road, controller, (params, loop, actuator, sensors))
     events = PlantEvents(new_run_id())
     result = RunResult(scenario, output, domain_id=-1)
     with Ros2McapWriter(output) as writer:

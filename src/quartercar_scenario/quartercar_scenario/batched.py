@@ -1,0 +1,346 @@
+"""The batched engine: many designs of one scenario, stepped together, each with its registered metrics.
+
+A design is a dict of settings (any --set name a node of the run declares: the car's parameters, the controller's
+gains, the road's seed, ...) over the scenario's own. Every design runs the offline engine's step sequence
+(`quartercar simulate --engine offline`, stopped where it diverges): the built-in passive, PID, hook and LQR
+controllers in the compiled loop of batched_kernel.py, in chunks of designs whose samples take at most
+CHUNK_BYTES; any other design (another controller, the sensor model) design by design on the plant's own engine.
+Each design's metrics are the registered ones (quartercar_analysis.run.compute_metrics) of its Run, computed
+as its chunk ends, so memory stays bounded whatever the number of designs.
+"""
+from __future__ import annotations
+
+import functools
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from quartercar_analysis.offline import Trajectory, run_direct
+from quartercar_analysis.recording_metrics import RunData
+from quartercar_analysis.run import Run, compute_metrics
+from quartercar_common import contract
+from quartercar_controller import interface
+from quartercar_controller.lqr import Lqr
+from quartercar_controller.passive import PassiveController
+from quartercar_controller.pid import PidController
+from quartercar_controller.skyhook import GroundhookController, HybridController, SkyhookController
+from quartercar_plant.actuator import ActuatorSettings
+from quartercar_plant.model import QuarterCarParameters, discretize
+from quartercar_plant.sensors import SensorSettings
+from quartercar_plant.stepping import LoopSettings
+from quartercar_plant.vehicles import QuarterCarPlant
+from quartercar_scenario import batched_kernel as kernel
+from quartercar_scenario.offline import check_offline, controller_for
+from quartercar_scenario.offline_recording import node_parameters
+from quartercar_scenario import scenario as scenarios
+from quartercar_scenario.scenario import Scenario, ScenarioError, check_set_name
+from road_profile.roads import parameter_values, pick_road, road_height
+from road_profile.sampling import BlockSampler
+
+CHUNK_BYTES = 64 * 2**20  # the samples of one chunk of designs, kept until its metrics are computed
+
+
+@dataclass
+class DesignResult:
+    """One design's outcome: its own settings, every registered metric, and its Run if trajectories were asked."""
+
+    settings: dict
+    metrics: dict
+    run: Run | None = None
+
+
+@dataclass(frozen=True)
+class Design:
+    """One design resolved: the settings objects the offline engine would build from its values."""
+
+    settings: dict
+    values: dict
+    params: QuarterCarParameters
+    loop: LoopSettings
+    actuator: ActuatorSettings
+    sensors: SensorSettings
+    road_key: tuple
+    controller: object  # interface.Hosted
+
+    @property
+    def batched(self) -> bool:
+        return not self.sensors.active and _kind(self.controller) is not None
+
+
+def _kind(hosted) -> int | None:
+    controller = hosted.controller
+    if isinstance(controller, PidController):
+        return kernel.KIND_PID
+    if isinstance(controller, HybridController):
+        return kernel.KIND_HOOK
+    if isinstance(controller, Lqr):
+        return kernel.KIND_LQR
+    if isinstance(controller, PassiveController):
+        return kernel.KIND_PASSIVE
+    return None
+
+
+def _gains(hosted) -> list[float]:
+    """The controller's row of the kernel's gains (batched_kernel's layouts)."""
+    c = hosted.controller
+    if isinstance(c, PidController):
+        s = c.settings
+        return [s.kp, s.ki, s.kd, s.derivative_filter, s.output_limit, kernel.ANTI_WINDUP[s.anti_windup],
+                s.back_calculation_gain, kernel.MEASUREMENT[s.measurement], s.setpoint, c.time_step]
+    if isinstance(c, HybridController):
+        s = c.settings
+        form = "skyhook" if isinstance(c, SkyhookController) else "groundhook" if isinstance(
+            c, GroundhookController) else "hybrid"
+        return [kernel.HOOK_FORM[form], getattr(s, "sky_damping", 0.0), getattr(s, "ground_damping", 0.0),
+                getattr(s, "blend", 0.0), float(s.semi_active), s.semi_active_max_damping, s.output_limit]
+    if isinstance(c, Lqr):
+        return [*map(float, c.core.gain), c.core.settings.output_limit]
+    return [c.parameters.constant_force]
+
+
+class Batch:
+    """The designs of one scenario, checked and resolved before anything runs (ScenarioError naming a setting)."""
+
+    def __init__(self, scenario: Scenario, designs: Sequence[dict]):
+        check_offline(scenario)
+        self.scenario = scenario
+        self.base = scenario.node_values()
+        self.steps = int(round(scenario.duration / scenario.time_step))
+        self.dt_ns = round(scenario.time_step * 1e9)
+        declared = set().union(*(scenarios.node_parameters().get(node, ()) for node in scenario.run_nodes()))
+        for name in dict.fromkeys(k for design in designs for k in design):
+            check_set_name(name)
+            if name not in declared:
+                raise ScenarioError(f"{name}: no node of this run declares it (its nodes: "
+                                    f"{', '.join(scenario.run_nodes())})", "sets", name)
+        self.road_names = set(parameter_values(pick_road(scenario.profile, self.base)))
+        self._base_settings = None
+        base = self._resolve({})
+        self._base_settings = {QuarterCarParameters: base.params, LoopSettings: base.loop,
+                               ActuatorSettings: base.actuator, SensorSettings: base.sensors}
+        with threadpool_limits(1, "blas"):  # see _run_chunk
+            self.designs = [self._resolve(dict(design)) for design in designs]
+        self._roads: dict[tuple, int] = {}
+        self._description = scenario.describe()
+
+    def _resolve(self, design: dict) -> Design:
+        values = {**self.base, **design}
+        scenario = self.scenario
+
+        def settings(cls, extra=()):  # the scenario's own unless the design changes one of them
+            if self._base_settings is not None and not _names(cls).intersection(design):
+                return self._base_settings[cls]
+            return cls.pick({**values, **dict(extra)})
+        try:
+            return Design(design, values, settings(QuarterCarParameters),
+                          settings(LoopSettings, (("time_step", scenario.time_step), ("duration", scenario.duration))),
+                          settings(ActuatorSettings), settings(SensorSettings),
+                          tuple(sorted((k, v) for k, v in values.items() if k in self.road_names)),
+                          _controller(scenario.controller, tuple(sorted(values.items())), scenario.time_step))
+        except ScenarioError:
+            raise
+        except ValueError as error:
+            raise ScenarioError(f"design {design}: {error}", "designs") from None
+
+    # running ---------------------------------------------------------------
+    def run(self, trajectories: bool = False, on_design: Callable[[DesignResult], None] = lambda _result: None
+            ) -> list[DesignResult]:
+        """Every design's result, in the designs' order; on_design sees each as it is done (a progress bar)."""
+        results: list[DesignResult | None] = [None] * len(self.designs)
+        batched = [i for i, d in enumerate(self.designs) if d.batched]
+        per_chunk = max(1, CHUNK_BYTES // (8 * kernel.COLUMNS * max(self.steps, 1)))
+        for start in range(0, len(batched), per_chunk):
+            chunk = batched[start:start + per_chunk]
+            for i, result in zip(chunk, self._run_chunk([self.designs[i] for i in chunk], trajectories)):
+                results[i] = result
+                on_design(result)
+        for i, design in enumerate(self.designs):
+            if results[i] is None:
+                results[i] = self._run_alone(design, trajectories)
+                on_design(results[i])
+        return results
+
+    def _road(self, key: tuple) -> np.ndarray:
+        return _road_samples(self.scenario.profile, key, self.dt_ns, self.steps)
+
+    def _run_chunk(self, designs: list[Design], trajectories: bool) -> list[DesignResult]:
+        n, steps, dt = len(designs), self.steps, self.scenario.time_step
+        keys = list(dict.fromkeys(d.road_key for d in designs))
+        roads = np.array([self._road(key) for key in keys])
+        road_of = np.array([keys.index(d.road_key) for d in designs], dtype=np.int64)
+        # The designs' 8 x 8 matrix exponentials (and an LQR's Riccati equation): BLAS threads only wait on matrices
+        # this small, and on a busy machine the waits are most of the time.
+        with threadpool_limits(1, "blas"):
+            rows = np.array([_rows(d.params, dt) for d in designs])
+        car = np.array([[d.params.sprung_mass, d.params.unsprung_mass, d.params.suspension_stiffness,
+                         d.params.suspension_damping, d.params.tire_damping, float(d.actuator.active)]
+                        for d in designs])
+        kind = np.array([_kind(d.controller) for d in designs], dtype=np.int64)
+        gains = np.zeros((n, kernel.GAIN_COLUMNS))
+        for row, d in zip(gains, designs):
+            values = _gains(d.controller)
+            row[:len(values)] = values
+        period_ns = np.array([round(float(d.values.get("control_period", 0.0)) * 1e9) for d in designs],
+                             dtype=np.int64)
+        actuator = np.array([[_decay(d.actuator, dt), d.actuator.actuator_time_constant, d.actuator.actuator_rate_limit,
+                              d.loop.actuator_force_limit] for d in designs])
+        loop = np.array([[d.loop.divergence_limit, float(d.controller.needs_road)] for d in designs])
+        out = np.empty((n, kernel.COLUMNS, steps))
+        counts = np.zeros((n, 3), dtype=np.int64)
+        final = np.zeros((n, 2))
+        started = time.monotonic()
+        with np.errstate(all="ignore"):
+            kernel.run_designs(rows, car, kind, gains, period_ns, actuator, loop, roads, road_of, self.dt_ns, dt,
+                               steps, out, counts, final)
+        wall_s = (time.monotonic() - started) / n
+        time_s = np.arange(steps) * (self.dt_ns * 1e-9)  # as a recording's loader gives the step times
+        results = []
+        for d, o, (ran, rejected, clamped), (body, wheel) in zip(designs, out, counts, final):
+            trajectory = Trajectory(time_s[:ran], *(o[c, :ran] for c in range(kernel.COLUMNS)))
+            events = _events(d, ran, int(rejected), int(clamped), wall_s, body, wheel, self.steps)
+            results.append(self._result(d, trajectory, events, trajectories))
+        return results
+
+    def _run_alone(self, design: Design, trajectories: bool) -> DesignResult:
+        trajectory, events = run_exact(design, self.scenario, self._road_object(design))
+        return self._result(design, trajectory, events, trajectories)
+
+    def _road_object(self, design: Design):
+        return _road_object(self.scenario.profile, design.road_key)
+
+    def _result(self, design: Design, trajectory: Trajectory, events: list[dict], trajectories: bool) -> DesignResult:
+        run = run_of_trajectory(trajectory, design, self._road_object(design), events, self.scenario,
+                                {**self._description, "sets": {**self.scenario.sets, **design.settings}})
+        run.metrics = {**compute_metrics(run), "status": _status(events), "recording": None}
+        return DesignResult(design.settings, run.metrics, run if trajectories else None)
+
+
+@functools.cache
+def _names(cls: type) -> frozenset[str]:
+    return frozenset(cls.names())
+
+
+@functools.lru_cache(maxsize=4096)
+def _controller(name: str, values: tuple, time_step: float):
+    """The controller as its node would host it (an LQR designs its gain once per model and weights)."""
+    return controller_for(name, dict(values), time_step)
+
+
+@functools.lru_cache(maxsize=4096)
+def _rows(params: QuarterCarParameters, time_step: float) -> np.ndarray:
+    m = discretize(params, time_step)
+    return np.column_stack((m.phi, m.gamma_force, m.gamma_road0, m.gamma_road1))
+
+
+@functools.lru_cache(maxsize=4096)
+def _as_dict(settings) -> dict:
+    return settings.as_dict()
+
+
+def _decay(actuator: ActuatorSettings, time_step: float) -> float:
+    from quartercar_plant.actuator import Actuator
+
+    return Actuator(actuator, time_step).decay
+
+
+@functools.lru_cache(maxsize=64)
+def _road_object(profile: str, key: tuple):
+    return pick_road(profile, dict(key))
+
+
+@functools.lru_cache(maxsize=64)
+def _road_samples(profile: str, key: tuple, dt_ns: int, steps: int) -> np.ndarray:
+    """The heights the road node's block sampler sends for steps 0..steps, as the offline loop reads them."""
+    height = BlockSampler(functools.partial(road_height, _road_object(profile, key)), dt_ns).height
+    samples = np.array([height(k) for k in range(steps + 1)])
+    samples.flags.writeable = False
+    return samples
+
+
+def _status(events: list[dict]) -> str:
+    return contract.DIVERGED if any(e["event"] == contract.DIVERGED for e in events) else contract.FINISHED
+
+
+def _events(design: Design, ran: int, rejected: int, clamped: int, wall_s: float, body: float, wheel: float,
+            steps: int) -> list[dict]:
+    """The plant engine's events for a batched design: started, diverged if it stopped early, finished."""
+    dt = design.loop.time_step
+    events = [{"event": contract.STARTED, "mode": "lockstep", "time_step": dt, "steps": steps,
+               "parameters": _as_dict(design.params)}]
+    if ran < steps:
+        limit = design.loop.divergence_limit
+        # PlantEngine._diverged's message, word for word.
+        message = (f"state diverged at t={ran * dt:.3f} s: body {body:.3g} m, wheel {wheel:.3g} m from the road, "
+                   f"beyond divergence_limit={limit} m (unstable gains?)")
+        events.append({"event": contract.DIVERGED, "step": ran, "message": message})
+    events.append({"event": contract.FINISHED, **_finished(ran, wall_s, rejected, clamped)})
+    return events
+
+
+def _finished(steps: int, wall_s: float, rejected: int, clamped: int) -> dict:
+    return {"mode": "lockstep", "steps": steps, "wall_time_s": wall_s,
+            "steps_per_s": steps / wall_s if wall_s > 0 else None, "controller_timeouts": 0,
+            "controller_switches": 0, "duplicate_answers": 0, "late_answers": 0, "rejected_forces": rejected,
+            "clamped_forces": clamped, "fallback_spans": 0, "fallback_time_s": 0.0, "road_stale_spans": 0,
+            "road_stale_time_s": 0.0, "degraded": "", "first_clock_repeats": 0}
+
+
+def run_exact(design: Design, scenario: Scenario, road) -> tuple[Trajectory, list[dict]]:
+    """One design on the plant's own engine over the offline loop's direct transport, not recorded: the path of
+    a design the compiled loop does not cover (its trajectory holds the true state, as a recording's loader
+    reads it)."""
+    rows = []
+    dt_ns = round(scenario.time_step * 1e9)
+    plant = QuarterCarPlant(design.params, scenario.time_step)
+    car = plant.car
+    modelled = design.actuator.active or design.sensors.active
+
+    def record(time_ns: int, commands: list[float]) -> None:
+        x1, v1, x2, v2 = car.physical_state
+        acceleration = car.body_acceleration()
+        if not modelled:  # as batched_kernel: the IMU's reading, which carries gravity
+            acceleration = (acceleration + kernel.STANDARD_GRAVITY) - kernel.STANDARD_GRAVITY
+        rows.append((time_ns // dt_ns, x1, x2, v1, v2, acceleration, car.applied_force, commands[0], car.road_height))
+
+    controller = controller_for(scenario.controller, design.values, scenario.time_step)
+    started = time.monotonic()
+    engine = run_direct(plant, [controller], [road], int(round(scenario.duration / scenario.time_step)), record,
+                        scenario.time_step, control_period=float(design.values.get("control_period", 0.0)),
+                        actuator=design.actuator, sensors=design.sensors,
+                        actuator_force_limit=design.loop.actuator_force_limit, stop_on_divergence=True,
+                        loop=design.loop)
+    columns = np.array(rows, dtype=float).reshape(len(rows), 9).T
+    columns[0] *= dt_ns * 1e-9
+    events = [{"event": name, **fields} for name, fields in engine.transport.events]
+    for event in events:
+        if event["event"] == contract.FINISHED and not event.get("wall_time_s"):
+            event["wall_time_s"] = time.monotonic() - started
+    return Trajectory(*np.ascontiguousarray(columns)), events
+
+
+def run_of_trajectory(trajectory: Trajectory, design: Design, road, events: list[dict], scenario: Scenario,
+                      description: dict) -> Run:
+    """The Run a recording of this design would load as (recording_metrics.load_run), with no recording."""
+    data = RunData("", trajectory, design.params, road, description, events)
+    t = trajectory
+    parameters = node_parameters(scenario, design.values, road, design.controller,
+                                 (design.params, design.loop, design.actuator, design.sensors))
+    return Run({}, t.time_s, t.body_displacement_m, t.wheel_displacement_m, t.road_m, t.force_n, None,
+               t.body_acceleration_mps2, t.command_n, events, parameters, data)
+
+
+def designs_scenario(common: dict) -> Scenario:
+    """The scenario every design varies (simulate's keyword arguments: profile, controller, duration, set,
+    time_step)."""
+    unknown = sorted(set(common) - {"profile", "controller", "duration", "set", "time_step"})
+    if unknown:
+        raise TypeError(f"simulate_batch got an unexpected keyword argument {unknown[0]!r}")
+    return Scenario(profile=common.get("profile", "step"), controller=common.get("controller") or "pid",
+                    duration=float(common.get("duration", 10.0)), time_step=float(common.get("time_step", 1e-3)),
+                    sets=dict(common.get("set") or {}))
+
+
+__all__ = ["Batch", "DesignResult", "designs_scenario", "run_exact", "run_of_trajectory"]

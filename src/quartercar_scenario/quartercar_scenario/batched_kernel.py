@@ -1,0 +1,187 @@
+"""The batched engine's inner loop: many quarter cars, each its own design, through the plant engine's lockstep
+sequence (quartercar_plant.engine.run_lockstep over the offline loop's DirectTransport), compiled by numba.
+
+Every operation is the one the single-run code does, in the same order (the plant's rows, the force guard, the
+actuator, the ControlSchedule's grid, each controller's update law), so a design's trajectory is the offline run's
+to the last bit; numba compiles without fastmath, so nothing is reassociated or fused. Controllers:
+passive (KIND_PASSIVE), PID (pid.py, KIND_PID), the hook family (skyhook.py, KIND_HOOK) and LQR (lqr.py, KIND_LQR),
+each with its settings in one row of `gains` (the layouts below, filled by batched.py).
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from quartercar_plant.model import STANDARD_GRAVITY
+
+KIND_PASSIVE, KIND_PID, KIND_HOOK, KIND_LQR = 0, 1, 2, 3
+# gains columns: passive [force]; PID [kp, ki, kd, filter N, limit, anti-windup, back-calculation gain,
+# measurement, setpoint, dt]; hook [form, c_sky, c_ground, blend, semi_active, max damping, limit];
+# LQR [k0, k1, k2, k3, limit].
+GAIN_COLUMNS = 10
+ANTI_WINDUP = {"clamping": 0, "back_calculation": 1, "none": 2}
+MEASUREMENT = {"body_displacement": 0, "suspension_deflection": 1}
+HOOK_FORM = {"hybrid": 0, "skyhook": 1, "groundhook": 2}
+# Trajectory columns, as quartercar_analysis.offline.Trajectory's after its time.
+BODY, WHEEL, BODY_VELOCITY, WHEEL_VELOCITY, ACCELERATION, FORCE, COMMAND, ROAD = range(8)
+COLUMNS = 8
+
+
+@numba.njit(cache=True)
+def _clip(value, limit):
+    """min(max(value, -limit), limit) with Python's semantics (a NaN stays NaN)."""
+    low = -limit
+    if low > value:
+        value = low
+    if value > limit:
+        value = limit
+    return value
+
+
+@numba.njit(cache=True)
+def _pid(g, state, x1, x2):
+    """PidController.update: state = [integral, derivative, previous error, has previous]."""
+    kp, ki, kd, n, limit, windup, back, measurement, setpoint, dt = g[0], g[1], g[2], g[3], g[4], g[5], g[6], \
+        g[7], g[8], g[9]
+    error = setpoint - (x1 if measurement == 0 else x1 - x2)
+    previous = state[2] if state[3] else error
+    state[1] = (state[1] + n * (error - previous)) / (1.0 + n * dt)
+    state[2] = error
+    state[3] = 1.0
+    candidate = state[0] + ki * error * dt
+    unclamped = kp * error + candidate + kd * state[1]
+    output = _clip(unclamped, limit)
+    saturated = output != unclamped
+    if windup == 0 and saturated and unclamped * error > 0:
+        pass
+    elif windup == 1:
+        state[0] = candidate + back * (output - unclamped) * dt
+    else:
+        state[0] = candidate
+    return output
+
+
+@numba.njit(cache=True)
+def _hook(g, v1, v2):
+    """HybridController.update and its skyhook and groundhook forms (desired_force, then realizable)."""
+    form = g[0]
+    if form == 1:
+        force = -g[1] * v1
+    elif form == 2:
+        force = g[2] * v2
+    else:
+        force = g[3] * (-g[1] * v1) + (1.0 - g[3]) * (g[2] * v2)
+    relative = v1 - v2
+    if g[4]:
+        if force * relative >= 0.0:
+            force = 0.0
+        elif g[5] > 0.0:
+            force = _clip(force, g[5] * abs(relative))
+    return _clip(force, g[6])
+
+
+@numba.njit(cache=True)
+def _command(kind, g, state, x1, x2, v1, v2, x3):
+    if kind == 1:
+        return _pid(g, state, x1, x2)
+    if kind == 2:
+        return _hook(g, v1, v2)
+    if kind == 3:
+        return _clip(-(g[0] * (x1 - x2) + g[1] * v1 + g[2] * (x2 - x3) + g[3] * v2), g[4])
+    return g[0]
+
+
+@numba.njit(cache=True)
+def _actuator(force, command, decay, tau, rate, dt, limit):
+    """Actuator.step: (the force at the next boundary, the mean force over the step)."""
+    if tau > 0:
+        target = decay * force + (1.0 - decay) * command
+        mean = command + (force - command) * (1.0 - decay) * tau / dt
+        if rate > 0 and abs(target - force) > rate * dt:
+            target = force + math.copysign(rate * dt, target - force)
+            mean = 0.5 * (force + target)
+    elif rate > 0:
+        change = command - force
+        ramp_time = min(abs(change) / rate, dt)
+        target = force + math.copysign(rate * ramp_time, change)
+        mean = target - (target - force) * ramp_time / (2.0 * dt)
+    else:
+        target = mean = command
+    return _clip(target, limit), _clip(mean, limit)
+
+
+@numba.njit(cache=True)
+def run_designs(rows, car, kind, gains, period_ns, actuator, loop, roads, road_of, dt_ns, dt, steps, out, counts,
+                final):
+    """Step every design of the chunk through `steps` lockstep steps, stopping a design where it diverges.
+
+    rows (n, 4, 7): each design's plant rows [phi | gamma_force | gamma_road0 | gamma_road1]; car (n, 6):
+    [Mb, Mu, ks, cs, ct, modelled]; kind (n,) and gains (n, GAIN_COLUMNS): the controller; period_ns (n,): the
+    control period in ns (0: every step); actuator (n, 4): [decay, time constant, rate limit, force limit];
+    loop (n, 2): [divergence limit, needs road]; roads (r, steps + 1) and road_of (n,): each design's road samples.
+    out (n, COLUMNS, steps) receives the samples; counts (n, 3) the steps run, the rejected and clamped commands;
+    final (n, 2) the body's and the wheel's height above the road after the last step (what diverged).
+    """
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        mb, mu, ks, cs, ct, modelled = car[i, 0], car[i, 1], car[i, 2], car[i, 3], car[i, 4], car[i, 5]
+        decay, tau, rate, limit = actuator[i, 0], actuator[i, 1], actuator[i, 2], actuator[i, 3]
+        divergence, needs_road = loop[i, 0], loop[i, 1]
+        g = gains[i]
+        road = roads[road_of[i]]
+        state = np.zeros(4)
+        x3 = road[0]
+        xi0, xi1, xi2, xi3 = x3, 0.0, x3, -ct * x3
+        x1, v1, x2, v2 = xi0, xi1, xi2, (xi3 + ct * x3) / mu
+        applied = 0.0
+        held = 0.0      # the command the controller holds between its updates
+        last_good = 0.0  # the force guard's
+        actuator_force = 0.0
+        next_ns = 0
+        rejected = clamped = 0
+        k = 0
+        while k < steps:
+            time_ns = k * dt_ns
+            due = True
+            if period_ns[i] != 0:
+                due = time_ns >= next_ns
+                while next_ns <= time_ns:
+                    next_ns += period_ns[i]
+            if due:
+                held = _command(kind[i], g, state, x1, x2, v1, v2, x3 if needs_road else 0.0)
+            acceleration = (-ks * (x1 - x2) - cs * (v1 - v2) + applied) / mb
+            o = out[i]
+            o[BODY, k], o[WHEEL, k], o[BODY_VELOCITY, k], o[WHEEL_VELOCITY, k] = x1, x2, v1, v2
+            # A run without an actuator or sensor model reports the IMU's acceleration, which carries gravity.
+            o[ACCELERATION, k] = acceleration if modelled else (acceleration + STANDARD_GRAVITY) - STANDARD_GRAVITY
+            o[FORCE, k], o[COMMAND, k], o[ROAD, k] = applied, held, x3
+            command = held
+            if not math.isfinite(command):
+                rejected += 1
+                command = last_good
+            elif abs(command) > limit:
+                clamped += 1
+                command = math.copysign(limit, command)
+            last_good = command
+            actuator_force, force = _actuator(actuator_force, command, decay, tau, rate, dt, limit)
+            x3_next = road[k + 1]
+            n0 = r[0, 0] * xi0 + r[0, 1] * xi1 + r[0, 2] * xi2 + r[0, 3] * xi3 + r[0, 4] * force \
+                + r[0, 5] * x3 + r[0, 6] * x3_next
+            n1 = r[1, 0] * xi0 + r[1, 1] * xi1 + r[1, 2] * xi2 + r[1, 3] * xi3 + r[1, 4] * force \
+                + r[1, 5] * x3 + r[1, 6] * x3_next
+            n2 = r[2, 0] * xi0 + r[2, 1] * xi1 + r[2, 2] * xi2 + r[2, 3] * xi3 + r[2, 4] * force \
+                + r[2, 5] * x3 + r[2, 6] * x3_next
+            n3 = r[3, 0] * xi0 + r[3, 1] * xi1 + r[3, 2] * xi2 + r[3, 3] * xi3 + r[3, 4] * force \
+                + r[3, 5] * x3 + r[3, 6] * x3_next
+            xi0, xi1, xi2, xi3 = n0, n1, n2, n3
+            x3 = x3_next
+            applied = force
+            x1, v1, x2, v2 = xi0, xi1, xi2, (xi3 + ct * x3) / mu
+            k += 1
+            body, wheel = x1 - x3, x2 - x3
+            if not (math.isfinite(body) and math.isfinite(wheel) and max(abs(body), abs(wheel)) <= divergence):
+                break
+        counts[i, 0], counts[i, 1], counts[i, 2] = k, rejected, clamped
+        final[i, 0], final[i, 1] = x1 - x3, x2 - x3
