@@ -26,9 +26,9 @@ from collections.abc import Sequence
 from quartercar_analysis.run import Run
 from quartercar_common import __version__
 
-__all__ = ["ENGINES", "Run", "__version__", "load", "simulate"]
+__all__ = ["ENGINES", "Run", "__version__", "load", "simulate", "simulate_batch"]
 
-ENGINES = ("offline", "inprocess", "composed", "processes")  # quartercar_scenario.engines.ENGINES' names
+ENGINES = ("offline", "batched", "inprocess", "composed", "processes")  # quartercar_scenario.engines.ENGINES' names
 
 
 def simulate(profile: str = "step", controller: str | None = None, duration: float = 10.0, set: dict | None = None,
@@ -44,11 +44,13 @@ def simulate(profile: str = "step", controller: str | None = None, duration: flo
         Simulated seconds, and the plant's step in s.
     set : dict, optional
         Any parameter any node declares, by name (`--set NAME=VALUE` of `quartercar simulate`).
-    engine : {"offline", "inprocess", "composed", "processes"}, optional
+    engine : {"offline", "batched", "inprocess", "composed", "processes"}, optional
         How the loop runs; every engine gives the same numbers. None: "offline", or "processes" with a
         controller_command.
     output : str, optional
-        Where the MCAP recording goes; None: a temporary file, removed once read (Run.recording is None).
+        Where the MCAP recording goes; None: a temporary file, removed once read (Run.recording is None). On the
+        offline engine None records nothing: the run's signals and metrics come straight from the loop (the
+        batched engine's path, the same numbers), and recorded_fraction is empty.
     controller_command : sequence of str, or str, optional
         A user's executable and its arguments (a str is split like a shell line), run as the controller node
         instead of a registered controller (`quartercar simulate --controller-command`); engine "processes" or
@@ -80,8 +82,38 @@ def simulate(profile: str = "step", controller: str | None = None, duration: flo
         warnings.warn(line, stacklevel=2)
     if output is not None:
         return _run(scenario, chosen, os.path.abspath(output), options, keep=True)
+    if chosen.name == "offline":
+        return _batch(scenario, [{}], trajectories=True)[0].run
     with tempfile.TemporaryDirectory(prefix="quartercar-") as scratch:
         return _run(scenario, chosen, os.path.join(scratch, f"{scenario.label}.mcap"), options, keep=False)
+
+
+def simulate_batch(designs: Sequence[dict], trajectories: bool = False, progress=None, **common) -> list:
+    """Run many designs of one scenario on the batched engine (no ROS, no recording) and return one result per
+    design, in their order: a DesignResult with .settings (the design), .metrics (every registered metric, as
+    simulate's) and .run (its Run, only with trajectories=True).
+
+    Parameters
+    ----------
+    designs : sequence of dict
+        Each design's settings by --set name over the common ones: the car's parameters, the controller's gains,
+        the road's seed, ...; {} is the scenario itself.
+    progress : callable, optional
+        Called with each DesignResult as it is done.
+    **common
+        simulate's profile, controller, duration, set and time_step, shared by every design.
+    """
+    from quartercar_scenario.batched import designs_scenario
+
+    if isinstance(designs, dict) or not all(isinstance(d, dict) for d in designs):
+        raise TypeError("designs must be a sequence of dicts of settings by name")
+    return _batch(designs_scenario(common), list(designs), trajectories, progress)
+
+
+def _batch(scenario, designs: list[dict], trajectories: bool, progress=None) -> list:
+    from quartercar_scenario import engines
+
+    return engines.ENGINES["batched"].run_batch(scenario, designs, trajectories, progress or (lambda _result: None))
 
 
 def load(path: str) -> Run:

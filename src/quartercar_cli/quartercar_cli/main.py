@@ -11,6 +11,7 @@ VERBS = {
     "simulate": "run one scenario as separate ROS 2 node processes",
     "study": "the report's study: every road x controller, with a comparison table",
     "sweep": "a study file's grid of parameters x roads x controllers, in parallel (Dask)",
+    "optimize": "a Pareto front of settings against metrics, on the batched engine (NSGA-II)",
     "metrics": "metrics of a recording",
     "play": "replay a recording with its recorded timing (like ros2 bag play)",
     "switch": "make a controller node the active one, live",

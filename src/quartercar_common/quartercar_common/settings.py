@@ -8,7 +8,6 @@ by ``quartercar controllers``. No ROS imports.
 from __future__ import annotations
 
 import functools
-
 import math
 import sys
 from dataclasses import MISSING, asdict, dataclass, field, fields, make_dataclass

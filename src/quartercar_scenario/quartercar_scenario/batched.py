@@ -22,7 +22,6 @@ from quartercar_analysis.offline import Trajectory, run_direct
 from quartercar_analysis.recording_metrics import RunData
 from quartercar_analysis.run import Run, compute_metrics
 from quartercar_common import contract
-from quartercar_controller import interface
 from quartercar_controller.lqr import Lqr
 from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController
@@ -33,9 +32,9 @@ from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
 from quartercar_plant.vehicles import QuarterCarPlant
 from quartercar_scenario import batched_kernel as kernel
+from quartercar_scenario import scenario as scenarios
 from quartercar_scenario.offline import check_offline, controller_for
 from quartercar_scenario.offline_recording import node_parameters
-from quartercar_scenario import scenario as scenarios
 from quartercar_scenario.scenario import Scenario, ScenarioError, check_set_name
 from road_profile.roads import parameter_values, pick_road, road_height
 from road_profile.sampling import BlockSampler
@@ -282,7 +281,7 @@ def _events(design: Design, ran: int, rejected: int, clamped: int, wall_s: float
 
 def _finished(steps: int, wall_s: float, rejected: int, clamped: int) -> dict:
     return {"mode": "lockstep", "steps": steps, "wall_time_s": wall_s,
-            "steps_per_s": steps / wall_s if wall_s > 0 else None, "controller_timeouts": 0,
+            "steps_per_s": float(steps / wall_s) if wall_s > 0 else None, "controller_timeouts": 0,
             "controller_switches": 0, "duplicate_answers": 0, "late_answers": 0, "rejected_forces": rejected,
             "clamped_forces": clamped, "fallback_spans": 0, "fallback_time_s": 0.0, "road_stale_spans": 0,
             "road_stale_time_s": 0.0, "degraded": "", "first_clock_repeats": 0}
