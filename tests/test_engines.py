@@ -52,7 +52,7 @@ def test_every_engine_gives_the_same_result_type_and_metrics(tmp_path):
 
     scenario = Scenario(profile="step", controller="pid", duration=0.5, sets={"start_time": 0.1})
     results = {name: engines.run(scenario, name, str(tmp_path / f"{name}.mcap")) for name in engines.ENGINES}
-    assert set(results) == {"offline", "inprocess", "composed", "processes"}
+    assert set(results) == {"offline", "batched", "inprocess", "composed", "processes"}
     for name, result in results.items():
         assert type(result) is RunResult, name
         assert result.status == "finished" and result.plant_summary["steps"] == 500, name
@@ -94,7 +94,7 @@ def nothing_starts(monkeypatch):
     ("composed", {}, {"pin_cpus": True}, "pin_cpus places separate node processes"),
     ("processes", {}, {"rt_priority": 10}, "rt_priority sets the scheduling of a realtime run"),
     ("processes", {"mode": "realtime"}, {"rt_priority": 100}, "rt_priority must be 0..99, got 100"),
-    ("gazebo", {}, {}, "engine must be one of offline, inprocess, composed, processes"),
+    ("gazebo", {}, {}, "engine must be one of offline, batched, inprocess, composed, processes"),
 ])
 def test_an_option_the_engine_cannot_honour_is_refused_before_anything_starts(nothing_starts, tmp_path, engine,
                                                                               settings, options, message):

@@ -121,16 +121,15 @@ def load(path: str) -> Run:
     events and every registered metric (quartercar_analysis.run)."""
     from quartercar_analysis.recording_metrics import load_run
     from quartercar_analysis.run import compute_metrics, run_of
+    from quartercar_scenario.offline import outcome_of
 
     data = load_run(path)
     for line in data.warnings:  # a damaged or incomplete file loads, and says so
         warnings.warn(f"{path}: {line.removeprefix(path + ': ')}", stacklevel=2)
     run = run_of(data, os.path.abspath(path))
-    final = next((e for e in data.events if e.get("event") in ("diverged", "road_lost")), None)
-    run.metrics = {**compute_metrics(run), "status": final["event"] if final else "finished",
-                   "recording": run.recording}
-    if final:
-        run.metrics["message"] = final.get("message", "")
+    outcome = outcome_of(data.events)
+    run.metrics = {**compute_metrics(run), "status": outcome["status"], "recording": run.recording}
+    run.metrics.update(outcome)
     return run
 
 

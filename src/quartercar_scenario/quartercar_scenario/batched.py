@@ -33,7 +33,7 @@ from quartercar_plant.stepping import LoopSettings
 from quartercar_plant.vehicles import QuarterCarPlant
 from quartercar_scenario import batched_kernel as kernel
 from quartercar_scenario import scenario as scenarios
-from quartercar_scenario.offline import check_offline, controller_for
+from quartercar_scenario.offline import check_offline, controller_for, outcome_of
 from quartercar_scenario.offline_recording import node_parameters
 from quartercar_scenario.scenario import Scenario, ScenarioError, check_set_name
 from road_profile.roads import parameter_values, pick_road, road_height
@@ -213,7 +213,7 @@ class Batch:
     def _result(self, design: Design, trajectory: Trajectory, events: list[dict], trajectories: bool) -> DesignResult:
         run = run_of_trajectory(trajectory, design, self._road_object(design), events, self.scenario,
                                 {**self._description, "sets": {**self.scenario.sets, **design.settings}})
-        run.metrics = {**compute_metrics(run), "status": _status(events), "recording": None}
+        run.metrics = {**compute_metrics(run), **outcome_of(events), "recording": None}
         return DesignResult(design.settings, run.metrics, run if trajectories else None)
 
 
@@ -259,8 +259,6 @@ def _road_samples(profile: str, key: tuple, dt_ns: int, steps: int) -> np.ndarra
     return samples
 
 
-def _status(events: list[dict]) -> str:
-    return contract.DIVERGED if any(e["event"] == contract.DIVERGED for e in events) else contract.FINISHED
 
 
 def _events(design: Design, ran: int, rejected: int, clamped: int, wall_s: float, body: float, wheel: float,

@@ -7,6 +7,7 @@ actuator and sensor parameters and control_period; not road_from, swaps or kille
 from __future__ import annotations
 
 from quartercar_analysis.offline import Trajectory, run_offline
+from quartercar_common import contract
 from quartercar_controller.interface import host
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters
@@ -36,6 +37,12 @@ def check_offline(scenario: Scenario) -> None:
         raise ScenarioError("model: the offline engine runs the quarter car", "sets", "model")
     if scenario.mode != "lockstep":
         raise ScenarioError("mode: the offline engine runs lockstep", "mode")
+
+
+def outcome_of(events: list[dict]) -> dict:
+    """A run's status (finished, or its final event: diverged, road_lost) and that event's message."""
+    final = next((e for e in events if e.get("event") in (contract.DIVERGED, contract.ROAD_LOST)), None)
+    return {"status": final["event"], "message": final.get("message", "")} if final else {"status": "finished"}
 
 
 def run_scenario_offline(scenario: Scenario) -> Trajectory:
