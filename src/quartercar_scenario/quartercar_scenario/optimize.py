@@ -220,7 +220,8 @@ def run_search(search: Search, designs: int, evaluate: Callable[[list[dict]], li
         generation += 1
     baseline = {"design": "baseline", **{v.name: _setting(search.scenario, v.name) for v in search.variables},
                 **evaluate([{}])[0]}
-    return Outcome(search, rows, pareto_front(search, rows), baseline, time.monotonic() - started, generation + 1)
+    return Outcome(search, rows, pareto_front(search, rows), baseline, time.monotonic() - started,
+                   rows[-1]["generation"] + 1)
 
 
 def _setting(scenario: Scenario, name: str):
