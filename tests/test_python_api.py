@@ -52,7 +52,8 @@ def test_a_recording_loads_back_to_the_same_run_and_the_cli_reads_it(tmp_path):
 
 
 def test_bad_engines_and_what_offline_cannot_run_are_refused():
-    with pytest.raises(ValueError, match="engine must be one of offline, batched, inprocess, composed, processes, got 'gazebo'"):
+    with pytest.raises(ValueError, match="engine must be one of offline, batched, inprocess, composed, processes, "
+                                         "got 'gazebo'"):
         quartercar.simulate(engine="gazebo")
     with pytest.raises(ValueError, match="^model: the offline engine runs the quarter car"):
         quartercar.simulate(set={"model": "half"}, duration=0.1)
