@@ -29,7 +29,7 @@ BODY, WHEEL, BODY_VELOCITY, WHEEL_VELOCITY, ACCELERATION, FORCE, COMMAND, ROAD =
 COLUMNS = 8
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _clip(value, limit):
     """min(max(value, -limit), limit) with Python's semantics (a NaN stays NaN)."""
     low = -limit
@@ -40,30 +40,29 @@ def _clip(value, limit):
     return value
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _pid(g, state, x1, x2):
-    """PidController.update: state = [integral, derivative, previous error, has previous]."""
-    kp, ki, kd, n, limit, windup, back, measurement, setpoint, dt = g[0], g[1], g[2], g[3], g[4], g[5], g[6], \
-        g[7], g[8], g[9]
-    error = setpoint - (x1 if measurement == 0 else x1 - x2)
-    previous = state[2] if state[3] else error
-    state[1] = (state[1] + n * (error - previous)) / (1.0 + n * dt)
-    state[2] = error
-    state[3] = 1.0
-    candidate = state[0] + ki * error * dt
-    unclamped = kp * error + candidate + kd * state[1]
-    output = _clip(unclamped, limit)
+    """PidController.update; state = (integral, filtered derivative, previous error, whether there is one)."""
+    integral, derivative, previous, started = state
+    error = g[8] - (x1 if g[7] == 0 else x1 - x2)
+    if not started:
+        previous = error
+    n, dt = g[3], g[9]
+    derivative = (derivative + n * (error - previous)) / (1.0 + n * dt)
+    candidate = integral + g[1] * error * dt
+    unclamped = g[0] * error + candidate + g[2] * derivative
+    output = _clip(unclamped, g[4])
     saturated = output != unclamped
-    if windup == 0 and saturated and unclamped * error > 0:
+    if g[5] == 0 and saturated and unclamped * error > 0:
         pass
-    elif windup == 1:
-        state[0] = candidate + back * (output - unclamped) * dt
+    elif g[5] == 1:
+        integral = candidate + g[6] * (output - unclamped) * dt
     else:
-        state[0] = candidate
-    return output
+        integral = candidate
+    return output, (integral, derivative, error, True)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _hook(g, v1, v2):
     """HybridController.update and its skyhook and groundhook forms (desired_force, then realizable)."""
     form = g[0]
@@ -82,18 +81,19 @@ def _hook(g, v1, v2):
     return _clip(force, g[6])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _command(kind, g, state, x1, x2, v1, v2, x3):
+    """The controller's force, and its new state (the PID's; the others have none)."""
     if kind == 1:
         return _pid(g, state, x1, x2)
     if kind == 2:
-        return _hook(g, v1, v2)
+        return _hook(g, v1, v2), state
     if kind == 3:
-        return _clip(-(g[0] * (x1 - x2) + g[1] * v1 + g[2] * (x2 - x3) + g[3] * v2), g[4])
-    return g[0]
+        return _clip(-(g[0] * (x1 - x2) + g[1] * v1 + g[2] * (x2 - x3) + g[3] * v2), g[4]), state
+    return g[0], state
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _actuator(force, command, decay, tau, rate, dt, limit):
     """Actuator.step: (the force at the next boundary, the mean force over the step)."""
     if tau > 0:
@@ -129,9 +129,14 @@ def run_designs(rows, car, kind, gains, period_ns, actuator, loop, roads, road_o
         mb, mu, ks, cs, ct, modelled = car[i, 0], car[i, 1], car[i, 2], car[i, 3], car[i, 4], car[i, 5]
         decay, tau, rate, limit = actuator[i, 0], actuator[i, 1], actuator[i, 2], actuator[i, 3]
         divergence, needs_road = loop[i, 0], loop[i, 1]
-        g = gains[i]
+        # The settings as a tuple of locals: read from memory once per design, not once per step.
+        g = (gains[i, 0], gains[i, 1], gains[i, 2], gains[i, 3], gains[i, 4], gains[i, 5], gains[i, 6], gains[i, 7],
+             gains[i, 8], gains[i, 9])
         road = roads[road_of[i]]
-        state = np.zeros(4)
+        period = period_ns[i]
+        controller = kind[i]
+        o = out[i]
+        state = (0.0, 0.0, 0.0, False)
         x3 = road[0]
         xi0, xi1, xi2, xi3 = x3, 0.0, x3, -ct * x3
         x1, v1, x2, v2 = xi0, xi1, xi2, (xi3 + ct * x3) / mu
@@ -145,14 +150,13 @@ def run_designs(rows, car, kind, gains, period_ns, actuator, loop, roads, road_o
         while k < steps:
             time_ns = k * dt_ns
             due = True
-            if period_ns[i] != 0:
+            if period != 0:
                 due = time_ns >= next_ns
                 while next_ns <= time_ns:
-                    next_ns += period_ns[i]
+                    next_ns += period
             if due:
-                held = _command(kind[i], g, state, x1, x2, v1, v2, x3 if needs_road else 0.0)
+                held, state = _command(controller, g, state, x1, x2, v1, v2, x3 if needs_road else 0.0)
             acceleration = (-ks * (x1 - x2) - cs * (v1 - v2) + applied) / mb
-            o = out[i]
             o[BODY, k], o[WHEEL, k], o[BODY_VELOCITY, k], o[WHEEL_VELOCITY, k] = x1, x2, v1, v2
             # A run without an actuator or sensor model reports the IMU's acceleration, which carries gravity.
             o[ACCELERATION, k] = acceleration if modelled else (acceleration + STANDARD_GRAVITY) - STANDARD_GRAVITY

@@ -102,10 +102,23 @@ def node_parameters(scenario: Scenario, sets: dict, road, controller, plant_sett
         "road": {"profile": scenario.profile, **parameter_values(road), "mode": "lockstep",
                  "time_step": scenario.time_step, "track": ""},
         Scenario.node_name(scenario.controller): {
-            **dataclasses.asdict(interface.make_parameters(controller.cls, sets)), "controller": scenario.controller,
+            **_fields(interface.make_parameters(controller.cls, sets)), "controller": scenario.controller,
             "corner": "", "control_period": float(sets.get("control_period", 0.0)), "time_step": scenario.time_step},
-        "plant": {k: v for settings in (*plant_settings, ModelSettings()) for k, v in settings.as_dict().items()},
+        "plant": {k: v for settings in (*plant_settings, _MODEL) for k, v in _fields(settings).items()},
     }
+
+
+_MODEL = ModelSettings()
+
+
+def _fields(settings) -> dict:
+    # dataclasses.asdict deep-copies every value: settings hold plain values, and a batch asks thousands of times.
+    return {name: getattr(settings, name) for name in _field_names(type(settings))}
+
+
+@functools.cache
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
 
 
 def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dict | None = None) -> RunResult:
