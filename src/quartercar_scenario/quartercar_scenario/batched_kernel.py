@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
 from quartercar_plant.model import STANDARD_GRAVITY
 

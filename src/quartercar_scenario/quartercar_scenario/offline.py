@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from quartercar_analysis.offline import Trajectory, run_offline
 from quartercar_common import contract
-from quartercar_controller.interface import host
+from quartercar_controller import interface
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
@@ -18,9 +18,14 @@ from road_profile.roads import pick_road
 
 
 def controller_for(name: str, sets: dict, time_step: float = 1e-3):
-    """The registered controller `name` as its node would run it with these --set values."""
+    """The registered controller `name` as its node would run it with these --set values (an interface.Hosted;
+    its `parameters`, the Parameters it was made with)."""
     period = float(sets.get("control_period", 0.0)) or time_step  # a slower controller works at its period
-    return host(name, sets, period)
+    cls = interface.controller_class(name)
+    parameters = interface.make_parameters(cls, sets)
+    hosted = interface.Hosted(cls, parameters, period)
+    hosted.parameters = parameters
+    return hosted
 
 
 def check_offline(scenario: Scenario) -> None:

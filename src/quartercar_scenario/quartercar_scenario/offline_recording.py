@@ -17,7 +17,6 @@ import os
 from quartercar_analysis.offline import DirectTransport, run_direct
 from quartercar_common import cdr, contract
 from quartercar_common.contract import LOOP_DEPTH
-from quartercar_controller import interface
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
@@ -97,12 +96,12 @@ class RecordingTransport(DirectTransport):
 
 def node_parameters(scenario: Scenario, sets: dict, road, controller, plant_settings: tuple) -> dict:
     """Each node's parameters at its start, by node name, as the nodes of a node run would declare them: the road's,
-    the controller's (an interface.Hosted) and the plant's (plant_settings: its settings objects)."""
+    the controller's (offline.controller_for's) and the plant's (plant_settings: its settings objects)."""
     return {
         "road": {"profile": scenario.profile, **parameter_values(road), "mode": "lockstep",
                  "time_step": scenario.time_step, "track": ""},
         Scenario.node_name(scenario.controller): {
-            **_fields(interface.make_parameters(controller.cls, sets)), "controller": scenario.controller,
+            **_fields(controller.parameters), "controller": scenario.controller,
             "corner": "", "control_period": float(sets.get("control_period", 0.0)), "time_step": scenario.time_step},
         "plant": {k: v for settings in (*plant_settings, _MODEL) for k, v in _fields(settings).items()},
     }
