@@ -51,7 +51,7 @@ def test_sweep_on_two_dask_workers_matches_the_offline_loop_run_by_run(cluster, 
     study.write_text(STUDY)
     report = tmp_path / "report"
     result = subprocess.run(["quartercar", "sweep", str(study), "--scheduler", cluster.scheduler_address, *tls,
-                             "--runs-dir", str(tmp_path / "runs"), "--report-dir", str(report)],
+                             "--runs-dir", str(tmp_path / "runs"), "--report-dir", str(report), "--record"],
                             capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stderr[-2000:]
     assert "warning" not in result.stderr

@@ -329,6 +329,42 @@ def run_of_trajectory(trajectory: Trajectory, design: Design, road, events: list
                t.body_acceleration_mps2, t.command_n, events, parameters, data)
 
 
+def sweep_groups(runs: list) -> list[tuple[Scenario, list]]:
+    """The study runs (study_file.StudyRun) the batched engine can take, grouped by the scenario they vary: the same
+    road, controller, duration, time step and params files, their --set values the designs."""
+    from quartercar_scenario.engines import ENGINES, RunOptions
+
+    groups: dict[tuple, tuple[Scenario, list]] = {}
+    for run in runs:
+        s = run.scenario
+        try:
+            ENGINES["batched"].check(s, RunOptions())
+        except ScenarioError:
+            continue
+        key = (s.profile, s.controller, s.duration, s.time_step, s.params_files)
+        if key not in groups:
+            groups[key] = (Scenario(profile=s.profile, controller=s.controller, duration=s.duration,
+                                    time_step=s.time_step, params_files=s.params_files), [])
+        groups[key][1].append(run)
+    return list(groups.values())
+
+
+def run_sweep_batch(scenario: Scenario, designs: list[tuple[str, dict]]) -> list[dict]:
+    """A sweep worker's task: each (label, sets) as the outcome sweep_task.run_task gives for a run. A setting no node
+    of the run declares is left out, as those nodes ignore it."""
+    import os
+    import socket
+
+    declared = set().union(*(scenarios.node_parameters().get(node, ()) for node in scenario.run_nodes()))
+    started = time.time()
+    results = Batch(scenario, [{k: v for k, v in sets.items() if k in declared} for _, sets in designs]).run()
+    ended = time.time()
+    return [{"label": label, "host": socket.gethostname(), "worker_pid": os.getpid(), "domain_id": None,
+             "status": result.metrics["status"], "message": result.metrics.get("message", ""),
+             "metrics": result.metrics, "start_time": started, "end_time": ended}
+            for (label, _), result in zip(designs, results)]
+
+
 def designs_scenario(common: dict) -> Scenario:
     """The scenario every design varies (simulate's keyword arguments: profile, controller, duration, set,
     time_step)."""

@@ -1,7 +1,9 @@
 """Parameter studies in parallel: a study file's runs as Dask tasks, then the results table and plots.
 
-One task is one run (sweep_task.run_task: composed in the worker, each worker on a ROS domain of its own, or with
---processes a simulate child with its own process group and domain). Locally a
+The runs the batched engine can take (quarter car, lockstep, a generated road, one controller) go to it in whole
+batches, one Dask task per worker (batched.run_sweep_batch), with the same metrics and no recording. Any other run
+is one task (sweep_task.run_task: composed in the worker, each worker on a ROS domain of its own, or with
+--processes a simulate child with its own process group and domain), recorded; so is every run with --record. Locally a
 LocalCluster of worker processes runs them; `scheduler` joins an existing Dask cluster instead, whose
 workers need the same sourced workspace. Dask only places and tracks the tasks: nothing here schedules.
 """
@@ -9,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import os
 import signal
 import time
@@ -143,8 +146,9 @@ class SweepOutcome:
 
 
 def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, retries: int = 0,
-            engine: str = "inprocess", verbose: bool = False) -> SweepOutcome:
-    """Every run of the study as one task; rows in the study's order, whatever order they finish in.
+            engine: str = "inprocess", verbose: bool = False, batched: bool = True) -> SweepOutcome:
+    """Every run of the study as one task; rows in the study's order, whatever order they finish in. With
+    `batched`, the runs the batched engine can take go to it instead, in whole batches, unrecorded (batched_runs).
 
     retries: how often a run that gave no result (lost road, timeout, error: a starved machine's
     failures, not the physics') is submitted again; 0 keeps the first outcome."""
@@ -152,6 +156,8 @@ def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, ret
 
     workers = len(client.scheduler_info().get("workers", {}))
     start = time.monotonic()
+    rows = batched_runs(study, client, workers, on_result) if batched else []
+    done = {row["run"] for row in rows}
 
     def submit(run, task, attempt):
         key = f"quartercar-{study.name}-{run.label}-{os.getpid()}-{attempt}"
@@ -160,8 +166,8 @@ def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, ret
         return future
 
     futures: dict = {}
-    pending = as_completed([submit(run, task, 0) for run, task in run_tasks(study, runs_dir, engine, verbose)])
-    rows = []
+    pending = as_completed([submit(run, task, 0) for run, task in run_tasks(study, runs_dir, engine, verbose)
+                            if run.label not in done])
     for future in pending:
         run, task, attempt = futures.pop(future)
         try:
@@ -176,6 +182,27 @@ def execute(study: Study, client, runs_dir: str, on_result=lambda row: None, ret
         on_result(row)
     rows.sort(key=lambda r: r["run"])
     return SweepOutcome(rows, time.monotonic() - start, workers)
+
+
+def batched_runs(study: Study, client, workers: int, on_result=lambda row: None) -> list[dict]:
+    """The rows of the study's runs that the batched engine can take (engines.BatchedEngine.check), each group of
+    runs that differ only in their --set values as one batch split into a whole batch per worker."""
+    from quartercar_scenario.batched import run_sweep_batch, sweep_groups
+
+    futures = []
+    for scenario, runs in sweep_groups(study.runs()):
+        size = math.ceil(len(runs) / max(workers, 1))
+        for part in (runs[i:i + size] for i in range(0, len(runs), size)):
+            future = client.submit(run_sweep_batch, scenario, [(r.label, dict(r.scenario.sets)) for r in part],
+                                   pure=False)
+            futures.append((future, part))
+    rows = []
+    for future, part in futures:
+        for run, outcome in zip(part, future.result()):
+            row = {**result_row(run, outcome), "attempts": 1}
+            rows.append(row)
+            on_result(row)
+    return rows
 
 
 def table_columns(study: Study) -> list[str]:

@@ -47,6 +47,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--processes", action="store_true",
                         help="every run as a simulate child with every node its own process (default: composed "
                              "in the Dask worker, which sets rclpy and a ROS domain up once)")
+    parser.add_argument("--record", action="store_true",
+                        help="run and record every run on the nodes (default: the runs the batched engine can take "
+                             "run on it, unrecorded, with the same metrics)")
     parser.add_argument("--verbose", action="store_true",
                         help="the composed runs' node info lines too (default: their warnings and errors only)")
     parser.add_argument("--dry-run", action="store_true", help="list the runs and exit")
@@ -86,7 +89,8 @@ def run(args) -> int:
                 if row["status"] not in RESULT_STATUSES:
                     tqdm.write(f"{row['run']}: {row['status']}: {row['message']}")
             outcome = execute(study, client, runs_dir, on_result, retries=args.retries,
-                              engine="processes" if args.processes else "inprocess", verbose=args.verbose)
+                              engine="processes" if args.processes else "inprocess", verbose=args.verbose,
+                              batched=not (args.record or args.processes))
     report = write_report(study, outcome, report_dir)
     print(report["text"])
     print(f"\n{len(outcome.rows)} runs in {outcome.batch_wall_s:.1f} s on {outcome.workers} worker(s): "
