@@ -41,7 +41,7 @@ def test_the_cli_and_the_api_run_through_the_one_dispatch(monkeypatch, tmp_path,
     assert main(["simulate", "--engine", "offline", "--duration", "0.3", "--json",
                  "--output", str(tmp_path / "cli.mcap")]) == 0
     cli_calls, spy.calls = spy.calls, []
-    run = quartercar.simulate(duration=0.3, engine="offline")
+    run = quartercar.simulate(duration=0.3, engine="offline", output=str(tmp_path / "api.mcap"))  # recorded, as the CLI
     assert [call for call, _ in cli_calls] == [call for call, _ in spy.calls] == ["check", "run"]
     assert cli_calls[0][1] == spy.calls[0][1] == Scenario(duration=0.3)  # the same scenario from both front ends
     assert run.metrics["steps"] == 300
