@@ -8,7 +8,8 @@ and writes runs/bench/results.json (plus a timestamped copy).
   python -m bench --quick         short versions (~7 min)
   python -m bench --soak 1800     + a 30 min realtime soak (RSS growth, no message lost)
   python -m bench --recorder-minutes 10   + a 10 min realtime recorder no-drop check
-  python -m bench --only realtime,lockstep,floors,composed,offline,study,analysis,startup,stalls,chaos,foxglove,fallback
+  python -m bench --only realtime,lockstep,floors,composed,offline,batched,study,analysis,startup,stalls,chaos,foxglove,
+                                  fallback
   python -m bench --only soak --soak 1800   just the soak
   python -m bench --src DIR       run the nodes from DIR/src/* instead of the overlay (A/B of a src change)
 
@@ -31,7 +32,7 @@ from quartercar_common import contract
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_DIR = os.path.join(ROOT, "runs", "bench")
-SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "study", "analysis", "startup",
+SECTIONS = ("realtime", "lockstep", "floors", "composed", "offline", "batched", "study", "analysis", "startup",
             "stalls", "chaos", "foxglove", "fallback")
 LONG_RUNS = ("soak", "recorder_check")  # run only with their own flag (--soak S, --recorder-minutes M)
 
@@ -250,6 +251,19 @@ def bench_offline(args, table: Table, results: dict, duration: float) -> None:
     for key, label in (("lockstep_rate", "lockstep"), ("composed_rate", "composed")):
         if results.get(key):
             table.add(f"ratio {label} / offline (report)", results[key] / rate, fmt="{:.3f}")
+
+
+def bench_batched(args, table: Table, results: dict, batch_designs: int, optimize_designs: int) -> None:
+    """simulate_batch against a plain numpy batch and runs alone, optimize, the single run (bench/batched.py)."""
+    from bench import batched
+
+    log(f"[batched] simulate_batch {batch_designs} designs, optimize {optimize_designs} designs, a 60 s single run")
+    result = results["batched"] = batched.measure(batch_designs, optimize_designs)
+    for target, measured, ok, unit in batched.rows(result):
+        table.add(target, measured, ok, unit, fmt="{:,.3g}" if unit == "s" or isinstance(measured, float)
+                  and measured < 1 else "{:,.0f}")
+    table.add("batched: load average during the batch / the search (report)",
+              f"{result['batch']['loadavg'][0]:.2f} / {result['optimize']['loadavg'][0]:.2f}")
 
 
 def bench_fallback(args, table: Table, results: dict, duration: float) -> None:
@@ -547,6 +561,8 @@ def main(argv=None) -> int:
             section("composed", bench_composed, args, table, results, comp_s)
         if "offline" in sections:
             section("offline", bench_offline, args, table, results, off_s)
+        if "batched" in sections:
+            section("batched", bench_batched, args, table, results, *((200, 400) if args.quick else (2000, 4000)))
         if "study" in sections:
             section("study", bench_study, args, table, results, 2.0 if args.quick else 10.0)
         if "analysis" in sections:

@@ -39,7 +39,9 @@ from quartercar_scenario.scenario import Scenario, ScenarioError, check_set_name
 from road_profile.roads import parameter_values, pick_road, road_height
 from road_profile.sampling import BlockSampler
 
-CHUNK_BYTES = 64 * 2**20  # the samples of one chunk of designs, kept until its metrics are computed
+# The samples of one chunk of designs, kept until its metrics are computed; one buffer for every chunk of a run, so
+# its pages are touched once (a fresh buffer per chunk costs its page faults each time).
+CHUNK_BYTES = 16 * 2**20
 
 
 @dataclass
@@ -151,9 +153,10 @@ class Batch:
         results: list[DesignResult | None] = [None] * len(self.designs)
         batched = [i for i, d in enumerate(self.designs) if d.batched]
         per_chunk = max(1, CHUNK_BYTES // (8 * kernel.COLUMNS * max(self.steps, 1)))
+        buffer = np.empty((min(per_chunk, len(batched)), kernel.COLUMNS, self.steps))
         for start in range(0, len(batched), per_chunk):
             chunk = batched[start:start + per_chunk]
-            for i, result in zip(chunk, self._run_chunk([self.designs[i] for i in chunk], trajectories)):
+            for i, result in zip(chunk, self._run_chunk([self.designs[i] for i in chunk], buffer, trajectories)):
                 results[i] = result
                 on_design(result)
         for i, design in enumerate(self.designs):
@@ -165,7 +168,7 @@ class Batch:
     def _road(self, key: tuple) -> np.ndarray:
         return _road_samples(self.scenario.profile, key, self.dt_ns, self.steps)
 
-    def _run_chunk(self, designs: list[Design], trajectories: bool) -> list[DesignResult]:
+    def _run_chunk(self, designs: list[Design], buffer: np.ndarray, trajectories: bool) -> list[DesignResult]:
         n, steps, dt = len(designs), self.steps, self.scenario.time_step
         keys = list(dict.fromkeys(d.road_key for d in designs))
         roads = np.array([self._road(key) for key in keys])
@@ -187,7 +190,7 @@ class Batch:
         actuator = np.array([[_decay(d.actuator, dt), d.actuator.actuator_time_constant, d.actuator.actuator_rate_limit,
                               d.loop.actuator_force_limit] for d in designs])
         loop = np.array([[d.loop.divergence_limit, float(d.controller.needs_road)] for d in designs])
-        out = np.empty((n, kernel.COLUMNS, steps))
+        out = buffer[:n]
         counts = np.zeros((n, 3), dtype=np.int64)
         final = np.zeros((n, 2))
         started = time.monotonic()
@@ -198,7 +201,9 @@ class Batch:
         time_s = np.arange(steps) * (self.dt_ns * 1e-9)  # as a recording's loader gives the step times
         results = []
         for d, o, (ran, rejected, clamped), (body, wheel) in zip(designs, out, counts, final):
-            trajectory = Trajectory(time_s[:ran], *(o[c, :ran] for c in range(kernel.COLUMNS)))
+            # the buffer serves the next chunk: a Run that is returned keeps copies
+            columns = (o[c, :ran].copy() if trajectories else o[c, :ran] for c in range(kernel.COLUMNS))
+            trajectory = Trajectory(time_s[:ran].copy() if trajectories else time_s[:ran], *columns)
             events = _events(d, ran, int(rejected), int(clamped), wall_s, body, wheel, self.steps)
             results.append(self._result(d, trajectory, events, trajectories))
         return results
