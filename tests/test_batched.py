@@ -126,3 +126,17 @@ def test_simulate_without_output_records_nothing_and_gives_the_recorded_numbers(
     assert run.metrics["steps_per_s"] > 0 and math.isfinite(run.metrics["wall_time_s"])
     assert run.parameters == recorded.parameters
     assert_same(batched.DesignResult({}, run.metrics, run), recorded)
+
+
+def test_nonlinear_corner_designs_run_design_by_design_with_the_same_numbers():
+    common = {"profile": "bump", "controller": "skyhook", "duration": 1.0, "set": {"amplitude": 0.12}}
+    designs = [{"tire_lift_off": True, "suspension_stiffness": 30e3}, {"bump_stop_clearance": 0.02},
+               {"suspension_damping_rebound": 3000.0}, {"suspension_stiffness": 30e3}]
+    scenario = batched.designs_scenario(common)
+    assert [d.batched for d in batched.Batch(scenario, designs).designs] == [False, False, False, True]
+    results = quartercar.simulate_batch(designs, trajectories=True, **common)
+    for design, result in zip(designs, results):
+        assert_same(result, offline(common, design))
+    # the corner changed the runs: each differs from the linear car's
+    linear = results[3].metrics["peak_body_accel_mps2"]
+    assert all(r.metrics["peak_body_accel_mps2"] != linear for r in results[:3])

@@ -4,7 +4,8 @@ A design is a dict of settings (any --set name a node of the run declares: the c
 gains, the road's seed, ...) over the scenario's own. Every design runs the offline engine's step sequence
 (`quartercar simulate --engine offline`, stopped where it diverges): the built-in passive, PID, hook and LQR
 controllers in the compiled loop of batched_kernel.py, in chunks of designs whose samples take at most
-CHUNK_BYTES; any other design (another controller, the sensor model) design by design on the plant's own engine.
+CHUNK_BYTES; any other design (another controller, the sensor model, the nonlinear corner: tire lift-off, stops,
+rebound damping) design by design on the plant's own engine, exact and slower.
 Each design's metrics are the registered ones (quartercar_analysis.run.compute_metrics) of its Run, computed
 as its chunk ends, so memory stays bounded whatever the number of designs.
 """
@@ -68,7 +69,9 @@ class Design:
 
     @property
     def batched(self) -> bool:
-        return not self.sensors.active and _kind(self.controller) is not None
+        """Whether the compiled loop steps it: a linear corner (the nonlinear one's mode changes are the plant's,
+        design by design), no sensor model, a built-in controller it has the update law of."""
+        return not (self.params.nonlinear or self.sensors.active) and _kind(self.controller) is not None
 
 
 def _kind(hosted) -> int | None:
