@@ -178,8 +178,12 @@ class Outcome:
     wall_s: float
     generations: int
 
-    def front_rows(self) -> list[dict]:
-        return [self.rows[i] for i in self.front]
+    def front_rows(self, most: int | None = None) -> list[dict]:
+        """The front's rows; at most `most` of them, spread evenly along it (both ends kept)."""
+        front = self.front
+        if most is not None and len(front) > most:
+            front = [front[i] for i in sorted(set(np.linspace(0, len(front) - 1, most).round().astype(int)))]
+        return [self.rows[i] for i in front]
 
 
 def run_search(search: Search, designs: int, evaluate: Callable[[list[dict]], list[dict]], seed: int = 0,

@@ -20,6 +20,8 @@ from quartercar_scenario.scenario import Scenario, controller_names, parse_sets,
 from quartercar_scenario.sweep import dask_client
 from quartercar_scenario.tables import text_table
 
+SHOWN = 25  # front rows printed, spread along it
+
 
 def add_arguments(parser) -> None:
     parser.add_argument("--profile", default="step", choices=road_names(), help="road profile (default: step)")
@@ -77,9 +79,10 @@ def run(args) -> int:
     paths = write_outputs(outcome, directory)
     shown = ["design", *(v.name for v in search.variables), *search.objectives,
              *(c.metric for c in search.constraints if c.metric not in search.objectives)]
-    print(text_table([outcome.baseline, *outcome.front_rows()], shown))
-    print(f"\nPareto front: {len(outcome.front)} of {len(outcome.rows)} designs ({outcome.generations} generations) in "
-          f"{time.monotonic() - started:.1f} s; the first row is the baseline (the scenario as given)")
+    print(text_table([outcome.baseline, *outcome.front_rows(SHOWN)], shown))
+    spread = f", {SHOWN} of them shown (all in pareto.csv)" if len(outcome.front) > SHOWN else ""
+    print(f"\nPareto front: {len(outcome.front)} of {len(outcome.rows)} designs{spread} ({outcome.generations} "
+          f"generations) in {time.monotonic() - started:.1f} s; the first row is the baseline (the scenario as given)")
     print(f"tables: {', '.join(paths[:3])}\nplot: {paths[3]}")
     if not outcome.front:
         print("quartercar: error: no design meets every constraint", file=sys.stderr)
