@@ -40,7 +40,7 @@ def test_a_sweep_shows_no_node_info_lines(tmp_path):
     study = tmp_path / "quiet.yaml"
     study.write_text(STUDY)
     result = subprocess.run(["quartercar", "sweep", str(study), "--workers", "1", "--runs-dir", str(tmp_path / "runs"),
-                             "--report-dir", str(tmp_path / "report")],
+                             "--report-dir", str(tmp_path / "report"), "--record"],  # node runs, with their logs
                             capture_output=True, text=True, timeout=180, env={**os.environ, "COLUMNS": "120"})
     assert result.returncode == 0, result.stderr[-2000:]
     assert "1 runs in" in result.stdout
