@@ -35,7 +35,7 @@ from quartercar_plant.vehicles import QuarterCarPlant
 from quartercar_scenario import batched_kernel as kernel
 from quartercar_scenario import scenario as scenarios
 from quartercar_scenario.offline import check_offline, controller_for, outcome_of
-from quartercar_scenario.offline_recording import node_parameters
+from quartercar_scenario.offline_recording import fields_of, node_parameters
 from quartercar_scenario.scenario import Scenario, ScenarioError, check_set_name
 from road_profile.roads import parameter_values, pick_road, road_height
 from road_profile.sampling import BlockSampler
@@ -242,11 +242,6 @@ def _rows(params: QuarterCarParameters, time_step: float) -> np.ndarray:
     return np.column_stack((m.phi, m.gamma_force, m.gamma_road0, m.gamma_road1))
 
 
-@functools.lru_cache(maxsize=4096)
-def _as_dict(settings) -> dict:
-    return settings.as_dict()
-
-
 def _decay(actuator: ActuatorSettings, time_step: float) -> float:
     from quartercar_plant.actuator import Actuator
 
@@ -274,7 +269,7 @@ def _events(design: Design, ran: int, rejected: int, clamped: int, wall_s: float
     """The plant engine's events for a batched design: started, diverged if it stopped early, finished."""
     dt = design.loop.time_step
     events = [{"event": contract.STARTED, "mode": "lockstep", "time_step": dt, "steps": steps,
-               "parameters": _as_dict(design.params)}]
+               "parameters": fields_of(design.params)}]
     if ran < steps:
         limit = design.loop.divergence_limit
         # PlantEngine._diverged's message, word for word.

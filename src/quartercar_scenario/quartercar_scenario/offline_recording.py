@@ -28,7 +28,7 @@ from quartercar_scenario.provenance import provenance
 from quartercar_scenario.run_protocol import PlantEvents, new_run_id
 from quartercar_scenario.run_result import RunResult
 from quartercar_scenario.scenario import Scenario
-from road_profile.roads import parameter_values, pick_road
+from road_profile.roads import pick_road
 
 
 class RecordingTransport(DirectTransport):
@@ -98,20 +98,21 @@ def node_parameters(scenario: Scenario, sets: dict, road, controller, plant_sett
     """Each node's parameters at its start, by node name, as the nodes of a node run would declare them: the road's,
     the controller's (offline.controller_for's) and the plant's (plant_settings: its settings objects)."""
     return {
-        "road": {"profile": scenario.profile, **parameter_values(road), "mode": "lockstep",
+        "road": {"profile": scenario.profile, **fields_of(road.parameters), "mode": "lockstep",
                  "time_step": scenario.time_step, "track": ""},
         Scenario.node_name(scenario.controller): {
-            **_fields(controller.parameters), "controller": scenario.controller,
+            **fields_of(controller.parameters), "controller": scenario.controller,
             "corner": "", "control_period": float(sets.get("control_period", 0.0)), "time_step": scenario.time_step},
-        "plant": {k: v for settings in (*plant_settings, _MODEL) for k, v in _fields(settings).items()},
+        "plant": {k: v for settings in (*plant_settings, _MODEL) for k, v in fields_of(settings).items()},
     }
 
 
 _MODEL = ModelSettings()
 
 
-def _fields(settings) -> dict:
-    # dataclasses.asdict deep-copies every value: settings hold plain values, and a batch asks thousands of times.
+def fields_of(settings) -> dict:
+    """A dataclass of settings as a dict, shallow: its fields hold plain values (dataclasses.asdict deep-copies each,
+    and a batch asks thousands of times)."""
     return {name: getattr(settings, name) for name in _field_names(type(settings))}
 
 
