@@ -23,6 +23,7 @@ from quartercar_analysis.offline import Trajectory, run_direct
 from quartercar_analysis.recording_metrics import RunData
 from quartercar_analysis.run import Run, compute_metrics
 from quartercar_common import contract
+from quartercar_controller import interface
 from quartercar_controller.lqr import Lqr
 from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController
@@ -121,6 +122,8 @@ class Batch:
                 raise ScenarioError(f"{name}: no node of this run declares it (its nodes: "
                                     f"{', '.join(scenario.run_nodes())})", "sets", name)
         self.road_names = set(parameter_values(pick_road(scenario.profile, self.base)))
+        self._controller_names = {spec.name for spec in interface.parameter_specs(
+            interface.controller_class(scenario.controller))} | {"control_period"}
         self._base_settings = None
         base = self._resolve({})
         self._base_settings = {QuarterCarParameters: base.params, LoopSettings: base.loop,
@@ -143,11 +146,21 @@ class Batch:
                           settings(LoopSettings, (("time_step", scenario.time_step), ("duration", scenario.duration))),
                           settings(ActuatorSettings), settings(SensorSettings),
                           tuple(sorted((k, v) for k, v in values.items() if k in self.road_names)),
-                          _controller(scenario.controller, tuple(sorted(values.items())), scenario.time_step))
+                          self._controller(values))
         except ScenarioError:
             raise
         except ValueError as error:
             raise ScenarioError(f"design {design}: {error}", "designs") from None
+
+    def _controller(self, values: dict):
+        """The controller as its node would host it, made once per distinct set of its own settings (an LQR solves
+        its Riccati equation once per model and weights)."""
+        scenario = self.scenario
+        own = tuple(sorted((k, v) for k, v in values.items() if k in self._controller_names))
+        try:
+            return _controller(scenario.controller, own, scenario.time_step)
+        except TypeError:  # a value that does not hash (a list from a params file): no sharing
+            return controller_for(scenario.controller, values, scenario.time_step)
 
     # running ---------------------------------------------------------------
     def run(self, trajectories: bool = False, on_design: Callable[[DesignResult], None] = lambda _result: None
