@@ -1,6 +1,6 @@
 """quartercar optimize (quartercar_scenario.optimize): the front is the non-dominated feasible designs among all
-evaluated, a front design run alone gives its objectives, the files are written, the Dask path gives the local
-numbers, and bad options are one-line errors."""
+evaluated, a front design run alone gives its objectives, the files are written, and bad options are one-line errors
+(its Dask workers: tests/test_batched_sweep.py, on that module's cluster)."""
 import csv
 import json
 import os
@@ -71,17 +71,6 @@ def test_the_cli_writes_the_designs_the_front_and_the_plot(tmp_path, capsys):
     assert all(float(row[TRAVEL]) <= 0.03 for row in front)
     assert document["constraints"] == [f"{TRAVEL}<=0.03"] and document["baseline"]["design"] == "baseline"
     assert os.path.getsize(out / "pareto.png") > 10_000
-
-
-def test_workers_get_whole_batches_and_give_the_local_numbers():
-    from quartercar_scenario.sweep import dask_client
-
-    wanted = search()
-    designs = wanted.designs(np.array([[12e3, 900.0], [30e3, 3000.0], [20e3, 1500.0]]))
-    local = optimize.local_evaluator(wanted.scenario)(designs)
-    with dask_client(2) as client:
-        remote = optimize.dask_evaluator(client, wanted.scenario, 2)(designs)
-    assert [m[OBJECTIVES[0]] for m in remote] == [m[OBJECTIVES[0]] for m in local]
 
 
 @pytest.mark.parametrize("arguments,words", [
