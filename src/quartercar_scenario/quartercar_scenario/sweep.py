@@ -198,7 +198,11 @@ def batched_runs(study: Study, client, workers: int, on_result=lambda row: None)
             futures.append((future, part))
     rows = []
     for future, part in futures:
-        for run, outcome in zip(part, future.result()):
+        try:
+            outcomes = future.result()
+        except Exception as error:  # the batch gave nothing: each of its runs is a row saying why
+            outcomes = [{"status": "error", "message": f"batch task failed: {type(error).__name__}: {error}"}] * len(part)
+        for run, outcome in zip(part, outcomes):
             row = {**result_row(run, outcome), "attempts": 1}
             rows.append(row)
             on_result(row)

@@ -45,7 +45,7 @@ def fake(monkeypatch):
 @pytest.mark.parametrize("retries,status,attempts", [(0, "road_lost", 1), (1, "finished", 2)])
 def test_a_run_without_result_is_retried_only_when_asked(client, study, fake, retries, status, attempts):
     fake["status"] = "road_lost"
-    outcome = sweep.execute(study, client, "/tmp/unused", retries=retries)
+    outcome = sweep.execute(study, client, "/tmp/unused", retries=retries, batched=False)  # the node runs' task
     assert [r["run"] for r in outcome.rows] == ["000-step-passive", "001-step-p", "002-step-pid"]
     row = outcome.rows[1]
     assert (row["status"], row["attempts"], CALLS["001-step-p"]) == (status, attempts, attempts)
@@ -56,5 +56,5 @@ def test_a_run_without_result_is_retried_only_when_asked(client, study, fake, re
 
 def test_a_diverged_run_is_a_result_and_not_retried(client, study, fake):
     fake["status"] = "diverged"
-    outcome = sweep.execute(study, client, "/tmp/unused", retries=3)
+    outcome = sweep.execute(study, client, "/tmp/unused", retries=3, batched=False)
     assert outcome.rows[1]["status"] == "diverged" and CALLS["001-step-p"] == 1 and not outcome.failed
