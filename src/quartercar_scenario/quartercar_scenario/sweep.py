@@ -201,7 +201,8 @@ def batched_runs(study: Study, client, workers: int, on_result=lambda row: None)
         try:
             outcomes = future.result()
         except Exception as error:  # the batch gave nothing: each of its runs is a row saying why
-            outcomes = [{"status": "error", "message": f"batch task failed: {type(error).__name__}: {error}"}] * len(part)
+            failed = {"status": "error", "message": f"batch task failed: {type(error).__name__}: {error}"}
+            outcomes = [failed] * len(part)
         for run, outcome in zip(part, outcomes):
             row = {**result_row(run, outcome), "attempts": 1}
             rows.append(row)
