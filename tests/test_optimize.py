@@ -78,6 +78,7 @@ def test_the_cli_writes_the_designs_the_front_and_the_plot(tmp_path, capsys):
     (["--vary", "kp=1:2"], "--vary kp: no node of this run declares it"),
     (["--vary", "suspension_stiffness=1:2", "--objective", "comfort"], "--objective comfort: not a metric"),
     (["--vary", "suspension_stiffness=1:2", "--constraint", "rms_force_n<big"], "must be METRIC<=VALUE"),
+    (["--vary", "suspension_stiffness=1:2", "--set", "model=half"], "model: the offline engine runs the quarter car"),
 ])
 def test_bad_options_are_one_line_errors(arguments, words, capsys):
     base = ["optimize", "--designs", "4", "--duration", "0.1"]

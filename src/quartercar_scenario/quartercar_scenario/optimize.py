@@ -121,6 +121,9 @@ class Search:
     constraints: list[Constraint] = field(default_factory=list)
 
     def __post_init__(self):
+        from quartercar_scenario.engines import ENGINES, RunOptions
+
+        ENGINES["batched"].check(self.scenario, RunOptions())  # what it cannot run, refused before any design
         if not self.variables or not self.objectives:
             raise OptimizeError("give at least one --vary and one --objective", "vary")
         check_metrics(self.objectives, "--objective")
