@@ -140,3 +140,22 @@ def test_nonlinear_corner_designs_run_design_by_design_with_the_same_numbers():
     # the corner changed the runs: each differs from the linear car's
     linear = results[3].metrics["peak_body_accel_mps2"]
     assert all(r.metrics["peak_body_accel_mps2"] != linear for r in results[:3])
+
+
+def test_a_subclass_that_changes_a_built_in_law_is_not_taken_for_it():
+    from quartercar_controller.interface import Hosted
+    from quartercar_controller.pid import PiController, PidController, PidSettings
+    from quartercar_controller.skyhook import SkyhookController
+
+    class Doubled(PidController):
+        def update(self, body_displacement, wheel_displacement=0.0):
+            return 2.0 * super().update(body_displacement, wheel_displacement)
+
+    class Louder(SkyhookController):
+        def desired_force(self, body_velocity, wheel_velocity):
+            return 2.0 * super().desired_force(body_velocity, wheel_velocity)
+
+    assert batched._kind(Hosted(PiController, PiController.Parameters(), 1e-3)) == batched.kernel.KIND_PID
+    assert batched._kind(Hosted(Doubled, PidSettings(), 1e-3)) is None
+    assert batched._kind(Hosted(SkyhookController, SkyhookController.Parameters(), 1e-3)) == batched.kernel.KIND_HOOK
+    assert batched._kind(Hosted(Louder, SkyhookController.Parameters(), 1e-3)) is None

@@ -24,7 +24,7 @@ from quartercar_analysis.recording_metrics import RunData
 from quartercar_analysis.run import Run, compute_metrics
 from quartercar_common import contract
 from quartercar_controller import interface
-from quartercar_controller.lqr import Lqr
+from quartercar_controller.lqr import Lqr, LqrController
 from quartercar_controller.passive import PassiveController
 from quartercar_controller.pid import PidController
 from quartercar_controller.skyhook import GroundhookController, HybridController, SkyhookController
@@ -44,6 +44,7 @@ from road_profile.sampling import BlockSampler
 # The samples of one chunk of designs, kept until its metrics are computed; one buffer for every chunk of a run, so
 # its pages are touched once (a fresh buffer per chunk costs its page faults each time).
 CHUNK_BYTES = 16 * 2**20
+HOOK_LAWS = (HybridController.desired_force, SkyhookController.desired_force, GroundhookController.desired_force)
 
 
 @dataclass
@@ -76,14 +77,17 @@ class Design:
 
 
 def _kind(hosted) -> int | None:
-    controller = hosted.controller
-    if isinstance(controller, PidController):
+    """The compiled loop's form of the controller's update law; None for any other (a subclass that changes a
+    built-in's law included), which then runs design by design."""
+    c = type(hosted.controller)
+    if issubclass(c, PidController) and (c.command, c.update) == (PidController.command, PidController.update):
         return kernel.KIND_PID
-    if isinstance(controller, HybridController):
+    if issubclass(c, HybridController) and (c.command, c.update) == (HybridController.command, HybridController.update) \
+            and c.desired_force in HOOK_LAWS:
         return kernel.KIND_HOOK
-    if isinstance(controller, Lqr):
+    if c is Lqr and type(hosted.controller.core) is LqrController:
         return kernel.KIND_LQR
-    if isinstance(controller, PassiveController):
+    if issubclass(c, PassiveController) and c.command is PassiveController.command:
         return kernel.KIND_PASSIVE
     return None
 
@@ -97,8 +101,7 @@ def _gains(hosted) -> list[float]:
                 s.back_calculation_gain, kernel.MEASUREMENT[s.measurement], s.setpoint, c.time_step]
     if isinstance(c, HybridController):
         s = c.settings
-        form = "skyhook" if isinstance(c, SkyhookController) else "groundhook" if isinstance(
-            c, GroundhookController) else "hybrid"
+        form = ("hybrid", "skyhook", "groundhook")[HOOK_LAWS.index(type(c).desired_force)]
         return [kernel.HOOK_FORM[form], getattr(s, "sky_damping", 0.0), getattr(s, "ground_damping", 0.0),
                 getattr(s, "blend", 0.0), float(s.semi_active), s.semi_active_max_damping, s.output_limit]
     if isinstance(c, Lqr):
