@@ -82,8 +82,8 @@ def _kind(hosted) -> int | None:
     c = type(hosted.controller)
     if issubclass(c, PidController) and (c.command, c.update) == (PidController.command, PidController.update):
         return kernel.KIND_PID
-    if issubclass(c, HybridController) and (c.command, c.update) == (HybridController.command, HybridController.update) \
-            and c.desired_force in HOOK_LAWS:
+    hook = (HybridController.command, HybridController.update)
+    if issubclass(c, HybridController) and (c.command, c.update) == hook and c.desired_force in HOOK_LAWS:
         return kernel.KIND_HOOK
     if c is Lqr and type(hosted.controller.core) is LqrController:
         return kernel.KIND_LQR
