@@ -126,11 +126,11 @@ def measure_single(duration: float = 60.0) -> dict:
     import quartercar
 
     quartercar.simulate(profile="step", controller="pid", duration=1.0)
-    t = time.perf_counter()
+    cpu, t = time.process_time(), time.perf_counter()
     run = quartercar.simulate(profile="step", controller="pid", duration=duration)
-    wall = time.perf_counter() - t
-    return {"duration_s": duration, "wall_s": wall, "steps_per_s": run.t.size / wall,
-            "recording": run.recording, "loadavg": os.getloadavg()}
+    wall, cpu = time.perf_counter() - t, time.process_time() - cpu
+    return {"duration_s": duration, "wall_s": wall, "cpu_s": cpu, "steps_per_s": run.t.size / wall,
+            "steps_per_cpu_s": run.t.size / cpu, "recording": run.recording, "loadavg": os.getloadavg()}
 
 
 def rows(result: dict) -> list[tuple[str, object, bool | None, str]]:
@@ -151,6 +151,8 @@ def rows(result: dict) -> list[tuple[str, object, bool | None, str]]:
          o["front_dominated"] == o["front_infeasible"] == 0 and o["rerun_difference"] <= 1e-9, ""),
         (f"offline single run, PID car {s['duration_s']:g} s, no recording: steps/s >= 250,000", s["steps_per_s"],
          s["steps_per_s"] >= 250e3 and s["recording"] is None, ""),
+        ("CPU time: simulate_batch s / the single run's steps per CPU s (report: the wall times follow the load)",
+         f"{b['cpu_s']:.2f} / {s['steps_per_cpu_s']:,.0f}", None, ""),
     ]
 
 
