@@ -7,7 +7,8 @@ actuator and sensor parameters and control_period; not road_from, swaps or kille
 from __future__ import annotations
 
 from quartercar_analysis.offline import Trajectory, run_offline
-from quartercar_controller.interface import host
+from quartercar_common import contract
+from quartercar_controller import interface
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
@@ -17,9 +18,14 @@ from road_profile.roads import pick_road
 
 
 def controller_for(name: str, sets: dict, time_step: float = 1e-3):
-    """The registered controller `name` as its node would run it with these --set values."""
+    """The registered controller `name` as its node would run it with these --set values (an interface.Hosted;
+    its `parameters`, the Parameters it was made with)."""
     period = float(sets.get("control_period", 0.0)) or time_step  # a slower controller works at its period
-    return host(name, sets, period)
+    cls = interface.controller_class(name)
+    parameters = interface.make_parameters(cls, sets)
+    hosted = interface.Hosted(cls, parameters, period)
+    hosted.parameters = parameters
+    return hosted
 
 
 def check_offline(scenario: Scenario) -> None:
@@ -36,6 +42,12 @@ def check_offline(scenario: Scenario) -> None:
         raise ScenarioError("model: the offline engine runs the quarter car", "sets", "model")
     if scenario.mode != "lockstep":
         raise ScenarioError("mode: the offline engine runs lockstep", "mode")
+
+
+def outcome_of(events: list[dict]) -> dict:
+    """A run's status (finished, or its final event: diverged, road_lost) and that event's message."""
+    final = next((e for e in events if e.get("event") in (contract.DIVERGED, contract.ROAD_LOST)), None)
+    return {"status": final["event"], "message": final.get("message", "")} if final else {"status": "finished"}
 
 
 def run_scenario_offline(scenario: Scenario) -> Trajectory:

@@ -17,7 +17,6 @@ import os
 from quartercar_analysis.offline import DirectTransport, run_direct
 from quartercar_common import cdr, contract
 from quartercar_common.contract import LOOP_DEPTH
-from quartercar_controller import interface
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
@@ -29,7 +28,7 @@ from quartercar_scenario.provenance import provenance
 from quartercar_scenario.run_protocol import PlantEvents, new_run_id
 from quartercar_scenario.run_result import RunResult
 from quartercar_scenario.scenario import Scenario
-from road_profile.roads import parameter_values, pick_road
+from road_profile.roads import pick_road
 
 
 class RecordingTransport(DirectTransport):
@@ -95,6 +94,33 @@ class RecordingTransport(DirectTransport):
         self._write(contract.PLANT_EVENTS, cdr.encode_string(text))
 
 
+def node_parameters(scenario: Scenario, sets: dict, road, controller, plant_settings: tuple) -> dict:
+    """Each node's parameters at its start, by node name, as the nodes of a node run would declare them: the road's,
+    the controller's (offline.controller_for's) and the plant's (plant_settings: its settings objects)."""
+    return {
+        "road": {"profile": scenario.profile, **fields_of(road.parameters), "mode": "lockstep",
+                 "time_step": scenario.time_step, "track": ""},
+        Scenario.node_name(scenario.controller): {
+            **fields_of(controller.parameters), "controller": scenario.controller,
+            "corner": "", "control_period": float(sets.get("control_period", 0.0)), "time_step": scenario.time_step},
+        "plant": {k: v for settings in (*plant_settings, _MODEL) for k, v in fields_of(settings).items()},
+    }
+
+
+_MODEL = ModelSettings()
+
+
+def fields_of(settings) -> dict:
+    """A dataclass of settings as a dict, shallow: its fields hold plain values (dataclasses.asdict deep-copies each,
+    and a batch asks thousands of times)."""
+    return {name: getattr(settings, name) for name in _field_names(type(settings))}
+
+
+@functools.cache
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
 def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dict | None = None) -> RunResult:
     """Run `scenario` on the offline engine (a quarter car, one controller, a generated road) into `output`."""
     check_offline(scenario)
@@ -109,15 +135,7 @@ def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dic
     if os.path.exists(output):
         os.remove(output)  # as run_protocol.prepare, with no log directory: no node writes one
     node = Scenario.node_name(scenario.controller)
-    parameters = {
-        "road": {"profile": scenario.profile, **parameter_values(road), "mode": "lockstep",
-                 "time_step": scenario.time_step, "track": ""},
-        node: {**dataclasses.asdict(interface.make_parameters(controller.cls, sets)), "controller": scenario.controller,
-               "corner": "", "control_period": float(sets.get("control_period", 0.0)),
-               "time_step": scenario.time_step},
-        "plant": {**params.as_dict(), **loop.as_dict(), **actuator.as_dict(), **sensors.as_dict(),
-                  **ModelSettings().as_dict()},
-    }
+    parameters = node_parameters(scenario, sets, road, controller, (params, loop, actuator, sensors))
     events = PlantEvents(new_run_id())
     result = RunResult(scenario, output, domain_id=-1)
     with Ros2McapWriter(output) as writer:
