@@ -28,7 +28,6 @@ import math
 
 import numpy as np
 import scipy.linalg
-import scipy.optimize
 
 from quartercar_plant.model import QuarterCarView, require_positive_finite
 
@@ -367,11 +366,18 @@ class Flow:
                     low = next((u for u in t * np.logspace(-9, -1, 5) if side(u)[index] > 0), None)
                     if low is None:
                         continue  # it stays at 0 (grazing): taken at its side at the span's end
-                when = scipy.optimize.brentq(lambda u, i=index: side(u)[i], low, t, xtol=EVENT_TOLERANCE_S)
+                when = _brentq()(lambda u, i=index: side(u)[i], low, t, xtol=EVENT_TOLERANCE_S)
                 best = (when, int(index)) if best is None or when < best[0] else best
             if best is not None:
                 return best
         return None
+
+
+def _brentq():
+    # imported at the first event: scipy.optimize loads scipy.spatial, which the CLI's option parsing avoids
+    from scipy.optimize import brentq  # noqa: PLC0415
+
+    return brentq
 
 
 def _taylor_terms(a: np.ndarray, z: np.ndarray) -> np.ndarray | None:
