@@ -16,8 +16,8 @@ setup(
     zip_safe=True,
     maintainer="quartercar maintainers",
     maintainer_email="maintainers@quartercar.dev",
-    description="Roads (step, sine, ramp-step-ramp, bump, chirp, multisine, ISO 8608, CSV file), their registry "
-                "and the road node.",
+    description="Roads (step, sine, ramp-step-ramp, bump, chirp, multisine, ISO 8608, CSV file; a Baja course's "
+                "jump, log, whoops, pothole and drop), their registry and the road node.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": ["road_node = road_profile.road_node:main"],
@@ -31,6 +31,12 @@ setup(
             "multisine = road_profile.chirp:Multisine",
             "iso8608 = road_profile.iso8608:Iso8608",
             "file = road_profile.road_file:FileRoad",
+            # A Baja SAE course (road_profile.baja).
+            "jump = road_profile.baja:Jump",
+            "log = road_profile.baja:Log",
+            "whoops = road_profile.baja:Whoops",
+            "pothole = road_profile.baja:Pothole",
+            "drop = road_profile.baja:Drop",
         ],
     },
 )

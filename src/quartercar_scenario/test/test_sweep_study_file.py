@@ -79,8 +79,8 @@ cases:
     ("profile: file\nset: {road_file: /no/such/road.csv}\n", 2, "set.road_file: /no/such/road.csv: cannot read"),
     ("controllers: [skyhook]\nset: {semi_active: true, semi_active_max_damping: -1.0}\n", 2,
      "set.semi_active_max_damping: "),
-    ("profile: gravel\n", 1, "profile must be one of bump, chirp, file, iso8608, multisine, ramp-step-ramp, sine, "
-                              "step, got"),
+    ("profile: gravel\n", 1, "profile must be one of bump, chirp, drop, file, iso8608, jump, log, multisine, "
+                              "pothole, ramp-step-ramp, sine, step, whoops, got"),
     ("grid:\n  suspension_stiffness: 18000\n", 2, "grid.suspension_stiffness must be a non-empty list"),
     ("grid:\n  profile: [step, sine]\n", 2, "use the top-level 'profile' key"),
     ("set:\n  run_id: abc\n", 2, "'run_id' is set by the sweep"),
