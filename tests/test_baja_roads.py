@@ -24,17 +24,20 @@ def heights_at(road, distances_m):
     return road_height(road, p.start_time + np.asarray(distances_m, dtype=float) / p.vehicle_speed)
 
 
-def test_the_jump_rises_over_its_ramp_drops_to_the_gap_and_slopes_down_the_landing():
-    road = make_road("jump")   # 0.3 m over 2.5 m, a 2 m gap, a 3 m landing, at 10 m/s from 0.5 s
-    x = [0.0, 1.0, 2.4, 2.5, 3.5, 4.5, 6.0, 7.4, 7.5, 20.0]
-    expected = [0.0, 0.12, 0.288, 0.0, 0.0, 0.3, 0.15, 0.01, 0.0, 0.0]   # 0.3 x / 2.5; 0.3 (1 - (x - 4.5) / 3)
+def test_the_jump_rises_over_its_ramp_drops_to_the_gap_and_climbs_the_landings_face():
+    road = make_road("jump")   # 0.3 m over 2.5 m, a 2 m gap, a 0.5 m face, a 3 m landing, at 10 m/s from 0.5 s
+    x = [0.0, 1.0, 2.4, 2.5, 3.5, 4.5, 4.75, 5.0, 6.5, 7.9, 8.0, 20.0]
+    # 0.3 x / 2.5; the gap; 0.3 (x - 4.5) / 0.5; 0.3 (1 - (x - 5) / 3)
+    expected = [0.0, 0.12, 0.288, 0.0, 0.0, 0.0, 0.15, 0.3, 0.15, 0.01, 0.0, 0.0]
     np.testing.assert_allclose(heights_at(road, x), expected, rtol=0, atol=1e-12)
     assert road_height(road, 0.75) == 0.0 and road_height(road, 0.75 - 1e-9) > 0.2999  # the lip: a true step
     slow = make_road("jump", vehicle_speed=5.0, start_time=1.0, jump_ramp_height=0.5, jump_ramp_length=2.0,
-                     jump_gap_length=0.0, jump_landing_length=4.0)
+                     jump_gap_length=0.0, jump_face_length=0.0, jump_landing_length=4.0)
     # No gap: up 0.25 m/m to the top at 2 m (t = 1.4 s), then down 0.125 m/m to the ground at 6 m (t = 2.2 s)
     np.testing.assert_allclose(road_height(slow, np.array([0.9, 1.2, 1.4, 1.6, 2.2])),
                                [0.0, 0.25, 0.5, 0.375, 0.0], rtol=0, atol=1e-12)
+    wall = make_road("jump", jump_gap_length=1.0, jump_face_length=0.0)   # a vertical face at 3.5 m
+    np.testing.assert_allclose(heights_at(wall, [3.499, 3.5, 5.0]), [0.0, 0.3, 0.15], rtol=0, atol=1e-12)
     assert peak_height(road) == 0.3
 
 
@@ -84,7 +87,7 @@ def test_the_registry_lists_them_with_their_units_and_ranges():
         assert by_name[profile]["class"].startswith("road_profile.baja:")
     jump = {p["name"]: p for p in by_name["jump"]["parameters"]}
     assert list(jump) == ["start_time", "vehicle_speed", "jump_ramp_height", "jump_ramp_length", "jump_gap_length",
-                          "jump_landing_length"]
+                          "jump_face_length", "jump_landing_length"]
     assert (jump["jump_ramp_height"]["unit"], jump["jump_ramp_height"]["range"]) == ("m", "(0, 2]")
     assert jump["jump_gap_length"]["range"] == "[0, 100]"
 

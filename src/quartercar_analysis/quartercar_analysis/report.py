@@ -12,6 +12,7 @@ import re
 import textwrap
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")  # files only; no display on CI
 import matplotlib.pyplot as plt
@@ -151,6 +152,48 @@ def _plot_force_travel(road, runs, styles, reference, directory) -> str:
         sub.suptitle(f"{title} on the {road} road")
     _legend(fig, styles[reference][0], road=False)
     return _save(fig, directory, f"force_travel_{road}.png")
+
+
+WHEEL_STYLE = {"lw": 1.0, "ls": ":"}
+AIRBORNE_STYLE = {"color": "tab:red", "alpha": 0.18, "lw": 0}
+
+
+def airborne_spans(run: RunData) -> list[tuple[float, float]]:
+    """(start, end) in s of each span of samples where the tire carries no load: W + kt (x3 - x2) + ct (x3' - x2')
+    <= 0, the road's velocity that of the plant's first-order hold over the step ahead."""
+    t, p = run.trajectory, run.params
+    road_velocity = np.append(np.diff(t.road_m) / np.diff(t.time_s), 0.0) if t.time_s.size > 1 else np.zeros(1)
+    load = (p.static_tire_load_n + p.tire_stiffness * (t.road_m - t.wheel_displacement_m)
+            + p.tire_damping * (road_velocity - t.wheel_velocity_mps))
+    edges = np.diff(np.concatenate([[0], (load <= 0.0).astype(int), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    last = t.time_s.size - 1
+    return [(float(t.time_s[a]), float(t.time_s[min(b, last)])) for a, b in zip(starts, ends)]
+
+
+def plot_airborne(road: str, runs: dict[str, RunData], directory: str) -> str:
+    """Small multiples, one panel per run: its body x1, wheel x2 and the road x3, the spans with the wheel in the
+    air shaded."""
+    styles = line_styles(runs)
+    fig = plt.figure(figsize=(FIGURE_WIDTH_IN, 1.1 + 2.2 * _rows(len(runs))), layout="constrained")
+    axes = _panels(fig, len(runs))
+    for ax, (name, run) in zip(axes.flat, runs.items()):
+        label, color, style = styles[name]
+        t = run.trajectory
+        for start, end in airborne_spans(run):
+            ax.axvspan(start, end, **AIRBORNE_STYLE)
+        ax.plot(t.time_s, t.road_m * 1e3, **ROAD_STYLE)
+        ax.plot(t.time_s, t.wheel_displacement_m * 1e3, color=color, **WHEEL_STYLE)
+        ax.plot(t.time_s, t.body_displacement_m * 1e3, color=color, ls=style, lw=1.5)  # last: the panel's own run
+        ax.set_title(label, fontsize=9.5, color=color)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("height [mm]")
+    handles = [Line2D([], [], **ROAD_STYLE, label="road x3"), Line2D([], [], color="0.25", **WHEEL_STYLE,
+                                                                      label="wheel x2"),
+               Line2D([], [], color="0.25", lw=1.5, label="body x1"), Patch(**AIRBORNE_STYLE, label="wheel in the air")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=9, frameon=False)
+    fig.suptitle(f"Body, wheel and road on the {road} road, nonlinear corner")
+    return _save(fig, directory, f"airborne_{road}.png")
 
 
 def plot_parameter_study(groups: dict[str, dict[str, RunData]], directory: str, notes: dict[str, str]) -> str:

@@ -4,28 +4,40 @@ Runs: roads {ramp-step-ramp, sine, step} x controllers {passive, P, PI, PID (rep
 gains, on x1), the report's PID as it describes it (on x1 - x2), skyhook, groundhook, hybrid,
 LQR}, passive with the report's constant 1500 N on
 the step, the §4.5 parameter change on the ramp-step-ramp road under both readings of
-it, and the LQR on the step with each hardware-realism option (actuator, sensors, 200 Hz).
+it, the LQR on the step with each hardware-realism option (actuator, sensors, 200 Hz), and every controller
+on the step and a Baja course's roads with the nonlinear corner (study_baja, on the offline engine).
 """
 from __future__ import annotations
 
 import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+
+import numpy as np
 
 from quartercar_analysis.recording_metrics import RunData, load_run, metrics_of
 from quartercar_analysis.report import (
     built_in_controllers,
     html_page,
     percent_changes,
+    plot_airborne,
     plot_change_bars,
     plot_parameter_study,
     plot_road,
     write_tables,
 )
 from quartercar_analysis.run import added_metric_keys
+from quartercar_common import contract
 from quartercar_plant.model import QuarterCarParameters
+from quartercar_plant.stepping import LoopSettings
+from quartercar_scenario import study_baja
 from quartercar_scenario.loop import report_comparison
+from quartercar_scenario.offline import run_scenario_offline
+from quartercar_scenario.run_result import RunResult
 from quartercar_scenario.scenario import Scenario
 from quartercar_scenario.tables import markdown_table, text_table
+from road_profile.roads import pick_road
 
 ROADS = ("ramp-step-ramp", "sine", "step")
 CONTROLLERS = built_in_controllers()  # every controller setup.py registers, in the report's order
@@ -106,10 +118,11 @@ COMFORT = "weighted_rms_body_accel_mps2"  # ISO 2631-1 Wk: what the report's "ri
 
 @dataclass
 class StudyRun:
-    group: str          # "study" or a §4.5 parameter set
+    group: str          # "study", a §4.5 parameter set, "realism" or "baja"
     road: str
     controller: str     # passive | passive 1500 N | p | pi | pid
     scenario: Scenario
+    offline: bool = False  # on the offline loop in this process, not recorded (else the study's nodes)
 
 
 def study_runs(duration: float) -> list[StudyRun]:
@@ -131,24 +144,75 @@ def study_runs(duration: float) -> list[StudyRun]:
         runs.append(StudyRun("realism", REALISM_ROAD, setting,
                              Scenario(profile=REALISM_ROAD, controller=REALISM_CONTROLLER, duration=duration,
                                       sets=sets, label=f"realism-{index}-{REALISM_CONTROLLER}")))
+    runs += [StudyRun(study_baja.GROUP, road, c, scenario, offline=True)
+             for road, c, scenario in study_baja.scenarios(CONTROLLERS)]
     return runs
 
 
+def _recording(item: StudyRun, runs_dir: str) -> str:
+    return os.path.join(runs_dir, f"{item.scenario.label}.mcap")
+
+
+def _run_offline(item: StudyRun) -> tuple[RunResult, RunData]:
+    """The run on the offline loop (the nodes' cores, no ROS), in this process and not recorded (writing each
+    step's messages would cost most of its time)."""
+    scenario = item.scenario
+    sets = scenario.node_values()
+    t = run_scenario_offline(scenario)
+    data = RunData("", t, QuarterCarParameters.pick(sets), pick_road(scenario.profile, sets),
+                   {"time_step": scenario.time_step})
+    # The plant's rule, which would have stopped the run: body or wheel beyond divergence_limit from the road.
+    limit = LoopSettings.pick(sets).divergence_limit
+    beyond = max(np.max(np.abs(t.body_displacement_m - t.road_m)), np.max(np.abs(t.wheel_displacement_m - t.road_m)))
+    if beyond > limit:
+        return RunResult(scenario, "", -1, status=contract.DIVERGED,
+                         message=f"{beyond:.3g} m from the road, beyond divergence_limit={limit} m"), data
+    return RunResult(scenario, "", -1), data
+
+
 def execute(runner, runs: list[StudyRun], runs_dir: str, progress=lambda items: items) -> list[tuple]:
-    """Every run on `runner` (a Runner: separate node processes), one after another."""
+    """Every run on `runner` (a Runner: separate node processes), one after another; an offline one in this
+    process."""
     done = []
     for item in progress(runs):
-        result = runner.run(item.scenario, os.path.join(runs_dir, f"{item.scenario.label}.mcap"))
+        if item.offline:
+            done.append((item, *_run_offline(item)))
+            continue
+        result = runner.run(item.scenario, _recording(item, runs_dir))
         done.append((item, result, load_run(result.output)))
     return done
 
 
 def execute_pool(pool, runs: list[StudyRun], runs_dir: str, finished=lambda result: None) -> list[tuple]:
     """Every run on `pool` (a RunPool: composed runs on worker processes), several at a time;
-    finished(result) as each one ends. The same list as execute(), in the same order."""
-    results = pool.run_all([(item.scenario, os.path.join(runs_dir, f"{item.scenario.label}.mcap")) for item in runs],
-                           done=lambda _index, result: finished(result))
-    return [(item, result, load_run(result.output)) for item, result in zip(runs, results)]
+    finished(result) as each one ends; the offline ones meanwhile in a thread of this process, which otherwise
+    waits for the pool. The same list as execute(), in the same order."""
+    pooled = [index for index, item in enumerate(runs) if not item.offline]
+    lock = threading.Lock()  # finished() is called from both threads
+
+    def report(result) -> None:
+        with lock:
+            finished(result)
+
+    stop = threading.Event()  # the pool failed or was interrupted: no more offline runs
+
+    def offline() -> dict:
+        out = {}
+        for index in (i for i, item in enumerate(runs) if item.offline and not stop.is_set()):
+            out[index] = _run_offline(runs[index])
+            report(out[index][0])
+        return out
+
+    with ThreadPoolExecutor(max_workers=1) as thread:
+        alongside = thread.submit(offline)
+        try:
+            results = pool.run_all([(runs[i].scenario, _recording(runs[i], runs_dir)) for i in pooled],
+                                   done=lambda _index, result: report(result))
+        except BaseException:
+            stop.set()
+            raise
+        done = {**dict(zip(pooled, ((result, load_run(result.output)) for result in results))), **alongside.result()}
+    return [(item, *done[index]) for index, item in enumerate(runs)]
 
 
 def run_row(item: StudyRun, result, data: RunData) -> dict:
@@ -172,6 +236,8 @@ def write_report(done: list[tuple], report_dir: str) -> str:
                  "parameter_change")
     realism = realism_rows(rows)
     write_tables(realism, realism_columns, report_dir, "realism")
+    baja = [r for r in rows if r["group"] == study_baja.GROUP]
+    write_tables(baja, list(with_added_metrics(study_baja.TABLE)), report_dir, "baja")
     plots = write_plots(done, study_rows, report_dir)
     markdown = summary_markdown(rows, loop_rows, plots, report_dir, realism)
     with open(os.path.join(report_dir, "summary.md"), "w", encoding="utf-8") as stream:
@@ -208,6 +274,8 @@ def write_plots(done: list[tuple], study_rows: list[dict], report_dir: str) -> d
                                 if i.group == "realism"}}
     plots["realism"] = plot_road(REALISM_ROAD, realism_runs, os.path.join(report_dir, "realism"),
                                  reference=f"{REALISM_CONTROLLER}, ideal") if realism_runs else []
+    jump = {i.controller: d for i, _, d in done if i.group == study_baja.GROUP and i.road == study_baja.JUMP}
+    plots["baja"] = [plot_airborne(study_baja.JUMP, jump, report_dir)] if jump else []
     return plots
 
 
@@ -226,8 +294,9 @@ def summary_markdown(rows, loop_rows, plots, report_dir, realism=()) -> str:
         return f"![{os.path.basename(path)}]({os.path.relpath(path, report_dir)})"
 
     lines = ["# quartercar: the report's study, re-run through the ROS 2 nodes", "",
-             "Every run is a lockstep run of separate road, plant, controller and recorder processes;",
-             "its recording is in the `recording` column of summary.csv. Metric definitions: docs/metrics.md.", "",
+             "Every run is a lockstep run of separate road, plant, controller and recorder processes (the Baja",
+             "section's: the offline loop, the same cores, not recorded); its recording is in the `recording`",
+             "column of summary.csv. Metric definitions: docs/metrics.md.", "",
              "## The report's question and our answer", "", QUESTION, "",
              "**Our answer**, read off the runs below:", "",
              *(f"- {sentence}" for sentence in headline_answer(study)), "",
@@ -239,7 +308,9 @@ def summary_markdown(rows, loop_rows, plots, report_dir, realism=()) -> str:
     lines += ["### §4.5 parameter change (ramp-step-ramp road)", "", *SECTION_45_TEXT, "",
               *map(image, plots["section 4.5"]), "",
               f"### Hardware realism ({REALISM_CONTROLLER.upper()} on the {REALISM_ROAD} road)", "", *REALISM_TEXT, "",
-              *map(image, plots["realism"]), ""]
+              *map(image, plots["realism"]), "",
+              *study_baja.plots_markdown(list(map(image, plots["baja"])),
+                                         [r for r in rows if r["group"] == study_baja.GROUP])]
     return "\n".join(lines + table_markdown(rows, study, loop_rows, realism)) + "\n"
 
 
@@ -264,7 +335,8 @@ def table_markdown(rows, study, loop_rows, realism) -> list[str]:
                         "peak_body_displacement_m", "steps"],
                        ["parameters", "controller", "status", "rise s", "settle s", "OS %", "peak x1 m", "steps"]), "",
         f"### Hardware realism ({REALISM_CONTROLLER.upper()} on the {REALISM_ROAD} road)", "",
-        markdown_table(list(realism), list(REALISM_TABLE), list(REALISM_TABLE.values())), ""]
+        markdown_table(list(realism), list(REALISM_TABLE), list(REALISM_TABLE.values())), "",
+        *study_baja.tables_markdown([r for r in rows if r["group"] == study_baja.GROUP])]
 
 
 def headline_answer(study_rows: list[dict]) -> list[str]:

@@ -119,8 +119,9 @@ def test_the_page_opens_with_the_headline_then_plots_then_tables_each_table_in_a
     assert narrow == (directory / "headline.narrow.png").read_bytes()
     height, width = matplotlib.image.imread(io.BytesIO(narrow), format="png").shape[:2]
     assert width <= report.PHONE_MAX_PX and height > width
-    assert len(plots["images"]) == 3 * 2 + 1 + 2 and plots["tables"] == 0
-    assert tables["tables"] == 3 * 2 + 3 and not tables["images"]
+    # Per road body and force/travel, §4.5, realism's two, the Baja section's jump; its tables one per road.
+    assert len(plots["images"]) == 3 * 2 + 1 + 2 + 1 and plots["tables"] == 0
+    assert tables["tables"] == 3 * 2 + 3 + len(study.study_baja.ROADS) and not tables["images"]
     # Each table in a box of its own that scrolls sideways, so a wide table never runs off the page.
     assert page.table_parents == [("div", "table-scroll")] * len(page.table_parents)
     assert re.search(r"\.table-scroll\{[^}]*overflow-x:auto", page.style)
@@ -146,6 +147,20 @@ def test_every_plot_is_as_wide_as_the_page_column_and_the_section_45_figure_full
     assert width == column and height / len(study.SECTION_45) >= 250   # a full-width panel per parameter set
 
 
+def test_the_baja_section_has_its_table_plot_and_tables_and_no_other_table_gains_a_row(written):
+    directory, _ = written
+    baja = json.loads((directory / "baja.json").read_text())
+    assert [(r["road"], r["controller"]) for r in baja] == [(road, c) for road in study.study_baja.ROADS
+                                                            for c in study.CONTROLLERS]
+    assert {r["group"] for r in json.loads((directory / "summary.json").read_text())} == {"study"}
+    header = (directory / "baja.csv").read_text().splitlines()[0].split(",")
+    assert header[:len(study.study_baja.TABLE)] == list(study.study_baja.TABLE)
+    summary = (directory / "summary.md").read_text()
+    assert "### A Baja course, off the ground (nonlinear corner)" in summary
+    assert "![airborne_jump.png](airborne_jump.png)" in summary
+    assert all(f"### The {road} road, nonlinear corner" in summary for road in study.study_baja.ROADS)
+
+
 def distance(a, b) -> float:
     return float(np.linalg.norm(np.subtract(matplotlib.colors.to_rgb(a), matplotlib.colors.to_rgb(b))))
 
@@ -154,7 +169,7 @@ def test_the_runs_of_a_plot_have_colours_apart_and_no_legend_sits_on_the_data(wr
     _, figures = written
     for name, fig in figures.items():
         assert all(ax.get_legend() is None for ax in fig.axes), name   # legends outside the axes, or none
-        if name.startswith(("body_", "force_travel_", "realism/")):
+        if name.startswith(("body_", "force_travel_", "realism/", "airborne_")):
             # Small multiples: each panel's own run is its last line, the panel titled with its name.
             panels = {ax.get_title(): ax.get_lines()[-1].get_color() for ax in fig.axes if ax.get_visible()}
             assert len(panels) >= 5, name
@@ -168,7 +183,7 @@ def test_the_runs_of_a_plot_have_colours_apart_and_no_legend_sits_on_the_data(wr
         for a, b in itertools.combinations(colours, 2):
             assert distance(a, b) >= 0.25, (name, a, b)
     assert {"headline.png", "body_step.png", "force_travel_sine.png", "parameter_change.png",
-            "realism/body_step.png"} <= set(figures)
+            "realism/body_step.png", "airborne_jump.png"} <= set(figures)
 
 
 def rows_of(values: dict, extra=None) -> list[dict]:

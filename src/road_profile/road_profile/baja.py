@@ -3,10 +3,11 @@
 Each is laid out along the road in m and driven at vehicle_speed (the plant's setting of the same name, so the
 rear wheels of a half or full car meet it wheelbase / vehicle_speed later): height(t) = shape(x) with
 x = vehicle_speed (t - start_time), 0 before start_time. Every interval is closed at its start and open at its
-end, so at a true step (the jump's lip and landing face, the pothole's edges, the drop) the height is the new
-level from that distance on; the plant holds the road linear between its samples, so a step sampled at 1 ms
-reaches the wheel as a 1 ms ramp. Whether a wheel clears a gap or leaves the road is the plant's business, not
-the road's: a gap is the ground level.
+end, so at a true step (the jump's lip, the pothole's edges, the drop; the jump's face with jump_face_length 0)
+the height is the new level from that distance on. The plant holds the road linear between its samples, so a step
+reaches the wheel as a one-step ramp, and a step up meets the tire's damper at ct h / dt: the jump's landing has a
+sloped face, so that a wheel flying over it does not touch it through the damper alone. Whether a wheel clears a
+gap or leaves the road is the plant's business, not the road's: a gap is the ground level.
 """
 from __future__ import annotations
 
@@ -68,21 +69,26 @@ class JumpParameters(Settings):
     jump_ramp_length: float = length(2.5, "the take-off ramp, a straight slope from the ground to its lip")
     jump_gap_length: float = length(2.0, "ground level between the lip and the landing's face (0: none)",
                                     minimum_zero=True)
+    jump_face_length: float = length(0.5, "the landing's face, a straight slope from the gap up to its top "
+                                     "(0: a vertical face)", minimum_zero=True)
     jump_landing_length: float = length(3.0, "the landing, a straight slope from its top down to the ground")
 
 
 class Jump(AlongTheRoad):
-    """A ramp jump: take-off ramp up to its lip, a gap at ground level, a landing sloping back down."""
+    """A ramp jump: take-off ramp up to its lip, a gap at ground level, a landing's face up and its slope down."""
 
     Parameters = JumpParameters
     size = "jump_ramp_height"
 
     def shape(self, x):
         p = self.parameters
-        ramp, gap, h = p.jump_ramp_length, p.jump_gap_length, p.jump_ramp_height
-        landing = x - ramp - gap                     # distance down the landing
-        return np.select([x < ramp, x < ramp + gap, landing < p.jump_landing_length],
-                         [h * x / ramp, 0.0, h * (1.0 - landing / p.jump_landing_length)], 0.0)
+        h, face = p.jump_ramp_height, p.jump_face_length
+        gap_end = p.jump_ramp_length + p.jump_gap_length
+        top = gap_end + face
+        landing = (x - top) / p.jump_landing_length  # the share of the landing behind
+        rising = h * (x - gap_end) / face if face > 0.0 else np.zeros_like(x)
+        return np.select([x < p.jump_ramp_length, x < gap_end, x < top, landing < 1.0],
+                         [h * x / p.jump_ramp_length, 0.0, rising, h * (1.0 - landing)], 0.0)
 
 
 LOG_SHAPES = ("circular_arc", "half_cosine")
