@@ -154,7 +154,7 @@ def _plot_force_travel(road, runs, styles, reference, directory) -> str:
     return _save(fig, directory, f"force_travel_{road}.png")
 
 
-WHEEL_STYLE = {"lw": 1.0, "ls": ":"}
+WHEEL_STYLE = {"lw": 1.3, "ls": ":"}
 AIRBORNE_STYLE = {"color": "tab:red", "alpha": 0.18, "lw": 0}
 
 
