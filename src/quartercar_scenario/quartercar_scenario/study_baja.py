@@ -27,7 +27,7 @@ TABLE = {"road": "road", "controller": "controller", "status": "status", "airbor
 TEXT = [
     "Every controller over the report's 50 mm step and a Baja course's jump, log, whoops, pothole and drop",
     "(`quartercar roads`; their defaults, at 10 m/s) with the nonlinear corner on: "
-    + ", ".join(f"`{k}` {v}" for k, v in CORNER.items()) + " (and `divergence_limit` 1.0 m).",
+    + ", ".join(f"`{k}={str(v).lower() if isinstance(v, bool) else f'{v:g}'}`" for k, v in SETS.items()) + ".",
     f"{DURATION:g} s each, on the offline loop (the nodes' cores, not recorded: `quartercar simulate --engine offline`",
     "with these settings records any of them). The table: baja.csv.",
     "Shaded: the spans with no tire force, the wheel in the air."]
@@ -47,12 +47,13 @@ def sentences(rows: list[dict]) -> list[str]:
         if not on_road:
             continue
         grounded = [r["controller"] for r in on_road if r["airborne_time_s"] == 0.0]
-        longest = max(on_road, key=lambda r: r["airborne_time_s"])
+        shortest, longest = (f(on_road, key=lambda r: r["airborne_time_s"]) for f in (min, max))
         kept = ("every controller keeps the tire on the road" if len(grounded) == len(on_road) else
-                "no controller keeps the tire on the road" if not grounded else
-                f"the tire stays on the road under {', '.join(grounded)}")
+                f"the tire stays on the road under {', '.join(grounded)}" if grounded else
+                f"no controller keeps the tire on the road; shortest in the air: {shortest['controller']}, "
+                f"{shortest['airborne_time_s'] * 1e3:.0f} ms")
         flight = "" if longest["airborne_time_s"] == 0.0 else \
-            f"; longest in the air: {longest['controller']}, {longest['airborne_time_s'] * 1e3:.0f} ms"
+            f"; longest: {longest['controller']}, {longest['airborne_time_s'] * 1e3:.0f} ms"
         out.append(f"{road}: {kept}{flight}.")
     return out
 

@@ -62,6 +62,6 @@ def test_the_sentences_say_who_keeps_the_tire_on_the_road():
     rows += [{"road": "jump", "controller": c, "airborne_time_s": t} for c, t in (("passive", 0.21), ("lqr", 0.3))]
     rows += [{"road": "log", "controller": c, "airborne_time_s": 0.0} for c in ("passive", "lqr")]
     assert study_baja.sentences(rows) == [
-        "step: the tire stays on the road under passive; longest in the air: lqr, 12 ms.",
-        "jump: no controller keeps the tire on the road; longest in the air: lqr, 300 ms.",
+        "step: the tire stays on the road under passive; longest: lqr, 12 ms.",
+        "jump: no controller keeps the tire on the road; shortest in the air: passive, 210 ms; longest: lqr, 300 ms.",
         "log: every controller keeps the tire on the road."]
