@@ -15,6 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from quartercar_analysis.recording_metrics import RunData, load_run, metrics_of
 from quartercar_analysis.report import (
@@ -149,6 +150,11 @@ def study_runs(duration: float) -> list[StudyRun]:
     return runs
 
 
+# The offline runs' and their metrics' matrices are a few rows wide: more than one BLAS thread only makes the threads
+# contend for the cores (on a loaded machine most of the section's time).
+ONE_BLAS_THREAD = {"limits": 1, "user_api": "blas"}
+
+
 def _recording(item: StudyRun, runs_dir: str) -> str:
     return os.path.join(runs_dir, f"{item.scenario.label}.mcap")
 
@@ -176,7 +182,8 @@ def execute(runner, runs: list[StudyRun], runs_dir: str, progress=lambda items: 
     done = []
     for item in progress(runs):
         if item.offline:
-            done.append((item, *_run_offline(item)))
+            with threadpool_limits(**ONE_BLAS_THREAD):
+                done.append((item, *_run_offline(item)))
             continue
         result = runner.run(item.scenario, _recording(item, runs_dir))
         done.append((item, result, load_run(result.output)))
@@ -198,9 +205,10 @@ def execute_pool(pool, runs: list[StudyRun], runs_dir: str, finished=lambda resu
 
     def offline() -> dict:
         out = {}
-        for index in (i for i, item in enumerate(runs) if item.offline and not stop.is_set()):
-            out[index] = _run_offline(runs[index])
-            report(out[index][0])
+        with threadpool_limits(**ONE_BLAS_THREAD):
+            for index in (i for i, item in enumerate(runs) if item.offline and not stop.is_set()):
+                out[index] = _run_offline(runs[index])
+                report(out[index][0])
         return out
 
     with ThreadPoolExecutor(max_workers=1) as thread:
@@ -226,7 +234,8 @@ def with_added_metrics(table: dict[str, str]) -> dict[str, str]:
 
 
 def write_report(done: list[tuple], report_dir: str) -> str:
-    rows = [run_row(item, result, data) for item, result, data in done]
+    with threadpool_limits(**ONE_BLAS_THREAD):
+        rows = [run_row(item, result, data) for item, result, data in done]
     study_rows = [r for r in rows if r["group"] == "study"]
     loop_rows = report_comparison()
     run_columns, realism_columns = list(with_added_metrics(RUN_TABLE)), list(with_added_metrics(REALISM_TABLE))
