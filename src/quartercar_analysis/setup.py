@@ -26,6 +26,7 @@ setup(
             "run_length = quartercar_analysis.recording_metrics:run_length",
             "timing = quartercar_analysis.recording_metrics:timing",
             "topics = quartercar_analysis.recording_metrics:topics",
+            "controller = quartercar_analysis.controller_metrics:controller",
         ],
     },
 )

@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>quartercar_common</exec_depend>
   <exec_depend>quartercar_plant</exec_depend>
+  <exec_depend>road_profile</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

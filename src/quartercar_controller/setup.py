@@ -15,6 +15,8 @@ CONTROLLERS = [
     "groundhook = quartercar_controller.skyhook:GroundhookController",
     "hybrid = quartercar_controller.skyhook:HybridController",
     "lqr = quartercar_controller.lqr:Lqr",
+    "lq_preview = quartercar_controller.lq_preview:LqPreview",
+    "mpc = quartercar_controller.mpc:Mpc",
 ]
 
 setup(
@@ -29,7 +31,8 @@ setup(
     zip_safe=True,
     maintainer="quartercar maintainers",
     maintainer_email="maintainers@quartercar.dev",
-    description="Suspension controllers (PID, passive, skyhook, groundhook, hybrid, LQR), their registry and node.",
+    description="Suspension controllers (PID, passive, skyhook, groundhook, hybrid, LQR, LQ preview, MPC), "
+                "their registry and node.",
     license="Apache-2.0",
     entry_points={
         "quartercar.controllers": CONTROLLERS,

@@ -55,6 +55,12 @@ FINAL_EVENTS = (FINISHED, DIVERGED, ROAD_LOST)
 # Step-tied answers in lockstep (also published in realtime, for the record)
 ACTUATOR_FORCE_STAMPED = "/actuator/force_stamped"  # sensor_msgs/JointState, effort [F], stamp = t_k answered
 ROAD_SAMPLE = "/road/sample"              # sensor_msgs/JointState, position [x3], stamp = time of the sample
+# Only from a road node with preview_time > 0: the road ahead, stamped t; position[i] = x3(t + i time_step), over
+# preview_time (name [ROAD_PREVIEW_JOINT]). A JointState: stamped float64 arrays, with the loop's own CDR fast path.
+ROAD_PREVIEW = "/road/preview"
+ROAD_PREVIEW_JOINT = "road_ahead"
+# Every controller node: the wall time (s) its controller took for each force it computed (std_msgs/Float64).
+ACTUATOR_COMPUTE_TIME = "/actuator/compute_time"
 
 BODY_JOINT, WHEEL_JOINT = "body", "wheel"
 ROAD_JOINT, ACTUATOR_JOINT = "road", "actuator"
@@ -71,7 +77,9 @@ TOPIC_TYPES = {
     ACTUATOR_FORCE_STAMPED: "sensor_msgs/msg/JointState",
     ROAD_SAMPLE: "sensor_msgs/msg/JointState",
 }
-RECORDED_TOPICS = tuple(TOPIC_TYPES)
+# The recorder's default: the loop, and the controller's compute times (not the preview: the road is recorded).
+ROAD_SAMPLE_TYPE, ACTUATOR_FORCE_TYPE = TOPIC_TYPES[ROAD_SAMPLE], TOPIC_TYPES[ACTUATOR_FORCE]
+RECORDED_TOPICS = (*TOPIC_TYPES, ACTUATOR_COMPUTE_TIME)
 
 
 # Half and full car (plant parameter model): one force per corner, one road per track.
@@ -90,6 +98,16 @@ def actuator_force_stamped_topic(corner: str) -> str:
 def road_sample_topic(track: str) -> str:
     """sensor_msgs/JointState, position [height] under the front wheel of a track: /road/left/sample."""
     return f"/road/{track}/sample" if track else ROAD_SAMPLE
+
+
+def road_preview_topic(track: str) -> str:
+    """sensor_msgs/JointState, the road ahead of the front wheel of a track: /road/left/preview."""
+    return f"/road/{track}/preview" if track else ROAD_PREVIEW
+
+
+def actuator_compute_time_topic(corner: str) -> str:
+    """std_msgs/Float64 [s], one corner's controller's compute time per force: /actuator/front/compute_time."""
+    return f"/actuator/{corner}/compute_time" if corner else ACTUATOR_COMPUTE_TIME
 
 
 def road_displacement_topic(track: str) -> str:
@@ -125,7 +143,10 @@ def loop_topic_types(corners: tuple[str, ...], tracks: tuple[str, ...]) -> dict[
 # The types of every topic any loop uses (the recorder's lookup table).
 ALL_TOPIC_TYPES = {**TOPIC_TYPES,
                    **loop_topic_types(("front", "rear", "front_left", "front_right", "rear_left", "rear_right"),
-                                      ("left", "right"))}
+                                      ("left", "right")),
+                   **{road_preview_topic(track): ROAD_SAMPLE_TYPE for track in ("", "left", "right")},
+                   **{actuator_compute_time_topic(corner): ACTUATOR_FORCE_TYPE for corner in
+                      ("", "front", "rear", "front_left", "front_right", "rear_left", "rear_right")}}
 # Published every step (every model's loop topics); a composed run delivers these in-process (intra_process.py).
 LOOP_TOPICS = tuple(t for t in ALL_TOPIC_TYPES if t != PLANT_EVENTS)
 

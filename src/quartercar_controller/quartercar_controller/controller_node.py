@@ -13,7 +13,10 @@ Every state gets an answer, also from a controller slower than the plant
 (control_period > 0): between its updates it re-sends the force it holds
 (a zero-order hold), because the lockstep plant waits for an answer per step.
 A controller that needs the road height (needs_road) pairs each state with
-the /plant/road sample of the same stamp before it answers.
+the /plant/road sample of the same stamp before it answers. One with a preview_time also gets the road
+ahead, /road/preview of the same stamp (lockstep: the state waits for it; realtime: the newest, shifted to
+the state's time), resampled to its control period. Every force computed, its compute time goes out on
+/actuator/compute_time (after the force).
 
 With the parameter `corner` (front, rear, front_left ...) the node controls one corner of a half
 or full car: it reads that corner's body and wheel joints (body_<corner>, wheel_<corner>) from
@@ -106,10 +109,13 @@ class ControllerNode(Node):
         # A slower controller works at its own period (a PID integrates over it, an LQR is designed at it).
         self.controller = Hosted(cls, make_parameters(cls, values), self.control_period or time_step)
         self.parameters = values
+        self.time_step = time_step
+        self.compute_pub = Float64Publisher(self, contract.actuator_compute_time_topic(corner), qos)
         settings_guard(self, tuple(spec.name for spec in specs), self._change)
         self.get_logger().info(f"{name}: {self.controller.controller.__class__.__name__} {values}")
         self.held = 0.0
         raw = polling.takes_raw(self)  # taken by spin_events, decoded here (loop_subscriptions.py)
+        self.ahead = PreviewPairing(self, corner, qos, raw) if self.controller.preview_time > 0 else None
         if not self.needs_road:
             create_joint_state_subscription(self, contract.PLANT_JOINT_STATES, self._on_state, qos, raw)
             return
@@ -205,17 +211,69 @@ class ControllerNode(Node):
             del table[min(table)]
 
     def _answer(self, state: JointStateFields, road: float) -> None:
+        if self.ahead is not None:
+            self.ahead.when_ready(state, road, self._answer_with)
+            return
+        self._answer_with(state, road, ())
+
+    def _answer_with(self, state: JointStateFields, road: float, preview: tuple) -> None:
         x1, x2 = state.position[0], state.position[1]
         v1, v2 = (state.velocity[0], state.velocity[1]) if len(state.velocity) >= 2 else (0.0, 0.0)
         applied = state.effort[0] if state.effort else None
-        if self.schedule.due(state.stamp_ns):
-            now = State(state.stamp_ns * 1e-9, x1, x2, v1, v2, road)
+        computed = self.schedule.due(state.stamp_ns)
+        if computed:
+            ahead = self.controller.preview_of(preview, self.time_step) if preview else ()
+            now = State(state.stamp_ns * 1e-9, x1, x2, v1, v2, road, ahead)
             driving = applied is None or not self.recent or applied in self.recent
             self.held = self.controller.command(now) if driving else self.controller.standby(now, applied)
         force = self.held
         self.recent.append(force)
         self.stamped_pub.publish(state.stamp_ns, (), effort=(force,))
         self.force_pub.publish(force)
+        if computed:
+            self.compute_pub.publish(self.controller.last_compute_time_s)
+
+
+class PreviewPairing:
+    """The road ahead of each state, from /road/preview: lockstep, the preview of the state's stamp (the state
+    waits for it, as it does for its road sample); realtime, the newest one, moved on to the state's time."""
+
+    def __init__(self, node: ControllerNode, corner: str, qos, raw: bool):
+        self.node = node
+        self.lockstep = bool(node.get_parameter("use_sim_time").value)
+        self.previews: dict[int, tuple] = {}
+        self.parked: dict[int, tuple] = {}  # stamp -> (state, road) waiting for its preview
+        self.newest: tuple[int, tuple] | None = None
+        self.step_ns = round(node.time_step * 1e9)
+        # The front wheel's road ahead; a rear corner's would be the front's a wheelbase delay before (not yet).
+        track = corner.split("_")[1] if "_" in corner else ""
+        create_joint_state_subscription(node, contract.road_preview_topic(track), self._on_preview, qos, raw)
+
+    def _on_preview(self, msg: JointStateFields) -> None:
+        stamp, heights = msg.stamp_ns, tuple(msg.position)
+        self.newest = (stamp, heights) if self.newest is None or stamp >= self.newest[0] else self.newest
+        parked = self.parked.pop(stamp, None)
+        for older in sorted(s for s in self.parked if s < stamp):  # its preview was lost: the newest, moved on
+            self.node._answer_with(*self.parked.pop(older), heights)
+        if parked is not None:
+            self.node._answer_with(*parked, heights)
+        else:
+            ControllerNode._keep(self.previews, stamp, heights)
+
+    def when_ready(self, state: JointStateFields, road: float, answer) -> None:
+        stamp = state.stamp_ns
+        heights = self.previews.pop(stamp, None)
+        if heights is not None:
+            for old in [s for s in self.previews if s < stamp]:
+                del self.previews[old]
+            return answer(state, road, heights)
+        if self.lockstep:
+            return ControllerNode._keep(self.parked, stamp, (state, road))
+        if self.newest is None:
+            return answer(state, road, ())
+        skip = max(0, round((stamp - self.newest[0]) / self.step_ns))
+        given = self.newest[1]
+        answer(state, road, given[skip:] if skip < len(given) else given[-1:])
 
 
 @dataclasses.dataclass(frozen=True)

@@ -17,17 +17,21 @@ registered in its distribution's entry points::
 
 Optional members, each with a default here: ``needs_road`` (False: ``state.x3`` is 0.0 unless True, which
 pairs every state with the road height the plant used), ``set_control_period(seconds)`` (called before the
-first command with the period the controller runs at), ``standby(state, applied_force)`` (an answer while
-another controller drives; default ``command``), ``set_parameters(parameters)`` (a live change; default: a
-new instance), a static ``label(parameters) -> str`` (what plots call it; default: its name, built_in.py).
+first command with the period the controller runs at), ``preview_time`` (s, default 0: with > 0 every state
+carries the road ahead in ``state.preview``, from /road/preview or the offline engine's road),
+``standby(state, applied_force)`` (an answer while another controller drives; default ``command``),
+``set_parameters(parameters)`` (a live change; default: a new instance), a static ``label(parameters) -> str``
+(what plots call it; default: its name, built_in.py).
 No ROS imports.
 """
 from __future__ import annotations
 
+import time
 from importlib.metadata import EntryPoint
 from typing import NamedTuple
 
 from quartercar_common import registry
+from road_profile.preview import resample_preview
 
 GROUP = "quartercar.controllers"
 
@@ -42,6 +46,9 @@ class State(NamedTuple):
     v1: float = 0.0   # m/s, body velocity
     v2: float = 0.0   # m/s, wheel velocity
     x3: float = 0.0   # m, road height under the tire (0.0 unless the controller needs_road)
+    # m, the road ahead: heights at t, t + T, ... t + preview_time (T the control period), only for a controller
+    # with a preview_time > 0; () otherwise
+    preview: tuple = ()
 
     @property
     def suspension_travel(self) -> float:
@@ -83,13 +90,22 @@ make_parameters = registry.make_parameters
 
 
 class Hosted:
-    """A controller as the node and the offline loop drive it: the optional members with their defaults."""
+    """A controller as the node and the offline loop drive it: the optional members with their defaults.
+    Each command and standby is timed: last_compute_time_s, the wall time of the controller's own call, also
+    appended to compute_times_s if that is a list (the offline engine's)."""
 
     def __init__(self, cls: type, parameters, control_period: float):
         self.cls = cls
         self.control_period = control_period
         self.needs_road = bool(getattr(cls, "needs_road", False))
         self.controller = self._create(parameters)
+        self.last_compute_time_s = 0.0
+        self.compute_times_s: list[float] | None = None
+
+    @property
+    def preview_time(self) -> float:
+        """s, the road ahead the controller wants in state.preview (0.0: none)."""
+        return float(getattr(self.controller, "preview_time", 0.0) or 0.0)
 
     def _create(self, parameters):
         controller = self.cls(parameters)
@@ -99,11 +115,29 @@ class Hosted:
         return controller
 
     def command(self, state: State) -> float:
-        return float(self.controller.command(state))
+        started = time.perf_counter()
+        force = float(self.controller.command(state))
+        self._timed(started)
+        return force
 
     def standby(self, state: State, applied_force: float) -> float:
         standby = getattr(self.controller, "standby", None)
-        return float(standby(state, applied_force)) if standby is not None else self.command(state)
+        if standby is None:
+            return self.command(state)
+        started = time.perf_counter()
+        force = float(standby(state, applied_force))
+        self._timed(started)
+        return force
+
+    def _timed(self, started: float) -> None:
+        self.last_compute_time_s = time.perf_counter() - started
+        if self.compute_times_s is not None:
+            self.compute_times_s.append(self.last_compute_time_s)
+
+    def preview_of(self, heights, time_step: float) -> tuple:
+        """The road ahead as the controller wants it (state.preview) from heights spaced time_step apart
+        (/road/preview's): at the control period, over its preview_time, the last height held if it is short."""
+        return resample_preview(heights, time_step, self.control_period, self.preview_time)
 
     def set_parameters(self, parameters) -> None:
         """A live change; raises ValueError (the old controller stays) if the new parameters are refused."""

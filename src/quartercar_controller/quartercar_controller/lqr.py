@@ -38,7 +38,7 @@ class LqrSettings(Settings):
     error = GainError
     body_acceleration_weight: float = setting(1.0, "1/(m/s^2)^2", "1 m/s^2 of body acceleration", **WEIGHT)
     suspension_travel_weight: float = setting(400.0, "1/m^2", "50 mm of suspension travel", **WEIGHT)
-    tire_deflection_weight: float = setting(1.0e4, "1/m^2", "10 mm of dynamic tire deflection", **WEIGHT)
+    tire_deflection_weight: float = setting(1.0e4, "1/m^2", "dynamic tire deflection x2 - x3 (1e4: 10 mm)", **WEIGHT)
     body_velocity_weight: float = setting(0.0, "1/(m/s)^2", "body velocity", **WEIGHT)
     wheel_velocity_weight: float = setting(0.0, "1/(m/s)^2", "wheel velocity", **WEIGHT)
     force_weight: float = setting(1.0e-6, "1/N^2", "1000 N of actuator force", **WEIGHT)

@@ -127,7 +127,7 @@ class RecorderNode(Node):
         # Read once, at the start: a later `ros2 param set` is refused (read-only) rather than ignored.
         fixed = ParameterDescriptor(read_only=True)
         self.declare_parameter("output", "", fixed)
-        self.declare_parameter("topics", list(contract.TOPIC_TYPES), fixed)
+        self.declare_parameter("topics", list(contract.RECORDED_TOPICS), fixed)
         self.declare_parameter("chunk_size_bytes", DEFAULT_CHUNK_SIZE_BYTES, fixed)
         self.declare_parameter("max_chunk_duration_s", 1.0, fixed)
         self.declare_parameter("metadata_json", "", fixed)

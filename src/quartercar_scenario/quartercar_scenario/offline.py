@@ -13,6 +13,7 @@ from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
 from quartercar_scenario.scenario import Scenario, ScenarioError
+from road_profile.preview import PreviewSettings
 from road_profile.roads import pick_road
 
 
@@ -47,4 +48,5 @@ def run_scenario_offline(scenario: Scenario) -> Trajectory:
                        scenario.duration, scenario.time_step, control_period=float(sets.get("control_period", 0.0)),
                        actuator=ActuatorSettings.pick(sets), sensors=SensorSettings.pick(sets),
                        actuator_force_limit=float(sets.get("actuator_force_limit",
-                                                           LoopSettings().actuator_force_limit)))
+                                                           LoopSettings().actuator_force_limit)),
+                       preview=PreviewSettings.pick(sets))

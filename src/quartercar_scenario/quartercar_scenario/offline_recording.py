@@ -29,6 +29,7 @@ from quartercar_scenario.provenance import provenance
 from quartercar_scenario.run_protocol import PlantEvents, new_run_id
 from quartercar_scenario.run_result import RunResult
 from quartercar_scenario.scenario import Scenario
+from road_profile.preview import PreviewSettings
 from road_profile.roads import parameter_values, pick_road
 
 
@@ -36,17 +37,20 @@ class RecordingTransport(DirectTransport):
     """The direct transport, writing each step's messages as the recorder would record them."""
 
     def __init__(self, engine, controllers, roads, control_period, record, *, writer: Ros2McapWriter, run_id: str,
-                 controller_node: str):
-        super().__init__(engine, controllers, roads, control_period, record)
+                 controller_node: str, preview=None):
+        super().__init__(engine, controllers, roads, control_period, record, preview)
         self.writer, self.run_id = writer, run_id
         qos = qos_profiles_yaml("reliable", "volatile", "keep_last", LOOP_DEPTH)
         latched = qos_profiles_yaml("reliable", "transient_local", "keep_last", 100)
-        types = contract.TOPIC_TYPES
+        types = contract.ALL_TOPIC_TYPES
         topics = [contract.CLOCK, contract.PLANT_JOINT_STATES, contract.PLANT_IMU, contract.PLANT_ROAD,
                   contract.ACTUATOR_FORCE_STAMPED, contract.ACTUATOR_FORCE, contract.ROAD_SAMPLE,
                   contract.ROAD_DISPLACEMENT]
         if engine.modelled:
             topics.append(contract.PLANT_TRUE_JOINT_STATES)
+        timed = hasattr(controllers[0], "last_compute_time_s")  # a hosted controller (interface.Hosted)
+        if timed:
+            topics.append(contract.ACTUATOR_COMPUTE_TIME)
         self.channels = {t: self.writer.add_topic(t, types[t], qos) for t in topics}
         self.channels[contract.PLANT_EVENTS] = self.writer.add_topic(contract.PLANT_EVENTS,
                                                                      types[contract.PLANT_EVENTS], latched)
@@ -79,6 +83,8 @@ class RecordingTransport(DirectTransport):
         force = self.commands[0]
         write(contract.ACTUATOR_FORCE_STAMPED, self.force_packer.pack(time_ns, (), (), (force,)))
         write(contract.ACTUATOR_FORCE, cdr.pack_float64(force))
+        if self.computed[0] and contract.ACTUATOR_COMPUTE_TIME in self.channels:
+            write(contract.ACTUATOR_COMPUTE_TIME, cdr.pack_float64(self.controllers[0].last_compute_time_s))
 
     def publish_clock(self, time_ns) -> None:
         first = not self._clocked
@@ -110,7 +116,8 @@ def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dic
         os.remove(output)  # as run_protocol.prepare, with no log directory: no node writes one
     node = Scenario.node_name(scenario.controller)
     parameters = {
-        "road": {"profile": scenario.profile, **parameter_values(road), "mode": "lockstep",
+        "road": {"profile": scenario.profile, **parameter_values(road), **PreviewSettings.pick(sets).as_dict(),
+                 "mode": "lockstep",
                  "time_step": scenario.time_step, "track": ""},
         node: {**dataclasses.asdict(interface.make_parameters(controller.cls, sets)), "controller": scenario.controller,
                "corner": "", "control_period": float(sets.get("control_period", 0.0)),
@@ -129,7 +136,8 @@ def record_scenario_offline(scenario: Scenario, output: str, extra_metadata: dic
                             loop.step_count(), lambda _time_ns, _commands: None, scenario.time_step,
                             control_period=float(sets.get("control_period", 0.0)), actuator=actuator,
                             sensors=sensors, actuator_force_limit=loop.actuator_force_limit,
-                            transport_class=transport, stop_on_divergence=True, loop=loop)
+                            transport_class=transport, stop_on_divergence=True, loop=loop,
+                            preview=PreviewSettings.pick(sets))
         for name, fields in engine.transport.events:
             events.add(name, **fields)
         events.finish(result)

@@ -7,6 +7,9 @@ with time measured from the first state's stamp.
 
 With the parameter `track` (left or right) the node is one side's road of a full car and
 publishes on /road/<track>/sample and /road/<track>/displacement instead.
+
+With preview_time > 0 each answer also goes out as the road ahead from its time on, on /road/preview
+(/road/<track>/preview): what a preview sensor reports (preview.py: its delay and noise).
 """
 from __future__ import annotations
 
@@ -20,6 +23,7 @@ from quartercar_common.loop_publishers import Float64Publisher, JointStatePublis
 from quartercar_common.loop_subscriptions import create_clock_subscription, create_joint_state_subscription
 from quartercar_common.node_support import declare_settings, drive_sim_clock, run_node
 from quartercar_common.settings import SettingSpec
+from road_profile.preview import PreviewSettings, RoadPreview
 from road_profile.roads import ProfileError, pick_road, road_height, road_node_specs
 from road_profile.sampling import BlockSampler
 
@@ -61,6 +65,10 @@ class RoadNode(Node):
         self.sample_pub = JointStatePublisher(self, contract.road_sample_topic(track), qos,
                                               [f"{contract.ROAD_JOINT}_{track}" if track else contract.ROAD_JOINT], 1)
         self.plain_pub = Float64Publisher(self, contract.road_displacement_topic(track), qos)
+        self.preview = RoadPreview(self._heights, self.dt_ns, PreviewSettings.pick(values))
+        self.preview_pub = JointStatePublisher(self, contract.road_preview_topic(track), qos,
+                                               [contract.ROAD_PREVIEW_JOINT], self.preview.steps + 1) \
+            if self.preview.active else None
         self.last_ns = None
         self.first_ns = None
         self.origin_ns = 0
@@ -81,6 +89,7 @@ class RoadNode(Node):
             # back). Answer it as a first clock; otherwise it would be taken for an old clock, and never answered.
             self.last_ns = None
             self.sampler.reset()
+            self.preview.reset()
         if self.last_ns is None:
             self.origin_ns = time_ns if self.mode == "realtime" else 0
             self.first_ns = time_ns
@@ -110,6 +119,8 @@ class RoadNode(Node):
         height = self.height(time_ns)
         self.sample_pub.publish(time_ns, (height,))
         self.plain_pub.publish(height)
+        if self.preview_pub is not None:
+            self.preview_pub.publish(time_ns, self.preview.heights(round((time_ns - self.origin_ns) / self.dt_ns)))
 
 
 def main(args=None):

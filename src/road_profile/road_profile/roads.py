@@ -86,12 +86,15 @@ def parameter_specs(profile: str) -> tuple[SettingSpec, ...]:
 
 def road_node_specs(profile: str) -> tuple[SettingSpec, ...]:
     """Every parameter the road node declares for `profile`: the profile, the road's Parameters, its timing
-    (mode, time_step, as the plant's) and track. The one list: the node declares these, --set is routed by it."""
+    (mode, time_step, as the plant's), track and its preview (preview.py). The one list: the node declares these,
+    --set is routed by it."""
     from quartercar_plant.stepping import LoopSettings  # noqa: PLC0415 - the plant's rules of mode and time_step
+    from road_profile.preview import PreviewSettings  # noqa: PLC0415 - it imports this module
 
     choice = SettingSpec("profile", str, "step", description="road shape (a registered road)",
                          choices=(*road_names(), RECORDED), read_only=True)
-    return (choice, *parameter_specs(profile), LoopSettings.spec("mode"), LoopSettings.spec("time_step"), TRACK)
+    return (choice, *parameter_specs(profile), LoopSettings.spec("mode"), LoopSettings.spec("time_step"), TRACK,
+            *PreviewSettings.specs())
 
 
 def make_road(profile: str = "step", **values):
