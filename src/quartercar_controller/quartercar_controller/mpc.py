@@ -36,6 +36,8 @@ from road_profile.preview import preview_steps
 
 CONSTRAINT_POINTS = 20  # instants over the horizon at which travel and tire load are constrained
 INFINITE = 1e30         # DAQP's bound for "none"
+# The QP in kN and mm: in N and m its Hessian spans 13 decades, and DAQP cycles to its iteration limit.
+KILO, MILLI = 1e3, 1e-3
 
 
 @dataclass(frozen=True)
@@ -148,6 +150,12 @@ class MpcController:
                                            2.0 * parameters.tire_load_slack_weight]]))
         self.bounds = (np.concatenate([np.full(moves, -INFINITE), [0.0, 0.0]]),
                        np.full(moves + 2, INFINITE))
+        # Variables in kN (corrections, tire slack) and mm (travel slack); rows in kN and mm.
+        self.unit = np.concatenate([np.full(moves, KILO), [MILLI, KILO]])
+        rows = np.concatenate([np.full(moves, 1 / KILO), np.full(2 * points, 1 / MILLI), np.full(points, 1 / KILO)])
+        self.bound_scale = np.concatenate([1 / self.unit, rows])
+        self.matrix = rows[:, None] * self.matrix * self.unit[None, :]
+        hessian = self.unit[:, None] * hessian * self.unit[None, :]
         self.limit = self.core.settings.output_limit
         self.static_load = self.plant.static_tire_load_n
         self.step_change = parameters.rate_limit * self.time_step
@@ -167,7 +175,8 @@ class MpcController:
                                 -self.static_load - tire])
         upper = np.concatenate([self.bounds[1], high_f, limit - travel, np.full(points, INFINITE),
                                 np.full(points, INFINITE)])
-        return lower, upper
+        return (np.clip(lower * self.bound_scale, -INFINITE, INFINITE),
+                np.clip(upper * self.bound_scale, -INFINITE, INFINITE))
 
     @property
     def travel_limit(self) -> float:
@@ -191,7 +200,7 @@ class MpcController:
             x = np.zeros(moves + 2)
         low = max(-self.limit, previous - self.step_change)
         high = min(self.limit, previous + self.step_change)
-        return min(max(force + float(x[0]), low), high)
+        return min(max(force + float(x[0]) * KILO, low), high)
 
 
 class Mpc:
