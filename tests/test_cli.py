@@ -185,7 +185,7 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path):
     assert [line for line in offline.stderr.splitlines() if "diverged at" in line] == \
         [line for line in result.stderr.splitlines() if "diverged at" in line]
     untimed = {"wall_time_s", "steps_per_s", "answer_wait_p50_us", "answer_wait_p99_us", "recorded_fraction",
-               "recording"}
+               "recording", "controller_compute_p50_us", "controller_compute_p99_us"}
     assert {k: v for k, v in json.loads(offline.stdout).items() if k not in untimed} == \
         {k: v for k, v in metrics.items() if k not in untimed}
     assert 1000 < metrics["steps"] < 2000

@@ -12,7 +12,8 @@ import pytest
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "registered_controller"
 
 # Timing figures and the file name differ between runs of the same loop; every other metric must not.
-NOT_COMPARED = {"wall_time_s", "steps_per_s", "recording", "recorded_fraction"}
+NOT_COMPARED = {"wall_time_s", "steps_per_s", "recording", "recorded_fraction",
+                "controller_compute_p50_us", "controller_compute_p99_us"}
 
 
 @pytest.fixture(scope="module")

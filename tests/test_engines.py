@@ -15,7 +15,7 @@ from quartercar_scenario.run_result import RunResult
 from quartercar_scenario.scenario import Scenario, ScenarioError
 
 UNTIMED = {"wall_time_s", "steps_per_s", "answer_wait_p50_us", "answer_wait_p99_us", "recorded_fraction",
-           "recording"}
+           "recording", "controller_compute_p50_us", "controller_compute_p99_us"}
 
 
 class Spy:
@@ -142,7 +142,7 @@ def test_a_scenario_is_immutable_and_its_specs_are_built_per_run():
 
 @pytest.mark.parametrize("settings,message,setting,name,flags", [
     ({"profile": "bumpy"}, "profile must be one of bump,", "profile", "", "--profile must be one of bump,"),
-    ({"controller": "mpc"}, "controller must be one of", "controller", "", "--controller must be one of"),
+    ({"controller": "hinf"}, "controller must be one of", "controller", "", "--controller must be one of"),
     ({"sets": {"tire_lift_off": 1}}, "tire_lift_off: no node declares 'tire_lift_off'", "sets", "tire_lift_off",
      "--set tire_lift_off: no node declares 'tire_lift_off'"),
     ({"sets": {"kp": -1.0}}, "kp must be", "sets", "kp", "--set kp must be"),

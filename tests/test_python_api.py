@@ -12,7 +12,8 @@ import quartercar
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TIMINGS = {"wall_time_s", "steps_per_s", "answer_wait_p50_us", "answer_wait_p99_us",
-           "recorded_fraction"}  # the recording's bookkeeping: per topic only where a recorder counted
+           "recorded_fraction",  # the recording's bookkeeping: per topic only where a recorder counted
+           "controller_compute_p50_us", "controller_compute_p99_us"}
 SIGNALS = ("t", "body", "wheel", "road", "force")
 
 

@@ -100,7 +100,8 @@ def test_a_stranger_joining_a_lockstep_run_changes_nothing_and_is_counted(runner
     assert b.metadata["quartercar.parameters.road"]["profile"] == '"step"'
     events = [json.loads(e)["event"] for e in b.topics[contract.PLANT_EVENTS]["data"]]
     assert events.count("finished") == 1
-    timing = {"wall_time_s", "steps_per_s", "answer_wait_p50_us", "answer_wait_p99_us", "foreign_messages"}
+    timing = {"wall_time_s", "steps_per_s", "answer_wait_p50_us", "answer_wait_p99_us", "foreign_messages",
+              "controller_compute_p50_us", "controller_compute_p99_us"}
     m_clean, m_dirty = recording_metrics(str(clean)), recording_metrics(str(dirty))
     assert {k: v for k, v in m_dirty.items() if k not in timing} == {k: v for k, v in m_clean.items()
                                                                      if k not in timing}

@@ -5,7 +5,8 @@ from quartercar_scenario.pool import RunPool
 from quartercar_scenario.study import execute, execute_pool, run_row, study_runs
 
 # Timings differ from one run of the same loop to the next; the recording's path too.
-TIMINGS = {"wall_time_s", "steps_per_s", "recording", "answer_wait_p50_us", "answer_wait_p99_us", "recorded_fraction"}
+TIMINGS = {"wall_time_s", "steps_per_s", "recording", "answer_wait_p50_us", "answer_wait_p99_us", "recorded_fraction",
+           "controller_compute_p50_us", "controller_compute_p99_us"}
 
 
 def rows(done) -> list[dict]:

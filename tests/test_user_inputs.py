@@ -176,8 +176,8 @@ def test_an_unregistered_controller_is_one_line_naming_the_registered_ones():
     code, _, err, _ = run("ros2", "run", "quartercar_controller", "controller_node", "--ros-args", "-p",
                           "controller:=pdi")
     assert (code, error_line(err)) == (2, "controller_node: error: no controller 'pdi' is registered (entry points "
-                                          "quartercar.controllers); registered: groundhook, hybrid, lqr, p, passive, "
-                                          "pi, pid, report_pid, skyhook")
+                                          "quartercar.controllers); registered: groundhook, hybrid, lq_preview, lqr, "
+                                          "mpc, p, passive, pi, pid, report_pid, skyhook")
 
 
 @pytest.mark.parametrize("arguments,message", [

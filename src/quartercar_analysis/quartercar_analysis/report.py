@@ -33,6 +33,8 @@ CONTROLLER_COLORS = {
     "groundhook": ("tab:olive", "-"),
     "hybrid": ("tab:purple", "-"),
     "lqr": ("black", "-"),
+    "lq_preview": ("black", "--"),
+    "mpc": ("tab:cyan", "-"),
 }
 RUN_STYLES = {"passive 1500 N": ("passive, 1500 N", "tab:brown", ":")}  # study runs named other than a controller
 

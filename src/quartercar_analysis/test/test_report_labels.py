@@ -2,7 +2,8 @@
 from quartercar_analysis import report
 from quartercar_controller import built_in
 
-STUDY_ORDER_BEFORE = ("passive", "p", "pi", "pid", "report_pid", "skyhook", "groundhook", "hybrid", "lqr")
+STUDY_ORDER_BEFORE = ("passive", "p", "pi", "pid", "report_pid", "skyhook", "groundhook", "hybrid", "lqr",
+                      "lq_preview", "mpc")
 
 
 def test_every_built_in_controller_has_its_derived_label_and_the_study_order_is_kept():

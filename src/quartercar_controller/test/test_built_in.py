@@ -18,7 +18,8 @@ EXECUTABLES_BEFORE = {"controller_node", "passive_controller", "p_controller", "
 # The labels report.py wrote out by hand before they were derived from the Parameters' defaults.
 LABELS_BEFORE = {"passive": "passive (0 N)", "p": "P 2044", "pi": "PI 2044/29116", "pid": "PID 2044/29116/500",
                  "report_pid": "report's PID, on x1 − x2", "skyhook": "skyhook 4000 N s/m",
-                 "groundhook": "groundhook 2000 N s/m", "hybrid": "hybrid 0.5 sky + 0.5 ground", "lqr": "LQR"}
+                 "groundhook": "groundhook 2000 N s/m", "hybrid": "hybrid 0.5 sky + 0.5 ground", "lqr": "LQR",
+                 "lq_preview": "LQ preview 0 s", "mpc": "MPC"}
 
 
 def setup_entry_points(source: str) -> dict[str, list[str]]:
@@ -54,7 +55,7 @@ def test_every_registered_controller_has_its_executable_and_only_those():
 def test_one_entry_point_line_adds_its_executable():
     source = SETUP_PY.read_text()
     before = setup_entry_points(source)
-    line = '    "lqr = quartercar_controller.lqr:Lqr",\n'
+    line = '    "mpc = quartercar_controller.mpc:Mpc",\n'
     assert source.count(line) == 1
     after = setup_entry_points(source.replace(line, line + '    "toy = toy_controller:Toy",\n'))
     assert after["quartercar.controllers"] == [*before["quartercar.controllers"], "toy = toy_controller:Toy"]

@@ -9,7 +9,8 @@ def offline_metrics(tmp_path, *args):
                            "--json", "--output", str(output), *args], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     values = json.loads(done.stdout)
-    return {k: v for k, v in values.items() if k not in {"wall_time_s", "steps_per_s", "recording"}}
+    return {k: v for k, v in values.items() if k not in {"wall_time_s", "steps_per_s", "recording",
+                                                        "controller_compute_p50_us", "controller_compute_p99_us"}}
 
 
 def test_a_params_file_reaches_the_offline_run_as_set_does(tmp_path):

@@ -16,7 +16,7 @@ def test_every_road_meets_every_controller_and_each_realism_option():
     assert realism[-1].scenario.sets == {k: v for sets in list(REALISM.values())[:3] for k, v in sets.items()}
     labels = [r.scenario.label for r in runs]
     assert len(labels) == len(set(labels))   # one recording each
-    assert len(runs) == 3 * 9 + 1 + 6 + 4
+    assert len(runs) == 3 * 11 + 1 + 6 + 4
 
 
 def test_realism_options_reach_the_nodes_that_declare_them():

@@ -73,8 +73,8 @@ cases:
     ("set:\n  tire_stiffness: -5\n", 2, "tire_stiffness must be > 0, got -5.0"),
     ("profile: [step, bump]\ncases:\n  - name: a\n    set: {bump_shape: square}\n", 4,
      "cases[0].set.bump_shape: bump_shape must be one of one_minus_cos, half_sine, got 'square'"),
-    ("controllers: [p, mpc]\n", 1, "controllers must be one of groundhook, hybrid, lqr, p, passive, pi, pid, "
-                                    "report_pid, skyhook, got 'mpc'"),
+    ("controllers: [p, hinf]\n", 1, "controllers must be one of groundhook, hybrid, lq_preview, lqr, mpc, p, "
+                                     "passive, pi, pid, report_pid, skyhook, got 'hinf'"),
     ("profile: iso8608\ngrid:\n  seed: [1, 2]\n  road_class: [A, Z]\n", 4, "grid.road_class: road_class must be"),
     ("profile: file\nset: {road_file: /no/such/road.csv}\n", 2, "set.road_file: /no/such/road.csv: cannot read"),
     ("controllers: [skyhook]\nset: {semi_active: true, semi_active_max_damping: -1.0}\n", 2,

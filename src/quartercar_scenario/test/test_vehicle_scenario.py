@@ -46,7 +46,8 @@ def test_full_car_gets_a_road_per_track_with_the_right_track_overrides():
     ({"sets": {"model": "tricycle"}}, "model must be one of quarter, half, full"),
     ({"sets": {"model": "half"}, "right_road": {"amplitude": 0.0}}, "only the full car"),
     ({"sets": {"model": "full"}, "right_road": {"bumpiness": 1.0}},
-     "^right_road bumpiness: not a setting of the step road; known: amplitude, profile, start_time"),
+     "^right_road bumpiness: not a setting of the step road; known: amplitude, preview_delay, preview_noise_std, "
+     "preview_seed, preview_time, profile, start_time"),
     ({"sets": {"model": "full"}, "right_road": {"profile": "sine", "frequency": -1.0}}, "frequency must be > 0"),
     ({"sets": {"model": "full"}, "right_road": {"profile": "gravel"}}, "^right_road: profile must be one of bump, "),
     ({"sets": {"corner": "front"}}, "^corner: the setting model gives it"),
