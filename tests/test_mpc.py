@@ -182,3 +182,33 @@ def test_every_run_reports_its_controllers_compute_time(class_c):
     """The host times every force it asks for (the figures against the 300 us target: bench/mpc_qp_solvers.py)."""
     for name, metrics in class_c.items():
         assert 0 < metrics["controller_compute_p50_us"] <= metrics["controller_compute_p99_us"], name
+
+
+class PreviewSpy:
+    """A controller that wants 50 ms of the road ahead and keeps what it gets."""
+
+    needs_road, preview_time = True, 0.05
+
+    def __init__(self):
+        self.previews = []
+
+    def command(self, state: State) -> float:
+        self.previews.append(state.preview)
+        return 0.0
+
+
+def test_a_rear_corner_sees_its_tracks_preview_a_wheelbase_delay_late():
+    """Per corner on the half car (offline): the rear's road ahead is the front's from wheelbase / speed before, the
+    road the rear wheel then meets."""
+    from quartercar_analysis.vehicle_offline import run_vehicle_offline  # noqa: PLC0415
+    from quartercar_plant.vehicles import VehicleParameters  # noqa: PLC0415
+
+    front, rear = PreviewSpy(), PreviewSpy()
+    params = VehicleParameters()
+    run = run_vehicle_offline("half", params, [make_road("iso8608", **CLASS_C, start_time=0.0)], [front, rear], 0.5,
+                              vehicle_speed=10.0, preview=PreviewSettings(preview_time=0.05))
+    delay = round(params.wheelbase / 10.0 / DT)
+    assert delay == 178 and len(front.previews[0]) == 51
+    assert rear.previews[delay:] == front.previews[:-delay]
+    # the rear wheel's own road, within the 0.2 step the delay is rounded by
+    assert rear.previews[delay + 10][0] == pytest.approx(run.road_m[delay + 10, 1], abs=1e-4)

@@ -13,6 +13,7 @@ import numpy as np
 
 from quartercar_analysis.offline import Trajectory, run_direct
 from quartercar_plant.vehicles import BODY_COORDINATES, CORNERS, VehicleParameters, VehiclePlant
+from road_profile.preview import PreviewSettings
 
 
 @dataclass
@@ -54,9 +55,11 @@ class VehicleTrajectory:
 
 
 def run_vehicle_offline(model: str, params: VehicleParameters, roads: list, controllers: list,
-                        duration: float, time_step: float = 1e-3, vehicle_speed: float = 10.0) -> VehicleTrajectory:
+                        duration: float, time_step: float = 1e-3, vehicle_speed: float = 10.0,
+                        preview: PreviewSettings | None = None) -> VehicleTrajectory:
     """roads: one road (road_profile.roads) per track; controllers: one per corner, each with command(State) -> force on
-    the corner's own state (the controller interface, as run_offline's)."""
+    the corner's own state (the controller interface, as run_offline's); preview: the road nodes' /road/preview (a
+    rear corner's controller gets its track's a wheelbase delay late)."""
     dt_ns = round(time_step * 1e9)
     steps = int(round(duration / time_step))
     plant = VehiclePlant(model, params, time_step, vehicle_speed)
@@ -72,6 +75,6 @@ def run_vehicle_offline(model: str, params: VehicleParameters, roads: list, cont
                             ("ay", car.layout.geometry @ acceleration), ("z", car.wheel_displacement),
                             ("dz", car.wheel_velocity), ("f", car.applied_forces), ("r", car.road_heights)):
             rows[name].append(value)
-    run_direct(plant, controllers, roads, steps, record, time_step)
+    run_direct(plant, controllers, roads, steps, record, time_step, preview=preview)
     time_s = np.arange(steps) * dt_ns * 1e-9
     return VehicleTrajectory(model, time_s, *(np.array(rows[name]) for name in rows))

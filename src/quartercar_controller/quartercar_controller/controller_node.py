@@ -115,7 +115,13 @@ class ControllerNode(Node):
         self.get_logger().info(f"{name}: {self.controller.controller.__class__.__name__} {values}")
         self.held = 0.0
         raw = polling.takes_raw(self)  # taken by spin_events, decoded here (loop_subscriptions.py)
-        self.ahead = PreviewPairing(self, corner, qos, raw) if self.controller.preview_time > 0 else None
+        self.ahead = None
+        if self.controller.preview_time > 0 and corner.startswith("rear"):
+            # Its road ahead is its track's a wheelbase delay late, and the wheelbase is the plant's: the offline
+            # engine delays it (quartercar_analysis.offline.corner_track); a node does not yet.
+            self.get_logger().warning("a rear corner's controller runs without the road preview (state.preview ())")
+        elif self.controller.preview_time > 0:
+            self.ahead = PreviewPairing(self, corner, qos, raw)
         if not self.needs_road:
             create_joint_state_subscription(self, contract.PLANT_JOINT_STATES, self._on_state, qos, raw)
             return
@@ -245,8 +251,7 @@ class PreviewPairing:
         self.parked: dict[int, tuple] = {}  # stamp -> (state, road) waiting for its preview
         self.newest: tuple[int, tuple] | None = None
         self.step_ns = round(node.time_step * 1e9)
-        # The front wheel's road ahead; a rear corner's would be the front's a wheelbase delay before (not yet).
-        track = corner.split("_")[1] if "_" in corner else ""
+        track = corner.split("_")[1] if "_" in corner else ""  # a front corner's road ahead: its track's
         create_joint_state_subscription(node, contract.road_preview_topic(track), self._on_preview, qos, raw)
 
     def _on_preview(self, msg: JointStateFields) -> None:
