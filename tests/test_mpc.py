@@ -103,23 +103,32 @@ def test_with_nothing_active_the_mpc_is_the_lqr_or_the_lq_preview_and_solves_no_
     assert without.core.solves == ahead.core.solves == 0
 
 
-def test_the_force_and_its_rate_stay_within_their_hard_limits_and_travel_and_tire_within_their_soft_ones():
-    """Class D at 20 m/s with 2 kN, 50 kN/s and 0.2 s of preview (the linear plant, no stops): the MPC answers
-    every step within both force limits, from a QP that always solves, and keeps the travel within 50 mm and the
-    tire on the road far more than the clipped LQR does."""
-    limits = {"output_limit": 2000.0, **MPC_WEIGHTS}
+CORNER = {"tire_lift_off": True, "bump_stop_clearance": 0.05, "rebound_stop_clearance": 0.05}  # the plant's and
+CONSTRAINED = {"road_class": "D", "vehicle_speed": 20.0, "output_limit": 2000.0, **CORNER, **MPC_WEIGHTS}  # the MPC's
+
+
+def test_the_force_and_its_rate_stay_within_their_hard_limits():
+    """The nonlinear corner on class D at 20 m/s with 2 kN and 50 kN/s: every answer within both, from a QP that
+    always solves."""
+    mpc = host("mpc", {**CONSTRAINED, "rate_limit": 5.0e4, "preview_time": 0.2}, DT)
     road = make_road("iso8608", road_class="D", vehicle_speed=20.0)
-    mpc = host("mpc", {**limits, "rate_limit": 5.0e4, "preview_time": 0.2}, DT)
-    runs = {"mpc": run_offline(PLANT, road, mpc, 4.0, preview=PreviewSettings(preview_time=0.2)),
-            "lqr": run_offline(PLANT, road, host("lqr", limits, DT), 4.0)}
-    assert np.max(np.abs(runs["mpc"].command_n)) <= 2000.0 + 1e-9
-    assert np.max(np.abs(np.diff(runs["mpc"].command_n))) <= 5.0e4 * DT + 1e-9
+    run = run_offline(QuarterCarParameters(**CORNER), road, mpc, 4.0, preview=PreviewSettings(preview_time=0.2))
+    assert np.max(np.abs(run.command_n)) <= 2000.0 + 1e-9
+    assert np.max(np.abs(np.diff(run.command_n))) <= 5.0e4 * DT + 1e-9
     assert mpc.controller.core.solves > 100 and mpc.controller.core.failures == 0
-    beyond = {name: np.mean(np.abs(r.body_displacement_m - r.wheel_displacement_m) > 0.05) for name, r in runs.items()}
-    lifted = {name: np.mean(PLANT.tire_stiffness * (r.road_m - r.wheel_displacement_m) < -PLANT.static_tire_load_n)
-              for name, r in runs.items()}
-    assert beyond["lqr"] > 0.01 and beyond["mpc"] < 0.2 * beyond["lqr"]
-    assert lifted["lqr"] > 0.001 and lifted["mpc"] < 0.2 * lifted["lqr"]
+
+
+def test_on_the_nonlinear_corner_the_mpc_meets_the_stops_and_leaves_the_road_less_than_the_clipped_lqr():
+    """The issue's constrained case: stops at +-50 mm, tire lift-off, 2 kN, class D at 20 m/s (10 s): the MPC with
+    0.2 s of preview has fewer stop contacts and less airborne time, at a Wk rms within 10 % of the clipped LQR's."""
+    runs = {"lqr": ("lqr", CONSTRAINED), "mpc": ("mpc", {**CONSTRAINED, "preview_time": 0.2})}
+    m = {name: quartercar.simulate("iso8608", controller, 10.0, {"seed": 1, **sets}, engine="offline").metrics
+         for name, (controller, sets) in runs.items()}
+    contacts = {name: m[name]["bump_stop_contacts"] + m[name]["rebound_stop_contacts"] for name in m}
+    assert contacts["lqr"] >= 2 and contacts["mpc"] < contacts["lqr"]
+    assert m["lqr"]["airborne_time_s"] > 0.1 and m["mpc"]["airborne_time_s"] < m["lqr"]["airborne_time_s"]
+    assert m["mpc"]["weighted_rms_body_accel_mps2"] <= 1.10 * m["lqr"]["weighted_rms_body_accel_mps2"]
+    assert m["mpc"]["peak_force_n"] <= 2000.0
 
 
 def test_the_preview_sensor_holds_what_it_has_not_seen_and_its_noise_is_seeded():

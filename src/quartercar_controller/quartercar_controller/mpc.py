@@ -12,8 +12,10 @@ sum_j W delta[j]^2, W = R + gamma'P gamma: the condensed QP's Hessian is diagona
 solution is delta = 0, the LQR (no preview) or the LQ preview, exactly. Constraints over the horizon:
 
 - hard: |F| <= output_limit at each block's start, and |F[0] - F[-1]| <= rate_limit T at the step applied;
-- soft (one slack each, penalized quadratically): |x1 - x2| <= travel_limit (the stops) and the dynamic tire load
-  -kt (x2 - x3) - ct (x2' - x3') >= -(Mb + Mu) g (the tire keeps contact), at `CONSTRAINT_POINTS` points.
+- soft (one slack each, penalized quadratically), at `CONSTRAINT_POINTS` points, the limits its model has (the
+  nonlinear corner's settings, shared with the plant's by name): -bump_stop_clearance <= x1 - x2 <=
+  rebound_stop_clearance (the stops; inf, the default, none), and with tire_lift_off the dynamic tire load
+  -kt (x2 - x3) - ct (x2' - x3') >= -(Mb + Mu) g (the tire keeps contact).
 
 Every prediction is one matrix product with the state and the previewed road (built at the design); the QP is
 solved by DAQP (a dual active-set solver), its workspace set up once and warm-started from the previous active set.
@@ -48,9 +50,9 @@ class MpcSettings(Settings):
                          minimum=1, maximum=50)
     rate_limit: float = setting(1.0e6, "N/s", "hard limit on |dF/dt| of the applied force", **POSITIVE,
                                 finite=False)
-    travel_limit: float = setting(0.05, "m", "soft limit on |x1 - x2| (the stops)", **POSITIVE)
-    travel_slack_weight: float = setting(1.0e8, "1/m^2", "cost of travel beyond travel_limit", **POSITIVE)
-    tire_load_slack_weight: float = setting(1.0e-2, "1/N^2", "cost of a tire load below lift-off", **POSITIVE)
+    travel_slack_weight: float = setting(1.0e8, "1/m^2", "cost of travel beyond a stop's clearance", **POSITIVE)
+    tire_load_slack_weight: float = setting(3.0e-5, "1/N^2", "cost of a tire load below lift-off ((180 N)^-2)",
+                                            **POSITIVE)
 
 
 @dataclass(frozen=True)
@@ -157,7 +159,11 @@ class MpcController:
         self.matrix = rows[:, None] * self.matrix * self.unit[None, :]
         hessian = self.unit[:, None] * hessian * self.unit[None, :]
         self.limit = self.core.settings.output_limit
-        self.static_load = self.plant.static_tire_load_n
+        plant = self.plant
+        # The limits of the model: none where it has no stop, no tire floor where its tire never lifts off.
+        self.travel_low = max(-plant.bump_stop_clearance, -INFINITE)
+        self.travel_high = min(plant.rebound_stop_clearance, INFINITE)
+        self.tire_floor = -plant.static_tire_load_n if plant.tire_lift_off else -INFINITE
         self.step_change = parameters.rate_limit * self.time_step
         self.solver = daqp.Model()
         lower, upper = self._rows(np.zeros(self.nominal.shape[0]), 0.0)
@@ -166,21 +172,17 @@ class MpcController:
 
     def _rows(self, y: np.ndarray, previous: float) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) of the QP's bounds then rows, for the nominal outputs y."""
-        moves, points, limit = self.moves, self.points, self.travel_limit
+        moves, points = self.moves, self.points
         force, travel, tire = y[:moves], y[moves:moves + points], y[moves + points:]
         low_f, high_f = -self.limit - force, self.limit - force
         low_f[0] = max(low_f[0], previous - self.step_change - force[0])
         high_f[0] = min(high_f[0], previous + self.step_change - force[0])
-        lower = np.concatenate([self.bounds[0], low_f, np.full(points, -INFINITE), -limit - travel,
-                                -self.static_load - tire])
-        upper = np.concatenate([self.bounds[1], high_f, limit - travel, np.full(points, INFINITE),
+        lower = np.concatenate([self.bounds[0], low_f, np.full(points, -INFINITE), self.travel_low - travel,
+                                self.tire_floor - tire])
+        upper = np.concatenate([self.bounds[1], high_f, self.travel_high - travel, np.full(points, INFINITE),
                                 np.full(points, INFINITE)])
         return (np.clip(lower * self.bound_scale, -INFINITE, INFINITE),
                 np.clip(upper * self.bound_scale, -INFINITE, INFINITE))
-
-    @property
-    def travel_limit(self) -> float:
-        return self.parameters.travel_limit
 
     def command(self, z: np.ndarray, road: np.ndarray, previous: float) -> float:
         """F for the design state z (4,), the road heights x3[k] .. x3[k+n] and the force applied before."""
@@ -189,7 +191,8 @@ class MpcController:
         moves, points = self.moves, self.points
         travel, tire = y[moves:moves + points], y[moves + points:]
         if (abs(force - previous) <= self.step_change and np.all(np.abs(y[:moves]) <= self.limit)
-                and np.all(np.abs(travel) <= self.travel_limit) and np.all(tire >= -self.static_load)):
+                and np.all(travel <= self.travel_high) and np.all(travel >= self.travel_low)
+                and np.all(tire >= self.tire_floor)):
             return force
         lower, upper = self._rows(y, previous)
         self.solver.update(bupper=upper, blower=lower)
