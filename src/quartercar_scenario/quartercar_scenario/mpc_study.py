@@ -38,7 +38,8 @@ CONSTRAINED_CONTROLLERS = {"LQR, clipped at 2 kN": ("lqr", {}), "MPC": ("mpc", {
 COLUMNS = {"weighted_rms_body_accel_mps2": "Wk rms m/s2", "rms_dynamic_tire_load_pct": "rms tire load %",
            "max_suspension_travel_m": "max travel m", "rms_force_n": "rms F N",
            "controller_compute_p99_us": "compute p99 us", "control_cost": "LQR cost"}
-CORNER_COLUMNS = {"bump_stop_contacts": "stop contacts", "airborne_time_s": "airborne s",
+CORNER_COLUMNS = {"bump_stop_contacts": "bump stop contacts", "rebound_stop_contacts": "rebound stop contacts",
+                  "airborne_time_s": "airborne s",
                   "weighted_rms_body_accel_mps2": "Wk rms m/s2", "max_suspension_travel_m": "max travel m",
                   "rms_force_n": "rms F N", "controller_compute_p99_us": "compute p99 us"}
 
