@@ -20,7 +20,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from quartercar_controller.interface import State
-from quartercar_controller.lqr import TO_DESIGN_STATE, LqrController, LqrDesign, LqrParameters, LqrSettings
+from quartercar_controller.lqr import (
+    TO_DESIGN_STATE,
+    LqrController,
+    LqrDesign,
+    LqrParameters,
+    LqrSettings,
+    Redesigned,
+    design_state,
+)
 from quartercar_controller.pid import GainError
 from quartercar_plant.model import QuarterCarParameters, discretize
 from road_profile.preview import PreviewTime, preview_steps
@@ -67,7 +75,7 @@ class LqPreviewParameters(PreviewTime, LqrParameters):
     error = GainError
 
 
-class LqPreview:
+class LqPreview(Redesigned):
     """F = -K z + feedforward of the previewed road: the unconstrained optimum of the LQR's cost, clamped."""
 
     Parameters = LqPreviewParameters
@@ -92,11 +100,7 @@ class LqPreview:
         self.steps = preview_steps(self.parameters.preview_time, self.core.time_step)
         self.gains = feedforward_gains(self.core.design, road_gain(plant, self.core.time_step), self.steps)
 
-    def set_control_period(self, seconds: float) -> None:
-        self.design(seconds)
-
     def command(self, state: State) -> float:
-        z = np.array([state.suspension_travel, state.v1, state.tire_deflection, state.v2])
-        force = float(self.gains @ preview_heights(state, self.steps) - self.core.gain @ z)
+        force = float(self.gains @ preview_heights(state, self.steps) - self.core.gain @ design_state(state))
         limit = self.core.settings.output_limit
         return min(max(force, -limit), limit)

@@ -142,7 +142,28 @@ class LqrController:
         return self.update(state.suspension_travel, state.v1, state.tire_deflection, state.v2)
 
 
-class Lqr:
+def design_state(state: State) -> np.ndarray:
+    """z = [x1 - x2, x1', x2 - x3, x2'] of a State."""
+    return np.array([state.suspension_travel, state.v1, state.tire_deflection, state.v2])
+
+
+class Redesigned:
+    """A controller designed from its `parameters` at its control period by `design(time_step)` (its `core` keeps
+    the time step): again at set_control_period, and on a live change, the old design kept if the new is refused."""
+
+    def set_control_period(self, seconds: float) -> None:
+        self.design(seconds)
+
+    def set_parameters(self, parameters) -> None:
+        previous, self.parameters = self.parameters, parameters
+        try:
+            self.design(self.core.time_step)
+        except ValueError:
+            self.parameters = previous
+            raise
+
+
+class Lqr(Redesigned):
     """F = -K z with K designed at start-up, and again on a change of weights or model, at the control period."""
 
     Parameters = LqrParameters
@@ -159,17 +180,6 @@ class Lqr:
     def design(self, time_step: float) -> None:
         values = self.parameters.as_dict()
         self.core = LqrController(QuarterCarParameters.pick(values), time_step, LqrSettings.pick(values))
-
-    def set_control_period(self, seconds: float) -> None:
-        self.design(seconds)
-
-    def set_parameters(self, parameters: LqrParameters) -> None:
-        previous, self.parameters = self.parameters, parameters
-        try:
-            self.design(self.core.time_step)
-        except ValueError:
-            self.parameters = previous
-            raise
 
     def command(self, state: State) -> float:
         return self.core.command(state)

@@ -31,7 +31,7 @@ import numpy as np
 from quartercar_common.settings import POSITIVE, Settings, setting, with_defaults
 from quartercar_controller.interface import State
 from quartercar_controller.lq_preview import LqPreviewParameters, feedforward_gains, preview_heights, road_gain
-from quartercar_controller.lqr import LqrController, LqrSettings
+from quartercar_controller.lqr import LqrController, LqrSettings, Redesigned, design_state
 from quartercar_controller.pid import GainError
 from quartercar_plant.model import QuarterCarParameters
 from road_profile.preview import preview_steps
@@ -206,7 +206,7 @@ class MpcController:
         return min(max(force + float(x[0]) * KILO, low), high)
 
 
-class Mpc:
+class Mpc(Redesigned):
     """Constrained MPC on the plant model: force and rate limits, soft travel and tire-contact limits, road preview."""
 
     Parameters = MpcParameters
@@ -228,23 +228,10 @@ class Mpc:
     def design(self, time_step: float) -> None:
         self.core = MpcController(self.parameters, time_step)
 
-    def set_control_period(self, seconds: float) -> None:
-        self.design(seconds)
-
-    def set_parameters(self, parameters: MpcParameters) -> None:
-        previous, self.parameters = self.parameters, parameters
-        try:
-            self.design(self.core.time_step)
-        except ValueError:
-            self.parameters = previous
-            raise
-
     def command(self, state: State) -> float:
-        z = np.array([state.suspension_travel, state.v1, state.tire_deflection, state.v2])
-        self.previous = self.core.command(z, preview_heights(state, self.core.steps), self.previous)
+        self.previous = self.core.command(design_state(state), preview_heights(state, self.core.steps), self.previous)
         return self.previous
 
     def standby(self, state: State, applied_force: float) -> float:
         self.previous = float(applied_force)  # the rate limit counts from the force the plant applies
-        return self.core.command(np.array([state.suspension_travel, state.v1, state.tire_deflection, state.v2]),
-                                 preview_heights(state, self.core.steps), self.previous)
+        return self.core.command(design_state(state), preview_heights(state, self.core.steps), self.previous)
