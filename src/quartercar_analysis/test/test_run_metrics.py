@@ -9,12 +9,12 @@ from quartercar_analysis import run as runs
 from quartercar_analysis.recording_metrics import at_rest, metrics_of
 from quartercar_analysis.run import MetricError, compute_metrics, metric_keys, run_of
 
-BUILT_IN = ("motion", "run_length", "timing", "topics")
+BUILT_IN = ("controller", "motion", "run_length", "timing", "topics")
 
 
 def test_the_built_in_metrics_are_registered_and_give_the_keys_of_a_run():
     functions = runs.metric_functions()
-    assert list(functions)[:4] == list(BUILT_IN)
+    assert list(functions)[:5] == list(BUILT_IN)
     assert {dist for _, dist in functions.values()} >= {runs.BUILT_IN}
     keys = metric_keys()
     assert {"overshoot_pct", "weighted_rms_body_accel_mps2", "peak_tire_unloading_n", "diverged"} <= set(keys["motion"])

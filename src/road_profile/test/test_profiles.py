@@ -47,7 +47,8 @@ def test_what_the_metrics_read_of_a_road_is_its_optional_members_or_their_defaul
 
 def test_the_road_node_declares_the_profile_the_roads_parameters_and_its_own():
     names = [spec.name for spec in road_node_specs("sine")]
-    assert names == ["profile", "amplitude", "frequency", "start_time", "mode", "time_step", "track"]
+    assert names == ["profile", "amplitude", "frequency", "start_time", "mode", "time_step", "track",
+                     "preview_time", "preview_delay", "preview_noise_std", "preview_seed"]
     assert [spec.name for spec in road_node_specs("iso8608")][1:5] == ["start_time", "vehicle_speed", "road_class",
                                                                        "seed"]
     amplitude = road_node_specs("ramp-step-ramp")[1]

@@ -45,7 +45,8 @@ def test_a_plain_dataclass_road_is_built_checked_and_evaluated(registered):
     assert roads.road_height(road, 1.0) == -0.02                       # a scalar time gives a float
     assert roads.plateau(road) is None and roads.steady_frequency(road) is None and roads.peak_height(road) == 0.0
     assert [s.name for s in roads.road_node_specs("ruts")] == ["profile", "depth", "start_time", "mode", "time_step",
-                                                              "track"]
+                                                              "track", "preview_time", "preview_delay",
+                                                              "preview_noise_std", "preview_seed"]
 
 
 @pytest.mark.parametrize("values,message", [
