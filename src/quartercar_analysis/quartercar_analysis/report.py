@@ -33,7 +33,7 @@ CONTROLLER_COLORS = {
     "groundhook": ("tab:olive", "-"),
     "hybrid": ("tab:purple", "-"),
     "lqr": ("black", "-"),
-    "lq_preview": ("black", "--"),
+    "lq_preview": ("navy", "--"),
     "mpc": ("tab:cyan", "-"),
 }
 RUN_STYLES = {"passive 1500 N": ("passive, 1500 N", "tab:brown", ":")}  # study runs named other than a controller
