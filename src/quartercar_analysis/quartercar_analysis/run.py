@@ -30,7 +30,7 @@ GROUP = "quartercar.metrics"
 BUILT_IN = "quartercar_analysis"  # the distribution of the built-in metrics (its setup.py)
 # The metrics whose keys the study's and sweeps' own tables choose from, in their own order and headers; any other
 # registered metric adds all its keys to them.
-TABLED_METRICS = ("motion", "run_length", "timing", "topics")
+TABLED_METRICS = ("motion", "run_length", "timing", "topics", "controller")
 
 
 class MetricError(ValueError):
