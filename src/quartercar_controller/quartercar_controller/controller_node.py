@@ -33,6 +33,7 @@ import dataclasses
 import re
 import signal
 import sys
+import time
 from collections import deque
 
 from rclpy.clock import Clock, ClockType
@@ -63,6 +64,7 @@ from quartercar_controller.interface import (
 from quartercar_controller.schedule import DEFAULT_CONTROLLER, HOST_PARAMETERS, ControlSchedule
 
 PAIRING_DEPTH = 1000  # states or road samples kept while their partner is on its way
+PREVIEW_MATCH_S = 5.0  # how long the first state waits for a /road/preview publisher to be matched
 CORNER_NAME = re.compile(r"|[a-z]+(_[a-z]+)?")
 
 
@@ -130,9 +132,13 @@ class ControllerNode(Node):
         road = create_joint_state_subscription(self, contract.PLANT_ROAD, self._on_road, qos, raw)
 
         # Subscribe to the states only once the road is matched: the plant starts when its states have
-        # readers, and a road sample lost to a late match would leave a state unanswered.
+        # readers, and a road sample lost to a late match would leave a state unanswered. The road ahead too,
+        # for PREVIEW_MATCH_S at most (a road node may send none).
+        give_up = time.monotonic() + PREVIEW_MATCH_S
+
         def subscribe_states():
-            if road.get_publisher_count() > 0:
+            ahead = self.ahead is None or self.ahead.subscription.get_publisher_count() > 0
+            if road.get_publisher_count() > 0 and (ahead or time.monotonic() > give_up):
                 self.destroy_timer(timer)
                 create_joint_state_subscription(self, contract.PLANT_JOINT_STATES, self._on_state, qos, raw)
         # steady clock: with use_sim_time a ROS-time timer would wait for a /clock that waits for us
@@ -252,7 +258,8 @@ class PreviewPairing:
         self.newest: tuple[int, tuple] | None = None
         self.step_ns = round(node.time_step * 1e9)
         track = corner.split("_")[1] if "_" in corner else ""  # a front corner's road ahead: its track's
-        create_joint_state_subscription(node, contract.road_preview_topic(track), self._on_preview, qos, raw)
+        self.topic = contract.road_preview_topic(track)
+        self.subscription = create_joint_state_subscription(node, self.topic, self._on_preview, qos, raw)
 
     def _on_preview(self, msg: JointStateFields) -> None:
         stamp, heights = msg.stamp_ns, tuple(msg.position)
@@ -272,8 +279,12 @@ class PreviewPairing:
             for old in [s for s in self.previews if s < stamp]:
                 del self.previews[old]
             return answer(state, road, heights)
-        if self.lockstep:
+        if self.lockstep and self.subscription.get_publisher_count() > 0:
             return ControllerNode._keep(self.parked, stamp, (state, road))
+        if self.lockstep:  # a road node without preview_time: waiting would stall the plant
+            self.node.get_logger().warning(f"no {self.topic} publisher: answered without the road ahead",
+                                           throttle_duration_sec=5.0)
+            return answer(state, road, ())
         if self.newest is None:
             return answer(state, road, ())
         skip = max(0, round((stamp - self.newest[0]) / self.step_ns))
