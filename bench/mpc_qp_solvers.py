@@ -38,6 +38,7 @@ from road_profile.roads import make_road
 
 CONSTRAINED = {"road_class": "D", "vehicle_speed": 20.0, "output_limit": 2000.0, "preview_time": 0.2}
 CLASS_C = {"road_class": "C", "vehicle_speed": 10.0, "preview_time": 0.2}
+TARGET_P99_US = 300.0  # the controller's compute time per step at 1 kHz with 0.2 s of preview (issue 39)
 
 
 class RecordingSolver:
@@ -144,7 +145,9 @@ def main(argv=None) -> int:
     for name, sets, duration in (("controller_class_c_preview_0.2", CLASS_C, 10.0),
                                  ("controller_constrained_preview_0.2", CONSTRAINED, 4.0)):
         controller, _ = run(sets, duration)
-        out[name] = {**percentiles_us(controller.compute_times_s), "qp_solves": controller.controller.core.solves}
+        figures = percentiles_us(controller.compute_times_s)
+        out[name] = {**figures, "qp_solves": controller.controller.core.solves,
+                     "target_p99_us": TARGET_P99_US, "meets_target": figures["p99_us"] <= TARGET_P99_US}
     out["load_average_after"] = os.getloadavg()
     print(json.dumps(out))
     return 0
