@@ -1,7 +1,8 @@
 """The MPC's QP on two maintained solvers, and the MPC's compute time per step (not part of `make test`).
 
 The QPs are the ones the `mpc` controller meets: every constrained step of the constrained case (ISO 8608 class D
-at 20 m/s, output_limit 2 kN, 0.2 s of preview, offline, linear plant), recorded as it solves them. Each is solved
+at 20 m/s, output_limit 2 kN, 0.2 s of preview, the nonlinear corner's stops at 50 mm and tire lift-off, offline),
+recorded as it solves them. Each is solved
 again, in order, by
 
 - DAQP (dual active set), its workspace set up once and warm-started from the previous active set (what mpc.py
@@ -36,7 +37,9 @@ from quartercar_plant.model import QuarterCarParameters
 from road_profile.preview import PreviewSettings
 from road_profile.roads import make_road
 
-CONSTRAINED = {"road_class": "D", "vehicle_speed": 20.0, "output_limit": 2000.0, "preview_time": 0.2}
+# The plant's and the MPC's: the nonlinear corner's stops and tire lift-off (the MPC's soft limits).
+CORNER = {"tire_lift_off": True, "bump_stop_clearance": 0.05, "rebound_stop_clearance": 0.05}
+CONSTRAINED = {"road_class": "D", "vehicle_speed": 20.0, "output_limit": 2000.0, "preview_time": 0.2, **CORNER}
 CLASS_C = {"road_class": "C", "vehicle_speed": 10.0, "preview_time": 0.2}
 TARGET_P99_US = 300.0  # the controller's compute time per step at 1 kHz with 0.2 s of preview (issue 39)
 
@@ -73,7 +76,7 @@ def run(sets: dict, duration: float, solver_class=None):
         road = make_road("iso8608", road_class=sets["road_class"], vehicle_speed=sets["vehicle_speed"])
         controller = host("mpc", {k: v for k, v in sets.items() if k not in ("road_class", "vehicle_speed")}, 1e-3)
         controller.compute_times_s = []
-        trajectory = run_offline(QuarterCarParameters(), road, controller, duration,
+        trajectory = run_offline(QuarterCarParameters.pick(sets), road, controller, duration,
                                  preview=PreviewSettings(preview_time=sets["preview_time"]))
         return controller, trajectory
     finally:
