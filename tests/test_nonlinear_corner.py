@@ -4,13 +4,14 @@ import math
 
 import numpy as np
 import pytest
-from nonlinear_reference import quarter, reference
+from nonlinear_reference import full, half, quarter, reference
 
 import quartercar
 from quartercar_analysis.offline import run_offline
+from quartercar_analysis.vehicle_offline import run_vehicle_offline
 from quartercar_plant.corner import NonlinearQuarterCar
 from quartercar_plant.model import QuarterCar, QuarterCarParameters
-from quartercar_plant.vehicles import QuarterCarPlant
+from quartercar_plant.vehicles import QuarterCarPlant, VehicleParameters
 from quartercar_scenario.offline import controller_for
 from road_profile.roads import make_road
 
@@ -72,6 +73,15 @@ def test_the_issue_run_metrics_match_the_reference(issue_run, issue_reference):
     assert linear.metrics["peak_tire_force_n"] == pytest.approx(350 * 9.80665, rel=1e-12)
 
 
+def test_with_a_sensor_model_the_metrics_use_the_true_state_and_the_stops(issue_run):
+    """The published state is then a measurement: the body acceleration is computed from the true state, with
+    the stops and the rebound damping in the suspension's force (the IMU's value otherwise)."""
+    measured = quartercar.simulate(profile="step", controller="passive", duration=2.0, engine="offline",
+                                   set={**ISSUE_SETS, "sensor_delay_steps": 1})
+    np.testing.assert_allclose(measured.body_acceleration, issue_run.body_acceleration, rtol=0, atol=1e-9)
+    assert measured.metrics["airborne_time_s"] == pytest.approx(issue_run.metrics["airborne_time_s"], abs=1e-12)
+
+
 @pytest.mark.parametrize("case", ["other car, sine at wheel hop, skyhook", "10 ms steps"])
 def test_other_cars_and_roads_match_the_reference(case):
     if case.startswith("other"):
@@ -95,10 +105,35 @@ def test_other_cars_and_roads_match_the_reference(case):
     assert airborne[0] > 0 and lift_offs >= (3 if case.startswith("other") else 1)
 
 
+@pytest.mark.parametrize("model", ["half", "full"])
+def test_the_half_and_full_car_match_the_reference(model):
+    """Every corner nonlinear, the rear wheels on the road 0.178 s later, different tracks on the full car."""
+    params = VehicleParameters(front_tire_lift_off=True, rear_tire_lift_off=True, front_bump_stop_clearance=0.04,
+                               rear_bump_stop_clearance=0.05, front_rebound_stop_clearance=0.05,
+                               rear_rebound_stop_clearance=0.06, front_suspension_damping_rebound=700.0,
+                               rear_suspension_damping_rebound=800.0)
+    stops = {"cb": np.array([0.04, 0.05]), "cr_clearance": np.array([0.05, 0.06]), "c_rebound": (700.0, 800.0)}
+    if model == "half":
+        roads, car = [make_road("step", amplitude=0.15)], half(**stops)
+        controllers = [controller_for("passive", {}) for _ in range(2)]
+    else:
+        roads = [make_road("step", amplitude=0.15), make_road("step", amplitude=0.08, start_time=0.6)]
+        car = full(**{**stops, "cb": stops["cb"][[0, 0, 1, 1]], "cr_clearance": stops["cr_clearance"][[0, 0, 1, 1]]})
+        controllers = [controller_for("passive", {}) for _ in range(4)]
+    trajectory = run_vehicle_offline(model, params, roads, controllers, 1.0)
+    forces = np.vstack([trajectory.force_n[1:], np.zeros((1, trajectory.force_n.shape[1]))])
+    expected = reference(car, trajectory.road_m, forces, 1e-3)
+    nb = trajectory.body_position.shape[1]
+    assert np.max(np.abs(expected.states[:, :nb] - trajectory.body_position)) < 1e-7
+    assert np.max(np.abs(expected.states[:, 2 * nb:2 * nb + car.mu.size] - trajectory.wheel_displacement_m)) < 1e-7
+    assert expected.airborne_s.min() > 0 and expected.contacts["bump_stop"] >= 2  # every wheel flies
+
+
 def test_several_events_in_one_step():
-    """50 ms steps over the issue's step: steps with two and three mode changes, each located and crossed."""
+    """50 ms steps over the issue's step: steps with two and three mode changes, each located and crossed, and
+    one (into t = 1.1 s) whose damping goes into compression and back to rebound between its ends."""
     params = QuarterCarParameters(**{k: v for k, v in ISSUE_SETS.items() if k != "amplitude"})
-    time_step, samples = 5e-2, 22
+    time_step, samples = 5e-2, 40
     roads = np.where(np.arange(samples) >= 10, 0.15, 0.0)
     car = NonlinearQuarterCar(params, time_step)
     states, events = [car.physical_state], []
@@ -116,6 +151,24 @@ def test_off_by_default_the_linear_model_bit_for_bit():
     assert isinstance(QuarterCarPlant(QuarterCarParameters(tire_lift_off=True), 1e-3).car, NonlinearQuarterCar)
     assert not QuarterCarParameters(suspension_damping_rebound=1200.0).nonlinear  # the same damping both ways
     assert QuarterCarParameters().bump_stop_clearance == math.inf
+
+
+def test_a_live_change_switches_the_integrator_and_carries_the_state():
+    plant = QuarterCarPlant(QuarterCarParameters(), 1e-3)
+    linear = QuarterCar(QuarterCarParameters())
+    for k in range(300):
+        road = 0.02 * math.sin(2 * math.pi * 2.0 * k * 1e-3)
+        plant.step([50.0], [road])
+        linear.step(50.0, road)
+        if k == 100:
+            plant.set_parameters(QuarterCarParameters(tire_lift_off=True, bump_stop_clearance=0.2))
+            assert isinstance(plant.car, NonlinearQuarterCar)
+        if k == 200:
+            plant.set_parameters(QuarterCarParameters())
+            assert isinstance(plant.car, QuarterCar)
+    # in contact and off the stops throughout: the linear model's trajectory, across both switches
+    assert np.max(np.abs(np.array(plant.car.physical_state) - linear.physical_state)) < 1e-12
+    assert plant.car.road_height == linear.road_height and plant.car.applied_force == 50.0
 
 
 def test_in_contact_and_off_the_stops_it_is_the_linear_model():

@@ -24,11 +24,13 @@ An excursion that leaves and re-enters a mode within one step (both ends on the 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from quartercar_plant.model import require_positive_finite
+from quartercar_plant.model import QuarterCarView, require_positive_finite
 
 GUARDS = ("tire", "bump_stop", "rebound_stop", "rebound_damping")  # per corner; True: contact, engaged, rebound
 # A guard's sign at a step's start is trusted over the mode carried from the last step only beyond this: an
@@ -63,7 +65,48 @@ def tire_forces(layout, road, road_rate, wheel, wheel_rate):
     return np.where(layout.tire_lift_off, np.maximum(0.0, total), total)
 
 
-class PiecewiseLinearCorners:
+class CornerStates:
+    """The physical state of a corner layout's integrator (here and vehicles.CornerVehicle): its state vector
+    _xi starts with [q, q', z], its _roads and _forces are the corners' road and held force; wheel_velocity is
+    each integrator's own."""
+
+    @property
+    def body_position(self) -> np.ndarray:
+        return self._xi[:self._nb].copy()
+
+    @property
+    def body_velocity(self) -> np.ndarray:
+        return self._xi[self._nb:2 * self._nb].copy()
+
+    @property
+    def wheel_displacement(self) -> np.ndarray:
+        return self._xi[2 * self._nb:2 * self._nb + self.corner_count].copy()
+
+    @property
+    def corner_displacement(self) -> np.ndarray:
+        return self.layout.geometry @ self._xi[:self._nb]
+
+    @property
+    def corner_velocity(self) -> np.ndarray:
+        return self.layout.geometry @ self._xi[self._nb:2 * self._nb]
+
+    @property
+    def corner_count(self) -> int:
+        return len(self.layout.corners)
+
+    def generalized_forces(self) -> np.ndarray:
+        return self.layout.geometry.T @ self._forces
+
+    @property
+    def road_heights(self) -> np.ndarray:
+        return self._roads.copy()
+
+    @property
+    def applied_forces(self) -> np.ndarray:
+        return self._forces.copy()
+
+
+class PiecewiseLinearCorners(CornerStates):
     """The discrete nonlinear plant of a CornerLayout (vehicles.py): holds the physical state
     x = [q, q', z, z'], the road and the mode, and advances them one step at a time, events included.
 
@@ -139,18 +182,13 @@ class PiecewiseLinearCorners:
         m[ir, i_s] = 1.0
         return m
 
-    def _mode(self, mode: tuple) -> tuple[np.ndarray, np.ndarray]:
-        """(M, the rows of e^{M dt} that give x) of a mode, computed once."""
+    def _mode(self, mode: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(M, the rows of e^{M dt} that give x, the guards' rates G M) of a mode, computed once."""
         cached = self._modes.get(mode)
         if cached is None:
             m = self.mode_matrix(mode)
-            cached = self._modes[mode] = (m, scipy.linalg.expm(m * self.time_step)[:self._n])
+            cached = self._modes[mode] = (m, scipy.linalg.expm(m * self.time_step)[:self._n], self._guards @ m)
         return cached
-
-    def _propagator(self, mode: tuple, seconds: float) -> np.ndarray:
-        if seconds == self.time_step:
-            return self._mode(mode)[1]
-        return scipy.linalg.expm(self._mode(mode)[0] * seconds)[:self._n]
 
     # state -------------------------------------------------------------------------
     def reset(self, roads) -> None:
@@ -160,27 +198,27 @@ class PiecewiseLinearCorners:
         if np.all(roads == roads[0]):
             q = np.zeros(nb)
             q[0] = roads[0]
-            self._x = np.concatenate([q, np.zeros(nb), roads, np.zeros(nc)])
+            self._xi = np.concatenate([q, np.zeros(nb), roads, np.zeros(nc)])
         else:  # uneven ground: the linear model's rest (x' = 0 in the contact mode)
             m = self.mode_matrix((True,) * nc + (False,) * 3 * nc)[:self._n]
             rest = m[:, self._n + nc:self._n + 2 * nc] @ roads
-            self._x = -np.linalg.lstsq(m[:, :self._n], rest, rcond=None)[0]
-        self._road = roads.copy()
-        self._force = np.zeros(nc)
-        self._flags = self._sides(self._augmented(self._x, self._force, roads, np.zeros(nc)), None)
+            self._xi = -np.linalg.lstsq(m[:, :self._n], rest, rcond=None)[0]
+        self._roads = roads.copy()
+        self._forces = np.zeros(nc)
+        self._flags = self._sides(self._augmented(self._xi, self._forces, roads, np.zeros(nc)), None)
         self.last_events = []
 
     def set_layout(self, layout) -> None:
         """New parameters from the next step on; the physical state carries over, the mode is re-read."""
         self._set_layout(layout)
-        self._flags = self._sides(self._augmented(self._x, self._force, self._road, np.zeros(self._nc)), None)
+        self._flags = self._sides(self._augmented(self._xi, self._forces, self._roads, np.zeros(self._nc)), None)
 
     def carry_over(self, other) -> None:
         """The state of another integrator of the same car (a parameter change that switches integrators)."""
-        self._road, self._force = other.road_heights, other.applied_forces
-        self._x = np.concatenate([other.body_position, other.body_velocity, other.wheel_displacement,
+        self._roads, self._forces = other.road_heights, other.applied_forces
+        self._xi = np.concatenate([other.body_position, other.body_velocity, other.wheel_displacement,
                                   other.wheel_velocity])
-        self._flags = self._sides(self._augmented(self._x, self._force, self._road, np.zeros(self._nc)), None)
+        self._flags = self._sides(self._augmented(self._xi, self._forces, self._roads, np.zeros(self._nc)), None)
 
     def guard_values(self, z: np.ndarray) -> np.ndarray:
         """Every guard (GUARDS order, corner by corner within each) at augmented states z (..., size):
@@ -210,11 +248,11 @@ class PiecewiseLinearCorners:
         """Advance from t_k to t_k+1 with the forces held and each corner's road linear to roads_next."""
         forces = np.array(forces, dtype=float).reshape(self._nc)
         roads_next = np.array(roads_next, dtype=float).reshape(self._nc)
-        slopes = (roads_next - self._road) / self.time_step
-        z = self._augmented(self._x, forces, self._road, slopes)
-        self._x, self._flags = self.advance(z, self._flags, roads_next)
-        self._road = roads_next
-        self._force = forces
+        slopes = (roads_next - self._roads) / self.time_step
+        z = self._augmented(self._xi, forces, self._roads, slopes)
+        self._xi, self._flags = self.advance(z, self._flags, roads_next)
+        self._roads = roads_next
+        self._forces = forces
 
     def advance(self, z: np.ndarray, carried: tuple, roads_next: np.ndarray) -> tuple[np.ndarray, tuple]:
         """x at the step's end and the mode there, from z = [x, F, r, s, 1] at its start; the events in
@@ -223,111 +261,136 @@ class PiecewiseLinearCorners:
         mode = self._sides(z, carried) if self._enabled[:self._nc].any() else carried
         for index in np.flatnonzero(np.array(mode) != np.array(carried)):
             events.append((0.0, int(index), mode[index]))
-        elapsed, dt, n = 0.0, self.time_step, self._n
-        enabled, guard_inputs = self._enabled, self._guard_inputs
-        end_inputs = np.concatenate([z[n:n + self._nc], roads_next, z[n + 2 * self._nc:]])
-        while True:
-            x_end = self._propagator(mode, dt - elapsed) @ z
-            g = self._guard_state @ x_end + guard_inputs @ end_inputs
-            wrong = enabled & ((g > 0) != np.array(mode))
-            if not wrong.any() or len(events) >= MAX_EVENTS_PER_STEP:
-                self.unresolved_steps += wrong.any()
+        n, nc, dt = self._n, self._nc, self.time_step
+        _, propagator, rates = self._mode(mode)
+        z_end = np.concatenate([propagator @ z, z[n:n + nc], roads_next, z[n + 2 * nc:]])
+        g = self._guards @ z_end
+        if not events and not (self._enabled & ((g > 0) != np.array(mode))).any() and not may_leave(
+                mode, self._enabled, self._guards @ z, rates @ z, g, rates @ z_end, dt).any():
+            self.last_events = events
+            return z_end[:n], mode
+        elapsed = 0.0
+        while len(events) < MAX_EVENTS_PER_STEP:
+            flow = Flow(self._mode(mode)[0], z, dt - elapsed, self._guards)
+            found = flow.first_crossing(mode, self._enabled, events[-1][1] if events else -1)
+            if found is None:
                 self.last_events = events
-                return x_end, mode
-            when, index = self._earliest(z, mode, np.flatnonzero(wrong), dt - elapsed,
-                                         events[-1][1] if events else -1)
-            x_event = self._propagator(mode, when) @ z if when > 0 else z[:n]
-            z = z.copy()
-            z[:n] = x_event
-            z[n + self._nc:n + 2 * self._nc] += when * z[n + 2 * self._nc:n + 3 * self._nc]
+                return flow.at(dt - elapsed)[:n], mode
+            when, index = found
+            z = flow.at(when)
             elapsed += when
             mode = tuple(not v if i == index else v for i, v in enumerate(mode))
             events.append((elapsed, int(index), mode[index]))
+        self.unresolved_steps += 1
+        self.last_events = events
+        return Flow(self._mode(mode)[0], z, dt - elapsed, self._guards).at(dt - elapsed)[:n], mode
 
-    def _earliest(self, z: np.ndarray, mode: tuple, guards, span: float, switched: int) -> tuple[float, int]:
-        """The first crossing among `guards` within `span` s of z, propagated in `mode`: (s from z, guard).
-        `switched`: the guard whose event z is at (it starts at 0: its next crossing is looked for after it)."""
-        n, nc = self._n, self._nc
-        m = self._mode(mode)[0]
-        sign = np.where(mode, 1.0, -1.0)
-
-        def values(seconds: float) -> np.ndarray:
-            zz = z.copy()
-            if seconds > 0:
-                zz[:n] = scipy.linalg.expm(m * seconds)[:n] @ z
-                zz[n + nc:n + 2 * nc] += seconds * z[n + 2 * nc:n + 3 * nc]
-            return sign * (self._guards @ zz)  # > 0: on the mode's side
-        start, end = values(0.0), values(span)
-        best = (span, int(guards[0]))
-        for index in guards:
-            low = 0.0
-            if index == switched and start[index] <= 0:
-                low = next((t for t in span * np.logspace(-9, -1, 5) if values(t)[index] > 0), None)
-                if low is None:
-                    continue  # it stays at 0 (grazing): the end's side is taken at the step's end
-            elif start[index] <= 0:
-                return 0.0, int(index)
-            if end[index] > 0:
-                continue
-            when = scipy.optimize.brentq(lambda t, i=index: values(t)[i], low, span, xtol=EVENT_TOLERANCE_S)
-            best = min(best, (when, int(index)))
-        return best
-
-    # physical state ----------------------------------------------------------------
-    @property
-    def body_position(self) -> np.ndarray:
-        return self._x[:self._nb].copy()
-
-    @property
-    def body_velocity(self) -> np.ndarray:
-        return self._x[self._nb:2 * self._nb].copy()
-
-    @property
-    def wheel_displacement(self) -> np.ndarray:
-        return self._x[2 * self._nb:2 * self._nb + self._nc].copy()
 
     @property
     def wheel_velocity(self) -> np.ndarray:
-        return self._x[2 * self._nb + self._nc:].copy()
-
-    @property
-    def corner_displacement(self) -> np.ndarray:
-        return self.layout.geometry @ self._x[:self._nb]
-
-    @property
-    def corner_velocity(self) -> np.ndarray:
-        return self.layout.geometry @ self._x[self._nb:2 * self._nb]
-
-    @property
-    def road_heights(self) -> np.ndarray:
-        return self._road.copy()
-
-    @property
-    def applied_forces(self) -> np.ndarray:
-        return self._force.copy()
+        return self._xi[2 * self._nb + self._nc:].copy()
 
     @property
     def mode(self) -> tuple:
         """Each guard's side now (GUARDS order, corner by corner within each)."""
         return self._flags
 
-    @property
-    def corner_count(self) -> int:
-        return self._nc
-
     def suspension_forces(self) -> np.ndarray:
         return suspension_forces(self.layout, self.corner_displacement - self.wheel_displacement,
-                                 self.corner_velocity - self.wheel_velocity, self._force)
+                                 self.corner_velocity - self.wheel_velocity, self._forces)
 
     def body_acceleration(self) -> np.ndarray:
         """q'' at the end of the last step, the held forces still acting."""
         return (self.suspension_forces() @ self.layout.geometry) / self.layout.body_inertia
 
-    def generalized_forces(self) -> np.ndarray:
-        return self.layout.geometry.T @ self._force
+
+def may_leave(mode, enabled, start, start_rate, end, end_rate, span: float) -> np.ndarray:
+    """Guards on the mode's side at both ends of a span that may have left it in between: heading for 0 at
+    the start, away at the end, and nearer to 0 than a span at their rate (a parabola through those slopes
+    dips at most half that below its ends)."""
+    sign = np.where(mode, 1.0, -1.0)
+    d0, d1 = sign * start_rate, sign * end_rate
+    return (enabled & (d0 < 0) & (d1 > 0)
+            & (np.minimum(sign * start, sign * end) < span * np.maximum(-d0, d1)))
 
 
-class NonlinearQuarterCar(PiecewiseLinearCorners):
+SERIES_TOLERANCE = 1e-17  # the series ends where its terms' bound relative to the state is this small
+MAX_TERMS = 60
+GRID = 16  # points per span at which a flow's guards are looked at: a mode left and re-entered between two is not seen
+
+
+class Flow:
+    """One mode's exact flow from z over [0, span]: z(t) = e^{M t} z as its Taylor series in t/span (summed to
+    rounding; e^{M t} itself where the series would need more than MAX_TERMS), and its guards on the way."""
+
+    def __init__(self, m: np.ndarray, z: np.ndarray, span: float, guards: np.ndarray):
+        self.m, self.z, self.span, self.guards = m, z, span, guards
+        self.terms = _taylor_terms(m * span, z)
+        self.guard_terms = None if self.terms is None else self.terms @ guards.T
+        self.exponents = None if self.terms is None else np.arange(len(self.terms))
+
+    def at(self, t: float) -> np.ndarray:
+        """z(t), the augmented state t s into the span."""
+        if t <= 0:
+            return self.z.copy()
+        if self.terms is None:
+            return scipy.linalg.expm(self.m * t) @ self.z
+        return (t / self.span) ** self.exponents @ self.terms
+
+    def guard_values(self, t: float) -> np.ndarray:
+        if self.guard_terms is None:
+            return self.guards @ self.at(t)
+        return (t / self.span) ** self.exponents @ self.guard_terms if t > 0 else self.guards @ self.z
+
+    def first_crossing(self, mode: tuple, enabled: np.ndarray, switched: int) -> tuple[float, int] | None:
+        """(t, guard) of the first enabled guard to leave the mode's side, None if none does (at GRID points and
+        the end). `switched`: the guard whose event z is at: it starts at 0, its next crossing is looked for."""
+        sign = np.where(mode, 1.0, -1.0)
+
+        def side(t: float) -> np.ndarray:  # > 0: on the mode's side
+            return sign * self.guard_values(t)
+        points = np.arange(1, GRID + 1) / GRID
+        if self.guard_terms is None:
+            grid = np.array([side(u * self.span) for u in points])
+        else:  # every guard at every point at once
+            grid = sign * ((points[:, None] ** self.exponents) @ self.guard_terms)
+        off = enabled & ~np.where(mode, grid > 0, grid >= 0)
+        for row in np.flatnonzero(off.any(axis=1)):
+            previous, t = (points[row - 1] * self.span if row else 0.0), points[row] * self.span
+            wrong = np.flatnonzero(off[row])
+            best = None
+            for index in wrong:
+                low = previous
+                if side(low)[index] <= 0:
+                    if index != switched or low > 0:
+                        return low, int(index)
+                    low = next((u for u in t * np.logspace(-9, -1, 5) if side(u)[index] > 0), None)
+                    if low is None:
+                        continue  # it stays at 0 (grazing): taken at its side at the span's end
+                when = scipy.optimize.brentq(lambda u, i=index: side(u)[i], low, t, xtol=EVENT_TOLERANCE_S)
+                best = (when, int(index)) if best is None or when < best[0] else best
+            if best is not None:
+                return best
+        return None
+
+
+def _taylor_terms(a: np.ndarray, z: np.ndarray) -> np.ndarray | None:
+    """a^j z / j! for j = 0 .. J (rows), J the first with ||a||^J / J! below SERIES_TOLERANCE (the infinity
+    norm bounds every term's size relative to z's), None if that is more than MAX_TERMS."""
+    norm, bound, count = float(np.max(np.sum(np.abs(a), axis=1))), 1.0, 0
+    while bound > SERIES_TOLERANCE:
+        count += 1
+        bound *= norm / count
+        if count > MAX_TERMS:
+            return None
+    terms = np.empty((count + 1, z.size))
+    terms[0] = z
+    for j in range(1, count + 1):
+        terms[j] = (a @ terms[j - 1]) / j
+    return terms
+
+
+class NonlinearQuarterCar(QuarterCarView, PiecewiseLinearCorners):
     """The quarter car's one corner behind QuarterCar's interface (model.py), stepped in Python floats
     away from events (numpy's per-call overhead would be most of a step of four states)."""
 
@@ -342,29 +405,33 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
         p = self.params
         self._constants = (p.static_tire_load_n, p.tire_stiffness, p.tire_damping, p.bump_stop_clearance,
                            p.rebound_stop_clearance, 1.0 / self.time_step, p.tire_lift_off, bool(self._enabled[3]))
+        self._leave = (p.suspension_stiffness, p.suspension_damping, p.rebound_damping, p.bump_stop_stiffness,
+                       p.rebound_stop_stiffness, 1.0 / p.sprung_mass, 1.0 / p.unsprung_mass, p.static_tire_load_n,
+                       p.tire_stiffness, p.tire_damping, p.bump_stop_clearance, p.rebound_stop_clearance,
+                       self.time_step, p.tire_lift_off, bool(self._enabled[3]))
         self._suspension = (p.suspension_stiffness, p.suspension_damping, p.rebound_damping, p.bump_stop_stiffness,
                             p.bump_stop_clearance, p.rebound_stop_stiffness, p.rebound_stop_clearance,
                             p.sprung_mass)
 
     def set_parameters(self, params) -> None:
         """New parameters from the next step on; the physical state carries over."""
-        self._x, self._road, self._force = np.array(self._physical), np.array([self._road_f]), np.array([self._force_f])
+        self._xi, self._roads, self._forces = np.array(self._physical), np.array([self._road]), np.array([self._force])
         self.params = params
         self.set_layout(quarter_layout_of(params))
 
     def carry_over(self, other) -> None:
         """The state of another quarter-car integrator (a parameter change that switches integrators)."""
-        self._x, self._road_f, self._force_f = np.array(other.physical_state), other.road_height, other.applied_force
-        self._road, self._force = np.array([self._road_f]), np.array([self._force_f])
-        self._physical = tuple(float(v) for v in self._x)
-        self._flags = self._sides(self._augmented(self._x, self._force, self._road, np.zeros(1)), None)
+        self._xi, self._road, self._force = np.array(other.physical_state), other.road_height, other.applied_force
+        self._roads, self._forces = np.array([self._road]), np.array([self._force])
+        self._physical = tuple(float(v) for v in self._xi)
+        self._flags = self._sides(self._augmented(self._xi, self._forces, self._roads, np.zeros(1)), None)
 
     def reset(self, road_height=0.0) -> None:
         """Static equilibrium over a road at height road_height (all springs at rest)."""
         road_height = float(np.asarray(road_height, dtype=float).reshape(-1)[0])
         super().reset(np.array([road_height]))
-        self._physical = tuple(float(v) for v in self._x)
-        self._road_f, self._force_f = road_height, 0.0
+        self._physical = tuple(float(v) for v in self._xi)
+        self._road, self._force = road_height, 0.0
 
     def _rows_of(self, mode: tuple) -> tuple:
         rows = self._rows.get(mode)
@@ -375,7 +442,7 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
     def step(self, force: float, road_next: float) -> None:
         """Advance from t_k to t_k+1 with force held and the road linear to road_next."""
         x1, v1, x2, v2 = self._physical
-        force, road, road_next = float(force), self._road_f, float(road_next)
+        force, road, road_next = float(force), self._road, float(road_next)
         w, kt, ct, bump, rebound, inv_dt, lift_off, rebound_damping = self._constants
         slope = (road_next - road) * inv_dt
         mode = self._flags
@@ -384,9 +451,10 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
         if mode is not None:
             a, b, c, d = (r[0] * x1 + r[1] * v1 + r[2] * x2 + r[3] * v2 + r[4] * force + r[5] * road
                           + r[6] * slope + r[7] for r in self._rows_of(mode))
-            if ((lift_off and (w + kt * (road_next - c) + ct * (slope - d) > 0) != mode[0])
-                    or (c - a - bump > 0) != mode[1] or (a - c - rebound > 0) != mode[2]
-                    or (rebound_damping and (b - d > 0) != mode[3])):
+            tire = w + kt * (road_next - c) + ct * (slope - d)
+            if ((lift_off and (tire > 0) != mode[0]) or (c - a - bump > 0) != mode[1]
+                    or (a - c - rebound > 0) != mode[2] or (rebound_damping and (b - d > 0) != mode[3])
+                    or self._may_leave(mode, force, slope, x1, v1, x2, v2, road, a, b, c, d, tire)):
                 mode = None
             elif self.last_events:
                 self.last_events = []
@@ -395,24 +463,28 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
             x, self._flags = self.advance(z, self._flags, np.array([road_next]))
             a, b, c, d = x.tolist()
         self._physical = (a, b, c, d)
-        self._road_f, self._force_f = road_next, force
+        self._road, self._force = road_next, force
 
-    @property
-    def road_height(self) -> float:
-        return self._road_f
-
-    @property
-    def applied_force(self) -> float:
-        return self._force_f
-
-    @property
-    def state(self) -> np.ndarray:
-        """Physical state [x1, v1, x2, v2] (m, m/s) at the current time."""
-        return np.array(self._physical)
-
-    @property
-    def physical_state(self) -> tuple[float, float, float, float]:
-        return self._physical
+    def _may_leave(self, mode, force, slope, x1, v1, x2, v2, road, a, b, c, d, tire_end) -> bool:
+        """may_leave for the quarter car in floats: the guards' rates from the accelerations of this mode."""
+        ks, cs, cr, kb, kr, inv_mb, inv_mu, w, kt, ct, bump, rebound, dt, lift_off, damping_on = self._leave
+        damping = cr if mode[3] else cs
+        travel0, travel1, rate0, rate1 = x1 - x2, a - c, v1 - v2, b - d
+        if (bump < math.inf and _leaves(mode[1], -travel0 - bump, -rate0, -travel1 - bump, -rate1, dt)) or (
+                rebound < math.inf and _leaves(mode[2], travel0 - rebound, rate0, travel1 - rebound, rate1, dt)):
+            return True
+        if not (lift_off or damping_on):
+            return False
+        stop0 = (kb * (-travel0 - bump) if mode[1] else 0.0) - (kr * (travel0 - rebound) if mode[2] else 0.0)
+        stop1 = (kb * (-travel1 - bump) if mode[1] else 0.0) - (kr * (travel1 - rebound) if mode[2] else 0.0)
+        f0 = -ks * travel0 - damping * rate0 + force + stop0
+        f1 = -ks * travel1 - damping * rate1 + force + stop1
+        tire_start = w + kt * (road - x2) + ct * (slope - v2)
+        wheel0 = ((tire_start - w if mode[0] else -w) - f0) * inv_mu
+        wheel1 = ((tire_end - w if mode[0] else -w) - f1) * inv_mu
+        return ((damping_on and _leaves(mode[3], rate0, f0 * inv_mb - wheel0, rate1, f1 * inv_mb - wheel1, dt))
+                or (lift_off and _leaves(mode[0], tire_start, kt * (slope - v2) - ct * wheel0, tire_end,
+                                         kt * (slope - d) - ct * wheel1, dt)))
 
     def body_acceleration(self, state=None) -> float:
         """x1'' at the end of the last step (the held force still acting), in m/s^2."""
@@ -420,8 +492,15 @@ class NonlinearQuarterCar(PiecewiseLinearCorners):
         ks, cs, cr, kb, bump, kr, rebound, mb = self._suspension
         d, rate = x1 - x2, v1 - v2
         # max(0, -d - inf) is 0: a stop that is off adds nothing
-        return (-ks * d - (cr if rate > 0 else cs) * rate + self._force_f + kb * max(0.0, -d - bump)
+        return (-ks * d - (cr if rate > 0 else cs) * rate + self._force + kb * max(0.0, -d - bump)
                 - kr * max(0.0, d - rebound)) / mb
+
+
+def _leaves(side: bool, start: float, start_rate: float, end: float, end_rate: float, span: float) -> bool:
+    """may_leave for one guard in floats."""
+    if not side:
+        start, start_rate, end, end_rate = -start, -start_rate, -end, -end_rate
+    return start_rate < 0 < end_rate and min(start, end) < span * max(-start_rate, end_rate)
 
 
 def quarter_layout_of(params):
