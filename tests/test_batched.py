@@ -12,7 +12,9 @@ import quartercar
 from quartercar_scenario import batched
 from quartercar_scenario.scenario import ScenarioError
 
-TIMINGS = {"wall_time_s", "steps_per_s", "recorded_fraction", "recording"}  # a recording's and a clock's own
+# a recording's and a clock's own (the compiled loop hosts no controller to time)
+TIMINGS = {"wall_time_s", "steps_per_s", "recorded_fraction", "recording", "controller_compute_p50_us",
+           "controller_compute_p99_us"}
 SIGNALS = {"body": 1e-12, "wheel": 1e-12, "road": 1e-12, "force": 1e-9, "body_acceleration": 1e-9}
 
 

@@ -18,9 +18,10 @@ grid:
   kp: [2044.0, 4000.0]
 plot: {x: suspension_stiffness, metrics: [peak_body_displacement_m]}
 """
-# What differs between two runs of the same physics: the clock's, the recorder's and the placement's.
+# What differs between two runs of the same physics: the clock's, the recorder's and the placement's (and the
+# controller's compute time, which the compiled loop does not measure).
 OWN = {"wall_time_s", "steps_per_s", "recorded_fraction", "recording", "run_wall_s", "domain_id", "host",
-       "worker_pid", "start_time", "end_time", "message"}
+       "worker_pid", "start_time", "end_time", "message", "controller_compute_p50_us", "controller_compute_p99_us"}
 
 
 @pytest.fixture(scope="module")

@@ -31,10 +31,12 @@ WALL_COLUMNS = ("publish_time_ns", "log_time_ns")
 
 
 def loop_messages(path: str) -> dict:
-    """Every loop topic's columns (the events carry wall times, so they are compared by name only)."""
+    """Every loop topic's columns (the events carry wall times, so they are compared by name only; the
+    controller's compute times are wall times)."""
     rec = read_recording(path)
     out = {topic: {c: v for c, v in columns.items() if c not in WALL_COLUMNS}
-           for topic, columns in rec.topics.items() if topic != contract.PLANT_EVENTS}
+           for topic, columns in rec.topics.items() if topic not in (contract.PLANT_EVENTS,
+                                                                     contract.ACTUATOR_COMPUTE_TIME)}
     out["events"] = [json.loads(e)["event"] for e in rec.topics[contract.PLANT_EVENTS]["data"]]
     return out
 

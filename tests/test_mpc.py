@@ -188,9 +188,13 @@ def test_on_class_c_the_mpc_meets_the_issues_figures(class_c):
 
 
 def test_every_run_reports_its_controllers_compute_time(class_c):
-    """The host times every force it asks for (the figures against the 300 us target: bench/mpc_qp_solvers.py)."""
+    """The host times every force it asks for (the figures against the 300 us target: bench/mpc_qp_solvers.py);
+    the batched engine's compiled loop, which steps passive and the LQR here, hosts no controller to time."""
     for name, metrics in class_c.items():
-        assert 0 < metrics["controller_compute_p50_us"] <= metrics["controller_compute_p99_us"], name
+        if name.startswith("mpc"):
+            assert 0 < metrics["controller_compute_p50_us"] <= metrics["controller_compute_p99_us"], name
+        else:
+            assert metrics["controller_compute_p50_us"] is None, name
 
 
 class PreviewSpy:

@@ -2,7 +2,7 @@
 
 - controller_compute_p50_us, controller_compute_p99_us: percentiles of the wall time the controller took for each
   force it computed, as its host measured it (/actuator/compute_time; offline: the offline engine's host); None
-  for a recording without them.
+  for a recording without them and for the designs the batched engine steps in its compiled loop.
 - control_cost: the mean over the run of the LQR's cost per step (lqr.stage_cost), the weighted sum the LQR, the LQ
   preview and the MPC minimize, with the weights of the run's controller where it has them (the LQR's defaults
   otherwise, so every controller of a study is scored alike), on the true state and the applied force.
@@ -37,7 +37,9 @@ def controller_weights(run: Run) -> LqrSettings:
 
 def controller(run: Run) -> dict:
     data = run.data
-    times = compute_times_s(getattr(data, "path", "") or run.recording or "")
+    times = getattr(data, "compute_times_s", None)
+    if times is None:
+        times = compute_times_s(getattr(data, "path", "") or run.recording or "")
     percentile = (lambda q: float(np.percentile(times, q) * 1e6) if times.size else None)
     t = data.trajectory
     z = np.column_stack([t.body_displacement_m - t.wheel_displacement_m, t.body_velocity_mps,

@@ -61,6 +61,8 @@ class RunData:
     # A quarter car whose plant parameters changed during the run: [(first sample, parameters in force from it)];
     # empty: `params` throughout.
     params_in_force: list = field(default_factory=list)
+    # The controller's compute time per force (s) of a run with no recording to hold them (/actuator/compute_time).
+    compute_times_s: np.ndarray | None = None
 
     @property
     def finished(self) -> dict:

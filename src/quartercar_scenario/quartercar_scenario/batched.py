@@ -38,6 +38,7 @@ from quartercar_scenario import scenario as scenarios
 from quartercar_scenario.offline import check_offline, controller_for, outcome_of
 from quartercar_scenario.offline_recording import fields_of, node_parameters
 from quartercar_scenario.scenario import Scenario, ScenarioError, check_set_name
+from road_profile.preview import PreviewSettings
 from road_profile.roads import parameter_values, pick_road, road_height
 from road_profile.sampling import BlockSampler
 
@@ -228,15 +229,17 @@ class Batch:
         return results
 
     def _run_alone(self, design: Design, trajectories: bool) -> DesignResult:
-        trajectory, events = run_exact(design, self.scenario, self._road_object(design))
-        return self._result(design, trajectory, events, trajectories)
+        trajectory, events, compute_times_s = run_exact(design, self.scenario, self._road_object(design))
+        return self._result(design, trajectory, events, trajectories, compute_times_s)
 
     def _road_object(self, design: Design):
         return _road_object(self.scenario.profile, design.road_key)
 
-    def _result(self, design: Design, trajectory: Trajectory, events: list[dict], trajectories: bool) -> DesignResult:
+    def _result(self, design: Design, trajectory: Trajectory, events: list[dict], trajectories: bool,
+                compute_times_s: np.ndarray | None = None) -> DesignResult:
         run = run_of_trajectory(trajectory, design, self._road_object(design), events, self.scenario,
-                                {**self._description, "sets": {**self.scenario.sets, **design.settings}})
+                                {**self._description, "sets": {**self.scenario.sets, **design.settings}},
+                                compute_times_s)
         run.metrics = {**compute_metrics(run), **outcome_of(events), "recording": None}
         return DesignResult(design.settings, run.metrics, run if trajectories else None)
 
@@ -304,10 +307,10 @@ def _finished(steps: int, wall_s: float, rejected: int, clamped: int) -> dict:
             "road_stale_time_s": 0.0, "degraded": "", "first_clock_repeats": 0}
 
 
-def run_exact(design: Design, scenario: Scenario, road) -> tuple[Trajectory, list[dict]]:
+def run_exact(design: Design, scenario: Scenario, road) -> tuple[Trajectory, list[dict], np.ndarray]:
     """One design on the plant's own engine over the offline loop's direct transport, not recorded: the path of
     a design the compiled loop does not cover (its trajectory holds the true state, as a recording's loader
-    reads it)."""
+    reads it), with its controller's compute time per force as its host measured it."""
     rows = []
     dt_ns = round(scenario.time_step * 1e9)
     plant = QuarterCarPlant(design.params, scenario.time_step)
@@ -322,25 +325,26 @@ def run_exact(design: Design, scenario: Scenario, road) -> tuple[Trajectory, lis
         rows.append((time_ns // dt_ns, x1, x2, v1, v2, acceleration, car.applied_force, commands[0], car.road_height))
 
     controller = controller_for(scenario.controller, design.values, scenario.time_step)
+    controller.compute_times_s = []
     started = time.monotonic()
     engine = run_direct(plant, [controller], [road], int(round(scenario.duration / scenario.time_step)), record,
                         scenario.time_step, control_period=float(design.values.get("control_period", 0.0)),
                         actuator=design.actuator, sensors=design.sensors,
                         actuator_force_limit=design.loop.actuator_force_limit, stop_on_divergence=True,
-                        loop=design.loop)
+                        loop=design.loop, preview=PreviewSettings.pick(design.values))
     columns = np.array(rows, dtype=float).reshape(len(rows), 9).T
     columns[0] *= dt_ns * 1e-9
     events = [{"event": name, **fields} for name, fields in engine.transport.events]
     for event in events:
         if event["event"] == contract.FINISHED and not event.get("wall_time_s"):
             event["wall_time_s"] = time.monotonic() - started
-    return Trajectory(*np.ascontiguousarray(columns)), events
+    return Trajectory(*np.ascontiguousarray(columns)), events, np.array(controller.compute_times_s)
 
 
 def run_of_trajectory(trajectory: Trajectory, design: Design, road, events: list[dict], scenario: Scenario,
-                      description: dict) -> Run:
+                      description: dict, compute_times_s: np.ndarray | None = None) -> Run:
     """The Run a recording of this design would load as (recording_metrics.load_run), with no recording."""
-    data = RunData("", trajectory, design.params, road, description, events)
+    data = RunData("", trajectory, design.params, road, description, events, compute_times_s=compute_times_s)
     t = trajectory
     parameters = node_parameters(scenario, design.values, road, design.controller,
                                  (design.params, design.loop, design.actuator, design.sensors))
