@@ -29,17 +29,32 @@ def offline_reference(profile, controller, params, duration, gains=None):
     return run_offline(params, road, control, duration)
 
 
+@pytest.fixture(scope="module")
+def two_step_runs(runner, tmp_path_factory):
+    """The same 1.5 s lockstep step/PID scenario run twice across processes: (first clock repeats, recording, path)
+    each."""
+    directory = tmp_path_factory.mktemp("twice")
+    scenario = Scenario(profile="step", controller="pid", duration=1.5)
+    runs = [runner.run(scenario, str(directory / f"{name}.mcap")) for name in "ab"]
+    assert [run.status for run in runs] == ["finished", "finished"]
+    return [(run.plant_summary["first_clock_repeats"], read_recording(run.output), run.output) for run in runs]
+
+
 @pytest.mark.parametrize("profile,controller,sets,processes", [
     ("step", "pid", {}, True),
     ("sine", "p", {}, False),
     ("ramp-step-ramp", "passive", NON_TABLE1, False),
 ])
-def test_lockstep_run_equals_the_offline_loop(runner, inprocess_runner, tmp_path, profile, controller, sets,
+def test_lockstep_run_equals_the_offline_loop(two_step_runs, inprocess_runner, tmp_path, profile, controller, sets,
                                               processes):
-    scenario = Scenario(profile=profile, controller=controller, duration=1.5, sets=sets)
-    result = (runner if processes else inprocess_runner).run(scenario, str(tmp_path / "run.mcap"))
-    assert result.status == "finished"
-    run = load_run(result.output)
+    if processes:  # the first of the two runs across processes (the same scenario)
+        output = two_step_runs[0][2]
+    else:
+        scenario = Scenario(profile=profile, controller=controller, duration=1.5, sets=sets)
+        result = inprocess_runner.run(scenario, str(tmp_path / "run.mcap"))
+        assert result.status == "finished"
+        output = result.output
+    run = load_run(output)
     params = QuarterCarParameters(**{k: float(v) for k, v in sets.items()})
     gains = {"p": {"ki": 0.0, "kd": 0.0}, "pid": {}}.get(controller)
     ref = offline_reference(profile, controller, params, 1.5, gains)
@@ -53,29 +68,20 @@ def test_lockstep_run_equals_the_offline_loop(runner, inprocess_runner, tmp_path
     assert run.params == params                    # the recording carries the plant's parameters
 
 
-@pytest.fixture(scope="module")
-def two_step_runs(runner, tmp_path_factory):
-    """The same 1 s lockstep scenario run twice across processes: (first clock repeats, recording) each."""
-    directory = tmp_path_factory.mktemp("twice")
-    scenario = Scenario(profile="step", controller="pid", duration=1.0)
-    runs = [runner.run(scenario, str(directory / f"{name}.mcap")) for name in "ab"]
-    return [(run.plant_summary["first_clock_repeats"], read_recording(run.output)) for run in runs]
-
-
 def test_every_step_is_recorded(two_step_runs):
     # The plant sends its first /clock again when the road's first answer did not come (a match still
     # settling on a loaded machine); the road then answers it again with both samples.
-    repeats, recording = two_step_runs[0]
+    repeats, recording, _ = two_step_runs[0]
     counts = recording.message_counts
     for topic in ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force",
                   "/actuator/force_stamped"):
-        assert counts[topic] == 1000, topic
-    assert counts["/clock"] == 1000 + repeats
-    assert counts["/road/sample"] == 1001 + 2 * repeats  # t_0 and t_1 answer the first clock
+        assert counts[topic] == 1500, topic
+    assert counts["/clock"] == 1500 + repeats
+    assert counts["/road/sample"] == 1501 + 2 * repeats  # t_0 and t_1 answer the first clock
 
 
 def test_two_lockstep_runs_record_identical_data(two_step_runs):
-    (_, first), (_, second) = two_step_runs
+    (_, first, _), (_, second, _) = two_step_runs
     for topic in ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force_stamped", "/clock"):
         a, b = first.topics[topic], second.topics[topic]
         for column in a:
