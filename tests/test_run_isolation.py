@@ -155,11 +155,16 @@ def test_the_roads_shape_and_the_recorders_output_are_read_only(module_domain, t
                               stderr=subprocess.DEVNULL),
              subprocess.Popen(["ros2", "run", "quartercar_recording", "recorder_node", "--ros-args", "-p",
                                f"output:={tmp_path / 'r.mcap'}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    import rclpy
+
+    context = rclpy.Context()  # waits for the two nodes here: no `ros2 node list` process per look
+    rclpy.init(context=context)
+    observer = rclpy.create_node("read_only_observer", context=context)
     try:
         deadline = time.monotonic() + 60
-        while "/recorder" not in (listed := _ros2("node", "list").stdout) or "/road" not in listed:
-            assert time.monotonic() < deadline, listed
-            time.sleep(0.2)
+        while not {"recorder", "road"} <= set(listed := observer.get_node_names()):
+            assert time.monotonic() < deadline and all(p.poll() is None for p in nodes), listed
+            time.sleep(0.1)
         for node, name, value in (("/road", "profile", "sine"), ("/road", "amplitude", "0.1"),
                                   ("/road", "start_time", "0.0"), ("/recorder", "output", str(tmp_path / "x.mcap"))):
             said = _ros2("param", "set", node, name, value)
@@ -167,6 +172,8 @@ def test_the_roads_shape_and_the_recorders_output_are_read_only(module_domain, t
                 said.stderr, (node, name, said)
         assert "String value is: step" in _ros2("param", "get", "/road", "profile").stdout
     finally:
+        observer.destroy_node()
+        rclpy.shutdown(context=context)
         for process in nodes:
             process.send_signal(signal.SIGINT)
         for process in nodes:
