@@ -16,6 +16,8 @@ from quartercar_analysis.parameters_in_force import (
 from quartercar_analysis.recording_metrics import load_run, recording_metrics
 from quartercar_common import cdr, contract
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters, discretize
+from quartercar_plant.vehicles import CORNERS
+from quartercar_recording.reader import read_recording
 from quartercar_recording.writer import Ros2McapWriter, qos_profiles_yaml
 from quartercar_scenario.scenario import Scenario
 
@@ -185,8 +187,6 @@ def _one_step_error(params, states, roads, k):
 
 
 def test_a_lockstep_run_with_a_live_tire_stiffness_change_has_metrics_of_the_stiffness_in_force(runner, tmp_path):
-    from quartercar_recording.reader import read_recording
-
     scenario = Scenario(profile="sine", controller="pid", duration=1.0, sets={"start_time": 0.1})
     output, seen_ns = tuned_run(runner, tmp_path, scenario, "plant", "tire_stiffness", 90000.0)
     rec = read_recording(output)
@@ -219,5 +219,8 @@ def test_a_lockstep_run_with_a_live_tire_stiffness_change_has_metrics_of_the_sti
 def test_a_half_car_run_whose_plant_changed_live_says_its_metrics_use_the_start_values(runner, tmp_path):
     scenario = Scenario(profile="bump", controller="passive", duration=1.0, sets={"model": "half"})
     output, _ = tuned_run(runner, tmp_path, scenario, "plant", "body_mass", 250.0)
+    counts = read_recording(output).message_counts   # a half car across processes: each corner's controller
+    for corner in CORNERS["half"]:                   # answered every step on its own topic
+        assert counts[f"/actuator/{corner}/force_stamped"] == 1000, corner
     assert any("body_mass changed during the run" in w and "half car's metrics use the values at its start" in w
                for w in load_run(output).warnings)

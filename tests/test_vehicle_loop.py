@@ -1,5 +1,5 @@
-"""Half car as separate processes and full car composed in this process, in lockstep: one PID or passive
-controller per corner."""
+"""Half and full car composed in this process, in lockstep: one PID or passive controller per corner, against the
+offline loop. (A half car across processes: test_parameters_in_force.py counts every corner's answers.)"""
 import numpy as np
 
 from quartercar_analysis.recording_metrics import load_run, metrics_of
@@ -11,10 +11,10 @@ from quartercar_scenario.scenario import Scenario
 from road_profile.roads import make_road
 
 
-def test_half_car_with_a_pid_per_corner_equals_the_offline_loop(runner, tmp_path):
+def test_half_car_with_a_pid_per_corner_equals_the_offline_loop(inprocess_runner, tmp_path):
     # 10 m/s over a 1.778 m wheelbase: the rear wheel's road is 177.8 steps late (interpolated).
     scenario = Scenario(profile="bump", controller="pid", duration=1.5, sets={"model": "half"})
-    result = runner.run(scenario, str(tmp_path / "half.mcap"))
+    result = inprocess_runner.run(scenario, str(tmp_path / "half.mcap"))
     assert result.status == "finished"
     run = load_run(result.output)
     ref = run_vehicle_offline("half", VehicleParameters(), [make_road("bump")],
