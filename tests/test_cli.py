@@ -34,22 +34,42 @@ def in_process(capsys, *args):
     return subprocess.CompletedProcess(["quartercar", *args], code, out, err)
 
 
+def in_process_captured(*args):
+    """in_process for a module's fixture (capsys is per test): `quartercar ARGS` through main(), its output taken
+    in files (the inprocess engine asks its streams for their file descriptors)."""
+    import contextlib
+    import tempfile
+
+    from quartercar_cli.main import main
+
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(list(args))
+        out.seek(0)
+        err.seek(0)
+        return subprocess.CompletedProcess(["quartercar", *args], code, out.read(), err.read())
+
+
 @pytest.fixture(scope="module")
 def step_run(tmp_path_factory):
+    """A 2 s step/PID run, the nodes composed in this process (--engine inprocess): what simulate prints and
+    records is the question of the tests that read it; the default engine's separate processes are crossed by
+    the pinned and the unstable runs here."""
     path = tmp_path_factory.mktemp("runs") / "step-pid.mcap"
-    result = quartercar("simulate", "--profile", "step", "--controller", "pid", "--duration", "2",
-                        "--output", str(path), "--json")
+    result = in_process_captured("simulate", "--profile", "step", "--controller", "pid", "--duration", "2",
+                                 "--engine", "inprocess", "--output", str(path), "--json")
     assert result.returncode == 0, result.stderr
     return path, json.loads(result.stdout)
 
 
 @pytest.fixture(scope="module")
 def pi_replay(step_run, tmp_path_factory):
-    """The step_run's road replayed (--road-from) under PI: the same road, another loop."""
+    """The step_run's road replayed (--road-from) under PI: the same road, another loop (composed in this process
+    too)."""
     source, _ = step_run
     path = tmp_path_factory.mktemp("replay") / "replay-pi.mcap"
-    result = quartercar("simulate", "--road-from", str(source), "--controller", "pi", "--duration", "2",
-                        "--output", str(path), "--json")
+    result = in_process_captured("simulate", "--road-from", str(source), "--controller", "pi", "--duration", "2",
+                                 "--engine", "inprocess", "--output", str(path), "--json")
     assert result.returncode == 0, result.stderr
     return path, json.loads(result.stdout)
 
@@ -93,7 +113,8 @@ def test_a_run_pinned_to_cpus_records_the_same_data(step_run, tmp_path):
     # the layout itself is unit-tested (test_cpu_layout.py); here: simulate applies and reports it
     expected = describe(cpu_layout(["recorder", "road", "pid_controller", "plant"], available_cpus()))
     assert f"CPUs: {expected}\n" in result.stdout
-    # A lockstep run is deterministic: the pinned 1 s is the first second of the unpinned 2 s (the step at 0.5 s).
+    # A lockstep run is deterministic, whichever engine runs it: the pinned 1 s across processes is the first
+    # second of the unpinned 2 s composed (the step at 0.5 s).
     a, b = read_recording(str(source)), read_recording(str(pinned))
     for topic in ("/plant/joint_states", "/actuator/force_stamped"):
         for field in ("position", "effort"):
@@ -163,7 +184,7 @@ def test_loop_report_plant_form_on_the_deflection_is_the_report_p_row(capsys):
     assert abs(physical["overshoot_pct"] - 55.4) > 4.5   # the P row is not the physical x1 loop
 
 
-def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path):
+def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path, capsys):
     # The report's other plant under PI grows without bound; divergence_limit 0.1 m stops it at 1.4 s.
     unstable = ["--profile", "step", "--controller", "pi", "--duration", "20", "--set", "suspension_stiffness=1800",
                 "--set", "unsprung_mass=90", "--set", "tire_stiffness=170000", "--set", "tire_damping=900",
@@ -179,8 +200,10 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path):
     assert recording.complete                       # finalized, and it keeps the divergence
     states, road = recording.topics["/plant/joint_states"], recording.topics["/plant/road"]
     assert np.max(np.abs(states["position"][:, 0] - road["position"][:, 0])) > 0.09
-    # --engine offline prints what the node processes print, and takes the plant's loop parameters too.
-    offline = quartercar("simulate", *unstable, "--engine", "offline", "--output", str(tmp_path / "offline.mcap"))
+    # --engine offline prints what the node processes print, and takes the plant's loop parameters too (run through
+    # main() in this process: the offline engine starts no process).
+    offline = in_process(capsys, "simulate", *unstable, "--engine", "offline", "--output",
+                         str(tmp_path / "offline.mcap"))
     assert offline.returncode == 3
     assert [line for line in offline.stderr.splitlines() if "diverged at" in line] == \
         [line for line in result.stderr.splitlines() if "diverged at" in line]
