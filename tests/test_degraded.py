@@ -103,12 +103,12 @@ def stop_for(seconds: float):
 def test_in_realtime_a_controller_stopped_and_continued_is_taken_back_and_the_run_fails_loudly(realtime_slot,
                                                                                              events_listener,
                                                                                              tmp_path):
-    """SIGSTOP of the controller for 1.5 s: lost, then taken back once it answers again; 1.5 s of 6 s at 0 N is
+    """SIGSTOP of the controller for 1.5 s: lost, then taken back once it answers again; 1.5 s of 4.5 s at 0 N is
     beyond max_fallback_pct (1 %): exit 3 with one line, and the metrics count the span."""
     from quartercar_analysis.recording_metrics import load_run
 
     run = simulate_and_act(events_listener, tmp_path, [*REALTIME, "--profile", "sine", "--controller",
-                                                       "pid", "--duration", "6"], "pid_controller", 1.0,
+                                                       "pid", "--duration", "4.5"], "pid_controller", 1.0,
                            stop_for(1.5))
     assert run["code"] == 3, run["stderr"]
     line, = errors(run["stderr"])
@@ -116,7 +116,7 @@ def test_in_realtime_a_controller_stopped_and_continued_is_taken_back_and_the_ru
     assert "> max_fallback_pct=1 %" in line and " from t=" in line and "--allow-degraded" in line
     metrics = json.loads(run["stdout"])
     assert metrics["status"] == "degraded" and metrics["fallback_spans"] >= 1
-    assert 1.4 <= metrics["fallback_time_s"] < 6.0          # the stop, and the time to catch up
+    assert 1.4 <= metrics["fallback_time_s"] < 4.5          # the stop, and the time to catch up
     recording = load_run(run["output"])
     spans = [e for e in recording.events if e["event"] == "fallback"]
     assert len(spans) == metrics["fallback_spans"]
@@ -131,8 +131,8 @@ def test_in_realtime_a_controller_stopped_and_continued_is_taken_back_and_the_ru
 
 @pytest.mark.parametrize("allow", [False, True])
 def test_in_realtime_a_dead_road_fails_the_run_unless_allowed(realtime_slot, events_listener, tmp_path, allow):
-    """SIGKILL of the road 1 s into 5 s: the road is held at its last height for the rest: degraded."""
-    run = simulate_and_act(events_listener, tmp_path, [*REALTIME, "--profile", "sine", "--duration", "5",
+    """SIGKILL of the road 1 s into 3 s: the road is held at its last height for the rest: degraded."""
+    run = simulate_and_act(events_listener, tmp_path, [*REALTIME, "--profile", "sine", "--duration", "3",
                                                        *(["--allow-degraded"] if allow else [])], "road", 1.0,
                            lambda pid: os.kill(pid, signal.SIGKILL))
     from quartercar_analysis.recording_metrics import load_run
@@ -144,7 +144,7 @@ def test_in_realtime_a_dead_road_fails_the_run_unless_allowed(realtime_slot, eve
     road = [e for e in load_run(run["output"]).events if e["event"] in ("road_stale", "road_back")]
     assert road[-1]["event"] == "road_stale" and 1000 <= road[-1]["step"] < 2000, road
     killed_s = (metrics["steps"] - road[-1]["step"]) * 1e-3  # from the kill's span to the end
-    assert 3.0 < killed_s <= metrics["road_stale_time_s"] < killed_s + 1.0
+    assert metrics["steps"] == 3000 and 1.0 < killed_s <= metrics["road_stale_time_s"] < killed_s + 1.0
     assert "the road was frozen at its last height for " in metrics["message"]
     # (On a loaded machine the controller may miss its watchdog too: the line then names both.)
     if allow:
