@@ -1,5 +1,7 @@
 """ros2cli behaviours of the subset: a command it lacks gets one line naming it and what to use instead (exit 2);
 echo --timeout with nothing published ends with 0; topic type, topic info [-v], node info, param describe and dump."""
+import pytest
+
 from quartercar_ros2cli.main import main
 
 
@@ -103,40 +105,46 @@ def test_param_describe_and_a_dump_that_a_node_starts_from(module_domain, tmp_pa
         second.wait(10)
 
 
-def test_param_load_sets_a_dumped_and_edited_file_and_reports_refusals(module_domain, tmp_path):
+@pytest.fixture(scope="module")
+def controller(module_domain):
+    """One pid_controller for the tests that only read its parameters or change kp (not the start-up's tests)."""
+    process = _controller()
+    try:
+        yield process
+    finally:
+        process.terminate()
+        process.wait(10)
+
+
+def test_param_load_sets_a_dumped_and_edited_file_and_reports_refusals(controller, tmp_path):
     """dump, change kp in the file, load: get shows it (ros2param's load: one "Set parameter NAME successful" line
     each). A value the node refuses is "Set parameter kp failed: REASON" on stderr, exit 0, as ros2cli."""
     import yaml
 
-    controller = _controller()
-    try:
-        dump = _ros2("param", "dump", "/pid_controller", "--timeout", "10")
-        assert dump.returncode == 0, dump.stderr
-        params = yaml.safe_load(dump.stdout)
-        params["/pid_controller"]["ros__parameters"]["kp"] = 2345.0
-        path = tmp_path / "pid.yaml"
-        path.write_text(yaml.safe_dump(params))
-        load = _ros2("param", "load", "/pid_controller", str(path))
-        assert load.returncode == 0, load.stderr
-        # Each parameter of the file gets one line; those the node declared read-only (controller, time_step,
-        # ...) are refused with rclpy's reason, on stderr.
-        done = {line.split()[2]: line for line in load.stdout.splitlines()}
-        failed = {line.split()[2]: line for line in load.stderr.splitlines() if line.startswith("Set parameter ")}
-        assert sorted(done) + sorted(failed) and sorted([*done, *failed]) == \
-            sorted(_flat(params["/pid_controller"]["ros__parameters"]))
-        assert all(line == f"Set parameter {n} successful" for n, line in done.items())
-        assert all(line == f"Set parameter {n} failed: Trying to set a read-only parameter: {n}."
-                   for n, line in failed.items())
-        assert "kp" in done and "controller" in failed
-        assert _ros2("param", "get", "/pid_controller", "kp").stdout == "Double value is: 2345.0\n"
-        path.write_text("/pid_controller:\n  ros__parameters:\n    kp: -1.0\n")
-        refused = _ros2("param", "load", "/pid_controller", str(path))
-        assert (refused.returncode, refused.stdout) == (0, "")
-        assert refused.stderr.strip().startswith("Set parameter kp failed: "), refused.stderr
-        assert _ros2("param", "get", "/pid_controller", "kp").stdout == "Double value is: 2345.0\n"
-    finally:
-        controller.terminate()
-        controller.wait(10)
+    dump = _ros2("param", "dump", "/pid_controller", "--timeout", "10")
+    assert dump.returncode == 0, dump.stderr
+    params = yaml.safe_load(dump.stdout)
+    params["/pid_controller"]["ros__parameters"]["kp"] = 2345.0
+    path = tmp_path / "pid.yaml"
+    path.write_text(yaml.safe_dump(params))
+    load = _ros2("param", "load", "/pid_controller", str(path))
+    assert load.returncode == 0, load.stderr
+    # Each parameter of the file gets one line; those the node declared read-only (controller, time_step,
+    # ...) are refused with rclpy's reason, on stderr.
+    done = {line.split()[2]: line for line in load.stdout.splitlines()}
+    failed = {line.split()[2]: line for line in load.stderr.splitlines() if line.startswith("Set parameter ")}
+    assert sorted(done) + sorted(failed) and sorted([*done, *failed]) == \
+        sorted(_flat(params["/pid_controller"]["ros__parameters"]))
+    assert all(line == f"Set parameter {n} successful" for n, line in done.items())
+    assert all(line == f"Set parameter {n} failed: Trying to set a read-only parameter: {n}."
+               for n, line in failed.items())
+    assert "kp" in done and "controller" in failed
+    assert _ros2("param", "get", "/pid_controller", "kp").stdout == "Double value is: 2345.0\n"
+    path.write_text("/pid_controller:\n  ros__parameters:\n    kp: -1.0\n")
+    refused = _ros2("param", "load", "/pid_controller", str(path))
+    assert (refused.returncode, refused.stdout) == (0, "")
+    assert refused.stderr.strip().startswith("Set parameter kp failed: "), refused.stderr
+    assert _ros2("param", "get", "/pid_controller", "kp").stdout == "Double value is: 2345.0\n"
     missing = _ros2("param", "load", "/nobody", str(path), "--timeout", "0.5")
     assert (missing.returncode, missing.stderr.strip()) == (1, "Node not found")
 
@@ -341,23 +349,18 @@ def test_stdout_is_line_buffered_unless_use_python_default_buffering(monkeypatch
         assert "\nbool data\n" in stdout.buffer.getvalue().decode(), options
 
 
-def test_completion_of_node_parameter_and_topic_names(module_domain):
+def test_completion_of_node_parameter_and_topic_names(controller):
     """<TAB> after `ros2 param set` offers the nodes, after a node its parameters (ros2param's completers; `param
     list` is the reference), after `ros2 topic echo` the topics: not the files here."""
-    controller = _controller()
-    try:
-        listed = _ros2("param", "list", "/pid_controller", "--timeout", "30")  # waits for the node to start
-        assert listed.returncode == 0, listed.stderr
-        parameters = [line.strip() for line in listed.stdout.splitlines()]
-        assert {"kp", "ki", "kd", "anti_windup"} <= set(parameters)
-        offered = _completions("ros2 param set /pid_controller ")   # argcomplete adds the options (ros2cli too)
-        assert [word for word in offered if not word.startswith("-")] == parameters
-        assert "--timeout" in offered and "--help" not in offered            # ros2cli leaves -h/--help out
-        assert _completions("ros2 param get /pid_controller k") == [n for n in parameters if n.startswith("k")]
-        assert _completions("ros2 param set /pid_con") == ["/pid_controller"]
-        assert _completions("ros2 topic echo /actuator/forc") == ["/actuator/force", "/actuator/force_stamped"]
-        # no such node: only the options (after the node's --timeout)
-        assert all(word.startswith("-") for word in _completions("ros2 param set /no_such_node --timeout 0.5 "))
-    finally:
-        controller.terminate()
-        controller.wait(10)
+    listed = _ros2("param", "list", "/pid_controller", "--timeout", "30")  # waits for the node to start
+    assert listed.returncode == 0, listed.stderr
+    parameters = [line.strip() for line in listed.stdout.splitlines()]
+    assert {"kp", "ki", "kd", "anti_windup"} <= set(parameters)
+    offered = _completions("ros2 param set /pid_controller ")   # argcomplete adds the options (ros2cli too)
+    assert [word for word in offered if not word.startswith("-")] == parameters
+    assert "--timeout" in offered and "--help" not in offered            # ros2cli leaves -h/--help out
+    assert _completions("ros2 param get /pid_controller k") == [n for n in parameters if n.startswith("k")]
+    assert _completions("ros2 param set /pid_con") == ["/pid_controller"]
+    assert _completions("ros2 topic echo /actuator/forc") == ["/actuator/force", "/actuator/force_stamped"]
+    # no such node: only the options (after the node's --timeout)
+    assert all(word.startswith("-") for word in _completions("ros2 param set /no_such_node --timeout 0.5 "))
