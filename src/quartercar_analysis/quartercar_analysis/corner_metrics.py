@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quartercar_plant.corner import GUARDS, PiecewiseLinearCorners, stop_forces
+from quartercar_plant.corner import GUARDS, PiecewiseLinearCorners, stop_forces, tire_forces
 
 KEYS = ("airborne_time_s", "peak_tire_force_n", "peak_bump_stop_force_n", "bump_stop_contacts",
         "peak_rebound_stop_force_n", "rebound_stop_contacts")
@@ -29,6 +29,8 @@ def corner_metrics(layout, states: np.ndarray, forces: np.ndarray, roads: np.nda
     states: (n, 2 n_b + 2 n_c) the physical state [q, q', z, z'] at each step; forces: (n, n_c) the force held
     over the step that ended at each sample; roads: (n, n_c) the road under each corner at each sample."""
     states, forces, roads = (np.asarray(a, dtype=float) for a in (states, forces, roads))
+    if len(states) > 1 and layout.static_tire_load is not None and not layout.nonlinear:
+        return {**dict.fromkeys(KEYS), "peak_tire_force_n": _linear_peak_tire_force(layout, states, roads, time_step)}
     car = PiecewiseLinearCorners(layout, time_step)
     nc, n = car.corner_count, len(states)
     out = dict.fromkeys(KEYS)
@@ -60,6 +62,17 @@ def corner_metrics(layout, states: np.ndarray, forces: np.ndarray, roads: np.nda
             out[f"{name}_stop_contacts"] = int(engaged[kind] + np.count_nonzero(on & (initially[kind * nc:
                                                                                              (kind + 1) * nc] > 0)))
     return out
+
+
+def _linear_peak_tire_force(layout, states, roads, time_step: float) -> float:
+    """peak_tire_force_n of a linear layout (no guard, no event): the tire's total force at both ends of each step
+    with that step's road slope, as the general path reads it off the tire's guard."""
+    nb, nc = layout.geometry.shape[1], layout.geometry.shape[0]
+    wheel, wheel_rate = states[:, 2 * nb:2 * nb + nc], states[:, 2 * nb + nc:]
+    slopes = np.diff(roads, axis=0) / time_step
+    start = tire_forces(layout, roads[:-1], slopes, wheel[:-1], wheel_rate[:-1])
+    end = tire_forces(layout, roads[1:], slopes, wheel[1:], wheel_rate[1:])
+    return float(max(np.max(start), np.max(end)))
 
 
 def _augmented(states, forces, roads, slopes) -> np.ndarray:

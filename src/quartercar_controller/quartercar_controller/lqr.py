@@ -111,7 +111,7 @@ def stage_cost(params: QuarterCarParameters, settings: LqrSettings, z: np.ndarra
     """The design's cost per step for states z (k, 4) and forces (k,), to compare controllers on a run."""
     q, r, n = cost_matrices(params, settings)
     z, force = np.atleast_2d(z), np.asarray(force, dtype=float)
-    return np.einsum("ki,ij,kj->k", z, q, z) + 2.0 * force * (z @ n[:, 0]) + r[0, 0] * force ** 2
+    return np.sum((z @ q) * z, axis=1) + 2.0 * force * (z @ n[:, 0]) + r[0, 0] * force ** 2  # z^T Q z a row
 
 
 class LqrController:
