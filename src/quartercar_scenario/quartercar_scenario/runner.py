@@ -71,6 +71,9 @@ class Runner:
         self.environ["ROS_DOMAIN_ID"] = str(domain_id)
         # Localhost unless the user chose otherwise: one user's run never drives another's plant.
         discovery_defaults(self.environ)
+        # One BLAS thread per node unless the user chose otherwise: the nodes' matrices are a few rows, and OpenBLAS's
+        # waiting workers, at SCHED_FIFO in a realtime run, starve every other thread of the machine.
+        self.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         self.log = log
         # Realtime runs: None is SCHED_FIFO DEFAULT_RT_PRIORITY where permitted, 0 is normal scheduling.
         self.rt_priority = rt_priority
