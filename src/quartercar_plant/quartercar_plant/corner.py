@@ -20,7 +20,8 @@ with the force held and the road linear over the step (r' = s constant), the aug
 A step propagates in the start mode; if a guard's sign at the end disagrees with the mode, the earliest
 crossing is located by brentq on the guard propagated exactly from the last event, the state is advanced
 there, the mode switched and the rest of the step integrated in the new mode (as often as needed).
-An excursion that leaves and re-enters a mode within one step (both ends on the same side) is not seen.
+A guard on the mode's side at both ends of a step is looked at within it where it heads for 0 at the start and away
+at the end near 0 (may_leave), on GRID points; an excursion between two of them, or one that test passes, is not seen.
 """
 from __future__ import annotations
 
