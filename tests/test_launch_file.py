@@ -116,7 +116,7 @@ def test_the_nodes_are_scenario_nodes_plus_recorder_and_state_publishers(launch_
     metadata = json.loads(recorder.pop("metadata_json"))
     assert recorder == {"use_sim_time": scenario.mode == "lockstep", "output": output,
                         **({} if model == "quarter" else
-                           {"topics": list(contract.loop_topic_types(scenario.corners, scenario.tracks))})}
+                           {"topics": list(contract.recorded_topic_types(scenario.corners, scenario.tracks))})}
     assert {k: json.loads(v) for k, v in metadata["quartercar.parameters.plant"].items()} == parameters(nodes["plant"])
     assert json.loads(metadata["quartercar.scenario"]["profile"]) == scenario.profile
     params = QuarterCarParameters() if model == "quarter" else VehicleParameters()

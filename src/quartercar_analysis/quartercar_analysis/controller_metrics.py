@@ -1,7 +1,8 @@
 """The controller's own figures of a run: its compute time per force, and the LQR's cost (no ROS imports).
 
 - controller_compute_p50_us, controller_compute_p99_us: percentiles of the wall time the controller took for each
-  force it computed, as its host measured it (/actuator/compute_time; offline: the offline engine's host); None
+  force it computed, as its host measured it (/actuator/compute_time; offline: the offline engine's host; a half or
+  full car: every corner's /actuator/<corner>/compute_time, pooled into one sample); None
   for a recording without them and for the designs the batched engine steps in its compiled loop.
 - control_cost: the mean over the run of the LQR's cost per step (lqr.stage_cost), the weighted sum the LQR, the LQ
   preview and the MPC minimize, with the weights of the run's controller where it has them (the LQR's defaults
@@ -18,14 +19,16 @@ from quartercar_recording.reader import RecordingError, read_recording
 
 
 def compute_times_s(path: str) -> np.ndarray:
-    """Every compute time (s) the run's controller reported; empty without a recording or the topic."""
+    """Every compute time (s) the run's controllers reported, every corner's (a half or full car's) in one array;
+    empty without a recording or the topics."""
     if not path:
         return np.zeros(0)
     try:
-        recording = read_recording(path, topics=(contract.ACTUATOR_COMPUTE_TIME,))
+        topics = read_recording(path, topics=contract.COMPUTE_TIME_TOPICS).topics
     except (OSError, RecordingError):
         return np.zeros(0)
-    return np.asarray(recording.topics.get(contract.ACTUATOR_COMPUTE_TIME, {}).get("data", np.zeros(0)), dtype=float)
+    return np.concatenate([np.zeros(0), *(np.asarray(topics[t]["data"], dtype=float) for t in
+                                          contract.COMPUTE_TIME_TOPICS if "data" in topics.get(t, {}))])
 
 
 def controller_weights(run: Run) -> LqrSettings:

@@ -140,13 +140,22 @@ def loop_topic_types(corners: tuple[str, ...], tracks: tuple[str, ...]) -> dict[
     return out
 
 
+def recorded_topic_types(corners: tuple[str, ...], tracks: tuple[str, ...]) -> dict[str, str]:
+    """What the recorder records of a loop with these corners and tracks: its loop topics and every corner's
+    controller's compute times (the quarter car's: RECORDED_TOPICS)."""
+    return {**loop_topic_types(corners, tracks),
+            **{actuator_compute_time_topic(corner): ACTUATOR_FORCE_TYPE for corner in corners}}
+
+
+# Every corner of every model ("": the quarter car's one corner).
+ALL_CORNERS = ("", "front", "rear", "front_left", "front_right", "rear_left", "rear_right")
+# Every corner's compute-time topic (the metrics read them all).
+COMPUTE_TIME_TOPICS = tuple(actuator_compute_time_topic(corner) for corner in ALL_CORNERS)
 # The types of every topic any loop uses (the recorder's lookup table).
 ALL_TOPIC_TYPES = {**TOPIC_TYPES,
-                   **loop_topic_types(("front", "rear", "front_left", "front_right", "rear_left", "rear_right"),
-                                      ("left", "right")),
+                   **loop_topic_types(ALL_CORNERS[1:], ("left", "right")),
                    **{road_preview_topic(track): ROAD_SAMPLE_TYPE for track in ("", "left", "right")},
-                   **{actuator_compute_time_topic(corner): ACTUATOR_FORCE_TYPE for corner in
-                      ("", "front", "rear", "front_left", "front_right", "rear_left", "rear_right")}}
+                   **{topic: ACTUATOR_FORCE_TYPE for topic in COMPUTE_TIME_TOPICS}}
 # Published every step (every model's loop topics); a composed run delivers these in-process (intra_process.py).
 LOOP_TOPICS = tuple(t for t in ALL_TOPIC_TYPES if t != PLANT_EVENTS)
 

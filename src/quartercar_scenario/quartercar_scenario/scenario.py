@@ -471,8 +471,8 @@ class Scenario:
         contract.RECORDER_METADATA instead); stopped_by_engine: it does not end with the plant's run by itself,
         the engine stops it once its counts say it has every message; sim_clock: its clock follows the run's
         mode (use_sim_time), else the node's default."""
-        topics = {} if self.model == "quarter" else {"topics": list(contract.loop_topic_types(self.corners,
-                                                                                              self.tracks))}
+        topics = {} if self.model == "quarter" else {"topics": list(contract.recorded_topic_types(self.corners,
+                                                                                                  self.tracks))}
         return NodeSpec("quartercar_recording", "recorder_node", "recorder",
                         {**({"use_sim_time": self.mode == "lockstep"} if sim_clock else {}), "output": output,
                          **topics, **({"metadata_json": metadata_json} if metadata_json else {}),
