@@ -15,7 +15,8 @@ Every state gets an answer, also from a controller slower than the plant
 A controller that needs the road height (needs_road) pairs each state with
 the /plant/road sample of the same stamp before it answers. One with a preview_time also gets the road
 ahead, /road/preview of the same stamp (lockstep: the state waits for it; realtime: the newest, shifted to
-the state's time), resampled to its control period. Every force computed, its compute time goes out on
+the state's time), resampled to its control period; a rear corner's, its track's `wheelbase_delay` older
+(PreviewPairing). Every force computed, its compute time goes out on
 /actuator/compute_time (after the force).
 
 With the parameter `corner` (front, rear, front_left ...) the node controls one corner of a half
@@ -30,11 +31,12 @@ become the node's parameters (changed live, validated by the controller's own da
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import re
 import signal
 import sys
 import time
-from collections import deque
+from collections import OrderedDict, deque
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -62,6 +64,7 @@ from quartercar_controller.interface import (
     parameter_specs,
 )
 from quartercar_controller.schedule import DEFAULT_CONTROLLER, HOST_PARAMETERS, ControlSchedule
+from road_profile.preview import moved_preview, preview_steps
 
 PAIRING_DEPTH = 1000  # states or road samples kept while their partner is on its way
 PREVIEW_MATCH_S = 5.0  # how long the first state waits for a /road/preview publisher to be matched
@@ -118,12 +121,14 @@ class ControllerNode(Node):
         self.held = 0.0
         raw = polling.takes_raw(self)  # taken by spin_events, decoded here (loop_subscriptions.py)
         self.ahead = None
-        if self.controller.preview_time > 0 and corner.startswith("rear"):
-            # Its road ahead is its track's a wheelbase delay late, and the wheelbase is the plant's: the offline
-            # engine delays it (quartercar_analysis.offline.corner_track); a node does not yet.
-            self.get_logger().warning("a rear corner's controller runs without the road preview (state.preview ())")
+        delay = hosting["wheelbase_delay"] if corner.startswith("rear") else 0.0
+        if self.controller.preview_time > 0 and delay < 0:
+            self.get_logger().warning("a rear corner's controller runs without the road preview (state.preview ()): "
+                                      "wheelbase_delay is not given")
         elif self.controller.preview_time > 0:
-            self.ahead = PreviewPairing(self, corner, qos, raw)
+            # A rear wheel meets its track's road a wheelbase delay after the front one: in whole steps, as the
+            # offline engine delays it (quartercar_analysis.offline.corner_track).
+            self.ahead = PreviewPairing(self, corner, qos, raw, preview_steps(delay, time_step))
         if not self.needs_road:
             create_joint_state_subscription(self, contract.PLANT_JOINT_STATES, self._on_state, qos, raw)
             return
@@ -247,49 +252,65 @@ class ControllerNode(Node):
 
 
 class PreviewPairing:
-    """The road ahead of each state, from /road/preview: lockstep, the preview of the state's stamp (the state
-    waits for it, as it does for its road sample); realtime, the newest one, moved on to the state's time."""
+    """The road ahead of each state from its track's /road/preview: the preview stamped delay_steps before the state
+    (a front corner's: its own stamp; a rear corner's: its track's a wheelbase delay late), moved by what it misses.
+    Lockstep: the state waits for that preview, as it does for its road sample; before the run has one that old,
+    the first, moved back (road_profile.preview.RoadPreview's rule, the offline engine's). Realtime: the newest at or
+    before it, moved on (or the oldest, moved back). It keeps delay_steps + PAIRING_DEPTH previews at most, in stamp
+    order (one road node sends them)."""
 
-    def __init__(self, node: ControllerNode, corner: str, qos, raw: bool):
+    def __init__(self, node: ControllerNode, corner: str, qos, raw: bool, delay_steps: int = 0):
         self.node = node
         self.lockstep = bool(node.get_parameter("use_sim_time").value)
-        self.previews: dict[int, tuple] = {}
-        self.parked: dict[int, tuple] = {}  # stamp -> (state, road) waiting for its preview
-        self.newest: tuple[int, tuple] | None = None
+        self.previews: OrderedDict[int, tuple] = OrderedDict()  # stamp -> heights, in arrival (stamp) order
+        self.parked: dict[int, tuple] = {}  # the preview's stamp awaited -> (state, road)
         self.step_ns = round(node.time_step * 1e9)
-        track = corner.split("_")[1] if "_" in corner else ""  # a front corner's road ahead: its track's
+        self.delay_ns = delay_steps * self.step_ns
+        self.depth = delay_steps + PAIRING_DEPTH
+        self.first_ns: int | None = None  # the run's first state: lockstep, the oldest preview a state waits for
+        track = corner.split("_")[1] if "_" in corner else ""  # a corner's road ahead: its track's
         self.topic = contract.road_preview_topic(track)
         self.subscription = create_joint_state_subscription(node, self.topic, self._on_preview, qos, raw)
 
     def _on_preview(self, msg: JointStateFields) -> None:
-        stamp, heights = msg.stamp_ns, tuple(msg.position)
-        self.newest = (stamp, heights) if self.newest is None or stamp >= self.newest[0] else self.newest
-        parked = self.parked.pop(stamp, None)
-        for older in sorted(s for s in self.parked if s < stamp):  # its preview was lost: the newest, moved on
-            self.node._answer_with(*self.parked.pop(older), heights)
-        if parked is not None:
-            self.node._answer_with(*parked, heights)
-        else:
-            ControllerNode._keep(self.previews, stamp, heights)
+        stamp = msg.stamp_ns
+        if self.previews and stamp < next(reversed(self.previews)):  # time went back: a new run (or its start again)
+            self.previews.clear()
+        self.previews[stamp] = tuple(msg.position)
+        while len(self.previews) > self.depth:
+            self.previews.popitem(last=False)
+        for awaited in sorted(s for s in self.parked if s <= stamp):  # older: its preview was lost
+            state, road = self.parked.pop(awaited)
+            self.node._answer_with(state, road, self._ahead_of(state.stamp_ns))
+
+    def _ahead_of(self, stamp: int) -> tuple:
+        """The newest preview at or before stamp - delay (else the oldest), moved to it; the older ones forgotten."""
+        previews, wanted = self.previews, stamp - self.delay_ns
+        if not previews:
+            return ()
+        while len(previews) > 1:
+            oldest, second = itertools.islice(previews, 2)
+            if second > wanted:
+                break
+            del previews[oldest]
+        given, heights = next(iter(previews.items()))
+        return moved_preview(heights, round((wanted - given) / self.step_ns))
 
     def when_ready(self, state: JointStateFields, road: float, answer) -> None:
         stamp = state.stamp_ns
-        heights = self.previews.pop(stamp, None)
-        if heights is not None:
-            for old in [s for s in self.previews if s < stamp]:
-                del self.previews[old]
-            return answer(state, road, heights)
-        if self.lockstep and self.subscription.get_publisher_count() > 0:
-            return ControllerNode._keep(self.parked, stamp, (state, road))
-        if self.lockstep:  # a road node without preview_time: waiting would stall the plant
-            self.node.get_logger().warning(f"no {self.topic} publisher: answered without the road ahead",
-                                           throttle_duration_sec=5.0)
-            return answer(state, road, ())
-        if self.newest is None:
-            return answer(state, road, ())
-        skip = max(0, round((stamp - self.newest[0]) / self.step_ns))
-        given = self.newest[1]
-        answer(state, road, given[skip:] if skip < len(given) else given[-1:])
+        if not self.lockstep:
+            return answer(state, road, self._ahead_of(stamp))
+        if self.first_ns is None or stamp < self.first_ns:
+            self.first_ns = stamp
+        awaited = max(stamp - self.delay_ns, self.first_ns)
+        if awaited in self.previews:
+            return answer(state, road, self._ahead_of(stamp))
+        if self.subscription.get_publisher_count() > 0:
+            return ControllerNode._keep(self.parked, awaited, (state, road))
+        # a road node without preview_time: waiting would stall the plant
+        self.node.get_logger().warning(f"no {self.topic} publisher: answered without the road ahead",
+                                       throttle_duration_sec=5.0)
+        answer(state, road, ())
 
 
 @dataclasses.dataclass(frozen=True)

@@ -38,6 +38,10 @@ CORNER = SettingSpec("corner", str, "", "", "corner of a half or full car to con
                      read_only=True)
 TIME_STEP = SettingSpec("time_step", float, 1e-3, "s", "the plant's time step: the control period unless "
                         "control_period is set", minimum=0.0, exclusive_minimum=True, read_only=True)
+WHEELBASE_DELAY = SettingSpec("wheelbase_delay", float, -1.0, "s", "a rear corner's: how much later its wheel "
+                              "meets the road its track's preview shows (the plant's wheelbase / vehicle_speed, set "
+                              "by the simulator); < 0: not given, the rear corner runs without the preview",
+                              read_only=True)
 # Declared by the controller node for every controller, besides the controller's own Parameters (one source:
 # the node declares them, a Scenario routes --set by them).
-HOST_PARAMETERS = (CONTROLLER, CORNER, CONTROL_PERIOD, TIME_STEP)
+HOST_PARAMETERS = (CONTROLLER, CORNER, CONTROL_PERIOD, TIME_STEP, WHEELBASE_DELAY)

@@ -79,6 +79,7 @@ OWNED_PARAMETERS = {
     "mode": "mode", "duration": "duration", "time_step": "time_step", "profile": "profile",
     "use_sim_time": "mode", "switch_schedule": "swaps", "active_controller": "controller", "track": "right_road",
     "corner": "model", "controller": "controller", "autostart": "", "min_state_subscribers": "", "run_id": "",
+    "wheelbase_delay": "",
 }
 
 
@@ -425,6 +426,8 @@ class Scenario:
         if preset == USER_CONTROLLER:
             return NodeSpec("", "", self.node_name(preset), dict(sim_time), command=list(self.controller_command))
         where = {"corner": corner} if corner else {}   # a half or full car: one node per corner
+        if corner.startswith("rear"):  # its road ahead is its track's, this much later
+            where["wheelbase_delay"] = self.wheelbase_delay()
         name = self.node_name(preset)
         return NodeSpec("quartercar_controller", "controller_node", corner_node_name(name, corner),
                         {**sim_time, "controller": preset, **where, "time_step": self.time_step,
@@ -501,9 +504,20 @@ class Scenario:
     def node_values(self) -> dict:
         """The values this run's nodes get: its --params files' sections for `/**` or for a node of the run, in
         file order, then --set. What the offline engine, which starts no node, applies."""
+        return self._values_of({spec.name for spec in self.nodes()})
+
+    def wheelbase_delay(self) -> float:
+        """s, how much later a rear wheel meets its track's road than the front one: the plant's rule on the plant's
+        values (-1 if they are not valid: the plant says why)."""
+        values = self._values_of({"plant"})
+        try:
+            return ModelSettings.pick(values).wheelbase_delay(VehicleParameters.pick(values))
+        except ValueError:
+            return -1.0
+
+    def _values_of(self, names: set[str]) -> dict:
         from quartercar_common.params_file import read_params_file  # noqa: PLC0415
 
-        names = {spec.name for spec in self.nodes()}
         values = {}
         for path in self.params_files:
             for node, parameters in read_params_file(path).items():

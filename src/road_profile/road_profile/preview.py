@@ -9,6 +9,9 @@ alignment), so a previewed height is the sample the plant will use, bit for bit.
 - preview_noise_std: zero-mean Gaussian noise on every height of every preview, drawn from a generator seeded
   with (preview_seed, k), so a preview is the same whoever asks for it and in whatever order (the node, the
   offline engine).
+
+Before the run's first step (k < 0: a rear wheel's preview, its track's a wheelbase delay late, at the start) the
+preview is the first step's moved back (moved_preview), its first height held: the car stood on it.
 """
 from __future__ import annotations
 
@@ -79,7 +82,8 @@ class RoadPreview:
         self._blocks.clear()
 
     def heights(self, step: int) -> tuple[float, ...]:
-        # before the run's first step, the first step's height (the plant's hold of its first sample)
+        if step < 0:
+            return moved_preview(self.heights(0), step)
         seen = np.maximum(np.minimum(step + self._offsets, step - self.delay_steps + self.steps), 0)
         first, last = int(seen[0]) // BLOCK_STEPS, int(seen[-1]) // BLOCK_STEPS
         grid = np.concatenate([self._block(b) for b in range(first, last + 1)])
@@ -88,6 +92,15 @@ class RoadPreview:
         if std > 0:
             out = out + std * np.random.default_rng((self.settings.preview_seed, int(step))).standard_normal(out.size)
         return tuple(out.tolist())
+
+
+def moved_preview(heights: tuple, steps: int) -> tuple:
+    """A preview moved on by `steps` (> 0: the heights it passed dropped, so it is that much shorter, at least its
+    last height; < 0: moved back, its first height held in front, as long as it was)."""
+    if steps >= 0:
+        return heights[steps:] if steps < len(heights) else heights[-1:]
+    back = min(-steps, len(heights))
+    return heights[:1] * back + heights[:len(heights) - back]
 
 
 def resample_preview(heights, time_step: float, period: float, seconds: float) -> tuple:
