@@ -2,8 +2,6 @@
 road ahead is its track's a wheelbase delay late (before the run has a preview that old, the first one moved back),
 as the offline engine gives it, so the node run is the offline run; and every corner's compute times are recorded
 and pooled into the run's compute-time metrics."""
-import json
-
 import numpy as np
 import pytest
 
@@ -18,7 +16,8 @@ from road_profile.preview import PreviewSettings, RoadPreview, moved_preview
 from road_profile.roads import make_road
 
 DT = 1e-3
-# Each corner's controller designed on its own corner's quarter car (the defaults are another, heavier car's).
+# The offline reference's controllers, each designed on its own corner's quarter car (the controller's own defaults
+# are another, heavier car's): what the nodes get by default.
 MODEL = ("sprung_mass", "unsprung_mass", "suspension_stiffness", "suspension_damping", "tire_stiffness", "tire_damping")
 # At 10 m/s the rear wheels meet the road 1.778 m / 10 m/s = 178 steps (rounded) after the front ones: a bump at 0.05 s
 # is inside the rear's 0.2 s of preview from its first steps on, while its track's preview is not that old yet.
@@ -33,12 +32,9 @@ def corner_model(corner: str) -> dict:
 
 
 def node_run(runner, tmp_path, controller: str, sets: dict, right: dict | None = None) -> str:
-    """The run on the composed engine (every node in one container process), lockstep: its recording."""
-    params = tmp_path / "corners.yaml"
-    params.write_text(json.dumps({f"{controller}_controller_{corner}": {"ros__parameters": corner_model(corner)}
-                                  for corner in CORNERS[sets["model"]]}))  # JSON is YAML
-    scenario = Scenario(profile="bump", controller=controller, duration=1.0, sets=sets, right_road=right or {},
-                        params_files=[str(params)])
+    """The run on the composed engine (every node in one container process), lockstep: its recording. Each corner's
+    controller gets its corner's quarter car from the scenario (tests/test_corner_models.py), as the reference's."""
+    scenario = Scenario(profile="bump", controller=controller, duration=1.0, sets=sets, right_road=right or {})
     result = runner.run(scenario, str(tmp_path / f"{sets['model']}.mcap"), composed=True)
     assert result.status == "finished"
     return result.output

@@ -182,6 +182,12 @@ def _axle(corner: str) -> str:
     return corner.split("_")[0]
 
 
+def corner_quarter_car(params: VehicleParameters, corner: str) -> QuarterCarParameters:
+    """A corner of the half or full car (front, rear_left, ...) as a quarter car: its axle's quarter_car, the wheel's
+    static share of the body on its own suspension and tire (what a per-corner controller designs on)."""
+    return params.quarter_car(_axle(corner))
+
+
 def corner_layout(model: str, params: VehicleParameters) -> CornerLayout:
     """The half or full car of one vehicle (see the module docstring for signs and the half car's halves)."""
     a, b = params.front_axle_distance, params.rear_axle_distance
@@ -198,7 +204,7 @@ def corner_layout(model: str, params: VehicleParameters) -> CornerLayout:
     per_corner = {name: np.array([getattr(params, f"{_axle(c)}_{name}") for c in corners])
                   for name in ("unsprung_mass", "suspension_stiffness", "suspension_damping", "tire_stiffness",
                                "tire_damping")}
-    nonlinear = _nonlinear_fields([params.quarter_car(_axle(c)) for c in corners])
+    nonlinear = _nonlinear_fields([corner_quarter_car(params, c) for c in corners])
     return CornerLayout(corners, BODY_COORDINATES[model], inertia, geometry, **per_corner, **nonlinear)
 
 
@@ -516,10 +522,10 @@ class QuarterCarPlant:
 
 def static_tire_loads(model: str, params: VehicleParameters) -> np.ndarray:
     """Each corner's static tire load in N (its share of the body plus its wheel, times g)."""
-    return np.array([params.quarter_car(_axle(c)).static_tire_load_n for c in CORNERS[model]])
+    return np.array([corner_quarter_car(params, c).static_tire_load_n for c in CORNERS[model]])
 
 
 __all__ = ["MODELS", "CORNERS", "TRACKS", "BODY_COORDINATES", "VehicleParameters", "ModelSettings", "CornerLayout",
-           "corner_layout", "quarter_layout", "continuous_state_space", "body_acceleration",
+           "corner_layout", "corner_quarter_car", "quarter_layout", "continuous_state_space", "body_acceleration",
            "CornerVehicle", "WheelbaseDelay",
            "VehiclePlant", "QuarterCarPlant", "static_tire_loads"]

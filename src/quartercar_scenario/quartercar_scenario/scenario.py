@@ -26,7 +26,7 @@ from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.node_settings import declared_settings
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings, corner_node_name
-from quartercar_plant.vehicles import CORNERS, TRACKS, ModelSettings, VehicleParameters
+from quartercar_plant.vehicles import CORNERS, TRACKS, ModelSettings, VehicleParameters, corner_quarter_car
 from road_profile.roads import RECORDED, peak_height, pick_road, road_names, road_node_specs
 
 # The controller of a run whose controller is a user's executable (--controller-command): its node is
@@ -431,7 +431,30 @@ class Scenario:
         name = self.node_name(preset)
         return NodeSpec("quartercar_controller", "controller_node", corner_node_name(name, corner),
                         {**sim_time, "controller": preset, **where, "time_step": self.time_step,
-                         **self._routed(name)}, list(self.params_files))
+                         **self.corner_model(preset, corner), **self._routed(name)}, list(self.params_files))
+
+    def corner_model(self, preset: str, corner: str) -> dict:
+        """A half or full car's corner: the quarter-car parameters (sprung_mass, ..., the stops) its controller
+        `preset` declares, as the plant's vehicle values give them for that corner (corner_quarter_car: the wheel's
+        static share of the body), except those the run sets for its node itself (a --params section for the node
+        or /**, --set): a controller designed on its own corner. {} for the quarter car, whose plant and
+        controller share the names."""
+        node = corner_node_name(self.node_name(preset), corner)
+        names = node_parameters()[self.node_name(preset)] & set(QuarterCarParameters.names())
+        names -= set(self._values_of({node}))
+        if not corner or not names:
+            return {}
+        try:
+            quarter = corner_quarter_car(VehicleParameters.pick(self._values_of({"plant"})), corner)
+        except ValueError:
+            return {}  # the plant refuses its values and says why
+        return {name: getattr(quarter, name) for name in sorted(names)}
+
+    def controller_values(self, preset: str, corner: str = "") -> dict:
+        """The values the controller node running `preset` (on `corner`) gets: its --params sections (its own, /**),
+        its corner's model, --set. What an engine without nodes applies (offline.controller_for takes them)."""
+        return {**self._values_of({corner_node_name(self.node_name(preset), corner)}),
+                **self.corner_model(preset, corner)}
 
     def nodes(self, lockstep_peers: int = 2, run_id: str = "", autostart: bool = False) -> list[NodeSpec]:
         """Road, the controllers (the initial one and every swap target) and the plant, with their parameters:
