@@ -26,7 +26,7 @@ from quartercar_plant.model import QuarterCarParameters
 from quartercar_plant.node_settings import declared_settings
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings, corner_node_name
-from quartercar_plant.vehicles import CORNERS, TRACKS, ModelSettings, VehicleParameters
+from quartercar_plant.vehicles import CORNERS, TRACKS, ModelSettings, VehicleParameters, corner_quarter_car
 from road_profile.roads import RECORDED, peak_height, pick_road, road_names, road_node_specs
 
 # The controller of a run whose controller is a user's executable (--controller-command): its node is
@@ -79,6 +79,7 @@ OWNED_PARAMETERS = {
     "mode": "mode", "duration": "duration", "time_step": "time_step", "profile": "profile",
     "use_sim_time": "mode", "switch_schedule": "swaps", "active_controller": "controller", "track": "right_road",
     "corner": "model", "controller": "controller", "autostart": "", "min_state_subscribers": "", "run_id": "",
+    "wheelbase_delay": "",
 }
 
 
@@ -425,10 +426,35 @@ class Scenario:
         if preset == USER_CONTROLLER:
             return NodeSpec("", "", self.node_name(preset), dict(sim_time), command=list(self.controller_command))
         where = {"corner": corner} if corner else {}   # a half or full car: one node per corner
+        if corner.startswith("rear"):  # its road ahead is its track's, this much later
+            where["wheelbase_delay"] = self.wheelbase_delay()
         name = self.node_name(preset)
         return NodeSpec("quartercar_controller", "controller_node", corner_node_name(name, corner),
                         {**sim_time, "controller": preset, **where, "time_step": self.time_step,
-                         **self._routed(name)}, list(self.params_files))
+                         **self.corner_model(preset, corner), **self._routed(name)}, list(self.params_files))
+
+    def corner_model(self, preset: str, corner: str) -> dict:
+        """A half or full car's corner: the quarter-car parameters (sprung_mass, ..., the stops) its controller
+        `preset` declares, as the plant's vehicle values give them for that corner (corner_quarter_car: the wheel's
+        static share of the body), except those the run sets for its node itself (a --params section for the node
+        or /**, --set): a controller designed on its own corner. {} for the quarter car, whose plant and
+        controller share the names."""
+        node = corner_node_name(self.node_name(preset), corner)
+        names = node_parameters()[self.node_name(preset)] & set(QuarterCarParameters.names())
+        names -= set(self._values_of({node}))
+        if not corner or not names:
+            return {}
+        try:
+            quarter = corner_quarter_car(VehicleParameters.pick(self._values_of({"plant"})), corner)
+        except ValueError:
+            return {}  # the plant refuses its values and says why
+        return {name: getattr(quarter, name) for name in sorted(names)}
+
+    def controller_values(self, preset: str, corner: str = "") -> dict:
+        """The values the controller node running `preset` (on `corner`) gets: its --params sections (its own, /**),
+        its corner's model, --set. What an engine without nodes applies (offline.controller_for takes them)."""
+        return {**self._values_of({corner_node_name(self.node_name(preset), corner)}),
+                **self.corner_model(preset, corner)}
 
     def nodes(self, lockstep_peers: int = 2, run_id: str = "", autostart: bool = False) -> list[NodeSpec]:
         """Road, the controllers (the initial one and every swap target) and the plant, with their parameters:
@@ -471,8 +497,8 @@ class Scenario:
         contract.RECORDER_METADATA instead); stopped_by_engine: it does not end with the plant's run by itself,
         the engine stops it once its counts say it has every message; sim_clock: its clock follows the run's
         mode (use_sim_time), else the node's default."""
-        topics = {} if self.model == "quarter" else {"topics": list(contract.loop_topic_types(self.corners,
-                                                                                              self.tracks))}
+        topics = {} if self.model == "quarter" else {"topics": list(contract.recorded_topic_types(self.corners,
+                                                                                                  self.tracks))}
         return NodeSpec("quartercar_recording", "recorder_node", "recorder",
                         {**({"use_sim_time": self.mode == "lockstep"} if sim_clock else {}), "output": output,
                          **topics, **({"metadata_json": metadata_json} if metadata_json else {}),
@@ -501,9 +527,20 @@ class Scenario:
     def node_values(self) -> dict:
         """The values this run's nodes get: its --params files' sections for `/**` or for a node of the run, in
         file order, then --set. What the offline engine, which starts no node, applies."""
+        return self._values_of({spec.name for spec in self.nodes()})
+
+    def wheelbase_delay(self) -> float:
+        """s, how much later a rear wheel meets its track's road than the front one: the plant's rule on the plant's
+        values (-1 if they are not valid: the plant says why)."""
+        values = self._values_of({"plant"})
+        try:
+            return ModelSettings.pick(values).wheelbase_delay(VehicleParameters.pick(values))
+        except ValueError:
+            return -1.0
+
+    def _values_of(self, names: set[str]) -> dict:
         from quartercar_common.params_file import read_params_file  # noqa: PLC0415
 
-        names = {spec.name for spec in self.nodes()}
         values = {}
         for path in self.params_files:
             for node, parameters in read_params_file(path).items():
