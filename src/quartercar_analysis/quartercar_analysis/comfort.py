@@ -86,8 +86,8 @@ def _wk_sos(sample_rate_hz: float) -> np.ndarray:
 
 
 def wk_weighted(acceleration_mps2, sample_rate_hz: float) -> np.ndarray:
-    """a_w(t): the acceleration through Wk, from rest."""
-    return signal.sosfilt(wk_sos(sample_rate_hz), np.asarray(acceleration_mps2, dtype=float))
+    """a_w(t): the acceleration through Wk, from rest (along the last axis: each row of several records)."""
+    return signal.sosfilt(_wk_sos(float(sample_rate_hz)), np.asarray(acceleration_mps2, dtype=float), axis=-1)
 
 
 def rms(values) -> float:
@@ -96,8 +96,13 @@ def rms(values) -> float:
 
 def vibration_dose_value(weighted_mps2, sample_rate_hz: float) -> float:
     """VDV in m/s^1.75: (sum a_w^4 dt)^(1/4)."""
+    return float(vibration_dose_values(np.asarray(weighted_mps2, dtype=float), sample_rate_hz))
+
+
+def vibration_dose_values(weighted_mps2: np.ndarray, sample_rate_hz: float) -> np.ndarray:
+    """vibration_dose_value along the last axis."""
     # square twice: numpy's general power (** 4) takes a hundred times as long
-    return float((np.sum(np.square(np.square(np.asarray(weighted_mps2, dtype=float)))) / sample_rate_hz) ** 0.25)
+    return (np.sum(np.square(np.square(weighted_mps2)), axis=-1) / sample_rate_hz) ** 0.25
 
 
 def comfort_reactions(weighted_rms_mps2: float) -> tuple[str, ...]:
@@ -107,15 +112,27 @@ def comfort_reactions(weighted_rms_mps2: float) -> tuple[str, ...]:
 
 def comfort_metrics(time_s, acceleration_mps2) -> dict:
     """Weighted RMS, VDV and comfort reaction of a record; None where undefined (too short, no IMU)."""
+    return comfort_metrics_rows(time_s, np.asarray(acceleration_mps2, dtype=float)[None])[0]
+
+
+def comfort_metrics_rows(time_s, acceleration_mps2) -> list[dict]:
+    """comfort_metrics of each row of acceleration_mps2 (runs, samples), every run on the same step times: the
+    rows filtered together, along the last axis."""
     time_s, acceleration = np.asarray(time_s, dtype=float), np.asarray(acceleration_mps2, dtype=float)
-    out = dict.fromkeys(COMFORT_METRICS)
-    if time_s.size < 2 or not np.all(np.isfinite(acceleration)):
+    out = [dict.fromkeys(COMFORT_METRICS) for _ in range(len(acceleration))]
+    if time_s.size < 2:
         return out
     rate = 1.0 / float(np.median(np.diff(time_s)))  # realtime stamps jitter: the median step is the rate
     if not rate > 4.0 * WK["f4"]:
         return out
-    weighted = wk_weighted(acceleration, rate)
-    a_w = rms(weighted)
-    out.update(weighted_rms_body_accel_mps2=a_w, vdv_body_accel_mps1_75=vibration_dose_value(weighted, rate),
-               comfort_reaction=" / ".join(comfort_reactions(a_w)))
+    finite = np.flatnonzero(np.all(np.isfinite(acceleration), axis=-1))
+    if finite.size == 0:
+        return out
+    rows = acceleration if finite.size == len(acceleration) else acceleration[finite]
+    weighted = wk_weighted(rows, rate)
+    a_w = np.sqrt(np.mean(np.square(weighted), axis=-1))
+    vdv = vibration_dose_values(weighted, rate)
+    for i, weighted_rms, dose in zip(finite.tolist(), a_w.tolist(), vdv.tolist()):
+        out[i].update(weighted_rms_body_accel_mps2=weighted_rms, vdv_body_accel_mps1_75=dose,
+                      comfort_reaction=" / ".join(comfort_reactions(weighted_rms)))
     return out

@@ -9,11 +9,13 @@
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-from quartercar_analysis.run import Run
+from quartercar_analysis.run import Run, Runs, chunked
 from quartercar_common import contract
-from quartercar_controller.lqr import LqrSettings, stage_cost
+from quartercar_controller.lqr import LqrSettings, stage_costs
 from quartercar_recording.reader import RecordingError, read_recording
 
 
@@ -32,19 +34,42 @@ def controller_weights(run: Run) -> LqrSettings:
     """The LQR weights of the run's controller (its node's recorded parameters), else the LQR's defaults."""
     name = (run.data.scenario or {}).get("controller", "") if run.data is not None else ""
     values = run.parameters.get(f"{name}_controller", {}) if name else {}
-    return LqrSettings.pick(values)
+    own = tuple((k, v) for k, v in values.items() if k in _WEIGHT_NAMES)
+    try:
+        return _weights(own)
+    except TypeError:  # a value that does not hash (a list from a params file): refused by the pick
+        return LqrSettings.pick(dict(own))
 
 
-def controller(run: Run) -> dict:
-    data = run.data
-    times = getattr(data, "compute_times_s", None)
-    if times is None:
-        times = compute_times_s(getattr(data, "path", "") or run.recording or "")
-    percentile = (lambda q: float(np.percentile(times, q) * 1e6) if times.size else None)
-    t = data.trajectory
-    z = np.column_stack([t.body_displacement_m - t.wheel_displacement_m, t.body_velocity_mps,
-                         t.wheel_displacement_m - t.road_m, t.wheel_velocity_mps])
-    cost = stage_cost(data.params, controller_weights(run), z, t.force_n) if t.time_s.size else np.zeros(0)
-    finite = cost[np.isfinite(cost)]
-    return {"controller_compute_p50_us": percentile(50), "controller_compute_p99_us": percentile(99),
-            "control_cost": float(finite.mean()) if finite.size else None}
+_WEIGHT_NAMES = frozenset(LqrSettings.names())
+
+
+@functools.lru_cache(maxsize=256)
+def _weights(values: tuple) -> LqrSettings:
+    # A batch's runs mostly share their weights (the defaults, for any controller but the LQR).
+    return LqrSettings.pick(dict(values))
+
+
+@chunked
+def controller(runs: Runs) -> list[dict]:
+    out = []
+    for data, recording in zip(runs.data, runs.recordings):
+        times = getattr(data, "compute_times_s", None)
+        if times is None:
+            times = compute_times_s(getattr(data, "path", "") or recording or "")
+        percentile = (lambda q, times=times: float(np.percentile(times, q) * 1e6) if times.size else None)
+        out.append({"controller_compute_p50_us": percentile(50), "controller_compute_p99_us": percentile(99)})
+    t = runs.trajectory
+    if t.time_s.size:
+        z = np.stack([t.body_displacement_m - t.wheel_displacement_m, t.body_velocity_mps,
+                      t.wheel_displacement_m - t.road_m, t.wheel_velocity_mps], axis=1)
+        cost = stage_costs([d.params for d in runs.data], [controller_weights(run) for run in runs.runs], z,
+                           t.force_n)
+        finite = np.isfinite(cost)
+        counts = np.count_nonzero(finite, axis=1)
+        means = (np.sum(np.where(finite, cost, 0.0), axis=1) / np.maximum(counts, 1)).tolist()
+    else:
+        counts, means = np.zeros(len(runs)), [None] * len(runs)
+    for o, count, mean in zip(out, counts.tolist(), means):
+        o["control_cost"] = mean if count else None
+    return out

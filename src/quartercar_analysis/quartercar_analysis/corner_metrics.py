@@ -30,7 +30,9 @@ def corner_metrics(layout, states: np.ndarray, forces: np.ndarray, roads: np.nda
     over the step that ended at each sample; roads: (n, n_c) the road under each corner at each sample."""
     states, forces, roads = (np.asarray(a, dtype=float) for a in (states, forces, roads))
     if len(states) > 1 and layout.static_tire_load is not None and not layout.nonlinear:
-        return {**dict.fromkeys(KEYS), "peak_tire_force_n": _linear_peak_tire_force(layout, states, roads, time_step)}
+        nb, nc = layout.geometry.shape[1], layout.geometry.shape[0]
+        peak = linear_peak_tire_forces(layout, states[:, 2 * nb:2 * nb + nc], states[:, 2 * nb + nc:], roads, time_step)
+        return {**dict.fromkeys(KEYS), "peak_tire_force_n": float(peak)}
     car = PiecewiseLinearCorners(layout, time_step)
     nc, n = car.corner_count, len(states)
     out = dict.fromkeys(KEYS)
@@ -64,15 +66,15 @@ def corner_metrics(layout, states: np.ndarray, forces: np.ndarray, roads: np.nda
     return out
 
 
-def _linear_peak_tire_force(layout, states, roads, time_step: float) -> float:
-    """peak_tire_force_n of a linear layout (no guard, no event): the tire's total force at both ends of each step
-    with that step's road slope, as the general path reads it off the tire's guard."""
-    nb, nc = layout.geometry.shape[1], layout.geometry.shape[0]
-    wheel, wheel_rate = states[:, 2 * nb:2 * nb + nc], states[:, 2 * nb + nc:]
-    slopes = np.diff(roads, axis=0) / time_step
-    start = tire_forces(layout, roads[:-1], slopes, wheel[:-1], wheel_rate[:-1])
-    end = tire_forces(layout, roads[1:], slopes, wheel[1:], wheel_rate[1:])
-    return float(max(np.max(start), np.max(end)))
+def linear_peak_tire_forces(layout, wheel, wheel_rate, roads, time_step: float) -> np.ndarray:
+    """peak_tire_force_n of linear layouts (no guard, no event): the tire's total force at both ends of each step
+    with that step's road slope, as the general path reads it off the tire's guard. wheel, wheel_rate and roads
+    (..., n, n_c), the steps on the second axis from the end; the layout's tire values broadcast against them
+    (one layout, or one per leading index as (..., 1, n_c) arrays); the peak over steps and corners."""
+    slopes = np.diff(roads, axis=-2) / time_step
+    start = tire_forces(layout, roads[..., :-1, :], slopes, wheel[..., :-1, :], wheel_rate[..., :-1, :])
+    end = tire_forces(layout, roads[..., 1:, :], slopes, wheel[..., 1:, :], wheel_rate[..., 1:, :])
+    return np.maximum(np.max(start, axis=(-2, -1)), np.max(end, axis=(-2, -1)))
 
 
 def _augmented(states, forces, roads, slopes) -> np.ndarray:

@@ -28,10 +28,11 @@ Undefined metrics are None (JSON null), never NaN.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
-from quartercar_analysis.comfort import comfort_metrics
+from quartercar_analysis.comfort import comfort_metrics_rows
 from quartercar_plant.model import QuarterCarParameters
 from road_profile.roads import plateau, steady_frequency
 
@@ -46,9 +47,10 @@ def _none_if_nan(value):
     return None if value is None or not math.isfinite(value) else float(value)
 
 
-def _first_crossing(time_s, signal, level):
-    idx = np.flatnonzero(signal >= level) if level >= 0 else np.flatnonzero(signal <= level)
-    return None if idx.size == 0 else idx[0]
+def _first_crossings(signal: np.ndarray, level: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per row, (whether, index of the first sample where) signal reaches level (>= it; <= a negative one)."""
+    reached = signal >= level if level >= 0 else signal <= level
+    return reached.any(axis=-1), reached.argmax(axis=-1)
 
 
 def step_metrics(time_s: np.ndarray, x1: np.ndarray, step_height: float, start_time: float,
@@ -65,40 +67,53 @@ def step_metrics(time_s: np.ndarray, x1: np.ndarray, step_height: float, start_t
         When the road leaves its plateau (s); every figure uses the samples up to it, and the
         final value is the last of them. inf: the road stays up.
     """
+    return step_metrics_rows(time_s, np.asarray(x1, dtype=float)[None], step_height, start_time, plateau_end)[0]
+
+
+def step_metrics_rows(time_s: np.ndarray, x1: np.ndarray, step_height: float, start_time: float,
+                      plateau_end: float = math.inf) -> list[dict]:
+    """step_metrics of each row of x1 (runs, samples), every run on the same step times."""
     h = step_height
     keep = time_s <= plateau_end
-    time_s, x1 = time_s[keep], x1[keep]
-    out = dict.fromkeys(STEP_METRICS)
-    if x1.size == 0:
+    time_s, x1 = time_s[keep], x1[:, keep]
+    out = [dict.fromkeys(STEP_METRICS) for _ in range(len(x1))]
+    if x1.shape[1] == 0:
         return out
-    final = float(x1[-1])
-    out["steady_state_error_m"] = final
+    final = x1[:, -1]
     if h == 0:
-        return out
+        return [{**o, "steady_state_error_m": f} for o, f in zip(out, final.tolist())]
     scaled = x1 / h  # sign-free: a negative step is a positive one in scaled units
-    i10, i90 = _first_crossing(time_s, scaled, 0.1), _first_crossing(time_s, scaled, 0.9)
-    if i10 is not None and i90 is not None and i90 >= i10:
-        out["rise_time_s"] = float(time_s[i90] - time_s[i10])
-    outside = np.flatnonzero(np.abs(x1 - final) > 0.02 * abs(h))
-    if outside.size == 0:
-        out["settling_time_s"] = 0.0
-    elif outside[-1] < (1.0 - SETTLED_FRACTION) * x1.size:
-        out["settling_time_s"] = max(0.0, float(time_s[outside[-1]] - start_time))
-    out["overshoot_pct"] = float((scaled.max() - 1.0) * 100.0)
+    (has10, i10), (has90, i90) = _first_crossings(scaled, 0.1), _first_crossings(scaled, 0.9)
+    rise = np.where(has10 & has90 & (i90 >= i10), time_s[i90] - time_s[i10], np.nan)
+    outside = np.abs(x1 - final[:, None]) > 0.02 * abs(h)
+    last = outside.shape[1] - 1 - outside[:, ::-1].argmax(axis=1)
+    settled = np.where(last < (1.0 - SETTLED_FRACTION) * x1.shape[1], np.maximum(0.0, time_s[last] - start_time),
+                       np.nan)
+    settling = np.where(outside.any(axis=1), settled, 0.0)
+    overshoot = (scaled.max(axis=1) - 1.0) * 100.0
+    for o, *values in zip(out, final.tolist(), rise.tolist(), settling.tolist(), overshoot.tolist()):
+        o.update(zip(("steady_state_error_m", "rise_time_s", "settling_time_s", "overshoot_pct"), values))
+        o["rise_time_s"], o["settling_time_s"] = _none_if_nan(o["rise_time_s"]), _none_if_nan(o["settling_time_s"])
     return out
 
 
 def steady_amplitude_ratio(time_s, x1, x3, frequency, settle_periods: int = 3) -> float | None:
     """Peak-to-peak x1 over peak-to-peak x3 across the whole periods after settle_periods."""
+    return steady_amplitude_ratios(time_s, np.asarray(x1)[None], np.asarray(x3)[None], frequency, settle_periods)[0]
+
+
+def steady_amplitude_ratios(time_s, x1, x3, frequency, settle_periods: int = 3) -> list[float | None]:
+    """steady_amplitude_ratio of each row of x1 and x3 (runs, samples), every run on the same step times."""
     period = 1.0 / frequency
     t_end = time_s[-1]
     t_begin = time_s[0] + settle_periods * period
     whole = math.floor((t_end - t_begin) / period)
     if whole < 1:
-        return None
+        return [None] * len(x1)
     mask = (time_s >= t_end - whole * period)
-    road_span = np.ptp(x3[mask])
-    return None if road_span == 0 else float(np.ptp(x1[mask]) / road_span)
+    road_span = np.ptp(x3[:, mask], axis=1)
+    ratio = np.ptp(x1[:, mask], axis=1) / np.where(road_span == 0, 1.0, road_span)
+    return [None if span == 0 else value for value, span in zip(ratio.tolist(), road_span.tolist())]
 
 
 def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters, road_settings=None,
@@ -110,43 +125,66 @@ def run_metrics(time_s, x1, x2, accel, force, road, params: QuarterCarParameters
     tire_stiffness (N/m), static_tire_load_n (N): the values in force at each sample, for a run whose plant
     parameters changed during it; by default params' own, for every sample.
     """
-    x1, x2, accel, force, road = (np.asarray(a, dtype=float) for a in (x1, x2, accel, force, road))
-    out = dict.fromkeys(STEP_METRICS)
-    out["steady_amplitude_ratio"] = None
-    step = None if road_settings is None else plateau(road_settings)
-    frequency = None if road_settings is None else steady_frequency(road_settings)
-    if step is not None:
-        out.update(step_metrics(time_s, x1, *step))
-    elif frequency is not None:
-        out["steady_state_error_m"] = None
-        out["steady_amplitude_ratio"] = steady_amplitude_ratio(time_s, x1, road, frequency)
-    empty = x1.size == 0
+    signals = (np.asarray(a, dtype=float)[None] for a in (x1, x2, accel, force, road))
+    in_force = (None if a is None else np.asarray(a, dtype=float)[None] for a in (tire_stiffness, static_tire_load_n))
+    return run_metrics_rows(np.asarray(time_s, dtype=float), *signals, [params], [road_settings], *in_force)[0]
+
+
+def run_metrics_rows(time_s, x1, x2, accel, force, road, params: Sequence[QuarterCarParameters],
+                     road_settings: Sequence, tire_stiffness=None, static_tire_load_n=None) -> list[dict]:
+    """run_metrics of each row of the signals (runs, samples), every run on the same step times: params and
+    road_settings each run's; tire_stiffness and static_tire_load_n, if given, (runs, samples) or (runs, 1)."""
+    out = [dict.fromkeys(STEP_METRICS) | {"steady_amplitude_ratio": None} for _ in range(len(x1))]
+    for (step, frequency), rows in _by_road(road_settings).items():
+        if step is not None:
+            for i, values in zip(rows, step_metrics_rows(time_s, x1[rows], *step)):
+                out[i].update(values)
+        elif frequency is not None:
+            for i, ratio in zip(rows, steady_amplitude_ratios(time_s, x1[rows], road[rows], frequency)):
+                out[i].update(steady_state_error_m=None, steady_amplitude_ratio=ratio)
+    empty = x1.shape[1] == 0
     travel = x1 - x2
-    kt = params.tire_stiffness if tire_stiffness is None else np.asarray(tire_stiffness, dtype=float)
-    static = params.static_tire_load_n if static_tire_load_n is None else np.asarray(static_tire_load_n, dtype=float)
+    kt = np.array([[p.tire_stiffness] for p in params]) if tire_stiffness is None else tire_stiffness
+    static = np.array([[p.static_tire_load_n] for p in params]) if static_tire_load_n is None else static_tire_load_n
     tire_force = kt * (road - x2)  # spring part, compression positive
     tire_load = tire_force / static  # relative to the static load in force at each sample
-    rms = (lambda a: None if empty else float(np.sqrt(np.mean(a ** 2))))
-    peak = (lambda a: None if empty else float(np.max(np.abs(a))))
-    out.update(
-        peak_body_displacement_m=peak(x1),
-        rms_body_accel_mps2=rms(accel),
-        peak_body_accel_mps2=peak(accel),
-        **comfort_metrics(time_s, accel),
+    rms = (lambda a: [None] * len(a) if empty else np.sqrt(np.mean(a ** 2, axis=1)).tolist())
+    peak = (lambda a: [None] * len(a) if empty else np.max(np.abs(a), axis=1).tolist())
+    least = (lambda a: [None] * len(a) if empty else np.min(a, axis=1).tolist())
+    percent = (lambda values: [None if v is None else 100.0 * v for v in values])
+    ride = dict(peak_body_displacement_m=peak(x1), rms_body_accel_mps2=rms(accel), peak_body_accel_mps2=peak(accel))
+    comfort = comfort_metrics_rows(time_s, accel)
+    figures = dict(
         max_suspension_travel_m=peak(travel),
         rms_suspension_travel_m=rms(travel),
         max_dynamic_tire_force_n=peak(tire_force),
         rms_dynamic_tire_force_n=rms(tire_force),
-        peak_tire_unloading_n=None if empty else max(0.0, -float(np.min(tire_force))),
-        max_dynamic_tire_load_pct=None if empty else 100.0 * peak(tire_load),
-        rms_dynamic_tire_load_pct=None if empty else 100.0 * rms(tire_load),
+        peak_tire_unloading_n=[None if v is None else max(0.0, -v) for v in least(tire_force)],
+        max_dynamic_tire_load_pct=percent(peak(tire_load)),
+        rms_dynamic_tire_load_pct=percent(rms(tire_load)),
         rms_force_n=rms(force),
         peak_force_n=peak(force),
-        wheel_lift_off=None if empty else bool(np.min(tire_load) < -1.0),
-        travel_beyond_limit=None if empty else bool(peak(travel) > SUSPENSION_TRAVEL_LIMIT_M),
+        wheel_lift_off=[None if v is None else v < -1.0 for v in least(tire_load)],
     )
-    out["linear_model_valid"] = None if empty else not (out["wheel_lift_off"] or out["travel_beyond_limit"])
-    return {k: _none_if_nan(v) if isinstance(v, float) else v for k, v in out.items()}
+    for i, o in enumerate(out):
+        o.update({k: v[i] for k, v in ride.items()})
+        o.update(comfort[i])
+        o.update({k: v[i] for k, v in figures.items()})
+        o["travel_beyond_limit"] = None if empty else o["max_suspension_travel_m"] > SUSPENSION_TRAVEL_LIMIT_M
+        o["linear_model_valid"] = None if empty else not (o["wheel_lift_off"] or o["travel_beyond_limit"])
+        out[i] = {k: _none_if_nan(v) if isinstance(v, float) else v for k, v in o.items()}
+    return out
+
+
+def _by_road(road_settings: Sequence) -> dict[tuple, list[int]]:
+    """The runs' indices by their road's (plateau, steady frequency), each road asked once."""
+    seen: dict[int, tuple] = {}
+    groups: dict[tuple, list[int]] = {}
+    for i, road in enumerate(road_settings):
+        if id(road) not in seen:
+            seen[id(road)] = (None, None) if road is None else (plateau(road), steady_frequency(road))
+        groups.setdefault(seen[id(road)], []).append(i)
+    return groups
 
 
 LOOP_HEALTH = ("late_steps", "late_steps_pct", "jitter_p99_us", "latency_p50_us", "latency_p99_us", "drift_s",

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 
-from quartercar_analysis.corner_metrics import corner_metrics
-from quartercar_analysis.metrics import STEP_METRICS, loop_health, run_metrics
+from quartercar_analysis.corner_metrics import KEYS as CORNER_KEYS
+from quartercar_analysis.corner_metrics import corner_metrics, linear_peak_tire_forces
+from quartercar_analysis.metrics import STEP_METRICS, loop_health, run_metrics_rows
 from quartercar_analysis.offline import Trajectory
 from quartercar_analysis.parameters_in_force import (
     PARAMETER_CHANGES,
@@ -18,7 +20,7 @@ from quartercar_analysis.parameters_in_force import (
     parameter_timeline,
     per_sample,
 )
-from quartercar_analysis.run import Run, compute_metrics, run_of
+from quartercar_analysis.run import Runs, chunked, compute_metrics, run_of
 from quartercar_analysis.vehicle_metrics import vehicle_metrics
 from quartercar_analysis.vehicle_offline import VehicleTrajectory
 from quartercar_common import contract
@@ -275,28 +277,36 @@ def metrics_of(data: RunData) -> dict:
     return compute_metrics(run_of(data, data.path))
 
 
-# The built-in metrics (entry points quartercar.metrics in setup.py): each a function of a Run (run.py).
-def motion(run: Run) -> dict:
+# The built-in metrics (entry points quartercar.metrics in setup.py): each a function of a Run (run.py), with its
+# chunk form.
+@chunked
+def motion(runs: Runs) -> list[dict]:
     """The body's response, ride comfort, suspension travel, tire and actuator force, and the validity flags;
     a half or full car's body motion and corners too. A diverged run's response figures are None."""
-    data, t = run.data, run.data.trajectory
-    if data.vehicle is not None:
-        out = {"model": data.vehicle.model, **vehicle_metrics(data.vehicle, data.vehicle_params, data.road)}
-    else:
-        out = run_metrics(t.time_s, t.body_displacement_m, t.wheel_displacement_m, t.body_acceleration_mps2,
-                          t.force_n, t.road_m, data.params, data.road, **_tire_in_force(data))
-    out.update(nonlinear_corner(data))
-    diverged = next((e for e in run.events if e.get("event") == "diverged"), None)
-    out["diverged"] = diverged is not None
-    if diverged:  # response figures of an unstable loop mean nothing: say so instead
-        out.update(dict.fromkeys((*STEP_METRICS, "steady_amplitude_ratio")), divergence=diverged.get("message"))
+    out: list = [None] * len(runs)
+    for i, data in enumerate(runs.data):
+        if data.vehicle is not None:
+            out[i] = {"model": data.vehicle.model, **vehicle_metrics(data.vehicle, data.vehicle_params, data.road)}
+    quarter = [i for i, o in enumerate(out) if o is None]
+    if quarter:
+        t, data = runs.trajectory, [runs.data[i] for i in quarter]
+        rows = slice(None) if len(quarter) == len(runs) else quarter
+        signals = (t.body_displacement_m, t.wheel_displacement_m, t.body_acceleration_mps2, t.force_n, t.road_m)
+        for i, values in zip(quarter, run_metrics_rows(t.time_s, *(a[rows] for a in signals), [d.params for d in data],
+                                                       [d.road for d in data], **_tire_in_force(data))):
+            out[i] = values
+    for o, data, corner in zip(out, runs.data, nonlinear_corners(runs)):
+        o.update(corner)
+        diverged = next((e for e in data.events if e.get("event") == "diverged"), None)
+        o["diverged"] = diverged is not None
+        if diverged:  # response figures of an unstable loop mean nothing: say so instead
+            o.update(dict.fromkeys((*STEP_METRICS, "steady_amplitude_ratio")), divergence=diverged.get("message"))
     return out
 
 
 def nonlinear_corner(data: RunData) -> dict:
     """The nonlinear corner's figures (corner_metrics.py): airborne time, tire and stop forces, stop contacts."""
-    started = next((e for e in data.events if e.get("event") == "started"), {})
-    time_step = float(started.get("time_step", data.scenario.get("time_step", 1e-3)))
+    time_step = _time_step(data)
     vehicle = data.vehicle
     if vehicle is not None:
         return corner_metrics(corner_layout(vehicle.model, data.vehicle_params), np.hstack([
@@ -308,22 +318,52 @@ def nonlinear_corner(data: RunData) -> dict:
         t.force_n[:, None], t.road_m[:, None], time_step)
 
 
-def run_length(run: Run) -> dict:
+def nonlinear_corners(runs: Runs) -> list[dict]:
+    """nonlinear_corner of each run of the chunk: the linear quarter cars' together (corner_metrics'
+    linear_peak_tire_forces along the runs), any other run alone."""
+    out = [None] * len(runs)
+    linear: dict[float, list[int]] = {}
+    for i, data in enumerate(runs.data):
+        if data.vehicle is None and not data.params.nonlinear and runs.trajectory.time_s.size > 1:
+            linear.setdefault(_time_step(data), []).append(i)
+        else:
+            out[i] = nonlinear_corner(data)
+    t = runs.trajectory
+    for time_step, rows in linear.items():
+        params = [runs.data[i].params for i in rows]
+        tires = SimpleNamespace(**{name: np.array([[[getattr(p, field)]] for p in params]) for name, field in (
+            ("static_tire_load", "static_tire_load_n"), ("tire_stiffness", "tire_stiffness"),
+            ("tire_damping", "tire_damping"), ("tire_lift_off", "tire_lift_off"))})
+        wheel, rate, road = (a[rows][..., None] for a in (t.wheel_displacement_m, t.wheel_velocity_mps, t.road_m))
+        for i, peak in zip(rows, linear_peak_tire_forces(tires, wheel, rate, road, time_step).tolist()):
+            out[i] = {**dict.fromkeys(CORNER_KEYS), "peak_tire_force_n": peak}
+    return out
+
+
+def _time_step(data: RunData) -> float:
+    started = next((e for e in data.events if e.get("event") == "started"), {})
+    return float(started.get("time_step", data.scenario.get("time_step", 1e-3)))
+
+
+@chunked
+def run_length(runs: Runs) -> list[dict]:
     """steps (recorded), sim_time_s (the plant's steps times the time step) and wall_time_s."""
-    finished = run.data.finished
-    return {"steps": int(run.t.size),
-            "sim_time_s": float(finished.get("steps", run.t.size)) * float(run.data.scenario.get("time_step", 1e-3)),
-            "wall_time_s": finished.get("wall_time_s")}
+    steps = int(runs.trajectory.time_s.size)
+    return [{"steps": steps,
+             "sim_time_s": float(data.finished.get("steps", steps)) * float(data.scenario.get("time_step", 1e-3)),
+             "wall_time_s": data.finished.get("wall_time_s")} for data in runs.data]
 
 
-def timing(run: Run) -> dict:
+@chunked
+def timing(runs: Runs) -> list[dict]:
     """The loop's health as the plant reported it at the end (metrics.loop_health), and the foreign messages."""
-    return {**loop_health(run.data.finished), "foreign_messages": foreign_messages(run.data)}
+    return [{**loop_health(data.finished), "foreign_messages": foreign_messages(data)} for data in runs.data]
 
 
-def topics(run: Run) -> dict:
+@chunked
+def topics(runs: Runs) -> list[dict]:
     """recorded_fraction: per topic, the share of its messages in the file."""
-    return {"recorded_fraction": recorded_fraction(run.data)}
+    return [{"recorded_fraction": recorded_fraction(data)} for data in runs.data]
 
 
 def at_rest(steps: int = 2, time_step: float = 1e-3) -> RunData:
@@ -338,12 +378,14 @@ def at_rest(steps: int = 2, time_step: float = 1e-3) -> RunData:
     return RunData("", trajectory, plant, road, {"time_step": time_step}, metadata=metadata)
 
 
-def _tire_in_force(data: RunData) -> dict:
-    """run_metrics' per-sample tire stiffness and static tire load, for a run whose plant parameters changed."""
-    if not data.params_in_force:
+def _tire_in_force(runs: list[RunData]) -> dict:
+    """run_metrics_rows' per-sample tire stiffness and static tire load (runs, samples), for a chunk with a run whose
+    plant parameters changed."""
+    if not any(data.params_in_force for data in runs):
         return {}
-    n = data.trajectory.time_s.size
-    return {name: per_sample(data.params_in_force, n, name) for name in ("tire_stiffness", "static_tire_load_n")}
+    n = runs[0].trajectory.time_s.size
+    return {name: np.array([per_sample(data.params_in_force or [(0, data.params)], n, name) for data in runs])
+            for name in ("tire_stiffness", "static_tire_load_n")}
 
 
 def foreign_messages(run: RunData) -> int:
@@ -357,6 +399,8 @@ def recorded_fraction(run: RunData) -> dict[str, float | None]:
     """Per topic, the share of its messages that are in the file (None: cannot be told); the recorder's own
     counts where it wrote them, else the plant's topics against the run's steps. A file without the plant's
     end-of-run summary (a recorder that stopped receiving) holds them to the steps its duration asks for."""
+    if not (run.metadata.get(COUNTS_RECORD) or run.message_counts):
+        return {}  # nothing counted: no recording
     plant = _decoded(run.metadata.get("quartercar.parameters.plant", {}))
     steps = run.finished.get("steps")
     if steps is None and plant.get("duration") and plant.get("time_step"):

@@ -14,12 +14,23 @@ Its keys appear in Run.metrics, `quartercar metrics FILE --json`, the study's CS
 metric runs in the order of `metric_functions()` (ours first, then the others' by name) and a later metric's
 key replaces an earlier one's value. A figure that is undefined for a run is None (JSON null), never NaN; a
 metric gives all its keys even for a short run (the study and sweeps take their columns from one).
+
+A metric may also have a chunk form, for the batched engine's thousands of runs: a function of Runs (runs of one
+length, each signal a (runs, steps) array) giving one dict per run, made a metric by `chunked`; the metric of one
+run is then its chunk of one, so there is one computation::
+
+    @chunked
+    def bump_energy(runs: Runs) -> list[dict]:
+        mass = np.array([d.params.sprung_mass for d in runs.data])
+        return [{"body_energy_j": e} for e in (0.5 * mass * np.sum(...)).tolist()]
+
+A metric without one still gives its figures in a batch, computed run by run (Runs.runs).
 """
 from __future__ import annotations
 
 import functools
 import json
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -56,6 +67,39 @@ class Run:
     # What the recording holds beyond the signals (quartercar_analysis.recording_metrics.RunData): the plant's
     # parameters in force, the road as an object, a half or full car's whole trajectory, the recorder's counts.
     data: object = field(default=None, repr=False)
+
+
+@dataclass
+class Runs:
+    """Runs of one length as one chunk, row i run i: what a metric's chunk form reads.
+
+    trajectory: a Trajectory (quartercar_analysis.offline) whose time_s (steps,) is every run's and whose signals
+    are (runs, steps); data: each run's RunData (Run.data: its parameters in force, road, events, ...); runs: each
+    Run, which a batch builds only when asked (a metric with no chunk form); recordings: each Run.recording."""
+
+    trajectory: object
+    data: Sequence
+    runs: Sequence[Run]
+    recordings: Sequence[str | None]
+
+    @classmethod
+    def of(cls, run: Run) -> Runs:
+        """The chunk of one run."""
+        t = run.data.trajectory
+        signals = {name: np.asarray(value)[None] for name, value in vars(t).items() if name != "time_s"}
+        return cls(type(t)(time_s=t.time_s, **signals), [run.data], [run], [run.recording])
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+
+def chunked(chunk_function: Callable[[Runs], list]) -> Callable[[Run], dict]:
+    """The metric whose figures chunk_function(runs) gives for each run of a chunk: of one run, its chunk of one."""
+    @functools.wraps(chunk_function)
+    def metric(run: Run) -> dict:
+        return chunk_function(Runs.of(run))[0]
+    metric.chunk = chunk_function
+    return metric
 
 
 def run_of(data, recording: str | None = None) -> Run:
@@ -96,11 +140,35 @@ def compute_metrics(run: Run) -> dict:
     return out
 
 
-def _evaluated(name: str, function: Callable, run: Run) -> Mapping:
+def compute_chunk_metrics(runs: Runs) -> list[dict]:
+    """compute_metrics of every run of the chunk: a metric's chunk form once, a metric without one run by run."""
+    out = [{} for _ in range(len(runs))]
+    for name, (function, _) in metric_functions().items():
+        chunk = getattr(function, "chunk", None)
+        if chunk is None:
+            rows = [_evaluated(name, function, run) for run in runs.runs]
+        else:
+            rows = _evaluated(name, chunk, runs, len(runs))
+        for values, row in zip(out, rows):
+            values.update(row)
+    return out
+
+
+def _evaluated(name: str, function: Callable, run, rows: int | None = None):
+    """function(run), checked: a mapping of names to values; of a chunk (rows runs), a list of as many."""
     try:
         values = function(run)
     except Exception as error:  # a user's metric: say which one failed, in one line
         raise MetricError(f"metric {name!r} failed: {type(error).__name__}: {error}") from error
+    if rows is not None:
+        if not isinstance(values, Sequence) or len(values) != rows:
+            raise MetricError(f"metric {name!r}'s chunk form must return a list of {rows} dicts, one per run, got "
+                              f"{type(values).__name__}")
+        return [_mapping(name, row) for row in values]
+    return _mapping(name, values)
+
+
+def _mapping(name: str, values) -> Mapping:
     if not isinstance(values, Mapping) or not all(isinstance(k, str) for k in values):
         raise MetricError(f"metric {name!r} must return a dict of names to values, got {type(values).__name__}")
     return values

@@ -14,6 +14,7 @@ F_k = -K z_k with K = (R + G'PG)^-1 (G'P Phi + N').
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,17 +85,33 @@ def design_model(params: QuarterCarParameters, time_step: float) -> tuple[np.nda
 
 def body_acceleration_output(params: QuarterCarParameters) -> tuple[np.ndarray, float]:
     """(C, D) with a1 = C z + D F, read off the plant's physical state space."""
-    a, b, _, _ = physical_state_space(params)
-    return a[1] @ np.linalg.inv(TO_DESIGN_STATE), float(b[1, 0])
+    c, d = body_acceleration_outputs([params])
+    return c[0], float(d[0])
+
+
+def body_acceleration_outputs(params: Sequence[QuarterCarParameters]) -> tuple[np.ndarray, np.ndarray]:
+    """body_acceleration_output of each model: C (n, 4) and D (n,)."""
+    rows = [physical_state_space(p) for p in params]
+    return np.array([a[1] for a, _, _, _ in rows]) @ _FROM_DESIGN_STATE, np.array([b[1, 0] for _, b, _, _ in rows])
+
+
+_FROM_DESIGN_STATE = np.linalg.inv(TO_DESIGN_STATE)
 
 
 def cost_matrices(params: QuarterCarParameters, s: LqrSettings):
-    c, d = body_acceleration_output(params)
-    w_a = s.body_acceleration_weight
-    q = w_a * np.outer(c, c) + np.diag([s.suspension_travel_weight, s.body_velocity_weight,
-                                        s.tire_deflection_weight, s.wheel_velocity_weight])
-    r = np.array([[w_a * d * d + s.force_weight]])
-    n = (w_a * d * c)[:, None]
+    q, r, n = cost_matrices_of([params], [s])
+    return q[0], r[0], n[0]
+
+
+def cost_matrices_of(params: Sequence[QuarterCarParameters], settings: Sequence[LqrSettings]):
+    """cost_matrices of each (model, weights): Q (n, 4, 4), R (n, 1, 1), N (n, 4, 1)."""
+    c, d = body_acceleration_outputs(params)
+    w = np.array([[s.body_acceleration_weight, s.suspension_travel_weight, s.body_velocity_weight,
+                   s.tire_deflection_weight, s.wheel_velocity_weight, s.force_weight] for s in settings])
+    w_a = w[:, 0]
+    q = w_a[:, None, None] * (c[:, :, None] * c[:, None, :]) + w[:, None, 1:5] * np.eye(4)
+    r = (w_a * d * d + w[:, 5])[:, None, None]
+    n = ((w_a * d)[:, None] * c)[:, :, None]
     return q, r, n
 
 
@@ -109,9 +126,17 @@ def design(params: QuarterCarParameters, time_step: float, settings: LqrSettings
 
 def stage_cost(params: QuarterCarParameters, settings: LqrSettings, z: np.ndarray, force: np.ndarray) -> np.ndarray:
     """The design's cost per step for states z (k, 4) and forces (k,), to compare controllers on a run."""
-    q, r, n = cost_matrices(params, settings)
     z, force = np.atleast_2d(z), np.asarray(force, dtype=float)
-    return np.sum((z @ q) * z, axis=1) + 2.0 * force * (z @ n[:, 0]) + r[0, 0] * force ** 2  # z^T Q z a row
+    return stage_costs([params], [settings], np.ascontiguousarray(z.T)[None], force[None])[0]
+
+
+def stage_costs(params: Sequence[QuarterCarParameters], settings: Sequence[LqrSettings], z: np.ndarray,
+                force: np.ndarray) -> np.ndarray:
+    """stage_cost of several runs at once, run i with params[i] and settings[i]: z (runs, 4, k), each state's
+    samples a row, and force (runs, k)."""
+    q, r, n = cost_matrices_of(params, settings)
+    # z^T Q z at each sample
+    return np.sum((q @ z) * z, axis=1) + 2.0 * force * np.sum(n * z, axis=1) + r[:, 0] * force ** 2
 
 
 class LqrController:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import functools
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +21,7 @@ from threadpoolctl import threadpool_limits
 
 from quartercar_analysis.offline import Trajectory, run_direct
 from quartercar_analysis.recording_metrics import RunData
-from quartercar_analysis.run import Run, compute_metrics
+from quartercar_analysis.run import Run, Runs, compute_chunk_metrics
 from quartercar_common import contract
 from quartercar_controller import interface
 from quartercar_controller.lqr import Lqr, LqrController
@@ -36,7 +36,7 @@ from quartercar_plant.vehicles import QuarterCarPlant
 from quartercar_scenario import batched_kernel as kernel
 from quartercar_scenario import scenario as scenarios
 from quartercar_scenario.offline import check_offline, controller_for, outcome_of
-from quartercar_scenario.offline_recording import fields_of, node_parameters
+from quartercar_scenario.offline_recording import fields_of, node_parameter_makers
 from quartercar_scenario.scenario import Scenario, ScenarioError, check_set_name
 from road_profile.preview import PreviewSettings
 from road_profile.roads import parameter_values, pick_road, road_height
@@ -132,7 +132,7 @@ class Batch:
         base = self._resolve({})
         self._base_settings = {QuarterCarParameters: base.params, LoopSettings: base.loop,
                                ActuatorSettings: base.actuator, SensorSettings: base.sensors}
-        with threadpool_limits(1, "blas"):  # see _run_chunk
+        with threadpool_limits(1, "blas"):  # see run
             self.designs = [self._resolve(dict(design)) for design in designs]
         self._roads: dict[tuple, int] = {}
         self._description = scenario.describe()
@@ -174,11 +174,14 @@ class Batch:
         batched = [i for i, d in enumerate(self.designs) if d.batched]
         per_chunk = max(1, CHUNK_BYTES // (8 * kernel.COLUMNS * max(self.steps, 1)))
         buffer = np.empty((min(per_chunk, len(batched)), kernel.COLUMNS, self.steps))
-        for start in range(0, len(batched), per_chunk):
-            chunk = batched[start:start + per_chunk]
-            for i, result in zip(chunk, self._run_chunk([self.designs[i] for i in chunk], buffer, trajectories)):
-                results[i] = result
-                on_design(result)
+        # One BLAS thread: the designs' 8 x 8 matrix exponentials (an LQR's Riccati equation) and the metrics' 4 x 4
+        # products are too small for threads to share, and on a busy machine their waits are most of the time.
+        with threadpool_limits(1, "blas"):
+            for start in range(0, len(batched), per_chunk):
+                chunk = batched[start:start + per_chunk]
+                for i, result in zip(chunk, self._run_chunk([self.designs[i] for i in chunk], buffer, trajectories)):
+                    results[i] = result
+                    on_design(result)
         for i, design in enumerate(self.designs):
             if results[i] is None:
                 results[i] = self._run_alone(design, trajectories)
@@ -193,10 +196,7 @@ class Batch:
         keys = list(dict.fromkeys(d.road_key for d in designs))
         roads = np.array([self._road(key) for key in keys])
         road_of = np.array([keys.index(d.road_key) for d in designs], dtype=np.int64)
-        # The designs' 8 x 8 matrix exponentials (and an LQR's Riccati equation): BLAS threads only wait on matrices
-        # this small, and on a busy machine the waits are most of the time.
-        with threadpool_limits(1, "blas"):
-            rows = np.array([_rows(d.params, dt) for d in designs])
+        rows = np.array([_rows(d.params, dt) for d in designs])
         car = np.array([[d.params.sprung_mass, d.params.unsprung_mass, d.params.suspension_stiffness,
                          d.params.suspension_damping, d.params.tire_damping, float(d.actuator.active)]
                         for d in designs])
@@ -219,13 +219,21 @@ class Batch:
                                steps, out, counts, final)
         wall_s = (time.monotonic() - started) / n
         time_s = np.arange(steps) * (self.dt_ns * 1e-9)  # as a recording's loader gives the step times
-        results = []
-        for d, o, (ran, rejected, clamped), (body, wheel) in zip(designs, out, counts, final):
+        events = [_events(d, int(ran), int(rejected), int(clamped), wall_s, body, wheel, self.steps)
+                  for d, (ran, rejected, clamped), (body, wheel) in zip(designs, counts.tolist(), final.tolist())]
+        results: list[DesignResult | None] = [None] * n
+        lengths: dict[int, list[int]] = {}
+        for i, ran in enumerate(counts[:, 0].tolist()):
+            lengths.setdefault(ran, []).append(i)
+        for ran, rows in lengths.items():  # a chunk of metrics per length: the designs that diverged apart
             # the buffer serves the next chunk: a Run that is returned keeps copies
-            columns = (o[c, :ran].copy() if trajectories else o[c, :ran] for c in range(kernel.COLUMNS))
-            trajectory = Trajectory(time_s[:ran].copy() if trajectories else time_s[:ran], *columns)
-            events = _events(d, ran, int(rejected), int(clamped), wall_s, body, wheel, self.steps)
-            results.append(self._result(d, trajectory, events, trajectories))
+            signals = out[:n, :, :ran] if len(rows) == n else out[rows, :, :ran]
+            if trajectories:
+                signals = signals.copy()
+            chunk = Trajectory(time_s[:ran].copy(), *(signals[:, c] for c in range(kernel.COLUMNS)))
+            for i, result in zip(rows, self._results([designs[i] for i in rows], chunk, [events[i] for i in rows],
+                                                     trajectories)):
+                results[i] = result
         return results
 
     def _run_alone(self, design: Design, trajectories: bool) -> DesignResult:
@@ -237,11 +245,49 @@ class Batch:
 
     def _result(self, design: Design, trajectory: Trajectory, events: list[dict], trajectories: bool,
                 compute_times_s: np.ndarray | None = None) -> DesignResult:
-        run = run_of_trajectory(trajectory, design, self._road_object(design), events, self.scenario,
-                                {**self._description, "sets": {**self.scenario.sets, **design.settings}},
-                                compute_times_s)
-        run.metrics = {**compute_metrics(run), **outcome_of(events), "recording": None}
-        return DesignResult(design.settings, run.metrics, run if trajectories else None)
+        signals = {name: np.asarray(value)[None] for name, value in vars(trajectory).items() if name != "time_s"}
+        return self._results([design], Trajectory(time_s=trajectory.time_s, **signals), [events], trajectories,
+                             [compute_times_s])[0]
+
+    def _results(self, designs: list[Design], chunk: Trajectory, events: list[list[dict]], trajectories: bool,
+                 compute_times_s: list | None = None) -> list[DesignResult]:
+        """The designs' results from their samples (a Trajectory of (designs, steps) signals): every registered
+        metric once over the chunk (compute_chunk_metrics), a Run built only if a metric or the caller asks."""
+        data = []
+        for i, (design, own) in enumerate(zip(designs, events)):
+            trajectory = Trajectory(chunk.time_s, *(value[i] for name, value in vars(chunk).items()
+                                                    if name != "time_s"))
+            data.append(RunData("", trajectory, design.params, self._road_object(design),
+                                {**self._description, "sets": {**self.scenario.sets, **design.settings}}, own,
+                                compute_times_s=None if compute_times_s is None else compute_times_s[i]))
+        runs = _Built(lambda i: run_of_data(data[i], designs[i], self.scenario), len(data))
+        metrics = compute_chunk_metrics(Runs(chunk, data, runs, [None] * len(data)))
+        results = []
+        for i, (design, values) in enumerate(zip(designs, metrics)):
+            values = {**values, **outcome_of(events[i]), "recording": None}
+            run = None
+            if trajectories:
+                run = runs[i]
+                run.metrics, run.parameters = values, dict(run.parameters)
+            results.append(DesignResult(design.settings, values, run))
+        return results
+
+
+class _Built(Sequence):
+    """A sequence whose item i is make(i), made when first asked for."""
+
+    def __init__(self, make: Callable[[int], object], length: int):
+        self._make, self._items = make, [None] * length
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        if self._items[i] is None:
+            self._items[i] = self._make(i)
+        return self._items[i]
 
 
 @functools.cache
@@ -341,15 +387,32 @@ def run_exact(design: Design, scenario: Scenario, road) -> tuple[Trajectory, lis
     return Trajectory(*np.ascontiguousarray(columns)), events, np.array(controller.compute_times_s)
 
 
-def run_of_trajectory(trajectory: Trajectory, design: Design, road, events: list[dict], scenario: Scenario,
-                      description: dict, compute_times_s: np.ndarray | None = None) -> Run:
-    """The Run a recording of this design would load as (recording_metrics.load_run), with no recording."""
-    data = RunData("", trajectory, design.params, road, description, events, compute_times_s=compute_times_s)
-    t = trajectory
-    parameters = node_parameters(scenario, design.values, road, design.controller,
-                                 (design.params, design.loop, design.actuator, design.sensors))
+def run_of_data(data: RunData, design: Design, scenario: Scenario) -> Run:
+    """The Run a recording of this design would load as (recording_metrics.load_run), from its RunData; its
+    parameters a mapping that makes each node's when first read (node_parameters: the controller metric reads one)."""
+    t = data.trajectory
+    parameters = _NodeParameters(node_parameter_makers(scenario, design.values, data.road, design.controller,
+                                                       (design.params, design.loop, design.actuator, design.sensors)))
     return Run({}, t.time_s, t.body_displacement_m, t.wheel_displacement_m, t.road_m, t.force_n, None,
-               t.body_acceleration_mps2, t.command_n, events, parameters, data)
+               t.body_acceleration_mps2, t.command_n, data.events, parameters, data)
+
+
+class _NodeParameters(Mapping):
+    """Node parameters by node name, each node's made when first read."""
+
+    def __init__(self, makers: dict[str, Callable[[], dict]]):
+        self._makers, self._made = makers, {}
+
+    def __getitem__(self, node: str) -> dict:
+        if node not in self._made:
+            self._made[node] = self._makers[node]()
+        return self._made[node]
+
+    def __iter__(self):
+        return iter(self._makers)
+
+    def __len__(self) -> int:
+        return len(self._makers)
 
 
 def sweep_groups(runs: list) -> list[tuple[Scenario, list]]:
@@ -399,4 +462,4 @@ def designs_scenario(common: dict) -> Scenario:
                     sets=dict(common.get("set") or {}))
 
 
-__all__ = ["Batch", "DesignResult", "designs_scenario", "run_exact", "run_of_trajectory"]
+__all__ = ["Batch", "DesignResult", "designs_scenario", "run_exact", "run_of_data"]

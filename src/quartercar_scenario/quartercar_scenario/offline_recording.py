@@ -103,14 +103,20 @@ class RecordingTransport(DirectTransport):
 def node_parameters(scenario: Scenario, sets: dict, road, controller, plant_settings: tuple) -> dict:
     """Each node's parameters at its start, by node name, as the nodes of a node run would declare them: the road's,
     the controller's (offline.controller_for's) and the plant's (plant_settings: its settings objects)."""
+    return {name: make() for name, make in node_parameter_makers(scenario, sets, road, controller,
+                                                                  plant_settings).items()}
+
+
+def node_parameter_makers(scenario: Scenario, sets: dict, road, controller, plant_settings: tuple) -> dict:
+    """node_parameters' nodes, each one's dict made when its function is called (a batch asks for few of them)."""
     return {
-        "road": {"profile": scenario.profile, **fields_of(road.parameters), **fields_of(PreviewSettings.pick(sets)),
-                 "mode": "lockstep",
-                 "time_step": scenario.time_step, "track": ""},
-        Scenario.node_name(scenario.controller): {
+        "road": lambda: {"profile": scenario.profile, **fields_of(road.parameters),
+                         **fields_of(PreviewSettings.pick(sets)), "mode": "lockstep", "time_step": scenario.time_step,
+                         "track": ""},
+        Scenario.node_name(scenario.controller): lambda: {
             **fields_of(controller.parameters), "controller": scenario.controller,
             "corner": "", "control_period": float(sets.get("control_period", 0.0)), "time_step": scenario.time_step},
-        "plant": {k: v for settings in (*plant_settings, _MODEL) for k, v in fields_of(settings).items()},
+        "plant": lambda: {k: v for settings in (*plant_settings, _MODEL) for k, v in fields_of(settings).items()},
     }
 
 
