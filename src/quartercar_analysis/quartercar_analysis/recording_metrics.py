@@ -334,7 +334,8 @@ def nonlinear_corners(runs: Runs) -> list[dict]:
         tires = SimpleNamespace(**{name: np.array([[[getattr(p, field)]] for p in params]) for name, field in (
             ("static_tire_load", "static_tire_load_n"), ("tire_stiffness", "tire_stiffness"),
             ("tire_damping", "tire_damping"), ("tire_lift_off", "tire_lift_off"))})
-        wheel, rate, road = (a[rows][..., None] for a in (t.wheel_displacement_m, t.wheel_velocity_mps, t.road_m))
+        picked = slice(None) if len(rows) == len(runs) else rows
+        wheel, rate, road = (a[picked, :, None] for a in (t.wheel_displacement_m, t.wheel_velocity_mps, t.road_m))
         for i, peak in zip(rows, linear_peak_tire_forces(tires, wheel, rate, road, time_step).tolist()):
             out[i] = {**dict.fromkeys(CORNER_KEYS), "peak_tire_force_n": peak}
     return out

@@ -169,7 +169,7 @@ def _evaluated(name: str, function: Callable, run, rows: int | None = None):
 
 
 def _mapping(name: str, values) -> Mapping:
-    if not isinstance(values, Mapping) or not all(isinstance(k, str) for k in values):
+    if not isinstance(values, Mapping) or not all(map(str.__instancecheck__, values)):
         raise MetricError(f"metric {name!r} must return a dict of names to values, got {type(values).__name__}")
     return values
 

@@ -135,8 +135,8 @@ def stage_costs(params: Sequence[QuarterCarParameters], settings: Sequence[LqrSe
     """stage_cost of several runs at once, run i with params[i] and settings[i]: z (runs, 4, k), each state's
     samples a row, and force (runs, k)."""
     q, r, n = cost_matrices_of(params, settings)
-    # z^T Q z at each sample
-    return np.sum((q @ z) * z, axis=1) + 2.0 * force * np.sum(n * z, axis=1) + r[:, 0] * force ** 2
+    products = np.concatenate([q, n.transpose(0, 2, 1)], axis=1) @ z  # Q z and N' z of each sample, one product
+    return np.einsum("nik,nik->nk", products[:, :4], z) + force * (2.0 * products[:, 4] + r[:, 0] * force)
 
 
 class LqrController:

@@ -11,6 +11,7 @@ as its chunk ends, so memory stays bounded whatever the number of designs.
 """
 from __future__ import annotations
 
+import copy
 import functools
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -23,6 +24,7 @@ from quartercar_analysis.offline import Trajectory, run_direct
 from quartercar_analysis.recording_metrics import RunData
 from quartercar_analysis.run import Run, Runs, compute_chunk_metrics
 from quartercar_common import contract
+from quartercar_common.settings import Settings
 from quartercar_controller import interface
 from quartercar_controller.lqr import Lqr, LqrController
 from quartercar_controller.passive import PassiveController
@@ -142,9 +144,10 @@ class Batch:
         scenario = self.scenario
 
         def settings(cls, extra=()):  # the scenario's own unless the design changes one of them
-            if self._base_settings is not None and not _names(cls).intersection(design):
-                return self._base_settings[cls]
-            return cls.pick({**values, **dict(extra)})
+            if self._base_settings is None or (cls.__post_init__ is not Settings.__post_init__
+                                               and _names(cls).intersection(design)):
+                return cls.pick({**values, **dict(extra)})  # rules across its fields: made anew
+            return _varied(self._base_settings[cls], design)
         try:
             return Design(design, values, settings(QuarterCarParameters),
                           settings(LoopSettings, (("time_step", scenario.time_step), ("duration", scenario.duration))),
@@ -293,6 +296,20 @@ class _Built(Sequence):
 @functools.cache
 def _names(cls: type) -> frozenset[str]:
     return frozenset(cls.names())
+
+
+def _varied(base, design: dict):
+    """base (a Settings instance whose class has no rule across its fields) with the design's values of its fields:
+    each checked by its own spec, as a new instance would (the base's were already)."""
+    cls = type(base)
+    own = {k: v for k, v in design.items() if k in _names(cls)}
+    if not own:
+        return base
+    varied = copy.copy(base)
+    for spec in cls.specs():
+        if spec.name in own:
+            object.__setattr__(varied, spec.name, spec.check(own[spec.name], cls.error))
+    return varied
 
 
 @functools.lru_cache(maxsize=4096)
