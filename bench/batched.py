@@ -61,20 +61,21 @@ def measure_batch(n: int = 2000, duration: float = 5.0, checked: int = 5) -> dic
 
     designs = random_designs(n)
     common = {"profile": "iso8608", "controller": "pid", "duration": duration, "set": {"road_class": "C"}}
-    quartercar.simulate_batch(designs[:2], **common)  # the compiled loop from numba's cache, the road's samples
+    loop = batched.compiled_loop()  # numba, and the compiled loop from its cache: once a process
+    quartercar.simulate_batch(designs[:2], **common)  # the road's samples
     kernel_s = [0.0]
-    run_designs = batched.kernel.run_designs
+    run_designs = loop.run_designs
 
     def timed(*args):
         t = time.perf_counter()
         run_designs(*args)
         kernel_s[0] += time.perf_counter() - t
-    batched.kernel.run_designs = timed
+    loop.run_designs = timed
     cpu, t = time.process_time(), time.perf_counter()
     try:
         results = quartercar.simulate_batch(designs, **common)
     finally:
-        batched.kernel.run_designs = run_designs
+        loop.run_designs = run_designs
     wall, cpu = time.perf_counter() - t, time.process_time() - cpu
     steps = int(round(duration / 1e-3))
     road = batched._road_samples("iso8608", (("road_class", "C"),), 1_000_000, steps)  # the batch's own
@@ -122,15 +123,36 @@ def measure_optimize(designs: int = 4000, duration: float = 10.0) -> dict:
             "loadavg": os.getloadavg()}
 
 
-def measure_single(duration: float = 60.0) -> dict:
-    import quartercar
+QUICKSTART = """
+import time
+started = time.perf_counter()
+import quartercar
+run = quartercar.simulate(profile="step", controller="pid", duration=5.0)
+import sys
+print(time.perf_counter() - started, "numba" in sys.modules)
+"""
 
+
+def measure_single(duration: float = 60.0) -> dict:
+    """The offline single run once the compiled loop is loaded (a process's later runs), and the README's Python
+    quickstart (a 5 s run, below the batch size that loads numba) in a fresh process, imports included."""
+    import subprocess
+
+    import quartercar
+    from quartercar_scenario import batched
+
+    batched.compiled_loop()
     quartercar.simulate(profile="step", controller="pid", duration=1.0)
     cpu, t = time.process_time(), time.perf_counter()
     run = quartercar.simulate(profile="step", controller="pid", duration=duration)
     wall, cpu = time.perf_counter() - t, time.process_time() - cpu
+    fresh = [subprocess.run([sys.executable, "-c", QUICKSTART], capture_output=True, text=True, check=True
+                            ).stdout.split() for _ in range(3)]
     return {"duration_s": duration, "wall_s": wall, "cpu_s": cpu, "steps_per_s": run.t.size / wall,
-            "steps_per_cpu_s": run.t.size / cpu, "recording": run.recording, "loadavg": os.getloadavg()}
+            "steps_per_cpu_s": run.t.size / cpu, "recording": run.recording,
+            "quickstart_s": [float(s) for s, _ in fresh],
+            "quickstart_imports_numba": any(n == "True" for _, n in fresh),
+            "loadavg": os.getloadavg()}
 
 
 def rows(result: dict) -> list[tuple[str, object, bool | None, str]]:
@@ -151,6 +173,8 @@ def rows(result: dict) -> list[tuple[str, object, bool | None, str]]:
          o["front_dominated"] == o["front_infeasible"] == 0 and o["rerun_difference"] <= 1e-9, ""),
         (f"offline single run, PID car {s['duration_s']:g} s, no recording: steps/s >= 250,000", s["steps_per_s"],
          s["steps_per_s"] >= 250e3 and s["recording"] is None, ""),
+        ("README's Python quickstart (5 s PID run) in a fresh process, imports included, best of 3: numba not imported",
+         f"{min(s['quickstart_s']):.2f} s", not s["quickstart_imports_numba"], ""),
         ("CPU time: simulate_batch s / the single run's steps per CPU s (report: the wall times follow the load)",
          f"{b['cpu_s']:.2f} / {s['steps_per_cpu_s']:,.0f}", None, ""),
     ]

@@ -1,8 +1,11 @@
 """The batched engine (quartercar_scenario.batched) against one-at-a-time offline runs: the same metrics and the
 same trajectories for every controller it steps itself, the ones it runs design by design, a design that
-diverges, and whatever the chunks; quartercar.simulate without output records nothing and gives the same Run."""
+diverges, and whatever the chunks; quartercar.simulate without output records nothing and gives the same Run; a
+process's first small batches run on the plant's own engine with the same numbers, and without importing numba."""
 import math
 import os
+import subprocess
+import sys
 import tempfile
 
 import numpy as np
@@ -11,6 +14,8 @@ import pytest
 import quartercar
 from quartercar_scenario import batched
 from quartercar_scenario.scenario import ScenarioError
+
+batched.compiled_loop()  # every batch here on the compiled loop, however small (numba once loaded stays)
 
 # a recording's and a clock's own (the compiled loop hosts no controller to time)
 TIMINGS = {"wall_time_s", "steps_per_s", "recorded_fraction", "recording", "controller_compute_p50_us",
@@ -157,7 +162,36 @@ def test_a_subclass_that_changes_a_built_in_law_is_not_taken_for_it():
         def desired_force(self, body_velocity, wheel_velocity):
             return 2.0 * super().desired_force(body_velocity, wheel_velocity)
 
-    assert batched._kind(Hosted(PiController, PiController.Parameters(), 1e-3)) == batched.kernel.KIND_PID
+    assert batched._kind(Hosted(PiController, PiController.Parameters(), 1e-3)) == batched.layout.KIND_PID
     assert batched._kind(Hosted(Doubled, PidSettings(), 1e-3)) is None
-    assert batched._kind(Hosted(SkyhookController, SkyhookController.Parameters(), 1e-3)) == batched.kernel.KIND_HOOK
+    assert batched._kind(Hosted(SkyhookController, SkyhookController.Parameters(), 1e-3)) == batched.layout.KIND_HOOK
     assert batched._kind(Hosted(Louder, SkyhookController.Parameters(), 1e-3)) is None
+
+
+def test_the_plant_engine_gives_a_small_batch_the_compiled_loops_numbers(monkeypatch):
+    common = {"profile": "iso8608", "controller": "pid", "duration": 1.0, "set": {"road_class": "C"}}
+    designs = [{"suspension_stiffness": 15e3, "kp": 2000.0, "kd": 400.0}, {"output_limit": 80.0, "ki": 9e3}]
+    compiled = quartercar.simulate_batch(designs, trajectories=True, **common)
+    monkeypatch.setattr(batched, "_compiled_loop_pays", lambda car_steps: False)
+    alone = quartercar.simulate_batch(designs, trajectories=True, **common)
+    for a, b in zip(compiled, alone):
+        for name in ("t", "body", "wheel", "road", "force", "body_acceleration"):
+            np.testing.assert_array_equal(getattr(a.run, name), getattr(b.run, name), err_msg=name)
+        assert {k: v for k, v in a.metrics.items() if k not in TIMINGS} == \
+               {k: v for k, v in b.metrics.items() if k not in TIMINGS}
+    # the plant's engine hosts the controller, and times it
+    assert compiled[0].metrics["controller_compute_p50_us"] is None
+    assert alone[0].metrics["controller_compute_p50_us"] > 0
+
+
+def test_a_short_run_does_not_import_numba_and_a_large_batch_does():
+    script = """
+import sys, quartercar
+run = quartercar.simulate(profile="step", controller="pid", duration=2.0)
+assert run.metrics["steps"] == 2000 and "numba" not in sys.modules, sorted(m for m in sys.modules if "numba" in m)[:3]
+results = quartercar.simulate_batch([{"kp": 100.0 * i} for i in range(30)], profile="step", duration=2.0)
+assert "numba" in sys.modules and results[0].metrics["controller_compute_p50_us"] is None
+print("ok")
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-2000:]

@@ -13,7 +13,10 @@ from quartercar_analysis.comfort import wk_sos
 from quartercar_analysis.metrics import run_metrics, run_metrics_rows
 from quartercar_analysis.run import Runs, chunked, compute_metrics
 from quartercar_plant.model import STANDARD_GRAVITY, QuarterCarParameters
+from quartercar_scenario import batched
 from road_profile.roads import pick_road
+
+batched.compiled_loop()  # the designs in chunks however few (a process's first small batches run one by one)
 
 COMMON = {"profile": "iso8608", "controller": "pid", "duration": 1.5, "set": {"road_class": "C"}}
 DESIGNS = [{"suspension_stiffness": 12e3, "suspension_damping": 700.0, "kp": 4000.0, "ki": 2e4, "kd": 300.0},

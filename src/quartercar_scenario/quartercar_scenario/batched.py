@@ -5,14 +5,17 @@ gains, the road's seed, ...) over the scenario's own. Every design runs the offl
 (`quartercar simulate --engine offline`, stopped where it diverges): the built-in passive, PID, hook and LQR
 controllers in the compiled loop of batched_kernel.py, in chunks of designs whose samples take at most
 CHUNK_BYTES; any other design (another controller, the sensor model, the nonlinear corner: tire lift-off, stops,
-rebound damping) design by design on the plant's own engine, exact and slower.
-Each design's metrics are the registered ones (quartercar_analysis.run.compute_metrics) of its Run, computed
-as its chunk ends, so memory stays bounded whatever the number of designs.
+rebound damping) design by design on the plant's own engine, exact and slower. So do all designs of a process's
+first small batches (COMPILED_LOOP_CAR_STEPS), which would not pay for loading numba.
+Each design's metrics are the registered ones (quartercar_analysis.run), computed once over each chunk as it ends
+(compute_chunk_metrics), so memory stays bounded whatever the number of designs.
 """
 from __future__ import annotations
 
 import copy
 import functools
+import importlib
+import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -35,7 +38,7 @@ from quartercar_plant.model import QuarterCarParameters, discretize
 from quartercar_plant.sensors import SensorSettings
 from quartercar_plant.stepping import LoopSettings
 from quartercar_plant.vehicles import QuarterCarPlant
-from quartercar_scenario import batched_kernel as kernel
+from quartercar_scenario import batched_layout as layout
 from quartercar_scenario import scenario as scenarios
 from quartercar_scenario.offline import check_offline, controller_for, outcome_of
 from quartercar_scenario.offline_recording import fields_of, node_parameter_makers
@@ -45,8 +48,9 @@ from road_profile.roads import parameter_values, pick_road, road_height
 from road_profile.sampling import BlockSampler
 
 # The samples of one chunk of designs, kept until its metrics are computed; one buffer for every chunk of a run, so
-# its pages are touched once (a fresh buffer per chunk costs its page faults each time).
-CHUNK_BYTES = 16 * 2**20
+# its pages are touched once (a fresh buffer per chunk costs its page faults each time). The metrics pass over a
+# chunk's samples some fifty times: a chunk that stays in the caches is faster than a larger one.
+CHUNK_BYTES = 4 * 2**20
 HOOK_LAWS = (HybridController.desired_force, SkyhookController.desired_force, GroundhookController.desired_force)
 
 
@@ -84,14 +88,14 @@ def _kind(hosted) -> int | None:
     built-in's law included), which then runs design by design."""
     c = type(hosted.controller)
     if issubclass(c, PidController) and (c.command, c.update) == (PidController.command, PidController.update):
-        return kernel.KIND_PID
+        return layout.KIND_PID
     hook = (HybridController.command, HybridController.update)
     if issubclass(c, HybridController) and (c.command, c.update) == hook and c.desired_force in HOOK_LAWS:
-        return kernel.KIND_HOOK
+        return layout.KIND_HOOK
     if c is Lqr and type(hosted.controller.core) is LqrController:
-        return kernel.KIND_LQR
+        return layout.KIND_LQR
     if issubclass(c, PassiveController) and c.command is PassiveController.command:
-        return kernel.KIND_PASSIVE
+        return layout.KIND_PASSIVE
     return None
 
 
@@ -100,12 +104,12 @@ def _gains(hosted) -> list[float]:
     c = hosted.controller
     if isinstance(c, PidController):
         s = c.settings
-        return [s.kp, s.ki, s.kd, s.derivative_filter, s.output_limit, kernel.ANTI_WINDUP[s.anti_windup],
-                s.back_calculation_gain, kernel.MEASUREMENT[s.measurement], s.setpoint, c.time_step]
+        return [s.kp, s.ki, s.kd, s.derivative_filter, s.output_limit, layout.ANTI_WINDUP[s.anti_windup],
+                s.back_calculation_gain, layout.MEASUREMENT[s.measurement], s.setpoint, c.time_step]
     if isinstance(c, HybridController):
         s = c.settings
         form = ("hybrid", "skyhook", "groundhook")[HOOK_LAWS.index(type(c).desired_force)]
-        return [kernel.HOOK_FORM[form], getattr(s, "sky_damping", 0.0), getattr(s, "ground_damping", 0.0),
+        return [layout.HOOK_FORM[form], getattr(s, "sky_damping", 0.0), getattr(s, "ground_damping", 0.0),
                 getattr(s, "blend", 0.0), float(s.semi_active), s.semi_active_max_damping, s.output_limit]
     if isinstance(c, Lqr):
         return [*map(float, c.core.gain), c.core.settings.output_limit]
@@ -175,8 +179,10 @@ class Batch:
         """Every design's result, in the designs' order; on_design sees each as it is done (a progress bar)."""
         results: list[DesignResult | None] = [None] * len(self.designs)
         batched = [i for i, d in enumerate(self.designs) if d.batched]
-        per_chunk = max(1, CHUNK_BYTES // (8 * kernel.COLUMNS * max(self.steps, 1)))
-        buffer = np.empty((min(per_chunk, len(batched)), kernel.COLUMNS, self.steps))
+        if not _compiled_loop_pays(len(batched) * self.steps):
+            batched = []  # the plant's own engine, below: the same numbers
+        per_chunk = max(1, CHUNK_BYTES // (8 * layout.COLUMNS * max(self.steps, 1)))
+        buffer = np.empty((min(per_chunk, len(batched)), layout.COLUMNS, self.steps))
         # One BLAS thread: the designs' 8 x 8 matrix exponentials (an LQR's Riccati equation) and the metrics' 4 x 4
         # products are too small for threads to share, and on a busy machine their waits are most of the time.
         with threadpool_limits(1, "blas"):
@@ -204,7 +210,7 @@ class Batch:
                          d.params.suspension_damping, d.params.tire_damping, float(d.actuator.active)]
                         for d in designs])
         kind = np.array([_kind(d.controller) for d in designs], dtype=np.int64)
-        gains = np.zeros((n, kernel.GAIN_COLUMNS))
+        gains = np.zeros((n, layout.GAIN_COLUMNS))
         for row, d in zip(gains, designs):
             values = _gains(d.controller)
             row[:len(values)] = values
@@ -218,8 +224,8 @@ class Batch:
         final = np.zeros((n, 2))
         started = time.monotonic()
         with np.errstate(all="ignore"):
-            kernel.run_designs(rows, car, kind, gains, period_ns, actuator, loop, roads, road_of, self.dt_ns, dt,
-                               steps, out, counts, final)
+            compiled_loop().run_designs(rows, car, kind, gains, period_ns, actuator, loop, roads, road_of, self.dt_ns,
+                                        dt, steps, out, counts, final)
         wall_s = (time.monotonic() - started) / n
         time_s = np.arange(steps) * (self.dt_ns * 1e-9)  # as a recording's loader gives the step times
         events = [_events(d, int(ran), int(rejected), int(clamped), wall_s, body, wheel, self.steps)
@@ -233,7 +239,7 @@ class Batch:
             signals = out[:n, :, :ran] if len(rows) == n else out[rows, :, :ran]
             if trajectories:
                 signals = signals.copy()
-            chunk = Trajectory(time_s[:ran].copy(), *(signals[:, c] for c in range(kernel.COLUMNS)))
+            chunk = Trajectory(time_s[:ran].copy(), *(signals[:, c] for c in range(layout.COLUMNS)))
             for i, result in zip(rows, self._results([designs[i] for i in rows], chunk, [events[i] for i in rows],
                                                      trajectories)):
                 results[i] = result
@@ -291,6 +297,30 @@ class _Built(Sequence):
         if self._items[i] is None:
             self._items[i] = self._make(i)
         return self._items[i]
+
+
+# The compiled loop's first use in a process imports numba and loads the loop from numba's cache (most of a second).
+# Until the car-steps run without it, a batch's own included, reach what that costs on the plant's own engine,
+# designs run there (the same numbers); then it is loaded, once (rent or buy: never much more than twice the
+# cheaper choice). A short single run (quartercar.simulate) thus never imports numba.
+COMPILED_LOOP_CAR_STEPS = 60_000
+_uncompiled_car_steps = 0
+
+
+def _compiled_loop_pays(car_steps: int) -> bool:
+    global _uncompiled_car_steps
+    if car_steps == 0 or _KERNEL in sys.modules or _uncompiled_car_steps + car_steps >= COMPILED_LOOP_CAR_STEPS:
+        return True
+    _uncompiled_car_steps += car_steps
+    return False
+
+
+_KERNEL = "quartercar_scenario.batched_kernel"
+
+
+def compiled_loop():
+    """The compiled loop's module (batched_kernel.py), numba imported with it on first use."""
+    return importlib.import_module(_KERNEL)
 
 
 @functools.cache
@@ -384,7 +414,7 @@ def run_exact(design: Design, scenario: Scenario, road) -> tuple[Trajectory, lis
         x1, v1, x2, v2 = car.physical_state
         acceleration = car.body_acceleration()
         if not modelled:  # as batched_kernel: the IMU's reading, which carries gravity
-            acceleration = (acceleration + kernel.STANDARD_GRAVITY) - kernel.STANDARD_GRAVITY
+            acceleration = (acceleration + layout.STANDARD_GRAVITY) - layout.STANDARD_GRAVITY
         rows.append((time_ns // dt_ns, x1, x2, v1, v2, acceleration, car.applied_force, commands[0], car.road_height))
 
     controller = controller_for(scenario.controller, design.values, scenario.time_step)

@@ -5,7 +5,7 @@ Every operation is the one the single-run code does, in the same order (the plan
 actuator, the ControlSchedule's grid, each controller's update law), so a design's trajectory is the offline run's
 to the last bit; numba compiles without fastmath, so nothing is reassociated or fused. Controllers:
 passive (KIND_PASSIVE), PID (pid.py, KIND_PID), the hook family (skyhook.py, KIND_HOOK) and LQR (lqr.py, KIND_LQR),
-each with its settings in one row of `gains` (the layouts below, filled by batched.py).
+each with its settings in one row of `gains` (batched_layout.py's layouts, filled by batched.py).
 """
 from __future__ import annotations
 
@@ -13,19 +13,20 @@ import math
 
 import numba
 
-from quartercar_plant.model import STANDARD_GRAVITY
-
-KIND_PASSIVE, KIND_PID, KIND_HOOK, KIND_LQR = 0, 1, 2, 3
-# gains columns: passive [force]; PID [kp, ki, kd, filter N, limit, anti-windup, back-calculation gain,
-# measurement, setpoint, dt]; hook [form, c_sky, c_ground, blend, semi_active, max damping, limit];
-# LQR [k0, k1, k2, k3, limit].
-GAIN_COLUMNS = 10
-ANTI_WINDUP = {"clamping": 0, "back_calculation": 1, "none": 2}
-MEASUREMENT = {"body_displacement": 0, "suspension_deflection": 1}
-HOOK_FORM = {"hybrid": 0, "skyhook": 1, "groundhook": 2}
-# Trajectory columns, as quartercar_analysis.offline.Trajectory's after its time.
-BODY, WHEEL, BODY_VELOCITY, WHEEL_VELOCITY, ACCELERATION, FORCE, COMMAND, ROAD = range(8)
-COLUMNS = 8
+from quartercar_scenario.batched_layout import (
+    ACCELERATION,
+    BODY,
+    BODY_VELOCITY,
+    COMMAND,
+    FORCE,
+    KIND_HOOK,
+    KIND_LQR,
+    KIND_PID,
+    ROAD,
+    STANDARD_GRAVITY,
+    WHEEL,
+    WHEEL_VELOCITY,
+)
 
 
 @numba.njit(cache=True, inline="always")
@@ -83,13 +84,13 @@ def _hook(g, v1, v2):
 @numba.njit(cache=True, inline="always")
 def _command(kind, g, state, x1, x2, v1, v2, x3):
     """The controller's force, and its new state (the PID's; the others have none)."""
-    if kind == 1:
+    if kind == KIND_PID:
         return _pid(g, state, x1, x2)
-    if kind == 2:
+    if kind == KIND_HOOK:
         return _hook(g, v1, v2), state
-    if kind == 3:
+    if kind == KIND_LQR:
         return _clip(-(g[0] * (x1 - x2) + g[1] * v1 + g[2] * (x2 - x3) + g[3] * v2), g[4]), state
-    return g[0], state
+    return g[0], state  # KIND_PASSIVE
 
 
 @numba.njit(cache=True, inline="always")
