@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -71,12 +72,14 @@ def measure_batch(n: int = 2000, duration: float = 5.0, checked: int = 5) -> dic
         run_designs(*args)
         kernel_s[0] += time.perf_counter() - t
     loop.run_designs = timed
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     cpu, t = time.process_time(), time.perf_counter()
     try:
         results = quartercar.simulate_batch(designs, **common)
     finally:
         loop.run_designs = run_designs
     wall, cpu = time.perf_counter() - t, time.process_time() - cpu
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults
     steps = int(round(duration / 1e-3))
     road = batched._road_samples("iso8608", (("road_class", "C"),), 1_000_000, steps)  # the batch's own
     plain_n = min(n, 1000)
@@ -90,6 +93,7 @@ def measure_batch(n: int = 2000, duration: float = 5.0, checked: int = 5) -> dic
                 a, b = alone.metrics[key], results[i].metrics[key]
                 worst = max(worst, abs(a - b) / max(1.0, abs(a)))
     return {"designs": n, "duration_s": duration, "wall_s": wall, "cpu_s": cpu, "kernel_s": kernel_s[0],
+            "page_faults": faults,
             "car_steps_per_s": n * steps / wall, "kernel_car_steps_per_s": n * steps / kernel_s[0],
             "plain_numpy_designs": plain_n, "plain_numpy_car_steps_per_s": plain_n * steps / plain,
             "checked_designs": checked, "worst_metric_difference": worst, "loadavg": os.getloadavg()}
@@ -177,6 +181,8 @@ def rows(result: dict) -> list[tuple[str, object, bool | None, str]]:
          f"{min(s['quickstart_s']):.2f} s", not s["quickstart_imports_numba"], ""),
         ("CPU time: simulate_batch s / the single run's steps per CPU s (report: the wall times follow the load)",
          f"{b['cpu_s']:.2f} / {s['steps_per_cpu_s']:,.0f}", None, ""),
+        ("simulate_batch: the compiled loop's share of its wall time / its minor page faults (report)",
+         f"{b['kernel_s'] / b['wall_s']:.0%} / {b['page_faults']:,}", None, ""),
     ]
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import copy
 import functools
 import importlib
+import math
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -182,7 +183,9 @@ class Batch:
         if not _compiled_loop_pays(len(batched) * self.steps):
             batched = []  # the plant's own engine, below: the same numbers
         per_chunk = max(1, CHUNK_BYTES // (8 * layout.COLUMNS * max(self.steps, 1)))
-        buffer = np.empty((min(per_chunk, len(batched)), layout.COLUMNS, self.steps))
+        shape = (min(per_chunk, len(batched)), layout.COLUMNS, self.steps)
+        _reuse_freed_memory(max(CHUNK_BYTES, 8 * math.prod(shape)))
+        buffer = np.empty(shape)
         # One BLAS thread: the designs' 8 x 8 matrix exponentials (an LQR's Riccati equation) and the metrics' 4 x 4
         # products are too small for threads to share, and on a busy machine their waits are most of the time.
         with threadpool_limits(1, "blas"):
@@ -321,6 +324,14 @@ _KERNEL = "quartercar_scenario.batched_kernel"
 def compiled_loop():
     """The compiled loop's module (batched_kernel.py), numba imported with it on first use."""
     return importlib.import_module(_KERNEL)
+
+
+def _reuse_freed_memory(size: int) -> None:
+    """Let blocks up to `size` bytes be reused once freed. glibc serves a block above its mmap threshold (128 KiB at
+    first) by a fresh mapping, faulted in page by page on every use, until a freed mapped block raises the threshold
+    to its size (mallopt(3)); a chunk's metrics make many such temporaries, and their faults cost the first batch
+    of a process most of its metrics' time. An untouched block costs nothing to make and free."""
+    np.empty(size, dtype=np.uint8)
 
 
 @functools.cache
