@@ -177,11 +177,10 @@ def test_the_plant_engine_gives_a_small_batch_the_compiled_loops_numbers(monkeyp
     for a, b in zip(compiled, alone):
         for name in ("t", "body", "wheel", "road", "force", "body_acceleration"):
             np.testing.assert_array_equal(getattr(a.run, name), getattr(b.run, name), err_msg=name)
-        assert {k: v for k, v in a.metrics.items() if k not in TIMINGS} == \
-               {k: v for k, v in b.metrics.items() if k not in TIMINGS}
-    # the plant's engine hosts the controller, and times it
-    assert compiled[0].metrics["controller_compute_p50_us"] is None
-    assert alone[0].metrics["controller_compute_p50_us"] > 0
+        clock = {"wall_time_s", "steps_per_s"}  # all the two differ in
+        assert {k: v for k, v in a.metrics.items() if k not in clock} == \
+               {k: v for k, v in b.metrics.items() if k not in clock}
+    assert alone[0].metrics["controller_compute_p50_us"] is None  # untimed, as the compiled loop
 
 
 def test_a_short_run_does_not_import_numba_and_a_large_batch_does():

@@ -180,7 +180,8 @@ class Batch:
         """Every design's result, in the designs' order; on_design sees each as it is done (a progress bar)."""
         results: list[DesignResult | None] = [None] * len(self.designs)
         batched = [i for i, d in enumerate(self.designs) if d.batched]
-        if not _compiled_loop_pays(len(batched) * self.steps):
+        standing_in = not _compiled_loop_pays(len(batched) * self.steps)
+        if standing_in:
             batched = []  # the plant's own engine, below: the same numbers
         per_chunk = max(1, CHUNK_BYTES // (8 * layout.COLUMNS * max(self.steps, 1)))
         shape = (min(per_chunk, len(batched)), layout.COLUMNS, self.steps)
@@ -196,7 +197,7 @@ class Batch:
                     on_design(result)
         for i, design in enumerate(self.designs):
             if results[i] is None:
-                results[i] = self._run_alone(design, trajectories)
+                results[i] = self._run_alone(design, trajectories, timed=not (standing_in and design.batched))
                 on_design(results[i])
         return results
 
@@ -248,9 +249,11 @@ class Batch:
                 results[i] = result
         return results
 
-    def _run_alone(self, design: Design, trajectories: bool) -> DesignResult:
+    def _run_alone(self, design: Design, trajectories: bool, timed: bool = True) -> DesignResult:
+        """The design on the plant's own engine; untimed (no controller compute times, as the compiled loop gives
+        none) where it stands in for the compiled loop, so a design's figures do not depend on which ran it."""
         trajectory, events, compute_times_s = run_exact(design, self.scenario, self._road_object(design))
-        return self._result(design, trajectory, events, trajectories, compute_times_s)
+        return self._result(design, trajectory, events, trajectories, compute_times_s if timed else None)
 
     def _road_object(self, design: Design):
         return _road_object(self.scenario.profile, design.road_key)
