@@ -2,7 +2,8 @@
 
 - controller_compute_p50_us, controller_compute_p99_us: percentiles of the wall time the controller took for each
   force it computed, as its host measured it (/actuator/compute_time; offline: the offline engine's host); None
-  for a recording without them and for the designs the batched engine steps in its compiled loop.
+  for a recording without them and for the designs of the batched engine's compiled loop (stepped by it, or by the
+  plant's engine in its stead).
 - control_cost: the mean over the run of the LQR's cost per step (lqr.stage_cost), the weighted sum the LQR, the LQ
   preview and the MPC minimize, with the weights of the run's controller where it has them (the LQR's defaults
   otherwise, so every controller of a study is scored alike), on the true state and the applied force.
@@ -52,13 +53,14 @@ def _weights(values: tuple) -> LqrSettings:
 
 @chunked
 def controller(runs: Runs) -> list[dict]:
+    """The figures above, of each run of the chunk (the cost of all at once, lqr.stage_costs)."""
     out = []
     for data, recording in zip(runs.data, runs.recordings):
         times = getattr(data, "compute_times_s", None)
         if times is None:
             times = compute_times_s(getattr(data, "path", "") or recording or "")
-        percentile = (lambda q, times=times: float(np.percentile(times, q) * 1e6) if times.size else None)
-        out.append({"controller_compute_p50_us": percentile(50), "controller_compute_p99_us": percentile(99)})
+        p50, p99 = (float(np.percentile(times, q) * 1e6) if times.size else None for q in (50, 99))
+        out.append({"controller_compute_p50_us": p50, "controller_compute_p99_us": p99})
     t = runs.trajectory
     if t.time_s.size:
         z = np.stack([t.body_displacement_m - t.wheel_displacement_m, t.body_velocity_mps,
