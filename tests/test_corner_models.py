@@ -86,3 +86,20 @@ def test_a_corners_model_follows_the_plants_vehicle_values_and_yields_to_the_run
     assert "sprung_mass" not in Scenario(controller="pid", sets={"model": "half"}).controller_spec(
         "pid", {}, "front").parameters   # a controller without a model gets none
     assert "sprung_mass" not in Scenario(controller="lqr").controller_spec("lqr", {}).parameters  # --set reaches both
+
+
+def test_a_half_cars_control_cost_is_its_front_mpcs_own_weighted_sum(default_run):
+    """control_cost of a half car: the mean over the run of the cost its front corner's MPC minimizes, with that
+    node's own weights (written out here: the body's acceleration from the corner's spring, damper and force)."""
+    run = load_run(default_run)
+    weights = recorded_parameters(default_run)["mpc_controller_front"]
+    corner, t = BAJA_CORNERS["front"], run.trajectory
+    travel, travel_rate = t.body_displacement_m - t.wheel_displacement_m, t.body_velocity_mps - t.wheel_velocity_mps
+    acceleration = (-corner["suspension_stiffness"] * travel - corner["suspension_damping"] * travel_rate
+                    + t.force_n) / corner["sprung_mass"]
+    cost = (weights["body_acceleration_weight"] * acceleration ** 2 + weights["suspension_travel_weight"] * travel ** 2
+            + weights["body_velocity_weight"] * t.body_velocity_mps ** 2
+            + weights["tire_deflection_weight"] * (t.wheel_displacement_m - t.road_m) ** 2
+            + weights["wheel_velocity_weight"] * t.wheel_velocity_mps ** 2 + weights["force_weight"] * t.force_n ** 2)
+    assert weights["tire_deflection_weight"] != 1e4  # the MPC's own, not the LQR's default
+    assert metrics_of(run)["control_cost"] == pytest.approx(float(np.mean(cost)), rel=1e-9)

@@ -7,7 +7,8 @@
   stead).
 - control_cost: the mean over the run of the LQR's cost per step (lqr.stage_cost), the weighted sum the LQR, the LQ
   preview and the MPC minimize, with the weights of the run's controller where it has them (the LQR's defaults
-  otherwise, so every controller of a study is scored alike), on the true state and the applied force.
+  otherwise, so every controller of a study is scored alike), on the true state and the applied force; a half or
+  full car's, its first corner's (as its quarter-car figures).
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ import numpy as np
 from quartercar_analysis.run import Run, Runs, chunked
 from quartercar_common import contract
 from quartercar_controller.lqr import LqrSettings, stage_costs
+from quartercar_plant.stepping import corner_node_name
 from quartercar_recording.reader import RecordingError, read_recording
 
 
@@ -35,9 +37,12 @@ def compute_times_s(path: str) -> np.ndarray:
 
 
 def controller_weights(run: Run) -> LqrSettings:
-    """The LQR weights of the run's controller (its node's recorded parameters), else the LQR's defaults."""
+    """The LQR weights of the run's controller (its node's recorded parameters; a half or full car's: its first
+    corner's node, the corner the quarter-car figures are of), else the LQR's defaults."""
     name = (run.data.scenario or {}).get("controller", "") if run.data is not None else ""
-    values = run.parameters.get(f"{name}_controller", {}) if name else {}
+    vehicle = getattr(run.data, "vehicle", None)
+    node = corner_node_name(f"{name}_controller", vehicle.corners[0] if vehicle is not None else "")
+    values = run.parameters.get(node, {}) if name else {}
     own = tuple((k, v) for k, v in values.items() if k in _WEIGHT_NAMES)
     try:
         return _weights(own)
