@@ -24,12 +24,16 @@ def quartercar(*args, timeout=180):
 
 def in_process(capsys, *args):
     """`quartercar ARGS` through the command's main() in this process, as the command would print it: for the verbs
-    that start no process (loop, metrics, compare), without an interpreter's start-up and imports each time.
-    The command's own start-up is covered by the simulate runs and the bad-input tests here."""
+    that start no process (loop, metrics, compare) and input refused before any process starts, without an
+    interpreter's start-up and imports each time. The console script itself is run by the pinned run and a few
+    of the bad-input cases here."""
     from quartercar_cli.main import main
 
     capsys.readouterr()
-    code = main(list(args))
+    try:
+        code = main(list(args))
+    except SystemExit as exit_:  # argparse's own refusals
+        code = exit_.code
     out, err = capsys.readouterr()
     return subprocess.CompletedProcess(["quartercar", *args], code, out, err)
 
@@ -185,12 +189,14 @@ def test_loop_report_plant_form_on_the_deflection_is_the_report_p_row(capsys):
 
 
 def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path, capsys):
-    # The report's other plant under PI grows without bound; divergence_limit 0.1 m stops it at 1.4 s.
+    # The report's other plant under PI grows without bound; divergence_limit 0.1 m stops it at 1.4 s. The nodes
+    # composed in this process (--engine inprocess): the plant node's stop and simulate's message are the question,
+    # not the process boundary (the pinned run crosses it).
     unstable = ["--profile", "step", "--controller", "pi", "--duration", "20", "--set", "suspension_stiffness=1800",
                 "--set", "unsprung_mass=90", "--set", "tire_stiffness=170000", "--set", "tire_damping=900",
                 "--set", "divergence_limit=0.1", "--json"]
     path = tmp_path / "unstable.mcap"
-    result = quartercar("simulate", *unstable, "--output", str(path))
+    result = in_process_captured("simulate", *unstable, "--engine", "inprocess", "--output", str(path))
     assert result.returncode == 3
     assert "state diverged at t=" in result.stderr and "Traceback" not in result.stderr
     assert "beyond divergence_limit=0.1 m" in result.stderr
@@ -200,8 +206,7 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path, capsys):
     assert recording.complete                       # finalized, and it keeps the divergence
     states, road = recording.topics["/plant/joint_states"], recording.topics["/plant/road"]
     assert np.max(np.abs(states["position"][:, 0] - road["position"][:, 0])) > 0.09
-    # --engine offline prints what the node processes print, and takes the plant's loop parameters too (run through
-    # main() in this process: the offline engine starts no process).
+    # --engine offline prints what the nodes print, and takes the plant's loop parameters too.
     offline = in_process(capsys, "simulate", *unstable, "--engine", "offline", "--output",
                          str(tmp_path / "offline.mcap"))
     assert offline.returncode == 3
@@ -212,6 +217,11 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path, capsys):
     assert {k: v for k, v in json.loads(offline.stdout).items() if k not in untimed} == \
         {k: v for k, v in metrics.items() if k not in untimed}
     assert 1000 < metrics["steps"] < 2000
+
+
+# A refusal before any process starts is asked of main() in this process; these go through the console script:
+# the entry point's own exit code and stderr, and busy_wait, which only the plant node refuses once started.
+THROUGH_THE_CONSOLE_SCRIPT = {"--duration -1", "--mode realtime --set busy_wait=0.0006"}
 
 
 @pytest.mark.parametrize("args,message", [
@@ -228,27 +238,39 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path, capsys):
     (["simulate", "--mode", "realtime", "--set", "busy_wait=0.0006"],
      "busy_wait must be at most half the time_step (0.0005 s), got 0.0006"),
 ])
-def test_bad_input_is_one_line_and_exit_2(args, message):
-    result = quartercar(*args)
+def test_bad_input_is_one_line_and_exit_2(args, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # where a default recording name would be reserved
+    if " ".join(args[1:]) in THROUGH_THE_CONSOLE_SCRIPT:
+        result = quartercar(*args)
+    else:
+        result = in_process(capsys, *args)
     assert result.returncode == 2
     assert message in result.stderr
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("domain", ["233", "seven", "-1"])
-def test_a_ros_domain_id_outside_0_to_232_is_one_line_and_exit_2(domain, tmp_path):
-    result = subprocess.run(["quartercar", "simulate", "--duration", "1"], env={**os.environ, "ROS_DOMAIN_ID": domain},
-                            capture_output=True, text=True, timeout=60, cwd=tmp_path)
+def test_a_ros_domain_id_outside_0_to_232_is_one_line_and_exit_2(domain, tmp_path, capsys, monkeypatch):
+    if domain == "seven":  # through the console script; the others through main() here (no process is started)
+        result = subprocess.run(["quartercar", "simulate", "--duration", "1"],
+                                env={**os.environ, "ROS_DOMAIN_ID": domain}, capture_output=True, text=True,
+                                timeout=60, cwd=tmp_path)
+    else:
+        monkeypatch.chdir(tmp_path)
+        monkeypatch.setenv("ROS_DOMAIN_ID", domain)
+        result = in_process(capsys, "simulate", "--duration", "1")
     assert result.returncode == 2
     assert result.stderr.strip() == f"quartercar: error: ROS_DOMAIN_ID must be an integer 0..232, got {domain!r}"
     assert list((tmp_path / "runs").iterdir()) == []  # the default name it reserved is given back
 
 
-def test_a_scenario_file_runs_like_its_flags_and_a_bad_one_names_file_and_line(tmp_path):
+def test_a_scenario_file_runs_like_its_flags_and_a_bad_one_names_file_and_line(tmp_path, capsys):
+    # The nodes composed in this process (--engine inprocess), the refusals through main() here: what the file
+    # means is the question, not the engine or the process boundary.
     path = tmp_path / "sine-p.yaml"
     path.write_text("profile: sine\ncontroller: p\nduration: 1.0\nset:\n  sprung_mass: 300.0\n")
-    result = quartercar("simulate", "--scenario", str(path), "--composed", "--output", str(tmp_path / "s.mcap"),
-                        "--json")
+    result = in_process_captured("simulate", "--scenario", str(path), "--engine", "inprocess", "--output",
+                                 str(tmp_path / "s.mcap"), "--json")
     assert result.returncode == 0, result.stderr
     metrics = json.loads(result.stdout)
     assert metrics["steps"] == 1000
@@ -257,9 +279,9 @@ def test_a_scenario_file_runs_like_its_flags_and_a_bad_one_names_file_and_line(t
     assert json.loads(metadata["quartercar.parameters.p_controller"]["ki"]) == 0.0
     assert json.loads(metadata["quartercar.parameters.plant"]["sprung_mass"]) == 300.0
 
-    both = quartercar("simulate", "--scenario", str(path), "--duration", "3")
+    both = in_process(capsys, "simulate", "--scenario", str(path), "--duration", "3")
     assert both.returncode == 2 and "drop --duration" in both.stderr
     path.write_text("profile: sine\ncontroller: p\n  duration: 1.0\n")
-    bad = quartercar("simulate", "--scenario", str(path))
+    bad = in_process(capsys, "simulate", "--scenario", str(path))
     assert bad.returncode == 2 and f"{path}:3: malformed YAML" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr
