@@ -5,6 +5,7 @@ import subprocess
 
 import numpy as np
 import pytest
+from cli_in_process import main_captured as in_process_captured
 
 from quartercar_analysis.offline import run_offline
 from quartercar_controller.pid import PidController, PidSettings
@@ -36,22 +37,6 @@ def in_process(capsys, *args):
         code = exit_.code
     out, err = capsys.readouterr()
     return subprocess.CompletedProcess(["quartercar", *args], code, out, err)
-
-
-def in_process_captured(*args):
-    """in_process for a module's fixture (capsys is per test): `quartercar ARGS` through main(), its output taken
-    in files (the inprocess engine asks its streams for their file descriptors)."""
-    import contextlib
-    import tempfile
-
-    from quartercar_cli.main import main
-
-    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            code = main(list(args))
-        out.seek(0)
-        err.seek(0)
-        return subprocess.CompletedProcess(["quartercar", *args], code, out.read(), err.read())
 
 
 @pytest.fixture(scope="module")

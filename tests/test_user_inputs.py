@@ -9,6 +9,7 @@ import sys
 import time
 
 import pytest
+from cli_in_process import main_captured
 
 import quartercar
 from quartercar_cli.verb import simulate
@@ -28,6 +29,15 @@ def run(*command, timeout=60, cap=True):
     start = time.monotonic()
     result = subprocess.run(list(command), capture_output=True, text=True, timeout=timeout,
                             preexec_fn=capped if cap else None)
+    return result.returncode, result.stdout, result.stderr, time.monotonic() - start
+
+
+def here(*arguments):
+    """`quartercar ARGUMENTS` through main() in this process, for input refused before any process starts (and the
+    offline engine's runs, which start none): (exit code, stdout, stderr, seconds), as run() gives them. The
+    refusals that must hold in bounded memory stay under run()'s cap in a process of their own."""
+    start = time.monotonic()
+    result = main_captured(*arguments)
     return result.returncode, result.stdout, result.stderr, time.monotonic() - start
 
 
@@ -84,8 +94,8 @@ def recorded_parameters(path) -> dict:
 
 def test_scientific_notation_in_set_is_a_number(tmp_path):
     output = tmp_path / "run.mcap"
-    code, _, err, _ = run("quartercar", "simulate", "--engine", "offline", "--duration", "0.05", "--set", "kp=1e4",
-                          "--set", "output_limit=1.0e12", "--output", str(output), "--json", cap=False)
+    code, _, err, _ = here("simulate", "--engine", "offline", "--duration", "0.05", "--set", "kp=1e4",
+                           "--set", "output_limit=1.0e12", "--output", str(output), "--json")
     assert code == 0, err
     recorded = recorded_parameters(output)
     assert (recorded["kp"], recorded["output_limit"]) == (1e4, 1e12)
@@ -112,7 +122,7 @@ def test_scientific_notation_in_scenario_and_params_files_is_a_number(tmp_path):
 def test_a_bad_value_in_a_scenario_file_names_its_line(tmp_path):
     scenario = tmp_path / "run.yaml"
     scenario.write_text("duration: 1e-1\nset:\n  kp: 3e3\n  sprung_mass: 1.0e-308\n")
-    code, _, err, _ = run("quartercar", "simulate", "--scenario", str(scenario))
+    code, _, err, _ = here("simulate", "--scenario", str(scenario))
     assert (code, error_line(err)) == (2, f"quartercar: error: {scenario}:4: set sprung_mass=1e-308 is below "
                                           "2.225e-308 in magnitude, the smallest number ROS reads as one (rcl reads "
                                           "it as text)")
@@ -125,7 +135,7 @@ def test_a_bad_value_in_a_scenario_file_names_its_line(tmp_path):
                              "reads as one (rcl reads it as text)"),
     ("sprung_mass=1e400", "--set sprung_mass must be finite, got inf")])
 def test_a_bad_set_value_is_refused_up_front_by_the_nodes_rule(item, message):
-    code, out, err, seconds = run("quartercar", "simulate", "--set", item, "--duration", "1")
+    code, out, err, seconds = here("simulate", "--set", item, "--duration", "1")
     assert (code, error_line(err)) == (2, f"quartercar: error: {message}")
     assert "ROS domain" not in out and seconds < 20  # no node was started
 
@@ -133,12 +143,12 @@ def test_a_bad_set_value_is_refused_up_front_by_the_nodes_rule(item, message):
 def test_a_params_file_value_is_checked_up_front_by_the_same_rule(tmp_path):
     params = tmp_path / "tiny.yaml"
     params.write_text("/**:\n  ros__parameters:\n    sky_damping: 2000.0\n    sprung_mass: 3.0e-310\n")
-    code, out, err, seconds = run("quartercar", "simulate", "--params", str(params), "--controller", "skyhook")
+    code, out, err, seconds = here("simulate", "--params", str(params), "--controller", "skyhook")
     assert (code, error_line(err)) == (2, f"quartercar: error: {params}:4: sprung_mass=3e-310 is below 2.225e-308 in "
                                           "magnitude, the smallest number ROS reads as one (rcl reads it as text)")
     assert "ROS domain" not in out and seconds < 20
     params.write_text("plant:\n  ros__parameters:\n    tire_stiffness: -5\n")
-    code, _, err, _ = run("quartercar", "simulate", "--params", str(params), "--controller", "skyhook")
+    code, _, err, _ = here("simulate", "--params", str(params), "--controller", "skyhook")
     assert (code, error_line(err)) == (2, f"quartercar: error: {params}:3: tire_stiffness must be > 0, got -5.0")
 
 
@@ -154,16 +164,15 @@ def test_a_road_file_over_the_size_cap_is_refused_up_front(tmp_path):
     road = tmp_path / "huge.csv"
     with open(road, "wb") as stream:
         stream.truncate(65 * 2**20)  # sparse: the size is what is checked, before anything is read
-    code, out, err, seconds = run("quartercar", "simulate", "--profile", "file", "--set", f"road_file={road}")
+    code, out, err, seconds = here("simulate", "--profile", "file", "--set", f"road_file={road}")
     assert (code, error_line(err)) == (2, f"quartercar: error: road: {road}: over the 67,108,864 bytes a road file "
                                           "may have (and at most 1,000,000 rows)")
     assert "ROS domain" not in out and seconds < 20
 
 
 def test_a_set_that_no_node_of_the_run_declares_is_warned_about(tmp_path):
-    code, _, err, _ = run("quartercar", "simulate", "--engine", "offline", "--duration", "0.05", "--set",
-                          "sky_damping=100", "--controller", "pid", "--output", str(tmp_path / "run.mcap"), "--json",
-                          cap=False)
+    code, _, err, _ = here("simulate", "--engine", "offline", "--duration", "0.05", "--set", "sky_damping=100",
+                           "--controller", "pid", "--output", str(tmp_path / "run.mcap"), "--json")
     assert code == 0
     assert err.strip().splitlines() == [
         "quartercar: warning: --set sky_damping is ignored: no node of this run declares it (declared by "
@@ -199,8 +208,7 @@ def test_the_python_api_refuses_a_bad_set_value_by_the_nodes_rule():
 @pytest.fixture(scope="module")
 def half_second_recording(tmp_path_factory):
     path = tmp_path_factory.mktemp("source") / "short.mcap"
-    code, _, err, _ = run("quartercar", "simulate", "--engine", "offline", "--duration", "0.5", "--output", str(path),
-                          cap=False)
+    code, _, err, _ = here("simulate", "--engine", "offline", "--duration", "0.5", "--output", str(path))
     assert code == 0, err
     return path
 
