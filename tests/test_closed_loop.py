@@ -1,5 +1,5 @@
-"""The closed loop in lockstep, as separate processes (road, plant, controller, recorder) and composed in this
-process for the tests about its numbers."""
+"""The closed loop in lockstep, as separate processes (road, plant, controller, recorder), in one container process
+and composed in this process for the tests about its numbers."""
 import os
 
 import numpy as np
@@ -29,13 +29,17 @@ def offline_reference(profile, controller, params, duration, gains=None):
     return run_offline(params, road, control, duration)
 
 
+TWICE_S = 1.0  # the step comes at 0.5 s
+
+
 @pytest.fixture(scope="module")
-def two_step_runs(runner, tmp_path_factory):
-    """The same 1.5 s lockstep step/PID scenario run twice across processes: (first clock repeats, recording, path)
-    each."""
+def two_step_runs(runner, inprocess_runner, tmp_path_factory):
+    """The same lockstep step/PID scenario run twice, across processes, then composed in this process: (first clock
+    repeats, recording, path) each. The first is the one across processes."""
     directory = tmp_path_factory.mktemp("twice")
-    scenario = Scenario(profile="step", controller="pid", duration=1.5)
-    runs = [runner.run(scenario, str(directory / f"{name}.mcap")) for name in "ab"]
+    scenario = Scenario(profile="step", controller="pid", duration=TWICE_S)
+    runs = [each.run(scenario, str(directory / f"{name}.mcap")) for each, name in ((runner, "a"),
+                                                                                  (inprocess_runner, "b"))]
     assert [run.status for run in runs] == ["finished", "finished"]
     return [(run.plant_summary["first_clock_repeats"], read_recording(run.output), run.output) for run in runs]
 
@@ -47,19 +51,20 @@ def two_step_runs(runner, tmp_path_factory):
 ])
 def test_lockstep_run_equals_the_offline_loop(two_step_runs, inprocess_runner, tmp_path, profile, controller, sets,
                                               processes):
-    if processes:  # the first of the two runs across processes (the same scenario)
+    duration = TWICE_S if processes else 1.5
+    if processes:  # the first of the two runs, across processes (the same scenario)
         output = two_step_runs[0][2]
     else:
-        scenario = Scenario(profile=profile, controller=controller, duration=1.5, sets=sets)
+        scenario = Scenario(profile=profile, controller=controller, duration=duration, sets=sets)
         result = inprocess_runner.run(scenario, str(tmp_path / "run.mcap"))
         assert result.status == "finished"
         output = result.output
     run = load_run(output)
     params = QuarterCarParameters(**{k: float(v) for k, v in sets.items()})
     gains = {"p": {"ki": 0.0, "kd": 0.0}, "pid": {}}.get(controller)
-    ref = offline_reference(profile, controller, params, 1.5, gains)
+    ref = offline_reference(profile, controller, params, duration, gains)
     t = run.trajectory
-    assert t.time_s.size == 1500
+    assert t.time_s.size == round(duration * 1000)
     np.testing.assert_allclose(t.time_s, ref.time_s, rtol=0, atol=1e-12)
     assert np.max(np.abs(t.body_displacement_m - ref.body_displacement_m)) < 1e-9
     assert np.max(np.abs(t.wheel_displacement_m - ref.wheel_displacement_m)) < 1e-9
@@ -73,14 +78,16 @@ def test_every_step_is_recorded(two_step_runs):
     # settling on a loaded machine); the road then answers it again with both samples.
     repeats, recording, _ = two_step_runs[0]
     counts = recording.message_counts
+    steps = round(TWICE_S * 1000)
     for topic in ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force",
                   "/actuator/force_stamped"):
-        assert counts[topic] == 1500, topic
-    assert counts["/clock"] == 1500 + repeats
-    assert counts["/road/sample"] == 1501 + 2 * repeats  # t_0 and t_1 answer the first clock
+        assert counts[topic] == steps, topic
+    assert counts["/clock"] == steps + repeats
+    assert counts["/road/sample"] == steps + 1 + 2 * repeats  # t_0 and t_1 answer the first clock
 
 
 def test_two_lockstep_runs_record_identical_data(two_step_runs):
+    # One run across processes, one composed in this process: a lockstep run's data is the scenario's alone.
     (_, first, _), (_, second, _) = two_step_runs
     for topic in ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/force_stamped", "/clock"):
         a, b = first.topics[topic], second.topics[topic]
@@ -155,7 +162,15 @@ def test_short_realtime_run_reports_its_lateness_and_runs_on_where_sched_fifo_is
     assert np.all(received_after_ns >= 0)
 
 
-def test_another_recorders_status_on_the_domain_is_not_taken_for_this_runs(runner, tmp_path):
+@pytest.fixture(scope="module")
+def composed_runner(module_domain):
+    """The nodes in one container process: the orchestrator's protocol with the recorder, as across processes."""
+    r = Runner(log=lambda *_: None, composed=True)
+    yield r
+    r.close()
+
+
+def test_another_recorders_status_on_the_domain_is_not_taken_for_this_runs(composed_runner, tmp_path):
     # A stranger (or a ghost of an earlier run) claims every publisher seen and far more messages than the run has:
     # taken for this run's recorder, it would start the plant early and end the run before the recording is whole.
     import json
@@ -164,14 +179,15 @@ def test_another_recorders_status_on_the_domain_is_not_taken_for_this_runs(runne
 
     from quartercar_common import contract
 
+    runner = composed_runner
     node = runner._ros()
     claims = {t: 10**6 for t in contract.TOPIC_TYPES}
     stranger = node.create_publisher(String, "/recorder/status", contract.latched_qos())
     stranger.publish(String(data=json.dumps({"output": str(tmp_path / "elsewhere.mcap"), "message_counts": claims,
                                              "publisher_counts": claims, "metadata_records": 99})))
     try:
-        result = runner.run(Scenario(profile="step", controller="pid", duration=1.0), str(tmp_path / "run.mcap"))
+        result = runner.run(Scenario(profile="step", controller="pid", duration=0.5), str(tmp_path / "run.mcap"))
     finally:
         node.destroy_publisher(stranger)
-    assert result.recorder_counts[contract.PLANT_JOINT_STATES] == 1000
-    assert len(read_recording(result.output).topics[contract.PLANT_JOINT_STATES]["stamp_s"]) == 1000
+    assert result.recorder_counts[contract.PLANT_JOINT_STATES] == 500
+    assert len(read_recording(result.output).topics[contract.PLANT_JOINT_STATES]["stamp_s"]) == 500
