@@ -19,10 +19,13 @@ TUNER = textwrap.dedent("""
     seen = {"ns": -1}
     node.create_subscription(Clock, contract.CLOCK, lambda m: seen.update(ns=contract.stamp_to_ns(m.clock)),
                              contract.loop_qos())
+    client = AsyncParameterClient(node, sys.argv[2])
+    # Found before the time comes, so that the change is asked for at once then (a short run's steps go on).
+    for _ in range(120):
+        if client.wait_for_services(timeout_sec=1.0):
+            break
     while seen["ns"] < float(sys.argv[1]) * 1e9:
         rclpy.spin_once(node, timeout_sec=0.01)
-    client = AsyncParameterClient(node, sys.argv[2])
-    client.wait_for_services(timeout_sec=30)
     asked_ns = seen["ns"]
     future = client.set_parameters([Parameter(sys.argv[3], value=float(sys.argv[4]))])
     rclpy.spin_until_future_complete(node, future, timeout_sec=30)
