@@ -69,15 +69,17 @@ def _columns(rec, topic):
             and not k.startswith(("log_time", "publish_time"))}
 
 
-def test_a_stranger_joining_a_lockstep_run_changes_nothing_and_is_counted(runner, tmp_path):
+def test_a_stranger_joining_a_lockstep_run_changes_nothing_and_is_counted(runner, inprocess_runner, tmp_path):
     from quartercar_analysis.recording_metrics import recording_metrics
     from quartercar_recording.reader import read_recording
 
-    def scenario():
-        return Scenario(profile="step", controller="pid", duration=1.0)
+    def scenario():  # the step at 0.1 s: the body moves before and after the stranger joins at 0.2 s
+        return Scenario(profile="step", controller="pid", duration=0.5, sets={"start_time": 0.1})
 
     clean, dirty = tmp_path / "clean.mcap", tmp_path / "dirty.mcap"
-    runner.run(scenario(), str(clean))
+    # The clean reference composed in this process (a lockstep run's data is its scenario's, whichever engine), the
+    # run the stranger joins across processes.
+    inprocess_runner.run(scenario(), str(clean))
     script = tmp_path / "stranger.py"
     script.write_text(STRANGER)
     stranger = subprocess.Popen([sys.executable, str(script), "0.2"], stdout=subprocess.PIPE, text=True)
@@ -100,9 +102,11 @@ def test_a_stranger_joining_a_lockstep_run_changes_nothing_and_is_counted(runner
     assert b.metadata["quartercar.parameters.road"]["profile"] == '"step"'
     events = [json.loads(e)["event"] for e in b.topics[contract.PLANT_EVENTS]["data"]]
     assert events.count("finished") == 1
+    # recorded_fraction: per topic where a recorder counted, which a recorder in this process does for fewer topics
     timing = {"wall_time_s", "steps_per_s", "answer_wait_p50_us", "answer_wait_p99_us", "foreign_messages",
-              "controller_compute_p50_us", "controller_compute_p99_us"}
+              "controller_compute_p50_us", "controller_compute_p99_us", "recorded_fraction"}
     m_clean, m_dirty = recording_metrics(str(clean)), recording_metrics(str(dirty))
+    assert set(m_dirty["recorded_fraction"].values()) - {None} == {1.0}  # the stranger's run lost nothing either
     assert {k: v for k, v in m_dirty.items() if k not in timing} == {k: v for k, v in m_clean.items()
                                                                      if k not in timing}
     assert m_clean["foreign_messages"] == 0
@@ -147,8 +151,29 @@ def test_a_second_run_on_the_domain_refuses_to_start_with_one_line(module_domain
         first.wait(60)
 
 
-def _ros2(*args, timeout=30):
-    return subprocess.run(["ros2", *args], capture_output=True, text=True, timeout=timeout)
+def _set_parameter(observer, node: str, name: str, value):
+    """Set `name` of `node` as `ros2 param set` does (its SetParameters service): the node's result."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    client = AsyncParameterClient(observer, node)
+    assert client.wait_for_services(timeout_sec=30), node
+    future = client.set_parameters([Parameter(name, value=value)])
+    rclpy.spin_until_future_complete(observer, future, timeout_sec=30)
+    return future.result().results[0]
+
+
+def _get_parameter(observer, node: str, name: str):
+    import rclpy
+    from rclpy.parameter import parameter_value_to_python
+    from rclpy.parameter_client import AsyncParameterClient
+
+    client = AsyncParameterClient(observer, node)
+    assert client.wait_for_services(timeout_sec=30), node
+    future = client.get_parameters([name])
+    rclpy.spin_until_future_complete(observer, future, timeout_sec=30)
+    return parameter_value_to_python(future.result().values[0])
 
 
 def test_the_roads_shape_and_the_recorders_output_are_read_only(module_domain, tmp_path):
@@ -158,7 +183,7 @@ def test_the_roads_shape_and_the_recorders_output_are_read_only(module_domain, t
                                f"output:={tmp_path / 'r.mcap'}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     import rclpy
 
-    context = rclpy.Context()  # waits for the two nodes here: no `ros2 node list` process per look
+    context = rclpy.Context()  # waits for the two nodes and asks them here: no `ros2` process per look
     rclpy.init(context=context)
     observer = rclpy.create_node("read_only_observer", context=context)
     try:
@@ -166,12 +191,12 @@ def test_the_roads_shape_and_the_recorders_output_are_read_only(module_domain, t
         while not {"recorder", "road"} <= set(listed := observer.get_node_names()):
             assert time.monotonic() < deadline and all(p.poll() is None for p in nodes), listed
             time.sleep(0.1)
-        for node, name, value in (("/road", "profile", "sine"), ("/road", "amplitude", "0.1"),
-                                  ("/road", "start_time", "0.0"), ("/recorder", "output", str(tmp_path / "x.mcap"))):
-            said = _ros2("param", "set", node, name, value)
-            assert f"Setting parameter failed: Trying to set a read-only parameter: {name}." in said.stdout + \
-                said.stderr, (node, name, said)
-        assert "String value is: step" in _ros2("param", "get", "/road", "profile").stdout
+        for node, name, value in (("/road", "profile", "sine"), ("/road", "amplitude", 0.1),
+                                  ("/road", "start_time", 0.0), ("/recorder", "output", str(tmp_path / "x.mcap"))):
+            said = _set_parameter(observer, node, name, value)
+            assert (said.successful, said.reason) == (False, f"Trying to set a read-only parameter: {name}."), \
+                (node, name, said)
+        assert _get_parameter(observer, "/road", "profile") == "step"
     finally:
         observer.destroy_node()
         rclpy.shutdown(context=context)
@@ -184,7 +209,7 @@ def test_the_roads_shape_and_the_recorders_output_are_read_only(module_domain, t
 def test_a_live_gain_change_is_recorded_with_its_time(runner, tmp_path):
     from quartercar_recording.reader import read_recording
 
-    output, clock_ns = tuned_run(runner, tmp_path, Scenario(profile="step", controller="pid", duration=1.5),
+    output, clock_ns = tuned_run(runner, tmp_path, Scenario(profile="step", controller="pid", duration=1.0),
                                  "pid_controller", "kp", 2500.0)
     rec = read_recording(output)
     changes = [json.loads(line) for line in rec.topics["/recorder/parameter_changes"]["data"]]
@@ -192,7 +217,7 @@ def test_a_live_gain_change_is_recorded_with_its_time(runner, tmp_path):
     assert len(kp) == 1 and kp[0]["node"] == "/pid_controller" and kp[0]["value"] == 2500.0
     # Stamped on the controller's clock (sim time: the last /clock it took, a step or two behind the one the tuner
     # had seen when it asked), before the run's end.
-    assert clock_ns * 1e-9 - 0.01 <= kp[0]["stamp_s"] < 1.5
+    assert clock_ns * 1e-9 - 0.01 <= kp[0]["stamp_s"] < 1.0
     assert kp[0]["stamp_s"] >= 0.29
 
 
