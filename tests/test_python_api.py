@@ -2,11 +2,12 @@
 examples run."""
 import json
 import os
-import subprocess
+import runpy
 import sys
 
 import numpy as np
 import pytest
+from cli_in_process import main_captured
 
 import quartercar
 
@@ -30,12 +31,13 @@ def same_numbers(a: quartercar.Run, b: quartercar.Run) -> None:
                                                                   "sensor_delay_steps": 1, "sensor_seed": 3,
                                                                   "sensor_position_noise_std": 1e-4})])
 def test_every_engine_gives_the_same_numbers(controller, sets):
-    runs = {engine: quartercar.simulate(profile="bump", controller=controller, duration=1.5, set=sets, engine=engine)
+    # 1 s: the 0.5 s bump and half a second of the response after it
+    runs = {engine: quartercar.simulate(profile="bump", controller=controller, duration=1.0, set=sets, engine=engine)
             for engine in quartercar.ENGINES}
     offline = runs["offline"]
-    assert offline.metrics["status"] == "finished" and offline.metrics["steps"] == 1500
+    assert offline.metrics["status"] == "finished" and offline.metrics["steps"] == 1000
     assert offline.recording is None and offline.metrics["recording"] is None
-    assert offline.body.shape == (1500,) and abs(offline.body).max() > 0.01  # the bump moved the body
+    assert offline.body.shape == (1000,) and abs(offline.body).max() > 0.01  # the bump moved the body
     same_numbers(offline, runs["inprocess"])
     same_numbers(offline, runs["composed"])
     same_numbers(offline, runs["processes"])
@@ -46,7 +48,7 @@ def test_a_recording_loads_back_to_the_same_run_and_the_cli_reads_it(tmp_path):
     run = quartercar.simulate(profile="sine", controller="skyhook", duration=1.0, output=path)
     assert run.recording == path and os.path.getsize(path) > 10_000
     same_numbers(run, quartercar.load(path))
-    printed = subprocess.run(["quartercar", "metrics", path, "--json"], capture_output=True, text=True, timeout=120)
+    printed = main_captured("metrics", path, "--json")  # the command's main(), in this process
     assert printed.returncode == 0, printed.stderr
     assert json.loads(printed.stdout)["rms_body_accel_mps2"] == pytest.approx(run.metrics["rms_body_accel_mps2"],
                                                                               abs=1e-12)
@@ -60,14 +62,19 @@ def test_bad_engines_and_what_offline_cannot_run_are_refused():
         quartercar.simulate(set={"model": "half"}, duration=0.1)
 
 
-def test_the_examples_run(tmp_path):
-    table = subprocess.run([sys.executable, os.path.join(ROOT, "examples", "compare_controllers.py"),
-                            "--duration", "3"], capture_output=True, text=True, timeout=300)
-    assert table.returncode == 0, table.stderr
-    rows = {line.split()[0]: line.split()[1:] for line in table.stdout.splitlines()[1:]}
+def run_example(monkeypatch, capsys, name: str, *args: str) -> str:
+    """`python examples/NAME ARGS` as a script (__main__, its own argv) in this process: its stdout."""
+    script = os.path.join(ROOT, "examples", name)
+    monkeypatch.setattr(sys, "argv", [script, *args])
+    capsys.readouterr()
+    runpy.run_path(script, run_name="__main__")  # an exception or sys.exit(non-zero) fails the test
+    return capsys.readouterr().out
+
+
+def test_the_examples_run(tmp_path, monkeypatch, capsys):
+    table = run_example(monkeypatch, capsys, "compare_controllers.py", "--duration", "3")
+    rows = {line.split()[0]: line.split()[1:] for line in table.splitlines()[1:]}
     assert set(rows) == {"passive", "p", "pi", "pid"} and rows["pid"][1] == "16.41"  # overshoot %, as the study's
     figure = tmp_path / "study.png"
-    done = subprocess.run([sys.executable, os.path.join(ROOT, "examples", "study_figure.py"), "--duration", "1",
-                           "--output", str(figure)], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
+    run_example(monkeypatch, capsys, "study_figure.py", "--duration", "1", "--output", str(figure))
     assert figure.stat().st_size > 20_000
