@@ -6,9 +6,14 @@ import subprocess
 import time
 
 import pytest
+from cli_in_process import main_captured
 
+from quartercar_scenario.executables import find_executable as node_executable
 from quartercar_scenario.runner import ProcessRun, RunError, Runner
 from quartercar_scenario.scenario import Scenario
+
+# Nodes started by hand are started as `ros2 run` starts them (the executable it finds and execs), without the ros2
+# command's own interpreter each time: test_manual_run.py and test_user_inputs.py start nodes through ros2 run.
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +67,7 @@ def cpu_seconds(pid: int) -> float:
 def test_after_the_plant_dies_the_controller_and_recorder_idle_and_stop_on_request(tmp_path):
     """No busy loop waiting for a plant that is gone, and SIGTERM still stops them (no hang)."""
     def start(package, executable, *args):
-        return subprocess.Popen(["ros2", "run", package, executable, "--ros-args", *args],
+        return subprocess.Popen([node_executable(package, executable), "--ros-args", *args],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
     others = {"pid_controller": start("quartercar_controller", "pid_controller", "-p", "use_sim_time:=true"),
@@ -163,9 +168,9 @@ def test_nan_and_out_of_range_forces_never_reach_the_state(tmp_path):
 
     output = tmp_path / "garbage.mcap"
     env = dict(os.environ)
-    procs = [subprocess.Popen(["ros2", "run", "road_profile", "road_node", "--ros-args", "-p", "use_sim_time:=true"],
+    procs = [subprocess.Popen([node_executable("road_profile", "road_node"), "--ros-args", "-p", "use_sim_time:=true"],
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
-             subprocess.Popen(["ros2", "run", "quartercar_recording", "recorder_node", "--ros-args",
+             subprocess.Popen([node_executable("quartercar_recording", "recorder_node"), "--ros-args",
                                "-p", f"output:={output}"], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)]
     own_context = not rclpy.ok()
@@ -178,7 +183,7 @@ def test_nan_and_out_of_range_forces_never_reach_the_state(tmp_path):
                              lambda m: publisher.publish(Float64(data=next(answers, 0.0))), contract.loop_qos())
     # answer_timeout 10 s: this test is about the values; a slow step (Fast DDS can freeze for 1-2 s after
     # an earlier test's SIGKILL) must not make the plant drop the controller.
-    plant = subprocess.Popen(["ros2", "run", "quartercar_plant", "plant_node", "--ros-args", "-p", "duration:=0.5",
+    plant = subprocess.Popen([node_executable("quartercar_plant", "plant_node"), "--ros-args", "-p", "duration:=0.5",
                               "-p", "min_state_subscribers:=2", "-p", "actuator_force_limit:=500.0",
                               "-p", "answer_timeout:=10.0"], env=env,
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -241,12 +246,12 @@ def test_a_pause_of_every_node_loses_neither_the_controller_nor_a_message(runner
     from quartercar_analysis.recording_metrics import load_run
     # 0.25 s instead of the default 20 ms, still half the pause: a loaded test machine (the other worker, the
     # recorder's catch-up over UDP after the pause) must not trip it outside the pause.
-    result = runner.run(Scenario(profile="sine", controller="pid", duration=4.0, mode="realtime",
+    result = runner.run(Scenario(profile="sine", controller="pid", duration=2.5, mode="realtime",
                                  sets={"watchdog_timeout": 0.25}), str(tmp_path / "rt-pause.mcap"))
     assert result.status == "finished"
     run = load_run(result.output)
     assert [e["event"] for e in run.events if e["event"] == "controller_lost"] == []
-    assert run.trajectory.time_s.size == 4000       # every step recorded, the pause's too
+    assert run.trajectory.time_s.size == 2500       # every step recorded, the pause's too
     finished = next(e for e in run.events if e["event"] == "finished")
     assert finished["late_steps"] >= 300            # the plant really stood still for the pause
 
@@ -275,12 +280,12 @@ SIGTERM_NODES = [
 def running_nodes(tmp_path_factory):
     """Every node of SIGTERM_NODES started at once, each past the point where it handles SIGTERM."""
     tmp = tmp_path_factory.mktemp("term")
-    processes = [subprocess.Popen(["ros2", "run", package, executable, "--ros-args",
+    processes = [subprocess.Popen([node_executable(package, executable), "--ros-args",
                                    *[a.format(tmp=tmp) for a in args]],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                  for package, executable, args in SIGTERM_NODES]
     try:
-        # `ros2 run` execs the node: once its SIGTERM handler is in, it must stop cleanly from then on
+        # The node's own process (as `ros2 run` execs it): once its SIGTERM handler is in, it must stop cleanly
         # (a fixed sleep is not enough on a loaded machine: start-up alone can take seconds).
         deadline = time.monotonic() + 60
         while (not all(_catches_sigterm(p.pid) or p.poll() is not None for p in processes)
@@ -333,15 +338,14 @@ def test_metrics_of_a_truncated_recording_uses_what_is_readable(tmp_path):
     data = path.read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: len(data) * 2 // 3])
-    result = subprocess.run(["quartercar", "metrics", str(cut), "--json"], capture_output=True, text=True,
-                            timeout=60)
+    result = main_captured("metrics", str(cut), "--json")  # the command's main(), in this process
     assert result.returncode == 0, result.stderr
     assert "warning" in result.stderr and "incomplete" in result.stderr.lower()
     import json
     assert 0 < json.loads(result.stdout)["steps"] < 3000
     empty = tmp_path / "empty.mcap"
     empty.write_bytes(b"")
-    result = subprocess.run(["quartercar", "metrics", str(empty)], capture_output=True, text=True, timeout=60)
+    result = main_captured("metrics", str(empty))
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
     del shutil

@@ -12,6 +12,7 @@ import pytest
 from live_tuner import tuned_run
 
 from quartercar_common import contract
+from quartercar_scenario.executables import find_executable as node_executable
 from quartercar_scenario.runner import RunError
 from quartercar_scenario.scenario import Scenario
 
@@ -177,9 +178,9 @@ def _get_parameter(observer, node: str, name: str):
 
 
 def test_the_roads_shape_and_the_recorders_output_are_read_only(module_domain, tmp_path):
-    nodes = [subprocess.Popen(["ros2", "run", "road_profile", "road_node"], stdout=subprocess.DEVNULL,
+    nodes = [subprocess.Popen([node_executable("road_profile", "road_node")], stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL),
-             subprocess.Popen(["ros2", "run", "quartercar_recording", "recorder_node", "--ros-args", "-p",
+             subprocess.Popen([node_executable("quartercar_recording", "recorder_node"), "--ros-args", "-p",
                                f"output:={tmp_path / 'r.mcap'}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     import rclpy
 
@@ -232,9 +233,9 @@ def test_a_stranger_on_the_plain_force_topic_of_a_manual_loop_is_dropped(module_
     from quartercar_recording.reader import read_recording
 
     output = tmp_path / "plain.mcap"
-    nodes = [subprocess.Popen(["ros2", "run", "road_profile", "road_node", "--ros-args", "-p", "use_sim_time:=true"],
+    nodes = [subprocess.Popen([node_executable("road_profile", "road_node"), "--ros-args", "-p", "use_sim_time:=true"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
-             subprocess.Popen(["ros2", "run", "quartercar_recording", "recorder_node", "--ros-args",
+             subprocess.Popen([node_executable("quartercar_recording", "recorder_node"), "--ros-args",
                                "-p", f"output:={output}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     contexts, executors = [], []
     for _ in range(2):  # the controller and the stranger, each a participant of its own
@@ -256,7 +257,7 @@ def test_a_stranger_on_the_plain_force_topic_of_a_manual_loop_is_dropped(module_
     stranger.create_subscription(JointState, contract.PLANT_JOINT_STATES, on_state, contract.loop_qos())
     executors[0].add_node(controller)
     executors[1].add_node(stranger)
-    plant = subprocess.Popen(["ros2", "run", "quartercar_plant", "plant_node", "--ros-args", "-p", "duration:=0.5",
+    plant = subprocess.Popen([node_executable("quartercar_plant", "plant_node"), "--ros-args", "-p", "duration:=0.5",
                               "-p", "min_state_subscribers:=3", "-p", "answer_timeout:=10.0"],
                              stdout=open(tmp_path / "plant.log", "w"), stderr=subprocess.STDOUT)
     try:
