@@ -152,28 +152,26 @@ def test_a_second_run_on_the_domain_refuses_to_start_with_one_line(module_domain
         first.wait(60)
 
 
-def _set_parameter(observer, node: str, name: str, value):
+def _set_parameter(executor, observer, node: str, name: str, value):
     """Set `name` of `node` as `ros2 param set` does (its SetParameters service): the node's result."""
-    import rclpy
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
     client = AsyncParameterClient(observer, node)
     assert client.wait_for_services(timeout_sec=30), node
     future = client.set_parameters([Parameter(name, value=value)])
-    rclpy.spin_until_future_complete(observer, future, timeout_sec=30)
+    executor.spin_until_future_complete(future, timeout_sec=30)
     return future.result().results[0]
 
 
-def _get_parameter(observer, node: str, name: str):
-    import rclpy
+def _get_parameter(executor, observer, node: str, name: str):
     from rclpy.parameter import parameter_value_to_python
     from rclpy.parameter_client import AsyncParameterClient
 
     client = AsyncParameterClient(observer, node)
     assert client.wait_for_services(timeout_sec=30), node
     future = client.get_parameters([name])
-    rclpy.spin_until_future_complete(observer, future, timeout_sec=30)
+    executor.spin_until_future_complete(future, timeout_sec=30)
     return parameter_value_to_python(future.result().values[0])
 
 
@@ -187,6 +185,8 @@ def test_the_roads_shape_and_the_recorders_output_are_read_only(module_domain, t
     context = rclpy.Context()  # waits for the two nodes and asks them here: no `ros2` process per look
     rclpy.init(context=context)
     observer = rclpy.create_node("read_only_observer", context=context)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(observer)
     try:
         deadline = time.monotonic() + 60
         while not {"recorder", "road"} <= set(listed := observer.get_node_names()):
@@ -194,11 +194,12 @@ def test_the_roads_shape_and_the_recorders_output_are_read_only(module_domain, t
             time.sleep(0.1)
         for node, name, value in (("/road", "profile", "sine"), ("/road", "amplitude", 0.1),
                                   ("/road", "start_time", 0.0), ("/recorder", "output", str(tmp_path / "x.mcap"))):
-            said = _set_parameter(observer, node, name, value)
+            said = _set_parameter(executor, observer, node, name, value)
             assert (said.successful, said.reason) == (False, f"Trying to set a read-only parameter: {name}."), \
                 (node, name, said)
-        assert _get_parameter(observer, "/road", "profile") == "step"
+        assert _get_parameter(executor, observer, "/road", "profile") == "step"
     finally:
+        executor.shutdown()
         observer.destroy_node()
         rclpy.shutdown(context=context)
         for process in nodes:
