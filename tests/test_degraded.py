@@ -162,16 +162,16 @@ def test_in_realtime_a_dead_road_fails_the_run_unless_allowed(realtime_slot, eve
 def test_in_lockstep_a_dead_controller_ends_with_metrics_and_exit_3_at_once(events_listener, tmp_path):
     """SIGKILL of the controller: the plant falls back at once, records every step, and simulate prints the
     metrics and exits 3 without waiting for answers that will never come."""
-    run = simulate_and_act(events_listener, tmp_path, ["--profile", "sine", "--controller", "pid", "--duration", "1.5"],
+    run = simulate_and_act(events_listener, tmp_path, ["--profile", "sine", "--controller", "pid", "--duration", "1.0"],
                            "pid_controller", 0.3, lambda pid: os.kill(pid, signal.SIGKILL))
     assert run["code"] == 3, run["stderr"]
     line, = errors(run["stderr"])
     assert line.startswith("quartercar: error: degraded run: controller pid_controller fell back to 0 N for ")
     metrics = json.loads(run["stdout"])
-    assert metrics["steps"] == 1500 and metrics["fallback_spans"] == 1
+    assert metrics["steps"] == 1000 and metrics["fallback_spans"] == 1
     assert metrics["recorded_fraction"][contract.PLANT_JOINT_STATES] == 1.0   # every step recorded
     assert metrics["controller_timeouts"] == 0              # the exit was announced, no answer_timeout
-    assert 0.0 < metrics["fallback_time_s"] < 1.5
+    assert 0.0 < metrics["fallback_time_s"] < 1.0
     # From the plant's end of run (its log's time stamp) to simulate's exit: not the 30 s wait for answers that
     # never come (how long the steps take depends on the machine's load).
     with open(os.path.splitext(run["output"])[0] + ".logs/plant.log") as log:
