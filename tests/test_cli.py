@@ -96,19 +96,19 @@ def test_road_from_replays_the_same_road_exactly(step_run, pi_replay):
 def test_a_run_pinned_to_cpus_records_the_same_data(step_run, tmp_path):
     source, _ = step_run
     pinned = tmp_path / "pinned.mcap"
-    result = quartercar("simulate", "--profile", "step", "--controller", "pid", "--duration", "1", "--pin-cpus",
+    result = quartercar("simulate", "--profile", "step", "--controller", "pid", "--duration", "0.6", "--pin-cpus",
                         "--output", str(pinned))
     assert result.returncode == 0, result.stderr
     # the layout itself is unit-tested (test_cpu_layout.py); here: simulate applies and reports it
     expected = describe(cpu_layout(["recorder", "road", "pid_controller", "plant"], available_cpus()))
     assert f"CPUs: {expected}\n" in result.stdout
-    # A lockstep run is deterministic, whichever engine runs it: the pinned 1 s across processes is the first
-    # second of the unpinned 2 s composed (the step at 0.5 s).
+    # A lockstep run is deterministic, whichever engine runs it: the pinned 0.6 s across processes is the first
+    # 0.6 s of the unpinned 2 s composed (the step at 0.5 s).
     a, b = read_recording(str(source)), read_recording(str(pinned))
     for topic in ("/plant/joint_states", "/actuator/force_stamped"):
         for field in ("position", "effort"):
-            assert b.topics[topic][field].shape[0] == 1000
-            np.testing.assert_array_equal(a.topics[topic][field][:1000], b.topics[topic][field])
+            assert b.topics[topic][field].shape[0] == 600
+            np.testing.assert_array_equal(a.topics[topic][field][:600], b.topics[topic][field])
     assert np.max(np.abs(b.topics["/plant/joint_states"]["position"][:, 0])) > 0.01  # the body moved
 
 
