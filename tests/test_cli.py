@@ -204,9 +204,10 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path, capsys):
     assert 1000 < metrics["steps"] < 2000
 
 
-# A refusal before any process starts is asked of main() in this process; these go through the console script:
-# the entry point's own exit code and stderr, and busy_wait, which only the plant node refuses once started.
-THROUGH_THE_CONSOLE_SCRIPT = {"--duration -1", "--mode realtime --set busy_wait=0.0006"}
+# Asked of main() in this process, except this one, through the console script: the entry point's own exit code
+# and stderr. busy_wait only the plant node refuses, once started: its nodes composed in this process (how a node
+# process's refusal becomes simulate's one line is test_user_inputs.py's start-up test).
+THROUGH_THE_CONSOLE_SCRIPT = {"--duration -1"}
 
 
 @pytest.mark.parametrize("args,message", [
@@ -220,15 +221,15 @@ THROUGH_THE_CONSOLE_SCRIPT = {"--duration -1", "--mode realtime --set busy_wait=
     (["simulate", "--composed", "--pin-cpus"], "--pin-cpus places separate node processes"),
     (["simulate", "--rt-priority", "60"], "--rt-priority sets the scheduling of a realtime run"),
     (["simulate", "--mode", "realtime", "--rt-priority", "100"], "--rt-priority must be 0..99, got 100"),
-    (["simulate", "--mode", "realtime", "--set", "busy_wait=0.0006"],
+    (["simulate", "--mode", "realtime", "--set", "busy_wait=0.0006", "--engine", "inprocess"],
      "busy_wait must be at most half the time_step (0.0005 s), got 0.0006"),
 ])
-def test_bad_input_is_one_line_and_exit_2(args, message, capsys, tmp_path, monkeypatch):
+def test_bad_input_is_one_line_and_exit_2(args, message, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # where a default recording name would be reserved
     if " ".join(args[1:]) in THROUGH_THE_CONSOLE_SCRIPT:
         result = quartercar(*args)
     else:
-        result = in_process(capsys, *args)
+        result = in_process_captured(*args)
     assert result.returncode == 2
     assert message in result.stderr
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
