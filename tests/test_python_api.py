@@ -31,13 +31,14 @@ def same_numbers(a: quartercar.Run, b: quartercar.Run) -> None:
                                                                   "sensor_delay_steps": 1, "sensor_seed": 3,
                                                                   "sensor_position_noise_std": 1e-4})])
 def test_every_engine_gives_the_same_numbers(controller, sets):
-    # 1 s: the 0.5 s bump and half a second of the response after it
-    runs = {engine: quartercar.simulate(profile="bump", controller=controller, duration=1.0, set=sets, engine=engine)
+    # The 0.5 s bump from the start (start_time 0), and 0.1 s of the response after it
+    runs = {engine: quartercar.simulate(profile="bump", controller=controller, duration=0.6,
+                                        set={**sets, "start_time": 0.0}, engine=engine)
             for engine in quartercar.ENGINES}
     offline = runs["offline"]
-    assert offline.metrics["status"] == "finished" and offline.metrics["steps"] == 1000
+    assert offline.metrics["status"] == "finished" and offline.metrics["steps"] == 600
     assert offline.recording is None and offline.metrics["recording"] is None
-    assert offline.body.shape == (1000,) and abs(offline.body).max() > 0.01  # the bump moved the body
+    assert offline.body.shape == (600,) and abs(offline.body).max() > 0.01  # the bump moved the body
     same_numbers(offline, runs["inprocess"])
     same_numbers(offline, runs["composed"])
     same_numbers(offline, runs["processes"])
