@@ -132,10 +132,12 @@ def test_a_stranger_publishing_on_the_loop_is_refused_before_the_start(runner, t
 
 
 def test_a_second_run_on_the_domain_refuses_to_start_with_one_line(module_domain, tmp_path):
-    first = subprocess.Popen(["quartercar", "simulate", "--duration", "600", "--output", str(tmp_path / "1.mcap")],
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
+    # The first run's nodes in one container process (--engine composed): it holds the domain as any run does.
+    first = subprocess.Popen(["quartercar", "simulate", "--duration", "600", "--engine", "composed", "--output",
+                              str(tmp_path / "1.mcap")], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             cwd=tmp_path)
     try:
-        plant_log = tmp_path / "1.logs" / "plant.log"
+        plant_log = tmp_path / "1.logs" / "container.log"  # the plant's lines among the others
         deadline = time.monotonic() + 90
         while not (plant_log.exists() and "steps of" in plant_log.read_text()):  # the first one is stepping
             assert first.poll() is None and time.monotonic() < deadline, "the first run never started"
