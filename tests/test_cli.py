@@ -5,6 +5,7 @@ import subprocess
 
 import numpy as np
 import pytest
+from cli_in_process import main_captured as in_process_captured
 
 from quartercar_analysis.offline import run_offline
 from quartercar_controller.pid import PidController, PidSettings
@@ -24,30 +25,18 @@ def quartercar(*args, timeout=180):
 
 def in_process(capsys, *args):
     """`quartercar ARGS` through the command's main() in this process, as the command would print it: for the verbs
-    that start no process (loop, metrics, compare), without an interpreter's start-up and imports each time.
-    The command's own start-up is covered by the simulate runs and the bad-input tests here."""
+    that start no process (loop, metrics, compare) and input refused before any process starts, without an
+    interpreter's start-up and imports each time. The console script itself is run by the pinned run and a few
+    of the bad-input cases here."""
     from quartercar_cli.main import main
 
     capsys.readouterr()
-    code = main(list(args))
+    try:
+        code = main(list(args))
+    except SystemExit as exit_:  # argparse's own refusals
+        code = exit_.code
     out, err = capsys.readouterr()
     return subprocess.CompletedProcess(["quartercar", *args], code, out, err)
-
-
-def in_process_captured(*args):
-    """in_process for a module's fixture (capsys is per test): `quartercar ARGS` through main(), its output taken
-    in files (the inprocess engine asks its streams for their file descriptors)."""
-    import contextlib
-    import tempfile
-
-    from quartercar_cli.main import main
-
-    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            code = main(list(args))
-        out.seek(0)
-        err.seek(0)
-        return subprocess.CompletedProcess(["quartercar", *args], code, out.read(), err.read())
 
 
 @pytest.fixture(scope="module")
@@ -107,19 +96,19 @@ def test_road_from_replays_the_same_road_exactly(step_run, pi_replay):
 def test_a_run_pinned_to_cpus_records_the_same_data(step_run, tmp_path):
     source, _ = step_run
     pinned = tmp_path / "pinned.mcap"
-    result = quartercar("simulate", "--profile", "step", "--controller", "pid", "--duration", "1", "--pin-cpus",
+    result = quartercar("simulate", "--profile", "step", "--controller", "pid", "--duration", "0.6", "--pin-cpus",
                         "--output", str(pinned))
     assert result.returncode == 0, result.stderr
     # the layout itself is unit-tested (test_cpu_layout.py); here: simulate applies and reports it
     expected = describe(cpu_layout(["recorder", "road", "pid_controller", "plant"], available_cpus()))
     assert f"CPUs: {expected}\n" in result.stdout
-    # A lockstep run is deterministic, whichever engine runs it: the pinned 1 s across processes is the first
-    # second of the unpinned 2 s composed (the step at 0.5 s).
+    # A lockstep run is deterministic, whichever engine runs it: the pinned 0.6 s across processes is the first
+    # 0.6 s of the unpinned 2 s composed (the step at 0.5 s).
     a, b = read_recording(str(source)), read_recording(str(pinned))
     for topic in ("/plant/joint_states", "/actuator/force_stamped"):
         for field in ("position", "effort"):
-            assert b.topics[topic][field].shape[0] == 1000
-            np.testing.assert_array_equal(a.topics[topic][field][:1000], b.topics[topic][field])
+            assert b.topics[topic][field].shape[0] == 600
+            np.testing.assert_array_equal(a.topics[topic][field][:600], b.topics[topic][field])
     assert np.max(np.abs(b.topics["/plant/joint_states"]["position"][:, 0])) > 0.01  # the body moved
 
 
@@ -185,12 +174,14 @@ def test_loop_report_plant_form_on_the_deflection_is_the_report_p_row(capsys):
 
 
 def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path, capsys):
-    # The report's other plant under PI grows without bound; divergence_limit 0.1 m stops it at 1.4 s.
+    # The report's other plant under PI grows without bound; divergence_limit 0.1 m stops it at 1.4 s. The nodes
+    # composed in this process (--engine inprocess): the plant node's stop and simulate's message are the question,
+    # not the process boundary (the pinned run crosses it).
     unstable = ["--profile", "step", "--controller", "pi", "--duration", "20", "--set", "suspension_stiffness=1800",
                 "--set", "unsprung_mass=90", "--set", "tire_stiffness=170000", "--set", "tire_damping=900",
                 "--set", "divergence_limit=0.1", "--json"]
     path = tmp_path / "unstable.mcap"
-    result = quartercar("simulate", *unstable, "--output", str(path))
+    result = in_process_captured("simulate", *unstable, "--engine", "inprocess", "--output", str(path))
     assert result.returncode == 3
     assert "state diverged at t=" in result.stderr and "Traceback" not in result.stderr
     assert "beyond divergence_limit=0.1 m" in result.stderr
@@ -200,8 +191,7 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path, capsys):
     assert recording.complete                       # finalized, and it keeps the divergence
     states, road = recording.topics["/plant/joint_states"], recording.topics["/plant/road"]
     assert np.max(np.abs(states["position"][:, 0] - road["position"][:, 0])) > 0.09
-    # --engine offline prints what the node processes print, and takes the plant's loop parameters too (run through
-    # main() in this process: the offline engine starts no process).
+    # --engine offline prints what the nodes print, and takes the plant's loop parameters too.
     offline = in_process(capsys, "simulate", *unstable, "--engine", "offline", "--output",
                          str(tmp_path / "offline.mcap"))
     assert offline.returncode == 3
@@ -212,6 +202,12 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path, capsys):
     assert {k: v for k, v in json.loads(offline.stdout).items() if k not in untimed} == \
         {k: v for k, v in metrics.items() if k not in untimed}
     assert 1000 < metrics["steps"] < 2000
+
+
+# Asked of main() in this process, except this one, through the console script: the entry point's own exit code
+# and stderr. busy_wait only the plant node refuses, once started: its nodes composed in this process (how a node
+# process's refusal becomes simulate's one line is test_user_inputs.py's start-up test).
+THROUGH_THE_CONSOLE_SCRIPT = {"--duration -1"}
 
 
 @pytest.mark.parametrize("args,message", [
@@ -225,30 +221,42 @@ def test_unstable_gains_stop_the_run_with_a_clear_message(tmp_path, capsys):
     (["simulate", "--composed", "--pin-cpus"], "--pin-cpus places separate node processes"),
     (["simulate", "--rt-priority", "60"], "--rt-priority sets the scheduling of a realtime run"),
     (["simulate", "--mode", "realtime", "--rt-priority", "100"], "--rt-priority must be 0..99, got 100"),
-    (["simulate", "--mode", "realtime", "--set", "busy_wait=0.0006"],
+    (["simulate", "--mode", "realtime", "--set", "busy_wait=0.0006", "--engine", "inprocess"],
      "busy_wait must be at most half the time_step (0.0005 s), got 0.0006"),
 ])
-def test_bad_input_is_one_line_and_exit_2(args, message):
-    result = quartercar(*args)
+def test_bad_input_is_one_line_and_exit_2(args, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # where a default recording name would be reserved
+    if " ".join(args[1:]) in THROUGH_THE_CONSOLE_SCRIPT:
+        result = quartercar(*args)
+    else:
+        result = in_process_captured(*args)
     assert result.returncode == 2
     assert message in result.stderr
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("domain", ["233", "seven", "-1"])
-def test_a_ros_domain_id_outside_0_to_232_is_one_line_and_exit_2(domain, tmp_path):
-    result = subprocess.run(["quartercar", "simulate", "--duration", "1"], env={**os.environ, "ROS_DOMAIN_ID": domain},
-                            capture_output=True, text=True, timeout=60, cwd=tmp_path)
+def test_a_ros_domain_id_outside_0_to_232_is_one_line_and_exit_2(domain, tmp_path, capsys, monkeypatch):
+    if domain == "seven":  # through the console script; the others through main() here (no process is started)
+        result = subprocess.run(["quartercar", "simulate", "--duration", "1"],
+                                env={**os.environ, "ROS_DOMAIN_ID": domain}, capture_output=True, text=True,
+                                timeout=60, cwd=tmp_path)
+    else:
+        monkeypatch.chdir(tmp_path)
+        monkeypatch.setenv("ROS_DOMAIN_ID", domain)
+        result = in_process(capsys, "simulate", "--duration", "1")
     assert result.returncode == 2
     assert result.stderr.strip() == f"quartercar: error: ROS_DOMAIN_ID must be an integer 0..232, got {domain!r}"
     assert list((tmp_path / "runs").iterdir()) == []  # the default name it reserved is given back
 
 
-def test_a_scenario_file_runs_like_its_flags_and_a_bad_one_names_file_and_line(tmp_path):
+def test_a_scenario_file_runs_like_its_flags_and_a_bad_one_names_file_and_line(tmp_path, capsys):
+    # The nodes composed in this process (--engine inprocess), the refusals through main() here: what the file
+    # means is the question, not the engine or the process boundary.
     path = tmp_path / "sine-p.yaml"
     path.write_text("profile: sine\ncontroller: p\nduration: 1.0\nset:\n  sprung_mass: 300.0\n")
-    result = quartercar("simulate", "--scenario", str(path), "--composed", "--output", str(tmp_path / "s.mcap"),
-                        "--json")
+    result = in_process_captured("simulate", "--scenario", str(path), "--engine", "inprocess", "--output",
+                                 str(tmp_path / "s.mcap"), "--json")
     assert result.returncode == 0, result.stderr
     metrics = json.loads(result.stdout)
     assert metrics["steps"] == 1000
@@ -257,9 +265,9 @@ def test_a_scenario_file_runs_like_its_flags_and_a_bad_one_names_file_and_line(t
     assert json.loads(metadata["quartercar.parameters.p_controller"]["ki"]) == 0.0
     assert json.loads(metadata["quartercar.parameters.plant"]["sprung_mass"]) == 300.0
 
-    both = quartercar("simulate", "--scenario", str(path), "--duration", "3")
+    both = in_process(capsys, "simulate", "--scenario", str(path), "--duration", "3")
     assert both.returncode == 2 and "drop --duration" in both.stderr
     path.write_text("profile: sine\ncontroller: p\n  duration: 1.0\n")
-    bad = quartercar("simulate", "--scenario", str(path))
+    bad = in_process(capsys, "simulate", "--scenario", str(path))
     assert bad.returncode == 2 and f"{path}:3: malformed YAML" in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1 and "Traceback" not in bad.stderr
