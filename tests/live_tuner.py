@@ -33,16 +33,17 @@ TUNER = textwrap.dedent("""
 """)
 
 
-def tuned_run(runner, tmp_path, scenario, node: str, name: str, value: float, at_s: float = 0.3):
-    """Run `scenario` while a tuner sets `node`'s `name` to `value` once sim time reaches at_s; the recording's
-    path and the newest sim time (ns) the tuner had seen when it asked."""
+def tuned_run(runner, tmp_path, scenario, node: str, name: str, value: float, at_s: float = 0.3,
+              composed: bool = False):
+    """Run `scenario` (composed: in one container process) while a tuner sets `node`'s `name` to `value` once sim
+    time reaches at_s; the recording's path and the newest sim time (ns) the tuner had seen when it asked."""
     script = tmp_path / "tuner.py"
     script.write_text(TUNER)
     tuner = subprocess.Popen([sys.executable, str(script), str(at_s), node, name, str(value)],
                              stdout=subprocess.PIPE, text=True)
     output = str(tmp_path / "tuned.mcap")
     try:
-        runner.run(scenario, output)
+        runner.run(scenario, output, composed=composed)
         said, _ = tuner.communicate(timeout=60)
     finally:
         if tuner.poll() is None:

@@ -216,6 +216,17 @@ def test_a_lockstep_run_with_a_live_tire_stiffness_change_has_metrics_of_the_sti
         QuarterCarParameters().tire_stiffness, 1.0, x2, x3)["rms_dynamic_tire_force_n"]
 
 
+def test_a_composed_runs_live_change_is_recorded_and_its_metrics_say_they_use_the_value_before_it(runner, tmp_path):
+    """Every node in one container process: the recorder records the change as a separate one does; its samples are
+    all on sim time, which the change's wall-clock stamp is not on, so the metrics say which value they use."""
+    scenario = Scenario(profile="sine", controller="pid", duration=0.6, sets={"start_time": 0.1})
+    output, _ = tuned_run(runner, tmp_path, scenario, "plant", "tire_stiffness", 90000.0, composed=True)
+    changes = [json.loads(line) for line in read_recording(output).topics[PARAMETER_CHANGES]["data"]]
+    assert [(c["node"], c["name"], c["value"]) for c in changes] == [("/plant", "tire_stiffness", 90000.0)]
+    assert any("tire_stiffness changed to 90000.0" in w and "its metrics use the value before it" in w
+               for w in load_run(output).warnings)
+
+
 def test_a_half_car_run_whose_plant_changed_live_says_its_metrics_use_the_start_values(runner, tmp_path):
     scenario = Scenario(profile="bump", controller="passive", duration=0.6, sets={"model": "half"})
     output, _ = tuned_run(runner, tmp_path, scenario, "plant", "body_mass", 250.0)

@@ -176,8 +176,10 @@ class RecorderNode(Node):
         self.endpoints = RunEndpoints(self.get_logger().warning)
         # Every subscription of a recorder in its own process is drained by it (drain), never by the executor.
         self._drained = SelfTakenGroup(taken=True)
-        if intra_process.active():  # composed: the orchestrator calls add_metadata
+        if intra_process.active():  # composed: the orchestrator calls add_metadata; the executor takes the events
             self.create_subscription(String, METADATA_TOPIC, self._on_metadata, contract.latched_qos())
+            self.create_subscription(ParameterEvent, PARAMETER_EVENTS, self._record_parameter_event,
+                                     qos_profile_parameter_events)
         else:
             metadata = self.create_subscription(String, METADATA_TOPIC, lambda _data: None, contract.latched_qos(),
                                                 raw=True, callback_group=self._drained)
@@ -197,8 +199,10 @@ class RecorderNode(Node):
         self.add_metadata(records)
 
     def _on_parameter_event(self, data: bytes, _info) -> None:
+        self._record_parameter_event(deserialize_message(data, ParameterEvent))
+
+    def _record_parameter_event(self, event: ParameterEvent) -> None:
         """Record each live change of a parameter (not the declarations at start-up) in PARAMETER_CHANGES."""
-        event = deserialize_message(data, ParameterEvent)
         if not event.changed_parameters:
             return
         if self._changes_channel is None:
