@@ -36,17 +36,26 @@ def test_realism_table_starts_with_the_ideal_study_run():
     assert table[0]["rms_body_accel_mps2"] == 0.2
 
 
-def offline_done(duration):
-    """The study's runs through the offline loop, shaped like execute()'s output."""
+# The runs test_report_is_written_from_the_runs builds the report from: every group's runs, but of the study's and
+# the Baja section's controllers only these (each panel and run costs plotting time; the report's shape is the same).
+REPORT_CONTROLLERS = ("passive", "passive 1500 N", "pid", "skyhook", "lqr")
+
+
+def offline_done(duration, controllers=None):
+    """The study's runs through the offline loop, shaped like execute()'s output; of the study's and the Baja
+    section's runs only those of `controllers` if given."""
     from types import SimpleNamespace
 
     from quartercar_analysis.recording_metrics import RunData
     from quartercar_plant.model import QuarterCarParameters
+    from quartercar_scenario import study_baja
     from quartercar_scenario.offline import run_scenario_offline
     from road_profile.roads import make_road
 
     done = []
     for item in study_runs(duration):
+        if controllers is not None and item.group in ("study", study_baja.GROUP) and item.controller not in controllers:
+            continue
         s = dataclasses.replace(item.scenario, duration=duration)  # also the 20 s section 4.5 runs: the report's
         # shape is what is tested here
         params = QuarterCarParameters(**{k: v for k, v in s.sets.items() if k in QuarterCarParameters.names()})
@@ -57,10 +66,12 @@ def offline_done(duration):
 
 
 def test_report_is_written_from_the_runs(tmp_path, monkeypatch):
+    from quartercar_analysis import report
     from quartercar_scenario import study
 
     monkeypatch.setattr(study, "report_comparison", lambda: [])  # the loop table has its own tests
-    text = study.write_report(offline_done(1.0), str(tmp_path))
+    monkeypatch.setattr(report, "FIGURE_DPI", 30)  # the plots' sizes have their own tests (test_study_page.py)
+    text = study.write_report(offline_done(1.0, REPORT_CONTROLLERS), str(tmp_path))
     assert "skyhook" in text and "lqr" in text
     summary = (tmp_path / "summary.md").read_text()
     assert "## Hardware realism (LQR on the step road)" in summary
