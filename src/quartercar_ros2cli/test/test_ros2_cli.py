@@ -1,9 +1,11 @@
 """The `ros2` subset (node / topic / param verbs), driven as a user would.
 
-Every command runs as a subprocess (`ros2 ...` from PATH, after sourcing the
-overlay) against a real pid_controller started with `ros2 run`. All
-processes share one ROS_DOMAIN_ID chosen for this module, with discovery
-limited to localhost, and are stopped in the fixtures' finally blocks.
+The commands run against a real pid_controller started with `ros2 run`: those
+started in the background as subprocesses (`ros2 ...` from PATH, after sourcing
+the overlay), the others in this process (ros2_in_process: the same main, each
+command with its own context and node). All share one ROS_DOMAIN_ID chosen for
+this module, with discovery limited to localhost; the processes are stopped in
+the fixtures' finally blocks.
 
 DDS discovery here occasionally takes up to ~3.5 s, longer than the list
 verbs wait (1-3 s): the list checks retry the command (like a user would
@@ -20,6 +22,7 @@ import subprocess
 import time
 
 import pytest
+from ros2_in_process import ros2_in_process
 
 pytestmark = pytest.mark.skipif(shutil.which("ros2") is None,
                                 reason="ros2 not on PATH: source /tmp/env.sh (venv + ros2_ws/install)")
@@ -35,8 +38,8 @@ def _clean(stderr: str) -> str:
     return "\n".join(line for line in stderr.splitlines() if "RTPS_TRANSPORT_SHM" not in line)
 
 
-def ros2(*args: str, timeout: float = 20.0) -> subprocess.CompletedProcess:
-    result = subprocess.run(["ros2", *args], env=env(), capture_output=True, text=True, timeout=timeout)
+def ros2(*args: str) -> subprocess.CompletedProcess:
+    result = ros2_in_process(*args)
     result.stderr = _clean(result.stderr)
     assert "Traceback" not in result.stderr, result.stderr
     return result
@@ -293,20 +296,14 @@ def test_errors_are_one_line(controller):
         (("topic", "pub", "/cli_test/x", "std_msgs/msg/Float64", "[1, 2]"),
          "The passed value needs to be a dictionary in YAML format"),
     ]
-    processes = Processes()  # all at once: each is a short-lived command that fails on its own
-    try:
-        started = [processes.start(*args) for args, _ in checks]
-        for (args, message), process in zip(checks, started):
-            out, err = process.communicate(timeout=30)
-            err = _clean(err)
-            assert "Traceback" not in err, err
-            assert process.returncode == 1, (args, out, err)
-            assert len(err.strip().splitlines()) == 1, (args, err)
-            if message == "Node not found":
-                assert err.strip() == message, (args, err)
-            assert err.startswith(message), (args, err)
-    finally:
-        processes.stop_all()
+    for args, message in checks:
+        result = ros2(*args)
+        err = result.stderr
+        assert result.returncode == 1, (args, result.stdout, err)
+        assert len(err.strip().splitlines()) == 1, (args, err)
+        if message == "Node not found":
+            assert err.strip() == message, (args, err)
+        assert err.startswith(message), (args, err)
 
 
 # --------------------------------------------------------------------------
