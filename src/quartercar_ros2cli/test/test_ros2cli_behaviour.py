@@ -1,6 +1,7 @@
 """ros2cli behaviours of the subset: a command it lacks gets one line naming it and what to use instead (exit 2);
 echo --timeout with nothing published ends with 0; topic type, topic info [-v], node info, param describe and dump."""
 import pytest
+from ros2_in_process import ros2_in_process
 
 from quartercar_ros2cli.main import main
 
@@ -18,10 +19,7 @@ def test_a_typo_points_to_the_help(capsys):
 
 
 def test_echo_with_a_timeout_and_nothing_published_ends_quietly_with_0(module_domain):
-    import subprocess
-
-    done = subprocess.run(["ros2", "topic", "echo", "/nobody/publishes", "std_msgs/msg/Float64", "--timeout", "0.5"],
-                          capture_output=True, text=True, timeout=60)
+    done = ros2_in_process("topic", "echo", "/nobody/publishes", "std_msgs/msg/Float64", "--timeout", "0.5")
     assert (done.returncode, done.stdout, done.stderr.strip()) == (0, "", "")   # as ros2topic's echo
 
 
@@ -29,8 +27,6 @@ def test_topic_type_topic_info_and_node_info_show_the_endpoints(module_domain):
     """A publisher of the loop's QoS (RELIABLE, KEEP_LAST 5000) in this process; `topic info -v` prints it as ros2cli
     does (rclpy's TopicEndpointInfo). DDS discovery does not carry the history, so its depth shows as UNKNOWN there
     too."""
-    import subprocess
-
     import rclpy
     from std_msgs.msg import Float64
 
@@ -41,11 +37,9 @@ def test_topic_type_topic_info_and_node_info_show_the_endpoints(module_domain):
     node = rclpy.create_node("info_probe", context=context)
     node.create_publisher(Float64, "/info_probe/force", contract.loop_qos())
     try:
-        kind = subprocess.run(["ros2", "topic", "type", "/info_probe/force"], capture_output=True, text=True,
-                              timeout=60)
+        kind = ros2_in_process("topic", "type", "/info_probe/force")
         assert (kind.returncode, kind.stdout) == (0, "std_msgs/msg/Float64\n")
-        info = subprocess.run(["ros2", "topic", "info", "/info_probe/force", "-v"], capture_output=True, text=True,
-                              timeout=60)
+        info = ros2_in_process("topic", "info", "/info_probe/force", "-v")
         assert info.returncode == 0, info.stderr
         lines = info.stdout.splitlines()
         assert lines[:3] == ["Type: std_msgs/msg/Float64", "", "Publisher count: 1"]
@@ -53,16 +47,15 @@ def test_topic_type_topic_info_and_node_info_show_the_endpoints(module_domain):
         assert "  Reliability: RELIABLE" in lines and "  Durability: VOLATILE" in lines
         assert "  History (Depth): UNKNOWN" in lines
         assert "Subscription count: 0" in lines
-        unknown = subprocess.run(["ros2", "topic", "info", "/no/such/topic"], capture_output=True, text=True,
-                                 timeout=60)
+        unknown = ros2_in_process("topic", "info", "/no/such/topic")
         assert (unknown.returncode, unknown.stderr.strip()) == (1, "Unknown topic '/no/such/topic'")
-        about = subprocess.run(["ros2", "node", "info", "/info_probe"], capture_output=True, text=True, timeout=60)
+        about = ros2_in_process("node", "info", "/info_probe")
         lines = about.stdout.splitlines()
         assert about.returncode == 0 and lines[:2] == ["/info_probe", "  Subscribers:"], about.stdout
         publishers = lines[lines.index("  Publishers:") + 1:lines.index("  Service Servers:")]
         assert "    /info_probe/force: std_msgs/msg/Float64" in publishers
         assert lines[-2:] == ["  Action Clients:", ""]            # ros2node prints an empty section so
-        missing = subprocess.run(["ros2", "node", "info", "/nobody"], capture_output=True, text=True, timeout=60)
+        missing = ros2_in_process("node", "info", "/nobody")
         assert (missing.returncode, missing.stderr.strip()) == (1, "Unable to find node '/nobody'")
     finally:
         node.destroy_node()
@@ -77,9 +70,7 @@ def _controller(*ros_args):
 
 
 def _ros2(*args):
-    import subprocess
-
-    return subprocess.run(["ros2", *args], capture_output=True, text=True, timeout=60)
+    return ros2_in_process(*args)
 
 
 def test_param_describe_and_a_dump_that_a_node_starts_from(module_domain, tmp_path):
@@ -201,8 +192,7 @@ def test_interface_show_of_an_unknown_type_is_ros2interfaces_error(capsys):
 def test_echo_raw_and_include_message_info(module_domain):
     """--raw prints the serialized message as Python bytes (rclpy's serialize_message is the reference);
     -i prints rclpy's MessageInfo as YAML before each message; with --csv its values lead the line."""
-    import subprocess
-    import time
+    import threading
 
     import rclpy
     import yaml
@@ -215,14 +205,22 @@ def test_echo_raw_and_include_message_info(module_domain):
     publisher = node.create_publisher(Float64, "/echo_probe/value", 10)
 
     def echo(*options):
-        process = subprocess.Popen(["ros2", "topic", "echo", "/echo_probe/value", "std_msgs/msg/Float64", "--once",
-                                    *options], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        end = time.monotonic() + 30
-        while process.poll() is None and time.monotonic() < end:
-            publisher.publish(Float64(data=1.5))
-            time.sleep(0.05)    # the publisher's pace, not a wait for an event: the echo ends at the first message
-        out, err = process.communicate(timeout=5)
-        return process.returncode, out, err
+        """The echo in this process (--timeout bounds a failure only), meanwhile the publisher in a thread."""
+        echoed = threading.Event()
+
+        def publish():
+            while not echoed.wait(0.05):  # the publisher's pace: the echo ends at the first message
+                publisher.publish(Float64(data=1.5))
+
+        thread = threading.Thread(target=publish)
+        thread.start()
+        try:
+            done = ros2_in_process("topic", "echo", "/echo_probe/value", "std_msgs/msg/Float64", "--once",
+                                   "--timeout", "30", *options)
+        finally:
+            echoed.set()
+            thread.join()
+        return done.returncode, done.stdout, done.stderr
 
     try:
         code, out, err = echo("--raw")
@@ -285,8 +283,6 @@ def _latched_publisher(topic: str, msg_type, values, depth: int):
 def test_echo_gets_a_latched_topics_message_with_or_without_the_type(module_domain):
     """The QoS follows the publishers whether the type is given or not: TRANSIENT_LOCAL here, so the message
     published before the echo started is delivered (with the type given it used to wait forever)."""
-    import subprocess
-
     import rclpy
     from std_msgs.msg import String
 
@@ -294,13 +290,11 @@ def test_echo_gets_a_latched_topics_message_with_or_without_the_type(module_doma
     try:
         for type_given in (["std_msgs/msg/String"], []):
             # --timeout bounds a failure only: a message ends the echo at once
-            done = subprocess.run(["ros2", "topic", "echo", "--once", "/latched_probe/text", *type_given,
-                                   "--timeout", "15"], capture_output=True, text=True, timeout=60)
+            done = ros2_in_process("topic", "echo", "--once", "/latched_probe/text", *type_given, "--timeout", "15")
             assert (done.returncode, done.stdout) == (0, 'data: <robot name="probe"/>\n---\n'), \
                 (type_given, done.stderr)
         # --field of a value that is no message prints it as Python does (ros2topic's): the URDF as it is
-        field = subprocess.run(["ros2", "topic", "echo", "--once", "/latched_probe/text", "--field", "data",
-                                "--timeout", "15"], capture_output=True, text=True, timeout=60)
+        field = ros2_in_process("topic", "echo", "--once", "/latched_probe/text", "--field", "data", "--timeout", "15")
         assert (field.returncode, field.stdout) == (0, '<robot name="probe"/>\n---\n'), field.stderr
     finally:
         node.destroy_node()
@@ -310,16 +304,13 @@ def test_echo_gets_a_latched_topics_message_with_or_without_the_type(module_doma
 def test_echo_filter_prints_the_messages_the_expression_accepts(module_domain):
     """--filter EXPR (ros2topic's): m is the message, or the --field selected; Python's builtins are there.
     Five latched values are all delivered to each echo, in order."""
-    import subprocess
-
     import rclpy
     from std_msgs.msg import Float64
 
     node, context = _latched_publisher("/latched_probe/values", Float64, [1.0, 2.0, 3.0, 4.0, 5.0], 5)
 
     def echo(*options):
-        done = subprocess.run(["ros2", "topic", "echo", "/latched_probe/values", "std_msgs/msg/Float64", *options],
-                              capture_output=True, text=True, timeout=60)
+        done = ros2_in_process("topic", "echo", "/latched_probe/values", "std_msgs/msg/Float64", *options)
         return done.returncode, done.stdout, done.stderr.strip()
 
     try:
