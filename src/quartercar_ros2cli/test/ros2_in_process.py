@@ -1,7 +1,8 @@
 """`ros2 ARGS` run in the test's own process: quartercar_ros2cli's main with its output captured, shaped like
 subprocess.run's result. A `ros2` subprocess spends most of its CPU time starting the interpreter and importing
-rclpy; the verbs do the same in process (each command has its own context and node, as in its own process). The
-console script itself is run as a subprocess by the tests that start commands in the background."""
+rclpy; the verbs do the same in process (each command has its own context and node, as in its own process). Not
+for a command that replaces its process (os.exec*: `ros2 run`, `ros2 bag play`). The console script itself runs as
+a subprocess in the tests that start commands in the background."""
 from __future__ import annotations
 
 import contextlib

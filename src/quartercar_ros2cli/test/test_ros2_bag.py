@@ -1,10 +1,12 @@
 """The player and recorder through their command lines, `ros2 bag info|play|record` and `quartercar play`
 (which runs the same player), driven as a user would.
 
-Commands run as subprocesses from PATH (source /tmp/env.sh first); an rclpy
-node in this test process, in its own context, subscribes or publishes. All
-processes use one ROS_DOMAIN_ID chosen for this module, with discovery
-limited to localhost, and are stopped in finally blocks.
+Commands that play (the player replaces the command's process) or record run
+as subprocesses from PATH (source /tmp/env.sh first), `ros2 bag info` and
+`ros2 param set` in this process (ros2_in_process: ros2's main); an rclpy node
+in this test process, in its own context, subscribes or publishes. All use one
+ROS_DOMAIN_ID chosen for this module, with discovery limited to localhost; the
+processes are stopped in finally blocks.
 
 The player is started with --wait-for-subscribers 1 so that it publishes only
 once this process's subscriber is matched: DDS discovery here takes from 0.2
@@ -21,6 +23,7 @@ import subprocess
 import time
 
 import pytest
+from ros2_in_process import ros2_in_process
 
 pytestmark = pytest.mark.skipif(shutil.which("ros2") is None, reason="ros2 not on PATH: source /tmp/env.sh")
 
@@ -41,6 +44,15 @@ def _clean(stderr: str) -> str:
 
 def run(*argv: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
     result = subprocess.run(list(argv), env=env(), capture_output=True, text=True, timeout=timeout)
+    result.stderr = _clean(result.stderr)
+    assert "Traceback" not in result.stderr, result.stderr
+    return result
+
+
+def ros2_here(*args: str) -> subprocess.CompletedProcess:
+    """`ros2 *args` in this process, for a command that ends by itself and does not become the player (play execs
+    it: that stays a subprocess)."""
+    result = ros2_in_process(*args)
     result.stderr = _clean(result.stderr)
     assert "Traceback" not in result.stderr, result.stderr
     return result
@@ -136,7 +148,7 @@ def finish(process: subprocess.Popen, ros: Ros, timeout: float = 20.0) -> tuple[
 # ---------------------------------------------------------------------------
 def test_info_prints_rosbag2_layout_with_counts_and_types(recording):
     from quartercar_recording.reader import read_recording
-    result = run("ros2", "bag", "info", recording)
+    result = ros2_here("bag", "info", recording)
     assert result.returncode == 0, result.stderr
     out = result.stdout
     for label in ("Files:", "Bag size:", "Storage id:        mcap", "ROS Distro:", "Duration:",
@@ -156,14 +168,14 @@ def test_info_of_unfinished_and_bad_files(tmp_path):
     from quartercar_recording import synthetic
     killed = str(tmp_path / "killed.mcap")
     synthetic.write_synthetic_recording(killed, 3000, chunk_size_bytes=32 * 1024, close=False)
-    result = run("ros2", "bag", "info", killed)
+    result = ros2_here("bag", "info", killed)
     assert result.returncode == 0
     assert re.search(r"^Messages:\s+\d+$", result.stdout, re.M)
     assert "WARNING" in result.stderr and "incomplete" in result.stderr
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"not a bag at all" * 100)
     for path in (str(junk), str(tmp_path / "missing.mcap")):
-        result = run("ros2", "bag", "info", path)
+        result = ros2_here("bag", "info", path)
         assert result.returncode != 0 and result.stdout == ""
         assert len(result.stderr.strip().splitlines()) == 1, result.stderr
 
@@ -215,7 +227,7 @@ def test_ros2_bag_record_then_sigint_gives_a_complete_bag(tmp_path, ros):
     assert rec.message_counts == {"/actuator/force": 50}
     assert rec.topics["/actuator/force"]["data"].tolist() == [float(k) for k in range(50)]
     assert os.path.isfile(os.path.join(output, "metadata.yaml"))
-    info = run("ros2", "bag", "info", output)
+    info = ros2_here("bag", "info", output)
     assert info.returncode == 0
     assert "Topic: /actuator/force | Type: std_msgs/msg/Float64 | Count: 50" in info.stdout
 
@@ -402,7 +414,7 @@ def test_recorded_qos_start_paused_and_resume(tmp_path, ros):
         assert ros.spin_until(lambda: "rosbag2_player" in ros.node.get_node_names(), 10)   # rosbag2's node name
         ros.spin_until(lambda: False, 0.5)
         assert received == [] and process.poll() is None                  # paused
-        resume = run("ros2", "param", "set", "/rosbag2_player", "paused", "false")
+        resume = ros2_here("param", "set", "/rosbag2_player", "paused", "false")
         assert (resume.returncode, resume.stdout) == (0, "Set parameter successful\n"), resume
         code, out, err = finish(process, ros)
     finally:
