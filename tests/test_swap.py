@@ -40,22 +40,23 @@ def test_switch_from_pid_to_pi_is_bumpless(inprocess_runner, tmp_path):
 
 
 def test_killed_controller_falls_back_to_passive_until_another_is_selected(runner, tmp_path):
-    # The PID killed 0.25 s into its answer to the step (at 0.5 s), passive selected 0.5 s later.
-    scenario = Scenario(profile="step", controller="pid", duration=1.75, swaps=[(1.25, "passive")],
-                        sets={"constant_force": 100.0}, kill_controller_at=0.75)
+    # The PID killed 0.1 s into its answer to the step (at 0.5 s), passive selected 0.2 s later (sim time: in
+    # lockstep the plant waits for the answer, so the kill is noticed at the step it happened at).
+    scenario = Scenario(profile="step", controller="pid", duration=1.0, swaps=[(0.8, "passive")],
+                        sets={"constant_force": 100.0}, kill_controller_at=0.6)
     run = load_run(runner.run(scenario, str(tmp_path / "kill.mcap")).output)
     lost = [e for e in run.events if e["event"] == "controller_lost"]
     assert len(lost) == 1 and lost[0]["controller"] == "pid_controller"
     k_lost = lost[0]["step"]
     force = run.trajectory.force_n
-    assert k_lost >= 750                           # killed once the sim time reached 0.75 s
+    assert k_lost >= 600                           # killed once the sim time reached 0.6 s
     assert "pid_controller exited with code -9" in lost[0]["message"]
     # The PID drove every step up to the one the plant was waiting for when simulate told it the process was gone.
-    reference = run_offline(QuarterCarParameters(), make_road("step"), PidController(PidSettings()), 1.75)
+    reference = run_offline(QuarterCarParameters(), make_road("step"), PidController(PidSettings()), 1.0)
     assert np.max(np.abs(force[:k_lost + 1] - reference.force_n[:k_lost + 1])) < 1e-6
-    assert np.all(force[k_lost + 1:1251] == 0.0)   # passive fallback, the plant kept integrating
-    assert np.all(force[1251:] == 100.0)           # the selected passive controller took over
-    assert run.trajectory.time_s.size == 1750
+    assert k_lost + 1 < 801 and np.all(force[k_lost + 1:801] == 0.0)   # passive fallback, the plant kept integrating
+    assert np.all(force[801:] == 100.0)           # the selected passive controller took over
+    assert run.trajectory.time_s.size == 1000
     assert run.finished["controller_timeouts"] == 0   # no wait for answer_timeout
 
 
@@ -79,7 +80,18 @@ def live_loop():
             process.kill()
 
 
-def test_a_controller_started_later_can_be_selected(live_loop, tmp_path):
+def quartercar_switch(capsys, *args):
+    """`quartercar switch ARGS` in this process (its own context and node, as the command's process): (exit code,
+    stdout, stderr)."""
+    from quartercar_cli.main import main
+
+    capsys.readouterr()
+    code = main(["switch", *args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_a_controller_started_later_can_be_selected(live_loop, tmp_path, capsys):
     import rclpy
     from std_msgs.msg import String
 
@@ -104,19 +116,18 @@ def test_a_controller_started_later_can_be_selected(live_loop, tmp_path):
             rclpy.spin_once(node, timeout_sec=0.1)
         while "/pid2" not in [f"/{n}" for n in node.get_node_names()] and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
-        result = subprocess.run(["quartercar", "switch", "pid2"], capture_output=True, text=True, timeout=30)
-        assert result.returncode == 0, result.stderr
-        assert "active controller -> pid2" in result.stdout
+        code, out, err = quartercar_switch(capsys, "pid2")
+        assert code == 0, err
+        assert "active controller -> pid2" in out
         while not any(e["event"] == "switched" for e in events) and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
         switched = next(e for e in events if e["event"] == "switched")
         assert switched["previous"] == "pid_controller" and switched["active"] == "pid2"
-        refused = subprocess.run(["quartercar", "switch", "bad name!"], capture_output=True, text=True, timeout=30)
-        assert refused.returncode == 2 and "active_controller must be a node name" in refused.stderr
-        typo = subprocess.run(["quartercar", "switch", "pid3"], capture_output=True, text=True, timeout=30)
-        assert typo.returncode == 2
-        assert typo.stderr.strip() == ("quartercar: error: switch refused: active_controller: no node 'pid3' in this "
-                                       "ROS domain")
+        code, _, err = quartercar_switch(capsys, "bad name!")
+        assert code == 2 and "active_controller must be a node name" in err
+        code, _, err = quartercar_switch(capsys, "pid3")
+        assert code == 2
+        assert err.strip() == "quartercar: error: switch refused: active_controller: no node 'pid3' in this ROS domain"
     finally:
         node.destroy_node()
         if own_context:
@@ -125,7 +136,7 @@ def test_a_controller_started_later_can_be_selected(live_loop, tmp_path):
 
 def test_realtime_watchdog_notices_a_killed_controller(realtime_slot, runner, tmp_path):
     # 0.1 s instead of the default 20 ms: a loaded test machine must not trip it before the kill.
-    scenario = Scenario(profile="step", controller="pid", duration=2.0, mode="realtime", kill_controller_at=0.5,
+    scenario = Scenario(profile="step", controller="pid", duration=1.0, mode="realtime", kill_controller_at=0.5,
                         sets={"watchdog_timeout": 0.1})
     run = load_run(runner.run(scenario, str(tmp_path / "rt-kill.mcap")).output)
     lost = [e for e in run.events if e["event"] == "controller_lost"]
@@ -136,4 +147,4 @@ def test_realtime_watchdog_notices_a_killed_controller(realtime_slot, runner, tm
     # The controller's last answer was held while it was silent, the fallback's 0 N from the event's step on.
     assert force[k - 1] != 0.0
     assert np.all(force[k:] == 0.0)
-    assert run.trajectory.time_s.size == 2000    # it kept integrating
+    assert run.trajectory.time_s.size == 1000    # it kept integrating
