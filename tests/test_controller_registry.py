@@ -59,7 +59,9 @@ def test_the_example_at_its_defaults_equals_the_p_preset_both_ways(example_envir
         return {k: v for k, v in values.items() if k not in NOT_COMPARED}
 
     preset = metrics("--controller", "p", "--engine", "offline")
-    assert metrics("--controller", "spring_damper") == preset  # the plugin as a node process
+    # the plugin as a node over DDS (inprocess: the loop's nodes in the command's process, the same nodes as in
+    # processes of their own)
+    assert metrics("--controller", "spring_damper", "--engine", "inprocess") == preset
     assert metrics("--controller", "spring_damper", "--engine", "offline") == preset
     damped = metrics("--controller", "spring_damper", "--set", "damping=1500.0", "--engine", "offline")
     assert damped["overshoot_pct"] < preset["overshoot_pct"] - 10  # its parameter reaches it through --set
