@@ -4,7 +4,6 @@ library object whose errors name its settings (the CLI's flags are the verb's)."
 import dataclasses
 import os
 import pickle
-import subprocess
 
 import pytest
 
@@ -105,12 +104,13 @@ def test_an_option_the_engine_cannot_honour_is_refused_before_anything_starts(no
     assert not os.path.exists(tmp_path / "x.mcap")
 
 
-def test_the_cli_says_the_flag_and_reserves_no_file(tmp_path):
-    result = subprocess.run(["quartercar", "simulate", "--engine", "offline", "--rt-priority", "5"],
-                            capture_output=True, text=True, timeout=120, cwd=tmp_path)
-    assert result.returncode == 2
-    assert result.stderr.strip() == "quartercar: error: --rt-priority: the offline engine runs lockstep with no " \
-                                    "processes"
+def test_the_cli_says_the_flag_and_reserves_no_file(tmp_path, monkeypatch, capsys):
+    from quartercar_cli.main import main
+
+    monkeypatch.chdir(tmp_path)  # where the default recording would be reserved
+    assert main(["simulate", "--engine", "offline", "--rt-priority", "5"]) == 2
+    assert capsys.readouterr().err.strip() == "quartercar: error: --rt-priority: the offline engine runs lockstep " \
+                                              "with no processes"
     assert not (tmp_path / "runs").exists() or list((tmp_path / "runs").iterdir()) == []
 
 
