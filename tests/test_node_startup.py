@@ -1,4 +1,7 @@
-"""Each node runs with `ros2 run`; bad input at start-up is one clear line and a non-zero exit."""
+"""Each node runs with `ros2 run`; bad input at start-up is one clear line and a non-zero exit. `ros2 run` finds the
+node's installed executable and replaces itself with it (os.execvp), so what the user sees is that executable's
+exit code and stderr: the bad-parameter cases start the executable ros2 run finds directly (one interpreter each,
+not two), the other cases go through `ros2 run` itself."""
 import subprocess
 import time
 
@@ -30,8 +33,11 @@ BAD_PARAMETERS = [
 
 @pytest.fixture(scope="module")
 def bad_parameter_runs():
-    """Every case's `ros2 run` at once: each is a start-up that fails, and they need not wait for each other."""
-    processes = [subprocess.Popen(["ros2", "run", package, executable, "--ros-args", *arguments],
+    """Every case's executable at once, as `ros2 run` would exec it: each is a start-up that fails, and they need
+    not wait for each other."""
+    from quartercar_scenario.executables import find_executable
+
+    processes = [subprocess.Popen([find_executable(package, executable), "--ros-args", *arguments],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                  for package, executable, arguments, _ in BAD_PARAMETERS]
     try:
