@@ -13,8 +13,9 @@ from road_profile.roads import make_road, road_height
 
 def test_simulate_iso8608_records_the_offline_generators_road(tmp_path):
     output = tmp_path / "iso.mcap"
+    # inprocess: the loop's nodes over DDS in the command's process (the road node is the same node)
     result = subprocess.run(["quartercar", "simulate", "--profile", "iso8608", "--set", "road_class=C",
-                             "--set", "seed=3", "--controller", "passive", "--duration", "1",
+                             "--set", "seed=3", "--controller", "passive", "--duration", "1", "--engine", "inprocess",
                              "--output", str(output), "--json"], capture_output=True, text=True, timeout=180)
     assert result.returncode == 0, result.stderr
     live = json.loads(result.stdout)
@@ -46,12 +47,13 @@ def test_road_node_with_a_malformed_file_exits_2_naming_file_and_line(tmp_path):
     ("iso8608", ["--set", "road_class=Z"], "road: road_class must be one of A, B, C, D, E, F, G, H, got 'Z'"),
     ("file", ["--set", "road_file=/no/such/road.csv"], "road: /no/such/road.csv: cannot read road file"),
 ])
-def test_simulate_with_a_bad_road_is_one_line_before_any_node_starts(profile, sets, message):
-    result = subprocess.run(["quartercar", "simulate", "--profile", profile, *sets, "--duration", "1"],
-                            capture_output=True, text=True, timeout=60)
-    assert result.returncode == 2
-    assert message in result.stderr and "Traceback" not in result.stderr
-    assert len(result.stderr.strip().splitlines()) == 1
+def test_simulate_with_a_bad_road_is_one_line_before_any_node_starts(profile, sets, message, capsys):
+    from quartercar_cli.main import main  # in this process: the CLI refuses before anything starts
+
+    assert main(["simulate", "--profile", profile, *sets, "--duration", "1"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_the_road_answers_a_restarted_plants_first_clock_again():
