@@ -49,11 +49,13 @@ def test_simulate_runs_the_command_as_the_controller_with_its_own_arguments(tmp_
     (["--controller-command", COMMAND, "--set", "model=half"], "drives the quarter car"),
     (["--controller-command", ""], "give the command"),
 ])
-def test_a_bad_controller_command_is_one_line(args, message):
-    result = quartercar_cli("simulate", "--duration", "1", *args)
-    assert result.returncode == 2
-    assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
-    assert "Traceback" not in result.stderr
+def test_a_bad_controller_command_is_one_line(args, message, capsys):
+    from quartercar_cli.main import main  # in this process: the CLI refuses before anything starts
+
+    assert main(["simulate", "--duration", "1", *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err
 
 
 def test_the_api_refuses_a_command_on_an_engine_without_processes():
