@@ -127,8 +127,10 @@ def test_the_road_drives_an_offline_run_and_the_metric_is_in_its_metrics(plugin,
 def test_the_road_drives_the_nodes_in_lockstep(plugin, tmp_path):
     module, environ = plugin
     path = str(tmp_path / "nodes.mcap")
-    quartercar(environ, "simulate", "--profile", "washboard", *SETS, "--duration", "0.3", "--output", path)
-    check_recording(module, path, environ)  # /road/sample: what the road node process sent, stamp by stamp
+    # inprocess: the loop's nodes over DDS in the command's process, the road node loaded from the entry point
+    quartercar(environ, "simulate", "--profile", "washboard", *SETS, "--duration", "0.3", "--engine", "inprocess",
+               "--output", path)
+    check_recording(module, path, environ)  # /road/sample: what the road node sent, stamp by stamp
 
 
 def test_the_python_api_has_the_metric_in_simulate_and_load(plugin, tmp_path):
