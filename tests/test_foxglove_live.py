@@ -41,14 +41,15 @@ def connect(url: str, process, timeout: float = 30.0) -> Probe:
 
 @pytest.fixture(scope="module")
 def live(tmp_path_factory, realtime_module_slot):
-    """A 10 s realtime run served on a free port (the bridge is listening before the first step; a lockstep run
+    """A 10 s realtime run (composed: the loop's nodes in one process, what the bridge serves is the same) served on
+    a free port (the bridge is listening before the first step; a lockstep run
     could be over before a client has subscribed; 10 s, so that on a loaded machine the client's parameter calls
     still come while the run lasts), a client subscribed to what the layout shows, and what it received. Sim time
     (lockstep's Time capability) is test_bridge_node's."""
     port = free_port()
     output = tmp_path_factory.mktemp("live") / "run.mcap"
     process = subprocess.Popen(["quartercar", "simulate", "--duration", "10", "--mode", "realtime", "--foxglove",
-                                str(port), "--foxglove-params", "--output", str(output)],
+                                str(port), "--foxglove-params", "--engine", "composed", "--output", str(output)],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines = []
     # Both lines come before the nodes start; what readline() buffered past them communicate() would not see.
