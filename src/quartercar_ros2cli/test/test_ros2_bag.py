@@ -23,7 +23,10 @@ import subprocess
 import time
 
 import pytest
-from ros2_in_process import ros2_in_process
+from ros2_in_process import in_process, ros2_in_process
+
+from quartercar_cli.main import main as quartercar_main
+from quartercar_ros2cli.main import main as ros2_main
 
 pytestmark = pytest.mark.skipif(shutil.which("ros2") is None, reason="ros2 not on PATH: source /tmp/env.sh")
 
@@ -45,6 +48,18 @@ def _clean(stderr: str) -> str:
 def run(*argv: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
     result = subprocess.run(list(argv), env=env(), capture_output=True, text=True, timeout=timeout)
     result.stderr = _clean(result.stderr)
+    assert "Traceback" not in result.stderr, result.stderr
+    return result
+
+
+def refused_here(monkeypatch, *argv: str) -> subprocess.CompletedProcess:
+    """A play command (`ros2 bag play ...`, `quartercar play ...`) whose own argument parser refuses it, in this
+    process. Had it accepted them it would exec the player in place of this process: that fails the test instead."""
+    def player(path, _argv):
+        raise AssertionError(f"{argv} was accepted: the command started {path}")
+
+    monkeypatch.setattr(os, "execv", player)
+    result = in_process({"ros2": ros2_main, "quartercar": quartercar_main}[argv[0]], *argv)
     assert "Traceback" not in result.stderr, result.stderr
     return result
 
@@ -298,12 +313,15 @@ def test_quartercar_play_publishes_the_recorded_messages_at_rate(recording, ros)
     assert wall >= 0.999 / 5 - 5e-4, summary[0]   # printed to the ms
 
 
-def test_bad_play_input_is_one_line_and_exit_2(recording, tmp_path):
+def test_bad_play_input_is_one_line_and_exit_2(recording, tmp_path, monkeypatch):
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(os.urandom(512))
+    # The player refuses the files and the remap (a process: the command execs it); the command's own parser the
+    # rate and the delay (in this process).
     for argv in ([str(tmp_path / "missing.mcap")], [str(junk)],
                  [recording, "--remap", "/plant/imu"], [recording, "--rate", "0"], [recording, "--delay", "-1"]):
-        result = run(*QUARTERCAR_PLAY, *argv)
+        parsed = {"--rate", "--delay"} & set(argv)
+        result = refused_here(monkeypatch, *QUARTERCAR_PLAY, *argv) if parsed else run(*QUARTERCAR_PLAY, *argv)
         assert result.returncode == 2, (argv, result)
         lines = [line for line in result.stderr.splitlines() if line.strip()]
         assert lines and ("error" in lines[-1]), (argv, result.stderr)
@@ -355,14 +373,15 @@ def test_bare_clock_publishes_the_playback_time_at_40_hz(recording, ros):
     assert len(set(times)) >= len(times) - 2               # the playback time, not the recorded samples
 
 
-def test_play_flags_are_ros2bags(recording):
+def test_play_flags_are_ros2bags(recording, monkeypatch):
     """ros2bag's own positive_float refuses 0 for --delay and --clock (argparse's 'invalid positive_float value',
-    exit 2); --clock-topics-all and --clock are mutually exclusive."""
+    exit 2); --clock-topics-all and --clock are mutually exclusive. The command's parser refuses them: in this
+    process."""
     for argv, message in ((["-d", "0"], "argument -d/--delay: invalid positive_float value: '0'"),
                           (["--clock", "0"], "argument --clock: invalid positive_float value: '0'"),
                           (["--start-offset", "-1"], "argument --start-offset: Value -1 is less than zero."),
                           (["--clock", "--clock-topics-all"], "not allowed with argument")):
-        result = run("ros2", "bag", "play", recording, *argv)
+        result = refused_here(monkeypatch, "ros2", "bag", "play", recording, *argv)
         assert result.returncode == 2 and message in result.stderr, (argv, result.stderr)
 
 
