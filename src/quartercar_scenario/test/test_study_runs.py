@@ -37,8 +37,9 @@ def test_realism_table_starts_with_the_ideal_study_run():
 
 
 # The runs test_report_is_written_from_the_runs builds the report from: every group's runs, but of the study's and
-# the Baja section's controllers only these (each panel and run costs plotting time; the report's shape is the same).
-REPORT_CONTROLLERS = ("passive", "passive 1500 N", "pid", "skyhook", "lqr")
+# the Baja section's controllers only these (each panel and run costs plotting time; the report's shape is the same):
+# passive, the plots' and the headline's reference; pid, the §4.5 plot's old-parameters panel; skyhook and lqr.
+REPORT_CONTROLLERS = ("passive", "pid", "skyhook", "lqr")
 
 
 def offline_done(duration, controllers=None):
