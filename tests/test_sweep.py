@@ -85,9 +85,10 @@ def test_sweep_on_two_dask_workers_matches_the_offline_loop_run_by_run(cluster, 
     assert (report / "peak_body_displacement_m.png").stat().st_size > 10_000
 
 
-def test_a_plain_tcp_scheduler_is_warned_about(tmp_path):
+def test_a_plain_tcp_scheduler_is_warned_about(tmp_path, capsys):
+    from quartercar_cli.main import main  # in this process: a dry run connects to nothing
+
     study = tmp_path / "tiny.yaml"
     study.write_text(STUDY)
-    result = subprocess.run(["quartercar", "sweep", str(study), "--scheduler", "tcp://127.0.0.1:9", "--dry-run"],
-                            capture_output=True, text=True, timeout=60)
-    assert "is not tls://: anyone who can reach it can run code" in result.stderr and result.returncode == 0
+    code = main(["sweep", str(study), "--scheduler", "tcp://127.0.0.1:9", "--dry-run"])
+    assert "is not tls://: anyone who can reach it can run code" in capsys.readouterr().err and code == 0
