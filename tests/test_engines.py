@@ -189,13 +189,13 @@ def test_the_start_protocols_names_live_in_the_contract():
 
 
 def test_each_run_keeps_its_state_on_its_own_object(runner, tmp_path):
-    runner.run(Scenario(duration=0.3), str(tmp_path / "a.mcap"))
+    runner.run(Scenario(duration=0.1), str(tmp_path / "a.mcap"))
     first = runner.current_run
-    runner.run(Scenario(duration=0.3), str(tmp_path / "b.mcap"))
+    runner.run(Scenario(duration=0.1), str(tmp_path / "b.mcap"))
     second = runner.current_run
     assert first is not second and first.run_id != second.run_id
     assert first.events.final()["event"] == second.events.final()["event"] == "finished"
-    assert first.status.output != second.status.output and first.status.recorded("/plant/joint_states") == 300
+    assert first.status.output != second.status.output and first.status.recorded("/plant/joint_states") == 100
     per_run = {"_events", "_status", "_statuses", "_run_id", "_output", "_fifo_priority", "_realtime", "_cpus",
                "_recorder_environ", "_plant_slice", "current"}
     assert not per_run & set(vars(runner))  # the long-lived Runner keeps none of it
