@@ -4,7 +4,6 @@ library object whose errors name its settings (the CLI's flags are the verb's)."
 import dataclasses
 import os
 import pickle
-import subprocess
 
 import pytest
 
@@ -105,12 +104,13 @@ def test_an_option_the_engine_cannot_honour_is_refused_before_anything_starts(no
     assert not os.path.exists(tmp_path / "x.mcap")
 
 
-def test_the_cli_says_the_flag_and_reserves_no_file(tmp_path):
-    result = subprocess.run(["quartercar", "simulate", "--engine", "offline", "--rt-priority", "5"],
-                            capture_output=True, text=True, timeout=120, cwd=tmp_path)
-    assert result.returncode == 2
-    assert result.stderr.strip() == "quartercar: error: --rt-priority: the offline engine runs lockstep with no " \
-                                    "processes"
+def test_the_cli_says_the_flag_and_reserves_no_file(tmp_path, monkeypatch, capsys):
+    from quartercar_cli.main import main
+
+    monkeypatch.chdir(tmp_path)  # where the default recording would be reserved
+    assert main(["simulate", "--engine", "offline", "--rt-priority", "5"]) == 2
+    assert capsys.readouterr().err.strip() == "quartercar: error: --rt-priority: the offline engine runs lockstep " \
+                                              "with no processes"
     assert not (tmp_path / "runs").exists() or list((tmp_path / "runs").iterdir()) == []
 
 
@@ -189,13 +189,13 @@ def test_the_start_protocols_names_live_in_the_contract():
 
 
 def test_each_run_keeps_its_state_on_its_own_object(runner, tmp_path):
-    runner.run(Scenario(duration=0.3), str(tmp_path / "a.mcap"))
+    runner.run(Scenario(duration=0.1), str(tmp_path / "a.mcap"))
     first = runner.current_run
-    runner.run(Scenario(duration=0.3), str(tmp_path / "b.mcap"))
+    runner.run(Scenario(duration=0.1), str(tmp_path / "b.mcap"))
     second = runner.current_run
     assert first is not second and first.run_id != second.run_id
     assert first.events.final()["event"] == second.events.final()["event"] == "finished"
-    assert first.status.output != second.status.output and first.status.recorded("/plant/joint_states") == 300
+    assert first.status.output != second.status.output and first.status.recorded("/plant/joint_states") == 100
     per_run = {"_events", "_status", "_statuses", "_run_id", "_output", "_fifo_priority", "_realtime", "_cpus",
                "_recorder_environ", "_plant_slice", "current"}
     assert not per_run & set(vars(runner))  # the long-lived Runner keeps none of it

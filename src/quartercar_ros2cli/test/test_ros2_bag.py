@@ -1,10 +1,12 @@
 """The player and recorder through their command lines, `ros2 bag info|play|record` and `quartercar play`
 (which runs the same player), driven as a user would.
 
-Commands run as subprocesses from PATH (source /tmp/env.sh first); an rclpy
-node in this test process, in its own context, subscribes or publishes. All
-processes use one ROS_DOMAIN_ID chosen for this module, with discovery
-limited to localhost, and are stopped in finally blocks.
+Commands that play (the player replaces the command's process) or record run
+as subprocesses from PATH (source /tmp/env.sh first), `ros2 bag info` and
+`ros2 param set` in this process (ros2_in_process: ros2's main); an rclpy node
+in this test process, in its own context, subscribes or publishes. All use one
+ROS_DOMAIN_ID chosen for this module, with discovery limited to localhost; the
+processes are stopped in finally blocks.
 
 The player is started with --wait-for-subscribers 1 so that it publishes only
 once this process's subscriber is matched: DDS discovery here takes from 0.2
@@ -21,6 +23,10 @@ import subprocess
 import time
 
 import pytest
+from ros2_in_process import in_process, ros2_in_process
+
+from quartercar_cli.main import main as quartercar_main
+from quartercar_ros2cli.main import main as ros2_main
 
 pytestmark = pytest.mark.skipif(shutil.which("ros2") is None, reason="ros2 not on PATH: source /tmp/env.sh")
 
@@ -41,6 +47,27 @@ def _clean(stderr: str) -> str:
 
 def run(*argv: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
     result = subprocess.run(list(argv), env=env(), capture_output=True, text=True, timeout=timeout)
+    result.stderr = _clean(result.stderr)
+    assert "Traceback" not in result.stderr, result.stderr
+    return result
+
+
+def refused_here(monkeypatch, *argv: str) -> subprocess.CompletedProcess:
+    """A play command (`ros2 bag play ...`, `quartercar play ...`) whose own argument parser refuses it, in this
+    process. Had it accepted them it would exec the player in place of this process: that fails the test instead."""
+    def player(path, _argv):
+        raise AssertionError(f"{argv} was accepted: the command started {path}")
+
+    monkeypatch.setattr(os, "execv", player)
+    result = in_process({"ros2": ros2_main, "quartercar": quartercar_main}[argv[0]], *argv)
+    assert "Traceback" not in result.stderr, result.stderr
+    return result
+
+
+def ros2_here(*args: str) -> subprocess.CompletedProcess:
+    """`ros2 *args` in this process, for a command that ends by itself and does not become the player (play execs
+    it: that stays a subprocess)."""
+    result = ros2_in_process(*args)
     result.stderr = _clean(result.stderr)
     assert "Traceback" not in result.stderr, result.stderr
     return result
@@ -136,7 +163,7 @@ def finish(process: subprocess.Popen, ros: Ros, timeout: float = 20.0) -> tuple[
 # ---------------------------------------------------------------------------
 def test_info_prints_rosbag2_layout_with_counts_and_types(recording):
     from quartercar_recording.reader import read_recording
-    result = run("ros2", "bag", "info", recording)
+    result = ros2_here("bag", "info", recording)
     assert result.returncode == 0, result.stderr
     out = result.stdout
     for label in ("Files:", "Bag size:", "Storage id:        mcap", "ROS Distro:", "Duration:",
@@ -156,14 +183,14 @@ def test_info_of_unfinished_and_bad_files(tmp_path):
     from quartercar_recording import synthetic
     killed = str(tmp_path / "killed.mcap")
     synthetic.write_synthetic_recording(killed, 3000, chunk_size_bytes=32 * 1024, close=False)
-    result = run("ros2", "bag", "info", killed)
+    result = ros2_here("bag", "info", killed)
     assert result.returncode == 0
     assert re.search(r"^Messages:\s+\d+$", result.stdout, re.M)
     assert "WARNING" in result.stderr and "incomplete" in result.stderr
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"not a bag at all" * 100)
     for path in (str(junk), str(tmp_path / "missing.mcap")):
-        result = run("ros2", "bag", "info", path)
+        result = ros2_here("bag", "info", path)
         assert result.returncode != 0 and result.stdout == ""
         assert len(result.stderr.strip().splitlines()) == 1, result.stderr
 
@@ -215,7 +242,7 @@ def test_ros2_bag_record_then_sigint_gives_a_complete_bag(tmp_path, ros):
     assert rec.message_counts == {"/actuator/force": 50}
     assert rec.topics["/actuator/force"]["data"].tolist() == [float(k) for k in range(50)]
     assert os.path.isfile(os.path.join(output, "metadata.yaml"))
-    info = run("ros2", "bag", "info", output)
+    info = ros2_here("bag", "info", output)
     assert info.returncode == 0
     assert "Topic: /actuator/force | Type: std_msgs/msg/Float64 | Count: 50" in info.stdout
 
@@ -286,12 +313,15 @@ def test_quartercar_play_publishes_the_recorded_messages_at_rate(recording, ros)
     assert wall >= 0.999 / 5 - 5e-4, summary[0]   # printed to the ms
 
 
-def test_bad_play_input_is_one_line_and_exit_2(recording, tmp_path):
+def test_bad_play_input_is_one_line_and_exit_2(recording, tmp_path, monkeypatch):
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(os.urandom(512))
+    # The player refuses the files and the remap (a process: the command execs it); the command's own parser the
+    # rate and the delay (in this process).
     for argv in ([str(tmp_path / "missing.mcap")], [str(junk)],
                  [recording, "--remap", "/plant/imu"], [recording, "--rate", "0"], [recording, "--delay", "-1"]):
-        result = run(*QUARTERCAR_PLAY, *argv)
+        parsed = {"--rate", "--delay"} & set(argv)
+        result = refused_here(monkeypatch, *QUARTERCAR_PLAY, *argv) if parsed else run(*QUARTERCAR_PLAY, *argv)
         assert result.returncode == 2, (argv, result)
         lines = [line for line in result.stderr.splitlines() if line.strip()]
         assert lines and ("error" in lines[-1]), (argv, result.stderr)
@@ -343,14 +373,15 @@ def test_bare_clock_publishes_the_playback_time_at_40_hz(recording, ros):
     assert len(set(times)) >= len(times) - 2               # the playback time, not the recorded samples
 
 
-def test_play_flags_are_ros2bags(recording):
+def test_play_flags_are_ros2bags(recording, monkeypatch):
     """ros2bag's own positive_float refuses 0 for --delay and --clock (argparse's 'invalid positive_float value',
-    exit 2); --clock-topics-all and --clock are mutually exclusive."""
+    exit 2); --clock-topics-all and --clock are mutually exclusive. The command's parser refuses them: in this
+    process."""
     for argv, message in ((["-d", "0"], "argument -d/--delay: invalid positive_float value: '0'"),
                           (["--clock", "0"], "argument --clock: invalid positive_float value: '0'"),
                           (["--start-offset", "-1"], "argument --start-offset: Value -1 is less than zero."),
                           (["--clock", "--clock-topics-all"], "not allowed with argument")):
-        result = run("ros2", "bag", "play", recording, *argv)
+        result = refused_here(monkeypatch, "ros2", "bag", "play", recording, *argv)
         assert result.returncode == 2 and message in result.stderr, (argv, result.stderr)
 
 
@@ -402,7 +433,7 @@ def test_recorded_qos_start_paused_and_resume(tmp_path, ros):
         assert ros.spin_until(lambda: "rosbag2_player" in ros.node.get_node_names(), 10)   # rosbag2's node name
         ros.spin_until(lambda: False, 0.5)
         assert received == [] and process.poll() is None                  # paused
-        resume = run("ros2", "param", "set", "/rosbag2_player", "paused", "false")
+        resume = ros2_here("param", "set", "/rosbag2_player", "paused", "false")
         assert (resume.returncode, resume.stdout) == (0, "Set parameter successful\n"), resume
         code, out, err = finish(process, ros)
     finally:
