@@ -29,7 +29,8 @@ TUNER = textwrap.dedent("""
     asked_ns = seen["ns"]
     future = client.set_parameters([Parameter(sys.argv[3], value=float(sys.argv[4]))])
     rclpy.spin_until_future_complete(node, future, timeout_sec=30)
-    print(asked_ns, future.result().results[0].successful, flush=True)
+    answer = future.result()  # None: no answer within 30 s (the run may have ended first)
+    print(asked_ns, answer.results[0].successful if answer is not None else "unanswered", flush=True)
 """)
 
 
@@ -50,5 +51,5 @@ def tuned_run(runner, tmp_path, scenario, node: str, name: str, value: float, at
             tuner.kill()
             tuner.wait()
     seen_ns, successful = said.split()
-    assert successful == "True"
+    assert successful == "True", f"the tuner's set_parameters of {node} {name}: {successful}"
     return output, int(seen_ns)

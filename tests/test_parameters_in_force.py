@@ -187,7 +187,7 @@ def _one_step_error(params, states, roads, k):
 
 
 def test_a_lockstep_run_with_a_live_tire_stiffness_change_has_metrics_of_the_stiffness_in_force(runner, tmp_path):
-    scenario = Scenario(profile="sine", controller="pid", duration=0.6, sets={"start_time": 0.1})
+    scenario = Scenario(profile="sine", controller="pid", duration=1.0, sets={"start_time": 0.1})
     output, seen_ns = tuned_run(runner, tmp_path, scenario, "plant", "tire_stiffness", 90000.0)
     rec = read_recording(output)
     change = rec.topics[PARAMETER_CHANGES]
@@ -219,7 +219,7 @@ def test_a_lockstep_run_with_a_live_tire_stiffness_change_has_metrics_of_the_sti
 def test_a_composed_runs_live_change_is_recorded_and_its_metrics_say_they_use_the_value_before_it(runner, tmp_path):
     """Every node in one container process: the recorder records the change as a separate one does; its samples are
     all on sim time, which the change's wall-clock stamp is not on, so the metrics say which value they use."""
-    scenario = Scenario(profile="sine", controller="pid", duration=0.6, sets={"start_time": 0.1})
+    scenario = Scenario(profile="sine", controller="pid", duration=1.0, sets={"start_time": 0.1})
     output, _ = tuned_run(runner, tmp_path, scenario, "plant", "tire_stiffness", 90000.0, composed=True)
     changes = [json.loads(line) for line in read_recording(output).topics[PARAMETER_CHANGES]["data"]]
     assert [(c["node"], c["name"], c["value"]) for c in changes] == [("/plant", "tire_stiffness", 90000.0)]
@@ -228,10 +228,10 @@ def test_a_composed_runs_live_change_is_recorded_and_its_metrics_say_they_use_th
 
 
 def test_a_half_car_run_whose_plant_changed_live_says_its_metrics_use_the_start_values(runner, tmp_path):
-    scenario = Scenario(profile="bump", controller="passive", duration=0.6, sets={"model": "half"})
+    scenario = Scenario(profile="bump", controller="passive", duration=1.0, sets={"model": "half"})
     output, _ = tuned_run(runner, tmp_path, scenario, "plant", "body_mass", 250.0)
     counts = read_recording(output).message_counts   # a half car across processes: each corner's controller
     for corner in CORNERS["half"]:                   # answered every step on its own topic
-        assert counts[f"/actuator/{corner}/force_stamped"] == 600, corner
+        assert counts[f"/actuator/{corner}/force_stamped"] == 1000, corner
     assert any("body_mass changed during the run" in w and "half car's metrics use the values at its start" in w
                for w in load_run(output).warnings)
