@@ -24,6 +24,9 @@ GROUPS = (
 )
 
 
+RUN_HELP = "Run a package specific executable"  # verb/run.py's HELP, for the parser of another command
+
+
 def run_verb(func, args: argparse.Namespace) -> int:
     """Call a verb's main; turn CliError and Ctrl-C into ros2cli's exit behaviour."""
     try:
@@ -63,10 +66,14 @@ def add_group(commands, name: str, help_text: str):
     return verbs
 
 
-def add_commands(commands) -> None:
-    """Add `run` and the command groups to the `ros2` subparsers."""
-    add_verb(commands, "run", "quartercar_ros2cli.verb.run")
+def add_commands(commands, only: str | None = None) -> None:
+    """Add `run` and the command groups to the `ros2` subparsers; only: the verbs of that command alone (its
+    modules import rclpy and the message types, which `ros2 run` does not need before it execs the node)."""
+    if only in (None, "run"):
+        add_verb(commands, "run", "quartercar_ros2cli.verb.run")
+    else:
+        commands.add_parser("run", help=RUN_HELP)
     for group, help_text, verbs in GROUPS:
         subparsers = add_group(commands, group, help_text)
-        for verb in verbs:
+        for verb in verbs if only in (None, group) else ():
             add_verb(subparsers, verb, f"quartercar_ros2cli.verb.{group}.{verb}")

@@ -19,7 +19,9 @@ def _real_ros2cli():
     return real_main
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The `ros2` parser; command: the verbs of that command alone (None: every command's, for the help and the
+    shell completion)."""
     from quartercar_ros2cli.command import add_commands
 
     parser = argparse.ArgumentParser(prog="ros2", description="ros2 is an extensible command-line tool for ROS 2.")
@@ -28,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "which might be affected by PYTHONUNBUFFERED/-u and depends on whatever stdout is "
                              "interactive or not")
     commands = parser.add_subparsers(title="Commands", dest="command", metavar="")
-    add_commands(commands)
+    add_commands(commands, command)
     return parser
 
 
@@ -57,8 +59,10 @@ def main(argv: list[str] | None = None) -> int:
         return real()
     argv = sys.argv[1:] if argv is None else argv
     try:
-        parser = build_parser()  # imports rclpy: a Ctrl-C this early is no error either
-        if "_ARGCOMPLETE" in os.environ:  # shell completion: `eval "$(register-python-argcomplete ros2)"`
+        completing = "_ARGCOMPLETE" in os.environ
+        first = next((a for a in argv if not a.startswith("-")), None)
+        parser = build_parser(None if completing else first)  # imports rclpy: a Ctrl-C this early is no error either
+        if completing:  # shell completion: `eval "$(register-python-argcomplete ros2)"`
             import argcomplete
             argcomplete.autocomplete(parser, exclude=["-h", "--help"])  # as ros2cli
         commands = next(a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction))

@@ -5,9 +5,10 @@ import argparse
 import os
 import sys
 
+from quartercar_ros2cli.command import RUN_HELP
 from quartercar_scenario.executables import ExecutableError, find_executable
 
-HELP = "Run a package specific executable"
+HELP = RUN_HELP
 
 
 def add_arguments(parser) -> None:
