@@ -91,6 +91,8 @@ def nothing_starts(monkeypatch):
     ("inprocess", {}, {"foxglove": object()}, "foxglove: the inprocess engine"),
     ("composed", {"kill_controller_at": 0.1}, {}, "kill_controller_at needs the nodes in separate processes"),
     ("composed", {}, {"pin_cpus": True}, "pin_cpus places separate node processes"),
+    ("composed", {"controller": "user", "controller_command": ["python3"]}, {},
+     "controller_command runs in a process of its own beside the others: engine processes, not composed"),
     ("processes", {}, {"rt_priority": 10}, "rt_priority sets the scheduling of a realtime run"),
     ("processes", {"mode": "realtime"}, {"rt_priority": 100}, "rt_priority must be 0..99, got 100"),
     ("gazebo", {}, {}, "engine must be one of offline, batched, inprocess, composed, processes"),

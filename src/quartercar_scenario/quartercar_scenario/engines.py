@@ -71,6 +71,14 @@ def _refuse_kill(scenario: Scenario, engine: str) -> None:
                             f"{engine})", "kill_controller_at")
 
 
+def _refuse_command(scenario: Scenario, engine: str) -> None:
+    # Composed nodes pass the loop's topics among themselves in their process: a user's node outside it would
+    # see none of them, and they none of its forces.
+    if scenario.controller_command:
+        raise ScenarioError(f"controller_command runs in a process of its own beside the others: engine processes, "
+                            f"not {engine}", "controller_command")
+
+
 class OfflineEngine:
     name = "offline"
 
@@ -106,9 +114,7 @@ class InProcessEngine:
 
     def check(self, scenario: Scenario, options: RunOptions) -> None:
         _refuse_kill(scenario, self.name)
-        if scenario.controller_command:
-            raise ScenarioError("controller_command runs in a process of its own: engine composed or processes, "
-                                "not inprocess", "controller_command")
+        _refuse_command(scenario, self.name)
         _refuse(options, ("rt_priority", "pin_cpus", "foxglove"), "the inprocess engine runs every node in this "
                 "process, at its scheduling, with no other process (engine composed or processes)")
 
@@ -154,6 +160,7 @@ class ComposedEngine(ProcessesEngine):
 
     def check(self, scenario: Scenario, options: RunOptions) -> None:
         _refuse_kill(scenario, self.name)
+        _refuse_command(scenario, self.name)
         if options.pin_cpus:
             raise OptionError("pin_cpus places separate node processes; a composed run is one process", "pin_cpus")
         super().check(scenario, options)

@@ -289,7 +289,7 @@ class ProcessRun:
     def start_nodes(self) -> None:
         """Every node of the run (the recorder first), the live view's bridge if asked, until all are visible."""
         every = [self.recorder, *self.specs]
-        if self.composed:  # a user's command runs in a process of its own, also beside a container
+        if self.composed:  # the engine refuses a user's command beside a container (engines._refuse_command)
             self.start_container([s for s in every if not s.command])
         for spec in every:
             if spec.command or not self.composed:
