@@ -1,6 +1,7 @@
 """Rules of the source tree: one definition of each shared helper (the others import it), no code nothing calls,
 no function over 80 lines."""
 import ast
+import functools
 import io
 import re
 import subprocess
@@ -18,9 +19,14 @@ MAX_FUNCTION_LINES = 80
 def modules(packages=("*",)):
     """(path, syntax tree) of every module of src/'s packages, tests left out."""
     for package in packages:
-        for path in sorted(SRC.glob(f"{package}/*/**/*.py")):
-            if "test" not in path.relative_to(SRC).parts[1:]:
-                yield path, ast.parse(path.read_text(encoding="utf-8"))
+        yield from _parsed(package)
+
+
+@functools.cache  # the tree does not change during a test session; each rule reads it
+def _parsed(package: str) -> tuple:
+    paths = sorted(SRC.glob(f"{package}/*/**/*.py"))
+    return tuple((path, ast.parse(path.read_text(encoding="utf-8"))) for path in paths
+                 if "test" not in path.relative_to(SRC).parts[1:])
 
 
 def definitions(name: str) -> list[str]:
