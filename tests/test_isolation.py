@@ -58,7 +58,7 @@ def _bytes_sent(ns: str, link: str) -> int:
     raise AssertionError(f"{link} not found in {ns}")
 
 
-def _close_loop(hosts, environ) -> subprocess.CompletedProcess:
+def _close_loop(hosts, environ, startup_timeout_s: float) -> subprocess.CompletedProcess:
     """Road and plant on the first host, a P controller on the second; returns the plant's run."""
     plant_host, controller_host = hosts
     sim = ["-p", "use_sim_time:=true"]
@@ -72,7 +72,7 @@ def _close_loop(hosts, environ) -> subprocess.CompletedProcess:
     try:
         return subprocess.run(["ip", "netns", "exec", plant_host, find_executable("quartercar_plant", "plant_node"),
                                "--ros-args", "-p", "duration:=1.0", "-p", "autostart:=true",
-                               "-p", "startup_timeout:=8.0", "-p", "min_state_subscribers:=1"],
+                               "-p", f"startup_timeout:={startup_timeout_s}", "-p", "min_state_subscribers:=1"],
                               env=environ, capture_output=True, text=True, timeout=60)
     finally:
         for peer in peers:
@@ -84,7 +84,8 @@ def _close_loop(hosts, environ) -> subprocess.CompletedProcess:
 def test_by_default_the_two_hosts_do_not_see_each_other(two_hosts):
     hosts, _ = two_hosts
     environ = {k: v for k, v in os.environ.items() if k != "ROS_AUTOMATIC_DISCOVERY_RANGE"}  # the nodes' default
-    run = _close_loop(hosts, environ)
+    # A peer that discovery can reach connects well within this; the controller on the other host never does.
+    run = _close_loop(hosts, environ, startup_timeout_s=3.0)
     assert run.returncode == 2
     assert "no controller and road connected within startup_timeout" in run.stderr
 
@@ -94,7 +95,7 @@ def test_with_subnet_discovery_the_loop_closes_over_the_link(two_hosts):
     # UDP only: shared memory would carry the data between namespaces of one kernel, not the link.
     environ = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET", "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
     before = _bytes_sent(hosts[0], links[0])
-    run = _close_loop(hosts, environ)
+    run = _close_loop(hosts, environ, startup_timeout_s=8.0)
     assert run.returncode == 0, run.stderr[-500:]
     assert '"steps": 1000' in run.stderr + run.stdout
     # 1000 states of > 100 bytes each left the plant's host over the veth link.
