@@ -85,9 +85,10 @@ def test_after_the_plant_dies_the_controller_and_recorder_idle_and_stop_on_reque
         plant.wait(10)
         time.sleep(1.0)
         before = {name: cpu_seconds(p.pid) for name, p in others.items()}
-        time.sleep(3.0)
+        window_s = 2.0
+        time.sleep(window_s)
         for name, process in others.items():
-            used = (cpu_seconds(process.pid) - before[name]) / 3.0
+            used = (cpu_seconds(process.pid) - before[name]) / window_s
             assert used < 0.25, f"{name} uses {used:.0%} of a CPU with no plant"   # spinning would be ~100 %
         for process in others.values():
             process.send_signal(signal.SIGTERM)
