@@ -193,7 +193,7 @@ def test_nan_and_out_of_range_forces_never_reach_the_state(tmp_path):
         while plant.poll() is None and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.01)
         assert plant.returncode == 0
-        time.sleep(1.0)
+        procs[1].wait(15)   # the recorder closes its file once it has the run's last messages (stop_after_run)
     finally:
         for p in procs:
             p.send_signal(signal.SIGINT)
