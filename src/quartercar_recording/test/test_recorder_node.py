@@ -79,12 +79,14 @@ def recorded(status, topic):
 def publish_until_recorded(node, status, publish, topics):
     """We may see the recorder's readers before they see us, and a volatile reader misses what came before:
     publish() is repeated until the recorder has recorded one on every topic; returns the counts by then."""
-    deadline = time.monotonic() + 20
+    deadline, published = time.monotonic() + 20, 0
     while not all(recorded(status, t) for t in topics) and time.monotonic() < deadline:
         publish()
+        published += 1
         spin_until(node, lambda: all(recorded(status, t) for t in topics), 0.5)
     assert all(recorded(status, t) for t in topics), status.last
-    spin_until(node, lambda: False, 1.5)  # every repeat in flight lands, and the status catches up
+    # Every repeat in flight lands, and the status catches up: at once if none was lost before the match.
+    spin_until(node, lambda: all(recorded(status, t) == published for t in topics), 1.5)
     return {t: recorded(status, t) for t in topics}
 
 
@@ -254,6 +256,7 @@ def test_a_clock_at_a_negative_time_is_recorded_not_a_crash(node, tmp_path):
         clock_pub = node.create_publisher(Clock, "/clock", QOS)
         assert spin_until(node, lambda: clock_pub.get_subscription_count() > 0, 15), "recorder never subscribed"
         status = Status(node)
+        wait_recorder_matched(node, status, out, clock_pub)
 
         def tick(sec, nanosec):
             message = Clock()
