@@ -6,9 +6,9 @@ import subprocess
 
 import pytest
 
-# The slowest modules, slowest first (each module's wall time alone, `-p no:xdist`). `make test` hands out whole modules
-# (--dist loadfile) in collection order (--no-loadscope-reorder): started first, they do not end the run on one
-# worker while the other has nothing left to do.
+# The slowest modules, slowest first (the sum of their tests' wall times in a `make test` run). `make test` hands out
+# whole modules (--dist loadfile) in collection order (--no-loadscope-reorder): started first, they do not end the
+# run on one worker while the other has nothing left to do.
 SLOWEST_FIRST = (
     "tests/test_chaos.py",
     "tests/test_failures.py",
