@@ -285,9 +285,10 @@ def test_param_set_tunes_the_running_controller_and_reports_refusals(controller)
 # errors: one line on stderr, exit code 1, no traceback
 # --------------------------------------------------------------------------
 def test_errors_are_one_line(controller):
+    # a node that does not exist is never found: a short --timeout gives the same answer sooner
     checks = [
-        (("param", "get", "/no_such_node", "kp", "--timeout", "1.5"), "Node not found"),
-        (("param", "set", "/no_such_node", "kp", "1.0", "--timeout", "1.5"), "Node not found"),
+        (("param", "get", "/no_such_node", "kp", "--timeout", "0.3"), "Node not found"),
+        (("param", "set", "/no_such_node", "kp", "1.0", "--timeout", "0.3"), "Node not found"),
         (("topic", "echo", "/cli_test/x", "foo_msgs/msg/Bar"), "The passed message type is invalid"),
         (("topic", "pub", "/cli_test/x", "std_msgs/msg/Nope", "{}"), "The passed message type is invalid"),
         (("topic", "pub", "/cli_test/x", "std_msgs/msg/Float64", "{data: [1"), "Malformed YAML"),

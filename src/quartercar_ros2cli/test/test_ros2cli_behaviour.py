@@ -47,7 +47,8 @@ def test_topic_type_topic_info_and_node_info_show_the_endpoints(module_domain):
         assert "  Reliability: RELIABLE" in lines and "  Durability: VOLATILE" in lines
         assert "  History (Depth): UNKNOWN" in lines
         assert "Subscription count: 0" in lines
-        unknown = ros2_in_process("topic", "info", "/no/such/topic")
+        # nothing to discover for a name no one has: a short --spin-time gives the same answer sooner
+        unknown = ros2_in_process("topic", "info", "/no/such/topic", "--spin-time", "0.3")
         assert (unknown.returncode, unknown.stderr.strip()) == (1, "Unknown topic '/no/such/topic'")
         about = ros2_in_process("node", "info", "/info_probe")
         lines = about.stdout.splitlines()
@@ -55,7 +56,7 @@ def test_topic_type_topic_info_and_node_info_show_the_endpoints(module_domain):
         publishers = lines[lines.index("  Publishers:") + 1:lines.index("  Service Servers:")]
         assert "    /info_probe/force: std_msgs/msg/Float64" in publishers
         assert lines[-2:] == ["  Action Clients:", ""]            # ros2node prints an empty section so
-        missing = ros2_in_process("node", "info", "/nobody")
+        missing = ros2_in_process("node", "info", "/nobody", "--spin-time", "0.3")
         assert (missing.returncode, missing.stderr.strip()) == (1, "Unable to find node '/nobody'")
     finally:
         node.destroy_node()
