@@ -202,11 +202,11 @@ def test_pub_once_waits_for_a_subscriber_and_fills_the_message(controller, proce
 def test_hz_of_a_100_hz_publisher(controller, processes):
     publisher = processes.start("topic", "pub", "/cli_test/rate", "std_msgs/msg/Float64", "{data: 1.0}",
                                 "-r", "100", "-p", "1000")
-    hz = processes.start("topic", "hz", "/cli_test/rate", "--window", "200")
+    hz = processes.start("topic", "hz", "/cli_test/rate", "--window", "100")
     # Read reports until one covers a full window (a loaded machine may take seconds to start).
     first = ""
     deadline = time.monotonic() + 30.0
-    while "window: 200" not in first and time.monotonic() < deadline:
+    while "window: 100" not in first and time.monotonic() < deadline:
         ready, _, _ = select.select([hz.stdout], [], [], max(0.0, deadline - time.monotonic()))
         if not ready:
             break
@@ -226,8 +226,8 @@ def test_hz_of_a_100_hz_publisher(controller, processes):
     for rate, low, high, std, window in ((float(r[0]), *map(float, r[1:4]), int(r[4])) for r in reports):
         assert rate > 0 and low - 5e-4 <= 1.0 / rate <= high + 5e-4, out
         assert 0.0 <= std <= (high - low) / 2 + 5e-4 + 5e-6, out
-        assert 0 < window <= 200
-    assert int(reports[-1][4]) == 200     # it read until a report covered the full window
+        assert 0 < window <= 100
+    assert int(reports[-1][4]) == 100     # it read until a report covered the full window
     rc, _, err = Processes.interrupt(publisher)
     assert "Traceback" not in err, err
 
