@@ -15,7 +15,9 @@ LOOP_TOPICS = ("/plant/joint_states", "/plant/imu", "/plant/road", "/actuator/fo
 
 
 def test_a_composed_run_records_the_same_data_as_separate_processes(runner, tmp_path):
-    scenario = Scenario(profile="step", controller="pid", duration=1.0, swaps=[(0.5, "passive")])
+    # the step at 0.1 s, so that the PID answers it before the swap to passive at 0.3 s
+    scenario = Scenario(profile="step", controller="pid", duration=0.6, swaps=[(0.3, "passive")],
+                        sets={"start_time": 0.1})
     separate = runner.run(scenario, str(tmp_path / "separate.mcap"))
     together = runner.run(scenario, str(tmp_path / "composed.mcap"), composed=True)
     assert separate.status == together.status == "finished"
@@ -30,8 +32,8 @@ def test_a_composed_run_records_the_same_data_as_separate_processes(runner, tmp_
             if topic.startswith("/actuator/"):  # two controllers answer each step, in either order
                 values, other = np.sort(values, axis=0), np.sort(other, axis=0)
             np.testing.assert_array_equal(values, other, err_msg=f"{topic} {column}")
-    assert b.message_counts["/plant/joint_states"] == 1000
-    assert b.message_counts["/actuator/force_stamped"] == 2000  # both controllers answer every step
+    assert b.message_counts["/plant/joint_states"] == 600
+    assert b.message_counts["/actuator/force_stamped"] == 1200  # both controllers answer every step
     assert load_run(together.output).params == load_run(separate.output).params
 
 
