@@ -1,4 +1,5 @@
-"""`quartercar sweep` on a Dask cluster of 2 worker processes: 4 real lockstep runs of 1 s, in parallel."""
+"""`quartercar sweep` on a Dask cluster of 2 worker processes: 4 real lockstep runs of 0.6 s (the step at 0.1 s), in
+parallel."""
 import csv
 import json
 import os
@@ -18,7 +19,8 @@ STUDY = """
 name: tiny
 profile: step
 controllers: [passive, pid]
-duration: 1.0
+duration: 0.6
+set: {start_time: 0.1}
 grid:
   suspension_stiffness: [18000.0, 9000.0]
 plot: {x: suspension_stiffness, metrics: [peak_body_displacement_m]}
@@ -63,10 +65,11 @@ def test_sweep_on_two_dask_workers_matches_the_offline_loop_run_by_run(cluster, 
     rows = json.loads((report / "sweep.json").read_text())
     assert [r["run"] for r in rows] == ["000-step-passive", "001-step-pid", "002-step-passive", "003-step-pid"]
     for row in rows:
-        assert row["status"] == "finished" and row["steps"] == 1000, row
+        assert row["status"] == "finished" and row["steps"] == 600, row
         ks = row["suspension_stiffness"]
         control = PassiveController() if row["controller"] == "passive" else PidController(PidSettings())
-        reference = run_offline(QuarterCarParameters(suspension_stiffness=ks), make_road("step"), control, 1.0)
+        reference = run_offline(QuarterCarParameters(suspension_stiffness=ks), make_road("step", start_time=0.1),
+                                control, 0.6)
         # The swept value reached the plant: each run is the offline loop at its own ks.
         assert row["peak_body_displacement_m"] == pytest.approx(np.max(np.abs(reference.body_displacement_m)),
                                                                 abs=1e-9), row["run"]
