@@ -20,8 +20,8 @@ NON_TABLE1 = {"sprung_mass": 250.0, "unsprung_mass": 35.0, "suspension_stiffness
               "suspension_damping": 1800.0, "tire_stiffness": 150000.0, "tire_damping": 300}
 
 
-def offline_reference(profile, controller, params, duration, gains=None):
-    road = make_road(profile)
+def offline_reference(profile, controller, params, duration, gains=None, road_values=None):
+    road = make_road(profile, **(road_values or {}))
     if controller == "passive":
         control = PassiveController()
     else:
@@ -29,7 +29,8 @@ def offline_reference(profile, controller, params, duration, gains=None):
     return run_offline(params, road, control, duration)
 
 
-TWICE_S = 1.0  # the step comes at 0.5 s
+TWICE_S = 0.6
+TWICE_ROAD = {"start_time": 0.1}  # the step comes at 0.1 s
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +38,7 @@ def two_step_runs(runner, inprocess_runner, tmp_path_factory):
     """The same lockstep step/PID scenario run twice, across processes, then composed in this process: (first clock
     repeats, recording, path) each. The first is the one across processes."""
     directory = tmp_path_factory.mktemp("twice")
-    scenario = Scenario(profile="step", controller="pid", duration=TWICE_S)
+    scenario = Scenario(profile="step", controller="pid", duration=TWICE_S, sets=TWICE_ROAD)
     runs = [each.run(scenario, str(directory / f"{name}.mcap")) for each, name in ((runner, "a"),
                                                                                   (inprocess_runner, "b"))]
     assert [run.status for run in runs] == ["finished", "finished"]
@@ -62,7 +63,7 @@ def test_lockstep_run_equals_the_offline_loop(two_step_runs, inprocess_runner, t
     run = load_run(output)
     params = QuarterCarParameters(**{k: float(v) for k, v in sets.items()})
     gains = {"p": {"ki": 0.0, "kd": 0.0}, "pid": {}}.get(controller)
-    ref = offline_reference(profile, controller, params, duration, gains)
+    ref = offline_reference(profile, controller, params, duration, gains, TWICE_ROAD if processes else None)
     t = run.trajectory
     assert t.time_s.size == round(duration * 1000)
     np.testing.assert_allclose(t.time_s, ref.time_s, rtol=0, atol=1e-12)
