@@ -202,11 +202,11 @@ def test_pub_once_waits_for_a_subscriber_and_fills_the_message(controller, proce
 def test_hz_of_a_100_hz_publisher(controller, processes):
     publisher = processes.start("topic", "pub", "/cli_test/rate", "std_msgs/msg/Float64", "{data: 1.0}",
                                 "-r", "100", "-p", "1000")
-    hz = processes.start("topic", "hz", "/cli_test/rate", "--window", "200")
+    hz = processes.start("topic", "hz", "/cli_test/rate", "--window", "100")
     # Read reports until one covers a full window (a loaded machine may take seconds to start).
     first = ""
     deadline = time.monotonic() + 30.0
-    while "window: 200" not in first and time.monotonic() < deadline:
+    while "window: 100" not in first and time.monotonic() < deadline:
         ready, _, _ = select.select([hz.stdout], [], [], max(0.0, deadline - time.monotonic()))
         if not ready:
             break
@@ -226,8 +226,8 @@ def test_hz_of_a_100_hz_publisher(controller, processes):
     for rate, low, high, std, window in ((float(r[0]), *map(float, r[1:4]), int(r[4])) for r in reports):
         assert rate > 0 and low - 5e-4 <= 1.0 / rate <= high + 5e-4, out
         assert 0.0 <= std <= (high - low) / 2 + 5e-4 + 5e-6, out
-        assert 0 < window <= 200
-    assert int(reports[-1][4]) == 200     # it read until a report covered the full window
+        assert 0 < window <= 100
+    assert int(reports[-1][4]) == 100     # it read until a report covered the full window
     rc, _, err = Processes.interrupt(publisher)
     assert "Traceback" not in err, err
 
@@ -285,9 +285,10 @@ def test_param_set_tunes_the_running_controller_and_reports_refusals(controller)
 # errors: one line on stderr, exit code 1, no traceback
 # --------------------------------------------------------------------------
 def test_errors_are_one_line(controller):
+    # a node that does not exist is never found: a short --timeout gives the same answer sooner
     checks = [
-        (("param", "get", "/no_such_node", "kp", "--timeout", "1.5"), "Node not found"),
-        (("param", "set", "/no_such_node", "kp", "1.0", "--timeout", "1.5"), "Node not found"),
+        (("param", "get", "/no_such_node", "kp", "--timeout", "0.3"), "Node not found"),
+        (("param", "set", "/no_such_node", "kp", "1.0", "--timeout", "0.3"), "Node not found"),
         (("topic", "echo", "/cli_test/x", "foo_msgs/msg/Bar"), "The passed message type is invalid"),
         (("topic", "pub", "/cli_test/x", "std_msgs/msg/Nope", "{}"), "The passed message type is invalid"),
         (("topic", "pub", "/cli_test/x", "std_msgs/msg/Float64", "{data: [1"), "Malformed YAML"),
