@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         completing = "_ARGCOMPLETE" in os.environ
         first = next((a for a in argv if not a.startswith("-")), None)
-        parser = build_parser(None if completing else first)  # imports rclpy: a Ctrl-C this early is no error either
+        parser = build_parser(None if completing else first)  # a Ctrl-C while it imports is no error either
         if completing:  # shell completion: `eval "$(register-python-argcomplete ros2)"`
             import argcomplete
             argcomplete.autocomplete(parser, exclude=["-h", "--help"])  # as ros2cli
