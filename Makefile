@@ -27,6 +27,8 @@ $(WS)/install/.built: $(VENV)/.installed $(SOURCES)
 	cd $(WS) && $(ENV) COLCON_DEFAULTS_FILE=$(WS)/colcon_defaults.yaml colcon build --symlink-install \
 		--event-handlers console_direct- summary- 2>&1 | grep -v '^$$' | tail -n 3
 	@cd $(WS) && $(ENV) colcon list --base-paths ../src | awk '{print}; $$3 != "(ros.ament_python)" {bad=1} END {if (bad) {print "not all packages are ros.ament_python"; exit 1}}'
+	@# Byte-compiled once here: with PYTHONDONTWRITEBYTECODE set, every node process would compile them again.
+	$(VENV)/bin/python -m compileall -q -j 0 src examples
 	touch $@
 
 demo: build
