@@ -4,8 +4,9 @@ import subprocess
 import sys
 import textwrap
 
-# argv: at sim time (s), node, parameter, value. Prints the newest sim time (ns) seen when it asked, and whether
-# the node accepted the value (spinning for the answer takes newer clocks, so the time is saved first).
+# argv: at sim time (s) or "stepping" (realtime: once the plant steps), node, parameter, value. Prints the newest
+# sim time (ns) seen when it asked, and whether the node accepted the value (spinning for the answer takes newer
+# clocks, so the time is saved first).
 TUNER = textwrap.dedent("""
     import sys
     import rclpy
@@ -24,8 +25,15 @@ TUNER = textwrap.dedent("""
     for _ in range(120):
         if client.wait_for_services(timeout_sec=1.0):
             break
-    while seen["ns"] < float(sys.argv[1]) * 1e9:
-        rclpy.spin_once(node, timeout_sec=0.01)
+    if sys.argv[1] == "stepping":  # realtime, no /clock: once the plant's first state is out
+        from sensor_msgs.msg import JointState
+        stepping = []
+        node.create_subscription(JointState, contract.PLANT_JOINT_STATES, stepping.append, contract.loop_qos())
+        while not stepping:
+            rclpy.spin_once(node, timeout_sec=0.01)
+    else:
+        while seen["ns"] < float(sys.argv[1]) * 1e9:
+            rclpy.spin_once(node, timeout_sec=0.01)
     asked_ns = seen["ns"]
     future = client.set_parameters([Parameter(sys.argv[3], value=float(sys.argv[4]))])
     rclpy.spin_until_future_complete(node, future, timeout_sec=30)
@@ -34,14 +42,16 @@ TUNER = textwrap.dedent("""
 """)
 
 
-def tuned_run(runner, tmp_path, scenario, node: str, name: str, value: float, at_s: float = 0.3,
+def tuned_run(runner, tmp_path, scenario, node: str, name: str, value: float, at_s: float | None = 0.3,
               composed: bool = False):
     """Run `scenario` (composed: in one container process) while a tuner sets `node`'s `name` to `value` once sim
-    time reaches at_s; the recording's path and the newest sim time (ns) the tuner had seen when it asked."""
+    time reaches at_s (None: once the plant steps, for a realtime run); the recording's path and the newest sim time
+    (ns) the tuner had seen when it asked."""
     script = tmp_path / "tuner.py"
     script.write_text(TUNER)
-    tuner = subprocess.Popen([sys.executable, str(script), str(at_s), node, name, str(value)],
-                             stdout=subprocess.PIPE, text=True)
+    when = "stepping" if at_s is None else str(at_s)
+    tuner = subprocess.Popen([sys.executable, str(script), when, node, name, str(value)], stdout=subprocess.PIPE,
+                             text=True)
     output = str(tmp_path / "tuned.mcap")
     try:
         runner.run(scenario, output, composed=composed)

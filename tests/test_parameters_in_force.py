@@ -216,6 +216,19 @@ def test_a_lockstep_run_with_a_live_tire_stiffness_change_has_metrics_of_the_sti
         QuarterCarParameters().tire_stiffness, 1.0, x2, x3)["rms_dynamic_tire_force_n"]
 
 
+def test_a_realtime_plant_answers_a_live_change_and_integrates_with_it(runner, tmp_path):
+    """In realtime the plant serves its parameter services between steps only when a request waits
+    (polling.PendingWork): the change is answered, recorded, and in force from a sample of the run."""
+    scenario = Scenario(profile="sine", controller="pid", duration=1.0, mode="realtime")
+    output, _ = tuned_run(runner, tmp_path, scenario, "plant", "tire_stiffness", 90000.0, at_s=None)
+    changes = [json.loads(line) for line in read_recording(output).topics[PARAMETER_CHANGES]["data"]]
+    assert [(c["node"], c["name"], c["value"]) for c in changes] == [("/plant", "tire_stiffness", 90000.0)]
+    run = load_run(output)
+    assert run.warnings == []
+    (first, values), = run.params_in_force[1:]
+    assert 0 < first < 1000 and values.tire_stiffness == 90000.0
+
+
 def test_a_composed_runs_live_change_is_recorded_and_its_metrics_say_they_use_the_value_before_it(runner, tmp_path):
     """Every node in one container process: the recorder records the change as a separate one does; its samples are
     all on sim time, which the change's wall-clock stamp is not on, so the metrics say which value they use."""

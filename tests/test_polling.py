@@ -141,6 +141,70 @@ def test_poller_wait_blocks_until_a_message_and_takes_every_one_waiting(context)
         peer.destroy_node()
 
 
+def until(predicate, timeout_s=10.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while not predicate() and time.monotonic() < deadline:
+        time.sleep(0.001)
+    return predicate()
+
+
+def test_pending_work_sees_requests_messages_and_due_timers_and_not_what_a_poller_takes(context):
+    from rcl_interfaces.srv import GetParameters
+
+    node, peer = make_node("pending", False), rclpy.create_node("asker")
+    try:
+        pending = polling.PendingWork(node)
+        assert not pending.ready()  # a fresh node: its parameter services have no request
+        client = peer.create_client(GetParameters, "/pending/get_parameters")
+        assert client.wait_for_service(timeout_sec=10)
+        future = client.call_async(GetParameters.Request(names=["use_sim_time"]))
+        assert until(pending.ready), "a parameter request was not seen"
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        serve = lambda: executor.spin_once(timeout_sec=0.0) or not pending.ready()  # noqa: E731
+        assert until(serve)  # a spin may first take the executor's own wake-up
+        assert until(lambda: (rclpy.spin_once(peer, timeout_sec=0) or future.done()))
+        assert future.result().values[0].bool_value is False
+
+        taken_group = polling.SelfTakenGroup(taken=True)
+        served = node.create_subscription(Float64, "/pending_test/served", lambda m: None, contract.loop_qos())
+        taken = node.create_subscription(Float64, "/pending_test/taken", lambda m: None, contract.loop_qos(),
+                                         callback_group=taken_group)
+        taken_pub = peer.create_publisher(Float64, "/pending_test/taken", contract.loop_qos())
+        served_pub = peer.create_publisher(Float64, "/pending_test/served", contract.loop_qos())
+        wait_matched(taken_pub, [taken])
+        taken_pub.publish(Float64(data=1.0))
+        wait_until_waiting(node, [taken])
+        assert not pending.ready()  # a Poller's to take, not the executor's
+        wait_matched(served_pub, [served])
+        served_pub.publish(Float64(data=2.0))
+        wait_until_waiting(node, [served])
+        assert pending.ready()
+        assert until(serve)
+
+        node.create_timer(0.01, lambda: None)
+        assert until(pending.ready), "a due timer was not seen"
+        executor.remove_node(node)
+    finally:
+        node.destroy_node()
+        peer.destroy_node()
+
+
+def test_a_poller_that_checks_origins_loads_the_bindings_when_it_is_built(context, monkeypatch):
+    from quartercar_common import sample_origin
+
+    node = make_node("origins", False)
+    try:
+        node.create_subscription(Float64, "/polling_test/origin", lambda data: None, contract.loop_qos(), raw=True)
+        monkeypatch.setattr(sample_origin, "_rcl", None)
+        polling.Poller(node.subscriptions, node.context)
+        assert sample_origin._rcl is None  # nothing to check: nothing loaded
+        polling.Poller(node.subscriptions, node.context, admits=lambda topic, gid: True)
+        assert sample_origin._rcl is not None  # not left to the first take, within a step
+    finally:
+        node.destroy_node()
+
+
 def test_drive_sim_clock_replaces_the_time_source_reader(context):
     node = make_node("clocked", True)
     try:

@@ -27,12 +27,13 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from quartercar_common import intra_process
-from quartercar_common.sample_origin import take_with_origin
+from quartercar_common.sample_origin import origin_known, take_with_origin
 
 InvalidHandle = _rclpy.InvalidHandle
 
 POLL_WINDOW_S = 0.002   # a lockstep peer answers well within this; after it, sleep in the executor
 SERVICE_SPIN_S = 0.1    # services and parameter changes are served this often while polling
+IDLE_SPIN_S = 1.0       # a node whose PendingWork sees nothing still spins its executor this often
 
 
 def take_queued(subscription, limit: int, origin: bool = False):
@@ -87,6 +88,45 @@ class ReaderWait:
         self._wait_set.wait(int(seconds * 1e9))
 
 
+class PendingWork:
+    """Whether a node has work for its executor: a service request, a client's response, a due timer or a sample on
+    a subscription the executor serves (not one a Poller takes), seen on one wait set of those entities, without a
+    spin.
+
+    Why: an executor's spin_once builds a wait set of every entity of the node in Python each time, which costs a
+    realtime step much of its margin; a node that serves its services every SERVICE_SPIN_S nearly always has
+    nothing to serve. Guard conditions and waitables (QoS events) are not looked at: spin anyway every
+    IDLE_SPIN_S."""
+
+    KINDS = ("subscription", "service", "client", "timer")
+
+    def __init__(self, node):
+        self._node = node
+        self._entities: tuple = ()
+        self._wait_set = None
+
+    def ready(self) -> bool:
+        node = self._node
+        entities = (tuple(s for s in node.subscriptions if s.callback_group.can_execute(s)), tuple(node.services),
+                    tuple(node.clients), tuple(node.timers))
+        try:
+            if entities != self._entities:
+                subscriptions, services, clients, timers = entities
+                self._wait_set = _rclpy.WaitSet(len(subscriptions), 0, len(timers), len(clients), len(services), 0,
+                                                node.context.handle)
+                self._entities = entities
+            wait_set = self._wait_set
+            wait_set.clear_entities()
+            for kind, group in zip(self.KINDS, entities):
+                add = getattr(wait_set, f"add_{kind}")
+                for entity in group:
+                    add(entity.handle)
+            wait_set.wait(0)
+        except InvalidHandle:  # destroyed meanwhile: let the executor sort it out
+            return True
+        return any(wait_set.get_ready_entities(kind) for kind in self.KINDS)
+
+
 class Poller:
     """Takes what is waiting in the given subscriptions' readers and runs their callbacks (a raw
     subscription's callback gets the CDR bytes, as from an executor: loop_subscriptions.py).
@@ -100,6 +140,8 @@ class Poller:
         self._readers = [(s.handle, s.msg_type, s.raw, s.callback, s) for s in subscriptions
                          if s._callback_type == s.CallbackType.MessageOnly]
         self._admits = admits
+        if admits is not None:
+            origin_known()  # loads rcl's bindings now: the first take must not pay for it within a step
         self._context = context
         self._waiter = ReaderWait([r[4] for r in self._readers], context) if context is not None else None
 
@@ -193,7 +235,8 @@ def spin_polling(node, stop) -> None:
 
 def spin_waiting(node, stop) -> None:
     """Spin `node` until stop(): block on a wait set of its subscriptions until one has a message, take
-    what is waiting, and serve services, parameters and timers every SERVICE_SPIN_S.
+    what is waiting, and serve services, parameters and timers every SERVICE_SPIN_S (when PendingWork sees one
+    due, or after IDLE_SPIN_S).
 
     Why: off lockstep a message comes at the next period anyway, so nothing is gained by polling, and an
     executor's spin builds a wait set of every entity of the node (its parameter services too) and
@@ -202,9 +245,13 @@ def spin_waiting(node, stop) -> None:
     """
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    pending, next_idle_spin = PendingWork(node), 0.0
     try:
         while not stop():
-            executor.spin_once(timeout_sec=0.0)  # services, parameters, timers; also takes a message if due
+            now = time.monotonic()
+            if now >= next_idle_spin or pending.ready():
+                executor.spin_once(timeout_sec=0.0)  # services, parameters, timers; also takes a message if due
+                next_idle_spin = now + IDLE_SPIN_S
             poller = Poller(node.subscriptions, node.context)  # rebuilt: subscriptions come and go
             if poller.empty:
                 executor.spin_once(timeout_sec=SERVICE_SPIN_S)

@@ -32,7 +32,15 @@ from quartercar_common.node_support import (
     settings_guard,
     shutdown,
 )
-from quartercar_common.polling import POLL_WINDOW_S, SERVICE_SPIN_S, Poller, SelfTakenGroup, take_queued
+from quartercar_common.polling import (
+    IDLE_SPIN_S,
+    POLL_WINDOW_S,
+    SERVICE_SPIN_S,
+    PendingWork,
+    Poller,
+    SelfTakenGroup,
+    take_queued,
+)
 from quartercar_common.run_endpoints import RunEndpoints, graph_publishers
 from quartercar_plant.actuator import ActuatorSettings
 from quartercar_plant.description import robot_description
@@ -104,10 +112,12 @@ class PlantNode(Node):
         # subscriptions); composed runs use the EventsExecutor.
         self.executor_ = SingleThreadedExecutor() if self.takes_answers else EventsExecutor()
         # Composed runs answer by direct call and across processes the plant takes its answers itself: either
-        # way the executor is spun every SERVICE_SPIN_S during a run, for services and parameters.
+        # way the executor serves services and parameters during a run, every SERVICE_SPIN_S (across processes
+        # only when PendingWork sees work for it, or after IDLE_SPIN_S).
         self.executor_.add_node(self)
         self._poller = None
-        self._next_service_spin = 0.0
+        self._next_service_spin = self._next_idle_spin = 0.0
+        self._pending = PendingWork(self) if self.takes_answers else None  # the EventsExecutor queues its own
         self._busy_tail = loop.busy_wait
 
     def _subscribe_answers(self, car, qos) -> None:
@@ -317,8 +327,11 @@ class PlantNode(Node):
             self._poller.wait(seconds)
 
     def _serve_services(self) -> None:
-        if time.monotonic() >= self._next_service_spin:
-            self.executor_.spin_once(timeout_sec=0.0)
+        now = time.monotonic()
+        if now >= self._next_service_spin:
+            if self._pending is None or now >= self._next_idle_spin or self._pending.ready():
+                self.executor_.spin_once(timeout_sec=0.0)
+                self._next_idle_spin = now + IDLE_SPIN_S
             self._take_exit_notes()
             self._next_service_spin = time.monotonic() + SERVICE_SPIN_S
 
