@@ -231,8 +231,9 @@ def test_a_realtime_plant_answers_a_live_change_and_integrates_with_it(runner, t
 
 def test_a_composed_runs_live_change_is_recorded_and_its_metrics_say_they_use_the_value_before_it(runner, tmp_path):
     """Every node in one container process: the recorder records the change as a separate one does; its samples are
-    all on sim time, which the change's wall-clock stamp is not on, so the metrics say which value they use."""
-    scenario = Scenario(profile="sine", controller="pid", duration=1.0, sets={"start_time": 0.1})
+    all on sim time, which the change's wall-clock stamp is not on, so the metrics say which value they use. 3 s: a
+    composed run steps fast, and the change's parameter event must reach the recorder before the run ends."""
+    scenario = Scenario(profile="sine", controller="pid", duration=3.0, sets={"start_time": 0.1})
     output, _ = tuned_run(runner, tmp_path, scenario, "plant", "tire_stiffness", 90000.0, composed=True)
     changes = [json.loads(line) for line in read_recording(output).topics[PARAMETER_CHANGES]["data"]]
     assert [(c["node"], c["name"], c["value"]) for c in changes] == [("/plant", "tire_stiffness", 90000.0)]
